@@ -1,0 +1,13 @@
+"""Everyday objects with known parts, a virtual depth sensor, simulated demonstrations."""
+
+from kb._lazy import attach
+
+# Public names -> the module that defines them, imported on first use.
+_LAZY: dict[str, str] = {
+    "OBJECTS": "datasets.objects",
+    "make_object": "datasets.objects",
+    "render_cloud": "datasets.sensor",
+    "generate_demonstrations": "datasets.demos",
+}
+
+__getattr__, __dir__, __all__ = attach(__name__, _LAZY)

@@ -1,0 +1,22 @@
+"""Object decomposition: cloud I/O and cleaning, segmentation, superquadrics, primitives."""
+
+from kb._lazy import attach
+
+# Public names -> the module that defines them, imported on first use.
+_LAZY: dict[str, str] = {
+    # I/O and cleaning
+    "load_cloud": "decomposition.io",
+    "save_cloud": "decomposition.io",
+    "sample_mesh": "decomposition.io",
+    # segmentation, superquadrics, object model
+    "Superquadric": "decomposition.superquadric",
+    "fit_superquadric": "decomposition.superquadric",
+    "classify_primitive": "decomposition.primitives",
+    "Part": "decomposition.model",
+    "ObjectModel": "decomposition.model",
+    "decompose": "decomposition.model",
+    "segment_major_axis": "decomposition.segmentation",
+    "segment_gmm": "decomposition.segmentation",
+}
+
+__getattr__, __dir__, __all__ = attach(__name__, _LAZY)

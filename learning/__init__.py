@@ -1,0 +1,11 @@
+"""Learning knowledge-base tables from human grasp demonstrations."""
+
+from kb._lazy import attach
+
+# Public names -> the module that defines them, imported on first use.
+_LAZY: dict[str, str] = {
+    "learn": "learning.pipeline",
+    "read_log": "learning.logs",
+}
+
+__getattr__, __dir__, __all__ = attach(__name__, _LAZY)

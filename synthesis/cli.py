@@ -1,0 +1,100 @@
+"""The ``graspkb`` command line.
+
+Subcommands live in ``synthesis/commands/``: every module there that defines
+``register(subparsers)`` is picked up. ``register`` adds its parsers and sets
+``func=run`` on each, where ``run(args) -> int`` returns the exit status. Command
+modules keep heavy imports (pybullet, matplotlib, trimesh, scikit-learn) inside ``run``
+so that ``graspkb --help`` is fast.
+
+Exit status: 0 success; 1 a valid request with no result (e.g. every grasp
+infeasible); 2 a user error (bad file, bad option, bad knowledge base), printed as one
+line on stderr without a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import pkgutil
+import sys
+from collections.abc import Sequence
+
+__all__ = ["main", "build_parser", "UsageError"]
+
+EXIT_OK = 0
+EXIT_NO_RESULT = 1
+EXIT_USER_ERROR = 2
+
+
+class UsageError(ValueError):
+    """A user error detected by a command (bad combination of options, …)."""
+
+
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("graspkb")
+    except Exception:  # not installed (running from a source tree)
+        return "0+unknown"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="graspkb",
+        description="Knowledge-based robot grasp synthesis from human demonstrations.",
+    )
+    parser.add_argument("--version", action="version", version=f"graspkb {_version()}")
+    verbosity = parser.add_mutually_exclusive_group()
+    verbosity.add_argument("-v", "--verbose", action="count", default=0, help="more log output")
+    verbosity.add_argument("-q", "--quiet", action="store_true", help="only errors")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    from . import commands
+
+    for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
+        if info.name.startswith("_"):
+            continue
+        module = importlib.import_module(f"{commands.__name__}.{info.name}")
+        register = getattr(module, "register", None)
+        if register is not None:
+            register(subparsers)
+    return parser
+
+
+def _configure_logging(verbose: int, quiet: bool) -> None:
+    level = logging.ERROR if quiet else (logging.DEBUG if verbose > 1 else
+                                         logging.INFO if verbose == 1 else logging.WARNING)
+    logging.basicConfig(level=level, format="graspkb: %(levelname)s: %(message)s")
+    # Third-party chatter stays at warning level unless -vv.
+    if verbose < 2:
+        for name in ("trimesh", "matplotlib", "PIL"):
+            logging.getLogger(name).setLevel(logging.WARNING)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; return (and, as a console script, exit with) the status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "func", None) is None:
+        parser.print_help(sys.stderr)
+        return EXIT_USER_ERROR
+    _configure_logging(args.verbose, args.quiet)
+    try:
+        status = args.func(args)
+    except (ValueError, FileNotFoundError, IsADirectoryError, NotADirectoryError,
+            PermissionError, FileExistsError) as exc:
+        message = str(exc) or exc.__class__.__name__
+        if isinstance(exc, OSError) and exc.filename and str(exc.filename) not in message:
+            message = f"{message}: {exc.filename}"
+        print(f"graspkb: error: {message.splitlines()[0]}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    except KeyboardInterrupt:
+        print("graspkb: interrupted", file=sys.stderr)
+        return 130
+    return EXIT_OK if status is None else int(status)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,4 @@
+"""Subcommands of ``graspkb``: one module per group, each with ``register(subparsers)``.
+
+See :mod:`synthesis.cli` for the contract.
+"""
