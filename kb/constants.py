@@ -36,5 +36,8 @@ SUCCESSION_CHI_GRASPS = 33
 # ----------------------------------------------------------------- synthesis
 
 # ----------------------------------------------------------------- hand and simulation
+# Core Eq. 35: Delta W_H, the distance from the wrist to the centre of the palm, along the
+# hand frame's +z. Set for the Shadow-hand-sized model of synthesis/hand.py.
+HAND_WRIST_TO_PALM = 0.08  # m
 
 # ----------------------------------------------------------------- datasets
