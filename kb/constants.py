@@ -26,12 +26,93 @@ EPS_CONVEX_BOUNDS = (0.1, 1.9)
 EPS_CONCAVE_BOUNDS = (0.1, 4.0)
 # Units check: an object cloud larger than this is probably in millimetres.
 UNIT_WARNING_EXTENT = 3.0  # m
+# Core Section 3.1.1 (Algorithm 1): a single `whole` part marks "the points around the
+# centroid" as its graspable region; we take the central band of the major axis whose width
+# is the middle boundary B_m of Eq. 7 (half the length), i.e. |P^a - c^a| <= length / 4.
+WHOLE_GRASPABLE_FRACTION = 0.5  # of the major-axis length, centred on the centroid
+# Eq. 2 leaves ties between axis magnitudes open; magnitudes within this are equal and the
+# tie goes to z (the vertical), then x, then y.
+MAJOR_AXIS_TIE_TOL = 1e-9  # m
+# A PCA major axis within this angle of world z counts as vertical (ObjectModel.vertical).
+VERTICAL_MAX_ANGLE = 0.5235987755982988  # rad (30 deg)
+# Core Section 3.1.2 / Algorithm 2: EM convergence threshold delta on the mean
+# log-likelihood (scikit-learn's `tol`, its default), and the seeded subsample size the
+# mixture is fitted on for large clouds (all points are then labelled).
+GMM_TOL = 1e-3
+GMM_MAX_FIT_POINTS = 4000
+GMM_MAX_ITER = 100
+# Superquadric fit (core Eq. 19): at most this many points (seeded subsample), 300 as in the
+# priors paper's ref. [2]; with a shape prior 50 are enough (priors paper Section VI).
+SQ_MAX_POINTS = 300
+SQ_MAX_POINTS_PRIOR = 50
+# Fewer points than this and a part is kept but not fitted (11 parameters need > 11).
+SQ_MIN_POINTS = 20
+# Priors paper Eq. 4: prototype exponents (e1, e2) per shape class and the lower/upper
+# deltas around them. Delta_l = 0 and Delta_u = 0.4 are the values of its Fig. 3(b) for the
+# box; the sphere gets a symmetric band (it may soften or sharpen under noise).
+SQ_PRIOR_EPS = {"cylinder": (0.1, 1.0), "box": (0.1, 0.1), "sphere": (1.0, 1.0)}
+SQ_PRIOR_DELTA_LOWER = {"cylinder": (0.0, 0.2), "box": (0.0, 0.0), "sphere": (0.2, 0.2)}
+SQ_PRIOR_DELTA_UPPER = {"cylinder": (0.4, 0.2), "box": (0.4, 0.4), "sphere": (0.2, 0.2)}
+# Numerical floor for |x| / a in the inside-outside function (avoids 0 ** negative).
+SQ_COORD_FLOOR = 1e-9
+
+# Point-cloud cleaning defaults (decomposition/cleaning.py, decomposition/io.py).
+# Mesh files are sampled to this many surface points (area-weighted) when loaded as clouds.
+MESH_SAMPLE_POINTS = 20000
+# Statistical outlier removal (the PCL StatisticalOutlierRemoval form): mean distance to the
+# k nearest neighbours, points beyond mean + std_ratio * std of that distance are dropped.
+# k = 20 and std_ratio = 2.0 are the defaults of PCL / Open3D tutorials.
+OUTLIER_K = 20
+OUTLIER_STD_RATIO = 2.0
+# Radius outlier removal: fewer than min_neighbors other points within radius -> dropped.
+RADIUS_OUTLIER_RADIUS = 0.01  # m; about 3 voxels of a Kinect-class object cloud
+RADIUS_OUTLIER_MIN_NEIGHBORS = 5
+# RANSAC plane (Fischler & Bolles, core paper ref. [51], the table removal of core §5.1):
+# inlier band half-width, hypotheses, and the number of points hypotheses are scored on.
+PLANE_DISTANCE_THRESHOLD = 0.005  # m; Kinect-class depth noise at 1 m is ~2-4 mm
+PLANE_RANSAC_ITERATIONS = 256
+PLANE_RANSAC_SCORE_POINTS = 4096
+PLANE_MIN_POINTS = 3  # a plane needs three non-collinear points
+# A point set is collinear (no plane) when its 2nd singular value is below this fraction of
+# its 1st (relative, so it is unit-free).
+COLLINEAR_RTOL = 1e-9
+# Voxel down-sampling edge for `graspkb clean` (issue 2 benchmark: 3 mm).
+VOXEL_SIZE = 0.003  # m
+# Handover paper 002, Eq. 6.2 (saturation "hand filter"): neighbourhood radius r and threshold
+# mu on RGB 0-255, the values of its Section 6.2 experiments.
+SATURATION_RADIUS = 0.001  # m
+SATURATION_THRESHOLD = 25.0  # RGB units, 0-255
 
 # ----------------------------------------------------------------- learning
+# Stable-grasp detection (core Section 4.4: contact points are "acquired when the tactile
+# sensors are active"). The paper gives no numbers: a fingertip is in contact above 0.5 N
+# (well above the noise floor of a Tekscan-class sensor), a grasp is stable when at least
+# two fingers, the thumb among them, stay in contact for 0.2 s.
+STABLE_FORCE_THRESHOLD = 0.5  # N
+STABLE_MIN_FINGERS = 2
+STABLE_MIN_DURATION = 0.2  # s, from the first to the last frame of the run
+# Contacts -> parts (core Section 4.4): edge of the object occupancy grid, and the largest
+# distance from a contact point to the nearest occupied voxel that still counts as touching.
+CONTACT_VOXEL_SIZE = 0.005  # m
+CONTACT_MAX_DISTANCE = 0.03  # m (fingertip tracker sits ~1 cm off the skin, plus noise)
+# Stronger grasp-type classifier (per-class Gaussian on the Eq. 25 distances and the
+# wrist-frame fingertip positions): each class covariance is shrunk towards the pooled one
+# by this weight, then `GRASP_GAUSSIAN_REG` (m^2) is added to its diagonal, so a grasp type
+# seen once still has a proper covariance (regularised QDA, Friedman 1989).
+GRASP_GAUSSIAN_SHRINKAGE = 0.3
+GRASP_GAUSSIAN_REG = 1e-5  # m^2, i.e. a 3 mm standard-deviation floor
+# Fraction of subjects held out when reporting the detectors' accuracies.
+HELD_OUT_SUBJECT_FRACTION = 0.3
 
 # ----------------------------------------------------------------- knowledge base
 # Core Eq. 29, rule of succession: chi = number of possible grasp types.
 SUCCESSION_CHI_GRASPS = 33
+# Core Section 4.3: "a heuristic rule ... biasing the ... bottom part of the object if its
+# pose is in a vertical position, which decreases its probability". No value is given; the
+# bottom part's prior is multiplied by this factor before the pair-table update (Eq. 23).
+VERTICAL_BOTTOM_FACTOR = 0.5
+# SQLite busy timeout: how long a learn/feedback waits for another writer before failing.
+KB_BUSY_TIMEOUT = 5.0  # s
 
 # ----------------------------------------------------------------- synthesis
 
