@@ -1,0 +1,737 @@
+"""Point-cloud cleaning: arrays in, arrays out.
+
+Every filter returns a boolean ``keep`` mask of shape ``(n,)`` so that the caller can index
+points, colours and any other per-point array alike (``points[keep]``, ``colors[keep]``);
+the functions that create new points (:func:`voxel_downsample`, :func:`mirror_complete`)
+return ``(points, colors)`` with ``colors`` carried along (or None). :func:`clean_cloud`
+chains the usual steps (crop, voxel, table, outliers) and reports what each removed.
+
+Units are metres. Tolerances and defaults are in :mod:`kb.constants` (decomposition
+section) and gathered in :class:`CleaningOptions`.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from kb.constants import (
+    COLLINEAR_RTOL,
+    OUTLIER_K,
+    OUTLIER_STD_RATIO,
+    PLANE_DISTANCE_THRESHOLD,
+    PLANE_RANSAC_ITERATIONS,
+    PLANE_RANSAC_SCORE_POINTS,
+    RADIUS_OUTLIER_MIN_NEIGHBORS,
+    RADIUS_OUTLIER_RADIUS,
+    SATURATION_RADIUS,
+    SATURATION_THRESHOLD,
+    VOXEL_SIZE,
+)
+
+__all__ = [
+    "CleaningOptions",
+    "CleaningStep",
+    "CleanResult",
+    "clean_cloud",
+    "crop_box",
+    "mirror_complete",
+    "remove_nonfinite",
+    "remove_radius_outliers",
+    "remove_statistical_outliers",
+    "remove_table",
+    "saturation_filter",
+    "segment_plane",
+    "to_object_frame",
+    "voxel_downsample",
+]
+
+logger = logging.getLogger(__name__)
+
+Points = NDArray[np.float64]
+Mask = NDArray[np.bool_]
+Colors = NDArray[np.uint8]
+
+# RANSAC stops early once this probability of having drawn one all-inlier sample is reached
+# (Fischler & Bolles 1981, the adaptive iteration count).
+_RANSAC_CONFIDENCE = 0.999
+# Hypotheses are drawn and scored in batches of this many (one matrix product each).
+_RANSAC_BATCH = 128
+# Least-squares refits of the RANSAC plane on its inliers.
+_PLANE_REFITS = 3
+# Voxel grids up to this many cells per point (plus 2**20) are counted densely.
+_DENSE_VOXEL_FACTOR = 16
+
+
+# --------------------------------------------------------------------------- validation
+
+
+def _as_points(points: ArrayLike, *, min_points: int = 1, finite: bool = True,
+               what: str = "this operation") -> Points:
+    pts = np.asarray(points, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise ValueError(f"points must have shape (n, 3), got {pts.shape}")
+    if len(pts) < min_points:
+        raise ValueError(f"{what} needs at least {min_points} points, got {len(pts)}")
+    if finite and not np.isfinite(pts).all():
+        raise ValueError("points contain NaN or inf; drop them first with remove_nonfinite")
+    return pts
+
+
+def _as_colors(colors: ArrayLike, n: int) -> NDArray[np.float64]:
+    cols = np.asarray(colors)
+    if cols.shape != (n, 3):
+        raise ValueError(f"colors must have shape ({n}, 3) like points, got {cols.shape}")
+    return cols.astype(np.float64)
+
+
+def _positive(value: float, name: str, hint: str = "") -> float:
+    v = float(value)
+    if not np.isfinite(v) or v <= 0:
+        raise ValueError(f"{name} must be a positive number{hint}, got {value!r}")
+    return v
+
+
+def _positive_int(value: int, name: str) -> int:
+    if isinstance(value, (bool, np.bool_)) or int(value) != value or value < 1:
+        raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    return int(value)
+
+
+# --------------------------------------------------------------------------- filters
+
+
+def remove_nonfinite(points: ArrayLike) -> Mask:
+    """Mask of the points whose three coordinates are finite.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 3)
+
+    Returns
+    -------
+    keep : ndarray of bool, shape (n,)
+    """
+    pts = _as_points(points, min_points=0, finite=False)
+    return np.isfinite(pts).all(axis=1)
+
+
+def voxel_downsample(
+    points: ArrayLike, voxel: float, colors: ArrayLike | None = None
+) -> tuple[Points, Colors | None]:
+    """Replace the points of each cubic voxel by their centroid.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 3)
+        Metres.
+    voxel : float
+        Voxel edge in metres; the grid starts at the cloud's minimum corner.
+    colors : array_like, shape (n, 3), optional
+        RGB 0-255; each voxel gets the rounded mean colour of its points.
+
+    Returns
+    -------
+    points : ndarray, shape (m, 3), float64
+        One centroid per occupied voxel, ordered by voxel index (z, then y, then x).
+    colors : ndarray, shape (m, 3), uint8, or None
+    """
+    pts = _as_points(points, what="voxel_downsample")
+    voxel = _positive(voxel, "voxel", " (edge in metres, e.g. 0.003)")
+    cols = None if colors is None else _as_colors(colors, len(pts))
+    # Column-wise min: numpy's axis-0 reduction over (n, 3) is several times slower.
+    lo = np.array([pts[:, j].min() for j in range(3)])
+    scaled = pts - lo
+    scaled *= 1.0 / voxel
+    cells = scaled.astype(np.int64)  # truncation = floor, the values are >= 0
+    dims = np.array([cells[:, j].max() for j in range(3)]) + 1
+    grid = float(np.prod(dims.astype(np.float64)))
+    if grid < 2.0**62:
+        key = cells[:, 0] + dims[0] * (cells[:, 1] + dims[1] * cells[:, 2])
+        if grid <= _DENSE_VOXEL_FACTOR * len(pts) + 2**20:
+            # Dense grid: counting sort by bincount, O(n + grid), no sorting.
+            occupied = np.bincount(key, minlength=int(grid))
+            cells_used = np.flatnonzero(occupied)
+            cell_of_key = np.empty(len(occupied), dtype=np.int64)
+            cell_of_key[cells_used] = np.arange(len(cells_used))
+            inverse = cell_of_key[key]
+            counts = occupied[cells_used]
+        else:
+            _, inverse, counts = np.unique(key, return_inverse=True, return_counts=True)
+    else:  # a huge extent for the voxel: fall back to unique rows
+        _, inverse, counts = np.unique(cells, axis=0, return_inverse=True, return_counts=True)
+    inverse = inverse.reshape(-1)
+    m = len(counts)
+    out = np.empty((m, 3), dtype=np.float64)
+    for j in range(3):
+        out[:, j] = np.bincount(inverse, weights=pts[:, j], minlength=m)
+    out /= counts[:, None]
+    out_colors = None
+    if cols is not None:
+        mean = np.empty((m, 3), dtype=np.float64)
+        for j in range(3):
+            mean[:, j] = np.bincount(inverse, weights=cols[:, j], minlength=m)
+        mean /= counts[:, None]
+        out_colors = np.clip(np.rint(mean), 0, 255).astype(np.uint8)
+    return out, out_colors
+
+
+def remove_statistical_outliers(
+    points: ArrayLike, k: int = OUTLIER_K, std_ratio: float = OUTLIER_STD_RATIO
+) -> Mask:
+    """Mask of the points whose mean distance to their k nearest neighbours is not an
+    outlier: ``d_i <= mean(d) + std_ratio * std(d)`` (the PCL StatisticalOutlierRemoval
+    rule).
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 3)
+        Needs ``n > k``.
+    k : int
+        Number of neighbours (the point itself excluded).
+    std_ratio : float
+        Multiple of the standard deviation of the mean distances beyond which a point goes.
+
+    Returns
+    -------
+    keep : ndarray of bool, shape (n,)
+    """
+    from scipy.spatial import cKDTree
+
+    k = _positive_int(k, "k")
+    std_ratio = _positive(std_ratio, "std_ratio")
+    pts = _as_points(points, min_points=k + 1,
+                     what=f"statistical outlier removal with k={k}")
+    dist, _ = cKDTree(pts).query(pts, k=k + 1)
+    mean_dist = dist[:, 1:].mean(axis=1)  # column 0 is the point itself (distance 0)
+    limit = mean_dist.mean() + std_ratio * mean_dist.std()
+    return mean_dist <= limit
+
+
+def remove_radius_outliers(
+    points: ArrayLike,
+    radius: float = RADIUS_OUTLIER_RADIUS,
+    min_neighbors: int = RADIUS_OUTLIER_MIN_NEIGHBORS,
+) -> Mask:
+    """Mask of the points with at least ``min_neighbors`` other points within ``radius``.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 3)
+    radius : float
+        Metres.
+    min_neighbors : int
+
+    Returns
+    -------
+    keep : ndarray of bool, shape (n,)
+    """
+    from scipy.spatial import cKDTree
+
+    radius = _positive(radius, "radius", " in metres")
+    min_neighbors = _positive_int(min_neighbors, "min_neighbors")
+    pts = _as_points(points, what="radius outlier removal")
+    counts = cKDTree(pts).query_ball_point(pts, radius, return_length=True)
+    return (np.asarray(counts) - 1) >= min_neighbors
+
+
+def crop_box(points: ArrayLike, bounds: ArrayLike) -> Mask:
+    """Mask of the points inside an axis-aligned box (boundary included): the coarse
+    filter of the handover paper (002, Section 6.1.2).
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 3)
+    bounds : array_like, shape (6,)
+        ``(xmin, xmax, ymin, ymax, zmin, zmax)`` in metres.
+
+    Returns
+    -------
+    keep : ndarray of bool, shape (n,)
+    """
+    pts = _as_points(points, min_points=0)
+    b = np.asarray(bounds, dtype=np.float64)
+    if b.shape != (6,):
+        raise ValueError(f"bounds must be (xmin, xmax, ymin, ymax, zmin, zmax), got shape "
+                         f"{b.shape}")
+    lo, hi = b[0::2], b[1::2]
+    if np.isnan(b).any() or (lo > hi).any():
+        raise ValueError(f"bounds must have each min <= max, got {b.tolist()}")
+    return np.all((pts >= lo) & (pts <= hi), axis=1)
+
+
+def saturation_filter(
+    points: ArrayLike,
+    colors: ArrayLike,
+    radius: float = SATURATION_RADIUS,
+    threshold: float = SATURATION_THRESHOLD,
+) -> Mask:
+    """Mask of the points whose neighbourhood is saturated (coloured): the hand filter of
+    the handover paper (002, Eq. 6.2), which drops a grey robot hand.
+
+    For point i, with the L points l (i included) within ``radius`` of it::
+
+        S_i = (1/L) * sum_l (|R_l - G_l| + |R_l - B_l| + |B_l - G_l|) / 3     # Eq. 6.2
+
+    and the point is kept when ``S_i > threshold`` (µ).
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 3)
+        Metres.
+    colors : array_like, shape (n, 3)
+        RGB on 0-255 (µ is on this scale; the paper uses RGB coding, r = 0.001 m, µ = 25).
+    radius : float
+        Neighbourhood radius r in metres.
+    threshold : float
+        µ, on 0-255.
+
+    Returns
+    -------
+    keep : ndarray of bool, shape (n,)
+    """
+    from scipy.spatial import cKDTree
+
+    pts = _as_points(points, what="saturation_filter")
+    cols = _as_colors(colors, len(pts))
+    radius = _positive(radius, "radius", " in metres")
+    threshold = float(threshold)
+    if not np.isfinite(threshold) or threshold < 0:
+        raise ValueError(f"threshold must be >= 0 on the 0-255 RGB scale, got {threshold!r}")
+    r, g, b = cols.T
+    saturation = (np.abs(r - g) + np.abs(r - b) + np.abs(b - g)) / 3.0
+    pairs = cKDTree(pts).query_pairs(radius, output_type="ndarray")
+    n = len(pts)
+    i, j = pairs[:, 0], pairs[:, 1]
+    total = (saturation + np.bincount(i, weights=saturation[j], minlength=n)
+             + np.bincount(j, weights=saturation[i], minlength=n))
+    count = 1.0 + np.bincount(i, minlength=n) + np.bincount(j, minlength=n)
+    return total / count > threshold
+
+
+# --------------------------------------------------------------------------- planes
+
+
+def _plane_fit(points: Points) -> NDArray[np.float64]:
+    """Least-squares plane through points (total least squares: the normal is the
+    direction of least variance), as (a, b, c, d) with unit (a, b, c)."""
+    centroid = points.mean(axis=0)
+    centered = points - centroid
+    _, vectors = np.linalg.eigh(centered.T @ centered)
+    normal = vectors[:, 0]
+    return np.append(normal, -normal @ centroid)
+
+
+def _orient(plane: NDArray[np.float64], direction: NDArray[np.float64] | None) -> NDArray[
+        np.float64]:
+    """Flip the plane so its normal points along ``direction`` (or, without one, so the
+    normal's largest component is positive: deterministic)."""
+    normal = plane[:3]
+    ref = normal[np.argmax(np.abs(normal))] if direction is None else normal @ direction
+    return -plane if ref < 0 else plane
+
+
+def segment_plane(
+    points: ArrayLike,
+    threshold: float = PLANE_DISTANCE_THRESHOLD,
+    *,
+    max_iterations: int = PLANE_RANSAC_ITERATIONS,
+    score_points: int = PLANE_RANSAC_SCORE_POINTS,
+    axis: ArrayLike | None = None,
+    max_angle: float | None = None,
+    random_state: int | None = 0,
+) -> tuple[NDArray[np.float64], Mask]:
+    """Find the dominant plane with RANSAC and refine it by least squares on its inliers.
+
+    Hypotheses (planes through three random points) are drawn in batches and scored on a
+    random subset of ``score_points`` points in one matrix product; the best is refit
+    (total least squares) on all its inliers, ``_PLANE_REFITS`` times.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 3)
+        Metres, finite, not all collinear.
+    threshold : float
+        Inlier distance to the plane, metres.
+    max_iterations : int
+        Upper bound on hypotheses; drawing stops earlier once one all-inlier sample has
+        been drawn with probability 0.999 (adaptive RANSAC).
+    score_points : int
+        Size of the scoring subset.
+    axis : array_like, shape (3,), optional
+        With ``max_angle``: only planes whose normal is within ``max_angle`` of ``axis``
+        (either sign) are accepted. Also orients the returned normal along ``axis``.
+    max_angle : float, optional
+        Radians.
+    random_state : int or None
+        Seed.
+
+    Returns
+    -------
+    plane : ndarray, shape (4,)
+        ``(a, b, c, d)`` with unit normal ``(a, b, c)``: ``a x + b y + c z + d = 0``.
+        The normal points along ``axis`` if given, else its largest component is positive.
+    inliers : ndarray of bool, shape (n,)
+        Points within ``threshold`` of the plane.
+
+    Raises
+    ------
+    ValueError
+        Fewer than 3 points, collinear points, bad parameters, or no plane with 3 inliers.
+    """
+    pts = _as_points(points, min_points=3, what="a plane fit")
+    threshold = _positive(threshold, "threshold", " (inlier distance in metres)")
+    max_iterations = _positive_int(max_iterations, "max_iterations")
+    score_points = _positive_int(score_points, "score_points")
+    direction = None
+    cos_limit = -1.0
+    if axis is not None:
+        direction = np.asarray(axis, dtype=np.float64)
+        norm = np.linalg.norm(direction) if direction.shape == (3,) else 0.0
+        if not norm > 0:
+            raise ValueError(f"axis must be a non-zero 3-vector, got {axis!r}")
+        direction = direction / norm
+        if max_angle is not None:
+            if not 0 <= float(max_angle) <= np.pi / 2:
+                raise ValueError(f"max_angle must be in [0, pi/2] radians, got {max_angle!r}")
+            cos_limit = float(np.cos(max_angle))
+    elif max_angle is not None:
+        raise ValueError("max_angle needs axis (the direction the normal is compared with)")
+
+    # Collinear (or coincident) points have no unique plane: the 2nd principal spread is 0.
+    spread = np.sqrt(np.clip(np.linalg.eigvalsh(np.cov(pts.T, bias=True)), 0, None))
+    if spread[1] <= COLLINEAR_RTOL * max(spread[2], np.finfo(float).tiny):
+        raise ValueError(f"the {len(pts)} points are collinear or coincident, so no plane "
+                         "fits them; pass a cloud that spans two directions")
+
+    rng = np.random.default_rng(random_state)
+    n = len(pts)
+    sample = pts if n <= score_points else pts[rng.choice(n, score_points, replace=False)]
+    m = len(sample)
+    degenerate = (spread[2] * 1e-6) ** 2  # |cross| below this: collinear triple
+    best_count, best_plane = 0, None
+    drawn, needed = 0, max_iterations
+    while drawn < min(needed, max_iterations):
+        batch = min(_RANSAC_BATCH, max_iterations - drawn)
+        drawn += batch
+        tri = sample[rng.integers(0, m, size=(batch, 3))]  # (h, 3, 3)
+        normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        norms = np.linalg.norm(normals, axis=1)
+        ok = norms > degenerate
+        normals[ok] /= norms[ok, None]
+        if direction is not None and cos_limit > -1.0:
+            ok &= np.abs(normals @ direction) >= cos_limit
+        if not ok.any():
+            continue
+        normals = normals[ok]
+        offsets = -np.einsum("ij,ij->i", normals, tri[ok, 0])
+        counts = np.count_nonzero(np.abs(sample @ normals.T + offsets) <= threshold, axis=0)
+        top = int(np.argmax(counts))
+        if counts[top] > best_count:
+            best_count = int(counts[top])
+            best_plane = np.append(normals[top], offsets[top])
+            w = best_count / m
+            if w >= 1.0:
+                needed = 0
+            else:
+                needed = int(np.ceil(np.log(1 - _RANSAC_CONFIDENCE)
+                                     / np.log(max(1 - w**3, 1e-12))))
+    if best_plane is None or best_count < 3:
+        hint = (" within max_angle of axis" if cos_limit > -1.0 else "")
+        raise ValueError(f"no plane{hint} with at least 3 inliers within threshold="
+                         f"{threshold:g} m; increase threshold or max_iterations")
+
+    plane = best_plane
+    inliers = np.abs(pts @ plane[:3] + plane[3]) <= threshold
+    for _ in range(_PLANE_REFITS):
+        if np.count_nonzero(inliers) < 3:
+            break
+        refit = _plane_fit(pts[inliers])
+        if direction is not None and cos_limit > -1.0 and abs(refit[:3] @ direction) < cos_limit:
+            break  # keep the constrained RANSAC plane
+        new_inliers = np.abs(pts @ refit[:3] + refit[3]) <= threshold
+        if np.count_nonzero(new_inliers) < 3:
+            break
+        plane = refit
+        if np.array_equal(new_inliers, inliers):
+            break
+        inliers = new_inliers
+    plane = _orient(plane, direction)
+    return plane, inliers
+
+
+def remove_table(
+    points: ArrayLike,
+    threshold: float = PLANE_DISTANCE_THRESHOLD,
+    *,
+    up: ArrayLike | None = None,
+    max_tilt: float | None = None,
+    min_height: float | None = None,
+    random_state: int | None = 0,
+    **ransac: Any,
+) -> tuple[Mask, NDArray[np.float64]]:
+    """Find the support plane with RANSAC and keep the points above it, on the object side.
+
+    The core paper (Section 5.1) removes the table top with RANSAC before decomposition;
+    this also drops whatever lies below the table (legs, floor).
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 3)
+    threshold : float
+        Inlier half-width of the table band, metres.
+    up : array_like, shape (3,), optional
+        The object side. Without it, the side of the plane holding more of the points off
+        the plane (the object, in a tabletop scene).
+    max_tilt : float, optional
+        Radians: accept only planes whose normal is within this angle of ``up``.
+    min_height : float, optional
+        Metres above the plane a point must be to be kept; ``threshold`` by default.
+    random_state : int or None
+    **ransac
+        Passed to :func:`segment_plane` (``max_iterations``, ``score_points``).
+
+    Returns
+    -------
+    keep : ndarray of bool, shape (n,)
+        Points strictly more than ``min_height`` above the plane.
+    plane : ndarray, shape (4,)
+        The table plane, its unit normal pointing to the object side.
+    """
+    pts = _as_points(points, min_points=3, what="table removal")
+    if max_tilt is not None and up is None:
+        raise ValueError("max_tilt needs up (the direction the table normal is compared with)")
+    plane, inliers = segment_plane(pts, threshold, axis=up, max_angle=max_tilt,
+                                   random_state=random_state, **ransac)
+    height = pts @ plane[:3] + plane[3]
+    if up is None:
+        above = np.count_nonzero(height[~inliers] > 0)
+        below = np.count_nonzero(height[~inliers] < 0)
+        if below > above:
+            plane, height = -plane, -height
+    min_height = threshold if min_height is None else float(min_height)
+    if not np.isfinite(min_height) or min_height < 0:
+        raise ValueError(f"min_height must be >= 0 metres, got {min_height!r}")
+    return height > min_height, plane
+
+
+# --------------------------------------------------------------------------- frames
+
+
+def to_object_frame(
+    points: ArrayLike, axes: str = "world"
+) -> tuple[Points, NDArray[np.float64]]:
+    """Move a cloud to the object-centred frame: origin at the centroid.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 3)
+        In the input (world) frame, metres.
+    axes : {"world", "pca"}
+        ``"world"``: axes parallel to the input frame's. ``"pca"``: principal axes, major
+        first (largest variance), right-handed; each of the first two axes is signed so
+        that its largest component is positive (deterministic), the third is their cross
+        product.
+
+    Returns
+    -------
+    points_obj : ndarray, shape (n, 3)
+        The points in the object frame.
+    input_T_object : ndarray, shape (4, 4)
+        Maps object-frame coordinates to the input frame: ``p_in = R p_obj + c``.
+    """
+    if axes not in ("world", "pca"):
+        raise ValueError(f"axes must be 'world' or 'pca', got {axes!r}")
+    pts = _as_points(points, min_points=1 if axes == "world" else 3,
+                     what=f"to_object_frame(axes={axes!r})")
+    centroid = pts.mean(axis=0)
+    centered = pts - centroid
+    rotation = np.eye(3)
+    if axes == "pca":
+        _, vectors = np.linalg.eigh(centered.T @ centered)
+        vectors = vectors[:, ::-1]  # major first
+        for j in range(2):
+            column = vectors[:, j]
+            if column[np.argmax(np.abs(column))] < 0:
+                vectors[:, j] = -column
+        vectors[:, 2] = np.cross(vectors[:, 0], vectors[:, 1])
+        rotation = vectors
+    input_T_object = np.eye(4)
+    input_T_object[:3, :3] = rotation
+    input_T_object[:3, 3] = centroid
+    return centered @ rotation, input_T_object
+
+
+def mirror_complete(
+    points: ArrayLike, camera_position: ArrayLike, colors: ArrayLike | None = None
+) -> tuple[Points, Colors | None]:
+    """Complete a single-view cloud by mirroring it about its principal plane facing the
+    camera (the PCA-based symmetric completion the core paper relies on, Section 5.1).
+
+    The plane passes through the centroid of the visible points and contains their major
+    principal axis (so the completion keeps the object's length along the axis that
+    segmentation splits); of the two planes that contain it, the one whose normal (a minor
+    principal axis) is closest to the viewing direction is used, i.e. the plane that faces
+    the camera. Each point p is reflected to ``p - 2 ((p - c) . n) n``.
+
+    Because a sensor sees the near surface only, the visible centroid lies somewhat in
+    front of the true symmetry plane, so the completed object comes out somewhat shallower
+    along the view direction than the real one (for a cylinder of radius R seen from the
+    side, the visible centroid is about 0.64 R in front of the axis).
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 3)
+        The visible points, metres (n >= 3, not collinear).
+    camera_position : array_like, shape (3,)
+        The sensor origin in the same frame.
+    colors : array_like, shape (n, 3), optional
+        Carried to the mirrored points.
+
+    Returns
+    -------
+    points : ndarray, shape (2n, 3)
+        The input points followed by their mirror images.
+    colors : ndarray, shape (2n, 3), uint8, or None
+    """
+    pts = _as_points(points, min_points=3, what="mirror_complete")
+    camera = np.asarray(camera_position, dtype=np.float64)
+    if camera.shape != (3,) or not np.isfinite(camera).all():
+        raise ValueError(f"camera_position must be a finite 3-vector, got {camera_position!r}")
+    centroid = pts.mean(axis=0)
+    view = centroid - camera
+    if not np.linalg.norm(view) > 0:
+        raise ValueError("camera_position coincides with the cloud centroid; pass the sensor "
+                         "origin")
+    centered = pts - centroid
+    values, vectors = np.linalg.eigh(centered.T @ centered)
+    if np.sqrt(max(values[1], 0.0)) <= COLLINEAR_RTOL * np.sqrt(max(values[2], 1e-300)):
+        raise ValueError("the points are collinear; no principal plane to mirror about")
+    minor = vectors[:, :2]  # the two axes other than the major one
+    normal = minor[:, int(np.argmax(np.abs(minor.T @ view)))]
+    mirrored = pts - 2.0 * np.outer(centered @ normal, normal)
+    out_colors = None
+    if colors is not None:
+        cols = np.asarray(colors)
+        if cols.shape != pts.shape:
+            raise ValueError(f"colors must have shape {pts.shape} like points, got "
+                             f"{cols.shape}")
+        cols = np.clip(np.rint(cols), 0, 255).astype(np.uint8)
+        out_colors = np.vstack([cols, cols])
+    return np.vstack([pts, mirrored]), out_colors
+
+
+# --------------------------------------------------------------------------- pipeline
+
+
+@dataclass(frozen=True)
+class CleaningOptions:
+    """Defaults of :func:`clean_cloud` (each from :mod:`kb.constants`)."""
+
+    voxel: float = VOXEL_SIZE  # m
+    plane_threshold: float = PLANE_DISTANCE_THRESHOLD  # m
+    outlier_k: int = OUTLIER_K
+    outlier_std_ratio: float = OUTLIER_STD_RATIO
+    random_state: int | None = 0
+
+
+@dataclass(frozen=True)
+class CleaningStep:
+    """What one cleaning step did: ``name``, point counts before and after, detail."""
+
+    name: str
+    n_before: int
+    n_after: int
+    detail: str = ""
+
+    @property
+    def removed(self) -> int:
+        return self.n_before - self.n_after
+
+
+@dataclass(frozen=True)
+class CleanResult:
+    """Output of :func:`clean_cloud`."""
+
+    points: Points
+    colors: Colors | None
+    steps: tuple[CleaningStep, ...]
+    plane: NDArray[np.float64] | None = field(default=None)
+
+
+def clean_cloud(
+    points: ArrayLike,
+    colors: ArrayLike | None = None,
+    *,
+    crop: ArrayLike | None = None,
+    voxel: float | None = None,
+    table: bool = False,
+    outliers: bool = False,
+    options: CleaningOptions = CleaningOptions(),  # noqa: B008 (frozen, immutable)
+) -> CleanResult:
+    """Apply, in order: non-finite removal, box crop, voxel down-sampling, table removal,
+    statistical outlier removal (each optional but the first).
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 3)
+    colors : array_like, shape (n, 3), optional
+    crop : array_like, shape (6,), optional
+        ``(xmin, xmax, ymin, ymax, zmin, zmax)``.
+    voxel : float, optional
+        Voxel edge, metres.
+    table : bool
+        Remove the dominant plane and what lies below it.
+    outliers : bool
+        Statistical outlier removal with ``options.outlier_k``, ``options.outlier_std_ratio``.
+    options : CleaningOptions
+
+    Returns
+    -------
+    CleanResult
+
+    Raises
+    ------
+    ValueError
+        A step leaves no points (the message names the step and what to change).
+    """
+    pts = _as_points(points, finite=False)
+    cols = None if colors is None else np.asarray(colors)
+    if cols is not None and cols.shape != pts.shape:
+        raise ValueError(f"colors must have shape {pts.shape} like points, got {cols.shape}")
+    steps: list[CleaningStep] = []
+    plane = None
+
+    def apply(name: str, keep: Mask, detail: str = "", fix: str = "") -> None:
+        nonlocal pts, cols
+        kept = int(np.count_nonzero(keep))
+        steps.append(CleaningStep(name, len(pts), kept, detail))
+        if kept == 0:
+            raise ValueError(f"clean: the {name} step removed every point; {fix}")
+        pts = pts[keep]
+        cols = None if cols is None else cols[keep]
+
+    apply("non-finite", remove_nonfinite(pts), fix="the cloud holds no valid measurement")
+    if crop is not None:
+        apply("crop", crop_box(pts, crop), f"bounds {np.asarray(crop).tolist()}",
+              "check the crop bounds (metres, xmin,xmax,ymin,ymax,zmin,zmax)")
+    if voxel is not None:
+        n_before = len(pts)
+        pts, cols = voxel_downsample(pts, voxel, cols)
+        steps.append(CleaningStep("voxel", n_before, len(pts), f"{voxel:g} m"))
+    if table:
+        keep, plane = remove_table(pts, options.plane_threshold,
+                                   random_state=options.random_state)
+        a, b, c, d = plane
+        apply("table", keep, f"plane {a:.3f}x {b:+.3f}y {c:+.3f}z {d:+.4f} = 0",
+              "nothing lies above the dominant plane (is the cloud only a table?)")
+    if outliers:
+        apply("outliers", remove_statistical_outliers(pts, options.outlier_k,
+                                                      options.outlier_std_ratio),
+              f"k={options.outlier_k}, std_ratio={options.outlier_std_ratio:g}")
+    return CleanResult(pts, None if cols is None else np.asarray(cols, dtype=np.uint8),
+                       tuple(steps), plane)

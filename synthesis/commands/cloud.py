@@ -1,0 +1,108 @@
+"""``graspkb info`` and ``graspkb clean``: look at and clean a point-cloud file."""
+
+from __future__ import annotations
+
+import argparse
+
+from kb.constants import UNIT_WARNING_EXTENT
+
+
+def _bounds(text: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 6:
+        raise argparse.ArgumentTypeError(
+            f"expected six comma-separated numbers xmin,xmax,ymin,ymax,zmin,zmax, got {text!r}")
+    return values
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    info = subparsers.add_parser(
+        "info", help="point count, bounding box, extents, colour and unit guess of a cloud",
+        description="Print the point count, bounding box, extents, whether colour is present "
+                    "and a guess of the units of a point-cloud or mesh file.")
+    info.add_argument("cloud", metavar="CLOUD", help="point cloud or mesh file")
+    info.add_argument("--scale", type=_positive_float, default=None,
+                      help="multiply coordinates by S first (0.001 for millimetres)")
+    info.set_defaults(func=run_info)
+
+    clean = subparsers.add_parser(
+        "clean", help="crop, down-sample, remove the table and outliers; write the result",
+        description="Clean a point cloud: drop non-finite points, then optionally crop to a "
+                    "box, voxel down-sample, remove the support table (RANSAC) and remove "
+                    "statistical outliers, in that order. Prints what each step removed.")
+    clean.add_argument("cloud", metavar="CLOUD", help="point cloud or mesh file")
+    clean.add_argument("-o", "--output", required=True, metavar="OUT",
+                       help="output .ply or .pcd file")
+    clean.add_argument("--voxel", type=_positive_float, default=None, metavar="M",
+                       help="voxel edge in metres (e.g. 0.003)")
+    clean.add_argument("--remove-table", action="store_true",
+                       help="remove the dominant plane and everything below it")
+    clean.add_argument("--outliers", action="store_true",
+                       help="statistical outlier removal (k=20, 2 standard deviations)")
+    clean.add_argument("--crop", type=_bounds, default=None,
+                       metavar="xmin,xmax,ymin,ymax,zmin,zmax",
+                       help="keep only points inside this box (metres); write --crop=-0.5,... when "
+                            "xmin is negative")
+    clean.add_argument("--scale", type=_positive_float, default=None,
+                       help="multiply coordinates by S first (0.001 for millimetres)")
+    clean.add_argument("--ascii", action="store_true", help="write the text variant")
+    clean.set_defaults(func=run_clean)
+
+
+def run_info(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from decomposition.io import load_cloud
+
+    points, colors = load_cloud(args.cloud, scale=args.scale)
+    lo = np.array([points[:, j].min() for j in range(3)])
+    hi = np.array([points[:, j].max() for j in range(3)])
+    extent = hi - lo
+    largest = float(extent.max())
+    if largest > UNIT_WARNING_EXTENT:
+        units = f"probably millimetres (extent > {UNIT_WARNING_EXTENT:g} m): use --scale 0.001"
+    else:
+        units = "metres"
+    fmt = "[{:.4f}, {:.4f}, {:.4f}]".format
+    print(f"file:     {args.cloud}")
+    print(f"points:   {len(points)}")
+    print(f"min:      {fmt(*lo)} m")
+    print(f"max:      {fmt(*hi)} m")
+    print(f"extents:  {fmt(*extent)} m")
+    print(f"colour:   {'yes' if colors is not None else 'no'}")
+    print(f"units:    {units}")
+    return 0
+
+
+def run_clean(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from decomposition.cleaning import clean_cloud
+    from decomposition.io import load_cloud, save_cloud
+
+    out = Path(args.output)
+    if out.suffix.lower() not in (".ply", ".pcd"):
+        raise ValueError(f"output must be a .ply or .pcd file, got {args.output!r}")
+    points, colors = load_cloud(args.cloud, scale=args.scale)
+    result = clean_cloud(points, colors, crop=args.crop, voxel=args.voxel,
+                         table=args.remove_table, outliers=args.outliers)
+    print(f"loaded {len(points)} points from {args.cloud}")
+    for step in result.steps:
+        detail = f" ({step.detail})" if step.detail else ""
+        print(f"{step.name + ':':<12}removed {step.removed:>8} -> {step.n_after} points{detail}")
+    save_cloud(out, result.points, result.colors, ascii=args.ascii)
+    print(f"wrote {len(result.points)} points to {out}")
+    return 0
