@@ -1,0 +1,879 @@
+"""The knowledge base: one SQLite file of counts, learned thresholds and provenance.
+
+Everything learned is stored as **counts** (or sums, for the grasp-feature moments) so that
+learning more logs adds up exactly and smoothing stays exact; probabilities are derived on
+read by :mod:`kb.inference`. The schema (version :data:`SCHEMA_VERSION`):
+
+``schema_version``            one row, the schema version of the file
+``meta``                      key/value text (feature names of the grasp classifier, …)
+``pair_counts``               questionnaire (Eqs. 21-22, Fig. 13): ``primitive`` chosen over
+                              ``other``, ``count``; all 13 × 13 present
+``region_counts``             region chosen per ``task, object, region`` (Eq. 27, Fig. 16)
+``task_primitive_counts``     primitive of the region chosen per ``task, primitive``
+                              (the fallback for unknown objects, Section 4.4.1); all present
+``grasp_primitive_counts``    grasp type per primitive (Section 4.5, Figs. 18-19); all
+                              13 × 33 present
+``grasp_task_counts``         grasp type per task, ``P(G | T)`` (Eq. 27); all present
+``component_counts``          primitive per object component ``object, region, primitive``
+                              (Section 4.6, Fig. 20); every region × primitive of a known
+                              object present
+``rank_pool``                 grasp outcomes ``primitive, grasp, approach, task`` ->
+                              ``successes, failures`` (core Section 5.2.1); task ``''`` = any
+``grasp_feature_counts``      per grasp type ``n`` labelled stable grasps and ``dv_sum`` of
+                              their Eq. 25 ``D_v``; view ``psi_thresholds`` = ``dv_sum / n``
+                              (the ψ of Eq. 26)
+``grasp_feature_sums``        the stronger classifier's sufficient statistics: per grasp
+``grasp_feature_products``    type ``sum x`` and ``sum x x^T`` of its feature vector, so the
+                              per-class Gaussian (means, covariances) is exact across learns
+``provenance``                every log / questionnaire learned: file, SHA-256, rows,
+                              trials, trials used, UTC time
+``inference_results``         precomputed posteriors over the fixed vocabulary (Section
+                              4.7): ``query, evidence, state, probability``; rebuilt on learn
+
+Writes happen in one transaction (``BEGIN IMMEDIATE`` … ``COMMIT``, ``ROLLBACK`` on any
+error), so a failed learn leaves the file byte-identical. The bundled default knowledge base
+opens read-only (``mode=ro``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as _dt
+import importlib.resources
+import json
+import logging
+import sqlite3
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from . import constants
+from . import inference as inf
+from .vocabulary import (
+    GRASP_IDS,
+    PRIMITIVE_IDS,
+    REGIONS,
+    TASKS,
+    check_approach,
+    check_region,
+    check_task,
+    grasp,
+    primitive,
+)
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
+
+__all__ = ["KnowledgeBase", "KnowledgeBaseError", "SCHEMA_VERSION", "COUNT_TABLES",
+           "default_kb_path"]
+
+logger = logging.getLogger(__name__)
+
+SCHEMA_VERSION = 1
+_SQLITE_MAGIC = b"SQLite format 3\x00"
+
+
+class KnowledgeBaseError(ValueError):
+    """A knowledge-base file that cannot be used (not SQLite, newer schema, locked, …)."""
+
+
+@dataclass(frozen=True)
+class _CountTable:
+    keys: tuple[str, ...]
+    values: tuple[str, ...]
+    integer: bool = True  # values are non-negative counts (else real sums)
+
+
+# Additive tables: `add_counts` adds the value columns of rows with equal keys.
+COUNT_TABLES: dict[str, _CountTable] = {
+    "pair_counts": _CountTable(("primitive", "other"), ("count",)),
+    "region_counts": _CountTable(("task", "object", "region"), ("count",)),
+    "task_primitive_counts": _CountTable(("task", "primitive"), ("count",)),
+    "grasp_primitive_counts": _CountTable(("primitive", "grasp"), ("count",)),
+    "grasp_task_counts": _CountTable(("task", "grasp"), ("count",)),
+    "component_counts": _CountTable(("object", "region", "primitive"), ("count",)),
+    "rank_pool": _CountTable(("primitive", "grasp", "approach", "task"),
+                             ("successes", "failures")),
+    "grasp_feature_counts": _CountTable(("grasp",), ("n", "dv_sum"), integer=False),
+    "grasp_feature_sums": _CountTable(("grasp", "feature"), ("value",), integer=False),
+    "grasp_feature_products": _CountTable(("grasp", "i", "j"), ("value",), integer=False),
+}
+
+_KEY_TYPES = {"feature": "INTEGER", "i": "INTEGER", "j": "INTEGER"}
+
+
+def _schema_sql() -> str:
+    parts = [
+        "CREATE TABLE schema_version (version INTEGER NOT NULL);",
+        "CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);",
+    ]
+    for name, spec in COUNT_TABLES.items():
+        cols = [f"{k} {_KEY_TYPES.get(k, 'TEXT')} NOT NULL" for k in spec.keys]
+        vtype = "INTEGER" if spec.integer else "REAL"
+        cols += [f"{v} {vtype} NOT NULL DEFAULT 0" for v in spec.values]
+        parts.append(f"CREATE TABLE {name} ({', '.join(cols)}, "
+                     f"PRIMARY KEY ({', '.join(spec.keys)}));")
+    parts += [
+        "CREATE VIEW psi_thresholds AS SELECT grasp, dv_sum / n AS psi, n "
+        "FROM grasp_feature_counts WHERE n > 0;",
+        "CREATE TABLE provenance (id INTEGER PRIMARY KEY AUTOINCREMENT, kind TEXT NOT NULL, "
+        "file TEXT NOT NULL, sha256 TEXT NOT NULL, rows INTEGER NOT NULL, "
+        "trials INTEGER NOT NULL, trials_used INTEGER NOT NULL, learned_at TEXT NOT NULL);",
+        "CREATE TABLE inference_results (query TEXT NOT NULL, evidence TEXT NOT NULL, "
+        "state TEXT NOT NULL, probability REAL NOT NULL, "
+        "PRIMARY KEY (query, evidence, state));",
+    ]
+    return "\n".join(parts).rstrip(";")
+
+
+def _canonical(column: str) -> Callable[[Any], str] | None:
+    """Validator/normaliser for a key column holding vocabulary names."""
+    if column in ("primitive", "other"):
+        return lambda v: primitive(v).id
+    if column == "grasp":
+        return lambda v: grasp(v).id
+    if column == "task":
+        return check_task
+    if column == "region":
+        return check_region
+    if column == "approach":
+        return check_approach
+    return None
+
+
+def default_kb_path() -> Path:
+    """Path of the bundled default knowledge base (``datasets/data/default_kb.sqlite``)."""
+    return Path(str(importlib.resources.files("datasets") / "data" / "default_kb.sqlite"))
+
+
+@dataclass(frozen=True)
+class _Derived:
+    """Probability arrays derived from the counts, cached after open (kb.inference input)."""
+
+    preference: np.ndarray  # (13, 13) W of Fig. 13
+    grasp_given_primitive: np.ndarray  # (13, 33) Eq. 29 rows, Fig. 19
+    grasp_given_task: np.ndarray  # (3, 33) P(G | T), Eq. 27 + Eq. 29
+    task_primitive: np.ndarray  # (3, 13) counts
+    region_counts: dict[str, np.ndarray]  # object -> (3, 4) counts
+    objects: tuple[str, ...]
+    components: np.ndarray  # (n_objects, 4, 13) P(Q | O, region), Eq. 29 over primitives
+
+
+class KnowledgeBase:
+    """A graspkb knowledge base stored in one SQLite file.
+
+    Open with :meth:`open`; use as a context manager or call :meth:`close`.
+    """
+
+    def __init__(self, connection: sqlite3.Connection, path: Path, readonly: bool) -> None:
+        self._con = connection
+        self.path = path
+        self.readonly = readonly
+        self._depth = 0
+        self._derived: _Derived | None = None
+
+    # ------------------------------------------------------------------ opening
+
+    @classmethod
+    def open(cls, path: str | Path | None = None, *, create: bool = False,
+             readonly: bool = False) -> KnowledgeBase:
+        """Open (or with ``create=True`` make) a knowledge base.
+
+        Parameters
+        ----------
+        path : str or Path, optional
+            The SQLite file. ``None`` (or ``"default"``) opens the bundled default
+            knowledge base read-only.
+        create : bool
+            Create the file with an empty schema if it is missing (or empty).
+        readonly : bool
+            Open an existing file read-only (``mode=ro``).
+
+        Raises
+        ------
+        FileNotFoundError
+            The file is missing and ``create`` is false.
+        KnowledgeBaseError
+            Not an SQLite file, not a graspkb knowledge base, a newer schema, or locked.
+        """
+        if path is None or str(path) == "default":
+            path = default_kb_path()
+            if not path.is_file():
+                raise FileNotFoundError(
+                    f"the bundled default knowledge base {path} is missing; build it with "
+                    "`graspkb datasets build-default-kb` or pass --kb KB.sqlite"
+                )
+            readonly, create = True, False
+        path = Path(path)
+        if path.is_dir():
+            raise KnowledgeBaseError(f"{path} is a directory, not a knowledge-base file")
+        exists = path.is_file() and path.stat().st_size > 0
+        if not exists and not create:
+            if path.is_file():
+                raise KnowledgeBaseError(f"{path} is empty, not a graspkb knowledge base; "
+                                         "build one with `graspkb learn`")
+            raise FileNotFoundError(f"knowledge base {path} not found; build one with "
+                                    "`graspkb learn LOG --models DIR --kb {path}`")
+        if exists:
+            with path.open("rb") as fh:
+                magic = fh.read(len(_SQLITE_MAGIC))
+            if magic != _SQLITE_MAGIC:
+                raise KnowledgeBaseError(
+                    f"{path} is not an SQLite file, so not a graspkb knowledge base; pass "
+                    "a .sqlite written by `graspkb learn`"
+                )
+        if not exists:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        mode = "ro" if readonly else "rwc"
+        uri = f"{path.resolve().as_uri()}?mode={mode}"
+        con = sqlite3.connect(uri, uri=True, timeout=constants.KB_BUSY_TIMEOUT,
+                              isolation_level=None, check_same_thread=False)
+        kb = cls(con, path, readonly)
+        try:
+            if not exists:
+                kb._create_schema()
+            kb._check_schema()
+        except BaseException:
+            con.close()
+            raise
+        return kb
+
+    def _create_schema(self) -> None:
+        with self.transaction():
+            # executescript would COMMIT first; run the statements one by one instead.
+            for statement in _schema_sql().split(";\n"):
+                self._con.execute(statement)
+            self._con.execute("INSERT INTO schema_version VALUES (?)", (SCHEMA_VERSION,))
+            # Histograms with all states present (issue: every primitive, grasp, task).
+            self._con.executemany(
+                "INSERT INTO pair_counts VALUES (?, ?, 0)",
+                [(a, b) for a in PRIMITIVE_IDS for b in PRIMITIVE_IDS])
+            self._con.executemany(
+                "INSERT INTO grasp_primitive_counts VALUES (?, ?, 0)",
+                [(q, g) for q in PRIMITIVE_IDS for g in GRASP_IDS])
+            self._con.executemany(
+                "INSERT INTO grasp_task_counts VALUES (?, ?, 0)",
+                [(t, g) for t in TASKS for g in GRASP_IDS])
+            self._con.executemany(
+                "INSERT INTO task_primitive_counts VALUES (?, ?, 0)",
+                [(t, q) for t in TASKS for q in PRIMITIVE_IDS])
+
+    def _check_schema(self) -> None:
+        try:
+            row = self._con.execute("SELECT version FROM schema_version").fetchone()
+        except sqlite3.DatabaseError as exc:
+            msg = str(exc)
+            if "no such table" in msg:
+                raise KnowledgeBaseError(
+                    f"{self.path} is an SQLite file but not a graspkb knowledge base (no "
+                    "schema_version table); build one with `graspkb learn`") from None
+            if "locked" in msg:
+                raise self._locked_error() from None
+            raise KnowledgeBaseError(f"{self.path} is not a usable SQLite file ({msg}); "
+                                     "pass a .sqlite written by `graspkb learn`") from None
+        if row is None:
+            raise KnowledgeBaseError(f"{self.path} has an empty schema_version table; "
+                                     "rebuild it with `graspkb learn`")
+        version = int(row[0])
+        if version > SCHEMA_VERSION:
+            raise KnowledgeBaseError(
+                f"knowledge base {self.path} has schema version {version}, newer than this "
+                f"graspkb reads ({SCHEMA_VERSION}); upgrade graspkb")
+        if version < SCHEMA_VERSION:
+            raise KnowledgeBaseError(
+                f"knowledge base {self.path} has old schema version {version} (this graspkb "
+                f"reads {SCHEMA_VERSION}); rebuild it with `graspkb learn`")
+
+    def _locked_error(self) -> KnowledgeBaseError:
+        return KnowledgeBaseError(
+            f"knowledge base {self.path} is locked by another process (waited "
+            f"{constants.KB_BUSY_TIMEOUT:g} s); wait for it to finish and retry")
+
+    def close(self) -> None:
+        """Close the connection (idempotent)."""
+        if self._con is not None:
+            self._con.close()
+            self._con = None  # type: ignore[assignment]
+
+    def __enter__(self) -> KnowledgeBase:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        return f"KnowledgeBase({str(self.path)!r}, readonly={self.readonly})"
+
+    # ------------------------------------------------------------------ low level
+
+    def _query(self, sql: str, params: Sequence[Any] = ()) -> list[tuple]:
+        if self._con is None:
+            raise KnowledgeBaseError("the knowledge base is closed")
+        try:
+            return self._con.execute(sql, params).fetchall()
+        except sqlite3.OperationalError as exc:
+            msg = str(exc)
+            if "no such table" in msg:
+                table = msg.split(":")[-1].strip()
+                raise KnowledgeBaseError(
+                    f"knowledge base {self.path} has no table {table!r} (damaged or not "
+                    "made by graspkb); rebuild it with `graspkb learn`") from None
+            if "locked" in msg or "busy" in msg:
+                raise self._locked_error() from None
+            raise
+
+    @contextlib.contextmanager
+    def transaction(self) -> Iterator[None]:
+        """One write transaction (``BEGIN IMMEDIATE`` … ``COMMIT``); nested calls join it.
+
+        Any exception rolls the whole transaction back, leaving the file as it was.
+        """
+        if self.readonly:
+            raise KnowledgeBaseError(
+                f"knowledge base {self.path} is read-only (the bundled default is); copy it "
+                "to a file of yours or pass --kb KB.sqlite")
+        if self._con is None:
+            raise KnowledgeBaseError("the knowledge base is closed")
+        if self._depth:
+            self._depth += 1
+            try:
+                yield
+            finally:
+                self._depth -= 1
+            return
+        try:
+            self._con.execute("BEGIN IMMEDIATE")
+        except sqlite3.OperationalError as exc:
+            if "locked" in str(exc) or "busy" in str(exc):
+                raise self._locked_error() from None
+            raise
+        self._depth = 1
+        try:
+            yield
+        except BaseException:
+            self._con.execute("ROLLBACK")
+            raise
+        else:
+            self._con.execute("COMMIT")
+        finally:
+            self._depth = 0
+            self._derived = None
+
+    # ------------------------------------------------------------------ tables
+
+    def tables(self) -> list[str]:
+        """Names of the tables and views, in schema order."""
+        rows = self._query("SELECT name FROM sqlite_master WHERE type IN ('table', 'view') "
+                           "AND name NOT LIKE 'sqlite_%' ORDER BY rowid")
+        return [r[0] for r in rows]
+
+    def table(self, name: str) -> pd.DataFrame:
+        """One table (or view) as a DataFrame.
+
+        Raises
+        ------
+        KnowledgeBaseError
+            An unknown table; the message lists the tables.
+        """
+        import pandas as pd
+
+        names = self.tables()
+        if name not in names:
+            raise KnowledgeBaseError(f"no table {name!r} in {self.path}; tables: "
+                                     f"{', '.join(names)}")
+        cur = self._con.execute(f'SELECT * FROM "{name}"')
+        columns = [d[0] for d in cur.description]
+        return pd.DataFrame(cur.fetchall(), columns=columns)
+
+    def add_counts(self, table: str, frame: pd.DataFrame) -> None:
+        """Add count rows to an additive table (rows with equal keys add up).
+
+        Parameters
+        ----------
+        table : str
+            One of :data:`COUNT_TABLES` (``grasp_primitive_counts``, ``rank_pool``, …).
+        frame : DataFrame
+            The table's key columns (vocabulary names are validated and made canonical)
+            and value columns (non-negative for counts).
+
+        Raises
+        ------
+        KnowledgeBaseError
+            Unknown table, missing columns, unknown names or negative counts.
+        """
+        spec = COUNT_TABLES.get(table)
+        if spec is None:
+            raise KnowledgeBaseError(f"{table!r} is not a count table; count tables: "
+                                     f"{', '.join(COUNT_TABLES)}")
+        missing = [c for c in (*spec.keys, *spec.values) if c not in frame.columns]
+        if missing:
+            raise KnowledgeBaseError(f"rows for {table} lack columns {', '.join(missing)}")
+        if len(frame) == 0:
+            return
+        frame = frame.loc[:, [*spec.keys, *spec.values]].copy()
+        for key in spec.keys:
+            check = _canonical(key)
+            if check is not None:
+                try:
+                    mapping = {v: check(v) for v in frame[key].unique()
+                               if not (key == "task" and table == "rank_pool" and v == "")}
+                except ValueError as exc:
+                    raise KnowledgeBaseError(f"{table}: {exc}") from None
+                if mapping:
+                    frame[key] = frame[key].map(lambda v, m=mapping: m.get(v, v))
+            elif key == "object":
+                if frame[key].isna().any() or (frame[key].astype(str).str.len() == 0).any():
+                    raise KnowledgeBaseError(f"{table}: object names must be non-empty")
+        values = frame.loc[:, list(spec.values)].to_numpy(dtype=np.float64)
+        if not np.all(np.isfinite(values)):
+            raise KnowledgeBaseError(f"{table}: values must be finite")
+        if spec.integer:
+            if np.any(values < 0) or np.any(values != np.round(values)):
+                raise KnowledgeBaseError(f"{table}: counts must be non-negative integers")
+        keys = ", ".join(spec.keys)
+        cols = ", ".join((*spec.keys, *spec.values))
+        marks = ", ".join("?" * (len(spec.keys) + len(spec.values)))
+        updates = ", ".join(f"{v} = {v} + excluded.{v}" for v in spec.values)
+        sql = (f"INSERT INTO {table} ({cols}) VALUES ({marks}) "
+               f"ON CONFLICT ({keys}) DO UPDATE SET {updates}")
+        key_rows = frame.loc[:, list(spec.keys)].astype(object).to_numpy().tolist()
+        cast = int if spec.integer else float
+        rows = [(*[int(k) if isinstance(k, (np.integer,)) else k for k in kr],
+                 *[cast(v) for v in vr]) for kr, vr in zip(key_rows, values.tolist(), strict=True)]
+        with self.transaction():
+            self._con.executemany(sql, rows)
+            self._fill_object_states(table, frame)
+
+    def _fill_object_states(self, table: str, frame: pd.DataFrame) -> None:
+        """Every task × region / region × primitive of a known object is present."""
+        if table == "region_counts":
+            objects = frame["object"].unique().tolist()
+            self._con.executemany(
+                "INSERT OR IGNORE INTO region_counts VALUES (?, ?, ?, 0)",
+                [(t, o, r) for o in objects for t in TASKS for r in REGIONS])
+        elif table == "component_counts":
+            objects = frame["object"].unique().tolist()
+            self._con.executemany(
+                "INSERT OR IGNORE INTO component_counts VALUES (?, ?, ?, 0)",
+                [(o, r, q) for o in objects for r in REGIONS for q in PRIMITIVE_IDS])
+
+    def set_meta(self, key: str, value: Any) -> None:
+        """Store a JSON-serialisable value under ``key`` (replaces)."""
+        with self.transaction():
+            self._con.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)",
+                              (key, json.dumps(value)))
+
+    def meta(self, key: str, default: Any = None) -> Any:
+        rows = self._query("SELECT value FROM meta WHERE key = ?", (key,))
+        return json.loads(rows[0][0]) if rows else default
+
+    # ------------------------------------------------------------------ provenance
+
+    def has_log(self, sha256: str) -> bool:
+        """Whether a file with this SHA-256 was learned already."""
+        return bool(self._query("SELECT 1 FROM provenance WHERE sha256 = ?", (sha256,)))
+
+    def add_provenance(self, kind: str, file: str, sha256: str, rows: int, trials: int,
+                       trials_used: int) -> None:
+        """Record a learned file (``kind`` ``log`` or ``questionnaire``) with the UTC time."""
+        when = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+        with self.transaction():
+            self._con.execute(
+                "INSERT INTO provenance (kind, file, sha256, rows, trials, trials_used, "
+                "learned_at) VALUES (?, ?, ?, ?, ?, ?, ?)",
+                (kind, str(file), sha256, int(rows), int(trials), int(trials_used), when))
+
+    # ------------------------------------------------------------------ rank pool
+
+    def record_outcome(self, primitive: str, grasp: str, approach: str, task: str | None,
+                       success: bool, count: int = 1) -> None:
+        """Add ``count`` successes (or failures) to the rank pool (core Section 5.2.1)."""
+        import pandas as pd
+
+        if count < 0:
+            raise ValueError(f"count must be non-negative, got {count}")
+        row = {"primitive": primitive, "grasp": grasp, "approach": approach,
+               "task": "" if task is None else task,
+               "successes": count if success else 0, "failures": 0 if success else count}
+        self.add_counts("rank_pool", pd.DataFrame([row]))
+
+    def outcome_counts(self, primitive: str, grasp: str, approach: str,
+                       task: str | None = None) -> tuple[int, int]:
+        """``(successes, failures)`` recorded for this context (0, 0 when never tried)."""
+        key = (_canonical("primitive")(primitive), _canonical("grasp")(grasp),
+               check_approach(approach), "" if task is None else check_task(task))
+        rows = self._query("SELECT successes, failures FROM rank_pool WHERE primitive = ? "
+                           "AND grasp = ? AND approach = ? AND task = ?", key)
+        return (int(rows[0][0]), int(rows[0][1])) if rows else (0, 0)
+
+    # ------------------------------------------------------------------ derived arrays
+
+    def _counts_array(self, table: str, row_col: str, rows: Sequence[str], col_col: str,
+                      cols: Sequence[str], value: str = "count",
+                      where: str = "", params: Sequence[Any] = ()) -> np.ndarray:
+        out = np.zeros((len(rows), len(cols)))
+        ri = {r: i for i, r in enumerate(rows)}
+        ci = {c: i for i, c in enumerate(cols)}
+        for r, c, v in self._query(
+                f"SELECT {row_col}, {col_col}, {value} FROM {table} {where}", params):
+            if r in ri and c in ci:
+                out[ri[r], ci[c]] += v
+        return out
+
+    @property
+    def derived(self) -> _Derived:
+        """The probability arrays inference uses, built once and cached until a write."""
+        if self._derived is None:
+            self._derived = self._build_derived()
+        return self._derived
+
+    def _build_derived(self) -> _Derived:
+        pair = self._counts_array("pair_counts", "primitive", PRIMITIVE_IDS, "other",
+                                  PRIMITIVE_IDS)
+        gq = self._counts_array("grasp_primitive_counts", "primitive", PRIMITIVE_IDS,
+                                "grasp", GRASP_IDS)
+        gt = self._counts_array("grasp_task_counts", "task", TASKS, "grasp", GRASP_IDS)
+        tq = self._counts_array("task_primitive_counts", "task", TASKS, "primitive",
+                                PRIMITIVE_IDS)
+        region_counts: dict[str, np.ndarray] = {}
+        t_idx = {t: i for i, t in enumerate(TASKS)}
+        r_idx = {r: i for i, r in enumerate(REGIONS)}
+        for task, obj, region, count in self._query(
+                "SELECT task, object, region, count FROM region_counts"):
+            arr = region_counts.setdefault(obj, np.zeros((len(TASKS), len(REGIONS))))
+            arr[t_idx[task], r_idx[region]] += count
+        comp_rows = self._query("SELECT object, region, primitive, count FROM "
+                                "component_counts ORDER BY object")
+        objects = tuple(dict.fromkeys(r[0] for r in comp_rows))
+        o_idx = {o: i for i, o in enumerate(objects)}
+        q_idx = {q: i for i, q in enumerate(PRIMITIVE_IDS)}
+        comp = np.zeros((len(objects), len(REGIONS), len(PRIMITIVE_IDS)))
+        for obj, region, prim, count in comp_rows:
+            comp[o_idx[obj], r_idx[region], q_idx[prim]] += count
+        return _Derived(
+            preference=inf.pair_preference(pair),
+            grasp_given_primitive=inf.rule_of_succession(
+                gq, axis=1, chi=constants.SUCCESSION_CHI_GRASPS),  # Eq. 29
+            grasp_given_task=inf.rule_of_succession(
+                gt, axis=1, chi=constants.SUCCESSION_CHI_GRASPS),
+            task_primitive=tq,
+            region_counts=region_counts,
+            objects=objects,
+            components=inf.rule_of_succession(comp, axis=2),
+        )
+
+    # ------------------------------------------------------------------ inference
+
+    @staticmethod
+    def _primitive_ids(primitives: str | Sequence[str]) -> list[str]:
+        if isinstance(primitives, str):
+            primitives = [p for p in primitives.split(",") if p.strip()]
+        ids = [primitive(p).id for p in primitives]
+        if not ids:
+            raise ValueError("give at least one primitive")
+        return ids
+
+    @staticmethod
+    def _regions(regions: Sequence[str] | None, n: int) -> tuple[str, ...]:
+        if regions is None:
+            return inf.default_regions(n)
+        if isinstance(regions, str):
+            regions = regions.split(",")
+        out = tuple(check_region(r) for r in regions)
+        if len(out) != n:
+            raise ValueError(f"got {n} primitives but {len(out)} regions; give one region "
+                             "per part")
+        if len(set(out)) != n:
+            raise ValueError(f"regions must be distinct, got {', '.join(out)}")
+        return out
+
+    def part_posterior(self, primitives: str | Sequence[str],
+                       regions: Sequence[str] | None = None,
+                       vertical: bool = False) -> dict[str, float]:
+        """Graspable part from the pair table (Eq. 23, Section 4.3).
+
+        Parameters
+        ----------
+        primitives : sequence of str
+            Primitive id of each part, top → bottom.
+        regions : sequence of str, optional
+            Region of each part; by default ``whole`` / ``top, bottom`` /
+            ``top, middle, bottom``.
+        vertical : bool
+            The object stands upright: the vertical-bottom bias applies.
+
+        Returns
+        -------
+        dict
+            region -> posterior, the sequential update over every pair of parts (the
+            dual-combination winner is :meth:`dual_combination`).
+        """
+        ids = self._primitive_ids(primitives)
+        regions = self._regions(regions, len(ids))
+        idx = [PRIMITIVE_IDS.index(q) for q in ids]
+        prior = inf.part_prior(regions, vertical)
+        post = inf.part_posterior_pairs(self.derived.preference, idx, prior)
+        return dict(zip(regions, post.tolist(), strict=True))
+
+    def dual_combination(self, primitives: str | Sequence[str],
+                         regions: Sequence[str] | None = None,
+                         vertical: bool = False) -> tuple[str, list[dict[str, float]]]:
+        """The paper's dual-combination decision: ``(winning region, stage posteriors)``."""
+        ids = self._primitive_ids(primitives)
+        regions = self._regions(regions, len(ids))
+        idx = [PRIMITIVE_IDS.index(q) for q in ids]
+        result = inf.dual_combination(self.derived.preference, idx,
+                                      inf.part_prior(regions, vertical))
+        stages = [{regions[s.first]: s.p_first, regions[s.second]: s.p_second}
+                  for s in result.stages]
+        return regions[result.winner], stages
+
+    def part_posterior_task(self, primitives: str | Sequence[str],
+                            regions: Sequence[str] | None, task: str,
+                            object_name: str | None = None,
+                            prior: Sequence[float] | None = None) -> dict[str, float]:
+        """Graspable part given a task (Eq. 28, Section 4.4.1).
+
+        The object's own region table is used when ``object_name`` is known; otherwise
+        (an unknown object, Section 4.4.1) each part is judged by its primitive.
+
+        Parameters
+        ----------
+        prior : sequence of float, optional
+            ``P(q_i)`` per part (e.g. :meth:`part_posterior`); default the learned
+            frequency of each part (or primitive) being chosen.
+        """
+        ids = self._primitive_ids(primitives)
+        regions = self._regions(regions, len(ids))
+        t = TASKS.index(check_task(task))
+        d = self.derived
+        counts_obj = d.region_counts.get(object_name) if object_name else None
+        if counts_obj is not None and counts_obj[:, [REGIONS.index(r) for r in regions]].sum():
+            counts = counts_obj[:, [REGIONS.index(r) for r in regions]]
+        else:
+            if object_name and counts_obj is None:
+                logger.info("object %r not in the knowledge base; using its primitives",
+                            object_name)
+            counts = d.task_primitive[:, [PRIMITIVE_IDS.index(q) for q in ids]]
+        likelihood, learned_prior = inf.task_likelihood(counts, t)
+        if prior is None:
+            prior_arr = learned_prior
+        else:
+            prior_arr = np.asarray(prior, dtype=np.float64)
+            if prior_arr.shape != (len(ids),):
+                raise ValueError(f"prior must have one value per part ({len(ids)}), got "
+                                 f"shape {prior_arr.shape}")
+        post = inf.part_posterior_task(likelihood, prior_arr)  # Eq. 28
+        return dict(zip(regions, post.tolist(), strict=True))
+
+    def grasp_prior(self, task: str | None = None) -> np.ndarray:
+        """Prior ``P(G)`` of Eq. 30: ``P(G | task)`` (Eq. 27) for a task, else uniform."""
+        if task is None:
+            return np.full(len(GRASP_IDS), 1.0 / len(GRASP_IDS))
+        return self.derived.grasp_given_task[TASKS.index(check_task(task))]
+
+    def grasp_posterior(self, primitives: str | Sequence[str], task: str | None = None,
+                        prior: Mapping[str, float] | Sequence[float] | str | None = None,
+                        ) -> dict[str, float]:
+        """Grasp types given one or a sequence of primitives (Eq. 30).
+
+        Parameters
+        ----------
+        primitives : str or sequence of str
+            One primitive id, or several (comma-separated or a sequence) for the sequential
+            update.
+        task : str, optional
+            The task; its grasp table ``P(G | T)`` is the prior.
+        prior : mapping, sequence of 33 floats, ``"uniform"`` or ``"task"``, optional
+            Overrides the prior; ``None`` = ``"task"`` when a task is given, else uniform.
+        """
+        ids = self._primitive_ids(primitives)
+        if prior is None or prior == "task":
+            p = self.grasp_prior(task)
+        elif prior == "uniform":
+            p = self.grasp_prior(None)
+        elif isinstance(prior, Mapping):
+            p = np.zeros(len(GRASP_IDS))
+            for g, v in prior.items():
+                p[grasp(g).index] = float(v)
+        else:
+            p = np.asarray(prior, dtype=np.float64)
+            if p.shape != (len(GRASP_IDS),):
+                raise ValueError(f"prior must have 33 values, got shape {p.shape}")
+        post = inf.grasp_posterior(self.derived.grasp_given_primitive,
+                                   [PRIMITIVE_IDS.index(q) for q in ids], p)
+        return dict(zip(GRASP_IDS, post.tolist(), strict=True))
+
+    def primitive_posterior(self, grasps: str | Sequence[str]) -> dict[str, float]:
+        """Primitives given one or a sequence of grasp types, uniform prior (Eq. 31)."""
+        if isinstance(grasps, str):
+            grasps = [g for g in grasps.split(",") if g.strip()]
+        idx = [grasp(g).index for g in grasps]
+        post = inf.primitive_posterior(self.derived.grasp_given_primitive, idx)
+        return dict(zip(PRIMITIVE_IDS, post.tolist(), strict=True))
+
+    def object_posterior(self, primitives: str | Sequence[str],
+                         regions: Sequence[str] | None = None) -> dict[str, float]:
+        """Object identity from its ordered parts (Eq. 32), uniform ``P(O)``.
+
+        Raises
+        ------
+        KnowledgeBaseError
+            The knowledge base holds no object component counts.
+        """
+        ids = self._primitive_ids(primitives)
+        regions = self._regions(regions, len(ids))
+        d = self.derived
+        if not d.objects:
+            raise KnowledgeBaseError(
+                f"knowledge base {self.path} has no object component counts; learn "
+                "demonstrations of objects with `graspkb learn`")
+        post = inf.object_posterior(d.components, [REGIONS.index(r) for r in regions],
+                                    [PRIMITIVE_IDS.index(q) for q in ids])
+        return dict(zip(d.objects, post.tolist(), strict=True))
+
+    def psi_thresholds(self) -> dict[str, float]:
+        """The learned ψ of Eq. 26 per grasp type (mean Eq. 25 ``D_v``, m^2)."""
+        return {g: float(p) for g, p, _ in self._query("SELECT * FROM psi_thresholds")}
+
+    def grasp_feature_moments(self) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray,
+                                            np.ndarray]:
+        """Sufficient statistics of the stored grasp classifier.
+
+        Returns
+        -------
+        classes : list of str
+            Grasp ids with at least one labelled example.
+        n : ndarray, shape (k,)
+        dv_sum : ndarray, shape (k,)
+        sums : ndarray, shape (k, f)
+            ``sum x`` of the feature vectors.
+        products : ndarray, shape (k, f, f)
+            ``sum x x^T``.
+        """
+        rows = self._query("SELECT grasp, n, dv_sum FROM grasp_feature_counts WHERE n > 0")
+        classes = sorted((r[0] for r in rows), key=lambda g: grasp(g).number)
+        by = {r[0]: r for r in rows}
+        n = np.array([by[g][1] for g in classes], dtype=np.float64)
+        dv = np.array([by[g][2] for g in classes], dtype=np.float64)
+        n_feat = int(self._query("SELECT COALESCE(MAX(feature) + 1, 0) FROM "
+                                 "grasp_feature_sums")[0][0])
+        ci = {g: i for i, g in enumerate(classes)}
+        sums = np.zeros((len(classes), n_feat))
+        for g, f, v in self._query("SELECT grasp, feature, value FROM grasp_feature_sums"):
+            if g in ci:
+                sums[ci[g], f] = v
+        prods = np.zeros((len(classes), n_feat, n_feat))
+        for g, i, j, v in self._query("SELECT grasp, i, j, value FROM "
+                                      "grasp_feature_products"):
+            if g in ci:
+                prods[ci[g], i, j] = v
+        return classes, n, dv, sums, prods
+
+    def infer(self, primitives: str | Sequence[str], task: str | None = None,
+              vertical: bool = False, object_name: str | None = None,
+              regions: Sequence[str] | None = None, top: int | None = None,
+              ) -> dict[str, dict[str, float]]:
+        """Every posterior for one object: the parts, the grasp types, the object identity.
+
+        Returns
+        -------
+        dict
+            ``"part"`` (Eq. 23, or Eq. 28 with the Eq. 23 posterior as prior when a task
+            is given), ``"grasp"`` (Eq. 30 over all the parts, ``top`` best only when
+            given), ``"grasp_by_part"`` is not included (call :meth:`grasp_posterior`), and
+            ``"object"`` (Eq. 32; empty when the KB knows no objects).
+        """
+        ids = self._primitive_ids(primitives)
+        regions = self._regions(regions, len(ids))
+        part = self.part_posterior(ids, regions, vertical)
+        if task is not None:
+            part = self.part_posterior_task(ids, regions, task, object_name,
+                                            prior=list(part.values()))
+        grasps = self.grasp_posterior(ids, task=task)
+        if top is not None:
+            grasps = dict(sorted(grasps.items(), key=lambda kv: -kv[1])[:top])
+        objects = self.object_posterior(ids, regions) if self.derived.objects else {}
+        return {"part": part, "grasp": grasps, "object": objects}
+
+    # ------------------------------------------------------------------ Section 4.7
+
+    def rebuild_inference(self) -> int:
+        """Recompute the precomputed posteriors over the fixed vocabulary (Section 4.7).
+
+        Stored queries: ``grasp|primitive`` (evidence ``q`` and ``q;task``, Eq. 30),
+        ``primitive|grasp`` (``g``, Eq. 31), ``primitive|task`` (``task``, Eq. 28 over
+        the 13 primitives), ``region|task,object`` (``task;object``, Eq. 28) and
+        ``object|primitives`` (each known object's most frequent primitives, Eq. 32).
+
+        Returns
+        -------
+        int
+            Number of rows written.
+        """
+        with self.transaction():
+            self._derived = None
+            d = self.derived
+            rows: list[tuple[str, str, str, float]] = []
+            for qi, q in enumerate(PRIMITIVE_IDS):
+                for task in (None, *TASKS):
+                    post = inf.grasp_posterior(d.grasp_given_primitive, [qi],
+                                               self.grasp_prior(task))
+                    ev = q if task is None else f"{q};{task}"
+                    rows += [("grasp|primitive", ev, g, p)
+                             for g, p in zip(GRASP_IDS, post, strict=True)]
+            for gi, g in enumerate(GRASP_IDS):
+                post = inf.primitive_posterior(d.grasp_given_primitive, [gi])
+                rows += [("primitive|grasp", g, q, p)
+                         for q, p in zip(PRIMITIVE_IDS, post, strict=True)]
+            for ti, task in enumerate(TASKS):
+                lik, pri = inf.task_likelihood(d.task_primitive, ti)
+                post = inf.part_posterior_task(lik, pri)
+                rows += [("primitive|task", task, q, p)
+                         for q, p in zip(PRIMITIVE_IDS, post, strict=True)]
+                for obj, counts in d.region_counts.items():
+                    seen = [i for i in range(len(REGIONS)) if counts[:, i].sum() > 0]
+                    if not seen:
+                        continue
+                    lik, pri = inf.task_likelihood(counts[:, seen], ti)
+                    post = inf.part_posterior_task(lik, pri)
+                    rows += [("region|task,object", f"{task};{obj}", REGIONS[i], p)
+                             for i, p in zip(seen, post, strict=True)]
+            for _oi, obj in enumerate(d.objects):
+                raw = self._query("SELECT region, primitive, count FROM component_counts "
+                                  "WHERE object = ? AND count > 0 ORDER BY count DESC", (obj,))
+                best: dict[str, str] = {}
+                for region, prim, _ in raw:
+                    best.setdefault(region, prim)
+                order = [r for r in REGIONS if r in best]
+                if not order:
+                    continue
+                post = inf.object_posterior(d.components, [REGIONS.index(r) for r in order],
+                                            [PRIMITIVE_IDS.index(best[r]) for r in order])
+                ev = ",".join(best[r] for r in order)
+                rows += [("object|primitives", ev, o, p)
+                         for o, p in zip(d.objects, post, strict=True)]
+            self._con.execute("DELETE FROM inference_results")
+            self._con.executemany("INSERT OR REPLACE INTO inference_results VALUES "
+                                  "(?, ?, ?, ?)", [(a, b, c, float(p)) for a, b, c, p in rows])
+        return len(rows)
+
+    def precomputed(self, query: str, evidence: str) -> dict[str, float]:
+        """A stored Section 4.7 result, e.g. ``precomputed("grasp|primitive", "cylinder")``.
+
+        Raises
+        ------
+        KnowledgeBaseError
+            Nothing stored for that query and evidence (rebuilt by every learn).
+        """
+        rows = self._query("SELECT state, probability FROM inference_results WHERE query = ? "
+                           "AND evidence = ?", (query, evidence))
+        if not rows:
+            raise KnowledgeBaseError(
+                f"no precomputed result for {query!r} given {evidence!r} in {self.path}; "
+                "run `graspkb learn` to rebuild them")
+        return {s: float(p) for s, p in rows}
+

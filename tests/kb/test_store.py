@@ -1,0 +1,216 @@
+"""kb.store.KnowledgeBase: schema, counts, transactions, errors and KB-level inference."""
+
+from __future__ import annotations
+
+import sqlite3
+
+import pandas as pd
+import pytest
+
+import kb.store as store
+from kb import KnowledgeBase, KnowledgeBaseError
+
+
+@pytest.fixture
+def kb_path(tmp_path):
+    path = tmp_path / "kb.sqlite"
+    KnowledgeBase.open(path, create=True).close()
+    return path
+
+
+def _frame(**columns):
+    return pd.DataFrame(columns)
+
+
+def test_create_has_every_table_and_all_states(kb_path):
+    with KnowledgeBase.open(kb_path) as kb:
+        assert {"schema_version", "pair_counts", "grasp_primitive_counts", "rank_pool",
+                "psi_thresholds", "provenance", "inference_results"} <= set(kb.tables())
+        # All 13 x 33 states present, all zero.
+        gq = kb.table("grasp_primitive_counts")
+        assert len(gq) == 13 * 33 and gq["count"].sum() == 0
+        assert len(kb.table("pair_counts")) == 13 * 13
+        assert len(kb.table("grasp_task_counts")) == 3 * 33
+
+
+def test_counts_add_up_and_are_canonicalised(kb_path):
+    with KnowledgeBase.open(kb_path) as kb:
+        kb.add_counts("grasp_primitive_counts",
+                      _frame(primitive=["cylinder", "Cylinder"], grasp=["g1", "large diameter"],
+                             count=[2, 3]))
+        kb.add_counts("component_counts",
+                      _frame(object=["mug"], region=["top"], primitive=["cylinder"], count=[1]))
+    with KnowledgeBase.open(kb_path) as kb:
+        gq = kb.table("grasp_primitive_counts").set_index(["primitive", "grasp"])["count"]
+        assert gq[("cylinder", "g1")] == 5
+        # A new object gets every region x primitive state.
+        assert len(kb.table("component_counts")) == 4 * 13
+        # P(g1 | cylinder) = (5 + 1) / (5 + 33), Eq. 29.
+        assert kb.grasp_posterior("cylinder")["g1"] == pytest.approx(6 / 38)
+
+
+def test_add_counts_validation(kb_path):
+    with KnowledgeBase.open(kb_path) as kb:
+        with pytest.raises(KnowledgeBaseError, match="unknown grasp type 'g99'"):
+            kb.add_counts("grasp_task_counts", _frame(task=["pick_pour"], grasp=["g99"],
+                                                      count=[1]))
+        with pytest.raises(KnowledgeBaseError, match="non-negative integers"):
+            kb.add_counts("grasp_task_counts", _frame(task=["pick_pour"], grasp=["g1"],
+                                                      count=[-1]))
+        with pytest.raises(KnowledgeBaseError, match="lack columns count"):
+            kb.add_counts("grasp_task_counts", _frame(task=["pick_pour"], grasp=["g1"]))
+        with pytest.raises(KnowledgeBaseError, match="not a count table"):
+            kb.add_counts("provenance", _frame(count=[1]))
+        with pytest.raises(KnowledgeBaseError, match="no table 'nope'"):
+            kb.table("nope")
+
+
+def test_rank_pool_outcomes(kb_path):
+    with KnowledgeBase.open(kb_path) as kb:
+        kb.record_outcome("cylinder", "g1", "side", "pick_pour", success=True, count=2)
+        kb.record_outcome("cylinder", "g1", "side", "pick_pour", success=False)
+        kb.record_outcome("cylinder", "g1", "side", None, success=False)
+        assert kb.outcome_counts("cylinder", "g1", "side", "pick_pour") == (2, 1)
+        assert kb.outcome_counts("cylinder", "g1", "side") == (0, 1)
+        assert kb.outcome_counts("box", "g2", "top", "pick_lift") == (0, 0)
+
+
+def test_failed_transaction_leaves_file_byte_identical(kb_path):
+    with KnowledgeBase.open(kb_path) as kb:
+        kb.add_counts("grasp_task_counts", _frame(task=["pick_lift"], grasp=["g3"], count=[1]))
+    before = kb_path.read_bytes()
+    with KnowledgeBase.open(kb_path) as kb:
+        with pytest.raises(RuntimeError, match="injected"):
+            with kb.transaction():
+                kb.add_counts("grasp_task_counts",
+                              _frame(task=["pick_lift"], grasp=["g3"], count=[7]))
+                kb.rebuild_inference()
+                raise RuntimeError("injected")
+        assert kb.table("grasp_task_counts").query("grasp == 'g3' and task == 'pick_lift'")[
+            "count"].item() == 1
+    assert kb_path.read_bytes() == before
+
+
+def test_not_sqlite_and_not_a_kb(tmp_path):
+    bad = tmp_path / "bad.sqlite"
+    bad.write_text("trial,subject\n1,2\n")
+    with pytest.raises(KnowledgeBaseError, match="not an SQLite file"):
+        KnowledgeBase.open(bad)
+    other = tmp_path / "other.sqlite"
+    con = sqlite3.connect(other)
+    con.execute("CREATE TABLE x (a)")
+    con.commit()
+    con.close()
+    with pytest.raises(KnowledgeBaseError, match="not a graspkb knowledge base"):
+        KnowledgeBase.open(other)
+    with pytest.raises(FileNotFoundError, match="graspkb learn"):
+        KnowledgeBase.open(tmp_path / "missing.sqlite")
+
+
+def test_newer_schema_is_refused(kb_path):
+    con = sqlite3.connect(kb_path)
+    con.execute("UPDATE schema_version SET version = ?", (store.SCHEMA_VERSION + 1,))
+    con.commit()
+    con.close()
+    with pytest.raises(KnowledgeBaseError, match="newer than this graspkb.*upgrade graspkb"):
+        KnowledgeBase.open(kb_path)
+
+
+def test_missing_table_for_a_query(kb_path):
+    con = sqlite3.connect(kb_path)
+    con.execute("DROP TABLE rank_pool")
+    con.commit()
+    con.close()
+    with KnowledgeBase.open(kb_path) as kb:
+        with pytest.raises(KnowledgeBaseError, match="no table 'rank_pool'.*graspkb learn"):
+            kb.outcome_counts("box", "g1", "top")
+
+
+def test_locked_kb_is_a_clear_error(kb_path, monkeypatch):
+    monkeypatch.setattr(store.constants, "KB_BUSY_TIMEOUT", 0.05)
+    other = sqlite3.connect(kb_path, isolation_level=None)
+    other.execute("BEGIN IMMEDIATE")
+    try:
+        with KnowledgeBase.open(kb_path) as kb:
+            with pytest.raises(KnowledgeBaseError, match="locked by another process"):
+                kb.record_outcome("box", "g1", "top", None, success=True)
+    finally:
+        other.execute("ROLLBACK")
+        other.close()
+
+
+def test_readonly_refuses_writes(kb_path):
+    with KnowledgeBase.open(kb_path, readonly=True) as kb:
+        assert kb.grasp_posterior("box")["g1"] == pytest.approx(1 / 33)
+        with pytest.raises(KnowledgeBaseError, match="read-only.*--kb"):
+            kb.record_outcome("box", "g1", "top", None, success=True)
+
+
+def test_missing_default_kb_says_how_to_build_it(tmp_path, monkeypatch):
+    monkeypatch.setattr(store, "default_kb_path", lambda: tmp_path / "default_kb.sqlite")
+    with pytest.raises(FileNotFoundError, match="build-default-kb"):
+        KnowledgeBase.open()
+
+
+def _toy_kb(path):
+    kb = KnowledgeBase.open(path, create=True)
+    kb.add_counts("pair_counts", _frame(primitive=["cylinder", "box"],
+                                        other=["box", "cylinder"], count=[3, 1]))
+    kb.add_counts("region_counts", _frame(task=["pick_lift", "pick_lift", "pick_pour",
+                                                "pick_pour"],
+                                          object=["mug"] * 4,
+                                          region=["top", "bottom", "top", "bottom"],
+                                          count=[2, 2, 1, 6]))
+    kb.add_counts("task_primitive_counts", _frame(task=["pick_pour"], primitive=["box"],
+                                                  count=[4]))
+    kb.add_counts("component_counts", _frame(object=["mug", "mug", "can"],
+                                             region=["top", "bottom", "top"],
+                                             primitive=["cylinder", "box", "sphere"],
+                                             count=[1, 1, 1]))
+    return kb
+
+
+def test_kb_level_posteriors_match_the_hand_worked_ones(tmp_path):
+    with _toy_kb(tmp_path / "kb.sqlite") as kb:
+        # Pair table W[cyl, box] = 2/3; vertical: top 0.8, bottom 0.2 (see test_inference).
+        assert kb.part_posterior(["cylinder", "box"], vertical=True) == pytest.approx(
+            {"top": 0.8, "bottom": 0.2})
+        winner, stages = kb.dual_combination(["cylinder", "box"])
+        assert winner == "top" and stages[0]["top"] == pytest.approx(2 / 3)
+        # Eq. 28 on the mug's own table (pour: top 1, bottom 6; lift 2, 2):
+        # top ∝ (2/6)(4/13), bottom ∝ (7/11)(9/13) -> 44/233.
+        post = kb.part_posterior_task(["cylinder", "box"], None, "pick_pour", "mug")
+        assert post["top"] == pytest.approx(44 / 233)
+        # Unknown object: the primitives' table (box chosen 4 times for pouring):
+        # P(pour | box) = 5/7, P(pour | cyl) = 1/3; P(box) = 5/17, P(cyl) = 1/17
+        # -> top ∝ 1/51, bottom ∝ 25/119 -> top = 7/82.
+        post = kb.part_posterior_task(["cylinder", "box"], None, "pick_pour", "vase")
+        assert post["top"] == pytest.approx(7 / 82)
+        # Eq. 32: mug (cylinder over box) vs can (sphere top, nothing at the bottom):
+        # mug ∝ 2/14·2/14, can ∝ 1/14·1/13 -> mug = (4/196)/(4/196 + 1/182) = 26/33.
+        post = kb.object_posterior(["cylinder", "box"])
+        assert post["mug"] == pytest.approx(26 / 33)
+
+
+def test_infer_and_precomputed_results(tmp_path):
+    with _toy_kb(tmp_path / "kb.sqlite") as kb:
+        assert kb.rebuild_inference() > 13 * 33
+        stored = kb.precomputed("grasp|primitive", "box;pick_pour")
+        assert stored == pytest.approx(kb.grasp_posterior("box", task="pick_pour"))
+        result = kb.infer("cylinder,box", task="pick_pour", vertical=True, top=10)
+        assert set(result) == {"part", "grasp", "object"} and len(result["grasp"]) == 10
+        assert sum(result["part"].values()) == pytest.approx(1.0)
+        with pytest.raises(KnowledgeBaseError, match="no precomputed result"):
+            kb.precomputed("grasp|primitive", "teapot")
+
+
+def test_inference_argument_errors(kb_path):
+    with KnowledgeBase.open(kb_path) as kb:
+        with pytest.raises(ValueError, match="unknown primitive 'teapot'"):
+            kb.grasp_posterior("teapot")
+        with pytest.raises(ValueError, match="one region per part"):
+            kb.part_posterior(["box", "box"], regions=["top"])
+        with pytest.raises(ValueError, match="unknown task"):
+            kb.part_posterior_task(["box"], None, "juggle")
+        with pytest.raises(KnowledgeBaseError, match="no object component counts"):
+            kb.object_posterior(["box"])
