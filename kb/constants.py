@@ -115,6 +115,49 @@ VERTICAL_BOTTOM_FACTOR = 0.5
 KB_BUSY_TIMEOUT = 5.0  # s
 
 # ----------------------------------------------------------------- synthesis
+# Core Section 5.2.1: the pre-grasp is the open hand backed off from the grasp pose along the
+# approach direction (the paper gives no number; 10 cm clears the fingers of an open hand).
+PREGRASP_DISTANCE = 0.10  # m
+# Core Section 5.2.1 "behind the object (robotic platform point of view)": the robot stands at
+# -x of the world looking along +x (DESIGN.md frames: x forward, y left, z up).
+ROBOT_VIEW_DIRECTION = (1.0, 0.0, 0.0)  # world frame, unit
+# Core Section 5.2.1: grasps "limited to the side position, such as adducted thumb or medium wrap".
+SIDE_ONLY_GRASPS = ("g3", "g4")
+# Approach term of the score: core Section 5.2.1 says the top approach is "usually the chosen one
+# for simple tasks like pick-up and place"; the paper gives no numbers, these are graspkb's.
+APPROACH_PRIOR = {"top": 0.5, "side": 0.5}
+APPROACH_PRIOR_BY_TASK = {
+    "pick_place": {"top": 0.6, "side": 0.4},
+    "pick_lift": {"top": 0.5, "side": 0.5},
+    "pick_pour": {"top": 0.3, "side": 0.7},  # pouring needs the opening free: side grasps
+}
+# Core Section 6.1 aperture rule, per grasp class, used until synthesis/hand.py's
+# HandModel.max_aperture(grasp_id) is available: the widest part (m) each class can span
+# (Shadow-hand-sized: power wraps up to the hand span, precision grips smaller).
+MAX_APERTURE_BY_CLASS = {"power": 0.11, "intermediate": 0.07, "precision": 0.09}
+# "Pinches need thin parts": two-digit grasps (one finger against the thumb, pad or side
+# opposition: palmar pinch, tip pinch, inferior pincer, lateral, …) hold at most this width.
+MAX_APERTURE_PINCH = 0.05  # m
+# Hand volume used for the table and obstacle tests (multi paper Section 8.2, Fig. 8.9: points
+# representing the hand and fingers occupancy), Shadow-hand-sized, hand frame of DESIGN.md.
+# Sizes of the Shadow hand E, as synthesis/hand.py (palm 0.095 x 0.088 x 0.022, fingers
+# 0.045 + 0.025 + 0.026).
+HAND_PALM_WIDTH = 0.088  # m, across the palm (hand x)
+HAND_PALM_LENGTH = 0.095  # m, along the hand z, centred on the palm centre (0, 0, Delta W_H)
+HAND_THICKNESS = 0.022  # m, from the palm surface (y = 0) to the back of the hand (+y)
+HAND_FINGER_LENGTH = 0.096  # m, open (straight) fingers beyond the palm
+# A hand point collides with another part when it lies inside that part's superquadric shrunk
+# by this radial factor (F^(e1/2) < factor): parts of one object touch along their cut planes,
+# so a palm on one part's surface grazes its neighbours' surfaces.
+OBSTACLE_SHRINK = 0.9
+# A hand point below the table plane z = 0 by more than this collides with the table.
+TABLE_CLEARANCE = 0.005  # m
+# Object identity (core Eq. 32): the most probable known object is reported, and its own task
+# table used (Eq. 28), when its posterior is at least this.
+OBJECT_IDENTITY_MIN_POSTERIOR = 0.5
+# Rank pool (core Section 5.2.1): Beta(1, 1) prior on the success rate of a (primitive, grasp,
+# approach, task) context; the weight is the posterior mean relative to the prior mean 0.5.
+RANK_POOL_PRIOR = (1.0, 1.0)
 
 # ----------------------------------------------------------------- hand and simulation
 # Core Eq. 35: Delta W_H, the distance from the wrist to the centre of the palm, along the

@@ -1,0 +1,256 @@
+"""Feasibility rules for grasp candidates (core paper Section 6.1; multi paper Section 8.2).
+
+Each rule is a small function that returns ``None`` when the candidate passes, or a
+one-line reason when it fails; :func:`check_candidate` runs them in order and returns the
+first reason. A discarded candidate keeps its reason (``graspkb query --explain``).
+
+Rules:
+
+1. **Top approach on a standing object** (core Section 6.1): "if the graspable part is the
+   middle component of the object, then, top-grasp orientation is not allowed for that
+   component if it is in a vertical position, and the same happens to the bottom part".
+2. **Side-only grasp types** (core Section 5.2.1): "some grasps are limited to the side
+   position, such as adducted thumb or medium wrap" (:data:`kb.constants.SIDE_ONLY_GRASPS`).
+3. **Aperture** (core Section 6.1, "grasp configurations for the top and bottom parts of the
+   object may be not proper, due to the size of the segmented part"): the part's width
+   across the grasp must lie within what the grasp type can enclose —
+   ``HandModel.max_aperture(grasp_id)`` (and ``min_aperture``) of ``synthesis.hand`` when it
+   is importable, else the per-class limits of :data:`kb.constants.MAX_APERTURE_BY_CLASS`;
+   "pinches need thin parts": two-digit grasps (one finger against the thumb) are also
+   capped at :data:`kb.constants.MAX_APERTURE_PINCH`.
+4. **Table** (core Section 6.2, "the robotic hand pose not being reachable, because it is so
+   close to the table"; multi paper "avoid the support on which the object is located"): no
+   point of the hand volume, at the grasp or the pre-grasp, below the table plane z = 0 of
+   the world.
+5. **Other parts** (multi paper Section 8.2, Eqs. 8.10-8.11: the other superquadrics of the
+   object are obstacles, tested with their inside-outside function at points representing
+   the hand occupancy, Fig. 8.9): no hand-volume point inside another part.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from functools import lru_cache
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from kb import constants as C
+from kb.vocabulary import grasp as lookup_grasp
+
+__all__ = [
+    "aperture_limits",
+    "check_aperture",
+    "check_candidate",
+    "check_obstacles",
+    "check_pose",
+    "check_side_only",
+    "check_table",
+    "check_top_on_standing",
+    "hand_volume_points",
+]
+
+log = logging.getLogger(__name__)
+
+
+class _InsideOutside(Protocol):
+    eps: Any
+
+    def inside_outside(self, points: NDArray[np.float64]) -> NDArray[np.float64]: ...
+
+
+# ----------------------------------------------------------------------------- hand volume
+
+
+@lru_cache(maxsize=4)
+def _hand_points_local(wrist_to_palm: float) -> NDArray[np.float64]:
+    """Points (n, 4) homogeneous, hand frame: the palm slab and the open (straight) fingers.
+
+    A 3 x 2 x 7 grid: across the palm (x), the palm surface and the back of the hand (y = 0,
+    thickness), from the palm's wrist edge to the finger tips (z).
+    """
+    half_w = C.HAND_PALM_WIDTH / 2
+    z0 = wrist_to_palm - C.HAND_PALM_LENGTH / 2
+    z1 = wrist_to_palm + C.HAND_PALM_LENGTH / 2 + C.HAND_FINGER_LENGTH
+    x, y, z = np.meshgrid(np.linspace(-half_w, half_w, 3), [0.0, C.HAND_THICKNESS],
+                          np.linspace(z0, z1, 7), indexing="ij")
+    pts = np.column_stack([x.ravel(), y.ravel(), z.ravel(), np.ones(x.size)])
+    pts.setflags(write=False)
+    return pts
+
+
+def hand_volume_points(
+    object_T_hand: ArrayLike, wrist_to_palm: float = C.HAND_WRIST_TO_PALM
+) -> NDArray[np.float64]:
+    """Points representing the open hand's occupancy (multi paper Fig. 8.9).
+
+    Parameters
+    ----------
+    object_T_hand : array_like, shape (4, 4) or (k, 4, 4)
+        Hand pose(s) in the object frame.
+    wrist_to_palm : float
+        ΔW_H (m).
+
+    Returns
+    -------
+    ndarray, shape (n, 3) or (k, n, 3)
+        The points in the object frame (m).
+    """
+    T = np.asarray(object_T_hand, dtype=np.float64)
+    if T.shape[-2:] != (4, 4):
+        raise ValueError(f"object_T_hand must have shape (4, 4) or (k, 4, 4), got {T.shape}")
+    local = _hand_points_local(float(wrist_to_palm))
+    return (local @ np.swapaxes(T, -1, -2))[..., :3]
+
+
+# ----------------------------------------------------------------------------- rules
+
+
+def check_top_on_standing(approach: str, region: str, vertical: bool) -> str | None:
+    """Rule 1: no top approach to the middle or bottom part of a standing object."""
+    if approach == "top" and vertical and region in ("middle", "bottom"):
+        return f"top approach to the {region} part of a standing object (core Section 6.1)"
+    return None
+
+
+def check_side_only(approach: str, grasp_id: str) -> str | None:
+    """Rule 2: grasp types limited to the side position."""
+    if approach == "top" and grasp_id in C.SIDE_ONLY_GRASPS:
+        g = lookup_grasp(grasp_id)
+        return f"{g.id} ({g.name}) is limited to side approaches (core Section 5.2.1)"
+    return None
+
+
+def _is_pinch(grasp_id: str) -> bool:
+    g = lookup_grasp(grasp_id)
+    return g.opposition in ("pad", "side") and len(g.vf2) == 1
+
+
+@lru_cache(maxsize=256)
+def aperture_limits(grasp_id: str, hand: str = "right") -> tuple[float, float]:
+    """``(min, max)`` width (m) of a part that grasp type can hold.
+
+    From ``synthesis.hand.HandModel`` (the aperture of the grasp's pre-shape and of its full
+    closure) when that module is importable; otherwise ``(0, limit)`` with the per-class
+    limit of :data:`kb.constants.MAX_APERTURE_BY_CLASS`. Two-digit grasps are capped at
+    :data:`kb.constants.MAX_APERTURE_PINCH`.
+    """
+    g = lookup_grasp(grasp_id)
+    # "Pinches need thin parts" (issue rule, from the taxonomy: one finger against the thumb
+    # holds small things) caps two-digit grasps whatever the hand's pre-shape opens to.
+    cap = C.MAX_APERTURE_PINCH if _is_pinch(g.id) else np.inf
+    try:
+        from synthesis.hand import HandModel
+    except ImportError:  # the hand model is not installed: the constants' limits
+        return 0.0, float(min(cap, C.MAX_APERTURE_BY_CLASS[g.grasp_class]))
+    model = _hand_model(hand, HandModel)
+    return float(model.min_aperture(g.id)), float(min(cap, model.max_aperture(g.id)))
+
+
+@lru_cache(maxsize=2)
+def _hand_model(hand: str, cls: Any) -> Any:
+    return cls(hand)
+
+
+def check_aperture(grasp_id: str, width: float, hand: str = "right") -> str | None:
+    """Rule 3: the part's width across the grasp within the grasp type's aperture range."""
+    lo, hi = aperture_limits(grasp_id, hand)
+    g = lookup_grasp(grasp_id)
+    if width > hi:
+        return (f"part width {width * 100:.1f} cm exceeds the {g.id} ({g.name}) aperture "
+                f"{hi * 100:.1f} cm")
+    if width < lo:
+        return (f"part width {width * 100:.1f} cm is below the {g.id} ({g.name}) closure "
+                f"{lo * 100:.1f} cm")
+    return None
+
+
+def check_table(
+    points: NDArray[np.float64],
+    input_T_object: ArrayLike,
+    clearance: float = C.TABLE_CLEARANCE,
+) -> str | None:
+    """Rule 4: no hand point below the table plane z = 0 of the world.
+
+    Parameters
+    ----------
+    points : ndarray, shape (n, 3)
+        Hand-volume points in the object frame (m).
+    input_T_object : array_like, shape (4, 4)
+        Object frame -> world (input cloud) frame.
+    """
+    T = np.asarray(input_T_object, dtype=np.float64)
+    z = points @ T[2, :3] + T[2, 3]
+    lowest = float(z.min())
+    if lowest < -clearance:
+        return f"hand goes {-lowest * 100:.1f} cm below the table"
+    return None
+
+
+def check_obstacles(
+    points: NDArray[np.float64],
+    obstacles: Sequence[tuple[str, _InsideOutside]],
+    shrink: float = C.OBSTACLE_SHRINK,
+) -> str | None:
+    """Rule 5: no hand point inside another part (multi paper Section 8.2).
+
+    A point is inside obstacle k when it lies inside the superquadric shrunk radially by
+    ``shrink``: ``F_k(p)^(e1/2) < shrink`` (F scales as ``s^(-2/e1)`` under a uniform
+    scaling by s, so ``F^(e1/2)`` is the radial distance in units of the surface's).
+
+    Parameters
+    ----------
+    points : ndarray, shape (n, 3)
+        Hand-volume points in the object frame (m).
+    obstacles : sequence of (str, Superquadric)
+        The other parts (region name, superquadric), object frame.
+    """
+    for name, sq in obstacles:
+        F = np.asarray(sq.inside_outside(points), dtype=np.float64)
+        radial = np.power(np.maximum(F, 0.0), float(sq.eps[0]) / 2.0)
+        inside = int(np.count_nonzero(radial < shrink))
+        if inside:
+            return f"hand collides with the {name} part ({inside} of {len(points)} hand points)"
+    return None
+
+
+def check_candidate(
+    *,
+    approach: str,
+    region: str,
+    vertical: bool,
+    grasp_id: str,
+    width: float,
+    object_T_grasp: ArrayLike,
+    object_T_pregrasp: ArrayLike,
+    input_T_object: ArrayLike,
+    obstacles: Sequence[tuple[str, _InsideOutside]] = (),
+    hand: str = "right",
+    wrist_to_palm: float = C.HAND_WRIST_TO_PALM,
+) -> str | None:
+    """All rules in order; the first failing rule's reason, or None when feasible."""
+    reason = (check_top_on_standing(approach, region, vertical)
+              or check_side_only(approach, grasp_id)
+              or check_aperture(grasp_id, width, hand))
+    if reason:
+        return reason
+    return check_pose(object_T_grasp, object_T_pregrasp, input_T_object, obstacles,
+                      wrist_to_palm)
+
+
+def check_pose(
+    object_T_grasp: ArrayLike,
+    object_T_pregrasp: ArrayLike,
+    input_T_object: ArrayLike,
+    obstacles: Sequence[tuple[str, _InsideOutside]] = (),
+    wrist_to_palm: float = C.HAND_WRIST_TO_PALM,
+) -> str | None:
+    """Rules 4 and 5 (they depend on the pose only) at the grasp and at the pre-grasp."""
+    for label, T in (("grasp", object_T_grasp), ("pre-grasp", object_T_pregrasp)):
+        pts = hand_volume_points(T, wrist_to_palm)
+        reason = check_table(pts, input_T_object) or check_obstacles(pts, obstacles)
+        if reason:
+            return f"{reason} at the {label}"
+    return None

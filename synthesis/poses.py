@@ -1,0 +1,439 @@
+"""Top and side hand poses around a superquadric part (core paper Section 5.2.1, Eqs. 33-35).
+
+Two layers:
+
+* :func:`paper_grasp_frame` implements Eqs. 33-35 *literally*:
+  ``O_T_S = O_T_H . H_T_R . R_T_S`` and ``O_T_T = O_T_H . H_T_R . R_T_T`` with the four
+  matrices exactly as printed (``O_T_H`` has the rotation ``R_sq`` and no translation).
+* :func:`grasp_poses` builds the poses graspkb uses — the hand frame of ``DESIGN.md`` placed
+  so that the palm faces the part — from the same quantities (``R_sq``, the scales, ΔW_H).
+
+The hand frame (DESIGN.md, shared with ``synthesis/hand.py`` and the URDF)::
+
+                 +z (fingers)             origin W = the wrist
+                  ^                       palm centre P = (0, 0, ΔW_H)
+             _ _ _|_ _ _                  palm normal = -y (the palm faces -y)
+            | | | | | | |  fingers        right hand: thumb on the +x side
+            |_|_|_|_|_|_|                 left hand:  thumb on the -x side
+            |           |
+     thumb  |     P     |  palm   (seen from the palm side, right hand)
+      +x <--|           |
+            |_____W_____|
+                  |
+                forearm
+
+What the literal matrices give. With ``R_sq = I`` and ``H_T_R`` mapping (x, y, z)_R to
+(z, -y, x)_O, Eq. 33 puts the side frame {S} at ``(-ΔW_H, -a2, 0)`` with axes
+``x_S = +z_O, y_S = -y_O, z_S = +x_O``. Read in our hand convention that is exactly a
+palm-facing pose: the palm centre ``W + ΔW_H z_S = (0, -a2, 0)`` lies on the part's surface
+on its -y face (the robot's right, the robot standing at -x), the palm normal ``-y_S = +y_O``
+points at the centre, the fingers point along +x (away from the robot, horizontal for a
+standing part) and the right-hand thumb (+x_S) points up::
+
+        top view (z up, out of the page)           robot at -x, looking along +x
+                    +y
+                     ^      .-----.
+                     |     /       \\
+                     |    |    C    |  part, centre C, half-width a2 along y
+                     |     \\       /
+                     |      '--P--'     <- palm centre P = C - a2 y, palm faces +y
+               W-----+---->-----------> +x   fingers along +x, wrist W = P - ΔW_H x
+                 (side grasp, variant 'right' of a right hand)
+
+Eq. 34 taken literally does **not** give a top grasp: its rotation makes the palm face
+-z_O with the fingers along +x_O and the thumb along +y_O (a correct palm-down top
+orientation), but its translation column ``(0, a3, -ΔW_H)`` is applied in {R} before that
+rotation, which puts the palm centre at ``(0, -a3, 0)`` — beside the part, at mid height —
+instead of on its top face. Expressing the same offset in the top frame itself
+(``R_T_T = Rot(R_T_T) . Trans(0, a3, -ΔW_H)``, i.e. translation column ``(a3, 0, -ΔW_H)``)
+moves the palm centre to ``(0, 0, a3)``, on the top face, palm down. For Eq. 33 the two readings
+coincide (its rotation is the identity). :func:`grasp_poses` uses that consistent reading,
+plus the part centre as the translation of ``O_T_H`` (the literal ``O_T_H`` has none, i.e. its
+{O} is the part's own centred frame)::
+
+        side view (x to the right, z up)
+                     W-------P-------->  fingers along +x, wrist W = P - ΔW_H x
+                    =========|=========  palm faces down (-z), thumb towards +y
+                          .--+--.  <- P = C + a3 z (top face)
+                          |  C  |
+                          |     |
+        ==================================  table z = 0
+
+Generalisation to any ``R_sq`` (the paper's "top" is the part's local z and its "side" the
+local y): the *up axis* u is the part axis (column of ``R_sq``, signed) closest to the world's
+up; the top grasp approaches along -u with the palm centre at ``C + a_u u``; side grasps
+approach along a lateral axis w (signed, pointing from the centre to the palm) with the palm
+centre at ``C + a_w w``. Fingers: top — the first lateral axis, pointing away from the robot
+(the paper's local x); side — right hand ``u x w``, left hand ``w x u``, i.e. perpendicular to
+the up axis with the thumb up, so a power wrap closes around a standing part. With
+``R_sq = I`` these reproduce Eq. 33 and the consistent Eq. 34 (tests check it). The side
+variants (Section 5.2.1 "if the object is symmetric the approach can be performed on the right
+side of the object or in its frontal side"): a right hand approaches from the robot's right
+(variant ``'right'``; ``'left'`` for a left hand); a part whose two lateral scales are alike
+also gets the frontal approach (``'front'``, from the robot). The left hand is the mirror image
+(thumb on -x, fingers along ``w x u``), the frame stays right-handed.
+
+The pre-grasp is the same orientation backed off by :data:`~kb.constants.PREGRASP_DISTANCE`
+along the approach axis, away from the part (the open hand "behind the object" of Section
+5.2.1: on the robot's side of the part for a frontal grasp, on the hand's side for a lateral
+one, above it for a top grasp).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from kb.constants import HAND_WRIST_TO_PALM, PREGRASP_DISTANCE, SCALE_ALIKE_RATIO
+
+__all__ = [
+    "H_T_R",
+    "HandPose",
+    "check_rotation",
+    "check_transform",
+    "grasp_poses",
+    "mirror_hand",
+    "object_T_hand_from_axes",
+    "paper_grasp_frame",
+    "paper_matrices",
+    "quat_xyzw",
+]
+
+# Eq. 35: the change from the paper's hand frame {H} to the robot platform's hand frame {R}.
+H_T_R: NDArray[np.float64] = np.array(
+    [[0.0, 0.0, 1.0, 0.0], [0.0, -1.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]]
+)
+H_T_R.setflags(write=False)
+
+_APPROACHES = ("top", "side")
+
+
+# ----------------------------------------------------------------------------- validation
+
+
+def check_rotation(rotation: ArrayLike, name: str = "rotation") -> NDArray[np.float64]:
+    """Return ``rotation`` as a (3, 3) float64 array, or raise if it is not a rotation."""
+    R = np.asarray(rotation, dtype=np.float64)
+    if R.shape != (3, 3):
+        raise ValueError(f"{name} must have shape (3, 3), got {R.shape}")
+    if not np.all(np.isfinite(R)):
+        raise ValueError(f"{name} must be finite")
+    if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0.0:
+        raise ValueError(f"{name} must be a proper rotation matrix (orthonormal, det +1)")
+    return R
+
+
+def check_transform(transform: ArrayLike, name: str = "transform") -> NDArray[np.float64]:
+    """Return ``transform`` as a (4, 4) float64 homogeneous rigid transform, or raise."""
+    T = np.asarray(transform, dtype=np.float64)
+    if T.shape != (4, 4):
+        raise ValueError(f"{name} must have shape (4, 4), got {T.shape}")
+    if not np.allclose(T[3], [0.0, 0.0, 0.0, 1.0]):
+        raise ValueError(f"{name} must have last row (0, 0, 0, 1), got {T[3].tolist()}")
+    check_rotation(T[:3, :3], f"{name}[:3, :3]")
+    if not np.all(np.isfinite(T[:3, 3])):
+        raise ValueError(f"{name} translation must be finite")
+    return T
+
+
+def _check_vector(value: ArrayLike, name: str) -> NDArray[np.float64]:
+    v = np.asarray(value, dtype=np.float64)
+    if v.shape != (3,) or not np.all(np.isfinite(v)):
+        raise ValueError(f"{name} must be a finite vector of shape (3,), got {v.shape}")
+    return v
+
+
+def _check_positive(value: float, name: str) -> float:
+    value = float(value)
+    if not np.isfinite(value) or value < 0.0:
+        raise ValueError(f"{name} must be a finite non-negative length in metres, got {value}")
+    return value
+
+
+def _unit(v: NDArray[np.float64], name: str) -> NDArray[np.float64]:
+    n = float(np.linalg.norm(v))
+    if n < 1e-9:
+        raise ValueError(f"{name} must be a non-zero vector")
+    return v / n
+
+
+# ----------------------------------------------------------------------------- Eqs. 33-35
+
+
+def paper_matrices(
+    rotation: ArrayLike, a2: float, a3: float, wrist_to_palm: float = HAND_WRIST_TO_PALM
+) -> dict[str, NDArray[np.float64]]:
+    """The four matrices of Eq. 35, exactly as printed.
+
+    Parameters
+    ----------
+    rotation : array_like, shape (3, 3)
+        ``R_sq``, the superquadric's rotation (local -> object frame).
+    a2, a3 : float
+        Superquadric scales along its local y and z (m).
+    wrist_to_palm : float
+        ΔW_H, the wrist-to-palm-centre distance (m).
+
+    Returns
+    -------
+    dict
+        ``"O_T_H"``, ``"H_T_R"``, ``"R_T_S"``, ``"R_T_T"``: (4, 4) float64 each.
+    """
+    R_sq = check_rotation(rotation, "rotation (R_sq)")
+    a2 = _check_positive(a2, "a2")
+    a3 = _check_positive(a3, "a3")
+    d = _check_positive(wrist_to_palm, "wrist_to_palm")
+    O_T_H = np.eye(4)
+    O_T_H[:3, :3] = R_sq  # Eq. 35: [R_sq 0; 0 0 0 1], no translation
+    R_T_S = np.array(  # Eq. 35, side
+        [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, a2], [0.0, 0.0, 1.0, -d], [0.0, 0.0, 0.0, 1.0]]
+    )
+    R_T_T = np.array(  # Eq. 35, top
+        [[0.0, 1.0, 0.0, 0.0], [-1.0, 0.0, 0.0, a3], [0.0, 0.0, 1.0, -d], [0.0, 0.0, 0.0, 1.0]]
+    )
+    return {"O_T_H": O_T_H, "H_T_R": H_T_R.copy(), "R_T_S": R_T_S, "R_T_T": R_T_T}
+
+
+def paper_grasp_frame(
+    approach: str,
+    rotation: ArrayLike,
+    a2: float,
+    a3: float,
+    wrist_to_palm: float = HAND_WRIST_TO_PALM,
+) -> NDArray[np.float64]:
+    """Eq. 33 (``approach="side"``) or Eq. 34 (``"top"``) taken literally.
+
+    Returns
+    -------
+    ndarray, shape (4, 4)
+        ``O_T_S = O_T_H H_T_R R_T_S`` or ``O_T_T = O_T_H H_T_R R_T_T``. See the module
+        docstring for what these frames are and why :func:`grasp_poses` departs from the
+        literal top frame.
+    """
+    if approach not in _APPROACHES:
+        raise ValueError(f"approach must be 'top' or 'side', got {approach!r}")
+    m = paper_matrices(rotation, a2, a3, wrist_to_palm)
+    last = m["R_T_S"] if approach == "side" else m["R_T_T"]
+    return m["O_T_H"] @ m["H_T_R"] @ last  # Eq. 33 / Eq. 34
+
+
+# ----------------------------------------------------------------------------- hand poses
+
+
+def object_T_hand_from_axes(
+    palm_centre: ArrayLike,
+    palm_normal: ArrayLike,
+    fingers: ArrayLike,
+    wrist_to_palm: float = HAND_WRIST_TO_PALM,
+) -> NDArray[np.float64]:
+    """The hand-frame pose with the palm centre at ``palm_centre``.
+
+    Parameters
+    ----------
+    palm_centre : array_like, shape (3,)
+        Where the palm centre (0, 0, ΔW_H) of the hand frame goes (m, object frame).
+    palm_normal : array_like, shape (3,)
+        Direction the palm faces (the hand's -y), object frame.
+    fingers : array_like, shape (3,)
+        Direction of the fingers (the hand's +z); made orthogonal to ``palm_normal``.
+    wrist_to_palm : float
+        ΔW_H (m).
+
+    Returns
+    -------
+    ndarray, shape (4, 4)
+        ``object_T_hand``; the hand's x = y x z (the thumb side of a right hand).
+    """
+    c = _check_vector(palm_centre, "palm_centre")
+    y = -_unit(_check_vector(palm_normal, "palm_normal"), "palm_normal")
+    z = _check_vector(fingers, "fingers")
+    z = _unit(z - (z @ y) * y, "fingers (orthogonal to the palm normal)")
+    x = np.cross(y, z)
+    T = np.eye(4)
+    T[:3, 0], T[:3, 1], T[:3, 2] = x, y, z
+    T[:3, 3] = c - _check_positive(wrist_to_palm, "wrist_to_palm") * z
+    return T
+
+
+def mirror_hand(object_T_hand: ArrayLike) -> NDArray[np.float64]:
+    """Right-hand pose -> the left-hand pose that is its mirror image through y = 0.
+
+    The mirror ``M = diag(1, -1, 1)`` maps positions; the left hand's thumb is on its -x, so
+    the rotation becomes ``M R diag(-1, 1, 1)``, still a proper rotation.
+    """
+    T = check_transform(object_T_hand, "object_T_hand")
+    M = np.diag([1.0, -1.0, 1.0])
+    out = np.eye(4)
+    out[:3, :3] = M @ T[:3, :3] @ np.diag([-1.0, 1.0, 1.0])
+    out[:3, 3] = M @ T[:3, 3]
+    return out
+
+
+@dataclass(frozen=True)
+class HandPose:
+    """One top or side hand pose around a part.
+
+    Attributes
+    ----------
+    approach : str
+        ``"top"`` or ``"side"``.
+    variant : str or None
+        Side grasps: ``"right"``, ``"left"`` (the hand's side of the robot) or ``"front"``
+        (from the robot); ``"back"`` for a part whose only lateral axis faces away. Top: None.
+    object_T_grasp, object_T_pregrasp : ndarray, shape (4, 4)
+        Hand-frame poses in the object frame (m).
+    approach_direction : ndarray, shape (3,)
+        Unit direction of the hand's motion from pre-grasp to grasp (= the palm normal).
+    depth : float
+        Half-extent of the part along the approach axis (m): palm centre to part centre.
+    width : float
+        Full extent of the part along the fingers (m): what the hand spans between thumb
+        and finger tips (the aperture the grasp needs).
+    """
+
+    approach: str
+    variant: str | None
+    object_T_grasp: NDArray[np.float64] = field(repr=False)
+    object_T_pregrasp: NDArray[np.float64] = field(repr=False)
+    approach_direction: NDArray[np.float64] = field(repr=False)
+    depth: float
+    width: float
+
+
+def _signed_axes(R: NDArray[np.float64], direction: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Columns of R, each flipped to point along ``direction`` (ties keep the sign)."""
+    signs = np.where(R.T @ direction < -1e-9, -1.0, 1.0)
+    return R * signs
+
+
+def grasp_poses(
+    rotation: ArrayLike,
+    scale: ArrayLike,
+    centre: ArrayLike,
+    *,
+    hand: str = "right",
+    up: ArrayLike = (0.0, 0.0, 1.0),
+    view: ArrayLike = (1.0, 0.0, 0.0),
+    symmetric: bool | None = None,
+    approaches: Sequence[str] = _APPROACHES,
+    wrist_to_palm: float = HAND_WRIST_TO_PALM,
+    pregrasp_distance: float = PREGRASP_DISTANCE,
+) -> list[HandPose]:
+    """Top and side hand poses around one superquadric part (Eqs. 33-35, module docstring).
+
+    Parameters
+    ----------
+    rotation : array_like, shape (3, 3)
+        ``R_sq``: the part's superquadric rotation (local -> object frame).
+    scale : array_like, shape (3,)
+        ``(a1, a2, a3)`` half-extents along the local axes (m).
+    centre : array_like, shape (3,)
+        The superquadric's centre in the object frame (m).
+    hand : {"right", "left"}
+        Which hand (the left-hand poses are the mirror images).
+    up : array_like, shape (3,)
+        World up expressed in the object frame.
+    view : array_like, shape (3,)
+        The robot's viewing direction in the object frame (the robot stands on the -view
+        side of the object); projected on the horizontal plane.
+    symmetric : bool, optional
+        Whether both the lateral and the frontal side approaches are made; default: the two
+        lateral scales are alike (max/min <= SCALE_ALIKE_RATIO).
+    approaches : sequence of str
+        Which of ``"top"``, ``"side"`` to make.
+    wrist_to_palm, pregrasp_distance : float
+        ΔW_H of Eq. 35, and the back-off of the pre-grasp along the approach axis (m).
+
+    Returns
+    -------
+    list of HandPose
+        Top first, then the side variants (the hand's side, then front).
+    """
+    R = check_rotation(rotation)
+    a = np.asarray(scale, dtype=np.float64)
+    if a.shape != (3,) or not np.all(np.isfinite(a)) or np.any(a <= 0.0):
+        raise ValueError(f"scale must be three positive lengths in metres, got {a.tolist()}")
+    c = _check_vector(centre, "centre")
+    if hand not in ("right", "left"):
+        raise ValueError(f"hand must be 'right' or 'left', got {hand!r}")
+    for name in approaches:
+        if name not in _APPROACHES:
+            raise ValueError(f"approach must be 'top' or 'side', got {name!r}")
+    up_v = _unit(_check_vector(up, "up"), "up")
+    fwd = _check_vector(view, "view")
+    fwd = _unit(fwd - (fwd @ up_v) * up_v, "view (horizontal part)")
+    right = np.cross(fwd, up_v)  # the robot's right: +x view, z up -> -y
+    side_dir = right if hand == "right" else -right
+    d = _check_positive(wrist_to_palm, "wrist_to_palm")
+    back = _check_positive(pregrasp_distance, "pregrasp_distance")
+
+    k_up = int(np.argmax(np.abs(R.T @ up_v)))
+    u = R[:, k_up] * (1.0 if R[:, k_up] @ up_v >= 0.0 else -1.0)
+    lateral = [k for k in range(3) if k != k_up]  # ascending: the paper's local x, then y
+    if symmetric is None:
+        la, lb = a[lateral[0]], a[lateral[1]]
+        symmetric = bool(max(la, lb) / min(la, lb) <= SCALE_ALIKE_RATIO)
+
+    def make(approach: str, variant: str | None, w: NDArray, k_w: int, f: NDArray,
+             k_f: int) -> HandPose:
+        palm = c + a[k_w] * w  # palm centre on the surface along the approach axis
+        T = object_T_hand_from_axes(palm, -w, f, d)
+        P = T.copy()
+        P[:3, 3] += back * w  # backed off along the approach axis, away from the part
+        return HandPose(approach, variant, T, P, -w, float(a[k_w]), float(2.0 * a[k_f]))
+
+    poses: list[HandPose] = []
+    if "top" in approaches:
+        k_f = lateral[0]
+        f = R[:, k_f] * (1.0 if R[:, k_f] @ fwd >= -1e-9 else -1.0)  # away from the robot
+        poses.append(make("top", None, u, k_up, f, k_f))
+    if "side" in approaches:
+        chosen: list[tuple[int, NDArray]] = []
+        if symmetric:
+            for target in (side_dir, -fwd):
+                S = _signed_axes(R[:, lateral], target)
+                j = int(np.argmax(S.T @ target))
+                if not any(np.allclose(w, S[:, j]) for _, w in chosen):
+                    chosen.append((lateral[j], S[:, j]))
+        else:
+            # Eq. 33 approaches along the local y (the second lateral axis), signed towards
+            # the robot's half space on the hand's side.
+            k_w = lateral[1]
+            w = R[:, k_w] * (1.0 if R[:, k_w] @ (side_dir - fwd) >= 0.0 else -1.0)
+            chosen.append((k_w, w))
+        for k_w, w in chosen:
+            k_f = lateral[0] if k_w == lateral[1] else lateral[1]
+            f = np.cross(u, w) if hand == "right" else np.cross(w, u)  # thumb up
+            poses.append(make("side", _variant(w, side_dir, fwd, hand), w, k_w, f, k_f))
+    return poses
+
+
+def _variant(w: NDArray, side_dir: NDArray, fwd: NDArray, hand: str) -> str:
+    """Name a side approach by where the palm is, seen from the robot."""
+    if abs(w @ side_dir) >= abs(w @ fwd):
+        return hand if w @ side_dir > 0.0 else ("left" if hand == "right" else "right")
+    return "front" if w @ fwd < 0.0 else "back"
+
+
+def quat_xyzw(rotation: ArrayLike) -> NDArray[np.float64]:
+    """Unit quaternion (x, y, z, w) of a rotation matrix, w >= 0 (Shepperd's method)."""
+    R = check_rotation(rotation)
+    tr = np.trace(R)
+    if tr > 0.0:
+        s = 2.0 * np.sqrt(tr + 1.0)
+        q = np.array([(R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s,
+                      (R[1, 0] - R[0, 1]) / s, 0.25 * s])
+    else:
+        i = int(np.argmax(np.diag(R)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * np.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
+        q = np.empty(4)
+        q[i] = 0.25 * s
+        q[j] = (R[j, i] + R[i, j]) / s
+        q[k] = (R[k, i] + R[i, k]) / s
+        q[3] = (R[k, j] - R[j, k]) / s
+    q /= np.linalg.norm(q)
+    return -q if q[3] < 0.0 else q

@@ -1,0 +1,149 @@
+"""Scoring and ranking grasp candidates; the rank pool (core paper Section 5.2.1).
+
+The score of a candidate is a product of factors, every one kept in the output::
+
+    score = P(part) * P(grasp type | part's primitive) * approach term * rank-pool weight
+
+* ``part``: the graspable-part posterior (Eq. 23 from the pair table, or Eq. 28 from the
+  task table when a task is given).
+* ``grasp``: the grasp-type posterior for the part's primitive (Eq. 30).
+* ``approach``: the prior of the approach direction, per task (Section 5.2.1: the top
+  approach is "usually the chosen one for simple tasks like pick-up and place";
+  :data:`kb.constants.APPROACH_PRIOR_BY_TASK`).
+* ``rank_pool``: the learned re-weighting of Section 5.2.1 ("a high weight is assigned to the
+  grasp in case of a success in a specific context, if a failure happens, the grasp will have
+  a lower weight"). The paper's rank pool is a partner's Gaussian-process regressor; graspkb
+  keeps, per context (primitive, grasp type, approach, task), the counts of successes s and
+  failures f in the KB, and weights by the Beta(1, 1) posterior mean of the success rate
+  relative to the prior mean 0.5::
+
+      rank_pool = ((s + 1) / (s + f + 2)) / 0.5
+
+  1 with no outcomes, > 1 after successes, < 1 after failures, tending to 2 s/(s+f).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+from kb import constants as C
+from kb.vocabulary import check_approach, check_task, grasp, primitive
+
+__all__ = [
+    "FACTORS",
+    "approach_term",
+    "rank_pool_weight",
+    "read_execution_result",
+    "record_feedback",
+    "score",
+]
+
+log = logging.getLogger(__name__)
+
+FACTORS: tuple[str, ...] = ("part", "grasp", "approach", "rank_pool")
+
+
+def approach_term(approach: str, task: str | None = None) -> float:
+    """Prior weight of the approach direction for a task (None: task-free prior)."""
+    approach = check_approach(approach)
+    table = C.APPROACH_PRIOR if task is None else C.APPROACH_PRIOR_BY_TASK[check_task(task)]
+    return float(table[approach])
+
+
+def rank_pool_weight(
+    successes: int, failures: int, prior: tuple[float, float] = C.RANK_POOL_PRIOR
+) -> float:
+    """Beta-posterior mean of the success rate relative to the prior mean.
+
+    Parameters
+    ----------
+    successes, failures : int
+        Outcome counts of the context.
+    prior : (float, float)
+        Beta prior (alpha, beta); the default Beta(1, 1) gives ``(s + 1) / (s + f + 2) / 0.5``.
+
+    Examples
+    --------
+    >>> rank_pool_weight(0, 0), rank_pool_weight(2, 0), rank_pool_weight(0, 2)
+    (1.0, 1.5, 0.5)
+    """
+    s, f = int(successes), int(failures)
+    if s < 0 or f < 0:
+        raise ValueError(f"outcome counts must be >= 0, got successes={s}, failures={f}")
+    alpha, beta = (float(v) for v in prior)
+    if not (alpha > 0 and beta > 0):
+        raise ValueError(f"Beta prior parameters must be > 0, got {prior}")
+    return ((s + alpha) / (s + f + alpha + beta)) / (alpha / (alpha + beta))
+
+
+def score(factors: Mapping[str, float]) -> float:
+    """The product of the factors (every one a non-negative finite number)."""
+    out = 1.0
+    for name, value in factors.items():
+        value = float(value)
+        if not math.isfinite(value) or value < 0.0:
+            raise ValueError(f"factor {name!r} must be a finite number >= 0, got {value}")
+        out *= value
+    return out
+
+
+# ----------------------------------------------------------------------------- feedback
+
+
+def read_execution_result(path: str | Path) -> dict[str, Any]:
+    """Read and validate an execution-result JSON (``graspkb execute --json``)."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path} is not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    if not isinstance(data, dict) or data.get("graspkb") != "execution-result":
+        raise ValueError(f"{path} is not a graspkb execution result "
+                         "(expected \"graspkb\": \"execution-result\")")
+    attempts = data.get("attempts")
+    if not isinstance(attempts, list):
+        raise ValueError(f"{path} has no 'attempts' list")
+    return data
+
+
+def _outcomes(data: Mapping[str, Any]) -> Iterable[tuple[str, str, str, str, bool]]:
+    task_default = data.get("task")
+    for i, a in enumerate(data["attempts"]):
+        missing = [k for k in ("grasp", "primitive", "approach", "success") if a.get(k) is None]
+        if missing:
+            raise ValueError(f"attempt {i} lacks {', '.join(missing)}; feedback needs grasp, "
+                             "primitive, approach and success per attempt")
+        task = a.get("task", task_default)
+        if task is None:
+            raise ValueError(f"attempt {i} has no task (nor does the result); the rank pool "
+                             "is kept per task")
+        yield (primitive(a["primitive"]).id, grasp(a["grasp"]).id,
+               check_approach(a["approach"]), check_task(task), bool(a["success"]))
+
+
+def record_feedback(kb: Any, data: Mapping[str, Any]) -> dict[str, int]:
+    """Add the outcomes of an execution result to the KB's rank pool.
+
+    Parameters
+    ----------
+    kb : kb.KnowledgeBase
+        A writable knowledge base.
+    data : dict
+        A parsed execution result (:func:`read_execution_result`).
+
+    Returns
+    -------
+    dict
+        ``{"successes": n, "failures": m}`` recorded.
+    """
+    outcomes = list(_outcomes(data))  # validate everything before writing anything
+    counts = {"successes": 0, "failures": 0}
+    for prim, gid, approach, task, success in outcomes:
+        kb.record_outcome(prim, gid, approach, task, success)
+        counts["successes" if success else "failures"] += 1
+    return counts

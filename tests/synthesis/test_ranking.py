@@ -1,0 +1,39 @@
+"""Score factors and the rank-pool weight."""
+
+from __future__ import annotations
+
+import pytest
+
+from synthesis.ranking import approach_term, rank_pool_weight, score
+
+
+def test_rank_pool_weight_is_beta_posterior_mean_over_half():
+    assert rank_pool_weight(0, 0) == 1.0
+    assert rank_pool_weight(2, 0) == pytest.approx((3 / 4) / 0.5)  # 1.5
+    assert rank_pool_weight(0, 2) == pytest.approx((1 / 4) / 0.5)  # 0.5
+    assert rank_pool_weight(3, 1) == pytest.approx((4 / 6) / 0.5)
+    assert rank_pool_weight(1, 0) > rank_pool_weight(0, 0) > rank_pool_weight(0, 1)
+
+
+def test_score_is_the_product():
+    assert score({"part": 0.5, "grasp": 0.2, "approach": 0.6, "rank_pool": 1.5}) == \
+        pytest.approx(0.5 * 0.2 * 0.6 * 1.5)
+
+
+def test_approach_term_per_task():
+    assert approach_term("top") == 0.5
+    assert approach_term("top", "pick_place") > approach_term("side", "pick_place")
+    assert approach_term("side", "pick_pour") > approach_term("top", "pick_pour")
+
+
+def test_validators():
+    with pytest.raises(ValueError, match="outcome counts must be >= 0"):
+        rank_pool_weight(-1, 0)
+    with pytest.raises(ValueError, match="Beta prior parameters must be > 0"):
+        rank_pool_weight(1, 0, prior=(0.0, 1.0))
+    with pytest.raises(ValueError, match="factor 'part' must be a finite number >= 0"):
+        score({"part": -0.1})
+    with pytest.raises(ValueError, match="unknown task 'juggle'"):
+        approach_term("top", "juggle")
+    with pytest.raises(ValueError, match="unknown approach 'bottom'"):
+        approach_term("bottom")
