@@ -1,0 +1,84 @@
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from decomposition import ObjectModel, decompose
+from decomposition.superquadric import Superquadric
+
+
+def _bottle():
+    """Cylinder body (radius 4 cm, height 14 cm, z 0..0.14) and a neck (z 0.14..0.20)."""
+    body = Superquadric([0.04, 0.04, 0.07], (0.1, 1.0), [0, 0, 0.07]).sample_surface(2400, 1)
+    neck = Superquadric([0.015, 0.015, 0.03], (0.1, 1.0), [0, 0, 0.17]).sample_surface(600, 2)
+    return np.vstack([body, neck])
+
+
+def test_decompose_bottle_major_axis():
+    pts = _bottle()
+    model = decompose(pts)
+    assert isinstance(model, ObjectModel)
+    assert model.regions == ("top", "middle", "bottom") and model.vertical
+    assert model.major_axis == 2 and model.frame == "axis"
+    # Object frame: origin at the centroid, axes world-aligned.
+    np.testing.assert_allclose(model.points.mean(axis=0), 0, atol=1e-12)
+    np.testing.assert_allclose(model.world_points, pts, atol=1e-12)
+    # Length 0.20 m -> top quarter z >= 0.15 m in the world: the neck only, a cylinder.
+    top = model.part("top")
+    assert np.all(pts[top.indices, 2] >= 0.15 - 1e-12)
+    assert top.primitive == "cylinder" and top.fitted
+    assert top.superquadric.scale[:2] == pytest.approx([0.015, 0.015], rel=0.05)
+    assert model.primitives == tuple(p.primitive for p in model.parts)
+    assert set(model.timings) >= {"frame", "segmentation", "fit", "total"}
+    assert sum(p.n_points for p in model.parts) == len(pts)
+
+
+def test_decompose_lying_object_pca_frame():
+    pts = _bottle() @ Rotation.from_euler("ZYX", [0.3, 1.2, 0.0]).as_matrix().T
+    model = decompose(pts, frame="pca", method="gmm", k=2)
+    assert model.regions == ("top", "bottom")
+    assert not model.vertical  # tilted 1.2 rad (69 deg) from vertical
+    np.testing.assert_allclose(model.world_points, pts, atol=1e-12)
+    assert np.linalg.det(model.input_T_object[:3, :3]) == pytest.approx(1.0)
+
+
+def test_small_object_is_whole_with_graspable_band():
+    cube = Superquadric([0.02, 0.02, 0.02], (0.1, 0.1)).sample_surface(1500, 0)
+    model = decompose(cube, prior="box")
+    (part,) = model.parts
+    assert part.region == "whole" and part.primitive == "cube"
+    z = model.points[part.graspable, model.major_axis]
+    assert np.all(np.abs(z - model.points[:, model.major_axis].mean()) <= 0.01 + 1e-9)
+    assert 0 < len(part.graspable) < len(part.indices)
+
+
+def test_too_few_points_part_is_kept_unfitted():
+    # Body z 0..0.14 plus 8 points of an antenna at z 0.19..0.20: length 0.20 m, so the
+    # top quarter (z >= 0.15) holds only those 8.
+    body = Superquadric([0.04, 0.04, 0.07], (0.1, 1.0), [0, 0, 0.07]).sample_surface(2400, 1)
+    rng = np.random.default_rng(0)
+    antenna = np.c_[rng.uniform(-0.003, 0.003, (8, 2)), np.linspace(0.19, 0.20, 8)]
+    model = decompose(np.vstack([body, antenna]))
+    top = model.part("top")
+    assert not top.fitted and top.superquadric is None and top.primitive is None
+    assert "8 points, fewer than the 20" in top.reason
+    assert model.part("bottom").fitted
+
+
+def test_decompose_rejects_bad_input():
+    pts = _bottle()
+    with pytest.raises(ValueError, match="unknown method 'kmeans'; use one of"):
+        decompose(pts, method="kmeans")
+    with pytest.raises(ValueError, match="unknown frame"):
+        decompose(pts, frame="world")
+    with pytest.raises(ValueError, match="unknown prior 'cone'"):
+        decompose(pts, prior="cone")
+    with pytest.raises(ValueError, match="planar"):
+        decompose(np.c_[pts[:, :2], np.zeros(len(pts))])
+    with pytest.raises(ValueError, match="collinear"):
+        decompose(np.outer(np.linspace(0, 1, 50), [0, 0, 1]))
+    with pytest.raises(ValueError, match="identical"):
+        decompose(np.ones((50, 3)))
+    with pytest.raises(ValueError, match=r"k must be in 1\.\.3"):
+        decompose(pts, method="gmm", k=5)
+    with pytest.raises(ValueError, match="no 'middle' part"):
+        decompose(pts, method="gmm", k=2).part("middle")

@@ -1,0 +1,148 @@
+import numpy as np
+import pytest
+from scipy.optimize._numdiff import approx_derivative
+from scipy.spatial.transform import Rotation
+
+from decomposition.superquadric import (
+    Superquadric,
+    _Problem,
+    fit_superquadric,
+    superquadric_volume,
+)
+
+
+def _pose(seed):
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-0.3, 0.3, 3), Rotation.random(random_state=rng).as_matrix()
+
+
+def test_inside_outside_at_known_points():
+    sq = Superquadric([0.1, 0.2, 0.3], (1.0, 1.0))  # an ellipsoid at the origin
+    f = sq.inside_outside([[0.1, 0, 0], [0, 0.2, 0], [0, 0, 0.3], [0, 0, 0], [0.2, 0, 0]])
+    # on the surface: 1; centre: 0 (floored); twice out along x: (0.2/0.1)^2 = 4.
+    assert f == pytest.approx([1, 1, 1, 0, 4], abs=1e-12)
+    box = Superquadric([0.1, 0.1, 0.1], (0.5, 0.5))
+    # F((a, a, 0)) = (1 + 1)^(e2/e1) = 2 for any e1 = e2.
+    assert box.inside_outside([[0.1, 0.1, 0.0]]) == pytest.approx([2.0])
+
+
+def test_pose_convention_world_equals_r_local_plus_t():
+    t, r = _pose(3)
+    sq = Superquadric([0.05, 0.02, 0.1], (0.5, 1.2), t, r)
+    tip = r @ np.array([0.0, 0.0, 0.1]) + t  # the local +z pole
+    assert sq.inside_outside(tip[None]) == pytest.approx([1.0])
+    np.testing.assert_allclose(sq.world_T_local[:3, :3], r)
+    np.testing.assert_allclose(Superquadric.from_params(sq.params).rotation, r, atol=1e-12)
+    assert sq.as_vector().shape == (15,) and sq.as_vector()[-1] == pytest.approx(sq.volume)
+
+
+def test_volume_sphere_and_box_limit():
+    assert superquadric_volume([0.1] * 3, (1, 1)) == pytest.approx(4 / 3 * np.pi * 0.1**3)
+    # Octahedron |x|+|y|+|z| <= a (e1 = e2 = 2): volume 4/3 a^3.
+    assert superquadric_volume([0.1] * 3, (2, 2)) == pytest.approx(4 / 3 * 0.1**3)
+    # Box limit: 8 a1 a2 a3 as e -> 0; at e = 0.01 within 1 %.
+    v = superquadric_volume([0.1, 0.2, 0.3], (0.01, 0.01))
+    assert v == pytest.approx(8 * 0.1 * 0.2 * 0.3, rel=0.01)
+    # Cylinder limit e1 -> 0, e2 = 1: pi a^2 * 2 h.
+    v = superquadric_volume([0.1, 0.1, 0.3], (0.01, 1.0))
+    assert v == pytest.approx(np.pi * 0.01 * 0.6, rel=0.01)
+
+
+def test_surface_samples_lie_on_surface_and_mesh_is_closed():
+    t, r = _pose(1)
+    sq = Superquadric([0.03, 0.05, 0.08], (0.3, 1.5), t, r)
+    pts = sq.sample_surface(2000, seed=0)
+    assert np.abs(sq.inside_outside(pts) - 1).max() < 1e-9
+    mesh = sq.to_mesh(resolution=48)
+    assert mesh.is_watertight
+    assert mesh.volume == pytest.approx(sq.volume, rel=0.02)
+
+
+def test_surface_sampling_is_area_uniform_on_a_sphere():
+    # On a sphere a uniform sample puts 1/2 of the points in |z| < r/2 (Archimedes).
+    pts = Superquadric([1.0, 1.0, 1.0], (1.0, 1.0)).sample_surface(20000, seed=0)
+    assert np.mean(np.abs(pts[:, 2]) < 0.5) == pytest.approx(0.5, abs=0.015)
+
+
+def test_analytic_jacobian_matches_finite_differences():
+    rng = np.random.default_rng(0)
+    pts = rng.uniform(-0.1, 0.1, (40, 3))
+    r0 = Rotation.from_euler("ZYX", [0.4, -0.3, 0.2]).as_matrix()
+    prob = _Problem(pts, r0, 0.01)
+    for x in ([0.04, 0.06, 0.07, 0.5, 0.8, 0.01, -0.02, 0.03, 0.1, -0.2, 0.3],
+              [0.05, 0.03, 0.09, 1.6, 0.2, 0.0, 0.01, 0.0, -1.0, 0.5, 2.0],
+              [0.05, 0.05, 0.05, 3.0, 3.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]):
+        x = np.array(x)
+        jac = prob.jacobian(x)
+        num = approx_derivative(prob.residuals, x, method="3-point", rel_step=1e-7)
+        np.testing.assert_allclose(jac, num, rtol=1e-5, atol=1e-6 * np.abs(num).max())
+
+
+def _equivalent(fit, true):
+    """Compare scales/exponents up to the symmetry that swaps the local axes.
+
+    (a1, a2, a3, e1, e2) describes the same solid as (a2, a1, a3, e1, e2) rotated 90
+    degrees about z, and when e1 = e2 the three axes are interchangeable."""
+    cands = [(fit.scale, fit.eps), (fit.scale[[1, 0, 2]], fit.eps)]
+    if abs(fit.eps[0] - fit.eps[1]) < 0.15:
+        for perm in ([2, 1, 0], [0, 2, 1], [1, 2, 0], [2, 0, 1]):
+            cands.append((fit.scale[perm], fit.eps))
+    return min(cands, key=lambda c: np.abs(c[0] / true.scale - 1).max())
+
+
+@pytest.mark.parametrize("scale, eps", [
+    ((0.03, 0.05, 0.08), (0.5, 0.5)),
+    ((0.04, 0.04, 0.10), (0.1, 1.0)),   # cylinder
+    ((0.02, 0.06, 0.04), (0.1, 0.1)),   # box
+    ((0.05, 0.05, 0.05), (1.0, 1.0)),   # sphere
+    ((0.03, 0.07, 0.05), (1.5, 0.3)),
+    ((0.06, 0.03, 0.02), (0.8, 1.8)),
+])
+def test_recovers_known_superquadrics(scale, eps):
+    t, r = _pose(int(1000 * scale[0] + 10 * eps[1]))
+    true = Superquadric(scale, eps, t, r)
+    fit = fit_superquadric(true.sample_surface(1500, seed=2))
+    scale_fit, eps_fit = _equivalent(fit, true)
+    np.testing.assert_allclose(scale_fit, scale, rtol=0.05)
+    np.testing.assert_allclose(eps_fit, eps, atol=0.1)
+    np.testing.assert_allclose(fit.translation, t, atol=0.002)
+    assert fit.diagnostics["rms"] < 1e-3 and fit.diagnostics["iterations"] > 0
+
+
+def test_prior_bounds_the_exponents():
+    t, r = _pose(5)
+    true = Superquadric([0.03, 0.04, 0.08], (0.3, 0.4), t, r)
+    fit = fit_superquadric(true.sample_surface(800, seed=0), prior="sphere")
+    # Sphere prior, Eq. 4 with deltas 0.2: e in [0.8, 1.2].
+    assert 0.8 - 1e-9 <= min(fit.eps) and max(fit.eps) <= 1.2 + 1e-9
+    assert fit.diagnostics["n_points"] == 50
+    box = fit_superquadric(true.sample_surface(800, seed=0), prior="box")
+    assert max(box.eps) <= 0.5 + 1e-9
+
+
+def test_concave_range():
+    true = Superquadric([0.05, 0.05, 0.05], (1.0, 3.0))  # spherical arch
+    convex = fit_superquadric(true.sample_surface(1000, seed=0))
+    assert max(convex.eps) <= 1.9 + 1e-9
+    concave = fit_superquadric(true.sample_surface(1000, seed=0), concave=True)
+    assert concave.primitive == "spherical_arch"
+
+
+def test_fit_rejects_bad_input():
+    rng = np.random.default_rng(0)
+    with pytest.raises(ValueError, match="unknown prior 'cone'"):
+        fit_superquadric(rng.normal(size=(50, 3)), prior="cone")
+    with pytest.raises(ValueError, match="unknown loss"):
+        fit_superquadric(rng.normal(size=(50, 3)), loss="l1")
+    with pytest.raises(ValueError, match="at least 11 points, got 5"):
+        fit_superquadric(rng.normal(size=(5, 3)))
+    with pytest.raises(ValueError, match="identical"):
+        fit_superquadric(np.ones((30, 3)))
+    with pytest.raises(ValueError, match="collinear"):
+        fit_superquadric(np.outer(np.linspace(0, 1, 30), [1, 2, 3]))
+    with pytest.raises(ValueError, match="planar"):
+        fit_superquadric(np.c_[rng.normal(size=(30, 2)), np.zeros(30)])
+    with pytest.raises(ValueError, match="proper rotation"):
+        Superquadric([1, 1, 1], (1, 1), rotation=-np.eye(3))
+    with pytest.raises(ValueError, match="scale must be positive"):
+        Superquadric([1, 0, 1], (1, 1))
