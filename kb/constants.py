@@ -26,6 +26,35 @@ EPS_CONVEX_BOUNDS = (0.1, 1.9)
 EPS_CONCAVE_BOUNDS = (0.1, 4.0)
 # Units check: an object cloud larger than this is probably in millimetres.
 UNIT_WARNING_EXTENT = 3.0  # m
+
+# Point-cloud cleaning defaults (decomposition/cleaning.py, decomposition/io.py).
+# Mesh files are sampled to this many surface points (area-weighted) when loaded as clouds.
+MESH_SAMPLE_POINTS = 20000
+# Statistical outlier removal (the PCL StatisticalOutlierRemoval form): mean distance to the
+# k nearest neighbours, points beyond mean + std_ratio * std of that distance are dropped.
+# k = 20 and std_ratio = 2.0 are the defaults of PCL / Open3D tutorials.
+OUTLIER_K = 20
+OUTLIER_STD_RATIO = 2.0
+# Radius outlier removal: fewer than min_neighbors other points within radius -> dropped.
+RADIUS_OUTLIER_RADIUS = 0.01  # m; about 3 voxels of a Kinect-class object cloud
+RADIUS_OUTLIER_MIN_NEIGHBORS = 5
+# RANSAC plane (Fischler & Bolles, core paper ref. [51], the table removal of core §5.1):
+# inlier band half-width, hypotheses, and the number of points hypotheses are scored on.
+PLANE_DISTANCE_THRESHOLD = 0.005  # m; Kinect-class depth noise at 1 m is ~2-4 mm
+PLANE_RANSAC_ITERATIONS = 256
+PLANE_RANSAC_SCORE_POINTS = 4096
+PLANE_MIN_POINTS = 3  # a plane needs three non-collinear points
+# A point set is collinear (no plane) when its 2nd principal spread (sqrt of the covariance
+# eigenvalue) is below this fraction of its 1st: unit-free; 1e-6 is well above the ~1e-8
+# round-off of eigenvalues computed from the covariance (1e-16 relative), and a 1 m line
+# 1 um wide is a line for any sensor.
+COLLINEAR_RTOL = 1e-6
+# Voxel down-sampling edge for `graspkb clean` (issue 2 benchmark: 3 mm).
+VOXEL_SIZE = 0.003  # m
+# Handover paper 002, Eq. 6.2 (saturation "hand filter"): neighbourhood radius r and threshold
+# mu on RGB 0-255, the values of its Section 6.2 experiments.
+SATURATION_RADIUS = 0.001  # m
+SATURATION_THRESHOLD = 25.0  # RGB units, 0-255
 # Core Section 3.1.1 (Algorithm 1): a single `whole` part marks "the points around the
 # centroid" as its graspable region; we take the central band of the major axis whose width
 # is the middle boundary B_m of Eq. 7 (half the length), i.e. |P^a - c^a| <= length / 4.

@@ -1,0 +1,94 @@
+"""``graspkb info`` and ``graspkb clean``: output, written files and exit codes."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from decomposition.io import load_cloud, save_cloud
+from synthesis.cli import main
+
+
+@pytest.fixture
+def scene(tmp_path, rng):
+    """A 0.6 m square table z = 0 (2000 points, 1 mm noise) and a 10 x 6 x 8 cm block of
+    500 points above z = 1 cm, with colour."""
+    table = np.column_stack([rng.uniform(-0.3, 0.3, (2000, 2)), rng.normal(0, 0.001, 2000)])
+    block = rng.uniform([-0.05, -0.03, 0.01], [0.05, 0.03, 0.08], (500, 3))
+    colors = rng.integers(0, 256, (2500, 3)).astype(np.uint8)
+    return save_cloud(tmp_path / "scene.ply", np.vstack([table, block]), colors)
+
+
+def test_info_prints_count_bounds_colour_and_units(scene, capsys):
+    assert main(["info", str(scene)]) == 0
+    out = capsys.readouterr().out
+    assert "points:   2500" in out
+    assert "colour:   yes" in out
+    assert "units:    metres" in out
+    extents = [float(v) for v in out.split("extents:")[1].split("[")[1].split("]")[0].split(",")]
+    assert extents[0] == pytest.approx(0.6, abs=0.01)
+
+
+def test_info_guesses_millimetres(tmp_path, capsys, rng):
+    path = save_cloud(tmp_path / "mm.pcd", rng.uniform(0, 500, (100, 3)))
+    assert main(["info", str(path)]) == 0
+    captured = capsys.readouterr()
+    assert "probably millimetres" in captured.out and "--scale 0.001" in captured.out
+    assert main(["info", str(path), "--scale", "0.001"]) == 0
+    assert "units:    metres" in capsys.readouterr().out
+
+
+def test_clean_removes_the_table_and_writes_the_block(scene, tmp_path, capsys):
+    out = tmp_path / "clean.pcd"
+    assert main(["clean", str(scene), "-o", str(out), "--voxel", "0.003", "--remove-table",
+                 "--crop=-1,1,-1,1,-1,1"]) == 0
+    text = capsys.readouterr().out
+    assert "table:" in text and "voxel:" in text and "crop:" in text
+    points, colors = load_cloud(out)
+    assert colors is not None and len(points) == len(colors)
+    assert 450 <= len(points) <= 500  # the block, a few points merged by the voxels
+    assert points[:, 2].min() > 0.005
+    assert f"wrote {len(points)} points" in text
+
+
+def test_clean_with_outliers_and_ascii_ply(scene, tmp_path, capsys):
+    out = tmp_path / "clean.ply"
+    assert main(["clean", str(scene), "-o", str(out), "--outliers", "--ascii"]) == 0
+    assert "outliers:" in capsys.readouterr().out
+    assert b"format ascii 1.0" in out.read_bytes()[:60]
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["info", "missing.ply"], "point cloud file not found: missing.ply"),
+    (["clean", "{scene}", "-o", "out.xyz"], "output must be a .ply or .pcd file"),
+    (["clean", "{scene}", "-o", "o.ply", "--crop=5,6,5,6,5,6"], "crop step removed every"),
+])
+def test_user_errors_exit_2_with_one_line(scene, tmp_path, monkeypatch, capsys, argv, match):
+    monkeypatch.chdir(tmp_path)
+    argv = [a.format(scene=scene) for a in argv]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert match in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_bad_option_values_are_usage_errors(scene, capsys):
+    for argv in (["clean", str(scene), "-o", "x.ply", "--voxel", "-1"],
+                 ["clean", str(scene), "-o", "x.ply", "--crop", "1,2,3"]):
+        with pytest.raises(SystemExit) as exc:
+            main(argv)
+        assert exc.value.code == 2
+    assert "expected six comma-separated numbers" in capsys.readouterr().err
+
+
+def test_console_script_info(scene):
+    script = Path(sys.executable).with_name("graspkb")
+    command = [str(script)] if script.exists() else [sys.executable, "-m", "synthesis.cli"]
+    run = subprocess.run(command + ["info", str(scene)], capture_output=True, text=True)
+    assert run.returncode == 0 and "points:   2500" in run.stdout
+    run = subprocess.run(command + ["info", str(scene) + ".nope"], capture_output=True,
+                         text=True)
+    assert run.returncode == 2 and run.stderr.startswith("graspkb: error:")
