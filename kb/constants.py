@@ -85,33 +85,6 @@ SQ_PRIOR_DELTA_UPPER = {"cylinder": (0.4, 0.2), "box": (0.4, 0.4), "sphere": (0.
 # Numerical floor for |x| / a in the inside-outside function (avoids 0 ** negative).
 SQ_COORD_FLOOR = 1e-9
 
-# Point-cloud cleaning defaults (decomposition/cleaning.py, decomposition/io.py).
-# Mesh files are sampled to this many surface points (area-weighted) when loaded as clouds.
-MESH_SAMPLE_POINTS = 20000
-# Statistical outlier removal (the PCL StatisticalOutlierRemoval form): mean distance to the
-# k nearest neighbours, points beyond mean + std_ratio * std of that distance are dropped.
-# k = 20 and std_ratio = 2.0 are the defaults of PCL / Open3D tutorials.
-OUTLIER_K = 20
-OUTLIER_STD_RATIO = 2.0
-# Radius outlier removal: fewer than min_neighbors other points within radius -> dropped.
-RADIUS_OUTLIER_RADIUS = 0.01  # m; about 3 voxels of a Kinect-class object cloud
-RADIUS_OUTLIER_MIN_NEIGHBORS = 5
-# RANSAC plane (Fischler & Bolles, core paper ref. [51], the table removal of core §5.1):
-# inlier band half-width, hypotheses, and the number of points hypotheses are scored on.
-PLANE_DISTANCE_THRESHOLD = 0.005  # m; Kinect-class depth noise at 1 m is ~2-4 mm
-PLANE_RANSAC_ITERATIONS = 256
-PLANE_RANSAC_SCORE_POINTS = 4096
-PLANE_MIN_POINTS = 3  # a plane needs three non-collinear points
-# A point set is collinear (no plane) when its 2nd singular value is below this fraction of
-# its 1st (relative, so it is unit-free).
-COLLINEAR_RTOL = 1e-9
-# Voxel down-sampling edge for `graspkb clean` (issue 2 benchmark: 3 mm).
-VOXEL_SIZE = 0.003  # m
-# Handover paper 002, Eq. 6.2 (saturation "hand filter"): neighbourhood radius r and threshold
-# mu on RGB 0-255, the values of its Section 6.2 experiments.
-SATURATION_RADIUS = 0.001  # m
-SATURATION_THRESHOLD = 25.0  # RGB units, 0-255
-
 # ----------------------------------------------------------------- learning
 # Stable-grasp detection (core Section 4.4: contact points are "acquired when the tactile
 # sensors are active"). The paper gives no numbers: a fingertip is in contact above 0.5 N
