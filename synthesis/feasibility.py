@@ -1,8 +1,8 @@
 """Feasibility rules for grasp candidates (core paper Section 6.1; multi paper Section 8.2).
 
 Each rule is a small function that returns ``None`` when the candidate passes, or a
-one-line reason when it fails; :func:`check_candidate` runs them in order and returns the
-first reason. A discarded candidate keeps its reason (``graspkb query --explain``).
+one-line reason when it fails; :func:`check_candidate` runs them (1, 2, 4, 5, 3) and returns
+the first reason. A discarded candidate keeps its reason (``graspkb query --explain``).
 
 Rules:
 
@@ -68,14 +68,15 @@ class _InsideOutside(Protocol):
 def _hand_points_local(wrist_to_palm: float) -> NDArray[np.float64]:
     """Points (n, 4) homogeneous, hand frame: the palm slab and the open (straight) fingers.
 
-    A 3 x 2 x 7 grid: across the palm (x), the palm surface and the back of the hand (y = 0,
-    thickness), from the palm's wrist edge to the finger tips (z).
+    A 5 x 2 x 9 grid (about 2 cm apart across the palm, 2.4 cm along it): across the palm
+    (x), the palm surface and the back of the hand (y = 0, thickness), from the palm's wrist
+    edge to the finger tips (z).
     """
     half_w = C.HAND_PALM_WIDTH / 2
     z0 = wrist_to_palm - C.HAND_PALM_LENGTH / 2
     z1 = wrist_to_palm + C.HAND_PALM_LENGTH / 2 + C.HAND_FINGER_LENGTH
-    x, y, z = np.meshgrid(np.linspace(-half_w, half_w, 3), [0.0, C.HAND_THICKNESS],
-                          np.linspace(z0, z1, 7), indexing="ij")
+    x, y, z = np.meshgrid(np.linspace(-half_w, half_w, 5), [0.0, C.HAND_THICKNESS],
+                          np.linspace(z0, z1, 9), indexing="ij")
     pts = np.column_stack([x.ravel(), y.ravel(), z.ravel(), np.ones(x.size)])
     pts.setflags(write=False)
     return pts
@@ -230,14 +231,16 @@ def check_candidate(
     hand: str = "right",
     wrist_to_palm: float = C.HAND_WRIST_TO_PALM,
 ) -> str | None:
-    """All rules in order; the first failing rule's reason, or None when feasible."""
-    reason = (check_top_on_standing(approach, region, vertical)
-              or check_side_only(approach, grasp_id)
-              or check_aperture(grasp_id, width, hand))
-    if reason:
-        return reason
-    return check_pose(object_T_grasp, object_T_pregrasp, input_T_object, obstacles,
-                      wrist_to_palm)
+    """All rules; the first failing rule's reason, or None when feasible.
+
+    Order: rules 1-2 (approach), 4-5 (the pose: table, other parts), 3 (aperture), so that a
+    pose that cannot be reached is reported as such for every grasp type.
+    """
+    return (check_top_on_standing(approach, region, vertical)
+            or check_side_only(approach, grasp_id)
+            or check_pose(object_T_grasp, object_T_pregrasp, input_T_object, obstacles,
+                          wrist_to_palm)
+            or check_aperture(grasp_id, width, hand))
 
 
 def check_pose(

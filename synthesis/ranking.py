@@ -111,19 +111,17 @@ def read_execution_result(path: str | Path) -> dict[str, Any]:
     return data
 
 
-def _outcomes(data: Mapping[str, Any]) -> Iterable[tuple[str, str, str, str, bool]]:
+def _outcomes(data: Mapping[str, Any]) -> Iterable[tuple[str, str, str, str | None, bool]]:
     task_default = data.get("task")
     for i, a in enumerate(data["attempts"]):
         missing = [k for k in ("grasp", "primitive", "approach", "success") if a.get(k) is None]
         if missing:
             raise ValueError(f"attempt {i} lacks {', '.join(missing)}; feedback needs grasp, "
                              "primitive, approach and success per attempt")
-        task = a.get("task", task_default)
-        if task is None:
-            raise ValueError(f"attempt {i} has no task (nor does the result); the rank pool "
-                             "is kept per task")
+        task = a.get("task", task_default)  # None: the task-free context of the pool
         yield (primitive(a["primitive"]).id, grasp(a["grasp"]).id,
-               check_approach(a["approach"]), check_task(task), bool(a["success"]))
+               check_approach(a["approach"]), None if task is None else check_task(task),
+               bool(a["success"]))
 
 
 def record_feedback(kb: Any, data: Mapping[str, Any]) -> dict[str, int]:

@@ -45,7 +45,7 @@ def test_aperture_rule_uses_the_grasp_range():
 
 def test_hand_volume_points_span_palm_and_fingers():
     pts = hand_volume_points(np.eye(4), wrist_to_palm=0.08)
-    assert pts.shape == (42, 3)
+    assert pts.shape == (90, 3)
     assert np.isclose(pts[:, 0].min(), -C.HAND_PALM_WIDTH / 2)
     assert np.isclose(pts[:, 2].max(), 0.08 + C.HAND_PALM_LENGTH / 2 + C.HAND_FINGER_LENGTH)
     assert np.isclose(pts[:, 1].max(), C.HAND_THICKNESS)

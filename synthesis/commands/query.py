@@ -1,0 +1,134 @@
+"""``graspkb query`` (a ranked grasp list for a cloud) and ``graspkb feedback`` (rank pool)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from kb.vocabulary import TASKS
+
+EXIT_OK, EXIT_NO_RESULT = 0, 1
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "query", help="ranked grasp list (grasp type, part, top/side hand poses) for a cloud",
+        description="Decompose an object cloud, infer graspable parts and grasp types from "
+                    "the knowledge base, and print the ranked feasible grasps (core "
+                    "Algorithm 4). Exit 1 when every candidate is infeasible.")
+    p.add_argument("cloud", help="object point cloud (PLY, PCD, XYZ/CSV, NPY or a mesh), "
+                                 "world frame, z up, table at z = 0")
+    p.add_argument("--task", choices=TASKS, help="task context (default: none)")
+    p.add_argument("--kb", help="knowledge base (default: the bundled one)")
+    p.add_argument("--hand", choices=("right", "left"), default="right")
+    p.add_argument("--top", type=int, default=10, metavar="K",
+                   help="show / keep the K best grasps (default 10; 0 = all)")
+    p.add_argument("--method", choices=("major-axis", "gmm"), default="major-axis",
+                   help="segmentation method")
+    p.add_argument("--json", metavar="OUT.json", help="write the grasp list as JSON")
+    p.add_argument("--plot", metavar="OUT.png",
+                   help="draw the parts (most probable graspable part in red) and grasp frames")
+    p.add_argument("--export", metavar="OUT.glb",
+                   help="write a GLB scene: cloud, superquadrics, a hand marker per grasp")
+    p.add_argument("--explain", action="store_true",
+                   help="also list the discarded candidates with their reasons")
+    p.add_argument("--seed", type=int, default=0, help="seed of the decomposition")
+    p.set_defaults(func=run_query)
+
+    f = subparsers.add_parser(
+        "feedback", help="add executed-grasp outcomes to the knowledge base's rank pool",
+        description="Read an execution result (graspkb execute --json) and add each "
+                    "attempt's success or failure to the rank pool of a writable KB "
+                    "(core Section 5.2.1); later queries re-weight by it.")
+    f.add_argument("result", help="execution-result JSON")
+    f.add_argument("--kb", required=True, help="writable knowledge base to update")
+    f.set_defaults(func=run_feedback)
+
+
+def _open_kb(path: str | None):
+    from kb import KnowledgeBase
+
+    if path is not None and not Path(path).exists():
+        raise FileNotFoundError(f"knowledge base {path} does not exist (build one with "
+                                "`graspkb learn` or omit --kb for the bundled one)")
+    return KnowledgeBase.open(path)
+
+
+def run_query(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from decomposition import load_cloud
+    from synthesis.grasp_list import synthesize_query, write_grasp_list
+
+    if args.top < 0:
+        raise ValueError(f"--top must be >= 0, got {args.top}")
+    points, _colors = load_cloud(args.cloud)
+    with _open_kb(args.kb) as kb:
+        q = synthesize_query(points, kb, task=args.task, hand=args.hand,
+                             top_k=args.top or None, method=args.method,
+                             random_state=args.seed)
+    m = q.model
+    out = sys.stdout
+    parts = ", ".join(f"{p.region}={p.primitive if p.fitted else 'unfitted'}"
+                      for p in m.parts)
+    post = ", ".join(f"{r} {v:.2f}" for r, v in q.part_posterior.items())
+    print(f"object: {len(m.points)} points, {'standing' if m.vertical else 'lying'}; "
+          f"parts {parts}", file=out)
+    print(f"graspable part: {post}" + (f"; identified as {q.identity}" if q.identity else ""),
+          file=out)
+    T = np.asarray(m.input_T_object, dtype=np.float64)
+    if q.candidates:
+        print(f"{'rank':>4} {'score':>9}  {'grasp':<28} {'part':<7} {'primitive':<14} "
+              f"{'approach':<12} {'grasp x, y, z world (m)':>24}", file=out)
+        for c in q.candidates:
+            xyz = T[:3, :3] @ c.object_T_grasp[:3, 3] + T[:3, 3]
+            approach = c.approach + (f"/{c.variant}" if c.variant else "")
+            name = f"{c.grasp} {c.grasp_name}"
+            print(f"{c.rank:>4} {c.score:>9.3e}  {name:<28} {c.part:<7} {c.primitive:<14} "
+                  f"{approach:<12} {xyz[0]:>7.3f} {xyz[1]:>7.3f} {xyz[2]:>7.3f}", file=out)
+    if args.explain:
+        _print_discarded(q.discarded, out)
+    if args.json:
+        write_grasp_list(args.json, q, cloud=str(args.cloud), explain=args.explain)
+        print(f"wrote {args.json}", file=out)
+    if args.plot:
+        from synthesis.plotting import plot_query
+
+        plot_query(q, args.plot)
+        print(f"wrote {args.plot}", file=out)
+    if args.export:
+        from synthesis.plotting import export_query
+
+        export_query(q, args.export)
+        print(f"wrote {args.export}", file=out)
+    if not q.candidates:
+        print(f"graspkb: no feasible grasp: {q.why_empty}", file=sys.stderr)
+        return EXIT_NO_RESULT
+    return EXIT_OK
+
+
+def _print_discarded(discarded, out) -> None:
+    groups: dict[tuple[str, str, str], list[str]] = {}
+    for c in discarded:
+        where = f"{c.part} {c.approach}" + (f"/{c.variant}" if c.variant else "")
+        groups.setdefault((where, c.reason or "", ""), []).append(c.grasp)
+    print(f"discarded: {len(discarded)} candidates", file=out)
+    for (where, reason, _), grasps in groups.items():
+        shown = ", ".join(grasps[:8]) + (f" … (+{len(grasps) - 8})" if len(grasps) > 8 else "")
+        print(f"  {where:<18} {reason}: {shown}", file=out)
+
+
+def run_feedback(args: argparse.Namespace) -> int:
+    from kb import KnowledgeBase
+    from synthesis.ranking import read_execution_result, record_feedback
+
+    data = read_execution_result(args.result)
+    if not Path(args.kb).exists():
+        raise FileNotFoundError(f"knowledge base {args.kb} does not exist; copy the bundled "
+                                "one or build one with `graspkb learn`")
+    with KnowledgeBase.open(args.kb) as kb:
+        counts = record_feedback(kb, data)
+    print(f"rank pool of {args.kb}: +{counts['successes']} successes, "
+          f"+{counts['failures']} failures")
+    return EXIT_OK

@@ -1,0 +1,447 @@
+"""From a point cloud to a ranked grasp list (core paper Algorithm 4, Section 5.2).
+
+Algorithm 4, step by step, as :func:`synthesize_query` runs it:
+
+1. ``segment`` + 2. ``getShapeSQ`` — :func:`decomposition.decompose` splits the cloud into
+   parts and fits a superquadric to each (the 15 numbers per part of Section 5.1).
+3. ``getGraspList`` — inference on the knowledge base:
+   the graspable-part posterior (Eq. 23 from the pair table; with a task, Eq. 28 with the
+   Eq. 23 posterior as its prior, as :meth:`kb.KnowledgeBase.infer`), the grasp-type
+   posterior of each part's primitive (Eq. 30, prior ``P(G | task)`` or uniform, the prior
+   the paper names), and the object identity (Eq. 32): when the parts match a known object
+   with posterior >= :data:`kb.constants.OBJECT_IDENTITY_MIN_POSTERIOR`, it is reported and
+   its own task table is used (Eq. 28, Section 4.4.1).
+4. ``genGraspPose`` — top and side hand poses per part (:func:`synthesis.poses.grasp_poses`,
+   Eqs. 33-35), the feasibility rules of Section 6.1 (:mod:`synthesis.feasibility`), and the
+   score of :mod:`synthesis.ranking` with the rank pool.
+
+Poses are of the hand frame of ``DESIGN.md`` in the object frame of the
+:class:`decomposition.ObjectModel`; ``world_T_object`` (= ``ObjectModel.input_T_object``)
+maps them to the world.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from kb import constants as C
+from kb.vocabulary import GRASP_IDS, GRASPS, check_task, grasp
+from synthesis import feasibility as feas
+from synthesis.poses import check_transform, grasp_poses, quat_xyzw
+from synthesis.ranking import approach_term, rank_pool_weight, score
+
+__all__ = [
+    "GraspCandidate",
+    "GraspQuery",
+    "MIN_POINTS",
+    "read_grasp_list",
+    "synthesize",
+    "synthesize_query",
+    "write_grasp_list",
+]
+
+log = logging.getLogger(__name__)
+
+FORMAT = "grasp-list"
+VERSION = 1
+# Fewer points than this cannot be split into parts and fitted (11 superquadric parameters).
+MIN_POINTS = 30
+
+
+@dataclass(frozen=True)
+class GraspCandidate:
+    """One grasp hypothesis: a grasp type on a part, with its hand poses and score.
+
+    Attributes
+    ----------
+    rank : int or None
+        1 = best; None for a discarded (infeasible) candidate.
+    score : float
+        The product of :attr:`factors`.
+    grasp, grasp_name : str
+        Grasp type id (``g1`` … ``g33``) and name.
+    part : str
+        Region of the part (``top``, ``middle``, ``bottom``, ``whole``).
+    primitive : str
+        The part's primitive id.
+    approach : str
+        ``"top"`` or ``"side"``.
+    variant : str or None
+        Side approach seen from the robot: ``"right"``, ``"left"``, ``"front"``, ``"back"``.
+    object_T_pregrasp, object_T_grasp : ndarray, shape (4, 4)
+        Hand-frame poses in the object frame (m).
+    factors : dict
+        ``part``, ``grasp``, ``approach``, ``rank_pool``; ``score`` is their product.
+    aperture : float
+        Width of the part across the grasp (m), what the hand has to span.
+    feasible : bool
+    reason : str or None
+        Why the candidate was discarded.
+    """
+
+    rank: int | None
+    score: float
+    grasp: str
+    grasp_name: str
+    part: str
+    primitive: str
+    approach: str
+    variant: str | None
+    object_T_pregrasp: NDArray[np.float64] = field(repr=False)
+    object_T_grasp: NDArray[np.float64] = field(repr=False)
+    factors: dict[str, float] = field(repr=False)
+    aperture: float
+    feasible: bool = True
+    reason: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict (DESIGN.md / common brief grasp-list entry)."""
+
+        def pose(T: NDArray) -> dict[str, list[float]]:
+            return {"position": T[:3, 3].tolist(), "quat_xyzw": quat_xyzw(T[:3, :3]).tolist()}
+
+        out: dict[str, Any] = {
+            "rank": self.rank, "score": self.score, "grasp": self.grasp,
+            "grasp_name": self.grasp_name, "part": self.part, "primitive": self.primitive,
+            "approach": self.approach, "variant": self.variant,
+            "object_T_pregrasp": self.object_T_pregrasp.tolist(),
+            "object_T_grasp": self.object_T_grasp.tolist(),
+            "pregrasp": pose(self.object_T_pregrasp), "grasp_pose": pose(self.object_T_grasp),
+            "factors": dict(self.factors), "aperture": self.aperture,
+        }
+        if not self.feasible:
+            out["feasible"] = False
+            out["reason"] = self.reason
+        return out
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> GraspCandidate:
+        """Inverse of :meth:`to_dict` (validates the poses)."""
+        try:
+            return cls(
+                rank=None if d.get("rank") is None else int(d["rank"]),
+                score=float(d["score"]), grasp=grasp(d["grasp"]).id,
+                grasp_name=str(d.get("grasp_name", grasp(d["grasp"]).name)),
+                part=str(d["part"]), primitive=str(d["primitive"]),
+                approach=str(d["approach"]), variant=d.get("variant"),
+                object_T_pregrasp=check_transform(d["object_T_pregrasp"], "object_T_pregrasp"),
+                object_T_grasp=check_transform(d["object_T_grasp"], "object_T_grasp"),
+                factors={k: float(v) for k, v in d.get("factors", {}).items()},
+                aperture=float(d.get("aperture", float("nan"))),
+                feasible=bool(d.get("feasible", True)), reason=d.get("reason"))
+        except KeyError as exc:
+            raise ValueError(f"grasp entry lacks {exc.args[0]!r}") from None
+
+
+@dataclass(frozen=True)
+class GraspQuery:
+    """Everything one query produced.
+
+    Attributes
+    ----------
+    model : decomposition.ObjectModel
+    candidates : list of GraspCandidate
+        Feasible, ranked (``top_k`` best when given).
+    discarded : list of GraspCandidate
+        Infeasible ones, best score first, each with its reason.
+    part_posterior : dict
+        region -> posterior of being the graspable part.
+    grasp_posteriors : dict
+        region -> {grasp id -> posterior}.
+    object_posterior : dict
+        known object -> posterior (empty when the KB knows no objects).
+    identity : str or None
+        The known object the parts match (posterior >= the threshold).
+    task, hand : str or None, str
+    timings : dict
+        Stage -> seconds (``decompose`` and the decomposition's own stages, ``inference``,
+        ``poses``, ``total``).
+    """
+
+    model: Any
+    candidates: list[GraspCandidate]
+    discarded: list[GraspCandidate]
+    part_posterior: dict[str, float]
+    grasp_posteriors: dict[str, dict[str, float]]
+    object_posterior: dict[str, float]
+    identity: str | None
+    task: str | None
+    hand: str
+    timings: dict[str, float]
+
+    @property
+    def why_empty(self) -> str:
+        """One line saying why no candidate is feasible (the most frequent reasons)."""
+        if self.candidates:
+            return ""
+        counts: dict[str, int] = {}
+        for c in self.discarded:
+            key = (c.reason or "").split(" (")[0].split(" at the ")[0]
+            counts[key] = counts.get(key, 0) + 1
+        top = sorted(counts.items(), key=lambda kv: -kv[1])[:3]
+        return "; ".join(f"{n} x {r}" for r, n in top) or "no candidates"
+
+
+# ----------------------------------------------------------------------------- Algorithm 4
+
+
+def _as_model(points_or_model: Any, method: str, random_state: int) -> Any:
+    if hasattr(points_or_model, "parts") and hasattr(points_or_model, "input_T_object"):
+        return points_or_model
+    from decomposition import decompose
+
+    pts = np.asarray(points_or_model, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise ValueError(f"points must have shape (n, 3), got {pts.shape}")
+    finite = np.isfinite(pts).all(axis=1)
+    if int(finite.sum()) < MIN_POINTS:
+        raise ValueError(f"cloud has {int(finite.sum())} finite points; a query needs at "
+                         f"least {MIN_POINTS} (is the file empty or the crop too tight?)")
+    return decompose(pts[finite], method=method, random_state=random_state)
+
+
+def _identity(kb: Any, primitives: list[str], regions: list[str]) -> tuple[dict, str | None]:
+    from kb.store import KnowledgeBaseError
+
+    try:
+        post = kb.object_posterior(primitives, regions)
+    except KnowledgeBaseError as exc:  # a KB without object tables: no identity
+        log.info("no object identity: %s", exc)
+        return {}, None
+    if not post:
+        return {}, None
+    name, p = max(post.items(), key=lambda kv: kv[1])
+    return post, (name if p >= C.OBJECT_IDENTITY_MIN_POSTERIOR else None)
+
+
+def synthesize_query(
+    points_or_model: Any,
+    kb: Any,
+    task: str | None = None,
+    hand: str = "right",
+    top_k: int | None = None,
+    method: str = "major-axis",
+    *,
+    view: ArrayLike = C.ROBOT_VIEW_DIRECTION,
+    random_state: int = 0,
+) -> GraspQuery:
+    """Run Algorithm 4 and return the ranked candidates with everything behind them.
+
+    Parameters
+    ----------
+    points_or_model : ndarray, shape (n, 3), or decomposition.ObjectModel
+        The object's cloud in the world frame (m, z up, table z = 0), or its decomposition.
+    kb : kb.KnowledgeBase
+        The knowledge base (``KnowledgeBase.open()`` for the bundled one).
+    task : str, optional
+        ``pick_place``, ``pick_lift`` or ``pick_pour``.
+    hand : {"right", "left"}
+    top_k : int, optional
+        Keep the ``top_k`` best feasible candidates.
+    method : {"major-axis", "gmm"}
+        Segmentation method.
+    view : array_like, shape (3,)
+        The robot's viewing direction in the world (it stands on the -view side).
+    random_state : int
+        Seed of the decomposition.
+
+    Raises
+    ------
+    ValueError
+        A bad cloud (too few points), nothing fittable, an unknown task or hand, a KB
+        without the tables the query needs.
+    """
+    t0 = time.perf_counter()
+    if task is not None:
+        task = check_task(task)
+    if hand not in ("right", "left"):
+        raise ValueError(f"hand must be 'right' or 'left', got {hand!r}")
+    if top_k is not None and int(top_k) < 1:
+        raise ValueError(f"top_k must be a positive number of grasps, got {top_k}")
+    timings: dict[str, float] = {}
+
+    # 1-2. segment + getShapeSQ
+    model = _as_model(points_or_model, method, random_state)
+    t1 = time.perf_counter()
+    timings["decompose"] = t1 - t0
+    for stage, sec in getattr(model, "timings", {}).items():
+        timings[f"decompose.{stage}"] = float(sec)
+    fitted = [p for p in model.parts if p.fitted and p.superquadric is not None]
+    if not fitted:
+        why = "; ".join(f"{p.region}: {p.reason}" for p in model.parts) or "no parts"
+        raise ValueError(f"the cloud decomposes into nothing fittable ({why})")
+    primitives = [p.primitive for p in fitted]
+    regions = [p.region for p in fitted]
+
+    # 3. getGraspList
+    objects, identity = _identity(kb, primitives, regions)
+    if len(fitted) == 1:
+        part_post = {regions[0]: 1.0}
+    else:
+        part_post = kb.part_posterior(primitives, regions, bool(model.vertical))  # Eq. 23
+        if task is not None:  # Eq. 28, the pair posterior as its prior (as KnowledgeBase.infer)
+            part_post = kb.part_posterior_task(primitives, regions, task, identity,
+                                               prior=[part_post[r] for r in regions])
+    grasp_post = {p.region: kb.grasp_posterior(p.primitive, task=task) for p in fitted}  # Eq. 30
+    t2 = time.perf_counter()
+    timings["inference"] = t2 - t1
+
+    # 4. genGraspPose + feasibility + ranking
+    T_io = check_transform(model.input_T_object, "input_T_object")
+    up = T_io[:3, :3].T @ np.array([0.0, 0.0, 1.0])
+    view_obj = T_io[:3, :3].T @ np.asarray(view, dtype=np.float64)
+    pool: dict[tuple[str, str, str], float] = {}
+    approach_weight = {a: approach_term(a, task) for a in ("top", "side")}
+    names = {g.id: g.name for g in GRASPS}
+    feasible: list[GraspCandidate] = []
+    discarded: list[GraspCandidate] = []
+    for part in fitted:
+        sq = part.superquadric
+        obstacles = [(o.region, o.superquadric) for o in fitted if o is not part]
+        for pose in grasp_poses(sq.rotation, sq.scale, sq.translation, hand=hand, up=up,
+                                view=view_obj):
+            pose_reason = feas.check_pose(pose.object_T_grasp, pose.object_T_pregrasp, T_io,
+                                          obstacles)
+            for gid in GRASP_IDS:
+                p_grasp = grasp_post[part.region][gid]
+                key = (part.primitive, gid, pose.approach)
+                if key not in pool:
+                    pool[key] = rank_pool_weight(*kb.outcome_counts(*key, task))
+                factors = {"part": float(part_post[part.region]), "grasp": float(p_grasp),
+                           "approach": approach_weight[pose.approach],
+                           "rank_pool": pool[key]}
+                reason = (feas.check_top_on_standing(pose.approach, part.region,
+                                                     bool(model.vertical))
+                          or feas.check_side_only(pose.approach, gid)
+                          or pose_reason
+                          or feas.check_aperture(gid, pose.width, hand))
+                cand = GraspCandidate(
+                    rank=None, score=score(factors), grasp=gid, grasp_name=names[gid],
+                    part=part.region, primitive=part.primitive, approach=pose.approach,
+                    variant=pose.variant, object_T_pregrasp=pose.object_T_pregrasp,
+                    object_T_grasp=pose.object_T_grasp, factors=factors,
+                    aperture=pose.width, feasible=reason is None, reason=reason)
+                (feasible if reason is None else discarded).append(cand)
+    order = {r: i for i, r in enumerate(regions)}
+
+    def key(c: GraspCandidate) -> tuple:
+        return (-c.score, order[c.part], c.approach != "top", c.variant or "", c.grasp)
+
+    feasible.sort(key=key)
+    discarded.sort(key=key)
+    if top_k is not None:
+        feasible = feasible[: int(top_k)]
+    ranked = [_with_rank(c, i) for i, c in enumerate(feasible, start=1)]
+    t3 = time.perf_counter()
+    timings["poses"] = t3 - t2
+    timings["total"] = t3 - t0
+    return GraspQuery(model, ranked, discarded, dict(part_post), grasp_post, objects,
+                      identity, task, hand, timings)
+
+
+def _with_rank(c: GraspCandidate, rank: int) -> GraspCandidate:
+    from dataclasses import replace
+
+    return replace(c, rank=rank)
+
+
+def synthesize(
+    points_or_model: Any,
+    kb: Any,
+    task: str | None = None,
+    hand: str = "right",
+    top_k: int | None = None,
+    method: str = "major-axis",
+    *,
+    explain: bool = False,
+    view: ArrayLike = C.ROBOT_VIEW_DIRECTION,
+    random_state: int = 0,
+) -> list[GraspCandidate]:
+    """Ranked grasp candidates for an object cloud (core Algorithm 4).
+
+    See :func:`synthesize_query` for the parameters. Returns the feasible candidates, best
+    first; with ``explain=True`` the discarded ones follow (``feasible=False``, ``rank``
+    None, each with its ``reason``).
+    """
+    q = synthesize_query(points_or_model, kb, task, hand, top_k, method, view=view,
+                         random_state=random_state)
+    return q.candidates + (q.discarded if explain else [])
+
+
+# ----------------------------------------------------------------------------- JSON
+
+
+def _object_dict(q: GraspQuery) -> dict[str, Any]:
+    m = q.model
+    parts = [p.to_dict() for p in m.parts]
+    return {"method": getattr(m, "method", None), "frame": getattr(m, "frame", None),
+            "vertical": bool(m.vertical), "parts": parts,
+            "part_posterior": q.part_posterior,
+            "identity": q.identity, "object_posterior": q.object_posterior}
+
+
+def write_grasp_list(
+    path: str | Path, query: GraspQuery, cloud: str | None = None, explain: bool = False
+) -> Path:
+    """Write the JSON of a query (common brief, "Grasp candidates").
+
+    Parameters
+    ----------
+    path : str or Path
+        Output file.
+    query : GraspQuery
+        From :func:`synthesize_query`.
+    cloud : str, optional
+        Where the cloud came from.
+    explain : bool
+        Also write the discarded candidates (key ``discarded``).
+    """
+    data: dict[str, Any] = {
+        "graspkb": FORMAT, "version": VERSION, "cloud": cloud, "task": query.task,
+        "hand": query.hand,
+        "world_T_object": np.asarray(query.model.input_T_object, dtype=float).tolist(),
+        "object": _object_dict(query),
+        "grasps": [c.to_dict() for c in query.candidates],
+        "timings": query.timings,
+    }
+    if explain:
+        data["discarded"] = [c.to_dict() for c in query.discarded]
+    path = Path(path)
+    path.write_text(json.dumps(data, indent=1))
+    return path
+
+
+def read_grasp_list(path: str | Path) -> dict[str, Any]:
+    """Read a grasp-list JSON.
+
+    Returns
+    -------
+    dict
+        The file's keys, with ``world_T_object`` a (4, 4) array and ``grasps`` (and
+        ``discarded`` when present) lists of :class:`GraspCandidate`.
+    """
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path} is not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    if not isinstance(data, dict) or data.get("graspkb") != FORMAT:
+        raise ValueError(f"{path} is not a graspkb grasp list (expected \"graspkb\": "
+                         f"\"{FORMAT}\")")
+    if data.get("version") != VERSION:
+        raise ValueError(f"{path}: grasp-list version {data.get('version')!r} is not "
+                         f"supported (expected {VERSION})")
+    data["world_T_object"] = check_transform(data["world_T_object"], "world_T_object")
+    data["grasps"] = [GraspCandidate.from_dict(g) for g in data.get("grasps", [])]
+    if "discarded" in data:
+        data["discarded"] = [GraspCandidate.from_dict(g) for g in data["discarded"]]
+    return data

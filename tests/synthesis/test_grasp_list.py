@@ -1,0 +1,189 @@
+"""Algorithm 4 on hand-built object models and a small hand-made knowledge base."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy.spatial.transform import Rotation
+
+from decomposition.model import ObjectModel, Part
+from decomposition.segmentation import Segmentation
+from decomposition.superquadric import Superquadric
+from kb import KnowledgeBase
+from kb.constants import HAND_WRIST_TO_PALM as D
+from synthesis.grasp_list import read_grasp_list, synthesize, synthesize_query, write_grasp_list
+from synthesis.poses import paper_grasp_frame
+
+
+def make_model(parts: list[tuple[str, Superquadric]], world_centre, vertical=True,
+               n=200) -> ObjectModel:
+    """An ObjectModel from superquadrics given in the object frame (origin world_centre)."""
+    pts, idx, out_parts, start = [], [], [], 0
+    for k, (region, sq) in enumerate(parts):
+        p = sq.sample_surface(n, seed=k)
+        pts.append(p)
+        ind = np.arange(start, start + n)
+        idx.append(ind)
+        start += n
+        out_parts.append(Part(region, ind, sq, sq.primitive, True, None))
+    points = np.vstack(pts)
+    T = np.eye(4)
+    T[:3, 3] = world_centre
+    seg = Segmentation(tuple(r for r, _ in parts), tuple(idx), 2, 0.2, np.zeros(3),
+                       (0.0,), "major-axis", np.arange(start))
+    return ObjectModel(tuple(out_parts), points, T, vertical, 2, "axis", "major-axis", {},
+                       seg)
+
+
+def cylinder(r, half_h, centre):
+    return Superquadric(np.array([r, r, half_h]), (0.1, 1.0), np.asarray(centre, float))
+
+
+def box(a, centre, rotation=None):
+    return Superquadric(np.asarray(a, float), (0.1, 0.1), np.asarray(centre, float),
+                        np.eye(3) if rotation is None else rotation)
+
+
+@pytest.fixture
+def small_kb(tmp_path):
+    """Cylinder: g1 x8, g2 x2; box: g27 x5; cylinder chosen over box 9 times of 10."""
+    kb = KnowledgeBase.open(tmp_path / "kb.sqlite", create=True)
+    kb.add_counts("grasp_primitive_counts", pd.DataFrame(
+        {"primitive": ["cylinder", "cylinder", "box"], "grasp": ["g1", "g2", "g27"],
+         "count": [8, 2, 5]}))
+    kb.add_counts("pair_counts", pd.DataFrame(
+        {"primitive": ["cylinder", "box"], "other": ["box", "cylinder"], "count": [9, 1]}))
+    yield kb
+    kb.close()
+
+
+def two_part_object():
+    """Standing: a cylinder (r 3 cm, 10 cm tall) on a box (6 x 4 x 10 cm); centroid 10 cm up."""
+    return make_model([("top", cylinder(0.03, 0.05, [0, 0, 0.05])),
+                       ("bottom", box([0.03, 0.02, 0.05], [0, 0, -0.05]))], [0, 0, 0.1])
+
+
+def test_ranking_follows_the_posteriors(small_kb):
+    q = synthesize_query(two_part_object(), small_kb)
+    # Eq. 23 by hand: prior (1, 0.5) (vertical-bottom factor), W[cyl, box] = 10/12:
+    # P(top) = (10/12) / (10/12 + 0.5 * 2/12) = 10/11.
+    assert q.part_posterior["top"] == pytest.approx(10 / 11)
+    best = q.candidates[0]
+    assert (best.part, best.grasp, best.approach) == ("top", "g1", "top")
+    # Eq. 29-30: (8 + 1) / (10 + 33) for g1 on a cylinder; approach 0.5; no outcomes.
+    assert best.factors == pytest.approx({"part": 10 / 11, "grasp": 9 / 43, "approach": 0.5,
+                                          "rank_pool": 1.0})
+    assert best.score == pytest.approx(10 / 11 * 9 / 43 * 0.5)
+    scores = [c.score for c in q.candidates]
+    assert scores == sorted(scores, reverse=True)
+    g2 = next(c for c in q.candidates if c.grasp == "g2" and c.part == "top")
+    assert g2.factors["grasp"] == pytest.approx(3 / 43)
+    box_best = next(c for c in q.candidates if c.part == "bottom")
+    assert box_best.grasp == "g27" and box_best.factors["grasp"] == pytest.approx(6 / 38)
+    assert [c.rank for c in q.candidates] == list(range(1, len(q.candidates) + 1))
+
+
+def test_grasp_frames_of_a_standing_cylinder_are_eqs_33_35(small_kb):
+    q = synthesize_query(two_part_object(), small_kb)
+    top = next(c for c in q.candidates if c.part == "top" and c.approach == "top")
+    right = next(c for c in q.candidates if c.part == "top" and c.variant == "right")
+    c = np.array([0, 0, 0.05])
+    lit = paper_grasp_frame("side", np.eye(3), 0.03, 0.05, D)
+    lit[:3, 3] += c
+    assert np.allclose(right.object_T_grasp, lit)
+    expected_top = np.array([[0, 0, 1, -D], [1, 0, 0, 0], [0, 1, 0, 0.05], [0, 0, 0, 1.0]])
+    expected_top[:3, 3] += c
+    assert np.allclose(top.object_T_grasp, expected_top)
+    # The cylinder's lateral scales are alike: a frontal side approach too.
+    assert any(c.part == "top" and c.variant == "front" for c in q.candidates)
+    # The box's are not: only the hand's side.
+    assert {c.variant for c in q.candidates if c.part == "bottom"} == {"right"}
+
+
+def test_standing_bottle_middle_gets_no_top_grasp(small_kb):
+    model = make_model([("top", cylinder(0.012, 0.03, [0, 0, 0.095])),
+                        ("middle", cylinder(0.035, 0.065, [0, 0, 0.0])),
+                        ("bottom", cylinder(0.035, 0.03, [0, 0, -0.095]))], [0, 0, 0.125])
+    cands = synthesize(model, small_kb, explain=True)
+    middle_top = [c for c in cands if c.part == "middle" and c.approach == "top"]
+    assert middle_top and not any(c.feasible for c in middle_top)
+    assert all("top approach to the middle part of a standing object" in c.reason
+               for c in middle_top)
+    assert not any(c.feasible for c in cands if c.part == "bottom" and c.approach == "top")
+    assert any(c.feasible and c.part == "top" and c.approach == "top" for c in cands)
+
+
+def test_other_parts_are_obstacles(small_kb):
+    # A wide lid (box 12 x 12 cm) on a thin stem: a side grasp of the stem right under the
+    # lid puts the hand (8.8 cm wide, thumb up) into the lid.
+    model = make_model([("top", box([0.06, 0.06, 0.01], [0, 0, 0.03])),
+                        ("bottom", cylinder(0.01, 0.02, [0, 0, 0.0]))], [0, 0, 0.2],
+                       vertical=True)
+    cands = synthesize(model, small_kb, explain=True)
+    stem_side = [c for c in cands if c.part == "bottom" and c.approach == "side"]
+    assert stem_side and all("hand collides with the top part" in c.reason for c in stem_side)
+    # The lid itself is graspable.
+    assert any(c.feasible and c.part == "top" for c in cands)
+
+
+def test_table_discards_low_side_grasps(small_kb):
+    # A flat box lying on the table, 2 cm tall: every side grasp puts the hand below z = 0.
+    model = make_model([("whole", box([0.03, 0.05, 0.01], [0, 0, 0]))], [0, 0, 0.01],
+                       vertical=False)
+    cands = synthesize(model, small_kb, explain=True)
+    side = [c for c in cands if c.approach == "side"]
+    assert side and all("below the table" in c.reason for c in side)
+
+
+def test_feedback_changes_the_ranking(small_kb):
+    before = synthesize(two_part_object(), small_kb)
+    assert (before[0].grasp, before[0].approach) == ("g1", "top")
+    small_kb.record_outcome("cylinder", "g1", "top", None, False, count=3)
+    after = synthesize(two_part_object(), small_kb)
+    top_g1 = next(c for c in after if c.grasp == "g1" and c.approach == "top")
+    assert top_g1.factors["rank_pool"] == pytest.approx((0 + 1) / (3 + 2) / 0.5)
+    assert (after[0].grasp, after[0].approach) == ("g1", "side")
+    assert top_g1.rank > before[0].rank
+    small_kb.record_outcome("cylinder", "g2", "side", None, True, count=10)
+    g2 = next(c for c in synthesize(two_part_object(), small_kb) if c.grasp == "g2")
+    assert g2.factors["rank_pool"] == pytest.approx(11 / 12 / 0.5)
+
+
+def test_json_round_trip_validates(small_kb, tmp_path):
+    q = synthesize_query(two_part_object(), small_kb, top_k=5)
+    path = write_grasp_list(tmp_path / "g.json", q, cloud="hand-built")
+    raw = json.loads(path.read_text())
+    assert raw["graspkb"] == "grasp-list" and raw["version"] == 1
+    assert len(raw["grasps"]) == 5
+    for g in raw["grasps"]:
+        for key, pose_key in (("object_T_grasp", "grasp_pose"), ("object_T_pregrasp",
+                                                                  "pregrasp")):
+            T = np.array(g[key])
+            R = T[:3, :3]
+            assert np.allclose(R.T @ R, np.eye(3)) and np.isclose(np.linalg.det(R), 1.0)
+            assert np.allclose(Rotation.from_quat(g[pose_key]["quat_xyzw"]).as_matrix(), R)
+            assert np.allclose(g[pose_key]["position"], T[:3, 3])
+        assert g["score"] == pytest.approx(np.prod(list(g["factors"].values())))
+    back = read_grasp_list(path)
+    assert back["grasps"][0].grasp == q.candidates[0].grasp
+    assert np.allclose(back["world_T_object"], q.model.input_T_object)
+
+
+def test_validators(small_kb, tmp_path):
+    with pytest.raises(ValueError, match=r"points must have shape \(n, 3\)"):
+        synthesize(np.zeros((10, 2)), small_kb)
+    with pytest.raises(ValueError, match="cloud has 5 finite points; a query needs at least"):
+        synthesize(np.zeros((5, 3)), small_kb)
+    with pytest.raises(ValueError, match="unknown task 'juggle'"):
+        synthesize(two_part_object(), small_kb, task="juggle")
+    with pytest.raises(ValueError, match="hand must be 'right' or 'left'"):
+        synthesize(two_part_object(), small_kb, hand="both")
+    with pytest.raises(ValueError, match="top_k must be a positive number"):
+        synthesize(two_part_object(), small_kb, top_k=0)
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"graspkb": "execution-result"}')
+    with pytest.raises(ValueError, match="is not a graspkb grasp list"):
+        read_grasp_list(bad)
