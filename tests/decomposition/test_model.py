@@ -82,3 +82,43 @@ def test_decompose_rejects_bad_input():
         decompose(pts, method="gmm", k=5)
     with pytest.raises(ValueError, match="no 'middle' part"):
         decompose(pts, method="gmm", k=2).part("middle")
+
+
+def test_json_plot_and_glb_through_the_cli(tmp_path, capsys):
+    import json
+
+    import trimesh
+
+    from decomposition.io import save_cloud
+    from synthesis.cli import main
+
+    cloud = tmp_path / "bottle.ply"
+    save_cloud(cloud, _bottle())
+    out_json, out_png, out_glb = (tmp_path / n for n in ("m.json", "m.png", "m.glb"))
+    status = main(["decompose", str(cloud), "--json", str(out_json), "--plot", str(out_png),
+                   "--export", str(out_glb)])
+    assert status == 0
+    out = capsys.readouterr().out
+    assert "major axis z (vertical)" in out
+    rows = out.splitlines()[2:]
+    assert [r.split()[0] for r in rows] == ["top", "middle", "bottom"]
+    assert rows[0].split()[2] == "cylinder"
+    data = json.loads(out_json.read_text())
+    part = data["parts"][0]
+    sq = part["superquadric"]
+    assert part["region"] == "top" and sq["primitive"] == "cylinder"
+    assert {"a1", "e2", "psi", "cx", "volume", "rotation", "margin"} <= set(sq)
+    assert np.asarray(sq["rotation"]).shape == (3, 3)
+    assert out_png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    scene = trimesh.load(out_glb)
+    assert len(scene.geometry) == 4  # the points and three superquadric meshes
+
+
+def test_cli_user_errors_exit_2(tmp_path, capsys):
+    from synthesis.cli import main
+
+    assert main(["decompose", str(tmp_path / "missing.ply")]) == 2
+    cloud = tmp_path / "c.npy"
+    np.save(cloud, _bottle())
+    assert main(["decompose", str(cloud), "--method", "gmm", "--k", "x"]) == 2
+    assert "--k must be an integer 1..3 or 'bic'" in capsys.readouterr().err

@@ -1,0 +1,94 @@
+"""``graspkb decompose``: segment a cloud into parts and fit a superquadric to each."""
+
+from __future__ import annotations
+
+import argparse
+
+__all__ = ["register", "run_decompose"]
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "decompose", help="segment a cloud into top/middle/bottom parts with superquadrics",
+        description="Decompose an object cloud (world frame, z up, table removed): segment it "
+                    "by major-axis analysis or a Gaussian mixture, fit a superquadric to "
+                    "each part and name its primitive. Prints a table of parts.")
+    p.add_argument("cloud", metavar="CLOUD", help="point cloud or mesh file")
+    p.add_argument("--method", choices=("major-axis", "gmm"), default="major-axis",
+                   help="segmentation (default major-axis, core Algorithm 1)")
+    p.add_argument("--frame", choices=("axis", "pca"), default="axis",
+                   help="object-frame axes: world-aligned (default) or principal axes")
+    p.add_argument("--prior", choices=("none", "cylinder", "box", "sphere"), default="none",
+                   help="shape prior on the exponents of every part (priors paper Eq. 4)")
+    p.add_argument("--concave", action="store_true",
+                   help="allow exponents up to 4 (arch, butterfly, star spinning-top)")
+    p.add_argument("--k", default="3", metavar="K",
+                   help="GMM clusters 1..3 or 'bic' (only with --method gmm)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--scale", type=float, default=None,
+                   help="multiply coordinates by S first (0.001 for millimetres)")
+    p.add_argument("--json", metavar="OUT.json", default=None, help="write the model as JSON")
+    p.add_argument("--plot", metavar="OUT.png", default=None,
+                   help="picture of the parts and superquadrics")
+    p.add_argument("--export", metavar="OUT.glb", default=None,
+                   help="GLB scene with the points and the superquadric meshes")
+    p.set_defaults(func=run_decompose)
+
+
+def _parse_k(text: str) -> int | str:
+    if text == "bic":
+        return text
+    try:
+        return int(text)
+    except ValueError:
+        raise ValueError(f"--k must be an integer 1..3 or 'bic', got {text!r}") from None
+
+
+def format_table(model) -> str:  # noqa: ANN001 - ObjectModel, imported lazily
+    """The parts table: region, points, primitive, a1 a2 a3 (m), e1 e2, volume (cm³)."""
+    head = (f"{'region':7s} {'points':>7s} {'primitive':22s} {'a1':>7s} {'a2':>7s} "
+            f"{'a3':>7s} {'e1':>5s} {'e2':>5s} {'volume_cm3':>10s}")
+    lines = [head]
+    for part in model.parts:
+        sq = part.superquadric
+        if sq is None:
+            lines.append(f"{part.region:7s} {part.n_points:7d} {'- (' + part.reason + ')'}")
+            continue
+        a1, a2, a3 = sq.scale
+        lines.append(f"{part.region:7s} {part.n_points:7d} {part.primitive:22s} {a1:7.4f} "
+                     f"{a2:7.4f} {a3:7.4f} {sq.eps[0]:5.2f} {sq.eps[1]:5.2f} "
+                     f"{sq.volume * 1e6:10.2f}")
+    return "\n".join(lines)
+
+
+def run_decompose(args: argparse.Namespace) -> int:
+    import json
+
+    from decomposition.io import load_cloud
+    from decomposition.model import decompose
+
+    k = _parse_k(args.k)
+    if args.scale is not None and not args.scale > 0:
+        raise ValueError(f"--scale must be positive, got {args.scale}")
+    points, _ = load_cloud(args.cloud, scale=args.scale)
+    model = decompose(points, method=args.method, frame=args.frame, prior=args.prior,
+                      concave=args.concave, random_state=args.seed, k=k)
+    orientation = "vertical" if model.vertical else "horizontal"
+    print(f"{args.cloud}: {len(points)} points, {model.method} in the {model.frame} frame, "
+          f"major axis {'xyz'[model.major_axis]} ({orientation}), length "
+          f"{model.segmentation.length:.4f} m, {1e3 * model.timings['total']:.1f} ms")
+    print(format_table(model))
+    if args.json:
+        data = {"graspkb": "object-model", "version": 1, "cloud": str(args.cloud),
+                **model.to_dict()}
+        with open(args.json, "w", encoding="utf-8") as fh:
+            json.dump(data, fh, indent=2)
+    if args.plot:
+        from decomposition.plotting import plot_model
+
+        plot_model(model, args.plot)
+    if args.export:
+        from decomposition.plotting import export_glb
+
+        export_glb(model, args.export)
+    return 0
