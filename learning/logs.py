@@ -1,0 +1,263 @@
+"""Reading and validating demonstration logs and pairwise questionnaires.
+
+A log is long format, one row per tracker frame (``shared/DESIGN.md``, "Data formats"):
+``trial, subject, object, task, t``, the wrist pose ``wrist_x … wrist_yaw``, per finger
+``<f>_x … <f>_yaw`` and ``<f>_force``, the object pose ``object_x … object_yaw``, and
+optionally ``grasp`` (g1-g33) and ``region``. Positions in metres in the tracker frame,
+angles in radians (intrinsic Z-Y-X: yaw, pitch, roll), forces in newtons.
+
+File-level problems (missing columns, non-numeric values) raise ``ValueError`` at once.
+Trial-level problems (NaN in a pose, an unknown task or grasp name, metadata changing
+within a trial, …) skip the trial and count it by reason, or raise at the first one with
+``strict=True``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from kb.vocabulary import FINGERS, PRIMITIVE_IDS, check_region, check_task, grasp, primitive
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
+
+__all__ = [
+    "ID_COLUMNS",
+    "POSE_COLUMNS",
+    "FORCE_COLUMNS",
+    "REQUIRED_COLUMNS",
+    "DemoLog",
+    "file_sha256",
+    "read_log",
+    "read_questionnaire",
+    "pose_columns",
+]
+
+logger = logging.getLogger(__name__)
+
+ID_COLUMNS: tuple[str, ...] = ("trial", "subject", "object", "task", "t")
+_POSE_SUFFIXES = ("x", "y", "z", "roll", "pitch", "yaw")
+
+
+def pose_columns(prefix: str) -> list[str]:
+    """The six pose columns of ``prefix`` (``wrist``, a finger, ``object``)."""
+    return [f"{prefix}_{s}" for s in _POSE_SUFFIXES]
+
+
+POSE_COLUMNS: tuple[str, ...] = tuple(
+    c for prefix in ("wrist", *FINGERS, "object") for c in pose_columns(prefix))
+FORCE_COLUMNS: tuple[str, ...] = tuple(f"{f}_force" for f in FINGERS)
+REQUIRED_COLUMNS: tuple[str, ...] = (*ID_COLUMNS, *POSE_COLUMNS, *FORCE_COLUMNS)
+_NUMERIC = ("t", *POSE_COLUMNS, *FORCE_COLUMNS)
+
+
+@dataclass(frozen=True)
+class DemoLog:
+    """A validated demonstration log.
+
+    Attributes
+    ----------
+    path : Path
+    sha256 : str
+        Hex digest of the file bytes (provenance, duplicate refusal).
+    frames : DataFrame
+        Rows of the valid trials, sorted by ``trial`` then ``t``; ``task`` canonical,
+        ``grasp`` a g-id or missing, ``region`` canonical or missing.
+    rows, trials : int
+        Rows and trials in the file.
+    skipped : dict of str to int
+        Trials skipped, by reason.
+    skipped_trials : tuple of (trial, reason)
+    """
+
+    path: Path
+    sha256: str
+    frames: pd.DataFrame
+    rows: int
+    trials: int
+    skipped: dict[str, int] = field(default_factory=dict)
+    skipped_trials: tuple[tuple[object, str], ...] = ()
+
+
+def file_sha256(path: str | Path) -> str:
+    """SHA-256 hex digest of a file's bytes."""
+    digest = hashlib.sha256()
+    with Path(path).open("rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _read_table(path: Path) -> pd.DataFrame:
+    import pandas as pd
+
+    if not path.is_file():
+        raise FileNotFoundError(f"log {path} not found")
+    suffix = path.suffix.lower()
+    try:
+        if suffix in (".parquet", ".pq"):
+            return pd.read_parquet(path)
+        if suffix in (".csv", ".txt"):
+            return pd.read_csv(path)
+    except (ValueError, OSError) as exc:
+        raise ValueError(f"cannot read log {path}: {str(exc).splitlines()[0]}") from None
+    raise ValueError(f"log {path} must be .csv or .parquet, got {suffix or 'no suffix'!r}")
+
+
+def _bad_trials(frame: pd.DataFrame, mask: np.ndarray) -> set:
+    return set(frame.loc[mask, "trial"].unique().tolist()) if mask.any() else set()
+
+
+def _canonical_names(values: pd.Series, check) -> tuple[pd.Series, np.ndarray]:
+    """Map names through ``check``; return the mapped series and a bad-value mask."""
+    mapping = {}
+    for v in values.dropna().unique():
+        try:
+            mapping[v] = check(v)
+        except ValueError:
+            mapping[v] = None
+    mapped = values.map(mapping)
+    bad = values.notna().to_numpy() & mapped.isna().to_numpy()
+    return mapped, bad
+
+
+def read_log(path: str | Path, strict: bool = False) -> DemoLog:
+    """Read and validate one demonstration log (CSV or Parquet).
+
+    Parameters
+    ----------
+    path : str or Path
+    strict : bool
+        Raise at the first bad trial instead of skipping it.
+
+    Returns
+    -------
+    DemoLog
+
+    Raises
+    ------
+    FileNotFoundError
+        No such file.
+    ValueError
+        Unreadable file, missing columns (all listed), non-numeric values in a numeric
+        column, or (``strict``) the first bad trial.
+    """
+    import pandas as pd
+
+    path = Path(path)
+    frame = _read_table(path)
+    missing = [c for c in REQUIRED_COLUMNS if c not in frame.columns]
+    if missing:
+        raise ValueError(f"log {path} lacks columns {', '.join(missing)} (see DESIGN.md, "
+                         "demonstration logs)")
+    for column in _NUMERIC:
+        series = frame[column]
+        if not pd.api.types.is_numeric_dtype(series) or pd.api.types.is_bool_dtype(series):
+            converted = pd.to_numeric(series, errors="coerce")
+            bad = converted.isna() & series.notna()
+            if bad.any():
+                example = series[bad].iloc[0]
+                raise ValueError(f"log {path}: column {column} must be numeric, got "
+                                 f"{example!r} in row {int(np.flatnonzero(bad)[0])}")
+            frame[column] = converted
+    if frame["trial"].isna().any():
+        raise ValueError(f"log {path}: column trial has missing values in rows "
+                         f"{np.flatnonzero(frame['trial'].isna())[:5].tolist()}")
+    rows = len(frame)
+    frame = frame.sort_values(["trial", "t"], kind="stable").reset_index(drop=True)
+    trials = int(frame["trial"].nunique())
+    reasons: dict[object, str] = {}
+
+    def flag(bad: set, reason: str) -> None:
+        for trial in sorted(bad, key=str):
+            reasons.setdefault(trial, reason)
+            if strict:
+                raise ValueError(f"log {path}: trial {trial}: {reason} (run without --strict "
+                                 "to skip bad trials)")
+
+    numeric = frame.loc[:, list(_NUMERIC)].to_numpy(dtype=np.float64)
+    flag(_bad_trials(frame, ~np.isfinite(numeric[:, 1:1 + len(POSE_COLUMNS)]).any(axis=1)),
+         "NaN or infinite value in a pose")
+    flag(_bad_trials(frame, ~np.isfinite(numeric[:, 1 + len(POSE_COLUMNS):]).any(axis=1)),
+         "NaN or infinite force")
+    flag(_bad_trials(frame, ~np.isfinite(numeric[:, 0])), "missing time t")
+    for column in ("subject", "object", "task"):
+        flag(_bad_trials(frame, frame[column].isna().to_numpy()), f"missing {column}")
+    task, bad = _canonical_names(frame["task"], check_task)
+    flag(_bad_trials(frame, bad), "unknown task")
+    frame["task"] = task
+    if "grasp" in frame.columns:
+        labels, bad = _canonical_names(frame["grasp"], lambda g: grasp(g).id)
+        flag(_bad_trials(frame, bad), "unknown grasp type")
+        frame["grasp"] = labels
+    if "region" in frame.columns:
+        regions, bad = _canonical_names(frame["region"], check_region)
+        flag(_bad_trials(frame, bad), "unknown region")
+        frame["region"] = regions
+    frame["object"] = frame["object"].astype("string").str.strip()
+    # A trial is one demonstration: its subject, object, task (and label) cannot change.
+    meta = [c for c in ("subject", "object", "task", "grasp", "region") if c in frame.columns]
+    changing = frame.groupby("trial", sort=False)[meta].nunique(dropna=True).max(axis=1) > 1
+    flag(set(changing[changing].index.tolist()), "subject, object, task or label changes "
+         "within the trial")
+    if reasons:
+        keep = ~frame["trial"].isin(list(reasons)).to_numpy()
+        frame = frame.loc[keep].reset_index(drop=True)
+        logger.info("%s: skipped %d of %d trials", path, len(reasons), trials)
+    return DemoLog(path=path, sha256=file_sha256(path), frames=frame, rows=rows,
+                   trials=trials, skipped=dict(Counter(reasons.values())),
+                   skipped_trials=tuple(reasons.items()))
+
+
+def read_questionnaire(path: str | Path, strict: bool = False) -> tuple[pd.DataFrame, int]:
+    """Read a pairwise questionnaire ``subject, primitive_a, primitive_b, choice``.
+
+    Returns
+    -------
+    answers : DataFrame
+        Valid rows with canonical primitive ids and a column ``other`` (the primitive not
+        chosen).
+    skipped : int
+        Rows skipped (an unknown primitive, or a choice that is neither a nor b).
+
+    Raises
+    ------
+    ValueError
+        Missing columns, or (``strict``) the first bad row.
+    """
+    import pandas as pd
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"questionnaire {path} not found")
+    try:
+        frame = pd.read_csv(path, dtype=str)
+    except (ValueError, OSError) as exc:
+        raise ValueError(f"cannot read questionnaire {path}: {exc}") from None
+    required = ("subject", "primitive_a", "primitive_b", "choice")
+    missing = [c for c in required if c not in frame.columns]
+    if missing:
+        raise ValueError(f"questionnaire {path} lacks columns {', '.join(missing)}")
+    bad = np.zeros(len(frame), dtype=bool)
+    for column in required[1:]:
+        mapped, unknown = _canonical_names(frame[column], lambda q: primitive(q).id)
+        frame[column] = mapped
+        bad |= unknown | frame[column].isna().to_numpy()
+    chosen_a = (frame["choice"] == frame["primitive_a"]).to_numpy()
+    chosen_b = (frame["choice"] == frame["primitive_b"]).to_numpy()
+    bad |= ~(chosen_a | chosen_b)
+    if strict and bad.any():
+        row = int(np.flatnonzero(bad)[0])
+        raise ValueError(f"questionnaire {path}: row {row + 2}: choice must be primitive_a or "
+                         f"primitive_b, all valid primitives ({', '.join(PRIMITIVE_IDS)})")
+    frame = frame.loc[~bad].copy()
+    frame["other"] = np.where(frame["choice"] == frame["primitive_a"], frame["primitive_b"],
+                              frame["primitive_a"])
+    return frame.reset_index(drop=True), int(bad.sum())
