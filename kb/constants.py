@@ -167,3 +167,12 @@ RANK_POOL_PRIOR = (1.0, 1.0)
 HAND_WRIST_TO_PALM = 0.08  # m
 
 # ----------------------------------------------------------------- datasets
+# Virtual depth sensor (datasets/sensor.py). Structured-light noise after Khoshelham &
+# Elberink, Sensors 12(2):1437-1454, 2012: depth Z = 1 / (c0 + c1 d) with c1 = m / (f b)
+# = 2.85e-3 1/m (their calibration); disparity noise 1/2 unit gives sigma_Z = 1.425e-3 Z^2
+# (their Eq. 11), and the depth resolution is one disparity unit, c1 Z^2.
+KINECT_DISPARITY_COEF = 2.85e-3  # 1/m
+KINECT_DISPARITY_SIGMA = 0.5  # normalised disparity units
+KINECT_MAX_INCIDENCE = 1.396  # rad (80 deg): no return at more grazing incidence
+SENSOR_DEFAULT_OFFSET = (-0.6, 0.0, 0.4)  # m: default camera, in front (-x) and above
+SENSOR_ROI_FILL = 0.9  # the default field of view frames the object's bounding sphere

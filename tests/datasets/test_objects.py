@@ -1,0 +1,134 @@
+"""Everyday objects: sizes, resting pose, Eq. 6 region labels, export to OBJ and URDF."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+from datasets.objects import OBJECTS, make_object, region_bounds, region_labels
+
+
+def test_catalogue_has_the_papers_objects_and_six_more():
+    paper = {"bottle", "ladle", "mug", "rubik_cube", "sponge", "spray_bottle", "wiimote",
+             "nunchuck", "wooden_cat"}
+    assert paper <= set(OBJECTS)
+    assert len(set(OBJECTS) - paper) >= 6
+
+
+@pytest.mark.parametrize("name", OBJECTS)
+def test_object_rests_on_the_table_centred(name):
+    obj = make_object(name)
+    lo, hi = obj.bounds
+    assert lo[2] == pytest.approx(0.0, abs=1e-9)
+    assert (lo[:2] + hi[:2]) / 2 == pytest.approx([0.0, 0.0], abs=1e-9)
+    assert 0.02 < obj.extents.max() < 0.45  # real tabletop sizes, metres
+    assert obj.mass > 0
+    for task, table in obj.part_preferences.items():
+        assert set(table) == set(obj.regions), task
+        assert sum(table.values()) == pytest.approx(1.0)
+    assert set(obj.grasp_preferences) == set(obj.regions)
+
+
+def test_eq6_boundaries_by_hand():
+    # 0.20 m long: quarters of 5 cm; 0.06 m: two halves; 0.04 m: one segment.
+    assert region_bounds(0.0, 0.20) == {"top": pytest.approx((0.15, 0.20)),
+                                        "middle": pytest.approx((0.05, 0.15)),
+                                        "bottom": pytest.approx((0.0, 0.05))}
+    assert region_bounds(0.0, 0.06) == {"top": pytest.approx((0.03, 0.06)),
+                                        "bottom": pytest.approx((0.0, 0.03))}
+    assert region_bounds(0.0, 0.04) == {"whole": (0.0, 0.04)}
+    labels = region_labels([0.01, 0.049, 0.051, 0.149, 0.151], region_bounds(0.0, 0.20))
+    assert labels.tolist() == ["bottom", "bottom", "middle", "middle", "top"]
+
+
+def test_bottle_neck_is_its_top_part_when_standing():
+    bottle = make_object("bottle")
+    assert bottle.standing and bottle.major_axis == 2
+    assert bottle.part("neck").region == "top"
+    assert bottle.part("cap").region == "top"
+    assert bottle.part("body").region == "middle"
+    # The top region is the top quarter of the 0.21 m height: z >= 0.1575.
+    assert bottle.regions["top"][0] == pytest.approx(0.75 * 0.21)
+
+
+def test_mug_is_longer_across_than_tall_so_its_handle_is_the_top_region():
+    mug = make_object("mug")
+    assert mug.major_axis == 1  # y: body 8.2 cm + handle, height 9.5 cm (core Fig. 5)
+    assert mug.part("handle").region == "top"
+    assert mug.part("body").region == "middle"
+    assert mug.part_preferences["pick_pour"]["top"] > mug.part_preferences["pick_pour"]["bottom"]
+
+
+@pytest.mark.parametrize("name", OBJECTS)
+def test_part_labels_agree_with_the_geometry(name):
+    obj = make_object(name, seed=3)
+    axis = obj.major_axis
+    for part in obj.parts:
+        pts, _ = trimesh.sample.sample_surface(part.mesh, 4000, seed=11)
+        labels = obj.region_of(pts)
+        span = np.ptp(part.mesh.vertices[:, axis]) / obj.extents[axis]
+        if part.region == "whole":
+            assert span >= 0.85, part.name
+        else:
+            shares = {r: np.mean(labels == r) for r in obj.regions}
+            assert max(shares, key=shares.get) == part.region, (part.name, shares)
+
+
+def test_seeded_instances_vary_deterministically():
+    a, b, c = make_object("can", seed=1), make_object("can", seed=1), make_object("can", seed=2)
+    nominal = make_object("can")
+    assert np.allclose(a.extents, b.extents)
+    assert not np.allclose(a.extents, c.extents)
+    assert np.all(np.abs(a.extents / nominal.extents - 1) < 0.05)
+    assert a.mass / nominal.mass == pytest.approx(a.volume / nominal.volume, rel=1e-6)
+
+
+def test_hammer_centre_of_mass_sits_towards_its_steel_head():
+    hammer = make_object("hammer")
+    head_y = hammer.part("head").mesh.centroid[1]
+    assert 0 < hammer.center_mass[1] < head_y
+    assert np.all(np.linalg.eigvalsh(hammer.inertia) > 0)
+
+
+def test_unknown_name_lists_the_valid_ones():
+    with pytest.raises(ValueError, match="unknown object 'teapot'; valid objects: bottle"):
+        make_object("teapot")
+    assert make_object("wii-mote").name == "wiimote"
+
+
+def test_impossible_sizes_are_refused():
+    with pytest.raises(ValueError, match="objects must be between"):
+        make_object("cereal_box", scale=20.0)
+    with pytest.raises(ValueError, match="scale must be a positive finite number"):
+        make_object("mug", scale=-1.0)
+    with pytest.raises(ValueError, match="seed must be a non-negative integer"):
+        make_object("mug", seed=-3)
+
+
+def test_obj_export_round_trips(tmp_path):
+    mug = make_object("mug")
+    path = mug.to_obj(tmp_path / "mug.obj", centered=True)
+    loaded = trimesh.load(path, force="mesh", process=False)
+    assert np.allclose(loaded.bounds, mug.bounds - mug.centroid, atol=1e-6)
+
+
+def test_urdf_loads_in_pybullet_with_the_mass_and_convex_parts(tmp_path):
+    pybullet = pytest.importorskip("pybullet")
+    hammer = make_object("hammer")
+    path = hammer.to_urdf(tmp_path / "hammer.urdf")
+    client = pybullet.connect(pybullet.DIRECT)
+    try:
+        body = pybullet.loadURDF(str(path), physicsClientId=client)
+        assert pybullet.getDynamicsInfo(body, -1, physicsClientId=client)[0] == \
+            pytest.approx(0.6, rel=1e-4)
+        shapes = pybullet.getCollisionShapeData(body, -1, physicsClientId=client)
+        assert len(shapes) == len(hammer.convex_pieces) == 3
+        lo, hi = pybullet.getAABB(body, -1, physicsClientId=client)
+        # pybullet pads AABBs by a few mm of collision margin.
+        assert np.allclose(lo, hammer.bounds[0], atol=0.01)
+        assert np.allclose(hi, hammer.bounds[1], atol=0.01)
+    finally:
+        pybullet.disconnect(client)
+    with pytest.raises(ValueError, match="must end in .urdf"):
+        hammer.to_urdf(tmp_path / "hammer.xml")
