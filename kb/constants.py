@@ -157,6 +157,11 @@ TABLE_CLEARANCE = 0.005  # m
 # Object identity (core Eq. 32): the most probable known object is reported, and its own task
 # table used (Eq. 28), when its posterior is at least this.
 OBJECT_IDENTITY_MIN_POSTERIOR = 0.5
+# A part symmetric about its up axis is "round" (its fitted lateral axes are arbitrary, so the
+# side approaches are taken exactly from the robot's side and front) when its cross-section
+# exponent e2 is near the circle's 1 (DESIGN.md prototypes: cylinder / sphere e2 = 1, box 0.1,
+# rounded box 0.5).
+ROUND_SECTION_E2 = (0.75, 1.5)
 # Rank pool (core Section 5.2.1): Beta(1, 1) prior on the success rate of a (primitive, grasp,
 # approach, task) context; the weight is the posterior mean relative to the prior mean 0.5.
 RANK_POOL_PRIOR = (1.0, 1.0)

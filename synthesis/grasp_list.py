@@ -308,7 +308,7 @@ def synthesize_query(
         sq = part.superquadric
         obstacles = [(o.region, o.superquadric) for o in fitted if o is not part]
         for pose in grasp_poses(sq.rotation, sq.scale, sq.translation, hand=hand, up=up,
-                                view=view_obj):
+                                view=view_obj, eps=sq.eps):
             pose_reason = feas.check_pose(pose.object_T_grasp, pose.object_T_pregrasp, T_io,
                                           obstacles)
             for gid in GRASP_IDS:

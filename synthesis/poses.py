@@ -71,7 +71,9 @@ variants (Section 5.2.1 "if the object is symmetric the approach can be performe
 side of the object or in its frontal side"): a right hand approaches from the robot's right
 (variant ``'right'``; ``'left'`` for a left hand); a part whose two lateral scales are alike
 also gets the frontal approach (``'front'``, from the robot). The left hand is the mirror image
-(thumb on -x, fingers along ``w x u``), the frame stays right-handed.
+(thumb on -x, fingers along ``w x u``), the frame stays right-handed. A round part (a
+cylinder or sphere standing on its axis: the fit's lateral axes are arbitrary) is approached
+exactly from the robot's side and front, its extents read off the surface along those rays.
 
 The pre-grasp is the same orientation backed off by :data:`~kb.constants.PREGRASP_DISTANCE`
 along the approach axis, away from the part (the open hand "behind the object" of Section
@@ -87,6 +89,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from kb import constants as C
 from kb.constants import HAND_WRIST_TO_PALM, PREGRASP_DISTANCE, SCALE_ALIKE_RATIO
 
 __all__ = [
@@ -318,6 +321,7 @@ def grasp_poses(
     up: ArrayLike = (0.0, 0.0, 1.0),
     view: ArrayLike = (1.0, 0.0, 0.0),
     symmetric: bool | None = None,
+    eps: ArrayLike | None = None,
     approaches: Sequence[str] = _APPROACHES,
     wrist_to_palm: float = HAND_WRIST_TO_PALM,
     pregrasp_distance: float = PREGRASP_DISTANCE,
@@ -342,6 +346,12 @@ def grasp_poses(
     symmetric : bool, optional
         Whether both the lateral and the frontal side approaches are made; default: the two
         lateral scales are alike (max/min <= SCALE_ALIKE_RATIO).
+    eps : array_like, shape (2,), optional
+        The exponents (e1, e2). When given, and the part is symmetric about its up axis with
+        a round cross-section (up axis = local z, e2 within
+        :data:`~kb.constants.ROUND_SECTION_E2`), the fit's lateral axes are arbitrary, so
+        the approaches come exactly from the robot's side / front and the extents are read
+        off the surface along those directions.
     approaches : sequence of str
         Which of ``"top"``, ``"side"`` to make.
     wrist_to_palm, pregrasp_distance : float
@@ -377,22 +387,48 @@ def grasp_poses(
         la, lb = a[lateral[0]], a[lateral[1]]
         symmetric = bool(max(la, lb) / min(la, lb) <= SCALE_ALIKE_RATIO)
 
-    def make(approach: str, variant: str | None, w: NDArray, k_w: int, f: NDArray,
-             k_f: int) -> HandPose:
-        palm = c + a[k_w] * w  # palm centre on the surface along the approach axis
+    round_section = False
+    if eps is not None and symmetric and k_up == 2:
+        e2 = float(np.asarray(eps, dtype=np.float64)[1])
+        round_section = C.ROUND_SECTION_E2[0] <= e2 <= C.ROUND_SECTION_E2[1]
+
+    def extent(direction: NDArray) -> float:
+        """Centre-to-surface distance along a unit direction (object frame)."""
+        from decomposition.superquadric import inside_outside
+
+        F = float(inside_outside((R.T @ direction)[None, :], a, eps)[0])
+        return F ** (-float(np.asarray(eps, dtype=np.float64)[0]) / 2.0)  # F homogeneous
+
+    def make(approach: str, variant: str | None, w: NDArray, depth: float, f: NDArray,
+             width: float) -> HandPose:
+        palm = c + depth * w  # palm centre on the surface along the approach axis
         T = object_T_hand_from_axes(palm, -w, f, d)
         P = T.copy()
         P[:3, 3] += back * w  # backed off along the approach axis, away from the part
-        return HandPose(approach, variant, T, P, -w, float(a[k_w]), float(2.0 * a[k_f]))
+        return HandPose(approach, variant, T, P, -w, float(depth), float(width))
+
+    def horizontal(v: NDArray) -> NDArray:
+        return _unit(v - (v @ u) * u, "direction")
 
     poses: list[HandPose] = []
     if "top" in approaches:
-        k_f = lateral[0]
-        f = R[:, k_f] * (1.0 if R[:, k_f] @ fwd >= -1e-9 else -1.0)  # away from the robot
-        poses.append(make("top", None, u, k_up, f, k_f))
+        if round_section:
+            f = horizontal(fwd)
+            width = 2.0 * extent(f)
+        else:
+            k_f = lateral[0]
+            f = R[:, k_f] * (1.0 if R[:, k_f] @ fwd >= -1e-9 else -1.0)  # away from the robot
+            width = 2.0 * a[k_f]
+        poses.append(make("top", None, u, a[k_up], f, width))
     if "side" in approaches:
         chosen: list[tuple[int, NDArray]] = []
-        if symmetric:
+        if round_section:
+            for target in (side_dir, -fwd):
+                w = horizontal(target)
+                f = np.cross(u, w) if hand == "right" else np.cross(w, u)
+                poses.append(make("side", _variant(w, side_dir, fwd, hand), w, extent(w), f,
+                                  2.0 * extent(f)))
+        elif symmetric:
             for target in (side_dir, -fwd):
                 S = _signed_axes(R[:, lateral], target)
                 j = int(np.argmax(S.T @ target))
@@ -407,7 +443,8 @@ def grasp_poses(
         for k_w, w in chosen:
             k_f = lateral[0] if k_w == lateral[1] else lateral[1]
             f = np.cross(u, w) if hand == "right" else np.cross(w, u)  # thumb up
-            poses.append(make("side", _variant(w, side_dir, fwd, hand), w, k_w, f, k_f))
+            poses.append(make("side", _variant(w, side_dir, fwd, hand), w, a[k_w], f,
+                              2.0 * a[k_f]))
     return poses
 
 

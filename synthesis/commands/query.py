@@ -80,7 +80,7 @@ def run_query(args: argparse.Namespace) -> int:
     T = np.asarray(m.input_T_object, dtype=np.float64)
     if q.candidates:
         print(f"{'rank':>4} {'score':>9}  {'grasp':<28} {'part':<7} {'primitive':<14} "
-              f"{'approach':<12} {'grasp x, y, z world (m)':>24}", file=out)
+              f"{'approach':<12} {'wrist x, y, z (world, m)':>24}", file=out)
         for c in q.candidates:
             xyz = T[:3, :3] @ c.object_T_grasp[:3, 3] + T[:3, 3]
             approach = c.approach + (f"/{c.variant}" if c.variant else "")
@@ -109,12 +109,15 @@ def run_query(args: argparse.Namespace) -> int:
 
 
 def _print_discarded(discarded, out) -> None:
-    groups: dict[tuple[str, str, str], list[str]] = {}
+    import re
+
+    groups: dict[tuple[str, str], list[str]] = {}
     for c in discarded:
         where = f"{c.part} {c.approach}" + (f"/{c.variant}" if c.variant else "")
-        groups.setdefault((where, c.reason or "", ""), []).append(c.grasp)
+        reason = re.sub(r"\bg\d+ \([^)]*\) ", "", c.reason or "")  # one line per rule
+        groups.setdefault((where, reason), []).append(c.grasp)
     print(f"discarded: {len(discarded)} candidates", file=out)
-    for (where, reason, _), grasps in groups.items():
+    for (where, reason), grasps in groups.items():
         shown = ", ".join(grasps[:8]) + (f" … (+{len(grasps) - 8})" if len(grasps) > 8 else "")
         print(f"  {where:<18} {reason}: {shown}", file=out)
 

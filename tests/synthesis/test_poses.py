@@ -170,3 +170,18 @@ def test_validators():
         grasp_poses(np.eye(3), [0.1, 0.1, 0.1], [0, 0, 0], hand="both")
     with pytest.raises(ValueError, match="view \\(horizontal part\\) must be a non-zero"):
         grasp_poses(np.eye(3), [0.1, 0.1, 0.1], [0, 0, 0], view=(0, 0, 1))
+
+
+def test_round_part_is_approached_from_the_robot_directions():
+    # A fitted cylinder's lateral axes are arbitrary (here turned 0.7 rad about z): with its
+    # exponents given, the poses are those of the unturned cylinder.
+    R = Rotation.from_euler("z", 0.7).as_matrix()
+    turned = grasp_poses(R, [0.03, 0.03, 0.1], [0, 0, 0.1], eps=(0.1, 1.0))
+    plain = grasp_poses(np.eye(3), [0.03, 0.03, 0.1], [0, 0, 0.1])
+    assert [(p.approach, p.variant) for p in turned] == [(p.approach, p.variant) for p in plain]
+    for a, b in zip(turned, plain, strict=True):
+        assert np.allclose(a.object_T_grasp, b.object_T_grasp, atol=1e-9)
+        assert np.isclose(a.width, b.width) and np.isclose(a.depth, b.depth)
+    # Without the exponents the fit's own (turned) axes are used.
+    assert not np.allclose(grasp_poses(R, [0.03, 0.03, 0.1], [0, 0, 0.1])[1].object_T_grasp,
+                           plain[1].object_T_grasp)

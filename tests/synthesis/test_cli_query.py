@@ -1,0 +1,109 @@
+"""graspkb query / feedback: output, files and exit statuses 0 / 1 / 2."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from decomposition import save_cloud
+from kb import KnowledgeBase
+from synthesis.cli import main
+from tests.synthesis.test_grasp_list import box, cylinder
+
+
+def _cloud(tmp_path, name, sqs, lift):
+    pts = np.vstack([sq.sample_surface(1500, seed=i) for i, sq in enumerate(sqs)])
+    pts[:, 2] += lift
+    path = tmp_path / name
+    save_cloud(path, pts)
+    return path
+
+
+@pytest.fixture
+def kb_path(tmp_path):
+    path = tmp_path / "kb.sqlite"
+    with KnowledgeBase.open(path, create=True) as kb:
+        kb.add_counts("grasp_primitive_counts", pd.DataFrame(
+            {"primitive": ["cylinder", "cylinder", "box"], "grasp": ["g1", "g2", "g27"],
+             "count": [8, 2, 5]}))
+    return path
+
+
+@pytest.fixture
+def can_cloud(tmp_path):
+    """A standing can: r 3.5 cm, 12 cm tall, on the table."""
+    return _cloud(tmp_path, "can.ply", [cylinder(0.035, 0.06, [0, 0, 0])], 0.06)
+
+
+def test_query_table_json_plot_export(can_cloud, kb_path, tmp_path, capsys):
+    out_json, png, glb = tmp_path / "g.json", tmp_path / "g.png", tmp_path / "g.glb"
+    status = main(["query", str(can_cloud), "--kb", str(kb_path), "--top", "3",
+                   "--json", str(out_json), "--plot", str(png), "--export", str(glb),
+                   "--explain"])
+    out = capsys.readouterr().out
+    assert status == 0
+    assert "rank" in out and "wrist x, y, z (world, m)" in out
+    assert "discarded:" in out and "top approach to the middle part" in out
+    data = json.loads(out_json.read_text())
+    assert data["graspkb"] == "grasp-list" and len(data["grasps"]) == 3
+    assert [g["rank"] for g in data["grasps"]] == [1, 2, 3]
+    assert data["discarded"] and all(g["reason"] for g in data["discarded"])
+    assert png.stat().st_size > 1000 and glb.read_bytes()[:4] == b"glTF"
+
+
+def test_query_with_task_and_left_hand(can_cloud, kb_path, tmp_path, capsys):
+    out_json = tmp_path / "left.json"
+    assert main(["query", str(can_cloud), "--kb", str(kb_path), "--task", "pick_pour",
+                 "--hand", "left", "--top", "40", "--json", str(out_json)]) == 0
+    data = json.loads(out_json.read_text())
+    assert data["task"] == "pick_pour" and data["hand"] == "left"
+    # A left hand approaches a round can from the robot's left (+y) or front, never right.
+    variants = {g["variant"] for g in data["grasps"] if g["approach"] == "side"}
+    assert variants and variants <= {"left", "front"}
+    # pick_pour favours side grasps (approach term 0.7 vs 0.3).
+    assert data["grasps"][0]["approach"] == "side"
+
+
+def test_every_candidate_infeasible_exits_1(tmp_path, kb_path, capsys):
+    # A 1 m crate: wider than any grasp's aperture.
+    cloud = _cloud(tmp_path, "crate.ply", [box([0.5, 0.45, 0.4], [0, 0, 0])], 0.4)
+    assert main(["query", str(cloud), "--kb", str(kb_path)]) == 1
+    err = capsys.readouterr().err
+    assert "no feasible grasp" in err and "exceeds" in err
+
+
+def test_user_errors_exit_2(tmp_path, can_cloud, kb_path, capsys):
+    tiny = tmp_path / "tiny.xyz"
+    tiny.write_text("0 0 0\n0.01 0 0\n0 0.01 0\n")
+    assert main(["query", str(tiny), "--kb", str(kb_path)]) == 2
+    assert "a query needs at least" in capsys.readouterr().err
+    garbage = tmp_path / "not_a_kb.sqlite"
+    garbage.write_bytes(b"hello, not sqlite")
+    assert main(["query", str(can_cloud), "--kb", str(garbage)]) == 2
+    assert main(["query", str(can_cloud), "--kb", str(tmp_path / "missing.sqlite")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:
+        main(["query", str(can_cloud), "--task", "juggle"])
+    assert exc.value.code == 2
+
+
+def test_feedback_updates_the_rank_pool(tmp_path, kb_path, capsys):
+    result = tmp_path / "result.json"
+    result.write_text(json.dumps({"graspkb": "execution-result", "version": 1,
+                                  "task": "pick_lift", "attempts": [
+        {"rank": 1, "grasp": "g1", "primitive": "cylinder", "approach": "side",
+         "part": "middle", "success": True},
+        {"rank": 2, "grasp": "g2", "primitive": "cylinder", "approach": "side",
+         "part": "middle", "success": False}]}))
+    assert main(["feedback", str(result), "--kb", str(kb_path)]) == 0
+    assert "+1 successes, +1 failures" in capsys.readouterr().out
+    with KnowledgeBase.open(kb_path) as kb:
+        assert kb.outcome_counts("cylinder", "g1", "side", "pick_lift") == (1, 0)
+        assert kb.outcome_counts("cylinder", "g2", "side", "pick_lift") == (0, 1)
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"graspkb": "execution-result", "attempts": [{"grasp": "g1"}]}))
+    assert main(["feedback", str(bad), "--kb", str(kb_path)]) == 2
+    assert "attempt 0 lacks primitive, approach, success" in capsys.readouterr().err
