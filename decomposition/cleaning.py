@@ -60,9 +60,11 @@ Colors = NDArray[np.uint8]
 # (Fischler & Bolles 1981, the adaptive iteration count).
 _RANSAC_CONFIDENCE = 0.999
 # Hypotheses are drawn and scored in batches of this many (one matrix product each).
-_RANSAC_BATCH = 128
-# Least-squares refits of the RANSAC plane on its inliers.
+_RANSAC_BATCH = 64
+# Least-squares refits of the RANSAC plane on its inliers, on at most this many of them
+# (an even subset: the plane error from 20 000 points of 1 mm noise is ~1e-5 m).
 _PLANE_REFITS = 3
+_PLANE_REFIT_POINTS = 20000
 # Voxel grids up to this many cells per point (plus 2**20) are counted densely.
 _DENSE_VOXEL_FACTOR = 16
 
@@ -82,11 +84,15 @@ def _as_points(points: ArrayLike, *, min_points: int = 1, finite: bool = True,
     return pts
 
 
-def _as_colors(colors: ArrayLike, n: int) -> NDArray[np.float64]:
+def _as_colors(colors: ArrayLike, n: int) -> NDArray[Any]:
     cols = np.asarray(colors)
     if cols.shape != (n, 3):
         raise ValueError(f"colors must have shape ({n}, 3) like points, got {cols.shape}")
-    return cols.astype(np.float64)
+    if cols.dtype != np.uint8:
+        cols = cols.astype(np.float64)
+        if not np.isfinite(cols).all() or cols.min() < 0 or cols.max() > 255:
+            raise ValueError("colors must be RGB values in 0-255")
+    return cols
 
 
 def _positive(value: float, name: str, hint: str = "") -> float:
@@ -117,6 +123,8 @@ def remove_nonfinite(points: ArrayLike) -> Mask:
     keep : ndarray of bool, shape (n,)
     """
     pts = _as_points(points, min_points=0, finite=False)
+    if np.isfinite(pts).all():  # one fast pass; the row-wise test is several times slower
+        return np.ones(len(pts), dtype=bool)
     return np.isfinite(pts).all(axis=1)
 
 
@@ -155,7 +163,7 @@ def voxel_downsample(
         if grid <= _DENSE_VOXEL_FACTOR * len(pts) + 2**20:
             # Dense grid: counting sort by bincount, O(n + grid), no sorting.
             occupied = np.bincount(key, minlength=int(grid))
-            cells_used = np.flatnonzero(occupied)
+            cells_used = np.flatnonzero(occupied != 0)  # faster on bool than on int
             cell_of_key = np.empty(len(occupied), dtype=np.int64)
             cell_of_key[cells_used] = np.arange(len(cells_used))
             inverse = cell_of_key[key]
@@ -176,7 +184,7 @@ def voxel_downsample(
         for j in range(3):
             mean[:, j] = np.bincount(inverse, weights=cols[:, j], minlength=m)
         mean /= counts[:, None]
-        out_colors = np.clip(np.rint(mean), 0, 255).astype(np.uint8)
+        out_colors = np.rint(mean).astype(np.uint8)  # a mean of 0-255 values stays in range
     return out, out_colors
 
 
@@ -302,7 +310,7 @@ def saturation_filter(
     threshold = float(threshold)
     if not np.isfinite(threshold) or threshold < 0:
         raise ValueError(f"threshold must be >= 0 on the 0-255 RGB scale, got {threshold!r}")
-    r, g, b = cols.T
+    r, g, b = cols.astype(np.float64).T
     saturation = (np.abs(r - g) + np.abs(r - b) + np.abs(b - g)) / 3.0
     pairs = cKDTree(pts).query_pairs(radius, output_type="ndarray")
     n = len(pts)
@@ -316,12 +324,25 @@ def saturation_filter(
 # --------------------------------------------------------------------------- planes
 
 
+def _centroid_scatter(points: Points) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Centroid (3,) and scatter matrix (3, 3) of the centred points. The mean is a BLAS
+    matrix-vector product: numpy's axis-0 reduction over (n, 3) is several times slower."""
+    centroid = np.ones(len(points)) @ points / len(points)
+    centered = points - centroid
+    return centroid, centered.T @ centered
+
+
+def _spread(points: Points) -> NDArray[np.float64]:
+    """Principal standard deviations (3,), ascending (0 for a degenerate direction)."""
+    values = np.linalg.eigvalsh(_centroid_scatter(points)[1] / len(points))
+    return np.sqrt(np.clip(values, 0.0, None)) + np.array([0.0, 0.0, np.finfo(float).tiny])
+
+
 def _plane_fit(points: Points) -> NDArray[np.float64]:
     """Least-squares plane through points (total least squares: the normal is the
     direction of least variance), as (a, b, c, d) with unit (a, b, c)."""
-    centroid = points.mean(axis=0)
-    centered = points - centroid
-    _, vectors = np.linalg.eigh(centered.T @ centered)
+    centroid, scatter = _centroid_scatter(points)
+    _, vectors = np.linalg.eigh(scatter)
     normal = vectors[:, 0]
     return np.append(normal, -normal @ centroid)
 
@@ -402,16 +423,20 @@ def segment_plane(
     elif max_angle is not None:
         raise ValueError("max_angle needs axis (the direction the normal is compared with)")
 
-    # Collinear (or coincident) points have no unique plane: the 2nd principal spread is 0.
-    spread = np.sqrt(np.clip(np.linalg.eigvalsh(np.cov(pts.T, bias=True)), 0, None))
-    if spread[1] <= COLLINEAR_RTOL * max(spread[2], np.finfo(float).tiny):
-        raise ValueError(f"the {len(pts)} points are collinear or coincident, so no plane "
-                         "fits them; pass a cloud that spans two directions")
-
     rng = np.random.default_rng(random_state)
     n = len(pts)
-    sample = pts if n <= score_points else pts[rng.choice(n, score_points, replace=False)]
+    # Scoring subset drawn with replacement (a repeat only weighs a point twice).
+    sample = pts if n <= score_points else pts[rng.integers(0, n, score_points)]
     m = len(sample)
+
+    # Collinear (or coincident) points have no unique plane: the 2nd principal spread is 0.
+    # A subset that spans a plane proves the whole cloud does; only check all otherwise.
+    spread = _spread(sample)
+    if spread[1] <= COLLINEAR_RTOL * spread[2] and m < n:
+        spread = _spread(pts)
+    if spread[1] <= COLLINEAR_RTOL * spread[2]:
+        raise ValueError(f"the {len(pts)} points are collinear or coincident, so no plane "
+                         "fits them; pass a cloud that spans two directions")
     degenerate = (spread[2] * 1e-6) ** 2  # |cross| below this: collinear triple
     best_count, best_plane = 0, None
     drawn, needed = 0, max_iterations
@@ -429,7 +454,10 @@ def segment_plane(
             continue
         normals = normals[ok]
         offsets = -np.einsum("ij,ij->i", normals, tri[ok, 0])
-        counts = np.count_nonzero(np.abs(sample @ normals.T + offsets) <= threshold, axis=0)
+        distance = sample @ normals.T  # (m, h)
+        distance += offsets
+        np.abs(distance, out=distance)
+        counts = np.add.reduce(distance <= threshold, axis=0, dtype=np.int64)
         top = int(np.argmax(counts))
         if counts[top] > best_count:
             best_count = int(counts[top])
@@ -450,7 +478,10 @@ def segment_plane(
     for _ in range(_PLANE_REFITS):
         if np.count_nonzero(inliers) < 3:
             break
-        refit = _plane_fit(pts[inliers])
+        index = np.flatnonzero(inliers)
+        if len(index) > _PLANE_REFIT_POINTS:  # an even subset is as good for 3 numbers
+            index = index[::-(-len(index) // _PLANE_REFIT_POINTS)]
+        refit = _plane_fit(pts[index])
         if direction is not None and cos_limit > -1.0 and abs(refit[:3] @ direction) < cos_limit:
             break  # keep the constrained RANSAC plane
         new_inliers = np.abs(pts @ refit[:3] + refit[3]) <= threshold
@@ -712,8 +743,11 @@ def clean_cloud(
         steps.append(CleaningStep(name, len(pts), kept, detail))
         if kept == 0:
             raise ValueError(f"clean: the {name} step removed every point; {fix}")
-        pts = pts[keep]
-        cols = None if cols is None else cols[keep]
+        if kept == len(pts):
+            return
+        index = np.flatnonzero(keep)  # integer take: faster than boolean row indexing
+        pts = pts[index]
+        cols = None if cols is None else cols[index]
 
     apply("non-finite", remove_nonfinite(pts), fix="the cloud holds no valid measurement")
     if crop is not None:

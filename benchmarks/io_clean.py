@@ -1,0 +1,91 @@
+"""Benchmark: load a 200 000-point binary PLY (with colour) and clean it.
+
+Writes a tabletop scene (a 0.8 m x 0.6 m table with 1.5 mm depth noise and a box on it) as
+a binary little-endian PLY with float xyz and uchar rgb, then times, as medians of several
+runs on the warm file cache:
+
+- the baseline: a bare ``numpy.fromfile`` of the same bytes;
+- ``decomposition.load_cloud`` (goal: within 3x the baseline);
+- load + clean: ``load_cloud`` then ``clean_cloud(voxel=0.003, table=True)`` (goal: under
+  150 ms).
+
+Run: ``.venv/bin/python benchmarks/io_clean.py [--points N] [--runs R]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from decomposition.cleaning import clean_cloud
+from decomposition.io import load_cloud, save_cloud
+
+
+def make_scene(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    n_box = n // 5
+    n_table = n - n_box
+    table = np.column_stack([rng.uniform([-0.4, -0.3], [0.4, 0.3], (n_table, 2)),
+                             rng.normal(0.0, 0.0015, n_table)])
+    lo, hi = np.array([-0.05, -0.04, 0.0]), np.array([0.05, 0.04, 0.12])
+    box = rng.uniform(lo, hi, (n_box, 3))
+    axis = rng.integers(0, 3, n_box)
+    side = rng.integers(0, 2, n_box).astype(bool)
+    box[np.arange(n_box), axis] = np.where(side, hi[axis], lo[axis])
+    box[:, 2] = np.maximum(box[:, 2], 0.002)  # the bottom face rests on the table
+    points = np.vstack([table, box]) + [0.1, 0.0, 0.0]
+    colors = np.vstack([np.tile([150, 120, 90], (n_table, 1)),
+                        np.tile([200, 30, 30], (n_box, 1))]).astype(np.uint8)
+    return points, colors
+
+
+def median_time(func, runs: int) -> float:
+    func()  # warm-up (file cache, imports)
+    times = []
+    for _ in range(runs):
+        start = time.perf_counter()
+        func()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--points", type=int, default=200_000)
+    parser.add_argument("--runs", type=int, default=15)
+    args = parser.parse_args()
+
+    points, colors = make_scene(args.points)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "scene.ply"
+        save_cloud(path, points, colors)
+        size = path.stat().st_size
+
+        bare = median_time(lambda: np.fromfile(path, dtype=np.uint8), args.runs)
+        load = median_time(lambda: load_cloud(path), args.runs)
+
+        def load_and_clean():
+            pts, cols = load_cloud(path)
+            return clean_cloud(pts, cols, voxel=0.003, table=True)
+
+        total = median_time(load_and_clean, args.runs)
+        result = load_and_clean()
+
+    kept = len(result.points)
+    print(f"file: {args.points} points, binary PLY with colour, {size / 1e6:.2f} MB")
+    print(f"bare numpy.fromfile (baseline): {bare * 1e3:8.2f} ms")
+    print(f"load_cloud:                     {load * 1e3:8.2f} ms   "
+          f"ratio {load / bare:5.2f}x baseline (goal <= 3x)")
+    print(f"load + voxel 3 mm + table:      {total * 1e3:8.2f} ms   (goal < 150 ms)")
+    for step in result.steps:
+        print(f"  {step.name:<11} {step.n_before:>7} -> {step.n_after:>7}")
+    print(f"kept {kept} points; table plane {np.round(result.plane, 4).tolist()}")
+
+
+if __name__ == "__main__":
+    main()
