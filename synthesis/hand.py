@@ -71,7 +71,7 @@ _RADII = (0.0100, 0.0095, 0.0090)
 # Masses (kg), Shadow-like; the palm carries the wrist's share.
 _PALM_MASS = 0.35
 _PHALANX_MASSES = (0.030, 0.017, 0.012)
-_SMALL_MASS = 0.005  # knuckle / hub links
+_SMALL_MASS = 0.01  # knuckle / hub links
 
 # Joint limits (rad), Shadow E ranges. Thumb zero = adducted in the palm plane.
 _LIMITS = {
@@ -86,7 +86,7 @@ _LIMITS = {
     "dip": (0.0, 1.571),
     "little_cmc": (0.0, 0.785),
 }
-_EFFORT = {"thumb": 2.0, "abd": 1.5, "flex": 2.5}  # N m, a little above the Shadow's tendons
+_EFFORT = {"thumb": 1.5, "abd": 0.8, "flex": 1.2}  # N m: ~15 N at a fingertip, as the Shadow
 _VELOCITY = 2.0  # rad/s
 
 
@@ -260,6 +260,13 @@ class HandModel:
     def palm_centre(self) -> NDArray[np.float64]:
         """Palm centre (3,) in the hand frame, on the palm's mid-plane, metres."""
         return np.array([0.0, 0.0, self.wrist_to_palm])
+
+    @property
+    def palm_clearance(self) -> float:
+        """Distance (m) from the palm's mid-plane to the front of the hand at rest: the
+        palm surface, or the thumb's base capsule where it stands out in front of it."""
+        thumb = -_THUMB_BASE[1] + _RADII[0] * 1.05
+        return max(PALM_THICKNESS / 2, thumb) * self.scale
 
     @property
     def palm_normal(self) -> NDArray[np.float64]:
@@ -602,6 +609,31 @@ class HandModel:
         s = self.closure_for_aperture(grasp_id, aperture)
         return self.synergy_postures(grasp_id, s)
 
+    def grasp_centre(self, grasp_id: str, aperture: float) -> NDArray[np.float64]:
+        """Where the held object's centre sits in the hand frame (3,), metres.
+
+        Pad and side opposition: midway between the thumb pad and the VF2 contacts of
+        ``grasp_posture(grasp_id, aperture)``. Palm opposition: against the palm surface,
+        ``aperture / 2`` in front of it, midway between the thumb's base and the VF2
+        knuckles, so that the fingers wrap its far side and the thumb its near side.
+        The executor aligns this point with the part centre.
+        """
+        p = self._posture(grasp_id)
+        q = self.grasp_posture(grasp_id, aperture)
+        poses = self.link_poses(q)
+        vf2 = grasp(grasp_id).vf2
+        if p.measure == "palm":
+            knuckles = np.mean([poses[f"{f}_proximal"][:3, 3] for f in vf2], axis=0)
+            y = -(self.palm_clearance + float(aperture) / 2)
+            # midway between the thumb's base (plus its radius) and the knuckles: room for
+            # the thumb on the near side and the fingers on the far side
+            thumb = (WRIST_TO_PALM_BASE + _THUMB_BASE[2] + _RADII[0]) * self.scale
+            return np.array([0.0, y, (knuckles[2] + thumb) / 2])
+        thumb = poses["thumb_tip"][:3, 3]
+        link = "middle" if p.measure == "side" else "tip"
+        others = np.mean([poses[f"{f}_{link}"][:3, 3] for f in vf2], axis=0)
+        return (thumb + others) / 2
+
     def _posture(self, grasp_id: str) -> _Posture:
         gid = grasp(grasp_id).id
         key = ("posture", gid)
@@ -651,10 +683,10 @@ _FLAT_CLOSED = (0.0, 1.4, 0.15, 0.05)
 _SPREAD = {"index": 0.25, "middle": 0.05, "ring": 0.15, "little": 0.3}  # rad, away from middle
 
 _THUMB_TUCKED = (0.3, 0.1, 0.0, 0.5, 1.0)
-_THUMB_OPP_OPEN = (1.35, 1.1, 0.0, -0.2, 0.0)
+_THUMB_OPP_OPEN = (0.8, 1.2, 0.0, -0.3, 0.0)
 _THUMB_OPP_CLOSED = (1.35, 0.35, 0.0, 0.6, 0.9)
-_THUMB_WRAP_OPEN = (1.1, 1.2, 0.0, -0.2, 0.0)
-_THUMB_WRAP_CLOSED = (1.25, 0.45, 0.0, 0.6, 1.0)
+_THUMB_WRAP_OPEN = (1.57, 1.22, 0.0, 0.0, 0.0)  # hanging in front of the palm, clear
+_THUMB_WRAP_CLOSED = (1.57, 0.3, 0.0, 0.6, 0.7)  # sweeping towards the fingers
 _THUMB_ADD_OPEN = (0.1, 0.3, 0.0, 0.0, 0.0)
 _THUMB_ADD_CLOSED = (0.25, 0.1, 0.0, 0.4, 0.6)
 _THUMB_SIDE_OPEN = (0.6, 0.9, 0.0, 0.0, 0.0)

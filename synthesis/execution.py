@@ -1,0 +1,831 @@
+"""Executing ranked grasps with the simulated hand in pybullet (issue 7).
+
+One attempt, in a freshly reset simulation (fixed step 1/240 s, deterministic overlapping
+pairs, so a seed fixes the outcome): the table plane, the object, the hand (URDF of
+:mod:`synthesis.urdf`) at the pre-grasp pose in its open pre-shape; the base, driven by a
+fixed constraint, moves along the approach axis to the grasp pose; each finger closes along
+the grasp type's synergy until its tactile normal force passes
+:data:`~kb.constants.TACTILE_CONTACT_THRESHOLD`, then a per-finger force controller (a PI
+loop on the finger's motor torque limit, the low-level controller of the handover paper
+Section 6.1.1) holds its force set-point; for three-finger precision grasps the set-points
+satisfy the grip strength of Eq. 6.1, g = 2/3 f_thumb + 1/3 (f_index + f_middle). The hand
+lifts 0.10 m and holds 2 s. Success: the object rose at least 0.05 m and two or more
+fingers still touch it.
+
+pybullet is imported here only; every call names its physics client; joints are looked up
+by name.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from kb import constants as C
+from kb.vocabulary import FINGERS
+from kb.vocabulary import grasp as grasp_type
+from synthesis.hand import HandModel
+
+__all__ = ["Attempt", "GraspSpec", "SimObject", "execute", "load_object", "result_json"]
+
+log = logging.getLogger(__name__)
+
+_MESH_SUFFIXES = {".obj", ".stl", ".off", ".glb", ".gltf", ".ply"}
+
+
+# ----------------------------------------------------------------------------- data
+
+
+@dataclass(frozen=True)
+class Attempt:
+    """Outcome of one executed grasp.
+
+    Attributes
+    ----------
+    rank : int
+        Rank of the grasp in its list (1 = best).
+    grasp : str
+        Grasp type id.
+    approach, part, primitive, variant : str or None
+        As in the grasp candidate.
+    success : bool
+        Object lifted >= ``SIM_SUCCESS_LIFT`` and touched by >= ``SIM_SUCCESS_MIN_FINGERS``
+        fingers at the end of the hold.
+    lift_height : float
+        How far the object rose (m) between the end of closing and the end of the hold.
+    contacts : dict of str to float
+        Final normal force per finger (N; all the finger's links), 0 for no contact.
+    grip_strength : float
+        Eq. 6.1 of the handover paper on the final forces (N).
+    slip : float
+        Displacement of the object in the hand frame from lift start to the end (m).
+    wall_time : float
+        Seconds of wall-clock time for the attempt.
+    sim_time : float
+        Simulated seconds.
+    reason : str
+        Why it succeeded or failed, one line.
+    """
+
+    rank: int
+    grasp: str
+    approach: str | None
+    part: str | None
+    primitive: str | None
+    variant: str | None
+    success: bool
+    lift_height: float
+    contacts: dict[str, float]
+    grip_strength: float
+    slip: float
+    wall_time: float
+    sim_time: float
+    reason: str
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict (the ``attempts`` entries of the execution-result file)."""
+        d = asdict(self)
+        for k in ("lift_height", "grip_strength", "slip", "wall_time", "sim_time"):
+            d[k] = round(float(d[k]), 5)
+        d["contacts"] = {f: round(float(v), 4) for f, v in self.contacts.items()}
+        return d
+
+
+@dataclass(frozen=True, eq=False)
+class GraspSpec:
+    """The parts of a grasp candidate execution needs (from a GraspCandidate or JSON).
+
+    Poses are hand-frame poses in the candidate's object frame (m).
+    """
+
+    rank: int
+    grasp: str
+    object_T_pregrasp: NDArray[np.float64]
+    object_T_grasp: NDArray[np.float64]
+    aperture: float
+    approach: str | None = None
+    part: str | None = None
+    primitive: str | None = None
+    variant: str | None = None
+    depth: float | None = None  # palm centre to part centre along the approach (m)
+
+    @classmethod
+    def from_any(cls, item: Any, rank: int) -> GraspSpec:
+        """From a GraspSpec, a GraspCandidate-like object or a grasp-list JSON dict."""
+        if isinstance(item, GraspSpec):
+            return item
+        get = item.get if isinstance(item, Mapping) else (lambda k, d=None: getattr(item, k, d))
+        try:
+            gid = grasp_type(get("grasp")).id
+            pre = _check_pose(get("object_T_pregrasp"), "object_T_pregrasp")
+            final = _check_pose(get("object_T_grasp"), "object_T_grasp")
+        except (TypeError, KeyError) as exc:
+            raise ValueError(f"grasp {rank} lacks grasp/object_T_pregrasp/object_T_grasp: "
+                             f"{exc}") from exc
+        aperture = get("aperture")
+        return cls(
+            rank=int(get("rank") or rank), grasp=gid, object_T_pregrasp=pre,
+            object_T_grasp=final,
+            aperture=float(aperture) if aperture is not None else 0.05,
+            approach=get("approach"), part=get("part"), primitive=get("primitive"),
+            variant=get("variant"),
+            depth=float(get("depth")) if get("depth") is not None else None,
+        )
+
+
+def _check_pose(T: ArrayLike, name: str) -> NDArray[np.float64]:
+    if T is None:
+        raise KeyError(name)
+    A = np.asarray(T, dtype=np.float64)
+    if A.shape != (4, 4) or not np.all(np.isfinite(A)):
+        raise ValueError(f"{name} must be a finite (4, 4) pose, got shape {A.shape}")
+    if not np.allclose(A[:3, :3].T @ A[:3, :3], np.eye(3), atol=1e-4):
+        raise ValueError(f"{name} must have an orthonormal rotation block")
+    return A
+
+
+# ----------------------------------------------------------------------------- objects
+
+
+@dataclass(frozen=True, eq=False)
+class SimObject:
+    """How to build the object in a simulation.
+
+    Exactly one of ``urdf`` (a file) or ``convex_parts`` (vertex arrays, body frame) is
+    set. ``world_T_body`` places the body; ``world_T_object`` is the frame the grasps'
+    poses refer to (the ObjectModel frame for clouds); ``part_centres`` maps a region to
+    its centre in that frame, used to align the grasp type's holding point.
+    """
+
+    name: str
+    world_T_body: NDArray[np.float64]
+    world_T_object: NDArray[np.float64]
+    urdf: Path | None = None
+    convex_parts: tuple[NDArray[np.float64], ...] = ()
+    mass: float = 0.2
+    part_centres: dict[str, NDArray[np.float64]] = field(default_factory=dict)
+
+    def create(self, p: Any, client: int) -> int:
+        """Create the body in ``client``; returns its unique id."""
+        pos, quat = _pos_quat(self.world_T_body)
+        if self.urdf is not None:
+            uid = p.loadURDF(str(self.urdf), pos, quat, physicsClientId=client)
+        else:
+            shapes = [p.createCollisionShape(p.GEOM_MESH, vertices=v.tolist(),
+                                             physicsClientId=client) for v in self.convex_parts]
+            if len(shapes) == 1:
+                shape = shapes[0]
+            else:
+                shape = p.createCollisionShapeArray(
+                    [p.GEOM_MESH] * len(self.convex_parts),
+                    vertices=[v.tolist() for v in self.convex_parts],
+                    physicsClientId=client)
+            uid = p.createMultiBody(self.mass, shape, -1, pos, quat, physicsClientId=client)
+        for link in range(-1, p.getNumJoints(uid, physicsClientId=client)):
+            p.changeDynamics(uid, link, lateralFriction=C.SIM_OBJECT_FRICTION,
+                             spinningFriction=C.SIM_SPINNING_FRICTION,
+                             rollingFriction=C.SIM_ROLLING_FRICTION, physicsClientId=client)
+        return uid
+
+
+def _pos_quat(T: NDArray[np.float64]) -> tuple[list[float], list[float]]:
+    from scipy.spatial.transform import Rotation
+
+    return T[:3, 3].tolist(), Rotation.from_matrix(T[:3, :3]).as_quat().tolist()
+
+
+def _from_pos_quat(pos: Sequence[float], quat: Sequence[float]) -> NDArray[np.float64]:
+    from scipy.spatial.transform import Rotation
+
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_quat(quat).as_matrix()
+    T[:3, 3] = pos
+    return T
+
+
+def _hull_parts_from_model(model: Any) -> tuple[list[NDArray], list[float], dict]:
+    parts, volumes, centres = [], [], {}
+    for part in model.parts:
+        sq = part.superquadric
+        if sq is None:
+            continue
+        mesh = sq.to_mesh()
+        parts.append(np.asarray(mesh.convex_hull.vertices, dtype=np.float64))
+        volumes.append(float(sq.volume))
+        centres[part.region] = np.asarray(sq.translation, dtype=np.float64)
+    if not parts:
+        raise ValueError("the object model has no fitted superquadric to build a body from")
+    return parts, volumes, centres
+
+
+def object_from_model(model: Any, name: str = "cloud") -> SimObject:
+    """Body from an ObjectModel's superquadrics (convex hull per part), mass by density.
+
+    The body is placed by ``model.input_T_object`` and raised so that it rests on the
+    table (a partial view's fit may reach below z = 0); the grasp frame moves with it.
+    """
+    parts, volumes, centres = _hull_parts_from_model(model)
+    world_T_object = np.asarray(model.input_T_object, dtype=np.float64).copy()
+    low = min(float((v @ world_T_object[:3, :3].T + world_T_object[:3, 3])[:, 2].min())
+              for v in parts)
+    world_T_object[2, 3] += -low + 1e-3
+    lo, hi = C.SIM_OBJECT_MASS_RANGE
+    mass = float(np.clip(C.SIM_OBJECT_DENSITY * sum(volumes), lo, hi))
+    return SimObject(name, world_T_object, world_T_object, convex_parts=tuple(parts),
+                     mass=mass, part_centres=centres)
+
+
+def _vhacd(mesh_path: Path) -> Path:
+    """Convex decomposition of a mesh with pybullet's V-HACD (cached by content hash)."""
+    import hashlib
+
+    import pybullet as p
+    import trimesh
+
+    from synthesis.urdf import cache_dir
+
+    data = mesh_path.read_bytes()
+    digest = hashlib.sha1(data).hexdigest()[:16]
+    out = cache_dir() / f"vhacd_{digest}.obj"
+    if not out.exists():
+        src = cache_dir() / f"src_{digest}.obj"
+        trimesh.load(mesh_path, force="mesh").export(src)
+        client = p.connect(p.DIRECT)
+        try:
+            p.vhacd(str(src), str(out), str(cache_dir() / f"vhacd_{digest}.log"),
+                    resolution=50000, maxNumVerticesPerCH=32, physicsClientId=client)
+        finally:
+            p.disconnect(client)
+    return out
+
+
+def _mesh_object(path: Path, world_T_body: NDArray | None) -> SimObject:
+    import trimesh
+
+    mesh = trimesh.load(path, force="mesh")
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        raise ValueError(f"{path} holds no triangles to simulate")
+    pieces = trimesh.load(_vhacd(path), force="scene")
+    geoms = list(pieces.geometry.values()) if hasattr(pieces, "geometry") else [pieces]
+    hulls = tuple(np.asarray(g.vertices, dtype=np.float64) for g in geoms if len(g.vertices) >= 4)
+    if not hulls:
+        hulls = (np.asarray(mesh.convex_hull.vertices),)
+    T = np.eye(4) if world_T_body is None else world_T_body.copy()
+    low = float((mesh.vertices @ T[:3, :3].T + T[:3, 3])[:, 2].min())
+    T[2, 3] += -low + 1e-3
+    volume = abs(float(mesh.volume)) if mesh.is_volume else float(mesh.convex_hull.volume)
+    lo, hi = C.SIM_OBJECT_MASS_RANGE
+    return SimObject(path.stem, T, T, convex_parts=hulls,
+                     mass=float(np.clip(C.SIM_OBJECT_DENSITY * volume, lo, hi)))
+
+
+def load_object(obj: Any, *, world_T_body: ArrayLike | None = None, seed: int = 0
+                ) -> SimObject:
+    """Resolve what :func:`execute` accepts as an object into a :class:`SimObject`.
+
+    Parameters
+    ----------
+    obj : str, Path, EverydayObject, ObjectModel, ndarray (n, 3) or SimObject
+        A bundled object name (``datasets.OBJECTS``), a URDF, a mesh (V-HACD convex
+        decomposition), a point-cloud file or array (decomposed, then built from its
+        superquadrics), an ObjectModel, or an EverydayObject (its ``to_urdf``).
+    world_T_body : array_like, shape (4, 4), optional
+        Where to put a bundled object, URDF or mesh (default: its own frame = world).
+    seed : int
+        Instance seed of a bundled object.
+
+    Raises
+    ------
+    FileNotFoundError
+        For a path that does not exist.
+    ValueError
+        For a name that is neither a file nor a bundled object, or an unloadable file.
+    """
+    T = None if world_T_body is None else _check_pose(world_T_body, "world_T_body")
+    if isinstance(obj, SimObject):
+        return obj
+    if hasattr(obj, "parts") and hasattr(obj, "input_T_object"):
+        return object_from_model(obj)
+    if hasattr(obj, "to_urdf") and hasattr(obj, "mesh"):
+        return _everyday_object(obj, T)
+    if isinstance(obj, np.ndarray):
+        return _cloud_object(obj, "cloud")
+    if isinstance(obj, (str, os.PathLike)):
+        path = Path(obj)
+        if path.exists():
+            if path.is_dir():
+                raise ValueError(f"{path} is a directory, not an object file")
+            suffix = path.suffix.lower()
+            if suffix == ".urdf":
+                return SimObject(path.stem, np.eye(4) if T is None else T,
+                                 np.eye(4) if T is None else T, urdf=path.resolve())
+            if suffix in _MESH_SUFFIXES and _has_faces(path):
+                return _mesh_object(path, T)
+            from decomposition import load_cloud
+
+            points, _ = load_cloud(path)
+            return _cloud_object(points, path.stem)
+        name = str(obj)
+        try:
+            import datasets
+
+            bundled = tuple(getattr(datasets, "OBJECTS", ()))
+        except ImportError:  # pragma: no cover - datasets is part of graspkb
+            bundled = ()
+        if name in bundled:
+            return _everyday_object(datasets.make_object(name, seed=seed), T)
+        if any(sep in name for sep in "/\\") or Path(name).suffix:
+            raise FileNotFoundError(f"object file not found: {name}")
+        raise ValueError(f"unknown object {name!r}: not a file and not a bundled object "
+                         f"({', '.join(bundled) or 'datasets.OBJECTS is empty'})")
+    raise ValueError(f"cannot build a simulated object from {type(obj).__name__}")
+
+
+def _has_faces(path: Path) -> bool:
+    import trimesh
+
+    try:
+        loaded = trimesh.load(path)
+    except Exception as exc:  # noqa: BLE001 - trimesh raises many types
+        raise ValueError(f"cannot read {path}: {exc}") from exc
+    if isinstance(loaded, trimesh.Scene):
+        return any(len(getattr(g, "faces", ())) for g in loaded.geometry.values())
+    return len(getattr(loaded, "faces", ())) > 0
+
+
+def _cloud_object(points: NDArray, name: str) -> SimObject:
+    from decomposition import decompose
+
+    pts = np.asarray(points, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < 20:
+        raise ValueError(f"points must have shape (n, 3) with n >= 20, got {pts.shape}")
+    return object_from_model(decompose(pts), name)
+
+
+def _everyday_object(obj: Any, T: NDArray | None) -> SimObject:
+    from synthesis.urdf import cache_dir
+
+    folder = cache_dir() / f"object_{obj.name}_{id(obj):x}_{os.getpid()}"
+    folder.mkdir(parents=True, exist_ok=True)
+    path = Path(obj.to_urdf(folder / f"{obj.name}.urdf") or folder / f"{obj.name}.urdf")
+    world_T_body = np.eye(4) if T is None else T
+    return SimObject(obj.name, world_T_body, world_T_body, urdf=path,
+                     mass=float(getattr(obj, "mass", 0.2)))
+
+
+# ----------------------------------------------------------------------------- simulation
+
+
+def _connect(gui: bool) -> tuple[Any, int]:
+    import pybullet as p
+
+    if gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        log.warning("--gui requested but no display is available; running headless")
+        gui = False
+    return p, p.connect(p.GUI if gui else p.DIRECT)
+
+
+class _Recorder:
+    """Frames from pybullet's TinyRenderer, written as a GIF (or PNG sequence) by Pillow."""
+
+    def __init__(self, path: str | Path | None, every: int = 12,
+                 size: tuple[int, int] = (320, 240)):
+        self.path = None if path is None else Path(path)
+        self.every, self.size = every, size
+        self.frames: list[Any] = []
+        self.target = np.zeros(3)
+
+    def capture(self, p: Any, client: int, step: int) -> None:
+        if self.path is None or step % self.every:
+            return
+        from PIL import Image
+
+        w, h = self.size
+        view = p.computeViewMatrixFromYawPitchRoll(self.target.tolist(), 0.55, 40.0, -25.0,
+                                                   0.0, 2, physicsClientId=client)
+        proj = p.computeProjectionMatrixFOV(50.0, w / h, 0.02, 3.0, physicsClientId=client)
+        img = p.getCameraImage(w, h, view, proj, renderer=p.ER_TINY_RENDERER,
+                               physicsClientId=client)
+        rgba = np.reshape(np.asarray(img[2], dtype=np.uint8), (h, w, 4))
+        self.frames.append(Image.fromarray(rgba[:, :, :3]))
+
+    def write(self) -> Path | None:
+        if self.path is None or not self.frames:
+            return None
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        if self.path.suffix.lower() == ".gif":
+            self.frames[0].save(self.path, save_all=True, append_images=self.frames[1:],
+                                duration=int(1000 * self.every * C.SIM_TIME_STEP), loop=0)
+        else:  # a PNG sequence: OUT_0000.png, ...
+            for i, frame in enumerate(self.frames):
+                frame.save(self.path.with_name(f"{self.path.stem}_{i:04d}.png"))
+        return self.path
+
+
+@dataclass
+class _Finger:
+    joints: list[int]  # pybullet joint indices
+    slots: list[int]  # positions in the HandModel joint vector
+    links: set[int]
+    active: bool
+    s: float = 0.0
+    touching: bool = False
+    torque: float = 0.0
+    set_point: float = 0.0
+
+
+class _Sim:
+    """One physics client; a fresh world per attempt."""
+
+    def __init__(self, hand: HandModel, gui: bool = False):
+        from synthesis.urdf import write_hand_urdf
+
+        self.p, self.client = _connect(gui)
+        self.hand = hand
+        self.urdf = write_hand_urdf(hand.side, hand.scale)
+
+    def close(self) -> None:
+        if self.p.isConnected(self.client):
+            self.p.disconnect(self.client)
+
+    def reset(self, obj: SimObject) -> None:
+        p, c = self.p, self.client
+        p.resetSimulation(physicsClientId=c)
+        p.setPhysicsEngineParameter(fixedTimeStep=C.SIM_TIME_STEP,
+                                    numSolverIterations=C.SIM_SOLVER_ITERATIONS,
+                                    deterministicOverlappingPairs=1, physicsClientId=c)
+        p.setGravity(0.0, 0.0, -9.81, physicsClientId=c)
+        plane = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c)
+        self.table = p.createMultiBody(0.0, plane, physicsClientId=c)
+        p.changeDynamics(self.table, -1, lateralFriction=C.SIM_TABLE_FRICTION,
+                         physicsClientId=c)
+        self.obj = obj.create(p, c)
+        # let the object settle on the table before the hand appears
+        for _ in range(24):
+            p.stepSimulation(physicsClientId=c)
+
+    def load_hand(self, world_T_hand: NDArray, q: NDArray) -> None:
+        p, c = self.p, self.client
+        pos, quat = _pos_quat(world_T_hand)
+        self.uid = p.loadURDF(str(self.urdf), pos, quat, useFixedBase=False,
+                              flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
+        info = [p.getJointInfo(self.uid, i, physicsClientId=c)
+                for i in range(p.getNumJoints(self.uid, physicsClientId=c))]
+        by_name = {j[1].decode(): j[0] for j in info}
+        link_finger = {j[0]: j[12].decode().split("_")[0] for j in info}
+        missing = [n for n in self.hand.joint_names if n not in by_name]
+        if missing:  # pragma: no cover - the URDF comes from the same model
+            raise RuntimeError(f"hand URDF lacks joints {missing}")
+        self.joint_ids = [by_name[n] for n in self.hand.joint_names]
+        self.link_finger = link_finger
+        for jid, value in zip(self.joint_ids, q, strict=True):
+            p.resetJointState(self.uid, jid, float(value), physicsClientId=c)
+            p.changeDynamics(self.uid, jid, maxJointVelocity=6.0, physicsClientId=c)
+        self.efforts = np.array([j.effort for j in self.hand.joints])
+        self.constraint = p.createConstraint(self.uid, -1, -1, -1, p.JOINT_FIXED, [0, 0, 0],
+                                             [0, 0, 0], pos, childFrameOrientation=quat,
+                                             physicsClientId=c)
+        self.move_base(world_T_hand)
+
+    def move_base(self, world_T_hand: NDArray) -> None:
+        pos, quat = _pos_quat(world_T_hand)
+        self.p.changeConstraint(self.constraint, pos, quat, maxForce=150.0,
+                                physicsClientId=self.client)
+
+    def command(self, q: NDArray, torque: NDArray) -> None:
+        self.p.setJointMotorControlArray(
+            self.uid, self.joint_ids, self.p.POSITION_CONTROL, targetPositions=q.tolist(),
+            forces=torque.tolist(), positionGains=[0.15] * len(q), velocityGains=[1.0] * len(q),
+            physicsClientId=self.client)
+
+    def finger_forces(self) -> dict[str, float]:
+        forces = dict.fromkeys(FINGERS, 0.0)
+        forces["palm"] = 0.0
+        for cp in self.p.getContactPoints(self.uid, self.obj, physicsClientId=self.client):
+            finger = self.link_finger.get(cp[3], "palm")
+            forces[finger if finger in forces else "palm"] += float(cp[9])
+        return forces
+
+    def object_pose(self) -> NDArray:
+        pos, quat = self.p.getBasePositionAndOrientation(self.obj, physicsClientId=self.client)
+        return _from_pos_quat(pos, quat)
+
+    def hand_pose(self) -> NDArray:
+        pos, quat = self.p.getBasePositionAndOrientation(self.uid, physicsClientId=self.client)
+        return _from_pos_quat(pos, quat)
+
+    def step(self) -> None:
+        self.p.stepSimulation(physicsClientId=self.client)
+
+
+def _interp_pose(A: NDArray, B: NDArray, t: float) -> NDArray:
+    from scipy.spatial.transform import Rotation, Slerp
+
+    T = np.eye(4)
+    T[:3, 3] = (1 - t) * A[:3, 3] + t * B[:3, 3]
+    key = Rotation.from_matrix(np.stack([A[:3, :3], B[:3, :3]]))
+    T[:3, :3] = Slerp([0.0, 1.0], key)([t]).as_matrix()[0]
+    return T
+
+
+def _set_points(hand: HandModel, gid: str, active: Sequence[str], mass: float) -> dict:
+    """Per-finger force set-points (N) from the object's weight and the friction cone.
+
+    Three-finger precision grasps (thumb, index, middle) take the handover paper's grip
+    strength (Eq. 6.1): f_thumb = g and f_index = f_middle = g / 2 balance the thumb
+    against the two fingers and give g = 2/3 f_thumb + 1/3 (f_index + f_middle).
+    """
+    mu = min(C.SIM_HAND_FRICTION, C.SIM_OBJECT_FRICTION)
+    weight = 9.81 * max(mass, 0.01)
+    n = max(len(active), 2)
+    base = float(np.clip(C.GRIP_SAFETY * weight / (mu * n / 2), C.GRIP_FORCE_MIN,
+                         C.GRIP_FORCE_MAX))
+    g = grasp_type(gid)
+    if g.grasp_class == "precision" and set(active) == {"thumb", "index", "middle"}:
+        grip = float(np.clip(C.GRIP_SAFETY * weight / mu, C.GRIP_FORCE_MIN, C.GRIP_FORCE_MAX))
+        return {"thumb": grip, "index": grip / 2, "middle": grip / 2}
+    return dict.fromkeys(active, base)
+
+
+def grip_strength(forces: Mapping[str, float]) -> float:
+    """Handover paper Eq. 6.1: g = 2/3 f_thumb + 1/3 (f_index + f_middle), newtons."""
+    return 2.0 / 3.0 * forces.get("thumb", 0.0) + (
+        forces.get("index", 0.0) + forces.get("middle", 0.0)) / 3.0  # Eq. 6.1
+
+
+def _aligned(spec: GraspSpec, obj: SimObject, hand: HandModel, world_T_object: NDArray
+             ) -> tuple[NDArray, NDArray]:
+    """World pre-grasp and grasp poses with the grasp type's holding point on the part.
+
+    The synthesis poses put the palm centre on the part's surface (core Eq. 35). Where a
+    grasp type holds the object (its fingertips' meeting point for pad and side opposition,
+    just below the knuckles for palm opposition) depends on the type; the hand is shifted
+    in its own frame so that that point coincides with the part centre — the execution
+    offset the core paper's Section 6.2 found necessary on the real robot.
+    """
+    world_T_grasp = world_T_object @ spec.object_T_grasp
+    world_T_pre = world_T_object @ spec.object_T_pregrasp
+    centre_obj = obj.part_centres.get(spec.part or "")
+    if spec.depth is not None:  # palm centre on the surface, part centre `depth` in front
+        centre = hand.palm_centre + hand.palm_normal * spec.depth
+    elif centre_obj is not None:
+        grasp_T_object = np.linalg.inv(spec.object_T_grasp)
+        centre = grasp_T_object[:3, :3] @ centre_obj + grasp_T_object[:3, 3]
+    else:
+        centre = hand.palm_centre + hand.palm_normal * (spec.aperture / 2)
+    depth = float(-centre[1])
+    holding = hand.grasp_centre(spec.grasp, spec.aperture).copy()
+    touching = -(depth + hand.palm_clearance + 0.002 * hand.scale)  # front of the hand on it
+    if grasp_type(spec.grasp).opposition == "palm":
+        holding[1] = touching
+    else:  # fingertips meet at the centre, unless that would push the palm into the part
+        holding[1] = min(holding[1], touching)
+    shift = np.eye(4)
+    shift[:3, 3] = centre - holding
+    return world_T_pre @ shift, world_T_grasp @ shift
+
+
+def _attempt(sim: _Sim, spec: GraspSpec, obj: SimObject, world_T_object: NDArray,
+             rng: np.random.Generator, noise: float, recorder: _Recorder, frame0: int
+             ) -> tuple[Attempt, int]:
+    t_start = time.perf_counter()
+    hand = sim.hand
+    gid = spec.grasp
+    sim.reset(obj)
+    world_T_pre, world_T_grasp = _aligned(spec, obj, hand, world_T_object)
+    if noise > 0:  # execution noise: a position error of the arm, metres
+        jitter = rng.normal(0.0, noise, 3)
+        world_T_pre = world_T_pre.copy()
+        world_T_grasp = world_T_grasp.copy()
+        world_T_pre[:3, 3] += jitter
+        world_T_grasp[:3, 3] += jitter
+    q_open = hand.pregrasp_posture(gid)
+    dq = hand.closing_synergy(gid)
+    active = hand.active_fingers(gid)
+    sim.load_hand(world_T_pre, q_open)
+    mass = float(sim.p.getDynamicsInfo(sim.obj, -1, physicsClientId=sim.client)[0])
+    set_points = _set_points(hand, gid, active, mass)
+    fingers = {}
+    for f in FINGERS:
+        slots = list(hand.finger_joints[f])
+        fingers[f] = _Finger([sim.joint_ids[i] for i in slots], slots,
+                             {k for k, v in sim.link_finger.items() if v == f}, f in active,
+                             set_point=set_points.get(f, 0.0))
+    recorder.target = world_T_grasp[:3, 3]
+    dt = C.SIM_TIME_STEP
+    step = frame0
+    object_start = sim.object_pose()
+
+    moving = np.abs(dq) > 1e-9
+    guarded = np.where(moving, C.SIM_GUARDED_TORQUE * hand.scale, sim.efforts)
+    torque = guarded.copy()
+    squeeze = [False]
+
+    def control(forces: Mapping[str, float], closing: bool) -> None:
+        """Closing along the synergy with a guarded (low) torque; on the tactile event
+        the finger switches to force control: a PI loop on its motor torque limit that
+        holds a light contact force until every active finger touches, then its grip
+        set-point (the low-level controller of handover Section 6.1.1)."""
+        if not squeeze[0] and all(fg.touching for fg in fingers.values() if fg.active):
+            squeeze[0] = True
+        s = np.zeros(len(q_open))
+        for f, fg in fingers.items():
+            if not fg.active:
+                continue
+            force = forces[f]
+            if not fg.touching and force >= C.TACTILE_CONTACT_THRESHOLD:
+                fg.touching = True  # tactile event
+                fg.torque = float(guarded[fg.slots].max())
+            if closing or fg.touching:
+                fg.s = min(fg.s + dt / C.SIM_CLOSE_TIME * 1.6, 1.0)
+            if fg.touching:
+                target = fg.set_point if squeeze[0] else C.TACTILE_HOLD_FORCE
+                err = target - force
+                limit = float(sim.efforts[fg.slots].max())
+                fg.torque = float(np.clip(fg.torque + C.FORCE_KI * err * dt, 0.02, limit))
+                tau = np.clip(fg.torque + C.FORCE_KP * err, 0.02, sim.efforts[fg.slots])
+                torque[fg.slots] = np.where(moving[fg.slots], tau, sim.efforts[fg.slots])
+            s[fg.slots] = fg.s
+        q = hand.clip(q_open + s * dq)
+        sim.command(q, torque)
+
+    # approach: pre-grasp -> grasp along the approach axis, hand open
+    n_app = int(round(C.SIM_APPROACH_TIME / dt))
+    for k in range(1, n_app + 1):
+        sim.move_base(_interp_pose(world_T_pre, world_T_grasp, k / n_app))
+        sim.command(q_open, sim.efforts)
+        sim.step()
+        recorder.capture(sim.p, sim.client, step)
+        step += 1
+    displaced = np.linalg.norm(sim.object_pose()[:3, 3] - object_start[:3, 3])
+    # close with tactile feedback
+    n_close = int(round(C.SIM_CLOSE_TIME / dt))
+    settle = 0
+    for _ in range(n_close):
+        forces = sim.finger_forces()
+        control(forces, closing=True)
+        sim.step()
+        recorder.capture(sim.p, sim.client, step)
+        step += 1
+        if all(fg.touching or not fg.active for fg in fingers.values()):
+            settle += 1
+            if settle > 36:  # 0.15 s of force control once every finger touches
+                break
+    squeeze[0] = True  # closing time is up: grip with whatever touches
+    touched = [f for f, fg in fingers.items() if fg.touching]
+    if not touched:  # nothing to lift: skip the lift and hold
+        forces = sim.finger_forces()
+        reason = "no finger reached the object" + (
+            f" (the approach pushed it {displaced:.3f} m)" if displaced > 0.01 else "")
+        return Attempt(
+            rank=spec.rank, grasp=gid, approach=spec.approach, part=spec.part,
+            primitive=spec.primitive, variant=spec.variant, success=False, lift_height=0.0,
+            contacts={f: forces[f] for f in FINGERS}, grip_strength=grip_strength(forces),
+            slip=0.0, wall_time=time.perf_counter() - t_start,
+            sim_time=(step - frame0) * dt, reason=reason,
+        ), step
+    hand_T_obj0 = np.linalg.inv(sim.hand_pose()) @ sim.object_pose()
+    z0 = sim.object_pose()[2, 3]
+    # lift, then hold
+    n_lift = int(round(C.SIM_LIFT_TIME / dt))
+    n_hold = int(round(C.SIM_HOLD_TIME / dt))
+    lifted = world_T_grasp.copy()
+    lifted[2, 3] += C.SIM_LIFT_HEIGHT
+    sim_steps = n_app + n_close
+    for k in range(1, n_lift + n_hold + 1):
+        if k <= n_lift:
+            sim.move_base(_interp_pose(world_T_grasp, lifted, k / n_lift))
+        control(sim.finger_forces(), closing=False)
+        sim.step()
+        recorder.capture(sim.p, sim.client, step)
+        step += 1
+        sim_steps += 1
+        if k % 48 == 0 and sim.object_pose()[2, 3] < z0 - 0.02:
+            break  # dropped: nothing more to learn from the hold
+    forces = sim.finger_forces()
+    final = sim.object_pose()
+    lift = float(final[2, 3] - z0)
+    hand_T_obj = np.linalg.inv(sim.hand_pose()) @ final
+    slip = float(np.linalg.norm(hand_T_obj[:3, 3] - hand_T_obj0[:3, 3]))
+    touching = [f for f in FINGERS if forces[f] > 1e-3]
+    ok = lift >= C.SIM_SUCCESS_LIFT and len(touching) >= C.SIM_SUCCESS_MIN_FINGERS
+    if ok:
+        reason = f"lifted {lift:.3f} m, held by {', '.join(touching)}"
+    elif lift < C.SIM_SUCCESS_LIFT:
+        reason = f"object slipped out: rose {lift:.3f} m of {C.SIM_LIFT_HEIGHT:.2f} m"
+    else:
+        reason = f"only {len(touching)} finger(s) still touch the object"
+    attempt = Attempt(
+        rank=spec.rank, grasp=gid, approach=spec.approach, part=spec.part,
+        primitive=spec.primitive, variant=spec.variant, success=bool(ok), lift_height=lift,
+        contacts={f: forces[f] for f in FINGERS}, grip_strength=grip_strength(forces),
+        slip=slip, wall_time=time.perf_counter() - t_start, sim_time=sim_steps * dt,
+        reason=reason,
+    )
+    log.info("grasp %d (%s, %s): %s", spec.rank, gid, spec.approach, reason)
+    return attempt, step
+
+
+def execute(
+    grasps: Iterable[Any],
+    obj: Any,
+    *,
+    world_T_object: ArrayLike | None = None,
+    world_T_body: ArrayLike | None = None,
+    hand: str = "right",
+    attempts: int | None = None,
+    seed: int = 0,
+    noise: float = 0.0,
+    record: str | Path | None = None,
+    gui: bool = False,
+    stop_on_success: bool = True,
+) -> list[Attempt]:
+    """Try ranked grasps on an object in pybullet until one lifts it.
+
+    Parameters
+    ----------
+    grasps : iterable of GraspCandidate, dict (grasp-list JSON entries) or GraspSpec
+        In rank order; poses are hand-frame poses in the grasps' object frame.
+    obj : str, Path, EverydayObject, ObjectModel, ndarray or SimObject
+        See :func:`load_object`.
+    world_T_object : array_like, shape (4, 4), optional
+        Pose of the grasps' object frame in the world (the grasp-list JSON's
+        ``world_T_object``). Default: the built object's own (for a cloud or ObjectModel,
+        its ``input_T_object``; otherwise the body frame).
+    world_T_body : array_like, shape (4, 4), optional
+        Placement of a bundled object, URDF or mesh.
+    hand : {"right", "left"}
+    attempts : int, optional
+        At most this many grasps are tried (default all).
+    seed : int
+        Seeds the execution noise and a bundled object's instance.
+    noise : float
+        Standard deviation (m) of a position error added to each attempt's hand poses.
+    record : path, optional
+        Write the attempts as a GIF (``.gif``) or PNG frames (any other suffix).
+    gui : bool
+        Open the pybullet window (falls back to headless with a warning without display).
+    stop_on_success : bool
+        Stop at the first success (default); False runs every grasp (benchmarks).
+
+    Returns
+    -------
+    list of Attempt
+        In the order tried.
+    """
+    specs = [GraspSpec.from_any(g, i + 1) for i, g in enumerate(grasps)]
+    if attempts is not None:
+        if int(attempts) < 1:
+            raise ValueError(f"attempts must be >= 1, got {attempts}")
+        specs = specs[: int(attempts)]
+    if not specs:
+        raise ValueError("no grasps to execute; run `graspkb query` first or pass --task")
+    if noise < 0 or not np.isfinite(noise):
+        raise ValueError(f"noise must be a standard deviation >= 0 in metres, got {noise}")
+    model = HandModel(hand)
+    sim_obj = load_object(obj, world_T_body=world_T_body, seed=seed)
+    if world_T_object is not None:
+        frame = _check_pose(world_T_object, "world_T_object")
+        # a cloud-built body was raised onto the table: move the grasp frame with it
+        if sim_obj.urdf is None and hasattr(obj, "input_T_object"):
+            frame = frame.copy()
+            frame[2, 3] += sim_obj.world_T_object[2, 3] - np.asarray(obj.input_T_object)[2, 3]
+    else:
+        frame = sim_obj.world_T_object
+    rng = np.random.default_rng(seed)
+    recorder = _Recorder(record)
+    sim = _Sim(model, gui=gui)
+    results: list[Attempt] = []
+    try:
+        step = 0
+        for spec in specs:
+            attempt, step = _attempt(sim, spec, sim_obj, frame, rng, noise, recorder, step)
+            results.append(attempt)
+            if attempt.success and stop_on_success:
+                break
+    finally:
+        sim.close()
+    recorder.write()
+    return results
+
+
+def result_json(attempts: Sequence[Attempt], *, task: str | None = None,
+                obj: str | None = None, grasps_file: str | None = None) -> dict[str, Any]:
+    """The execution-result document (input of ``graspkb feedback``)."""
+    return {
+        "graspkb": "execution-result",
+        "version": 1,
+        "task": task,
+        "object": obj,
+        "grasps": grasps_file,
+        "success": any(a.success for a in attempts),
+        "attempts": [a.to_dict() for a in attempts],
+    }

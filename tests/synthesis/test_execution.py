@@ -1,0 +1,94 @@
+import json
+
+import numpy as np
+import pytest
+
+from kb import constants as C
+from synthesis.execution import Attempt, GraspSpec, execute, grip_strength, result_json
+
+BOX = (0.045, 0.045, 0.12)  # m: a narrow box standing on the table
+
+
+def _box_urdf(path, size=BOX, mass=0.2):
+    x, y, z = size
+    ixx, iyy, izz = (mass / 12 * (b * b + c * c) for b, c in ((y, z), (x, z), (x, y)))
+    path.write_text(
+        f'<?xml version="1.0"?><robot name="box"><link name="box"><inertial>'
+        f'<mass value="{mass}"/><inertia ixx="{ixx}" ixy="0" ixz="0" iyy="{iyy}" iyz="0" '
+        f'izz="{izz}"/></inertial><collision><geometry><box size="{x} {y} {z}"/></geometry>'
+        f"</collision></link></robot>")
+    return path
+
+
+@pytest.fixture(scope="module")
+def box(tmp_path_factory):
+    return _box_urdf(tmp_path_factory.mktemp("box") / "box.urdf")
+
+
+def _standing():
+    T = np.eye(4)
+    T[2, 3] = BOX[2] / 2
+    return T
+
+
+def _top_grasp(grasp="g3", offset=(0.0, 0.0, 0.0)):
+    """Palm down on the top face (palm normal -z), fingers along +x, thumb towards +y."""
+    R = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = np.array([0.0, 0.0, BOX[2] / 2]) - C.HAND_WRIST_TO_PALM * R[:, 2]
+    T[:3, 3] += offset
+    pre = T.copy()
+    pre[2, 3] += 0.10
+    return {"rank": 1, "grasp": grasp, "approach": "top", "part": "whole",
+            "object_T_grasp": T, "object_T_pregrasp": pre, "aperture": BOX[0],
+            "depth": BOX[2] / 2}
+
+
+def test_top_power_grasp_lifts_the_box(box):
+    attempts = execute([_top_grasp()], box, world_T_body=_standing())
+    (a,) = attempts
+    assert isinstance(a, Attempt)
+    assert a.success, a.reason
+    assert a.lift_height >= C.SIM_SUCCESS_LIFT
+    assert sum(force > 0 for force in a.contacts.values()) >= 2
+    assert a.to_dict()["grasp"] == "g3"
+
+
+def test_grasp_far_from_the_object_fails_and_the_next_is_tried(box):
+    far = _top_grasp(offset=(0.0, 0.5, 0.0))
+    attempts = execute([far, {**_top_grasp(), "rank": 2}], box, world_T_body=_standing())
+    assert [a.success for a in attempts] == [False, True]
+    assert attempts[0].reason.startswith("no finger reached")
+    assert attempts[0].lift_height == 0.0
+    doc = result_json(attempts, task="pick_lift")
+    assert doc["graspkb"] == "execution-result" and doc["success"]
+    json.dumps(doc)
+
+
+def test_results_are_deterministic_for_a_seed(box):
+    kwargs = dict(world_T_body=_standing(), seed=3, noise=0.004)
+    a = execute([_top_grasp("g11")], box, **kwargs)[0]
+    b = execute([_top_grasp("g11")], box, **kwargs)[0]
+    assert (a.success, a.lift_height, a.contacts, a.slip) == (
+        b.success, b.lift_height, b.contacts, b.slip)
+
+
+def test_grip_strength_is_eq_6_1():
+    # g = 2/3 * 6 + 1/3 * (3 + 3) = 6 N
+    assert grip_strength({"thumb": 6.0, "index": 3.0, "middle": 3.0}) == pytest.approx(6.0)
+
+
+def test_bad_input(box, tmp_path):
+    with pytest.raises(ValueError, match="no grasps to execute"):
+        execute([], box)
+    with pytest.raises(ValueError, match="attempts must be >= 1"):
+        execute([_top_grasp()], box, attempts=0)
+    with pytest.raises(FileNotFoundError, match="object file not found"):
+        execute([_top_grasp()], str(tmp_path / "missing.obj"))
+    with pytest.raises(ValueError, match="unknown object 'teapot'"):
+        execute([_top_grasp()], "teapot")
+    with pytest.raises(ValueError, match="lacks grasp/object_T_pregrasp"):
+        GraspSpec.from_any({"grasp": "g1"}, 1)
+    with pytest.raises(ValueError, match=r"object_T_grasp must be a finite \(4, 4\) pose"):
+        GraspSpec.from_any({**_top_grasp(), "object_T_grasp": np.eye(3)}, 1)
