@@ -59,6 +59,8 @@ _PLY_TYPES = {
     "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
     "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
 }
+# Points the unit check estimates the extent from (an even subset).
+_UNIT_CHECK_POINTS = 4096
 _PLY_FORMATS = {"ascii": None, "binary_little_endian": "<", "binary_big_endian": ">"}
 # Colour property triples, first match wins.
 _COLOR_NAMES = (("red", "green", "blue"), ("r", "g", "b"),
@@ -332,7 +334,9 @@ def _finish(
     n = len(points)
     if n == 0:
         raise ValueError(f"{path}: the cloud is empty (0 points); check the file or export")
-    if not np.isfinite(points).all():  # one fast pass; per-row test only when needed
+    # A sum is finite iff every term is (an overflow only sends us to the exact test); as a
+    # BLAS product it costs a fraction of np.isfinite over the array.
+    if not np.isfinite(np.ones(n) @ points).all():
         finite = np.isfinite(points).all(axis=1)
         n_finite = int(np.count_nonzero(finite))
         if n_finite == 0:
@@ -343,8 +347,11 @@ def _finish(
         colors = None if colors is None else colors[finite]
     if scale is not None:
         points *= scale  # points is always a fresh array here
-    # Column-wise reductions: numpy's axis-0 reduction over (n, 3) is several times slower.
-    extent = max(float(points[:, j].max() - points[:, j].min()) for j in range(3))
+    # The unit check is a guess (mm vs m is a factor 1000), so an even subset is enough and
+    # keeps the check off the load time. Column-wise: numpy's axis-0 reduction over (n, 3)
+    # is several times slower.
+    subset = points[::max(1, n // _UNIT_CHECK_POINTS)]
+    extent = max(float(subset[:, j].max() - subset[:, j].min()) for j in range(3))
     if extent > UNIT_WARNING_EXTENT:
         logger.warning(
             "%s: cloud extent %.4g exceeds %g m, so it is probably in millimetres; "
@@ -355,6 +362,11 @@ def _finish(
 
 
 def _fields_to_points(arr: NDArray[Any], names: tuple[str, str, str]) -> Points:
+    if len({arr.dtype.fields[name][0] for name in names}) == 1:
+        # One strided conversion pass over a uniform (n, 3) view of the three fields.
+        from numpy.lib.recfunctions import structured_to_unstructured
+
+        return structured_to_unstructured(arr[list(names)], dtype=np.float64, copy=True)
     points = np.empty((len(arr), 3), dtype=np.float64)
     for j, name in enumerate(names):
         points[:, j] = arr[name]
