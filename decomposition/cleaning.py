@@ -78,7 +78,8 @@ def _as_points(points: ArrayLike, *, min_points: int = 1, finite: bool = True,
     if pts.ndim != 2 or pts.shape[1] != 3:
         raise ValueError(f"points must have shape (n, 3), got {pts.shape}")
     if len(pts) < min_points:
-        raise ValueError(f"{what} needs at least {min_points} points, got {len(pts)}")
+        noun = "point" if min_points == 1 else "points"
+        raise ValueError(f"{what} needs at least {min_points} {noun}, got {len(pts)}")
     if finite and not np.isfinite(pts).all():
         raise ValueError("points contain NaN or inf; drop them first with remove_nonfinite")
     return pts

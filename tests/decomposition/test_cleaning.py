@@ -287,3 +287,27 @@ def test_clean_cloud_reports_each_step(rng):
     assert np.all(np.abs(result.points[:, 0]) <= 0.05 + 1e-9)
     with pytest.raises(ValueError, match="the crop step removed every point"):
         clean_cloud(pts, crop=(2, 3, 2, 3, 2, 3))
+
+
+def test_remove_table_with_up_and_min_height(rng):
+    table, box = table_scene(rng)
+    below = rng.uniform([-0.3, -0.3, -0.5], [0.3, 0.3, -0.1], (9000, 3))  # a floor, many
+    pts = np.vstack([table, box, below])
+    # Without `up`, the crowded floor side would win; `up` says where the object is.
+    keep, plane = remove_table(pts, 0.004, up=[0, 0, 1], max_tilt=np.radians(10))
+    assert plane[2] > 0.999
+    assert not keep[len(table) + len(box):].any()
+    keep_high, _ = remove_table(pts, 0.004, up=[0, 0, 1], min_height=0.05)
+    box_keep = keep_high[len(table):len(table) + len(box)]
+    # Height above the plane z = 0 (found within 1 mm) is z: 5 cm splits the box.
+    assert box_keep[box[:, 2] > 0.051].all() and not box_keep[box[:, 2] < 0.049].any()
+    assert not keep_high[:len(table)].any()
+
+
+def test_too_few_points_errors():
+    with pytest.raises(ValueError, match="voxel_downsample needs at least 1 point, got 0"):
+        voxel_downsample(np.zeros((0, 3)), 0.01)
+    with pytest.raises(ValueError, match="pca'\\) needs at least 3 points, got 2"):
+        to_object_frame(np.zeros((2, 3)), axes="pca")
+    with pytest.raises(ValueError, match="mirror_complete needs at least 3 points"):
+        mirror_complete(np.zeros((2, 3)), [1, 0, 0])

@@ -392,3 +392,30 @@ def test_save_cloud_validation(tmp_path, cloud):
         save_cloud(tmp_path / "c.ply", np.full((2, 3), np.inf))
     with pytest.raises(ValueError, match="colour values must be 0-255"):
         save_cloud(tmp_path / "c.ply", points[:1], [[300.5, 0, 0]])
+
+
+def test_binary_ply_vertices_after_another_element(tmp_path):
+    # A fixed-size element before the vertices must be skipped by its byte size.
+    header = (b"ply\nformat binary_little_endian 1.0\nelement camera 2\nproperty float fx\n"
+              b"property uchar id\nelement vertex 2\nproperty float x\nproperty float y\n"
+              b"property float z\nelement face 0\nproperty list uchar int vertex_indices\n"
+              b"end_header\n")
+    camera = np.zeros(2, dtype=[("fx", "<f4"), ("id", "u1")]).tobytes()
+    vertices = np.array([[1, 2, 3], [4, 5, 6]], dtype="<f4").tobytes()
+    path = tmp_path / "cam.ply"
+    path.write_bytes(header + camera + vertices)
+    got, _ = load_cloud(path)
+    np.testing.assert_array_equal(got, [[1, 2, 3], [4, 5, 6]])
+
+
+def test_ply_with_faces_is_a_mesh(tmp_path):
+    path = tmp_path / "tri.ply"
+    path.write_text("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
+                    "property float y\nproperty float z\nelement face 1\n"
+                    "property list uchar int vertex_indices\nend_header\n"
+                    "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n")
+    points, _ = load_cloud(path, n_points=200, seed=0)
+    assert points.shape == (200, 3)
+    # All samples inside the triangle x, y >= 0, x + y <= 1, z = 0.
+    assert np.all(points[:, :2] >= -1e-12) and np.all(points[:, :2].sum(axis=1) <= 1 + 1e-12)
+    np.testing.assert_allclose(points[:, 2], 0.0, atol=1e-12)
