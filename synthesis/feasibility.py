@@ -158,6 +158,8 @@ def _hand_model(hand: str, cls: Any) -> Any:
 def check_aperture(grasp_id: str, width: float, hand: str = "right") -> str | None:
     """Rule 3: the part's width across the grasp within the grasp type's aperture range."""
     lo, hi = aperture_limits(grasp_id, hand)
+    if lo <= width <= hi:
+        return None
     g = lookup_grasp(grasp_id)
     if width > hi:
         return (f"part width {width * 100:.1f} cm exceeds the {g.id} ({g.name}) aperture "

@@ -299,48 +299,47 @@ def synthesize_query(
     T_io = check_transform(model.input_T_object, "input_T_object")
     up = T_io[:3, :3].T @ np.array([0.0, 0.0, 1.0])
     view_obj = T_io[:3, :3].T @ np.asarray(view, dtype=np.float64)
+    outcomes = _rank_pool_counts(kb, task)
     pool: dict[tuple[str, str, str], float] = {}
     approach_weight = {a: approach_term(a, task) for a in ("top", "side")}
     names = {g.id: g.name for g in GRASPS}
-    feasible: list[GraspCandidate] = []
-    discarded: list[GraspCandidate] = []
+    order = {r: i for i, r in enumerate(regions)}
+    records: list[tuple[tuple, dict[str, Any]]] = []  # (sort key, GraspCandidate fields)
     for part in fitted:
         sq = part.superquadric
         obstacles = [(o.region, o.superquadric) for o in fitted if o is not part]
+        p_part = float(part_post[part.region])
         for pose in grasp_poses(sq.rotation, sq.scale, sq.translation, hand=hand, up=up,
                                 view=view_obj, eps=sq.eps):
             pose_reason = feas.check_pose(pose.object_T_grasp, pose.object_T_pregrasp, T_io,
                                           obstacles)
+            approach_reason = feas.check_top_on_standing(pose.approach, part.region,
+                                                         bool(model.vertical))
             for gid in GRASP_IDS:
-                p_grasp = grasp_post[part.region][gid]
                 key = (part.primitive, gid, pose.approach)
                 if key not in pool:
-                    pool[key] = rank_pool_weight(*kb.outcome_counts(*key, task))
-                factors = {"part": float(part_post[part.region]), "grasp": float(p_grasp),
-                           "approach": approach_weight[pose.approach],
-                           "rank_pool": pool[key]}
-                reason = (feas.check_top_on_standing(pose.approach, part.region,
-                                                     bool(model.vertical))
+                    pool[key] = rank_pool_weight(*outcomes.get(key, (0, 0)))
+                factors = {"part": p_part, "grasp": float(grasp_post[part.region][gid]),
+                           "approach": approach_weight[pose.approach], "rank_pool": pool[key]}
+                reason = (approach_reason
                           or feas.check_side_only(pose.approach, gid)
                           or pose_reason
                           or feas.check_aperture(gid, pose.width, hand))
-                cand = GraspCandidate(
-                    rank=None, score=score(factors), grasp=gid, grasp_name=names[gid],
-                    part=part.region, primitive=part.primitive, approach=pose.approach,
-                    variant=pose.variant, object_T_pregrasp=pose.object_T_pregrasp,
-                    object_T_grasp=pose.object_T_grasp, factors=factors,
-                    aperture=pose.width, feasible=reason is None, reason=reason)
-                (feasible if reason is None else discarded).append(cand)
-    order = {r: i for i, r in enumerate(regions)}
-
-    def key(c: GraspCandidate) -> tuple:
-        return (-c.score, order[c.part], c.approach != "top", c.variant or "", c.grasp)
-
-    feasible.sort(key=key)
-    discarded.sort(key=key)
-    if top_k is not None:
-        feasible = feasible[: int(top_k)]
-    ranked = [_with_rank(c, i) for i, c in enumerate(feasible, start=1)]
+                total = score(factors)
+                records.append((
+                    (reason is not None, -total, order[part.region], pose.approach != "top",
+                     pose.variant or "", gid),
+                    {"score": total, "grasp": gid, "grasp_name": names[gid],
+                     "part": part.region, "primitive": part.primitive,
+                     "approach": pose.approach, "variant": pose.variant,
+                     "object_T_pregrasp": pose.object_T_pregrasp,
+                     "object_T_grasp": pose.object_T_grasp, "factors": factors,
+                     "aperture": pose.width, "feasible": reason is None, "reason": reason}))
+    records.sort(key=lambda r: r[0])
+    n_feasible = sum(1 for k, _ in records if not k[0])
+    keep = n_feasible if top_k is None else min(n_feasible, int(top_k))
+    ranked = [GraspCandidate(rank=i, **f) for i, (_, f) in enumerate(records[:keep], start=1)]
+    discarded = [GraspCandidate(rank=None, **f) for _, f in records[n_feasible:]]
     t3 = time.perf_counter()
     timings["poses"] = t3 - t2
     timings["total"] = t3 - t0
@@ -348,10 +347,15 @@ def synthesize_query(
                       identity, task, hand, timings)
 
 
-def _with_rank(c: GraspCandidate, rank: int) -> GraspCandidate:
-    from dataclasses import replace
-
-    return replace(c, rank=rank)
+def _rank_pool_counts(kb: Any, task: str | None) -> dict[tuple[str, str, str], tuple[int, int]]:
+    """The KB's rank-pool counts of one task context (``kb.outcome_counts`` in one read)."""
+    frame = kb.table("rank_pool")
+    if frame.empty:
+        return {}
+    frame = frame[frame["task"] == ("" if task is None else task)]
+    return {(p, g, a): (int(s), int(f)) for p, g, a, s, f in zip(
+        frame["primitive"], frame["grasp"], frame["approach"], frame["successes"],
+        frame["failures"], strict=True)}
 
 
 def synthesize(

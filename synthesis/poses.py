@@ -254,7 +254,7 @@ def object_T_hand_from_axes(
     y = -_unit(_check_vector(palm_normal, "palm_normal"), "palm_normal")
     z = _check_vector(fingers, "fingers")
     z = _unit(z - (z @ y) * y, "fingers (orthogonal to the palm normal)")
-    x = np.cross(y, z)
+    x = _cross(y, z)
     T = np.eye(4)
     T[:3, 0], T[:3, 1], T[:3, 2] = x, y, z
     T[:3, 3] = c - _check_positive(wrist_to_palm, "wrist_to_palm") * z
@@ -304,6 +304,12 @@ class HandPose:
     approach_direction: NDArray[np.float64] = field(repr=False)
     depth: float
     width: float
+
+
+def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Cross product of two 3-vectors (np.cross is slow for single vectors)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
 
 
 def _signed_axes(R: NDArray[np.float64], direction: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -375,7 +381,7 @@ def grasp_poses(
     up_v = _unit(_check_vector(up, "up"), "up")
     fwd = _check_vector(view, "view")
     fwd = _unit(fwd - (fwd @ up_v) * up_v, "view (horizontal part)")
-    right = np.cross(fwd, up_v)  # the robot's right: +x view, z up -> -y
+    right = _cross(fwd, up_v)  # the robot's right: +x view, z up -> -y
     side_dir = right if hand == "right" else -right
     d = _check_positive(wrist_to_palm, "wrist_to_palm")
     back = _check_positive(pregrasp_distance, "pregrasp_distance")
@@ -425,7 +431,7 @@ def grasp_poses(
         if round_section:
             for target in (side_dir, -fwd):
                 w = horizontal(target)
-                f = np.cross(u, w) if hand == "right" else np.cross(w, u)
+                f = _cross(u, w) if hand == "right" else _cross(w, u)
                 poses.append(make("side", _variant(w, side_dir, fwd, hand), w, extent(w), f,
                                   2.0 * extent(f)))
         elif symmetric:
@@ -442,7 +448,7 @@ def grasp_poses(
             chosen.append((k_w, w))
         for k_w, w in chosen:
             k_f = lateral[0] if k_w == lateral[1] else lateral[1]
-            f = np.cross(u, w) if hand == "right" else np.cross(w, u)  # thumb up
+            f = _cross(u, w) if hand == "right" else _cross(w, u)  # thumb up
             poses.append(make("side", _variant(w, side_dir, fwd, hand), w, a[k_w], f,
                               2.0 * a[k_f]))
     return poses

@@ -83,12 +83,12 @@ def rank_pool_weight(
 
 def score(factors: Mapping[str, float]) -> float:
     """The product of the factors (every one a non-negative finite number)."""
-    out = 1.0
-    for name, value in factors.items():
-        value = float(value)
-        if not math.isfinite(value) or value < 0.0:
-            raise ValueError(f"factor {name!r} must be a finite number >= 0, got {value}")
-        out *= value
+    values = [float(v) for v in factors.values()]
+    out = math.prod(values)
+    if not (math.isfinite(out) and min(values, default=0.0) >= 0.0):
+        for name, value in factors.items():
+            if not math.isfinite(float(value)) or float(value) < 0.0:
+                raise ValueError(f"factor {name!r} must be a finite number >= 0, got {value}")
     return out
 
 

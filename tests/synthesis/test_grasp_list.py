@@ -187,3 +187,30 @@ def test_validators(small_kb, tmp_path):
     bad.write_text('{"graspkb": "execution-result"}')
     with pytest.raises(ValueError, match="is not a graspkb grasp list"):
         read_grasp_list(bad)
+
+
+def test_object_identity_and_task_table(small_kb):
+    # Two known objects: a "can" of three cylinders, grasped by its middle to pour, and a
+    # "crate" of three boxes.
+    rows = [("can", r, "cylinder", 10) for r in ("top", "middle", "bottom")]
+    rows += [("crate", r, "box", 10) for r in ("top", "middle", "bottom")]
+    small_kb.add_counts("component_counts", pd.DataFrame(
+        rows, columns=["object", "region", "primitive", "count"]))
+    small_kb.add_counts("region_counts", pd.DataFrame(
+        [("pick_pour", "can", "middle", 12), ("pick_pour", "can", "top", 1),
+         ("pick_lift", "can", "top", 6)], columns=["task", "object", "region", "count"]))
+    model = make_model([("top", cylinder(0.035, 0.03, [0, 0, 0.09])),
+                        ("middle", cylinder(0.035, 0.06, [0, 0, 0.0])),
+                        ("bottom", cylinder(0.035, 0.03, [0, 0, -0.09]))], [0, 0, 0.12])
+    q = synthesize_query(model, small_kb, task="pick_pour")
+    assert q.identity == "can" and q.object_posterior["can"] > 0.99
+    expected = small_kb.part_posterior_task(
+        ["cylinder"] * 3, ["top", "middle", "bottom"], "pick_pour", "can",
+        prior=list(small_kb.part_posterior(["cylinder"] * 3, ["top", "middle", "bottom"],
+                                           True).values()))
+    assert q.part_posterior == pytest.approx(expected)
+    assert max(q.part_posterior, key=q.part_posterior.get) == "middle"
+    assert q.candidates[0].part == "middle" and q.candidates[0].approach == "side"
+    # Without a task: the pair table only (all cylinders: the prior with the bottom bias).
+    q0 = synthesize_query(model, small_kb)
+    assert q0.part_posterior == pytest.approx({"top": 0.4, "middle": 0.4, "bottom": 0.2})
