@@ -6,6 +6,11 @@ from kb._lazy import attach
 _LAZY: dict[str, str] = {
     "learn": "learning.pipeline",
     "read_log": "learning.logs",
+    "LearnSummary": "learning.pipeline",
+    "StableGraspDetector": "learning.stable",
+    "PsiGraspClassifier": "learning.grasp_detection",
+    "GaussianGraspClassifier": "learning.grasp_detection",
+    "evaluate_detectors": "learning.grasp_detection",
 }
 
 __getattr__, __dir__, __all__ = attach(__name__, _LAZY)

@@ -183,11 +183,12 @@ def read_log(path: str | Path, strict: bool = False) -> DemoLog:
                                  "to skip bad trials)")
 
     numeric = frame.loc[:, list(_NUMERIC)].to_numpy(dtype=np.float64)
-    flag(_bad_trials(frame, ~np.isfinite(numeric[:, 1:1 + len(POSE_COLUMNS)]).any(axis=1)),
+    finite = np.isfinite(numeric)
+    flag(_bad_trials(frame, ~finite[:, 1:1 + len(POSE_COLUMNS)].all(axis=1)),
          "NaN or infinite value in a pose")
-    flag(_bad_trials(frame, ~np.isfinite(numeric[:, 1 + len(POSE_COLUMNS):]).any(axis=1)),
+    flag(_bad_trials(frame, ~finite[:, 1 + len(POSE_COLUMNS):].all(axis=1)),
          "NaN or infinite force")
-    flag(_bad_trials(frame, ~np.isfinite(numeric[:, 0])), "missing time t")
+    flag(_bad_trials(frame, ~finite[:, 0]), "missing time t")
     for column in ("subject", "object", "task"):
         flag(_bad_trials(frame, frame[column].isna().to_numpy()), f"missing {column}")
     task, bad = _canonical_names(frame["task"], check_task)

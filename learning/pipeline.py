@@ -89,8 +89,11 @@ class LearnSummary:
 
     def format(self) -> str:
         """Human-readable multi-line summary (printed by ``graspkb learn``)."""
-        lines = [f"learned {len(self.logs)} log(s) into {self.kb_path} in "
-                 f"{self.seconds:.2f} s",
+        if self.trials_used or self.questionnaire_answers:
+            head = f"learned {len(self.logs)} log(s) into {self.kb_path}"
+        else:
+            head = f"nothing learned (every trial skipped); {self.kb_path} left unchanged"
+        lines = [f"{head} in {self.seconds:.2f} s",
                  f"  frames {self.rows}, trials {self.trials}, used {self.trials_used}, "
                  f"skipped {sum(self.skipped.values())}"]
         for reason, n in sorted(self.skipped.items(), key=lambda kv: -kv[1]):
@@ -190,27 +193,37 @@ def learn(log_paths: Sequence[str | Path], models_dir: str | Path | None,
                                      f"{h[:12]}…); pass --force to learn it again")
         summary, writes, per_log = _learn_tables(kb, log_paths, models_dir, questionnaire,
                                                  strict, random_state)
-        with kb.transaction():
-            for table, frame in writes:
-                kb.add_counts(table, frame)
-            if summary.labelled:
-                kb.set_meta("grasp_features", list(FEATURE_NAMES))
-            for p, h in zip(log_paths, hashes, strict=True):
-                rows, trials, used = per_log[str(p)]
-                kb.add_provenance("log", p.name, h, rows, trials, used)
-            if questionnaire is not None:
-                kb.add_provenance("questionnaire", Path(questionnaire).name, q_hash,
-                                  summary.questionnaire_answers
-                                  + summary.questionnaire_skipped, 0,
-                                  summary.questionnaire_answers)
-            kb.rebuild_inference()
+        # Nothing usable (every trial skipped, no questionnaire answer): leave the KB as it
+        # is, so the same logs can be learned again once the problem is fixed.
+        if summary.trials_used or summary.questionnaire_answers:
+            _write(kb, summary, writes, per_log, log_paths, hashes, questionnaire, q_hash)
     except BaseException:
         kb.close()
         if created:
             kb_path.unlink(missing_ok=True)
         raise
     kb.close()
+    if created and not (summary.trials_used or summary.questionnaire_answers):
+        kb_path.unlink(missing_ok=True)
     return replace(summary, seconds=time.perf_counter() - start)
+
+
+def _write(kb, summary, writes, per_log, log_paths, hashes, questionnaire, q_hash) -> None:
+    """Every write of one learn, in one transaction (rolled back on any error)."""
+    with kb.transaction():
+        for table, frame in writes:
+            kb.add_counts(table, frame)
+        if summary.labelled:
+            kb.set_meta("grasp_features", list(FEATURE_NAMES))
+        for p, h in zip(log_paths, hashes, strict=True):
+            rows, trials, used = per_log[str(p)]
+            if used:  # a log that taught nothing is not recorded as learned
+                kb.add_provenance("log", p.name, h, rows, trials, used)
+        if questionnaire is not None:
+            kb.add_provenance("questionnaire", Path(questionnaire).name, q_hash,
+                              summary.questionnaire_answers + summary.questionnaire_skipped,
+                              0, summary.questionnaire_answers)
+        kb.rebuild_inference()
 
 
 def _learn_tables(kb, log_paths, models_dir, questionnaire, strict, random_state):

@@ -1,0 +1,165 @@
+"""``graspkb learn``, ``graspkb kb show|plot|export`` and ``graspkb infer``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from kb.vocabulary import TASKS
+
+
+def _kb_arg(text: str | None) -> str | None:
+    return None if text in (None, "default") else text
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    learn = subparsers.add_parser(
+        "learn", help="learn knowledge-base tables from demonstration logs",
+        description="Read demonstration logs (CSV or Parquet, one row per tracker frame), "
+                    "find the stable grasps, the grasp types and the parts touched, and add "
+                    "the counts to a knowledge base (created if missing) in one transaction.")
+    learn.add_argument("logs", nargs="*", metavar="LOG", help="demonstration log files")
+    learn.add_argument("--models", metavar="DIR",
+                       help="folder with the object models <object>.obj|.ply|…")
+    learn.add_argument("--questionnaire", metavar="Q.csv",
+                       help="pairwise primitive-preference answers")
+    learn.add_argument("--kb", required=True, metavar="KB.sqlite", help="knowledge base")
+    learn.add_argument("--force", action="store_true",
+                       help="learn files again even if the KB already holds them")
+    learn.add_argument("--strict", action="store_true",
+                       help="fail on the first bad trial instead of skipping it")
+    learn.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    learn.set_defaults(func=run_learn)
+
+    kbp = subparsers.add_parser("kb", help="show, plot or export a knowledge base",
+                                description="Inspect a knowledge base.")
+    sub = kbp.add_subparsers(dest="kb_command", metavar="ACTION")
+    show = sub.add_parser("show", help="list the tables, or print one",
+                          description="List the tables with their row counts and the "
+                                      "provenance, or print one table.")
+    show.add_argument("kb", metavar="KB", help="knowledge base file, or 'default'")
+    show.add_argument("table", nargs="?", metavar="TABLE", help="table to print")
+    show.add_argument("--limit", type=int, default=50, help="rows to print (default 50)")
+    show.set_defaults(func=run_show)
+    plot = sub.add_parser("plot", help="heat maps like the paper's Figs. 13, 19, 20",
+                          description="Write a PNG of the pair table (Fig. 13), P(G|Q) "
+                                      "(Fig. 19) and an object's component table (Fig. 20).")
+    plot.add_argument("kb", metavar="KB", help="knowledge base file, or 'default'")
+    plot.add_argument("-o", "--output", required=True, metavar="OUT.png")
+    plot.add_argument("--object", help="object of the Fig. 20 panel (default: the first)")
+    plot.set_defaults(func=run_plot)
+    export = sub.add_parser("export", help="write every table as CSV or JSON",
+                            description="Write every table of the knowledge base to DIR.")
+    export.add_argument("kb", metavar="KB", help="knowledge base file, or 'default'")
+    export.add_argument("-o", "--output", required=True, metavar="DIR")
+    export.add_argument("--format", choices=("csv", "json"), default="csv")
+    export.set_defaults(func=run_export)
+    kbp.set_defaults(func=lambda args: (kbp.print_help(), 2)[1])
+
+    infer = subparsers.add_parser(
+        "infer", help="posteriors of the graspable part, grasp types and object identity",
+        description="Bayesian inference over a knowledge base for an object given by the "
+                    "primitives of its parts, top to bottom (core Eqs. 23, 28, 30, 32).")
+    infer.add_argument("kb", nargs="?", default=None, metavar="KB",
+                       help="knowledge base (default: the bundled one)")
+    infer.add_argument("--parts", required=True, metavar="Q1,Q2,Q3",
+                       help="primitive of each part, top to bottom, e.g. cylinder,cylinder,box")
+    infer.add_argument("--task", choices=TASKS, help="task context (Eq. 28, P(G|T) prior)")
+    infer.add_argument("--vertical", action="store_true",
+                       help="the object stands upright (vertical-bottom bias)")
+    infer.add_argument("--object", help="known object name: use its own region table")
+    infer.add_argument("--top", type=int, default=10, help="grasp types to list (default 10)")
+    infer.add_argument("--json", action="store_true", help="print JSON")
+    infer.set_defaults(func=run_infer)
+
+
+def run_learn(args: argparse.Namespace) -> int:
+    from learning import learn
+
+    summary = learn(args.logs, args.models, args.kb, questionnaire=args.questionnaire,
+                    force=args.force, strict=args.strict, random_state=args.seed)
+    print(summary.format())
+    return 0 if summary.trials_used or summary.questionnaire_answers else 1
+
+
+def run_show(args: argparse.Namespace) -> int:
+    from kb import KnowledgeBase
+
+    with KnowledgeBase.open(_kb_arg(args.kb)) as kb:
+        if args.table:
+            frame = kb.table(args.table)
+            print(frame.head(args.limit).to_string(index=False))
+            if len(frame) > args.limit:
+                print(f"... {len(frame) - args.limit} more rows (--limit)")
+            return 0
+        print(f"knowledge base {kb.path}")
+        for name in kb.tables():
+            frame = kb.table(name)
+            print(f"  {name:24s} {len(frame):7d} rows")
+        prov = kb.table("provenance")
+        if len(prov):
+            print("learned from:")
+            for row in prov.itertuples(index=False):
+                print(f"  {row.learned_at}  {row.kind:13s} {row.file}  {row.sha256[:12]}  "
+                      f"rows {row.rows}, trials {row.trials_used}/{row.trials}")
+    return 0
+
+
+def run_plot(args: argparse.Namespace) -> int:
+    from kb import KnowledgeBase
+    from kb.plotting import plot_kb
+
+    with KnowledgeBase.open(_kb_arg(args.kb)) as kb:
+        out = plot_kb(kb, args.output, object_name=args.object)
+    print(f"wrote {out}")
+    return 0
+
+
+def run_export(args: argparse.Namespace) -> int:
+    from kb import KnowledgeBase
+
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    with KnowledgeBase.open(_kb_arg(args.kb)) as kb:
+        names = kb.tables()
+        for name in names:
+            frame = kb.table(name)
+            if args.format == "csv":
+                frame.to_csv(out / f"{name}.csv", index=False)
+            else:
+                frame.to_json(out / f"{name}.json", orient="records", indent=1)
+    print(f"wrote {len(names)} tables to {out} as {args.format}")
+    return 0
+
+
+def run_infer(args: argparse.Namespace) -> int:
+    from kb import KnowledgeBase
+    from kb.vocabulary import grasp
+
+    parts = [p.strip() for p in args.parts.split(",") if p.strip()]
+    if args.top < 1:
+        raise ValueError(f"--top must be at least 1, got {args.top}")
+    with KnowledgeBase.open(_kb_arg(args.kb)) as kb:
+        result = kb.infer(parts, task=args.task, vertical=args.vertical,
+                          object_name=args.object, top=args.top)
+        winner, _ = kb.dual_combination(parts, vertical=args.vertical)
+    if args.json:
+        print(json.dumps({"parts": parts, "task": args.task, "vertical": args.vertical,
+                          "dual_combination_winner": winner, **result}, indent=1))
+        return 0
+    part_eq = "Eq. 23" + (f" then Eq. 28, task {args.task}" if args.task else "")
+    print(f"graspable part ({part_eq}; dual-combination winner: {winner}):")
+    for region, p in result["part"].items():
+        print(f"  {region:8s} {p:.4f}")
+    prior = f"P(G | {args.task})" if args.task else "uniform"
+    print(f"grasp types (Eq. 30 over {', '.join(parts)}, prior {prior}), top {args.top}:")
+    for g, p in sorted(result["grasp"].items(), key=lambda kv: -kv[1]):
+        print(f"  {g:4s} {grasp(g).name:24s} {p:.4f}")
+    if result["object"]:
+        print("object identity (Eq. 32):")
+        for name, p in sorted(result["object"].items(), key=lambda kv: -kv[1])[:10]:
+            print(f"  {name:16s} {p:.4f}")
+    else:
+        print("object identity: the knowledge base knows no objects")
+    return 0
