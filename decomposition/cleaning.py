@@ -154,10 +154,16 @@ def voxel_downsample(
     cols = None if colors is None else _as_colors(colors, len(pts))
     # Column-wise min: numpy's axis-0 reduction over (n, 3) is several times slower.
     lo = np.array([pts[:, j].min() for j in range(3)])
+    hi = np.array([pts[:, j].max() for j in range(3)])
+    # The same float operations as for the points, so dims - 1 is exactly the largest cell.
+    top = np.floor((hi - lo) * (1.0 / voxel))
+    if top.max() >= 2.0**52:
+        raise ValueError(f"voxel={voxel:g} m is too small for a cloud {np.max(hi - lo):g} m "
+                         "across; use a larger voxel or check the units (--scale)")
+    dims = top.astype(np.int64) + 1
     scaled = pts - lo
     scaled *= 1.0 / voxel
     cells = scaled.astype(np.int64)  # truncation = floor, the values are >= 0
-    dims = np.array([cells[:, j].max() for j in range(3)]) + 1
     grid = float(np.prod(dims.astype(np.float64)))
     if grid < 2.0**62:
         key = cells[:, 0] + dims[0] * (cells[:, 1] + dims[1] * cells[:, 2])

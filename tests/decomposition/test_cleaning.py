@@ -311,3 +311,8 @@ def test_too_few_points_errors():
         to_object_frame(np.zeros((2, 3)), axes="pca")
     with pytest.raises(ValueError, match="mirror_complete needs at least 3 points"):
         mirror_complete(np.zeros((2, 3)), [1, 0, 0])
+
+
+def test_voxel_too_small_for_the_extent():
+    with pytest.raises(ValueError, match="too small for a cloud 1e\\+06 m across"):
+        voxel_downsample(np.array([[0.0, 0, 0], [1e6, 0, 0]]), 1e-12)
