@@ -63,10 +63,13 @@ Generalisation to any ``R_sq`` (the paper's "top" is the part's local z and its 
 local y): the *up axis* u is the part axis (column of ``R_sq``, signed) closest to the world's
 up; the top grasp approaches along -u with the palm centre at ``C + a_u u``; side grasps
 approach along a lateral axis w (signed, pointing from the centre to the palm) with the palm
-centre at ``C + a_w w``. Fingers: top — the first lateral axis, pointing away from the robot
-(the paper's local x); side — right hand ``u x w``, left hand ``w x u``, i.e. perpendicular to
-the up axis with the thumb up, so a power wrap closes around a standing part. With
-``R_sq = I`` these reproduce Eq. 33 and the consistent Eq. 34 (tests check it). The side
+centre at ``C + a_w w``. The two lateral axes play the paper's local x and y, ordered so
+that ``a_x <= a_y`` (the fit's axis order is arbitrary; with this order the hand spans the
+part's thinner side). Fingers: top — the x axis, pointing away from the robot; side (along
+y for a part whose lateral scales differ) — right hand ``u x w``, left hand ``w x u``, i.e.
+perpendicular to the up axis with the thumb up, so a power wrap closes around a standing
+part. With ``R_sq = I`` and ``a1 <= a2`` these reproduce Eq. 33 and the consistent Eq. 34
+(tests check it). The side
 variants (Section 5.2.1 "if the object is symmetric the approach can be performed on the right
 side of the object or in its frontal side"): a right hand approaches from the robot's right
 (variant ``'right'``; ``'left'`` for a left hand); a part whose two lateral scales are alike
@@ -388,7 +391,8 @@ def grasp_poses(
 
     k_up = int(np.argmax(np.abs(R.T @ up_v)))
     u = R[:, k_up] * (1.0 if R[:, k_up] @ up_v >= 0.0 else -1.0)
-    lateral = [k for k in range(3) if k != k_up]  # ascending: the paper's local x, then y
+    # The paper's local x and y, ordered so that a_x <= a_y: the hand spans the thinner side.
+    lateral = sorted((k for k in range(3) if k != k_up), key=lambda k: (a[k], k))
     if symmetric is None:
         la, lb = a[lateral[0]], a[lateral[1]]
         symmetric = bool(max(la, lb) / min(la, lb) <= SCALE_ALIKE_RATIO)
@@ -441,7 +445,7 @@ def grasp_poses(
                 if not any(np.allclose(w, S[:, j]) for _, w in chosen):
                     chosen.append((lateral[j], S[:, j]))
         else:
-            # Eq. 33 approaches along the local y (the second lateral axis), signed towards
+            # Eq. 33 approaches along the local y (the longer lateral axis), signed towards
             # the robot's half space on the hand's side.
             k_w = lateral[1]
             w = R[:, k_w] * (1.0 if R[:, k_w] @ (side_dir - fwd) >= 0.0 else -1.0)

@@ -99,8 +99,11 @@ def test_grasp_frames_of_a_standing_cylinder_are_eqs_33_35(small_kb):
     assert np.allclose(top.object_T_grasp, expected_top)
     # The cylinder's lateral scales are alike: a frontal side approach too.
     assert any(c.part == "top" and c.variant == "front" for c in q.candidates)
-    # The box's are not: only the hand's side.
-    assert {c.variant for c in q.candidates if c.part == "bottom"} == {"right"}
+    # The box's (6 x 4 cm) are not: one side approach, palm on the 4 cm face (from the robot,
+    # along the longer x), the hand spanning the 4 cm.
+    box_side = [c for c in q.candidates if c.part == "bottom" and c.approach == "side"]
+    assert {c.variant for c in box_side} == {"front"}
+    assert all(np.isclose(c.aperture, 0.04) for c in box_side)
 
 
 def test_standing_bottle_middle_gets_no_top_grasp(small_kb):

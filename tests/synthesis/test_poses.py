@@ -185,3 +185,13 @@ def test_round_part_is_approached_from_the_robot_directions():
     # Without the exponents the fit's own (turned) axes are used.
     assert not np.allclose(grasp_poses(R, [0.03, 0.03, 0.1], [0, 0, 0.1])[1].object_T_grasp,
                            plain[1].object_T_grasp)
+
+
+def test_hand_spans_the_thinner_side_of_a_box():
+    # a1 = 5 cm > a2 = 2 cm: the lateral axes swap roles, the side approach comes along x
+    # (from the robot, palm on the 4 cm face) and the top grasp's fingers run along y.
+    top, side = grasp_poses(np.eye(3), [0.05, 0.02, 0.06], [0, 0, 0], wrist_to_palm=D)
+    assert side.variant == "front" and np.allclose(side.approach_direction, [1, 0, 0])
+    assert np.isclose(side.depth, 0.05) and np.isclose(side.width, 0.04)
+    assert np.allclose(np.abs(top.object_T_grasp[:3, 2]), [0, 1, 0])
+    assert np.isclose(top.width, 0.04)
