@@ -6,6 +6,10 @@ from kb._lazy import attach
 _LAZY: dict[str, str] = {
     "GraspCandidate": "synthesis.grasp_list",
     "synthesize": "synthesis.grasp_list",
+    "synthesize_query": "synthesis.grasp_list",
+    "GraspQuery": "synthesis.grasp_list",
+    "read_grasp_list": "synthesis.grasp_list",
+    "write_grasp_list": "synthesis.grasp_list",
     "HandModel": "synthesis.hand",
     "Attempt": "synthesis.execution",
     "execute": "synthesis.execution",
