@@ -9,12 +9,17 @@ runs on the warm file cache:
 - load + clean: ``load_cloud`` then ``clean_cloud(voxel=0.003, table=True)`` (goal: under
   150 ms).
 
+Each figure is given with OpenBLAS at its default thread count and at one thread: the
+matrix products of the plane fit are n x 3, too thin for threads to pay, and on a machine
+shared with other jobs waiting for a second thread can cost milliseconds per product.
+
 Run: ``.venv/bin/python benchmarks/io_clean.py [--points N] [--runs R]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import statistics
 import tempfile
 import time
@@ -44,14 +49,31 @@ def make_scene(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     return points, colors
 
 
-def median_time(func, runs: int) -> float:
+@contextlib.contextmanager
+def _blas_threads(limit: int | None):
+    if limit is None:
+        yield
+        return
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # comes with scikit-learn; without it, keep the default
+        yield
+        return
+    with threadpool_limits(limits=limit, user_api="blas"):
+        yield
+
+
+def median_time(func, runs: int) -> tuple[float, float]:
+    """Median wall time and median CPU time of this process (s). CPU time is what a busy
+    shared machine does not inflate (except for threads spinning)."""
     func()  # warm-up (file cache, imports)
-    times = []
+    wall, cpu = [], []
     for _ in range(runs):
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         func()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
+        wall.append(time.perf_counter() - start)
+        cpu.append(time.process_time() - start_cpu)
+    return statistics.median(wall), statistics.median(cpu)
 
 
 def main() -> None:
@@ -66,22 +88,29 @@ def main() -> None:
         save_cloud(path, points, colors)
         size = path.stat().st_size
 
-        bare = median_time(lambda: np.fromfile(path, dtype=np.uint8), args.runs)
-        load = median_time(lambda: load_cloud(path), args.runs)
-
         def load_and_clean():
             pts, cols = load_cloud(path)
             return clean_cloud(pts, cols, voxel=0.003, table=True)
 
-        total = median_time(load_and_clean, args.runs)
+        print(f"file: {args.points} points, binary PLY with colour, {size / 1e6:.2f} MB; "
+              f"median of {args.runs} runs")
+        # The products here are tall and thin (n x 3): on a busy machine OpenBLAS threads
+        # only add scheduling latency, so both settings are reported.
+        for label, threads in (("BLAS threads: default", None), ("BLAS threads: 1", 1)):
+            with _blas_threads(threads):
+                bare = median_time(lambda: np.fromfile(path, dtype=np.uint8), args.runs)
+                load = median_time(lambda: load_cloud(path), args.runs)
+                total = median_time(load_and_clean, args.runs)
+            print(f"{label}                  wall ms    cpu ms")
+            print(f"  bare numpy.fromfile (baseline): {bare[0] * 1e3:8.2f}  {bare[1] * 1e3:8.2f}")
+            print(f"  load_cloud:                     {load[0] * 1e3:8.2f}  {load[1] * 1e3:8.2f}"
+                  f"   ratio {load[0] / bare[0]:5.2f}x wall, {load[1] / bare[1]:5.2f}x cpu "
+                  "(goal <= 3x)")
+            print(f"  load + voxel 3 mm + table:      {total[0] * 1e3:8.2f}  "
+                  f"{total[1] * 1e3:8.2f}   (goal < 150 ms)")
         result = load_and_clean()
 
     kept = len(result.points)
-    print(f"file: {args.points} points, binary PLY with colour, {size / 1e6:.2f} MB")
-    print(f"bare numpy.fromfile (baseline): {bare * 1e3:8.2f} ms")
-    print(f"load_cloud:                     {load * 1e3:8.2f} ms   "
-          f"ratio {load / bare:5.2f}x baseline (goal <= 3x)")
-    print(f"load + voxel 3 mm + table:      {total * 1e3:8.2f} ms   (goal < 150 ms)")
     for step in result.steps:
         print(f"  {step.name:<11} {step.n_before:>7} -> {step.n_after:>7}")
     print(f"kept {kept} points; table plane {np.round(result.plane, 4).tolist()}")

@@ -59,8 +59,10 @@ Colors = NDArray[np.uint8]
 # RANSAC stops early once this probability of having drawn one all-inlier sample is reached
 # (Fischler & Bolles 1981, the adaptive iteration count).
 _RANSAC_CONFIDENCE = 0.999
-# Hypotheses are drawn and scored in batches of this many (one matrix product each).
-_RANSAC_BATCH = 64
+# Hypotheses are drawn and scored in batches of this many (one matrix product each; 16 x 3
+# x 4096 stays under OpenBLAS's threading threshold). Adaptive RANSAC on a tabletop scene
+# usually stops after the first batch.
+_RANSAC_BATCH = 16
 # Least-squares refits of the RANSAC plane on its inliers, on at most this many of them
 # (an even subset: the plane error from 20 000 points of 1 mm noise is ~1e-5 m).
 _PLANE_REFITS = 3
@@ -332,11 +334,23 @@ def saturation_filter(
 
 
 def _centroid_scatter(points: Points) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Centroid (3,) and scatter matrix (3, 3) of the centred points. The mean is a BLAS
-    matrix-vector product: numpy's axis-0 reduction over (n, 3) is several times slower."""
-    centroid = np.ones(len(points)) @ points / len(points)
+    """Centroid (3,) and scatter matrix (3, 3) of the centred points. Column sums: numpy's
+    axis-0 reduction over (n, 3) is several times slower."""
+    centroid = np.array([points[:, j].sum() for j in range(3)]) / len(points)
     centered = points - centroid
     return centroid, centered.T @ centered
+
+
+def _signed_distance(points: Points, plane: NDArray[np.float64]) -> NDArray[np.float64]:
+    """a x + b y + c z + d for each point, (n,). Written out rather than ``points @ n``:
+    OpenBLAS threads an (n, 3) product, and on a shared machine waiting for the second
+    thread costs more than the product."""
+    a, b, c, d = plane
+    out = points[:, 0] * a
+    out += points[:, 1] * b
+    out += points[:, 2] * c
+    out += d
+    return out
 
 
 def _spread(points: Points) -> NDArray[np.float64]:
@@ -481,7 +495,7 @@ def segment_plane(
                          f"{threshold:g} m; increase threshold or max_iterations")
 
     plane = best_plane
-    inliers = np.abs(pts @ plane[:3] + plane[3]) <= threshold
+    inliers = np.abs(_signed_distance(pts, plane)) <= threshold
     for _ in range(_PLANE_REFITS):
         if np.count_nonzero(inliers) < 3:
             break
@@ -491,7 +505,7 @@ def segment_plane(
         refit = _plane_fit(pts[index])
         if direction is not None and cos_limit > -1.0 and abs(refit[:3] @ direction) < cos_limit:
             break  # keep the constrained RANSAC plane
-        new_inliers = np.abs(pts @ refit[:3] + refit[3]) <= threshold
+        new_inliers = np.abs(_signed_distance(pts, refit)) <= threshold
         if np.count_nonzero(new_inliers) < 3:
             break
         plane = refit
@@ -545,7 +559,7 @@ def remove_table(
         raise ValueError("max_tilt needs up (the direction the table normal is compared with)")
     plane, inliers = segment_plane(pts, threshold, axis=up, max_angle=max_tilt,
                                    random_state=random_state, **ransac)
-    height = pts @ plane[:3] + plane[3]
+    height = _signed_distance(pts, plane)
     if up is None:
         above = np.count_nonzero(height[~inliers] > 0)
         below = np.count_nonzero(height[~inliers] < 0)

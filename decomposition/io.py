@@ -334,9 +334,9 @@ def _finish(
     n = len(points)
     if n == 0:
         raise ValueError(f"{path}: the cloud is empty (0 points); check the file or export")
-    # A sum is finite iff every term is (an overflow only sends us to the exact test); as a
-    # BLAS product it costs a fraction of np.isfinite over the array.
-    if not np.isfinite(np.ones(n) @ points).all():
+    # A sum is finite iff every term is (an overflow only sends us to the exact test); it
+    # costs half of np.isfinite over the array.
+    if not np.isfinite(points.sum()):
         finite = np.isfinite(points).all(axis=1)
         n_finite = int(np.count_nonzero(finite))
         if n_finite == 0:
