@@ -22,7 +22,7 @@ import logging
 import os
 import time
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -34,7 +34,16 @@ from kb.vocabulary import FINGERS
 from kb.vocabulary import grasp as grasp_type
 from synthesis.hand import HandModel
 
-__all__ = ["Attempt", "GraspSpec", "SimObject", "execute", "load_object", "result_json"]
+__all__ = [
+    "Attempt",
+    "GraspSpec",
+    "SimObject",
+    "execute",
+    "load_object",
+    "model_from_grasp_list",
+    "object_from_model",
+    "result_json",
+]
 
 log = logging.getLogger(__name__)
 
@@ -172,6 +181,7 @@ class SimObject:
     convex_parts: tuple[NDArray[np.float64], ...] = ()
     mass: float = 0.2
     part_centres: dict[str, NDArray[np.float64]] = field(default_factory=dict)
+    raised: float = 0.0  # m the body was lifted onto the table (clouds, meshes)
 
     def create(self, p: Any, client: int) -> int:
         """Create the body in ``client``; returns its unique id."""
@@ -196,17 +206,37 @@ class SimObject:
         return uid
 
 
-def _pos_quat(T: NDArray[np.float64]) -> tuple[list[float], list[float]]:
-    from scipy.spatial.transform import Rotation
+def _quat_xyzw(R: NDArray[np.float64]) -> list[float]:
+    """Unit quaternion (x, y, z, w) of a rotation matrix (Shepperd's method)."""
+    t = R[0, 0] + R[1, 1] + R[2, 2]
+    if t > 0:
+        r = np.sqrt(1.0 + t) * 2
+        q = [(R[2, 1] - R[1, 2]) / r, (R[0, 2] - R[2, 0]) / r, (R[1, 0] - R[0, 1]) / r, r / 4]
+    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
+        r = np.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2]) * 2
+        q = [r / 4, (R[0, 1] + R[1, 0]) / r, (R[0, 2] + R[2, 0]) / r, (R[2, 1] - R[1, 2]) / r]
+    elif R[1, 1] > R[2, 2]:
+        r = np.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2]) * 2
+        q = [(R[0, 1] + R[1, 0]) / r, r / 4, (R[1, 2] + R[2, 1]) / r, (R[0, 2] - R[2, 0]) / r]
+    else:
+        r = np.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1]) * 2
+        q = [(R[0, 2] + R[2, 0]) / r, (R[1, 2] + R[2, 1]) / r, r / 4, (R[1, 0] - R[0, 1]) / r]
+    q = np.asarray(q, dtype=np.float64)
+    return (q / np.linalg.norm(q)).tolist()
 
-    return T[:3, 3].tolist(), Rotation.from_matrix(T[:3, :3]).as_quat().tolist()
+
+def _pos_quat(T: NDArray[np.float64]) -> tuple[list[float], list[float]]:
+    return T[:3, 3].tolist(), _quat_xyzw(T[:3, :3])
 
 
 def _from_pos_quat(pos: Sequence[float], quat: Sequence[float]) -> NDArray[np.float64]:
-    from scipy.spatial.transform import Rotation
-
+    x, y, z, w = quat
     T = np.eye(4)
-    T[:3, :3] = Rotation.from_quat(quat).as_matrix()
+    T[:3, :3] = [
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ]
     T[:3, 3] = pos
     return T
 
@@ -236,11 +266,52 @@ def object_from_model(model: Any, name: str = "cloud") -> SimObject:
     world_T_object = np.asarray(model.input_T_object, dtype=np.float64).copy()
     low = min(float((v @ world_T_object[:3, :3].T + world_T_object[:3, 3])[:, 2].min())
               for v in parts)
-    world_T_object[2, 3] += -low + 1e-3
+    raised = -low + 1e-3
+    world_T_object[2, 3] += raised
     lo, hi = C.SIM_OBJECT_MASS_RANGE
     mass = float(np.clip(C.SIM_OBJECT_DENSITY * sum(volumes), lo, hi))
     return SimObject(name, world_T_object, world_T_object, convex_parts=tuple(parts),
-                     mass=mass, part_centres=centres)
+                     mass=mass, part_centres=centres, raised=raised)
+
+
+@dataclass(frozen=True)
+class _SQPart:
+    region: str
+    superquadric: Any
+
+
+@dataclass(frozen=True)
+class _SQModel:
+    """The parts of a grasp-list JSON's ``object`` entry, enough to build a body."""
+
+    parts: tuple[_SQPart, ...]
+    input_T_object: NDArray[np.float64]
+
+
+def model_from_grasp_list(data: Mapping[str, Any]) -> Any:
+    """The decomposition stored in a grasp-list document (``object.parts`` superquadrics).
+
+    Returns an object with ``.parts`` (``.region``, ``.superquadric``) and
+    ``.input_T_object`` that :func:`object_from_model` and :func:`execute` accept, or
+    None when the document holds no fitted superquadric.
+    """
+    from decomposition import Superquadric
+
+    keys = ("a1", "a2", "a3", "e1", "e2", "px", "py", "pz", "phi", "theta", "psi")
+    parts = []
+    for part in (data.get("object") or {}).get("parts", []):
+        sq = part.get("superquadric")
+        if not sq:
+            continue
+        try:
+            superquadric = Superquadric.from_params([float(sq[k]) for k in keys])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"grasp list: part {part.get('region')!r} has a malformed "
+                             f"superquadric ({exc})") from None
+        parts.append(_SQPart(str(part.get("region")), superquadric))
+    if not parts:
+        return None
+    return _SQModel(tuple(parts), _check_pose(data["world_T_object"], "world_T_object"))
 
 
 def _vhacd(mesh_path: Path) -> Path:
@@ -280,11 +351,12 @@ def _mesh_object(path: Path, world_T_body: NDArray | None) -> SimObject:
         hulls = (np.asarray(mesh.convex_hull.vertices),)
     T = np.eye(4) if world_T_body is None else world_T_body.copy()
     low = float((mesh.vertices @ T[:3, :3].T + T[:3, 3])[:, 2].min())
-    T[2, 3] += -low + 1e-3
+    raised = -low + 1e-3
+    T[2, 3] += raised
     volume = abs(float(mesh.volume)) if mesh.is_volume else float(mesh.convex_hull.volume)
     lo, hi = C.SIM_OBJECT_MASS_RANGE
     return SimObject(path.stem, T, T, convex_parts=hulls,
-                     mass=float(np.clip(C.SIM_OBJECT_DENSITY * volume, lo, hi)))
+                     mass=float(np.clip(C.SIM_OBJECT_DENSITY * volume, lo, hi)), raised=raised)
 
 
 def load_object(obj: Any, *, world_T_body: ArrayLike | None = None, seed: int = 0
@@ -527,12 +599,14 @@ class _Sim:
 
 
 def _interp_pose(A: NDArray, B: NDArray, t: float) -> NDArray:
-    from scipy.spatial.transform import Rotation, Slerp
-
-    T = np.eye(4)
+    """Pose a fraction t of the way from A to B (linear position, slerp rotation)."""
+    T = B.copy()
     T[:3, 3] = (1 - t) * A[:3, 3] + t * B[:3, 3]
-    key = Rotation.from_matrix(np.stack([A[:3, :3], B[:3, :3]]))
-    T[:3, :3] = Slerp([0.0, 1.0], key)([t]).as_matrix()[0]
+    if not np.allclose(A[:3, :3], B[:3, :3], atol=1e-9):
+        from scipy.spatial.transform import Rotation, Slerp
+
+        key = Rotation.from_matrix(np.stack([A[:3, :3], B[:3, :3]]))
+        T[:3, :3] = Slerp([0.0, 1.0], key)([t]).as_matrix()[0]
     return T
 
 
@@ -628,33 +702,36 @@ def _attempt(sim: _Sim, spec: GraspSpec, obj: SimObject, world_T_object: NDArray
     guarded = np.where(moving, C.SIM_GUARDED_TORQUE * hand.scale, sim.efforts)
     torque = guarded.copy()
     squeeze = [False]
+    order = [f for f in FINGERS if fingers[f].active]
+    slots = {f: np.asarray(fingers[f].slots) for f in order}
+    limits = {f: float(sim.efforts[slots[f]].max()) for f in order}
+    s_joint = np.zeros(len(q_open))
+    rate = dt / C.SIM_CLOSE_TIME * 1.6
 
     def control(forces: Mapping[str, float], closing: bool) -> None:
         """Closing along the synergy with a guarded (low) torque; on the tactile event
         the finger switches to force control: a PI loop on its motor torque limit that
         holds a light contact force until every active finger touches, then its grip
         set-point (the low-level controller of handover Section 6.1.1)."""
-        if not squeeze[0] and all(fg.touching for fg in fingers.values() if fg.active):
+        if not squeeze[0] and all(fingers[f].touching for f in order):
             squeeze[0] = True
-        s = np.zeros(len(q_open))
-        for f, fg in fingers.items():
-            if not fg.active:
-                continue
+        for f in order:
+            fg = fingers[f]
             force = forces[f]
             if not fg.touching and force >= C.TACTILE_CONTACT_THRESHOLD:
                 fg.touching = True  # tactile event
-                fg.torque = float(guarded[fg.slots].max())
+                fg.torque = C.SIM_GUARDED_TORQUE * hand.scale
             if closing or fg.touching:
-                fg.s = min(fg.s + dt / C.SIM_CLOSE_TIME * 1.6, 1.0)
+                fg.s = min(fg.s + rate, 1.0)
+            idx = slots[f]
             if fg.touching:
-                target = fg.set_point if squeeze[0] else C.TACTILE_HOLD_FORCE
-                err = target - force
-                limit = float(sim.efforts[fg.slots].max())
-                fg.torque = float(np.clip(fg.torque + C.FORCE_KI * err * dt, 0.02, limit))
-                tau = np.clip(fg.torque + C.FORCE_KP * err, 0.02, sim.efforts[fg.slots])
-                torque[fg.slots] = np.where(moving[fg.slots], tau, sim.efforts[fg.slots])
-            s[fg.slots] = fg.s
-        q = hand.clip(q_open + s * dq)
+                err = (fg.set_point if squeeze[0] else C.TACTILE_HOLD_FORCE) - force
+                fg.torque = min(max(fg.torque + C.FORCE_KI * err * dt, 0.02), limits[f])
+                tau = min(max(fg.torque + C.FORCE_KP * err, 0.02), limits[f])
+                torque[idx] = np.where(moving[idx], np.minimum(tau, sim.efforts[idx]),
+                                       sim.efforts[idx])
+            s_joint[idx] = fg.s
+        q = np.clip(q_open + s_joint * dq, hand.lower, hand.upper)
         sim.command(q, torque)
 
     # approach: pre-grasp -> grasp along the approach axis, hand open
@@ -740,6 +817,7 @@ def execute(
     *,
     world_T_object: ArrayLike | None = None,
     world_T_body: ArrayLike | None = None,
+    model: Any = None,
     hand: str = "right",
     attempts: int | None = None,
     seed: int = 0,
@@ -762,6 +840,9 @@ def execute(
         its ``input_T_object``; otherwise the body frame).
     world_T_body : array_like, shape (4, 4), optional
         Placement of a bundled object, URDF or mesh.
+    model : ObjectModel, optional
+        The decomposition the grasps were synthesised on: its ``input_T_object`` is the
+        default ``world_T_object`` and its parts' centres align the grasps.
     hand : {"right", "left"}
     attempts : int, optional
         At most this many grasps are tried (default all).
@@ -790,19 +871,21 @@ def execute(
         raise ValueError("no grasps to execute; run `graspkb query` first or pass --task")
     if noise < 0 or not np.isfinite(noise):
         raise ValueError(f"noise must be a standard deviation >= 0 in metres, got {noise}")
-    model = HandModel(hand)
+    hand_model = HandModel(hand)
     sim_obj = load_object(obj, world_T_body=world_T_body, seed=seed)
+    if model is not None:
+        _, _, centres = _hull_parts_from_model(model)
+        sim_obj = replace(sim_obj, part_centres=centres)
+        if world_T_object is None:
+            world_T_object = model.input_T_object
     if world_T_object is not None:
-        frame = _check_pose(world_T_object, "world_T_object")
-        # a cloud-built body was raised onto the table: move the grasp frame with it
-        if sim_obj.urdf is None and hasattr(obj, "input_T_object"):
-            frame = frame.copy()
-            frame[2, 3] += sim_obj.world_T_object[2, 3] - np.asarray(obj.input_T_object)[2, 3]
+        frame = _check_pose(world_T_object, "world_T_object").copy()
+        frame[2, 3] += sim_obj.raised  # the body was raised onto the table: follow it
     else:
         frame = sim_obj.world_T_object
     rng = np.random.default_rng(seed)
     recorder = _Recorder(record)
-    sim = _Sim(model, gui=gui)
+    sim = _Sim(hand_model, gui=gui)
     results: list[Attempt] = []
     try:
         step = 0
