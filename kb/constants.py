@@ -154,6 +154,10 @@ HAND_FINGER_LENGTH = 0.096  # m, open (straight) fingers beyond the palm
 OBSTACLE_SHRINK = 0.9
 # A hand point below the table plane z = 0 by more than this collides with the table.
 TABLE_CLEARANCE = 0.005  # m
+# Core Section 6.2 "offsets for hand pose to avoid some restrictions (table limit …)": a side
+# grasp whose hand would touch the table is raised, by at most this fraction of the part's
+# half-height, so the palm centre stays on the part.
+TABLE_LIFT_MAX_FRACTION = 0.8
 # Object identity (core Eq. 32): the most probable known object is reported, and its own task
 # table used (Eq. 28), when its posterior is at least this.
 OBJECT_IDENTITY_MIN_POSTERIOR = 0.5

@@ -50,6 +50,7 @@ __all__ = [
     "check_table",
     "check_top_on_standing",
     "hand_volume_points",
+    "table_lift",
 ]
 
 log = logging.getLogger(__name__)
@@ -259,3 +260,29 @@ def check_pose(
         if reason:
             return f"{reason} at the {label}"
     return None
+
+
+def table_lift(
+    object_T_grasp: ArrayLike,
+    object_T_pregrasp: ArrayLike,
+    input_T_object: ArrayLike,
+    max_lift: float,
+    wrist_to_palm: float = C.HAND_WRIST_TO_PALM,
+) -> float | None:
+    """How far to raise a pose so that its hand clears the table (core Section 6.2 offsets).
+
+    Core Section 6.2: "after some improvements using offsets for hand pose to avoid some
+    restrictions (table limit, hand kinematics)". The grasp and pre-grasp are raised along
+    the world's up by the smallest amount that puts every hand point at or above the table
+    plane z = 0.
+
+    Returns
+    -------
+    float or None
+        The lift (m, 0 when none is needed), or None when it would exceed ``max_lift``.
+    """
+    T = np.asarray(input_T_object, dtype=np.float64)
+    lowest = min(float((hand_volume_points(P, wrist_to_palm) @ T[2, :3] + T[2, 3]).min())
+                 for P in (object_T_grasp, object_T_pregrasp))
+    lift = max(0.0, -lowest)
+    return lift if lift <= max_lift else None

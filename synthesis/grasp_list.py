@@ -83,6 +83,9 @@ class GraspCandidate:
         ``part``, ``grasp``, ``approach``, ``rank_pool``; ``score`` is their product.
     aperture : float
         Width of the part across the grasp (m), what the hand has to span.
+    lift : float
+        How far a side grasp was raised above the part's centre so that the hand clears the
+        table (m; core Section 6.2's offsets), 0 when not.
     feasible : bool
     reason : str or None
         Why the candidate was discarded.
@@ -100,6 +103,7 @@ class GraspCandidate:
     object_T_grasp: NDArray[np.float64] = field(repr=False)
     factors: dict[str, float] = field(repr=False)
     aperture: float
+    lift: float = 0.0
     feasible: bool = True
     reason: str | None = None
 
@@ -116,7 +120,7 @@ class GraspCandidate:
             "object_T_pregrasp": self.object_T_pregrasp.tolist(),
             "object_T_grasp": self.object_T_grasp.tolist(),
             "pregrasp": pose(self.object_T_pregrasp), "grasp_pose": pose(self.object_T_grasp),
-            "factors": dict(self.factors), "aperture": self.aperture,
+            "factors": dict(self.factors), "aperture": self.aperture, "lift": self.lift,
         }
         if not self.feasible:
             out["feasible"] = False
@@ -137,6 +141,7 @@ class GraspCandidate:
                 object_T_grasp=check_transform(d["object_T_grasp"], "object_T_grasp"),
                 factors={k: float(v) for k, v in d.get("factors", {}).items()},
                 aperture=float(d.get("aperture", float("nan"))),
+                lift=float(d.get("lift", 0.0)),
                 feasible=bool(d.get("feasible", True)), reason=d.get("reason"))
         except KeyError as exc:
             raise ValueError(f"grasp entry lacks {exc.args[0]!r}") from None
@@ -309,10 +314,18 @@ def synthesize_query(
         sq = part.superquadric
         obstacles = [(o.region, o.superquadric) for o in fitted if o is not part]
         p_part = float(part_post[part.region])
+        half_height = float(sq.scale[int(np.argmax(np.abs(sq.rotation.T @ up)))])
         for pose in grasp_poses(sq.rotation, sq.scale, sq.translation, hand=hand, up=up,
                                 view=view_obj, eps=sq.eps):
-            pose_reason = feas.check_pose(pose.object_T_grasp, pose.object_T_pregrasp, T_io,
-                                          obstacles)
+            G, P, lift = pose.object_T_grasp, pose.object_T_pregrasp, 0.0
+            if pose.approach == "side":  # Section 6.2: offset off the table
+                lift = feas.table_lift(G, P, T_io, C.TABLE_LIFT_MAX_FRACTION * half_height)
+                if lift:
+                    G, P = G.copy(), P.copy()
+                    G[:3, 3] += lift * up
+                    P[:3, 3] += lift * up
+                lift = lift or 0.0
+            pose_reason = feas.check_pose(G, P, T_io, obstacles)
             approach_reason = feas.check_top_on_standing(pose.approach, part.region,
                                                          bool(model.vertical))
             for gid in GRASP_IDS:
@@ -332,9 +345,9 @@ def synthesize_query(
                     {"score": total, "grasp": gid, "grasp_name": names[gid],
                      "part": part.region, "primitive": part.primitive,
                      "approach": pose.approach, "variant": pose.variant,
-                     "object_T_pregrasp": pose.object_T_pregrasp,
-                     "object_T_grasp": pose.object_T_grasp, "factors": factors,
-                     "aperture": pose.width, "feasible": reason is None, "reason": reason}))
+                     "object_T_pregrasp": P, "object_T_grasp": G, "factors": factors,
+                     "aperture": pose.width, "lift": lift, "feasible": reason is None,
+                     "reason": reason}))
     records.sort(key=lambda r: r[0])
     n_feasible = sum(1 for k, _ in records if not k[0])
     keep = n_feasible if top_k is None else min(n_feasible, int(top_k))

@@ -83,6 +83,13 @@ def test_user_errors_exit_2(tmp_path, can_cloud, kb_path, capsys):
     garbage = tmp_path / "not_a_kb.sqlite"
     garbage.write_bytes(b"hello, not sqlite")
     assert main(["query", str(can_cloud), "--kb", str(garbage)]) == 2
+    other = tmp_path / "other.sqlite"  # an SQLite file without the KB's tables
+    import sqlite3
+
+    with sqlite3.connect(other) as con:
+        con.execute("CREATE TABLE t (x)")
+    assert main(["query", str(can_cloud), "--kb", str(other)]) == 2
+    capsys.readouterr()
     assert main(["query", str(can_cloud), "--kb", str(tmp_path / "missing.sqlite")]) == 2
     assert "does not exist" in capsys.readouterr().err
     with pytest.raises(SystemExit) as exc:

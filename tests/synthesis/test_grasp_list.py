@@ -13,6 +13,7 @@ from decomposition.model import ObjectModel, Part
 from decomposition.segmentation import Segmentation
 from decomposition.superquadric import Superquadric
 from kb import KnowledgeBase
+from kb import constants as C
 from kb.constants import HAND_WRIST_TO_PALM as D
 from synthesis.grasp_list import read_grasp_list, synthesize, synthesize_query, write_grasp_list
 from synthesis.poses import paper_grasp_frame
@@ -186,6 +187,13 @@ def test_validators(small_kb, tmp_path):
         synthesize(two_part_object(), small_kb, hand="both")
     with pytest.raises(ValueError, match="top_k must be a positive number"):
         synthesize(two_part_object(), small_kb, top_k=0)
+    sq = cylinder(0.03, 0.05, [0, 0, 0])
+    model = make_model([("whole", sq)], [0, 0, 0.05])
+    unfitted = Part("whole", model.parts[0].indices, None, None, False, "too few points")
+    from dataclasses import replace
+
+    with pytest.raises(ValueError, match=r"nothing fittable \(whole: too few points\)"):
+        synthesize(replace(model, parts=(unfitted,)), small_kb)
     bad = tmp_path / "bad.json"
     bad.write_text('{"graspkb": "execution-result"}')
     with pytest.raises(ValueError, match="is not a graspkb grasp list"):
@@ -217,3 +225,16 @@ def test_object_identity_and_task_table(small_kb):
     # Without a task: the pair table only (all cylinders: the prior with the bottom bias).
     q0 = synthesize_query(model, small_kb)
     assert q0.part_posterior == pytest.approx({"top": 0.4, "middle": 0.4, "bottom": 0.2})
+
+
+def test_side_grasp_is_raised_off_the_table(small_kb):
+    # A 6 cm tall block: centred at 3 cm, the thumb-up hand (8.8 cm across) would reach
+    # 1.4 cm below the table; raised by 1.4 cm (<= 0.8 x its 3 cm half-height) it clears it.
+    model = make_model([("whole", box([0.02, 0.03, 0.03], [0, 0, 0]))], [0, 0, 0.03],
+                       vertical=False)
+    q = synthesize_query(model, small_kb)
+    side = [c for c in q.candidates if c.approach == "side"]
+    lift = C.HAND_PALM_WIDTH / 2 - 0.03
+    assert side and all(np.isclose(c.lift, lift) for c in side)
+    assert all(np.isclose(c.object_T_grasp[2, 3], lift) for c in side)
+    assert all(c.lift == 0.0 for c in q.candidates if c.approach == "top")
