@@ -24,6 +24,7 @@ from kb.constants import (
     OUTLIER_K,
     OUTLIER_STD_RATIO,
     PLANE_DISTANCE_THRESHOLD,
+    PLANE_MIN_POINTS,
     PLANE_RANSAC_ITERATIONS,
     PLANE_RANSAC_SCORE_POINTS,
     RADIUS_OUTLIER_MIN_NEIGHBORS,
@@ -148,7 +149,8 @@ def voxel_downsample(
     Returns
     -------
     points : ndarray, shape (m, 3), float64
-        One centroid per occupied voxel, ordered by voxel index (z, then y, then x).
+        One centroid per occupied voxel (ordered by voxel: z, then y, then x, except for
+        grids too large for one integer key).
     colors : ndarray, shape (m, 3), uint8, or None
     """
     pts = _as_points(points, what="voxel_downsample")
@@ -425,7 +427,7 @@ def segment_plane(
     ValueError
         Fewer than 3 points, collinear points, bad parameters, or no plane with 3 inliers.
     """
-    pts = _as_points(points, min_points=3, what="a plane fit")
+    pts = _as_points(points, min_points=PLANE_MIN_POINTS, what="a plane fit")
     threshold = _positive(threshold, "threshold", " (inlier distance in metres)")
     max_iterations = _positive_int(max_iterations, "max_iterations")
     score_points = _positive_int(score_points, "score_points")

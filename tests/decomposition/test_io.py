@@ -8,6 +8,8 @@ import struct
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from decomposition.io import load_cloud, lzf_decompress, sample_mesh, save_cloud
 
@@ -33,6 +35,43 @@ def _lzf_literal_only(data: bytes) -> bytes:
         chunk = data[start:start + 32]
         out.append(len(chunk) - 1)
         out += chunk
+    return bytes(out)
+
+
+def _lzf_compress(data: bytes) -> bytes:
+    """A greedy LZF compressor (liblzf format): literal runs of up to 32 bytes and
+    back-references of 3-264 bytes up to 8192 bytes back, found through a 3-byte table."""
+    out, literal, last = bytearray(), bytearray(), {}
+
+    def flush():
+        for start in range(0, len(literal), 32):
+            chunk = literal[start:start + 32]
+            out.append(len(chunk) - 1)
+            out.extend(chunk)
+        literal.clear()
+
+    i = 0
+    while i < len(data):
+        key = data[i:i + 3]
+        ref = last.get(key) if len(key) == 3 else None
+        if len(key) == 3:
+            last[key] = i
+        if ref is None or i - ref > 8192:
+            literal.append(data[i])
+            i += 1
+            continue
+        length, longest = 3, min(264, len(data) - i)
+        while length < longest and data[ref + length] == data[i + length]:
+            length += 1
+        flush()
+        offset, code = i - ref - 1, length - 2
+        if code < 7:
+            out.append((code << 5) | (offset >> 8))
+        else:
+            out += bytes([(7 << 5) | (offset >> 8), code - 7])
+        out.append(offset & 0xFF)
+        i += length
+    flush()
     return bytes(out)
 
 
@@ -134,6 +173,32 @@ def test_binary_compressed_pcd_written_by_hand(tmp_path, cloud):
     header = ("VERSION 0.7\nFIELDS x y z rgb\nSIZE 4 4 4 4\nTYPE F F F U\nCOUNT 1 1 1 1\n"
               f"WIDTH {n}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {n}\n"
               "DATA binary_compressed\n")
+    path = tmp_path / "c.pcd"
+    path.write_bytes(header.encode() + struct.pack("<II", len(packed), len(raw)) + packed)
+    got, got_colors = load_cloud(path)
+    np.testing.assert_allclose(got, points, atol=F32)
+    np.testing.assert_array_equal(got_colors, colors)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.sampled_from([b"a", b"b", b"ab", b"xyz", bytes(range(40))]),
+                max_size=300).map(b"".join))
+def test_lzf_decompresses_what_a_compressor_wrote(data):
+    packed = _lzf_compress(data)
+    assert lzf_decompress(packed, len(data)) == data
+
+
+def test_binary_compressed_pcd_with_back_references(tmp_path, rng):
+    # Repetitive fields (a flat table, two colours) compress with long back-references.
+    n = 3000
+    points = np.column_stack([rng.uniform(0, 0.5, (n, 2)).round(3), np.zeros(n)])
+    colors = np.where(rng.random((n, 1)) < 0.5, [[200, 30, 30]], [[90, 90, 90]]).astype(np.uint8)
+    raw = b"".join(points[:, j].astype("<f4").tobytes() for j in range(3))
+    raw += _pack_rgb(colors).astype("<u4").tobytes()
+    packed = _lzf_compress(raw)
+    assert len(packed) < 0.7 * len(raw)
+    header = ("VERSION 0.7\nFIELDS x y z rgb\nSIZE 4 4 4 4\nTYPE F F F U\nCOUNT 1 1 1 1\n"
+              f"WIDTH {n}\nHEIGHT 1\nPOINTS {n}\nDATA binary_compressed\n")
     path = tmp_path / "c.pcd"
     path.write_bytes(header.encode() + struct.pack("<II", len(packed), len(raw)) + packed)
     got, got_colors = load_cloud(path)
