@@ -113,7 +113,12 @@ def main() -> None:
     kept = len(result.points)
     for step in result.steps:
         print(f"  {step.name:<11} {step.n_before:>7} -> {step.n_after:>7}")
-    print(f"kept {kept} points; table plane {np.round(result.plane, 4).tolist()}")
+    # Check of the answer: the true table is z = 0 and the box spans x 0.05..0.15 m.
+    angle = np.degrees(np.arccos(min(1.0, abs(result.plane[2]))))
+    in_box = np.all((result.points >= [0.05 - 1e-3, -0.04 - 1e-3, 0.0])
+                    & (result.points <= [0.15 + 1e-3, 0.04 + 1e-3, 0.12 + 1e-3]), axis=1)
+    print(f"kept {kept} points, {in_box.mean():.1%} inside the box; table plane "
+          f"{angle:.3f} deg from z, offset {abs(result.plane[3]) * 1e3:.2f} mm")
 
 
 if __name__ == "__main__":

@@ -96,7 +96,7 @@ def load_cloud(
     points : ndarray, shape (n, 3), float64
         Finite points, in the file's units times ``scale`` (metres expected).
     colors : ndarray, shape (n, 3), uint8, or None
-        Per-point RGB when the file has colour.
+        Per-point RGB when the file has colour (None for sampled meshes).
 
     Raises
     ------
