@@ -71,6 +71,7 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
+_SHORT_SEQUENCE = 8  # up to this many observations are multiplied in one step
 
 
 # --------------------------------------------------------------------------- Bayes
@@ -105,9 +106,10 @@ def bayes_update(prior: ArrayLike, likelihood: ArrayLike) -> FloatArray:
             f"{likelihood.shape}"
         )
     joint = prior * likelihood
-    if not np.all(np.isfinite(joint)) or np.any(joint < 0):
-        raise ValueError("prior and likelihood must be finite and non-negative")
     total = joint.sum()
+    # Two reductions: a NaN fails `min() >= 0`, an infinity fails `isfinite(total)`.
+    if not (joint.min() >= 0.0 and np.isfinite(total)):
+        raise ValueError("prior and likelihood must be finite and non-negative")
     if total <= 0.0:
         raise ValueError("every state has zero posterior probability; smooth the table "
                          "(rule of succession, Eq. 29) or use a non-zero prior")
@@ -385,6 +387,10 @@ def grasp_posterior(
         prior = np.full(table.shape[1], 1.0 / table.shape[1])
     if len(primitive_indices) == 0:
         raise ValueError("grasp_posterior needs at least one primitive")
+    if len(primitive_indices) <= _SHORT_SEQUENCE:
+        # Same posterior as the step-by-step update, in one product: every entry of a
+        # smoothed table is >= 1 / (N + 33), so a short product cannot underflow.
+        return bayes_update(prior, table[list(primitive_indices)].prod(axis=0))
     return sequential_update(prior, (table[i] for i in primitive_indices))
 
 

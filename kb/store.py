@@ -73,6 +73,8 @@ __all__ = ["KnowledgeBase", "KnowledgeBaseError", "SCHEMA_VERSION", "COUNT_TABLE
 logger = logging.getLogger(__name__)
 
 SCHEMA_VERSION = 1
+_PRIMITIVE_SET = frozenset(PRIMITIVE_IDS)
+_REGION_SET = frozenset(REGIONS)
 _SQLITE_MAGIC = b"SQLite format 3\x00"
 
 
@@ -571,7 +573,8 @@ class KnowledgeBase:
     def _primitive_ids(primitives: str | Sequence[str]) -> list[str]:
         if isinstance(primitives, str):
             primitives = [p for p in primitives.split(",") if p.strip()]
-        ids = [primitive(p).id for p in primitives]
+        # Canonical ids pass straight through (the hot path of infer); others are looked up.
+        ids = [p if p in _PRIMITIVE_SET else primitive(p).id for p in primitives]
         if not ids:
             raise ValueError("give at least one primitive")
         return ids
@@ -580,6 +583,9 @@ class KnowledgeBase:
     def _regions(regions: Sequence[str] | None, n: int) -> tuple[str, ...]:
         if regions is None:
             return inf.default_regions(n)
+        if isinstance(regions, tuple) and set(regions) <= _REGION_SET and len(regions) == n \
+                and len(set(regions)) == n:
+            return regions
         if isinstance(regions, str):
             regions = regions.split(",")
         out = tuple(check_region(r) for r in regions)
@@ -648,7 +654,7 @@ class KnowledgeBase:
         """
         ids = self._primitive_ids(primitives)
         regions = self._regions(regions, len(ids))
-        t = TASKS.index(check_task(task))
+        t = TASKS.index(task if task in TASKS else check_task(task))
         d = self.derived
         counts_obj = d.region_counts.get(object_name) if object_name else None
         if counts_obj is not None and counts_obj[:, [REGIONS.index(r) for r in regions]].sum():
@@ -673,7 +679,8 @@ class KnowledgeBase:
         """Prior ``P(G)`` of Eq. 30: ``P(G | task)`` (Eq. 27) for a task, else uniform."""
         if task is None:
             return np.full(len(GRASP_IDS), 1.0 / len(GRASP_IDS))
-        return self.derived.grasp_given_task[TASKS.index(check_task(task))]
+        return self.derived.grasp_given_task[TASKS.index(task if task in TASKS
+                                                         else check_task(task))]
 
     def grasp_posterior(self, primitives: str | Sequence[str], task: str | None = None,
                         prior: Mapping[str, float] | Sequence[float] | str | None = None,

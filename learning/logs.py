@@ -111,21 +111,36 @@ def _read_table(path: Path) -> pd.DataFrame:
     raise ValueError(f"log {path} must be .csv or .parquet, got {suffix or 'no suffix'!r}")
 
 
+def _sorted_by_trial_and_time(frame: pd.DataFrame) -> bool:
+    """Whether rows are already grouped by trial (ascending) with time ascending inside."""
+    trial = frame["trial"]
+    if not trial.is_monotonic_increasing:
+        return False
+    codes = trial.to_numpy()
+    t = frame["t"].to_numpy(dtype=np.float64)
+    same = codes[1:] == codes[:-1]
+    return bool(np.all(t[1:][same] >= t[:-1][same]))
+
+
 def _bad_trials(frame: pd.DataFrame, mask: np.ndarray) -> set:
     return set(frame.loc[mask, "trial"].unique().tolist()) if mask.any() else set()
 
 
 def _canonical_names(values: pd.Series, check) -> tuple[pd.Series, np.ndarray]:
     """Map names through ``check``; return the mapped series and a bad-value mask."""
-    mapping = {}
-    for v in values.dropna().unique():
+    import pandas as pd
+
+    codes, uniques = pd.factorize(values)  # check each distinct name once
+    canonical = []
+    for v in uniques:
         try:
-            mapping[v] = check(v)
+            canonical.append(check(v))
         except ValueError:
-            mapping[v] = None
-    mapped = values.map(mapping)
-    bad = values.notna().to_numpy() & mapped.isna().to_numpy()
-    return mapped, bad
+            canonical.append(None)
+    lookup = np.array([*canonical, None], dtype=object)  # code -1 (missing) -> None
+    mapped = lookup[codes]
+    bad = (codes >= 0) & pd.isna(mapped)
+    return pd.Series(mapped, index=values.index, dtype=object), bad
 
 
 def read_log(path: str | Path, strict: bool = False) -> DemoLog:
@@ -171,7 +186,8 @@ def read_log(path: str | Path, strict: bool = False) -> DemoLog:
         raise ValueError(f"log {path}: column trial has missing values in rows "
                          f"{np.flatnonzero(frame['trial'].isna())[:5].tolist()}")
     rows = len(frame)
-    frame = frame.sort_values(["trial", "t"], kind="stable").reset_index(drop=True)
+    if not _sorted_by_trial_and_time(frame):
+        frame = frame.sort_values(["trial", "t"], kind="stable").reset_index(drop=True)
     trials = int(frame["trial"].nunique())
     reasons: dict[object, str] = {}
 
@@ -182,13 +198,15 @@ def read_log(path: str | Path, strict: bool = False) -> DemoLog:
                 raise ValueError(f"log {path}: trial {trial}: {reason} (run without --strict "
                                  "to skip bad trials)")
 
-    numeric = frame.loc[:, list(_NUMERIC)].to_numpy(dtype=np.float64)
-    finite = np.isfinite(numeric)
-    flag(_bad_trials(frame, ~finite[:, 1:1 + len(POSE_COLUMNS)].all(axis=1)),
-         "NaN or infinite value in a pose")
-    flag(_bad_trials(frame, ~finite[:, 1 + len(POSE_COLUMNS):].all(axis=1)),
-         "NaN or infinite force")
-    flag(_bad_trials(frame, ~finite[:, 0]), "missing time t")
+    def not_finite(columns) -> np.ndarray:
+        bad = np.zeros(rows, dtype=bool)
+        for c in columns:  # column by column: no (rows x 52) copy
+            bad |= ~np.isfinite(frame[c].to_numpy(dtype=np.float64))
+        return bad
+
+    flag(_bad_trials(frame, not_finite(POSE_COLUMNS)), "NaN or infinite value in a pose")
+    flag(_bad_trials(frame, not_finite(FORCE_COLUMNS)), "NaN or infinite force")
+    flag(_bad_trials(frame, not_finite(["t"])), "missing time t")
     for column in ("subject", "object", "task"):
         flag(_bad_trials(frame, frame[column].isna().to_numpy()), f"missing {column}")
     task, bad = _canonical_names(frame["task"], check_task)

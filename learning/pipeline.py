@@ -30,9 +30,9 @@ from .grasp_detection import (
     evaluate_detectors,
 )
 from .histograms import count_table, pair_counts
-from .logs import FORCE_COLUMNS, file_sha256, read_log, read_questionnaire
+from .logs import FORCE_COLUMNS, file_sha256, pose_columns, read_log, read_questionnaire
 from .stable import stable_grasp_runs
-from .wrist import fingertips_in_wrist, points_in_frame, poses_from_columns
+from .wrist import points_in_frame, poses_from_array
 
 __all__ = ["LearnSummary", "learn", "clear_model_cache"]
 
@@ -275,26 +275,31 @@ def _learn_tables(kb, log_paths, models_dir, questionnaire, strict, random_state
     label = (meta["_log"].map(lambda i: logs[i].path.name) + ":" + meta["trial"].astype(str))
 
     # 1. stable grasp (Section 4.4)
-    forces = frame.loc[:, list(FORCE_COLUMNS)].to_numpy(dtype=np.float64)
+    forces = np.column_stack([frame[c].to_numpy(dtype=np.float64) for c in FORCE_COLUMNS])
     stable = stable_grasp_runs(code, frame["t"].to_numpy(dtype=np.float64), forces)
     has_stable = np.zeros(n, dtype=bool)
     has_stable[stable.trials] = True
     bad("no stable grasp (two fingers with the thumb above the force threshold)",
         label[~has_stable])
-    sub = frame.loc[stable.mask]
-    code_s = code[stable.mask]
-    contact_s = stable.contact[stable.mask]
+    m = stable.mask
+    code_s = code[m]
+    contact_s = stable.contact[m]
 
-    # 2. wrist frame (Eq. 24) -> per-trial mean fingertip positions
-    tips_w = fingertips_in_wrist(sub).reshape(len(sub), 15)
+    def columns(names):  # only the stable frames of the needed columns, as arrays
+        return np.column_stack([frame[c].to_numpy(dtype=np.float64)[m] for c in names])
+
+    tips_t = np.stack([columns([f"{f}_x", f"{f}_y", f"{f}_z"]) for f in FINGERS], axis=1)
+
+    # 2. wrist frame (Eq. 24, full rotation) -> per-trial mean fingertip positions
+    tips_w = points_in_frame(poses_from_array(columns(pose_columns("wrist"))),
+                             tips_t).reshape(len(code_s), 15)
     count_s = np.bincount(code_s, minlength=n).astype(np.float64)
     mean_w = np.stack([np.bincount(code_s, weights=tips_w[:, j], minlength=n)
                        for j in range(15)], axis=1) / np.maximum(count_s, 1)[:, None]
 
     # 3. contacts in the object frame -> per trial x finger mean position and frame count
-    tips_t = np.stack([sub.loc[:, [f"{f}_x", f"{f}_y", f"{f}_z"]].to_numpy(dtype=np.float64)
-                       for f in FINGERS], axis=1)
-    tips_o = points_in_frame(poses_from_columns(sub, "object"), tips_t)  # (n_s, 5, 3)
+    tips_o = points_in_frame(poses_from_array(columns(pose_columns("object"))),
+                             tips_t)  # (n_s, 5, 3)
     group = (code_s[:, None] * 5 + np.arange(5)[None, :])[contact_s]
     pts = tips_o[contact_s]
     weight = np.bincount(group, minlength=5 * n).astype(np.float64)

@@ -24,6 +24,7 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = [
     "euler_to_matrix",
     "poses_from_columns",
+    "poses_from_array",
     "invert_poses",
     "wrist_T_fingertips",
     "fingertips_in_wrist",
@@ -40,10 +41,21 @@ def euler_to_matrix(roll: ArrayLike, pitch: ArrayLike, yaw: ArrayLike) -> NDArra
     ndarray, shape (n, 3, 3)
         ``Rotation.from_euler("ZYX", [yaw, pitch, roll])`` (the log convention).
     """
-    from scipy.spatial.transform import Rotation
-
-    angles = np.column_stack([np.ravel(yaw), np.ravel(pitch), np.ravel(roll)])
-    return Rotation.from_euler("ZYX", angles).as_matrix()
+    # R = Rz(yaw) · Ry(pitch) · Rx(roll), written out: scipy's from_euler costs ~4 us per
+    # rotation, this a few ns (a test checks both agree).
+    r, p, y = (np.ravel(np.asarray(a, dtype=np.float64)) for a in (roll, pitch, yaw))
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    out = np.empty((r.size, 3, 3))
+    out[:, 0, 0] = cy * cp
+    out[:, 0, 1] = cy * sp * sr - sy * cr
+    out[:, 0, 2] = cy * sp * cr + sy * sr
+    out[:, 1, 0] = sy * cp
+    out[:, 1, 1] = sy * sp * sr + cy * cr
+    out[:, 1, 2] = sy * sp * cr - cy * sr
+    out[:, 2, 0] = -sp
+    out[:, 2, 1] = cp * sr
+    out[:, 2, 2] = cp * cr
+    return out
 
 
 def poses_from_columns(frame: pd.DataFrame, prefix: str) -> NDArray[np.float64]:
@@ -54,7 +66,14 @@ def poses_from_columns(frame: pd.DataFrame, prefix: str) -> NDArray[np.float64]:
     ndarray, shape (n, 4, 4)
     """
     cols = [f"{prefix}_{s}" for s in ("x", "y", "z", "roll", "pitch", "yaw")]
-    values = frame.loc[:, cols].to_numpy(dtype=np.float64)
+    return poses_from_array(frame.loc[:, cols].to_numpy(dtype=np.float64))
+
+
+def poses_from_array(values: ArrayLike) -> NDArray[np.float64]:
+    """Poses from rows ``x, y, z, roll, pitch, yaw`` (m, rad; Euler ZYX), shape (n, 4, 4)."""
+    values = np.asarray(values, dtype=np.float64)
+    if values.ndim != 2 or values.shape[1] != 6:
+        raise ValueError(f"pose rows must have shape (n, 6), got {values.shape}")
     poses = np.zeros((len(values), 4, 4))
     poses[:, :3, :3] = euler_to_matrix(values[:, 3], values[:, 4], values[:, 5])
     poses[:, :3, 3] = values[:, :3]
@@ -103,7 +122,10 @@ def points_in_frame(tracker_T_frame: ArrayLike, points: ArrayLike) -> NDArray[np
     poses = np.asarray(tracker_T_frame, dtype=np.float64)
     points = np.asarray(points, dtype=np.float64)
     rel = points - poses[:, None, :3, 3]
-    return np.einsum("nji,nkj->nki", poses[:, :3, :3], rel)  # R^T (p - t)
+    rot = poses[:, None, :3, :3]
+    # R^T (p - t), written as three broadcasts (einsum is ~20x slower on tiny matrices).
+    return (rel[..., 0:1] * rot[..., 0, :] + rel[..., 1:2] * rot[..., 1, :]
+            + rel[..., 2:3] * rot[..., 2, :])
 
 
 def fingertips_in_wrist(frame: pd.DataFrame) -> NDArray[np.float64]:

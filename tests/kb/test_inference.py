@@ -39,6 +39,10 @@ def test_bayes_update_rejects_zero_evidence_and_bad_shapes():
         inf.bayes_update([1.0, 0.0], [0.0, 1.0, 0.5])
     with pytest.raises(ValueError, match="non-negative"):
         inf.bayes_update([1.0, -1.0], [0.5, 0.5])
+    with pytest.raises(ValueError, match="finite"):
+        inf.bayes_update([1.0, np.nan], [0.5, 0.5])
+    with pytest.raises(ValueError, match="finite"):
+        inf.bayes_update([1.0, np.inf], [0.5, 0.5])
 
 
 def test_rule_of_succession_eq29():
@@ -135,6 +139,16 @@ def test_grasp_posterior_sequence_of_primitives_eq30():
     post = inf.grasp_posterior(table, [CYL, BOX])
     assert post[0] == pytest.approx(3 / 36) and post[1] == pytest.approx(2 / 36)
     assert post[7] == pytest.approx(1 / 36)
+
+
+def test_long_sequence_equals_stepwise_update():
+    table = _grasp_table()
+    seq = [CYL, BOX] * 6  # 12 > the one-product shortcut: the step-by-step path
+    stepwise = inf.sequential_update(np.full(33, 1 / 33), [table[i] for i in seq])
+    np.testing.assert_allclose(inf.grasp_posterior(table, seq), stepwise)
+    np.testing.assert_allclose(inf.grasp_posterior(table, seq[:4]),
+                               inf.sequential_update(np.full(33, 1 / 33),
+                                                     [table[i] for i in seq[:4]]))
 
 
 def test_grasp_posterior_with_task_prior():

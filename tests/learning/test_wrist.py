@@ -59,3 +59,10 @@ def test_poses_from_columns():
                           "object_roll": [0.0], "object_pitch": [0.0], "object_yaw": [0.3]})
     np.testing.assert_allclose(poses_from_columns(frame, "object")[0],
                                pose([0.5, 0, 0.1], yaw=0.3), atol=1e-12)
+
+
+def test_closed_form_euler_matches_scipy(rng):
+    angles = rng.uniform(-np.pi, np.pi, (50, 3))  # roll, pitch, yaw
+    ours = euler_to_matrix(angles[:, 0], angles[:, 1], angles[:, 2])
+    ref = Rotation.from_euler("ZYX", angles[:, ::-1]).as_matrix()
+    np.testing.assert_allclose(ours, ref, atol=1e-12)
