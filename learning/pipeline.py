@@ -6,7 +6,15 @@ applies the grasp-type detectors (Eqs. 25-26, :mod:`learning.grasp_detection`), 
 part the hand touched (:mod:`learning.contacts`), counts the histograms and writes them,
 the classifier's statistics, the provenance and the Section 4.7 precomputed results into
 the knowledge base in ONE transaction. Everything is vectorised over frames (group-by and
-``bincount``); each object model is decomposed once.
+``bincount``); each object model is decomposed once (and cached between calls).
+
+What each used trial adds: region chosen per task × object × region and its primitive per
+task × primitive (Eq. 27-28), grasp type per primitive (Section 4.5) and per task (Eq. 27),
+one observation of the object's components (Section 4.6); labelled trials also add their
+grasp-feature statistics (ψ and the Gaussian classifier). Unlabelled trials are typed by
+the Gaussian classifier of the stored plus the new labelled statistics. Trials on a
+single-primitive object (named by its primitive id, the shape study of Section 4.5) add
+grasp types only: such an object offers no choice of part and is no everyday object.
 """
 
 from __future__ import annotations
@@ -374,16 +382,20 @@ def _learn_tables(kb, log_paths, models_dir, questionnaire, strict, random_state
         obs = pd.DataFrame({"task": meta["task"].to_numpy(dtype=object)[used],
                             "object": obj_codes[used], "region": region[used],
                             "primitive": prim[used], "grasp": grasp_final[used]})
-        writes.append(("region_counts", obs.groupby(["task", "object", "region"])
+        # A single-primitive object (the shape study, named by its primitive id) offers no
+        # choice between parts or primitives: it teaches grasp types (Section 4.5) but not
+        # which region is chosen (Section 4.4) nor an object identity (Section 4.6).
+        everyday = obs.loc[~obs["object"].isin(PRIMITIVE_IDS)]
+        writes.append(("region_counts", everyday.groupby(["task", "object", "region"])
                        .size().rename("count").reset_index()))
         writes.append(("task_primitive_counts",
-                       count_table(obs, {"task": TASKS, "primitive": PRIMITIVE_IDS})))
+                       count_table(everyday, {"task": TASKS, "primitive": PRIMITIVE_IDS})))
         writes.append(("grasp_primitive_counts",
                        count_table(obs, {"primitive": PRIMITIVE_IDS, "grasp": GRASP_IDS})))
         writes.append(("grasp_task_counts",
                        count_table(obs, {"task": TASKS, "grasp": GRASP_IDS})))
         # Section 4.6: every used trial is one observation of its object's components.
-        per_object = obs.groupby("object").size()
+        per_object = everyday.groupby("object").size()
         comp = [(o, r, q, int(per_object[o])) for o in per_object.index
                 for r, q in zip(objects[o].regions, objects[o].primitives, strict=True)
                 if q is not None]

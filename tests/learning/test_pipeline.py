@@ -117,6 +117,9 @@ def test_primitive_named_object_uses_that_primitive(models_dir, tmp_path):
     with KnowledgeBase.open(tmp_path / "kb.sqlite") as kb:
         gq = kb.table("grasp_primitive_counts").set_index(["primitive", "grasp"])["count"]
         assert gq[("sphere", "g13")] == 1 and gq.sum() == 1
+        # A shape is not an everyday object: no region choice, no identity.
+        assert kb.table("region_counts").empty and kb.table("component_counts").empty
+        assert kb.table("task_primitive_counts")["count"].sum() == 0
 
 
 def test_questionnaire_fills_the_pair_table(tmp_path):
