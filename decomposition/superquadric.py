@@ -47,6 +47,9 @@ logger = logging.getLogger(__name__)
 
 PRIORS: tuple[str, ...] = tuple(C.SQ_PRIOR_EPS)
 _LOSSES = ("linear", "soft_l1", "huber", "cauchy")
+# Exponent starts without a prior: the paper's ellipsoid, a boxy one and a pointy-profile,
+# square-section one (each a basin the others miss on some shapes).
+_REGIMES: tuple[tuple[float, float], ...] = ((1.0, 1.0), (0.3, 0.3), (1.5, 0.3))
 
 
 # --------------------------------------------------------------------------- rotations
@@ -352,11 +355,22 @@ class _Problem:
     gimbal lock at θ = ±π/2. Residuals are divided by a constant s0 (the start's
     sqrt(a1 a2 a3)) so that robust-loss scales are in units of F^e1 − 1; this does not
     move the minimum.
+
+    With ``extent_weight > 0`` three rows are appended: ``w · max(0, a_k − (1 + μ) m_k)``
+    with m_k = max_i |local_ik| the data's reach along local axis k. They bound each
+    scale by the extent of the points (the dimension bounds "from the volume occupancy"
+    of priors paper Section IV-A, written in the moving superquadric frame), which keeps
+    a fit of an open slice — the middle part of a cylinder, a single view — from growing
+    along the open direction. A true superquadric never violates them: every axis has
+    an extreme point on the visible side of a convex shape.
     """
 
-    def __init__(self, points: NDArray, r0: NDArray, s0: float) -> None:
+    def __init__(self, points: NDArray, r0: NDArray, s0: float,
+                 extent_weight: float = 0.0, extent_margin: float = 0.0) -> None:
         self.q = points @ r0  # rows R0ᵀ p
         self.inv_s0 = 1.0 / s0
+        self.extent_weight = extent_weight
+        self.extent_margin = extent_margin
         self._x: NDArray | None = None
         self._cache: tuple[NDArray, NDArray] | None = None
 
@@ -372,7 +386,10 @@ class _Problem:
         lx, ln_a, ln_b, ln_s, ln_g, ln_c, ln_f = _log_terms(local, a, e1, e2)
         h = np.exp(e1 * ln_f)  # F^e1
         s = np.sqrt(a[0] * a[1] * a[2]) * self.inv_s0
-        r = s * (h - 1.0)
+        n = len(local)
+        extra = 3 if self.extent_weight > 0 else 0
+        r = np.empty(n + extra)
+        r[:n] = s * (h - 1.0)
 
         g_f = np.exp(ln_g - ln_f)  # G/F
         c_f = np.exp(ln_c - ln_f)  # C/F
@@ -381,29 +398,47 @@ class _Problem:
         hg = h * g_f
         # dH/d(local): 2 H (G/F)(A/S)/x, 2 H (G/F)(B/S)/y, 2 H (C/F)/z, with |x| floored.
         floor = C.SQ_COORD_FLOOR * a
-        safe = np.where(local >= 0, 1.0, -1.0) * np.maximum(np.abs(local), floor)
+        abs_local = np.abs(local)
+        safe = np.where(local >= 0, 1.0, -1.0) * np.maximum(abs_local, floor)
         grad = np.empty_like(local)
         grad[:, 0] = 2.0 * hg * a_s / safe[:, 0]
         grad[:, 1] = 2.0 * hg * b_s / safe[:, 1]
         grad[:, 2] = 2.0 * h * c_f / safe[:, 2]
         # Points on a floored coordinate do not move F with it.
-        grad[np.abs(local) < floor] = 0.0
+        grad[abs_local < floor] = 0.0
 
-        jac = np.empty((len(local), 11))
+        jac = np.zeros((n + extra, 11))
         # Scales: dH/da_k = -grad_k * local_k / a_k (F depends on local_k / a_k only),
         # plus the sqrt(a1 a2 a3) factor of Eq. 19.
-        jac[:, 0:3] = s * (-grad * local / a + (h - 1.0)[:, None] / (2.0 * a))
+        jac[:n, 0:3] = s * (-grad * local / a + (h - 1.0)[:, None] / (2.0 * a))
         ln_x, ln_y, ln_z = lx[:, 0], lx[:, 1], lx[:, 2]
         # dH/de1 = H [ln F - (e2 G ln S + 2 C ln Z) / (e1 F)]
-        jac[:, 3] = s * h * (ln_f - (e2 * g_f * ln_s + 2.0 * c_f * ln_z) / e1)
+        jac[:n, 3] = s * h * (ln_f - (e2 * g_f * ln_s + 2.0 * c_f * ln_z) / e1)
         # dH/de2 = H (G/F) [ln S - 2 (A ln X + B ln Y) / (e2 S)]
-        jac[:, 4] = s * hg * (ln_s - 2.0 * (a_s * ln_x + b_s * ln_y) / e2)
+        jac[:n, 4] = s * hg * (ln_s - 2.0 * (a_s * ln_x + b_s * ln_y) / e2)
         # Translation: local = (q - t) Rδ -> dH/dt = -Rδ grad.
-        jac[:, 5:8] = -s * (grad @ rd.T)
+        jac[:n, 5:8] = -s * (grad @ rd.T)
         # Angles: d local / dφ = d (dRδ/dφ), etc.
-        jac[:, 8] = s * np.einsum("ij,ij->i", grad, d @ d_phi)
-        jac[:, 9] = s * np.einsum("ij,ij->i", grad, d @ d_theta)
-        jac[:, 10] = s * np.einsum("ij,ij->i", grad, d @ d_psi)
+        dl_phi, dl_theta, dl_psi = d @ d_phi, d @ d_theta, d @ d_psi
+        jac[:n, 8] = s * np.einsum("ij,ij->i", grad, dl_phi)
+        jac[:n, 9] = s * np.einsum("ij,ij->i", grad, dl_theta)
+        jac[:n, 10] = s * np.einsum("ij,ij->i", grad, dl_psi)
+        if extra:
+            w, grow = self.extent_weight, 1.0 + self.extent_margin
+            i_max = abs_local.argmax(axis=0)
+            k = np.arange(3)
+            reach = abs_local[i_max, k]
+            sign = np.where(local[i_max, k] >= 0, 1.0, -1.0)
+            over = a - grow * reach
+            active = over > 0
+            r[n:] = w * np.where(active, over, 0.0)
+            rows = jac[n:]
+            rows[k, k] = w
+            rows[:, 5:8] = (w * grow * sign)[:, None] * rd.T  # -d reach/dt = sign Rδ[:, k]
+            rows[:, 8] = -w * grow * sign * dl_phi[i_max, k]
+            rows[:, 9] = -w * grow * sign * dl_theta[i_max, k]
+            rows[:, 10] = -w * grow * sign * dl_psi[i_max, k]
+            rows[~active] = 0.0
         self._x = x.copy()
         self._cache = (r, jac)
         return r, jac
@@ -450,7 +485,7 @@ def _starts(points: NDArray, prior: str | None, lo_e: NDArray, hi_e: NDArray
     if prior is not None:
         regimes = [np.array(C.SQ_PRIOR_EPS[prior], dtype=float)]
     else:
-        regimes = [np.array([1.0, 1.0]), np.array([0.3, 0.3])]  # ellipsoid; boxy
+        regimes = [np.array(e, dtype=float) for e in _REGIMES]
     for z_axis in (2, 1, 0):
         perm = [k for k in range(3) if k != z_axis] + [z_axis]
         r0 = _right_handed(vecs[:, perm])
@@ -469,6 +504,12 @@ def fit_superquadric(
     *,
     f_scale: float = 0.1,
     max_nfev: int = 200,
+    n_probe: int = C.SQ_PROBE_NFEV,
+    n_refine: int = C.SQ_REFINE_STARTS,
+    trim_rounds: int = C.SQ_TRIM_ROUNDS,
+    extent_penalty: bool = True,
+    outlier_filter: bool | None = None,
+    extent_margin: float | None = None,
 ) -> Superquadric:
     """Fit a superquadric to points by core Eq. 19.
 
@@ -520,66 +561,120 @@ def fit_superquadric(
     if max_points < 11:
         raise ValueError(f"max_points must be at least 11 (11 parameters), got {max_points}")
     check_degenerate(pts)
-    if len(pts) > max_points:
-        rng = np.random.default_rng(random_state)
-        pts = pts[rng.choice(len(pts), size=max_points, replace=False)]
+    if outlier_filter is None:
+        outlier_filter = loss != "linear"
+    if outlier_filter and len(pts) > 4 * C.SQ_OUTLIER_K:
+        # Sparse points far from any surface (uniform clutter, sensor flying pixels) are
+        # removed by the k-NN rule of decomposition.cleaning before the robust fit.
+        from .cleaning import remove_statistical_outliers
+
+        keep = remove_statistical_outliers(pts, C.SQ_OUTLIER_K, C.SQ_OUTLIER_STD_RATIO)
+        if np.count_nonzero(keep) >= 11:
+            pts = pts[keep]
+    all_pts = pts
+    rng = np.random.default_rng(random_state)
 
     lo_e, hi_e = _eps_bounds(prior, concave)
-    centroid = pts.mean(axis=0)
-    extent = float(np.ptp(pts, axis=0).max())
-    starts = _starts(pts, prior, lo_e, hi_e)
+    fit_pts = _subsample(all_pts, max_points, rng)
+    centroid = fit_pts.mean(axis=0)
+    extent = float(np.ptp(fit_pts, axis=0).max())
     a_lo, a_hi = max(1e-6, 1e-3 * extent), 2.0 * extent
+    weight = C.SQ_EXTENT_WEIGHT * np.sqrt(len(fit_pts)) / extent if extent_penalty else 0.0
+    margin = C.SQ_EXTENT_MARGIN if extent_margin is None else extent_margin
 
-    runs = []
-    for r0, scale0, eps0 in starts:
+    def setup(points: NDArray, r0: NDArray, scale0: NDArray, eps0: NDArray,
+              t0: NDArray, angles0: NDArray) -> tuple:
         s0 = float(np.sqrt(np.prod(np.clip(scale0, a_lo, a_hi))))
-        prob = _Problem(pts, r0, s0)
-        t0 = centroid @ r0
-        x0 = np.concatenate([np.clip(scale0, a_lo * 1.001, a_hi * 0.999), eps0, t0,
-                             np.zeros(3)])
-        lb = np.concatenate([[a_lo] * 3, lo_e, t0 - extent, [-np.inf] * 3])
-        ub = np.concatenate([[a_hi] * 3, hi_e, t0 + extent, [np.inf] * 3])
-        x0 = np.clip(x0, lb, ub)
-        runs.append((prob, r0, s0, x0, lb, ub))
+        ext = float(np.ptp(points, axis=0).max())
+        prob = _Problem(points, r0, s0, weight * ext / extent, margin)
+        centre = points.mean(axis=0) @ r0
+        lb = np.concatenate([[a_lo] * 3, lo_e, centre - ext, [-np.inf] * 3])
+        ub = np.concatenate([[a_hi] * 3, hi_e, centre + ext, [np.inf] * 3])
+        pad = np.r_[1e-9 * (ub[:8] - lb[:8]), np.zeros(3)]  # strictly inside the box
+        x0 = np.clip(np.concatenate([scale0, eps0, t0, angles0]), lb + pad, ub - pad)
+        return prob, r0, s0, x0, lb, ub
+
+    nfev_total = 0
 
     def solve(run: tuple, x0: NDArray, nfev: int) -> Any:
+        nonlocal nfev_total
         prob, _, _, _, lb, ub = run
-        return least_squares(prob.residuals, x0, jac=prob.jacobian, bounds=(lb, ub),
-                             method="trf", loss=loss, f_scale=f_scale, max_nfev=nfev,
-                             x_scale="jac", xtol=1e-10, ftol=1e-10, gtol=1e-10)
+        res = least_squares(prob.residuals, x0, jac=prob.jacobian, bounds=(lb, ub),
+                            method="trf", loss=loss, f_scale=f_scale, max_nfev=nfev,
+                            x_scale="jac", xtol=C.SQ_TOL, ftol=C.SQ_TOL, gtol=C.SQ_TOL)
+        nfev_total += res.nfev
+        return res
 
-    # Short runs from every start, then refine the two most promising.
-    n_probe = min(12, max_nfev)
-    probes = [solve(run, run[3], n_probe) for run in runs]
-    order = np.argsort([p.cost for p in probes])
-    total_nfev = sum(p.nfev for p in probes)
+    runs = [setup(fit_pts, r0, scale0, eps0, centroid @ r0, np.zeros(3))
+            for r0, scale0, eps0 in _starts(fit_pts, prior, lo_e, hi_e)]
+    # Short probes from every start; the lowest objectives are refined to convergence.
+    probes = [solve(run, run[3], min(n_probe, max_nfev)) for run in runs]
+    probe_obj = np.array([p.cost * run[2] ** 2 for p, run in zip(probes, runs, strict=True)])
     best = None
-    for k in order[:2]:
+    for k in np.argsort(probe_obj)[:n_refine]:
         res = solve(runs[k], probes[k].x, max_nfev)
-        total_nfev += res.nfev
-        # Compare starts on the objective minimised (robust or not), rescaled by s0^2.
-        objective = 2.0 * float(res.cost) * runs[k][2] ** 2
+        objective = float(res.cost) * runs[k][2] ** 2  # comparable across starts
         if best is None or objective < best[0]:
-            best = (objective, k, res)
+            best = (objective, runs[k], res)
+        # A fit through the points (RMS radial distance ~0 relative to the size) cannot be
+        # beaten: stop. Otherwise the next most promising start may find a deeper basin.
+        sq = _from_internal(runs[k][1], res.x)
+        rel_rms = np.sqrt(np.mean(sq.radial_distance(fit_pts) ** 2)) / np.mean(sq.scale)
+        if best[2] is res and rel_rms < C.SQ_EXACT_RMS:
+            break
     assert best is not None
-    _, k, res = best
-    cost = float(np.sum(res.fun**2)) * runs[k][2] ** 2  # Eq. 19 at the optimum (m^3)
-    r0 = runs[k][1]
-    x = res.x
-    rotation = r0 @ _rot_zyx(x[8], x[9], x[10])[0]
-    sq = Superquadric(x[:3], (x[3], x[4]), r0 @ x[5:8], rotation)
-    rms = float(np.sqrt(np.mean(sq.radial_distance(pts) ** 2)))
+    _, run, res = best
+
+    # Outlier rejection: drop points whose radial distance is beyond median + 3 robust
+    # standard deviations (MAD) of the current fit and refit from it, while that removes
+    # a noticeable share of the points (clean clouds stop at once).
+    trimmed = 0
+    for _ in range(trim_rounds):
+        sq = _from_internal(run[1], res.x)
+        dist = sq.radial_distance(all_pts)
+        med = float(np.median(dist))
+        mad = 1.4826 * float(np.median(np.abs(dist - med)))
+        tau = med + 3.0 * max(mad, C.SQ_TRIM_MIN_SPREAD * float(np.mean(sq.scale)))
+        inliers = dist <= tau
+        if np.count_nonzero(~inliers) <= C.SQ_TRIM_MIN_FRACTION * len(all_pts):
+            break
+        if np.count_nonzero(inliers) < 11:
+            break
+        trimmed = int(np.count_nonzero(~inliers))
+        pts_in = _subsample(all_pts[inliers], max_points, rng)
+        r0 = sq.rotation
+        new_run = setup(pts_in, r0, sq.scale, np.asarray(sq.eps), sq.translation @ r0,
+                        np.zeros(3))
+        res = solve(new_run, new_run[3], max_nfev)
+        run = new_run
+
+    prob, r0, s0 = run[0], run[1], run[2]
+    fun = prob.residuals(res.x)[: len(prob.q)]
+    cost = float(np.sum(fun**2)) * s0**2  # Eq. 19 at the optimum (m^3)
+    sq = _from_internal(r0, res.x)
+    rms = float(np.sqrt(np.mean(sq.radial_distance(prob.q @ r0.T) ** 2)))
     diagnostics = {
         "cost": cost,
-        "iterations": int(total_nfev),
+        "iterations": int(nfev_total),
         "rms": rms,
         "time": time.perf_counter() - t_start,
-        "n_points": len(pts),
+        "n_points": len(prob.q),
         "restarts": len(runs),
+        "trimmed": trimmed,
         "status": int(res.status),
-        "points_centroid": centroid.tolist(),
+        "points_centroid": all_pts.mean(axis=0).tolist(),
     }
     return Superquadric(sq.scale, sq.eps, sq.translation, sq.rotation, diagnostics)
+
+
+def _from_internal(r0: NDArray, x: NDArray) -> Superquadric:
+    return Superquadric(x[:3], (x[3], x[4]), r0 @ x[5:8], r0 @ _rot_zyx(*x[8:11])[0])
+
+
+def _subsample(points: NDArray, n: int, rng: np.random.Generator) -> NDArray:
+    if len(points) <= n:
+        return points
+    return points[rng.choice(len(points), size=n, replace=False)]
 
 
 def check_degenerate(points: NDArray, rtol: float = 1e-6) -> None:

@@ -26,35 +26,6 @@ EPS_CONVEX_BOUNDS = (0.1, 1.9)
 EPS_CONCAVE_BOUNDS = (0.1, 4.0)
 # Units check: an object cloud larger than this is probably in millimetres.
 UNIT_WARNING_EXTENT = 3.0  # m
-
-# Point-cloud cleaning defaults (decomposition/cleaning.py, decomposition/io.py).
-# Mesh files are sampled to this many surface points (area-weighted) when loaded as clouds.
-MESH_SAMPLE_POINTS = 20000
-# Statistical outlier removal (the PCL StatisticalOutlierRemoval form): mean distance to the
-# k nearest neighbours, points beyond mean + std_ratio * std of that distance are dropped.
-# k = 20 and std_ratio = 2.0 are the defaults of PCL / Open3D tutorials.
-OUTLIER_K = 20
-OUTLIER_STD_RATIO = 2.0
-# Radius outlier removal: fewer than min_neighbors other points within radius -> dropped.
-RADIUS_OUTLIER_RADIUS = 0.01  # m; about 3 voxels of a Kinect-class object cloud
-RADIUS_OUTLIER_MIN_NEIGHBORS = 5
-# RANSAC plane (Fischler & Bolles, core paper ref. [51], the table removal of core §5.1):
-# inlier band half-width, hypotheses, and the number of points hypotheses are scored on.
-PLANE_DISTANCE_THRESHOLD = 0.005  # m; Kinect-class depth noise at 1 m is ~2-4 mm
-PLANE_RANSAC_ITERATIONS = 256
-PLANE_RANSAC_SCORE_POINTS = 4096
-PLANE_MIN_POINTS = 3  # a plane needs three non-collinear points
-# A point set is collinear (no plane) when its 2nd principal spread (sqrt of the covariance
-# eigenvalue) is below this fraction of its 1st: unit-free; 1e-6 is well above the ~1e-8
-# round-off of eigenvalues computed from the covariance (1e-16 relative), and a 1 m line
-# 1 um wide is a line for any sensor.
-COLLINEAR_RTOL = 1e-6
-# Voxel down-sampling edge for `graspkb clean` (issue 2 benchmark: 3 mm).
-VOXEL_SIZE = 0.003  # m
-# Handover paper 002, Eq. 6.2 (saturation "hand filter"): neighbourhood radius r and threshold
-# mu on RGB 0-255, the values of its Section 6.2 experiments.
-SATURATION_RADIUS = 0.001  # m
-SATURATION_THRESHOLD = 25.0  # RGB units, 0-255
 # Core Section 3.1.1 (Algorithm 1): a single `whole` part marks "the points around the
 # centroid" as its graspable region; we take the central band of the major axis whose width
 # is the middle boundary B_m of Eq. 7 (half the length), i.e. |P^a - c^a| <= length / 4.
@@ -84,6 +55,58 @@ SQ_PRIOR_DELTA_LOWER = {"cylinder": (0.0, 0.2), "box": (0.0, 0.0), "sphere": (0.
 SQ_PRIOR_DELTA_UPPER = {"cylinder": (0.4, 0.2), "box": (0.4, 0.4), "sphere": (0.2, 0.2)}
 # Numerical floor for |x| / a in the inside-outside function (avoids 0 ** negative).
 SQ_COORD_FLOOR = 1e-9
+# Fit schedule: every start is probed for this many function evaluations, the best few are
+# refined to convergence (fewer probes/refinements = faster, more = safer).
+SQ_PROBE_NFEV = 6
+SQ_REFINE_STARTS = 3
+# ... the search stops early once a fit's RMS radial distance is below this fraction of its
+# mean scale (an exact fit of clean points).
+SQ_EXACT_RMS = 1e-3
+# least_squares xtol = ftol = gtol of every refinement.
+SQ_TOL = 1e-8
+# Extent bound (priors paper IV-A: dimension bounds from the cloud's occupancy): weight of
+# the one-sided penalty a_k > (1 + margin) * reach_k, in units of sqrt(n) / extent.
+SQ_EXTENT_WEIGHT = 3.0
+SQ_EXTENT_MARGIN = 0.1
+# Outlier trimming after the fit: radial distance > median + 3 * max(MAD sigma,
+# MIN_SPREAD * mean scale) is an outlier; refit while more than MIN_FRACTION are flagged.
+SQ_TRIM_ROUNDS = 3
+SQ_TRIM_MIN_SPREAD = 0.01
+SQ_TRIM_MIN_FRACTION = 0.02
+# Robust fits (loss != "linear") first drop sparse clutter with the k-NN rule of
+# cleaning.remove_statistical_outliers, tighter than the cleaning defaults: a surface
+# cloud's k-NN distances are narrow, so 0.5 standard deviations keeps every surface point.
+SQ_OUTLIER_K = 8
+SQ_OUTLIER_STD_RATIO = 0.5
+
+# Point-cloud cleaning defaults (decomposition/cleaning.py, decomposition/io.py).
+# Mesh files are sampled to this many surface points (area-weighted) when loaded as clouds.
+MESH_SAMPLE_POINTS = 20000
+# Statistical outlier removal (the PCL StatisticalOutlierRemoval form): mean distance to the
+# k nearest neighbours, points beyond mean + std_ratio * std of that distance are dropped.
+# k = 20 and std_ratio = 2.0 are the defaults of PCL / Open3D tutorials.
+OUTLIER_K = 20
+OUTLIER_STD_RATIO = 2.0
+# Radius outlier removal: fewer than min_neighbors other points within radius -> dropped.
+RADIUS_OUTLIER_RADIUS = 0.01  # m; about 3 voxels of a Kinect-class object cloud
+RADIUS_OUTLIER_MIN_NEIGHBORS = 5
+# RANSAC plane (Fischler & Bolles, core paper ref. [51], the table removal of core §5.1):
+# inlier band half-width, hypotheses, and the number of points hypotheses are scored on.
+PLANE_DISTANCE_THRESHOLD = 0.005  # m; Kinect-class depth noise at 1 m is ~2-4 mm
+PLANE_RANSAC_ITERATIONS = 256
+PLANE_RANSAC_SCORE_POINTS = 4096
+PLANE_MIN_POINTS = 3  # a plane needs three non-collinear points
+# A point set is collinear (no plane) when its 2nd principal spread (sqrt of the covariance
+# eigenvalue) is below this fraction of its 1st: unit-free; 1e-6 is well above the ~1e-8
+# round-off of eigenvalues computed from the covariance (1e-16 relative), and a 1 m line
+# 1 um wide is a line for any sensor.
+COLLINEAR_RTOL = 1e-6
+# Voxel down-sampling edge for `graspkb clean` (issue 2 benchmark: 3 mm).
+VOXEL_SIZE = 0.003  # m
+# Handover paper 002, Eq. 6.2 (saturation "hand filter"): neighbourhood radius r and threshold
+# mu on RGB 0-255, the values of its Section 6.2 experiments.
+SATURATION_RADIUS = 0.001  # m
+SATURATION_THRESHOLD = 25.0  # RGB units, 0-255
 
 # ----------------------------------------------------------------- learning
 # Stable-grasp detection (core Section 4.4: contact points are "acquired when the tactile
@@ -174,6 +197,38 @@ RANK_POOL_PRIOR = (1.0, 1.0)
 # Core Eq. 35: Delta W_H, the distance from the wrist to the centre of the palm, along the
 # hand frame's +z. Set for the Shadow-hand-sized model of synthesis/hand.py.
 HAND_WRIST_TO_PALM = 0.08  # m
+# pybullet contact and joint parameters of the hand (synthesis/urdf.py): rubber-like pads.
+SIM_HAND_FRICTION = 1.0
+SIM_SPINNING_FRICTION = 0.002
+SIM_ROLLING_FRICTION = 0.0001
+SIM_JOINT_DAMPING = 0.05  # N m s/rad
+SIM_OBJECT_FRICTION = 0.8  # objects built from meshes / superquadrics
+SIM_TABLE_FRICTION = 0.5
+# Bulk density for objects built from a cloud's superquadrics or a bare mesh: household
+# objects are hollow, so ~1/3 of water's density gives plausible masses (a mug ~ 0.3 kg).
+SIM_OBJECT_DENSITY = 350.0  # kg/m^3
+SIM_OBJECT_MASS_RANGE = (0.03, 1.5)  # kg, clamp for the density-based mass
+# Execution (issue 7): fixed step, phases and the success rule.
+SIM_TIME_STEP = 1.0 / 240.0  # s
+SIM_SOLVER_ITERATIONS = 30
+SIM_APPROACH_TIME = 0.4  # s, pre-grasp -> grasp along the approach axis
+SIM_CLOSE_TIME = 0.8  # s, budget for the tactile closing phase
+SIM_LIFT_HEIGHT = 0.10  # m
+SIM_LIFT_TIME = 0.5  # s
+SIM_HOLD_TIME = 2.0  # s
+SIM_SUCCESS_LIFT = 0.05  # m: the object must rise at least this much with the hand
+SIM_SUCCESS_MIN_FINGERS = 2  # fingers still touching the object at the end
+# Tactile closing (handover paper Section 6.1.1): a finger stops closing when its normal
+# force passes the contact threshold; a per-finger force controller then holds the grip at
+# its set-point. Grip strength g = 2/3 f_thumb + 1/3 (f_index + f_middle) (Eq. 6.1).
+TACTILE_CONTACT_THRESHOLD = 0.5  # N
+GRIP_FORCE_MIN = 3.0  # N, per-finger set-point floor
+GRIP_FORCE_MAX = 15.0  # N
+GRIP_SAFETY = 2.5  # set-points carry this multiple of the weight over the friction cone
+TACTILE_HOLD_FORCE = 1.0  # N, held by touching fingers until every active finger touches
+SIM_GUARDED_TORQUE = 0.12  # N m per joint while closing before contact (a compliant close)
+FORCE_KI = 0.4  # N m / (N s), integral gain of the per-finger force loop on motor torque
+FORCE_KP = 0.004  # N m / N, its proportional gain
 
 # ----------------------------------------------------------------- datasets
 # Virtual depth sensor (datasets/sensor.py). Structured-light noise after Khoshelham &
