@@ -69,14 +69,24 @@ part's thinner side). Fingers: top — the x axis, pointing away from the robot;
 y for a part whose lateral scales differ) — right hand ``u x w``, left hand ``w x u``, i.e.
 perpendicular to the up axis with the thumb up, so a power wrap closes around a standing
 part. With ``R_sq = I`` and ``a1 <= a2`` these reproduce Eq. 33 and the consistent Eq. 34
-(tests check it). The side
-variants (Section 5.2.1 "if the object is symmetric the approach can be performed on the right
-side of the object or in its frontal side"): a right hand approaches from the robot's right
-(variant ``'right'``; ``'left'`` for a left hand); a part whose two lateral scales are alike
-also gets the frontal approach (``'front'``, from the robot). The left hand is the mirror image
-(thumb on -x, fingers along ``w x u``), the frame stays right-handed. A round part (a
-cylinder or sphere standing on its axis: the fit's lateral axes are arbitrary) is approached
-exactly from the robot's side and front, its extents read off the surface along those rays.
+(tests check it).
+
+Snapped to the world (what :func:`synthesis.grasp_list.synthesize` uses, given the part's
+exponents): a fit from a partial, noisy view is often tilted by tens of degrees, and a hand
+approaching along a tilted "up" axis with straight open fingers would dive into the table
+(and is not the palm-down top grasp). So u is replaced by the world's up, the lateral axes
+by their projections on the horizontal plane (they still choose which faces the hand
+approaches), and each distance by the centre-to-surface distance of the superquadric along
+that ray (``F(t d) = t^(2/e1) F(d)``, so the surface is at ``t = F(d)^(-e1/2)``). For an
+upright part (``R_sq`` a rotation about z, or I) nothing changes.
+
+The side variants (Section 5.2.1 "if the object is symmetric the approach can be performed
+on the right side of the object or in its frontal side"): a right hand approaches from the
+robot's right (variant ``'right'``; ``'left'`` for a left hand); a part whose two lateral
+scales are alike also gets the frontal approach (``'front'``, from the robot). The left hand
+is the mirror image (thumb on -x, fingers along ``w x u``), the frame stays right-handed. A
+round part (a cylinder or sphere standing on its axis: the fit's lateral axes are arbitrary)
+is approached exactly from the robot's side and front.
 
 The pre-grasp is the same orientation backed off by :data:`~kb.constants.PREGRASP_DISTANCE`
 along the approach axis, away from the part (the open hand "behind the object" of Section
@@ -356,11 +366,12 @@ def grasp_poses(
         Whether both the lateral and the frontal side approaches are made; default: the two
         lateral scales are alike (max/min <= SCALE_ALIKE_RATIO).
     eps : array_like, shape (2,), optional
-        The exponents (e1, e2). When given, and the part is symmetric about its up axis with
-        a round cross-section (up axis = local z, e2 within
-        :data:`~kb.constants.ROUND_SECTION_E2`), the fit's lateral axes are arbitrary, so
-        the approaches come exactly from the robot's side / front and the extents are read
-        off the surface along those directions.
+        The exponents (e1, e2). When given, the poses are snapped to the world (module
+        docstring): top grasps come exactly from above, side grasps horizontally, and the
+        distances are read off the superquadric's surface; a part symmetric about its up
+        axis with a round cross-section (up axis = local z, e2 within
+        :data:`~kb.constants.ROUND_SECTION_E2`) is approached exactly from the robot's side
+        and front. Without them the part's own axes are used (the paper's frames).
     approaches : sequence of str
         Which of ``"top"``, ``"side"`` to make.
     wrist_to_palm, pregrasp_distance : float
@@ -397,17 +408,32 @@ def grasp_poses(
         la, lb = a[lateral[0]], a[lateral[1]]
         symmetric = bool(max(la, lb) / min(la, lb) <= SCALE_ALIKE_RATIO)
 
+    # With the exponents the poses are snapped to the world (module docstring): U is the
+    # world's up, the part's axes are projected on the horizontal plane, and the distances
+    # are read off the superquadric surface along the rays from its centre.
+    world = eps is not None
+    U = up_v if world else u
     round_section = False
-    if eps is not None and symmetric and k_up == 2:
+    if world and symmetric and k_up == 2:
         e2 = float(np.asarray(eps, dtype=np.float64)[1])
         round_section = C.ROUND_SECTION_E2[0] <= e2 <= C.ROUND_SECTION_E2[1]
 
-    def extent(direction: NDArray) -> float:
+    def span(direction: NDArray, k: int | None) -> float:
         """Centre-to-surface distance along a unit direction (object frame)."""
+        if not world:
+            return float(a[k])  # along the part's own axis k
         from decomposition.superquadric import inside_outside
 
         F = float(inside_outside((R.T @ direction)[None, :], a, eps)[0])
         return F ** (-float(np.asarray(eps, dtype=np.float64)[0]) / 2.0)  # F homogeneous
+
+    def flat(v: NDArray) -> NDArray:
+        return _unit(v - (v @ U) * U, "direction")
+
+    def toward(v: NDArray, target: NDArray) -> NDArray:
+        return v if v @ target >= -1e-9 else -v
+
+    axes = {k: (flat(R[:, k]) if world else R[:, k]) for k in lateral}
 
     def make(approach: str, variant: str | None, w: NDArray, depth: float, f: NDArray,
              width: float) -> HandPose:
@@ -417,44 +443,30 @@ def grasp_poses(
         P[:3, 3] += back * w  # backed off along the approach axis, away from the part
         return HandPose(approach, variant, T, P, -w, float(depth), float(width))
 
-    def horizontal(v: NDArray) -> NDArray:
-        return _unit(v - (v @ u) * u, "direction")
-
     poses: list[HandPose] = []
     if "top" in approaches:
-        if round_section:
-            f = horizontal(fwd)
-            width = 2.0 * extent(f)
-        else:
-            k_f = lateral[0]
-            f = R[:, k_f] * (1.0 if R[:, k_f] @ fwd >= -1e-9 else -1.0)  # away from the robot
-            width = 2.0 * a[k_f]
-        poses.append(make("top", None, u, a[k_up], f, width))
+        # Fingers along the part's x (its thinner lateral side), away from the robot.
+        f = flat(fwd) if round_section else toward(axes[lateral[0]], fwd)
+        poses.append(make("top", None, U, span(U, k_up), f, 2.0 * span(f, lateral[0])))
     if "side" in approaches:
-        chosen: list[tuple[int, NDArray]] = []
-        if round_section:
+        chosen: list[tuple[NDArray, int | None]] = []
+        if round_section:  # any lateral direction is a face: exactly the robot's
+            chosen = [(flat(side_dir), None), (flat(-fwd), None)]
+        elif symmetric:  # the faces closest to the hand's side and to the robot
             for target in (side_dir, -fwd):
-                w = horizontal(target)
-                f = _cross(u, w) if hand == "right" else _cross(w, u)
-                poses.append(make("side", _variant(w, side_dir, fwd, hand), w, extent(w), f,
-                                  2.0 * extent(f)))
-        elif symmetric:
-            for target in (side_dir, -fwd):
-                S = _signed_axes(R[:, lateral], target)
-                j = int(np.argmax(S.T @ target))
-                if not any(np.allclose(w, S[:, j]) for _, w in chosen):
-                    chosen.append((lateral[j], S[:, j]))
+                k = max(lateral, key=lambda k: abs(axes[k] @ target))
+                w = toward(axes[k], target)
+                if not any(np.allclose(w, v) for v, _ in chosen):
+                    chosen.append((w, k))
         else:
             # Eq. 33 approaches along the local y (the longer lateral axis), signed towards
             # the robot's half space on the hand's side.
-            k_w = lateral[1]
-            w = R[:, k_w] * (1.0 if R[:, k_w] @ (side_dir - fwd) >= 0.0 else -1.0)
-            chosen.append((k_w, w))
-        for k_w, w in chosen:
-            k_f = lateral[0] if k_w == lateral[1] else lateral[1]
-            f = _cross(u, w) if hand == "right" else _cross(w, u)  # thumb up
-            poses.append(make("side", _variant(w, side_dir, fwd, hand), w, a[k_w], f,
-                              2.0 * a[k_f]))
+            chosen = [(toward(axes[lateral[1]], side_dir - fwd), lateral[1])]
+        for w, k_w in chosen:
+            k_f = None if k_w is None else (lateral[0] if k_w == lateral[1] else lateral[1])
+            f = _cross(U, w) if hand == "right" else _cross(w, U)  # thumb up
+            poses.append(make("side", _variant(w, side_dir, fwd, hand), w, span(w, k_w), f,
+                              2.0 * span(f, k_f)))
     return poses
 
 

@@ -195,3 +195,22 @@ def test_hand_spans_the_thinner_side_of_a_box():
     assert np.isclose(side.depth, 0.05) and np.isclose(side.width, 0.04)
     assert np.allclose(np.abs(top.object_T_grasp[:3, 2]), [0, 1, 0])
     assert np.isclose(top.width, 0.04)
+
+
+def test_snapped_to_the_world_a_tilted_fit_still_gives_a_palm_down_top_grasp():
+    # A box fitted 20 degrees off upright (about y).
+    R = Rotation.from_euler("y", np.deg2rad(20)).as_matrix()
+    a, eps = np.array([0.02, 0.03, 0.05]), (0.1, 0.1)
+    paper = grasp_poses(R, a, [0, 0, 0], approaches=("top",))[0]
+    assert np.allclose(paper.approach_direction, -R[:, 2])  # the paper's frame tilts
+    top = grasp_poses(R, a, [0, 0, 0], approaches=("top",), eps=eps)[0]
+    assert np.allclose(top.approach_direction, [0, 0, -1])
+    assert np.allclose(top.object_T_grasp[:3, 2] @ [0, 0, 1], 0.0)  # fingers horizontal
+    # The palm centre is on the superquadric's surface straight above the centre.
+    sq_local = R.T @ (top.object_T_grasp[:3, 3] + D * top.object_T_grasp[:3, 2])
+    F = ((np.abs(sq_local[0]) / a[0]) ** 20 + (np.abs(sq_local[1]) / a[1]) ** 20) + \
+        (np.abs(sq_local[2]) / a[2]) ** 20
+    assert np.isclose(F, 1.0)
+    side = grasp_poses(R, a, [0, 0, 0], approaches=("side",), eps=eps)[0]
+    assert np.isclose(side.approach_direction[2], 0.0)  # horizontal
+    assert np.allclose(side.object_T_grasp[:3, 0], [0, 0, 1])  # thumb up
