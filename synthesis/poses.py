@@ -16,8 +16,9 @@ The hand frame (DESIGN.md, shared with ``synthesis/hand.py`` and the URDF)::
             | | | | | | |  fingers        right hand: thumb on the +x side
             |_|_|_|_|_|_|                 left hand:  thumb on the -x side
             |           |
-     thumb  |     P     |  palm   (seen from the palm side, right hand)
-      +x <--|           |
+     thumb  |     P     |  (right hand seen from the back, +y towards you;
+      +x <--|           |   the palm faces away, -y)
+            |           |
             |_____W_____|
                   |
                 forearm
