@@ -32,7 +32,7 @@ from numpy.typing import ArrayLike, NDArray
 from kb import constants as C
 from kb.vocabulary import FINGERS
 from kb.vocabulary import grasp as grasp_type
-from synthesis.hand import HandModel
+from synthesis.hand import PALM_THICKNESS, HandModel
 
 __all__ = [
     "Attempt",
@@ -657,11 +657,13 @@ def _aligned(spec: GraspSpec, obj: SimObject, hand: HandModel, world_T_object: N
         centre = hand.palm_centre + hand.palm_normal * (spec.aperture / 2)
     depth = float(-centre[1])
     holding = hand.grasp_centre(spec.grasp, spec.aperture).copy()
-    touching = -(depth + hand.palm_clearance + 0.002 * hand.scale)  # front of the hand on it
+    # the front of the hand (palm, or the thumb's base capsule) on the part's surface; a
+    # palm grasp keeps the part's near side clear of the thumb base, so the palm touches it
+    margin = 0.002 * hand.scale
     if grasp_type(spec.grasp).opposition == "palm":
-        holding[1] = touching
-    else:  # fingertips meet at the centre, unless that would push the palm into the part
-        holding[1] = min(holding[1], touching)
+        holding[1] = -(depth + PALM_THICKNESS * hand.scale / 2 + margin)
+    else:  # fingertips meet at the centre, unless that would push the hand into the part
+        holding[1] = min(holding[1], -(depth + hand.palm_clearance + margin))
     shift = np.eye(4)
     shift[:3, 3] = centre - holding
     return world_T_pre @ shift, world_T_grasp @ shift

@@ -624,11 +624,14 @@ class HandModel:
         vf2 = grasp(grasp_id).vf2
         if p.measure == "palm":
             knuckles = np.mean([poses[f"{f}_proximal"][:3, 3] for f in vf2], axis=0)
-            y = -(self.palm_clearance + float(aperture) / 2)
+            y = -(PALM_THICKNESS * self.scale / 2 + float(aperture) / 2)
             # midway between the thumb's base (plus its radius) and the knuckles: room for
             # the thumb on the near side and the fingers on the far side
-            thumb = (WRIST_TO_PALM_BASE + _THUMB_BASE[2] + _RADII[0]) * self.scale
-            return np.array([0.0, y, (knuckles[2] + thumb) / 2])
+            # (a wide part keeps its near side clear of the thumb and reaches past the
+            # knuckles, where the fingers wrap it)
+            thumb = (WRIST_TO_PALM_BASE + _THUMB_BASE[2] + _RADII[0] + 0.003) * self.scale
+            z = max((knuckles[2] + thumb) / 2, thumb + float(aperture) / 2)
+            return np.array([0.0, y, z])
         thumb = poses["thumb_tip"][:3, 3]
         link = "middle" if p.measure == "side" else "tip"
         others = np.mean([poses[f"{f}_{link}"][:3, 3] for f in vf2], axis=0)

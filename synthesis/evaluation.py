@@ -1,0 +1,214 @@
+"""Query-then-execute evaluation on the bundled everyday objects (issue 7).
+
+For every object kind, ``instances`` seeded instances (shape seed, a yaw on the table and a
+camera azimuth), each seen as a partial cloud by the virtual sensor
+(:func:`datasets.render_cloud`), decomposed, queried with :func:`synthesis.synthesize` and
+executed in pybullet (:func:`synthesis.execution.execute`, the real object's URDF). In the
+same run, two baselines on the same instances:
+
+* ``random``: the feasible candidates in a random order (what the ranking adds);
+* ``power_side``: one medium-wrap power grasp (g3) from the robot's side at the centroid of
+  the cloud (what the knowledge base adds over a fixed grasp).
+
+Figures per method: success@1 (the first grasp lifts the object), success within the top 5
+(one of the first five does) and the mean number of attempts until success (five counted
+for a failure).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+import zlib
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from kb import constants as C
+
+__all__ = ["METHODS", "evaluate", "format_report", "power_side_grasp"]
+
+log = logging.getLogger(__name__)
+
+METHODS = ("graspkb", "random", "power_side")
+
+
+def _rz(angle: float) -> NDArray[np.float64]:
+    c, s = np.cos(angle), np.sin(angle)
+    T = np.eye(4)
+    T[:2, :2] = [[c, -s], [s, c]]
+    return T
+
+
+def power_side_grasp(model: Any, hand: str = "right") -> dict[str, Any]:
+    """The baseline grasp: g3 (medium wrap) from the robot's side at the cloud's centroid.
+
+    The palm faces the robot's viewing direction (``ROBOT_VIEW_DIRECTION``) and touches the
+    cloud's near side at the centroid's height; fingers horizontal (right hand: up x
+    approach direction), thumb up; the pre-grasp is ``PREGRASP_DISTANCE`` back.
+    """
+    from synthesis.poses import object_T_hand_from_axes
+
+    world_R_object = np.asarray(model.input_T_object, dtype=np.float64)[:3, :3]
+    view = world_R_object.T @ np.asarray(C.ROBOT_VIEW_DIRECTION, dtype=np.float64)
+    up = world_R_object.T @ np.array([0.0, 0.0, 1.0])
+    w = -(view - (view @ up) * up)  # from the centre towards the robot, horizontal
+    w /= np.linalg.norm(w)
+    fingers = np.cross(up, w) if hand == "right" else np.cross(w, up)
+    pts = np.asarray(model.points, dtype=np.float64)
+    depth = float(max((pts @ w).max(), 0.005))
+    T = object_T_hand_from_axes(depth * w, -w, fingers, C.HAND_WRIST_TO_PALM)
+    pre = T.copy()
+    pre[:3, 3] += C.PREGRASP_DISTANCE * w
+    return {"rank": 1, "grasp": "g3", "approach": "side", "part": "whole",
+            "primitive": None, "object_T_grasp": T, "object_T_pregrasp": pre,
+            "aperture": 2.0 * depth, "depth": depth}
+
+
+def _score(attempts: Sequence[Any], top_k: int) -> dict[str, Any]:
+    first = next((i for i, a in enumerate(attempts) if a.success), None)
+    return {
+        "success_at_1": bool(attempts and attempts[0].success),
+        "success_top5": first is not None and first < top_k,
+        "attempts": (first + 1) if first is not None else top_k,
+        "tried": len(attempts),
+        "first_grasp": attempts[0].grasp if attempts else None,
+        "wall_time": float(sum(a.wall_time for a in attempts)),
+        "reasons": [a.reason for a in attempts],
+    }
+
+
+def _summary(rows: Sequence[dict[str, Any]]) -> dict[str, float]:
+    if not rows:
+        return {"trials": 0, "success_at_1": float("nan"), "success_top5": float("nan"),
+                "mean_attempts": float("nan")}
+    return {
+        "trials": len(rows),
+        "success_at_1": float(np.mean([r["success_at_1"] for r in rows])),
+        "success_top5": float(np.mean([r["success_top5"] for r in rows])),
+        "mean_attempts": float(np.mean([r["attempts"] for r in rows])),
+    }
+
+
+def evaluate(
+    objects: str | Sequence[str] = "all",
+    instances: int = 3,
+    kb: Any = None,
+    *,
+    task: str | None = "pick_lift",
+    seed: int = 0,
+    top_k: int = 5,
+    hand: str = "right",
+    methods: Sequence[str] = METHODS,
+) -> dict[str, Any]:
+    """Success rates of query-then-execute on the bundled objects, with two baselines.
+
+    Parameters
+    ----------
+    objects : "all" or sequence of str
+        Object kinds (``datasets.OBJECTS``).
+    instances : int
+        Seeded instances per kind (shape, yaw on the table, camera azimuth).
+    kb : KnowledgeBase, path or None
+        The knowledge base (None: the bundled default).
+    task : str or None
+        Task of the queries.
+    seed : int
+        Master seed; instance i of an object uses a seed derived from (seed, name, i).
+    top_k : int
+        Grasps tried per trial for the "within top k" figure (5 in the issue).
+    hand : {"right", "left"}
+    methods : sequence of str
+        Subset of :data:`METHODS`.
+
+    Returns
+    -------
+    dict
+        ``overall`` and ``per_object`` figures per method and the ``trials`` rows.
+    """
+    import datasets
+    from decomposition import decompose
+    from kb import KnowledgeBase
+    from kb.vocabulary import check_task
+    from synthesis.execution import execute, load_object
+    from synthesis.grasp_list import synthesize
+
+    names = list(datasets.OBJECTS) if objects == "all" else list(objects)
+    unknown = [n for n in names if n not in datasets.OBJECTS]
+    if unknown:
+        raise ValueError(f"unknown objects {unknown}; bundled: {', '.join(datasets.OBJECTS)}")
+    if int(instances) < 1:
+        raise ValueError(f"instances must be >= 1, got {instances}")
+    bad = [m for m in methods if m not in METHODS]
+    if bad:
+        raise ValueError(f"unknown methods {bad}; valid: {', '.join(METHODS)}")
+    task = None if task is None else check_task(task)
+    needs_kb = any(m in ("graspkb", "random") for m in methods)
+    own_kb = needs_kb and not hasattr(kb, "grasp_posterior")
+    store = KnowledgeBase.open(kb) if own_kb else kb
+    trials: list[dict[str, Any]] = []
+    t0 = time.perf_counter()
+    try:
+        for name in names:
+            for i in range(int(instances)):
+                rng = np.random.default_rng([seed, zlib.crc32(name.encode()), i])
+                inst_seed = int(rng.integers(0, 2**31 - 1))
+                obj = datasets.make_object(name, seed=inst_seed)
+                world_T_body = _rz(float(rng.uniform(-np.pi, np.pi)))
+                azimuth = float(rng.uniform(-0.5, 0.5))
+                offset = _rz(azimuth)[:3, :3] @ np.asarray(C.SENSOR_DEFAULT_OFFSET)
+                camera = np.array([0.0, 0.0, 0.0]) + offset
+                points, _ = datasets.render_cloud(obj, camera, world_T_object=world_T_body,
+                                                  seed=inst_seed)
+                model = decompose(points, random_state=0)
+                candidates = synthesize(model, store, task=task, hand=hand) if needs_kb else []
+                sim_obj = load_object(obj, world_T_body=world_T_body)
+                row: dict[str, Any] = {"object": name, "instance": i, "seed": inst_seed,
+                                       "candidates": len(candidates)}
+                plans = {
+                    "graspkb": candidates[:top_k],
+                    "random": [candidates[j] for j in rng.permutation(len(candidates))[:top_k]],
+                    "power_side": [power_side_grasp(model, hand)],
+                }
+                for method in methods:
+                    grasps = plans[method]
+                    if not grasps:
+                        row[method] = {"success_at_1": False, "success_top5": False,
+                                       "attempts": top_k, "tried": 0, "first_grasp": None,
+                                       "wall_time": 0.0, "reasons": ["no feasible grasp"]}
+                        continue
+                    attempts = execute(grasps, sim_obj, model=model, hand=hand,
+                                       attempts=top_k, seed=inst_seed)
+                    row[method] = _score(attempts, top_k)
+                log.info("%s #%d: %s", name, i, {m: row[m]["success_at_1"] for m in methods})
+                trials.append(row)
+    finally:
+        if own_kb:
+            store.close()
+    overall = {m: _summary([t[m] for t in trials]) for m in methods}
+    per_object = {n: {m: _summary([t[m] for t in trials if t["object"] == n]) for m in methods}
+                  for n in names}
+    return {"task": task, "instances": int(instances), "seed": seed, "top_k": top_k,
+            "methods": list(methods), "overall": overall, "per_object": per_object,
+            "trials": trials, "wall_time": time.perf_counter() - t0}
+
+
+def format_report(report: dict[str, Any]) -> str:
+    """A plain-text table of :func:`evaluate`'s figures, per object and overall."""
+    methods = report["methods"]
+    head = f"{'object':<14}" + "".join(f" {m + ' @1':>15} {'top5':>6} {'att':>5}"
+                                       for m in methods)
+    lines = [f"task {report['task']}, {report['instances']} instance(s) per object", head]
+
+    def row(label: str, figures: dict[str, dict[str, float]]) -> str:
+        cells = "".join(f" {figures[m]['success_at_1']:>15.0%} {figures[m]['success_top5']:>6.0%}"
+                        f" {figures[m]['mean_attempts']:>5.2f}" for m in methods)
+        return f"{label:<14}{cells}"
+
+    for name, figures in report["per_object"].items():
+        lines.append(row(name, figures))
+    lines.append(row("overall", report["overall"]))
+    lines.append(f"{len(report['trials'])} trials in {report['wall_time']:.1f} s")
+    return "\n".join(lines)
