@@ -245,8 +245,8 @@ def synthesize_query(
     ----------
     points_or_model : ndarray, shape (n, 3), or decomposition.ObjectModel
         The object's cloud in the world frame (m, z up, table z = 0), or its decomposition.
-    kb : kb.KnowledgeBase
-        The knowledge base (``KnowledgeBase.open()`` for the bundled one).
+    kb : kb.KnowledgeBase or None
+        The knowledge base; None opens the bundled default one for this query.
     task : str, optional
         ``pick_place``, ``pick_lift`` or ``pick_pour``.
     hand : {"right", "left"}
@@ -265,6 +265,12 @@ def synthesize_query(
         A bad cloud (too few points), nothing fittable, an unknown task or hand, a KB
         without the tables the query needs.
     """
+    if kb is None:
+        from kb import KnowledgeBase
+
+        with KnowledgeBase.open() as default_kb:
+            return synthesize_query(points_or_model, default_kb, task, hand, top_k, method,
+                                    view=view, random_state=random_state)
     t0 = time.perf_counter()
     if task is not None:
         task = check_task(task)
