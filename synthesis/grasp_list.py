@@ -310,7 +310,6 @@ def synthesize_query(
     T_io = check_transform(model.input_T_object, "input_T_object")
     up = T_io[:3, :3].T @ np.array([0.0, 0.0, 1.0])
     view_obj = T_io[:3, :3].T @ np.asarray(view, dtype=np.float64)
-    outcomes = _rank_pool_counts(kb, task)
     pool: dict[tuple[str, str, str], float] = {}
     approach_weight = {a: approach_term(a, task) for a in ("top", "side")}
     names = {g.id: g.name for g in GRASPS}
@@ -336,8 +335,8 @@ def synthesize_query(
                                                          bool(model.vertical))
             for gid in GRASP_IDS:
                 key = (part.primitive, gid, pose.approach)
-                if key not in pool:
-                    pool[key] = rank_pool_weight(*outcomes.get(key, (0, 0)))
+                if key not in pool:  # one point query per context (no pandas import)
+                    pool[key] = rank_pool_weight(*kb.outcome_counts(*key, task))
                 factors = {"part": p_part, "grasp": float(grasp_post[part.region][gid]),
                            "approach": approach_weight[pose.approach], "rank_pool": pool[key]}
                 reason = (approach_reason
@@ -364,17 +363,6 @@ def synthesize_query(
     timings["total"] = t3 - t0
     return GraspQuery(model, ranked, discarded, dict(part_post), grasp_post, objects,
                       identity, task, hand, timings)
-
-
-def _rank_pool_counts(kb: Any, task: str | None) -> dict[tuple[str, str, str], tuple[int, int]]:
-    """The KB's rank-pool counts of one task context (``kb.outcome_counts`` in one read)."""
-    frame = kb.table("rank_pool")
-    if frame.empty:
-        return {}
-    frame = frame[frame["task"] == ("" if task is None else task)]
-    return {(p, g, a): (int(s), int(f)) for p, g, a, s, f in zip(
-        frame["primitive"], frame["grasp"], frame["approach"], frame["successes"],
-        frame["failures"], strict=True)}
 
 
 def synthesize(
