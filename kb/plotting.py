@@ -52,8 +52,7 @@ def plot_kb(kb: KnowledgeBase, path: str | Path, object_name: str | None = None,
     grid = fig.add_gridspec(2, 2, width_ratios=[1, 1.6])
     _heatmap(fig.add_subplot(grid[0, 0]), d.preference.T, PRIMITIVE_IDS, PRIMITIVE_IDS,
              "Fig. 13: P(q_i chosen | pair q_i, q_j)", "q_i", "q_j", fig)
-    short = [g for g in GRASP_IDS]
-    _heatmap(fig.add_subplot(grid[0, 1]), d.grasp_given_primitive, PRIMITIVE_IDS, short,
+    _heatmap(fig.add_subplot(grid[0, 1]), d.grasp_given_primitive, PRIMITIVE_IDS, GRASP_IDS,
              "Fig. 19: P(G | Q) (Eq. 29 smoothing)", "grasp type", "primitive", fig)
     ax = fig.add_subplot(grid[1, :])
     if d.objects:
@@ -61,8 +60,10 @@ def plot_kb(kb: KnowledgeBase, path: str | Path, object_name: str | None = None,
         if name not in d.objects:
             raise ValueError(f"object {name!r} is not in the knowledge base; known: "
                              f"{', '.join(d.objects)}")
-        table = d.components[d.objects.index(name)]
-        _heatmap(ax, table.T, PRIMITIVE_IDS, REGIONS,
+        oi = d.objects.index(name)
+        seen = [r for r in range(len(REGIONS)) if d.component_counts[oi, r].sum() > 0]
+        table = d.components[oi][seen]
+        _heatmap(ax, table.T, PRIMITIVE_IDS, [REGIONS[r] for r in seen],
                  f"Fig. 20: {name} — P(q | component)", "component (region)", "primitive",
                  fig)
     else:

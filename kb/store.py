@@ -162,6 +162,7 @@ class _Derived:
     region_counts: dict[str, np.ndarray]  # object -> (3, 4) counts
     objects: tuple[str, ...]
     components: np.ndarray  # (n_objects, 4, 13) P(Q | O, region), Eq. 29 over primitives
+    component_counts: np.ndarray  # (n_objects, 4, 13) the raw counts behind it
 
 
 class KnowledgeBase:
@@ -565,6 +566,7 @@ class KnowledgeBase:
             region_counts=region_counts,
             objects=objects,
             components=inf.rule_of_succession(comp, axis=2),
+            component_counts=comp,
         )
 
     # ------------------------------------------------------------------ inference

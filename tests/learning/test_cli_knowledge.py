@@ -67,6 +67,9 @@ def test_kb_show_plot_export(learned, tmp_path, capsys):
     png = tmp_path / "kb.png"
     assert main(["kb", "plot", str(kb), "-o", str(png)]) == 0
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["kb", "plot", str(kb), "-o", str(png), "--object", "teapot"]) == 2
+    assert "object 'teapot' is not in the knowledge base; known: bottle" in \
+        capsys.readouterr().err
     assert main(["kb", "export", str(kb), "-o", str(tmp_path / "csv")]) == 0
     assert (tmp_path / "csv" / "region_counts.csv").read_text().startswith("task,object")
     assert main(["kb", "export", str(kb), "-o", str(tmp_path / "js"), "--format", "json"]) == 0
