@@ -238,3 +238,19 @@ def test_side_grasp_is_raised_off_the_table(small_kb):
     assert side and all(np.isclose(c.lift, lift) for c in side)
     assert all(np.isclose(c.object_T_grasp[2, 3], lift) for c in side)
     assert all(c.lift == 0.0 for c in q.candidates if c.approach == "top")
+
+
+def test_rendered_bottle_middle_gets_no_top_grasp(small_kb):
+    # The bundled bottle, seen by the simulated depth sensor, decomposed for real.
+    from datasets import make_object, render_cloud
+
+    points, _ = render_cloud(make_object("bottle", seed=0), view="partial", seed=0)
+    cands = synthesize(points, small_kb, explain=True)
+    assert any(c.feasible for c in cands)
+    middle_top = [c for c in cands if c.part == "middle" and c.approach == "top"]
+    assert middle_top and all(not c.feasible and "standing object" in c.reason
+                              for c in middle_top)
+    # Every feasible top grasp is palm down on the top part.
+    for c in cands:
+        if c.feasible and c.approach == "top":
+            assert c.part == "top" and np.allclose(c.object_T_grasp[:3, 1], [0, 0, 1])
