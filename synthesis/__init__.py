@@ -13,6 +13,8 @@ _LAZY: dict[str, str] = {
     "HandModel": "synthesis.hand",
     "Attempt": "synthesis.execution",
     "execute": "synthesis.execution",
+    "evaluate": "synthesis.evaluation",
+    "retarget": "synthesis.replay",
 }
 
 __getattr__, __dir__, __all__ = attach(__name__, _LAZY)

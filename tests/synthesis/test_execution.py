@@ -92,3 +92,64 @@ def test_bad_input(box, tmp_path):
         GraspSpec.from_any({"grasp": "g1"}, 1)
     with pytest.raises(ValueError, match=r"object_T_grasp must be a finite \(4, 4\) pose"):
         GraspSpec.from_any({**_top_grasp(), "object_T_grasp": np.eye(3)}, 1)
+
+
+# ----------------------------------------------------------------------------- CLI
+
+
+def _grasp_list(path, grasps):
+    doc = {"graspkb": "grasp-list", "version": 1, "cloud": None, "task": "pick_lift",
+           "hand": "right", "world_T_object": _standing().tolist(), "object": {"parts": []},
+           "grasps": [{**g, "score": 0.5, "grasp_name": "medium wrap", "primitive": "box",
+                       "object_T_grasp": np.asarray(g["object_T_grasp"]).tolist(),
+                       "object_T_pregrasp": np.asarray(g["object_T_pregrasp"]).tolist()}
+                      for g in grasps]}
+    path.write_text(json.dumps(doc))
+    return path
+
+
+def test_cli_execute_writes_the_result_for_feedback(tmp_path, capsys):
+    from synthesis.cli import main
+
+    # a box URDF whose frame is on the table (box centre 0.06 m up), as bundled objects
+    standing = _box_urdf(tmp_path / "box.urdf")
+    text = standing.read_text().replace(
+        "<collision>", f'<collision><origin xyz="0 0 {BOX[2] / 2}"/>').replace(
+        "<inertial>", f'<inertial><origin xyz="0 0 {BOX[2] / 2}"/>')
+    standing.write_text(text)
+    grasps = _grasp_list(tmp_path / "grasps.json", [_top_grasp()])
+    status = main(["execute", str(standing), "--grasps", str(grasps), "--json",
+                   str(tmp_path / "result.json"), "--attempts", "1"])
+    out = capsys.readouterr().out
+    assert status == 0, out
+    assert "success after 1 attempt(s)" in out
+    doc = json.loads((tmp_path / "result.json").read_text())
+    assert doc["graspkb"] == "execution-result" and doc["task"] == "pick_lift"
+    assert doc["attempts"][0]["grasp"] == "g3" and doc["attempts"][0]["success"] is True
+    # the result replays: the same grasp on the same object, again a success
+    assert main(["replay", str(tmp_path / "result.json")]) == 0
+    assert "lifted" in capsys.readouterr().out
+
+
+def test_cli_execute_bad_input_exits_2(box, tmp_path, capsys):
+    from synthesis.cli import main
+
+    not_a_list = tmp_path / "x.json"
+    not_a_list.write_text(json.dumps({"graspkb": "something-else"}))
+    assert main(["execute", str(box), "--grasps", str(not_a_list)]) == 2
+    assert "not a graspkb grasp list" in capsys.readouterr().err
+    grasps = _grasp_list(tmp_path / "grasps.json", [_top_grasp()])
+    assert main(["execute", str(tmp_path / "nothing.ply"), "--grasps", str(grasps)]) == 2
+    assert "not found" in capsys.readouterr().err
+    assert main(["execute", str(box), "--grasps", str(grasps), "--attempts", "0"]) == 2
+    assert "--attempts must be >= 1" in capsys.readouterr().err
+    assert main(["replay", str(tmp_path / "missing.json")]) == 2
+
+
+def test_gui_without_display_falls_back_to_headless(box, monkeypatch, caplog):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    far = _top_grasp(offset=(0.0, 0.5, 0.0))
+    attempts = execute([far], box, world_T_body=_standing(), gui=True)
+    assert len(attempts) == 1
+    assert "no display" in caplog.text
