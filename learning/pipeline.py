@@ -22,9 +22,10 @@ from __future__ import annotations
 import logging
 import time
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -41,6 +42,11 @@ from .histograms import count_table, pair_counts
 from .logs import FORCE_COLUMNS, file_sha256, pose_columns, read_log, read_questionnaire
 from .stable import stable_grasp_runs
 from .wrist import points_in_frame, poses_from_array
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
+
+    from kb.store import KnowledgeBase
 
 __all__ = ["LearnSummary", "learn", "clear_model_cache"]
 
@@ -216,7 +222,9 @@ def learn(log_paths: Sequence[str | Path], models_dir: str | Path | None,
     return replace(summary, seconds=time.perf_counter() - start)
 
 
-def _write(kb, summary, writes, per_log, log_paths, hashes, questionnaire, q_hash) -> None:
+def _write(kb: KnowledgeBase, summary: LearnSummary, writes: list[tuple[str, pd.DataFrame]],
+           per_log: dict[str, list[int]], log_paths: list[Path], hashes: list[str],
+           questionnaire: str | Path | None, q_hash: str | None) -> None:
     """Every write of one learn, in one transaction (rolled back on any error)."""
     with kb.transaction():
         for table, frame in writes:
@@ -234,7 +242,9 @@ def _write(kb, summary, writes, per_log, log_paths, hashes, questionnaire, q_has
         kb.rebuild_inference()
 
 
-def _learn_tables(kb, log_paths, models_dir, questionnaire, strict, random_state):
+def _learn_tables(kb: KnowledgeBase, log_paths: list[Path], models_dir: str | Path | None,
+                  questionnaire: str | Path | None, strict: bool, random_state: int | None,
+                  ) -> tuple[LearnSummary, list[tuple[str, pd.DataFrame]], dict[str, list[int]]]:
     """Read, detect and count.
 
     Returns the summary, the ``(table, frame)`` writes and, per log, ``[rows, trials,
@@ -416,7 +426,9 @@ def _learn_tables(kb, log_paths, models_dir, questionnaire, strict, random_state
     return summary, writes, per_log
 
 
-def _moment_frames(classes, n, dv_sum, sums, prods):
+def _moment_frames(classes: np.ndarray, n: np.ndarray, dv_sum: np.ndarray, sums: np.ndarray,
+                   prods: np.ndarray) -> Iterator[tuple[str, pd.DataFrame]]:
+    """The grasp-feature statistics as rows of the three additive KB tables."""
     import pandas as pd
 
     k, f = sums.shape
@@ -430,7 +442,8 @@ def _moment_frames(classes, n, dv_sum, sums, prods):
         "j": np.tile(jj.ravel(), k), "value": prods.ravel()})
 
 
-def _combined_classifier(kb, new_moments) -> GaussianGraspClassifier | None:
+def _combined_classifier(kb: KnowledgeBase, new_moments: tuple | None,
+                         ) -> GaussianGraspClassifier | None:
     """The Gaussian classifier of the stored statistics plus this learn's labelled trials."""
     classes, n, dv, sums, prods = kb.grasp_feature_moments()
     stats: dict[str, list] = {}
