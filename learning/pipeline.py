@@ -154,7 +154,8 @@ def learn(log_paths: Sequence[str | Path], models_dir: str | Path | None,
     log_paths : sequence of path
         Demonstration logs (CSV or Parquet).
     models_dir : path or None
-        Folder with ``<object>.<ext>`` models; required when there are logs.
+        Folder with ``<object>.<ext>`` models; None looks beside the first log
+        (``models/`` in its folder or the folder above).
     kb_path : path
         The knowledge base; created when missing. Counts add to what it holds.
     questionnaire : path, optional
@@ -183,7 +184,7 @@ def learn(log_paths: Sequence[str | Path], models_dir: str | Path | None,
     if not log_paths and questionnaire is None:
         raise ValueError("nothing to learn: give demonstration logs and/or --questionnaire")
     if log_paths and models_dir is None:
-        raise ValueError("logs need their object models: pass --models DIR")
+        models_dir = _models_beside(log_paths[0])
     for p in [*log_paths, *([Path(questionnaire)] if questionnaire else [])]:
         if not p.is_file():
             raise FileNotFoundError(f"{p} not found")
@@ -220,6 +221,15 @@ def learn(log_paths: Sequence[str | Path], models_dir: str | Path | None,
     if created and not (summary.trials_used or summary.questionnaire_answers):
         kb_path.unlink(missing_ok=True)
     return replace(summary, seconds=time.perf_counter() - start)
+
+
+def _models_beside(log: Path) -> Path:
+    """The models folder beside a log (DESIGN.md): ``<log dir>/models`` or ``../models``."""
+    for folder in (log.parent / "models", log.parent.parent / "models"):
+        if folder.is_dir():
+            return folder
+    raise ValueError(f"no models folder beside {log} (looked for {log.parent / 'models'} and "
+                     f"{log.parent.parent / 'models'}); pass --models DIR")
 
 
 def _write(kb: KnowledgeBase, summary: LearnSummary, writes: list[tuple[str, pd.DataFrame]],

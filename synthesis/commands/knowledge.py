@@ -21,7 +21,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "the counts to a knowledge base (created if missing) in one transaction.")
     learn.add_argument("logs", nargs="*", metavar="LOG", help="demonstration log files")
     learn.add_argument("--models", metavar="DIR",
-                       help="folder with the object models <object>.obj|.ply|…")
+                       help="folder with the object models <object>.obj|.ply|… (default: "
+                            "models/ beside the first log, or one folder up)")
     learn.add_argument("--questionnaire", metavar="Q.csv",
                        help="pairwise primitive-preference answers")
     learn.add_argument("--kb", required=True, metavar="KB.sqlite", help="knowledge base")

@@ -141,3 +141,15 @@ def test_object_frame_contacts_follow_the_logged_pose():
     back = points_in_frame(TRACKER_T_OBJECT[None], p_tracker)
     np.testing.assert_allclose(back, p_obj, atol=1e-12)
     assert pose([0, 0, 0]).shape == (4, 4)
+
+
+def test_models_folder_beside_the_log(tmp_path, models_dir):
+    import shutil
+
+    logs = tmp_path / "set" / "logs"
+    logs.mkdir(parents=True)
+    make_log(_trials()[:2]).to_csv(logs / "demo.csv", index=False)
+    with pytest.raises(ValueError, match="no models folder beside.*--models DIR"):
+        learn([logs / "demo.csv"], None, tmp_path / "kb.sqlite")
+    shutil.copytree(models_dir, tmp_path / "set" / "models")  # DESIGN.md layout: ../models
+    assert learn([logs / "demo.csv"], None, tmp_path / "kb.sqlite").trials_used == 2
