@@ -8,6 +8,11 @@ _LAZY: dict[str, str] = {
     "make_object": "datasets.objects",
     "render_cloud": "datasets.sensor",
     "generate_demonstrations": "datasets.demos",
+    "EverydayObject": "datasets.objects",
+    "ObjectPart": "datasets.objects",
+    "Camera": "datasets.sensor",
+    "render": "datasets.sensor",
+    "build_default_kb": "datasets.default_kb",
 }
 
 __getattr__, __dir__, __all__ = attach(__name__, _LAZY)

@@ -675,12 +675,14 @@ def generate_demonstrations(
                          for o in names for t in TASKS}
         grasp_tables = {(o, t, r): _subject_table(task_grasp_table(everyday[o], t, r), prng)
                         for o in names for t in TASKS for r in everyday[o].regions}
-        perceived = {q: s + prng.normal(0.0, GRASPABILITY_SUBJECT_SIGMA)
+        # The questionnaire draws from its own stream: the same answers whatever the trials.
+        qrng = np.random.default_rng([person.rng_seed, 1])
+        perceived = {q: s + qrng.normal(0.0, GRASPABILITY_SUBJECT_SIGMA)
                      for q, s in GRASPABILITY.items()}
         for a, b in combinations(PRIMITIVE_IDS, 2):  # 78 pairs, each once
-            ua = perceived[a] + prng.normal(0.0, GRASPABILITY_ANSWER_SIGMA)
-            ub = perceived[b] + prng.normal(0.0, GRASPABILITY_ANSWER_SIGMA)
-            first, second = (a, b) if prng.random() < 0.5 else (b, a)  # shown in random order
+            ua = perceived[a] + qrng.normal(0.0, GRASPABILITY_ANSWER_SIGMA)
+            ub = perceived[b] + qrng.normal(0.0, GRASPABILITY_ANSWER_SIGMA)
+            first, second = (a, b) if qrng.random() < 0.5 else (b, a)  # shown in random order
             answers.append((person.id, first, second, a if ua >= ub else b))
         for alloc in allocations:
             plan = [(q, SHAPE_STUDY_TASK) for q in shapes for _ in range(alloc[q][k])]

@@ -359,7 +359,7 @@ class EverydayObject:
             "name": self.name,
             "extents": [round(float(e), 4) for e in self.extents],
             "mass": round(self.mass, 4),
-            "standing": self.standing,
+            "major_axis": AXIS_NAMES[self.major_axis],
             "parts": {p.name: p.region for p in self.parts},
         }
 
@@ -402,8 +402,7 @@ def _prefs(place: dict[str, float], lift: dict[str, float],
     return {"pick_place": place, "pick_lift": lift, "pick_pour": pour}
 
 
-def _rz(points: ArrayLike) -> NDArray[np.float64]:
-    return np.asarray(points, dtype=float)
+_EVEN_HALVES = {"top": 0.5, "bottom": 0.5}
 
 
 def _bottle(d: _Dims) -> _Spec:
@@ -500,10 +499,11 @@ def _rubik_cube(d: _Dims) -> _Spec:
     parts = [_PartSpec("cube", [geo.rounded_box([s, s, s], 0.004, [0, 0, s / 2])],
                        (220, 40, 40), "cube")]
     grasps = {"g27": 0.25, "g13": 0.2, "g14": 0.15, "g7": 0.15, "g26": 0.1, "g9": 0.15}
+    # A cube's three extents tie in Eq. 2, so its two Eq. 6 halves lie along whichever axis
+    # a segmentation picks: only an even split is a well-defined preference.
     return _Spec(
         parts, 0.10,
-        _prefs({"top": 0.6, "bottom": 0.4}, {"top": 0.6, "bottom": 0.4},
-               {"top": 0.5, "bottom": 0.5}),
+        _prefs(_EVEN_HALVES, _EVEN_HALVES, _EVEN_HALVES),
         {"top": grasps, "bottom": grasps},
     )
 
@@ -704,10 +704,9 @@ def _tennis_ball(d: _Dims) -> _Spec:
     r = d("radius", 0.0335, 0.02)
     parts = [_PartSpec("ball", [geo.ellipsoid([r, r, r], [0, 0, r])], (200, 230, 50), "sphere")]
     grasps = {"g11": 0.2, "g13": 0.25, "g27": 0.2, "g26": 0.15, "g28": 0.1, "g14": 0.1}
-    return _Spec(
+    return _Spec(  # a ball's extents tie too (see the Rubik cube)
         parts, 0.058,
-        _prefs({"top": 0.7, "bottom": 0.3}, {"top": 0.75, "bottom": 0.25},
-               {"top": 0.6, "bottom": 0.4}),
+        _prefs(_EVEN_HALVES, _EVEN_HALVES, _EVEN_HALVES),
         {"top": grasps, "bottom": grasps},
     )
 

@@ -1,0 +1,180 @@
+"""``graspkb datasets …``: bundled objects, meshes, simulated clouds and demonstrations."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def _resolution(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected WIDTHxHEIGHT such as 320x240, got {text!r}") from None
+    return w, h
+
+
+def _names(text: str) -> list[str]:
+    return [t.strip() for t in text.split(",") if t.strip()]
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "datasets", help="everyday objects, simulated clouds and demonstrations, default KB",
+        description="Bundled everyday objects with ground-truth parts, a virtual Kinect, "
+                    "simulated human grasp demonstrations and the default knowledge base.")
+    sub = parser.add_subparsers(dest="datasets_command", metavar="COMMAND")
+    parser.set_defaults(func=lambda args: (parser.print_help(), 2)[1])
+
+    objects = sub.add_parser("objects", help="list the objects: sizes, parts, mass",
+                             description="List the bundled object kinds with their extents "
+                                         "(x, y, z), mass, the major axis of Eq. 2 and the "
+                                         "parts with their Eq. 6 regions.")
+    objects.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    objects.set_defaults(func=run_objects)
+
+    mesh = sub.add_parser("mesh", help="write an object as OBJ or URDF",
+                          description="Write an object's mesh (.obj, table at z = 0) or a "
+                                      "pybullet URDF with its mesh files beside it (.urdf).")
+    mesh.add_argument("name", metavar="NAME",
+                      help="object kind (see `graspkb datasets objects`)")
+    mesh.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.obj or OUT.urdf")
+    mesh.add_argument("--seed", type=int, default=None,
+                      help="draw a varied instance (default: the nominal one)")
+    mesh.add_argument("--scale", type=float, default=1.0, help="uniform scale (1 = real size)")
+    mesh.add_argument("--overwrite", action="store_true", help="replace an existing file")
+    mesh.set_defaults(func=run_mesh)
+
+    cloud = sub.add_parser("cloud", help="render a simulated depth-camera cloud of an object",
+                           description="Render the object standing on the table as a depth "
+                                       "camera 0.6 m in front and 0.4 m above sees it; write "
+                                       "PLY or PCD (world frame, table top z = 0).")
+    cloud.add_argument("name", metavar="NAME", help="object kind")
+    cloud.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.ply or OUT.pcd")
+    cloud.add_argument("--view", choices=("partial", "full"), default="partial")
+    cloud.add_argument("--noise", choices=("none", "kinect"), default="kinect")
+    cloud.add_argument("--table", action="store_true", help="keep the table points")
+    cloud.add_argument("--seed", type=int, default=None,
+                       help="varied object instance S and noise seed S (default: nominal, 0)")
+    cloud.add_argument("--resolution", type=_resolution, default=(320, 240),
+                       metavar="WxH", help="image size framing the object (default 320x240)")
+    cloud.add_argument("--overwrite", action="store_true", help="replace an existing file")
+    cloud.set_defaults(func=run_cloud)
+
+    demos = sub.add_parser("demos", help="simulate human grasp demonstrations",
+                           description="Draw a demonstration set: logs/, questionnaire.csv, "
+                                       "models/, trials.csv and ground_truth.json.")
+    demos.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder")
+    demos.add_argument("--subjects", type=int, default=10)
+    demos.add_argument("--trials", type=int, default=None,
+                       help="sessions per subject (default 1: the paper's 510 + task trials)")
+    demos.add_argument("--seed", type=int, default=0)
+    demos.add_argument("--objects", type=_names, default=None, metavar="A,B,…",
+                       help="everyday objects of the task study (default all)")
+    demos.add_argument("--format", choices=("parquet", "csv"), default="parquet")
+    demos.add_argument("--overwrite", action="store_true", help="replace an existing folder")
+    demos.set_defaults(func=run_demos)
+
+    build = sub.add_parser("build-default-kb", help="rebuild the bundled default KB",
+                           description="Generate the default demonstrations (seeded) and "
+                                       "learn the default knowledge base from them.")
+    build.add_argument("-o", "--output", default=None, metavar="PATH",
+                       help="output .sqlite (default: the bundled "
+                            "datasets/data/default_kb.sqlite)")
+    build.add_argument("--seed", type=int, default=0)
+    build.add_argument("--samples", action="store_true",
+                       help="also rewrite the bundled sample clouds and sample logs")
+    build.add_argument("--overwrite", action="store_true", help="replace an existing -o file")
+    build.set_defaults(func=run_build_default_kb)
+
+
+def _refuse_existing(path: Path, overwrite: bool) -> None:
+    if path.exists() and not overwrite:
+        raise FileExistsError(f"{path} exists; pass --overwrite to replace it")
+
+
+def run_objects(args: argparse.Namespace) -> int:
+    from datasets.objects import OBJECTS, make_object
+
+    rows = [make_object(name).summary() for name in OBJECTS]
+    if args.json:
+        print(json.dumps(rows, indent=1))
+        return 0
+    print(f"{'object':<13} {'x × y × z (cm)':<20} {'mass kg':>7}  {'axis':<4} "
+          "parts (region)")
+    for r in rows:
+        ext = " × ".join(f"{100 * e:.1f}" for e in r["extents"])
+        parts = ", ".join(f"{p} ({reg})" for p, reg in r["parts"].items())
+        print(f"{r['name']:<13} {ext:<20} {r['mass']:>7.3f}  {r['major_axis']:<4} {parts}")
+    return 0
+
+
+def run_mesh(args: argparse.Namespace) -> int:
+    from datasets.objects import make_object
+
+    out = Path(args.output)
+    suffix = out.suffix.lower()
+    if suffix not in (".obj", ".urdf"):
+        raise ValueError(f"output must end in .obj or .urdf, got {out.name!r}")
+    _refuse_existing(out, args.overwrite)
+    obj = make_object(args.name, seed=args.seed, scale=args.scale)
+    if suffix == ".urdf":
+        obj.to_urdf(out)
+    else:
+        obj.to_obj(out)
+    ext = " × ".join(f"{e:.3f}" for e in obj.extents)
+    print(f"wrote {out} ({obj.name}, {ext} m, {obj.mass:.3f} kg, {len(obj.parts)} parts, "
+          f"{len(obj.convex_pieces)} convex pieces)")
+    return 0
+
+
+def run_cloud(args: argparse.Namespace) -> int:
+    from datasets.objects import make_object
+    from datasets.sensor import render_cloud
+    from decomposition import save_cloud
+
+    out = Path(args.output)
+    if out.suffix.lower() not in (".ply", ".pcd"):
+        raise ValueError(f"output must end in .ply or .pcd, got {out.name!r}")
+    _refuse_existing(out, args.overwrite)
+    obj = make_object(args.name, seed=args.seed)
+    points, colors = render_cloud(obj, view=args.view, noise=args.noise, table=args.table,
+                                  resolution=args.resolution,
+                                  seed=0 if args.seed is None else args.seed)
+    if len(points) == 0:
+        print(f"graspkb: the camera sees nothing of the {obj.name}")
+        return 1
+    out.parent.mkdir(parents=True, exist_ok=True)
+    save_cloud(out, points, colors)
+    print(f"wrote {out}: {len(points)} points of the {obj.name} ({args.view} view, "
+          f"{args.noise} noise{', with table' if args.table else ''})")
+    return 0
+
+
+def run_demos(args: argparse.Namespace) -> int:
+    from datasets.demos import generate_demonstrations
+
+    demo = generate_demonstrations(args.output, subjects=args.subjects, trials=args.trials,
+                                   seed=args.seed, overwrite=args.overwrite,
+                                   objects=args.objects, log_format=args.format)
+    print(f"wrote {demo.n_trials} trials ({demo.n_frames} frames) to {demo.out_dir} in "
+          f"{demo.seconds:.1f} s")
+    for path in (*demo.logs, demo.questionnaire, demo.trials_csv, demo.ground_truth):
+        print(f"  {path}")
+    print(f"  {demo.models_dir}/ ({len(list(demo.models_dir.iterdir()))} models)")
+    return 0
+
+
+def run_build_default_kb(args: argparse.Namespace) -> int:
+    from datasets.default_kb import build_default_kb, build_samples, default_kb_path
+
+    path = default_kb_path() if args.output is None else Path(args.output)
+    if args.output is not None:
+        _refuse_existing(path, args.overwrite)
+    summary = build_default_kb(path, seed=args.seed)
+    print(summary.format())
+    if args.samples:
+        print(f"samples written to {build_samples(seed=args.seed)}")
+    return 0

@@ -1,0 +1,98 @@
+"""The bundled default knowledge base and samples: present, small, and reproducible."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+from datasets.default_kb import build_default_kb, bundled_data_dir, default_kb_path
+from datasets.demos import SHAPE_STUDY_DEMOS, generate_demonstrations
+from datasets.objects import OBJECTS
+
+COUNT_TABLES = ("pair_counts", "region_counts", "task_primitive_counts",
+                "grasp_primitive_counts", "grasp_task_counts", "component_counts",
+                "grasp_feature_counts")
+
+
+def _open(path=None):
+    store = pytest.importorskip("kb.store")
+    return store.KnowledgeBase.open(path)
+
+
+def test_bundled_data_is_small():
+    total = sum(p.stat().st_size for p in bundled_data_dir().rglob("*") if p.is_file())
+    assert total < 10 * 2**20
+
+
+def test_bundled_kb_holds_the_paper_sized_study():
+    with _open() as kb:  # None: the bundled file, read-only
+        assert kb.path == default_kb_path()
+        assert kb.table("pair_counts")["count"].sum() == 10 * 78
+        # Every trial counted once per table: 510 shape + 10 x 16 x 3 task trials.
+        assert kb.table("grasp_task_counts")["count"].sum() == 510 + 10 * len(OBJECTS) * 3
+        # The shape study is logged as pick_lift (datasets.demos.SHAPE_STUDY_TASK).
+        per_task = kb.table("grasp_task_counts").groupby("task")["count"].sum()
+        assert per_task["pick_lift"] == sum(SHAPE_STUDY_DEMOS.values()) + 10 * len(OBJECTS)
+        assert per_task["pick_pour"] == 10 * len(OBJECTS)
+        # Each of the 10 subjects handled every everyday object once per task.
+        regions = kb.table("region_counts")
+        per_cell = regions.groupby(["task", "object"])["count"].sum()
+        assert (per_cell == 10).all() and len(per_cell) == 3 * len(OBJECTS)
+        provenance = kb.table("provenance")
+        assert sorted(provenance["file"]) == ["questionnaire.csv", "shape_study.parquet",
+                                              "task_study.parquet"]
+
+
+def test_bundled_kb_was_learned_from_the_seeded_demonstrations(tmp_path):
+    """Regenerating with seed 0 reproduces, byte for byte, the files the KB learned."""
+    from learning.logs import file_sha256
+
+    demos = generate_demonstrations(tmp_path / "demos", seed=0)
+    with _open() as kb:
+        learned = dict(zip(kb.table("provenance")["file"], kb.table("provenance")["sha256"],
+                           strict=True))
+    for path in (*demos.logs, demos.questionnaire):
+        assert file_sha256(path) == learned[path.name], path.name
+
+
+@pytest.mark.skipif(not os.environ.get("GRASPKB_SLOW_TESTS"),
+                    reason="a full rebuild takes about a minute; set GRASPKB_SLOW_TESTS=1")
+def test_bundled_kb_matches_a_full_rebuild(tmp_path):
+    rebuilt = tmp_path / "kb.sqlite"
+    build_default_kb(rebuilt)
+    with _open() as shipped, _open(rebuilt) as fresh:
+        for table in COUNT_TABLES:
+            a = shipped.table(table).sort_values(list(shipped.table(table).columns))
+            b = fresh.table(table).sort_values(list(fresh.table(table).columns))
+            assert len(a) == len(b), table
+            for column in a.columns:
+                if a[column].dtype.kind in "fi":
+                    assert np.allclose(a[column].to_numpy(), b[column].to_numpy()), table
+                else:
+                    assert (a[column].to_numpy() == b[column].to_numpy()).all(), table
+
+
+def test_demo_cloud_is_a_20k_point_partial_mug_view():
+    from datasets._geometry import closest_point
+    from datasets.objects import make_object
+    from decomposition import load_cloud
+
+    points, colors = load_cloud(bundled_data_dir() / "samples" / "mug_partial.ply")
+    assert 18_000 < len(points) < 24_000 and colors is not None
+    assert points[:, 2].min() > -0.005  # table removed
+    _, dist, _ = closest_point(make_object("mug").mesh, points[::50])
+    assert np.quantile(dist, 0.99) < 0.004  # Kinect noise at 0.7 m is ~1 mm
+    for name in ("bottle", "cereal_box"):
+        assert (bundled_data_dir() / "samples" / f"{name}_partial.ply").is_file()
+
+
+def test_sample_logs_validate():
+    from learning.logs import read_log
+
+    demos = bundled_data_dir() / "samples" / "demos"
+    for path in sorted((demos / "logs").iterdir()):
+        assert read_log(path, strict=True).skipped == {}
+    assert (demos / "models" / "mug.obj").is_file()
+    assert (demos / "ground_truth.json").is_file()
