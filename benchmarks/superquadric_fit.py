@@ -79,11 +79,21 @@ def iou(a: Superquadric, b: Superquadric, rng: np.random.Generator, n: int = 400
     return float(np.count_nonzero(ia & ib) / union) if union else 0.0
 
 
-def chamfer_mm(a: Superquadric, b: Superquadric, n: int = 3000) -> float:
-    pa, pb = a.sample_surface(n, 1), b.sample_surface(n, 2)
-    dab = cKDTree(pb).query(pa)[0].mean()
-    dba = cKDTree(pa).query(pb)[0].mean()
-    return float(500.0 * (dab + dba))
+def _one_way(a: Superquadric, b: Superquadric, n: int, dense: int) -> float:
+    """Mean distance from n surface points of a to the surface of b: nearest of `dense`
+    samples of b, refined to the distance to b's tangent plane there (removes most of the
+    sampling floor, which would otherwise read ~1 mm for identical shapes)."""
+    pa = a.sample_surface(n, 1)
+    pb = b.sample_surface(dense, 2)
+    normals = _normals(b, pb)
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    _, idx = cKDTree(pb).query(pa)
+    return float(np.abs(np.einsum("ij,ij->i", pa - pb[idx], normals[idx])).mean())
+
+
+def chamfer_mm(a: Superquadric, b: Superquadric, n: int = 2000, dense: int = 20000) -> float:
+    """Symmetric Chamfer distance between the two surfaces, mm (mean of both ways)."""
+    return 500.0 * (_one_way(a, b, n, dense) + _one_way(b, a, n, dense))
 
 
 def baseline_fit(points: np.ndarray) -> Superquadric:
@@ -105,7 +115,7 @@ def run(n_shapes: int, seed: int) -> None:
     shapes = [random_superquadric(rng) for _ in range(n_shapes)]
     methods = {
         "ours": lambda p: fit_superquadric(p),
-        "ours soft_l1": lambda p: fit_superquadric(p, loss="soft_l1"),
+        "ours soft_l1": lambda p: fit_superquadric(p, loss="soft_l1"),  # + outlier filter
         "baseline bbox-LS": baseline_fit,
     }
     print(f"{n_shapes} superquadrics per variant, seed {seed}; IoU median / p10, "

@@ -356,6 +356,11 @@ class _Problem:
     sqrt(a1 a2 a3)) so that robust-loss scales are in units of F^e1 − 1; this does not
     move the minimum.
 
+    With ``radial=True`` the residuals are instead the radial distances to the surface,
+    ``|l| (1 − F^(−e1/2))`` (l the local point), divided by s0 (then a length): the
+    refinement stage, whose residual is linear in the distance of a point from the
+    surface, so that noise does not bias the scales as the F^e1 − 1 of Eq. 19 does.
+
     With ``extent_weight > 0`` three rows are appended: ``w · max(0, a_k − (1 + μ) m_k)``
     with m_k = max_i |local_ik| the data's reach along local axis k. They bound each
     scale by the extent of the points (the dimension bounds "from the volume occupancy"
@@ -366,9 +371,11 @@ class _Problem:
     """
 
     def __init__(self, points: NDArray, r0: NDArray, s0: float,
-                 extent_weight: float = 0.0, extent_margin: float = 0.0) -> None:
+                 extent_weight: float = 0.0, extent_margin: float = 0.0,
+                 radial: bool = False) -> None:
         self.q = points @ r0  # rows R0ᵀ p
         self.inv_s0 = 1.0 / s0
+        self.radial = radial
         self.extent_weight = extent_weight
         self.extent_margin = extent_margin
         self._x: NDArray | None = None
@@ -389,7 +396,6 @@ class _Problem:
         n = len(local)
         extra = 3 if self.extent_weight > 0 else 0
         r = np.empty(n + extra)
-        r[:n] = s * (h - 1.0)
 
         g_f = np.exp(ln_g - ln_f)  # G/F
         c_f = np.exp(ln_c - ln_f)  # C/F
@@ -408,21 +414,39 @@ class _Problem:
         grad[abs_local < floor] = 0.0
 
         jac = np.zeros((n + extra, 11))
-        # Scales: dH/da_k = -grad_k * local_k / a_k (F depends on local_k / a_k only),
-        # plus the sqrt(a1 a2 a3) factor of Eq. 19.
-        jac[:n, 0:3] = s * (-grad * local / a + (h - 1.0)[:, None] / (2.0 * a))
         ln_x, ln_y, ln_z = lx[:, 0], lx[:, 1], lx[:, 2]
+        # Scales: dH/da_k = -grad_k * local_k / a_k (F depends on local_k / a_k only).
+        dh_a = -grad * local / a
         # dH/de1 = H [ln F - (e2 G ln S + 2 C ln Z) / (e1 F)]
-        jac[:n, 3] = s * h * (ln_f - (e2 * g_f * ln_s + 2.0 * c_f * ln_z) / e1)
+        dh_e1 = h * (ln_f - (e2 * g_f * ln_s + 2.0 * c_f * ln_z) / e1)
         # dH/de2 = H (G/F) [ln S - 2 (A ln X + B ln Y) / (e2 S)]
-        jac[:n, 4] = s * hg * (ln_s - 2.0 * (a_s * ln_x + b_s * ln_y) / e2)
-        # Translation: local = (q - t) Rδ -> dH/dt = -Rδ grad.
-        jac[:n, 5:8] = -s * (grad @ rd.T)
-        # Angles: d local / dφ = d (dRδ/dφ), etc.
+        dh_e2 = hg * (ln_s - 2.0 * (a_s * ln_x + b_s * ln_y) / e2)
         dl_phi, dl_theta, dl_psi = d @ d_phi, d @ d_theta, d @ d_psi
-        jac[:n, 8] = s * np.einsum("ij,ij->i", grad, dl_phi)
-        jac[:n, 9] = s * np.einsum("ij,ij->i", grad, dl_theta)
-        jac[:n, 10] = s * np.einsum("ij,ij->i", grad, dl_psi)
+        if self.radial:
+            # d = |l| (1 - H^(-1/2)): dd = (1 - H^(-1/2)) d|l| + |l| H^(-3/2) / 2 dH.
+            norm = np.maximum(np.sqrt(np.einsum("ij,ij->i", local, local)), 1e-12)
+            hs = np.maximum(h, 1e-8)
+            inv_sqrt = 1.0 / np.sqrt(hs)
+            w_dist = 1.0 - inv_sqrt
+            u = 0.5 * norm * inv_sqrt / hs * self.inv_s0
+            r[:n] = norm * w_dist * self.inv_s0
+            jac[:n, 0:3] = u[:, None] * dh_a
+            jac[:n, 3] = u * dh_e1
+            jac[:n, 4] = u * dh_e2
+            # Pose: gradient of d with respect to the local point.
+            g_pose = u[:, None] * grad + (w_dist * self.inv_s0 / norm)[:, None] * local
+        else:
+            r[:n] = s * (h - 1.0)  # Eq. 19
+            # plus the derivative of the sqrt(a1 a2 a3) factor of Eq. 19.
+            jac[:n, 0:3] = s * (dh_a + (h - 1.0)[:, None] / (2.0 * a))
+            jac[:n, 3] = s * dh_e1
+            jac[:n, 4] = s * dh_e2
+            g_pose = s * grad
+        # Translation: local = (q - t) Rδ -> d/dt = -Rδ g; angles: d local/dφ = d dRδ/dφ.
+        jac[:n, 5:8] = -(g_pose @ rd.T)
+        jac[:n, 8] = np.einsum("ij,ij->i", g_pose, dl_phi)
+        jac[:n, 9] = np.einsum("ij,ij->i", g_pose, dl_theta)
+        jac[:n, 10] = np.einsum("ij,ij->i", g_pose, dl_psi)
         if extra:
             w, grow = self.extent_weight, 1.0 + self.extent_margin
             i_max = abs_local.argmax(axis=0)
@@ -510,6 +534,7 @@ def fit_superquadric(
     extent_penalty: bool = True,
     outlier_filter: bool | None = None,
     extent_margin: float | None = None,
+    refine: str | None = "radial",
 ) -> Superquadric:
     """Fit a superquadric to points by core Eq. 19.
 
@@ -540,19 +565,34 @@ def fit_superquadric(
     Superquadric
         With ``diagnostics`` (cost of Eq. 19, iterations, RMS radial distance, …).
 
+    refine : {"radial", None}
+        After the Eq. 19 fit, refine on the radial distance to the surface (same bounds,
+        loss and extent bound). Eq. 19's F^e1 − 1 grows quadratically with the distance
+        outside, so noisy clouds bias it; the radial residual is linear in the distance
+        (benchmark, noisy clouds: median IoU 0.961 → 0.976). ``None`` returns the plain
+        Eq. 19 optimum of the paper.
+
     Notes
     -----
     Starts (core §3.2): e1 = e2 = 1, the centroid, scales and axes from the inertia
     (covariance) matrix. Because the superquadric's z axis is special (e1 acts along it),
-    each of the three principal axes is tried as z, and without a prior a second, boxy
-    start (e = 0.3) avoids the ellipsoid local minimum of box-like parts. Every start is
-    run briefly, the best two are refined, and the lowest Eq. 19 cost wins.
+    each of the three principal axes is tried as z, and without a prior two more exponent
+    starts — boxy (0.3, 0.3) and pointy-profile (1.5, 0.3) — reach basins the ellipsoid
+    start misses. Every start is probed for a few evaluations; the most promising (up to
+    ``n_refine``) are refined in turn until one passes through the points (RMS radial
+    distance < 0.1 % of its size), and the lowest objective wins. Then, with
+    ``loss != "linear"``, points farther than median + 3 MAD (radial distance) are
+    trimmed and the fit repeated; finally the radial refinement (``refine``).
+    Eq. 18 of the core paper prints the inside-outside function without the y exponent;
+    the standard form of DESIGN.md is used (module docstring).
     """
     from scipy.optimize import least_squares
 
     t_start = time.perf_counter()
     if prior is not None and prior not in C.SQ_PRIOR_EPS:
         raise ValueError(f"unknown prior {prior!r}; valid priors: none, {', '.join(PRIORS)}")
+    if refine not in (None, "radial"):
+        raise ValueError(f"refine must be None or 'radial', got {refine!r}")
     if loss not in _LOSSES:
         raise ValueError(f"unknown loss {loss!r}; valid losses: {', '.join(_LOSSES)}")
     pts = check_points(points, "points", min_points=11)
@@ -583,10 +623,12 @@ def fit_superquadric(
     margin = C.SQ_EXTENT_MARGIN if extent_margin is None else extent_margin
 
     def setup(points: NDArray, r0: NDArray, scale0: NDArray, eps0: NDArray,
-              t0: NDArray, angles0: NDArray) -> tuple:
-        s0 = float(np.sqrt(np.prod(np.clip(scale0, a_lo, a_hi))))
+              t0: NDArray, angles0: NDArray, radial: bool = False) -> tuple:
+        # Residual unit: sqrt(a1 a2 a3) of the start (Eq. 19) or its mean scale (radial).
+        s0 = float(np.mean(scale0) if radial else np.sqrt(np.prod(np.clip(scale0, a_lo,
+                                                                          a_hi))))
         ext = float(np.ptp(points, axis=0).max())
-        prob = _Problem(points, r0, s0, weight * ext / extent, margin)
+        prob = _Problem(points, r0, s0, weight * ext / extent, margin, radial)
         centre = points.mean(axis=0) @ r0
         lb = np.concatenate([[a_lo] * 3, lo_e, centre - ext, [-np.inf] * 3])
         ub = np.concatenate([[a_hi] * 3, hi_e, centre + ext, [np.inf] * 3])
@@ -599,8 +641,10 @@ def fit_superquadric(
     def solve(run: tuple, x0: NDArray, nfev: int) -> Any:
         nonlocal nfev_total
         prob, _, _, _, lb, ub = run
+        # F^e1 - 1 is about twice the relative radial distance: same robust scale for both.
+        scale = f_scale / 2.0 if prob.radial else f_scale
         res = least_squares(prob.residuals, x0, jac=prob.jacobian, bounds=(lb, ub),
-                            method="trf", loss=loss, f_scale=f_scale, max_nfev=nfev,
+                            method="trf", loss=loss, f_scale=scale, max_nfev=nfev,
                             x_scale="jac", xtol=C.SQ_TOL, ftol=C.SQ_TOL, gtol=C.SQ_TOL)
         nfev_total += res.nfev
         return res
@@ -625,11 +669,11 @@ def fit_superquadric(
     assert best is not None
     _, run, res = best
 
-    # Outlier rejection: drop points whose radial distance is beyond median + 3 robust
-    # standard deviations (MAD) of the current fit and refit from it, while that removes
-    # a noticeable share of the points (clean clouds stop at once).
+    # Outlier rejection (robust losses): drop points whose radial distance is beyond
+    # median + 3 robust standard deviations (MAD) of the current fit and refit from it,
+    # while that removes a noticeable share of the points (clean clouds stop at once).
     trimmed = 0
-    for _ in range(trim_rounds):
+    for _ in range(trim_rounds if loss != "linear" else 0):
         sq = _from_internal(run[1], res.x)
         dist = sq.radial_distance(all_pts)
         med = float(np.median(dist))
@@ -649,9 +693,18 @@ def fit_superquadric(
         run = new_run
 
     prob, r0, s0 = run[0], run[1], run[2]
-    fun = prob.residuals(res.x)[: len(prob.q)]
-    cost = float(np.sum(fun**2)) * s0**2  # Eq. 19 at the optimum (m^3)
+    eq19_cost = float(np.sum(prob.residuals(res.x)[: len(prob.q)] ** 2)) * s0**2
+    if refine == "radial":
+        sq = _from_internal(r0, res.x)
+        points_in = prob.q @ r0.T
+        radial_run = setup(points_in, r0, sq.scale, np.asarray(sq.eps), res.x[5:8],
+                           res.x[8:11], radial=True)
+        refined = solve(radial_run, radial_run[3], max_nfev)
+        res = refined
+        eq19 = _Problem(points_in, r0, 1.0)
+        eq19_cost = float(np.sum(eq19.residuals(res.x) ** 2))
     sq = _from_internal(r0, res.x)
+    cost = eq19_cost  # Eq. 19 at the returned parameters (m^3)
     rms = float(np.sqrt(np.mean(sq.radial_distance(prob.q @ r0.T) ** 2)))
     diagnostics = {
         "cost": cost,

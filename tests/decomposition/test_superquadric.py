@@ -68,13 +68,15 @@ def test_analytic_jacobian_matches_finite_differences():
     rng = np.random.default_rng(0)
     pts = rng.uniform(-0.1, 0.1, (40, 3))
     r0 = Rotation.from_euler("ZYX", [0.4, -0.3, 0.2]).as_matrix()
-    prob = _Problem(pts, r0, 0.01)
+    prob = _Problem(pts, r0, 0.01, extent_weight=2.0, extent_margin=0.1)
     for x in ([0.04, 0.06, 0.07, 0.5, 0.8, 0.01, -0.02, 0.03, 0.1, -0.2, 0.3],
               [0.05, 0.03, 0.09, 1.6, 0.2, 0.0, 0.01, 0.0, -1.0, 0.5, 2.0],
-              [0.05, 0.05, 0.05, 3.0, 3.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]):
+              [0.05, 0.05, 0.05, 3.0, 3.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+              [0.30, 0.02, 0.25, 0.7, 1.1, 0.01, 0.0, -0.01, 0.3, 0.2, -0.1]):  # extent rows on
         x = np.array(x)
         jac = prob.jacobian(x)
         num = approx_derivative(prob.residuals, x, method="3-point", rel_step=1e-7)
+        assert jac.shape == (43, 11)
         np.testing.assert_allclose(jac, num, rtol=1e-5, atol=1e-6 * np.abs(num).max())
 
 
@@ -146,3 +148,47 @@ def test_fit_rejects_bad_input():
         Superquadric([1, 1, 1], (1, 1), rotation=-np.eye(3))
     with pytest.raises(ValueError, match="scale must be positive"):
         Superquadric([1, 0, 1], (1, 1))
+
+
+def test_open_slice_does_not_grow_along_its_open_axis():
+    # The side of a cylinder (radius 4 cm) between z = -3 and +3 cm, no caps: every longer
+    # cylinder fits the side as well (unbounded, the fit reaches a3 = 0.12 m); the soft
+    # extent bound (margin 10 %) keeps a3 near 0.03 m.
+    side = Superquadric([0.04, 0.04, 0.2], (0.1, 1.0)).sample_surface(20000, seed=0)
+    side = side[np.abs(side[:, 2]) <= 0.03]
+    fit = fit_superquadric(side)
+    axis = np.abs(fit.rotation[2]).argmax()  # the local axis along world z
+    assert fit.scale[axis] <= 1.2 * 0.03
+    loose = fit_superquadric(side, extent_penalty=False)
+    assert loose.scale.max() > 2 * 0.03
+    radial = [fit.scale[k] for k in range(3) if k != axis]
+    assert radial == pytest.approx([0.04, 0.04], rel=0.05)
+
+
+def test_robust_loss_rejects_fifteen_percent_outliers():
+    rng = np.random.default_rng(0)
+    true = Superquadric([0.05, 0.03, 0.04], (0.5, 0.8), [0.1, 0.0, 0.2])
+    clean = true.sample_surface(1700, seed=0)
+    clutter = true.translation + rng.uniform(-0.1, 0.1, (300, 3))  # 15 %
+    pts = np.vstack([clean, clutter])
+    robust = fit_superquadric(pts, loss="soft_l1")
+    np.testing.assert_allclose(np.sort(robust.scale), [0.03, 0.04, 0.05], rtol=0.05)
+    assert robust.diagnostics["n_points"] <= 300
+    plain = fit_superquadric(pts)
+    assert np.abs(np.sort(plain.scale) / [0.03, 0.04, 0.05] - 1).max() > 0.1
+
+
+def test_radial_refinement_removes_the_noise_bias_of_eq19():
+    # A pointy superquadric (e = 1.5, 1.2) with 2 mm noise: Eq. 19 alone shrinks the
+    # scales by ~6 % and rounds the shape (e1 1.28); the radial refinement is within 1 %.
+    rng = np.random.default_rng(0)
+    true = Superquadric([0.05, 0.04, 0.03], (1.5, 1.2))
+    pts = true.sample_surface(3000, 0) + rng.normal(0.0, 0.002, (3000, 3))
+    plain = fit_superquadric(pts, refine=None, max_points=3000)
+    refined = fit_superquadric(pts, max_points=3000)
+    target = np.array([0.03, 0.04, 0.05])
+    assert np.abs(np.sort(plain.scale) / target - 1).max() > 0.04
+    np.testing.assert_allclose(np.sort(refined.scale), target, rtol=0.01)
+    assert refined.eps == pytest.approx((1.5, 1.2), abs=0.06)
+    with pytest.raises(ValueError, match="refine must be None or 'radial'"):
+        fit_superquadric(pts, refine="geometric")
