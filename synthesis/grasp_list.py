@@ -314,6 +314,9 @@ def synthesize_query(
     approach_weight = {a: approach_term(a, task) for a in ("top", "side")}
     names = {g.id: g.name for g in GRASPS}
     order = {r: i for i, r in enumerate(regions)}
+    # Ties: the hand's side before the front (Section 5.2.1 names "the right side of the
+    # object or its frontal side" in that order).
+    variant_order = {None: 0, hand: 1, "front": 2}
     records: list[tuple[tuple, dict[str, Any]]] = []  # (sort key, GraspCandidate fields)
     for part in fitted:
         sq = part.superquadric
@@ -346,7 +349,7 @@ def synthesize_query(
                 total = score(factors)
                 records.append((
                     (reason is not None, -total, order[part.region], pose.approach != "top",
-                     pose.variant or "", gid),
+                     variant_order.get(pose.variant, 3), gid),
                     {"score": total, "grasp": gid, "grasp_name": names[gid],
                      "part": part.region, "primitive": part.primitive,
                      "approach": pose.approach, "variant": pose.variant,
