@@ -29,6 +29,9 @@ _LAZY: dict[str, str] = {
     "decompose": "decomposition.model",
     "segment_major_axis": "decomposition.segmentation",
     "segment_gmm": "decomposition.segmentation",
+    "Segmentation": "decomposition.segmentation",
+    "plot_model": "decomposition.plotting",
+    "export_glb": "decomposition.plotting",
 }
 
 __getattr__, __dir__, __all__ = attach(__name__, _LAZY)
