@@ -114,3 +114,12 @@ def test_feedback_updates_the_rank_pool(tmp_path, kb_path, capsys):
     bad.write_text(json.dumps({"graspkb": "execution-result", "attempts": [{"grasp": "g1"}]}))
     assert main(["feedback", str(bad), "--kb", str(kb_path)]) == 2
     assert "attempt 0 lacks primitive, approach, success" in capsys.readouterr().err
+
+
+def test_query_bundled_sample_with_the_default_kb(capsys):
+    from importlib.resources import files
+
+    sample = files("datasets") / "data" / "samples" / "bottle_partial.ply"
+    assert main(["query", str(sample), "--top", "3"]) == 0
+    out = capsys.readouterr().out
+    assert "graspable part:" in out and out.count("\n") >= 6
