@@ -139,12 +139,14 @@ SHAPE_STUDY_TASK = "pick_lift"
 
 # Sizes of the primitive shapes shown to the subjects: superquadric semi-axes (m).
 PRIMITIVE_SCALES: dict[str, tuple[float, float, float]] = {
-    "box": (0.035, 0.025, 0.05), "cuboid": (0.025, 0.025, 0.05), "cube": (0.035, 0.035, 0.035),
+    # a3 (vertical) exceeds a1 and a2 by >= 10 % so Eq. 2 picks z without a tie; the
+    # "alike" shapes stay alike (max / min <= 1.2).
+    "box": (0.035, 0.025, 0.05), "cuboid": (0.025, 0.025, 0.05), "cube": (0.033, 0.033, 0.037),
     "rounded_box": (0.035, 0.028, 0.045), "cylinder": (0.03, 0.03, 0.06),
-    "ellipsoid": (0.035, 0.028, 0.05), "sphere": (0.038, 0.038, 0.038),
-    "octahedron": (0.045, 0.045, 0.045), "rounded_spinning_top": (0.045, 0.045, 0.045),
-    "squared_spinning_top": (0.04, 0.04, 0.045), "star_spinning_top": (0.05, 0.05, 0.05),
-    "spherical_arch": (0.045, 0.045, 0.04), "butterfly": (0.045, 0.045, 0.045),
+    "ellipsoid": (0.035, 0.028, 0.05), "sphere": (0.036, 0.036, 0.04),
+    "octahedron": (0.04, 0.04, 0.046), "rounded_spinning_top": (0.04, 0.04, 0.046),
+    "squared_spinning_top": (0.04, 0.04, 0.046), "star_spinning_top": (0.045, 0.045, 0.052),
+    "spherical_arch": (0.04, 0.04, 0.046), "butterfly": (0.04, 0.04, 0.046),
 }
 
 # Latent graspability of each primitive (Thurstone scale; questionnaire of core Sec. 4.3):

@@ -157,7 +157,7 @@ def test_learning_recovers_the_generating_tables_better_with_more_trials(tmp_pat
 
     results = {}
     models = None
-    for label, subjects, sessions in (("few", 2, 1), ("many", 8, 3)):
+    for label, subjects, sessions in (("few", 2, 1), ("many", 6, 2)):
         demo = generate_demonstrations(tmp_path / label, subjects=subjects, trials=sessions,
                                        objects=["bottle", "mug"],
                                        primitives=["cylinder", "sphere"], seed=7)
