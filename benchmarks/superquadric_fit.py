@@ -115,45 +115,51 @@ def run(n_shapes: int, seed: int) -> None:
     shapes = [random_superquadric(rng) for _ in range(n_shapes)]
     methods = {
         "ours": lambda p: fit_superquadric(p),
+        "ours Eq.19 only": lambda p: fit_superquadric(p, refine=None),
         "ours soft_l1": lambda p: fit_superquadric(p, loss="soft_l1"),  # + outlier filter
         "baseline bbox-LS": baseline_fit,
     }
     print(f"{n_shapes} superquadrics per variant, seed {seed}; IoU median / p10, "
-          "Chamfer median (mm), time median (ms)")
+          "Chamfer median (mm), time per fit median (wall ms, process CPU ms)")
     print(f"{'variant':9s} {'method':18s} {'IoU med':>8s} {'IoU p10':>8s} "
-          f"{'Chamfer':>8s} {'ms/fit':>7s}")
+          f"{'Chamfer':>8s} {'wall':>7s} {'cpu':>7s}")
     for variant in VARIANTS:
         vrng = np.random.default_rng([seed, VARIANTS.index(variant)])
         clouds = [sample_variant(sq, variant, vrng) for sq in shapes]
         for name, fit in methods.items():
-            if name == "ours soft_l1" and variant in ("full", "noisy"):
+            if name == "ours soft_l1" and variant in ("full", "partial"):
                 continue
-            ious, chamfers, times = [], [], []
+            if name == "ours Eq.19 only" and variant == "full":
+                continue
+            ious, chamfers, times, cpu = [], [], [], []
             mrng = np.random.default_rng(seed + 1)
             for sq, pts in zip(shapes, clouds, strict=True):
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 est = fit(pts)
                 times.append(time.perf_counter() - t0)
+                cpu.append(time.process_time() - c0)
                 ious.append(iou(sq, est, mrng))
                 chamfers.append(chamfer_mm(sq, est))
             print(f"{variant:9s} {name:18s} {np.median(ious):8.4f} "
                   f"{np.percentile(ious, 10):8.4f} {np.median(chamfers):8.2f} "
-                  f"{1e3 * np.median(times):7.1f}")
+                  f"{1e3 * np.median(times):7.1f} {1e3 * np.median(cpu):7.1f}", flush=True)
     # With a prior: the priors paper's classes, 50 points, clean and noisy.
     print("\nwith a shape prior (50 points), 'full' and 'noisy' variants of prior-class shapes")
     for prior, eps in C.SQ_PRIOR_EPS.items():
         for variant in ("full", "noisy"):
-            ious, times = [], []
+            ious, times, cpu = [], [], []
             prng = np.random.default_rng([seed, 7, VARIANTS.index(variant)])
             for sq in shapes[: max(5, n_shapes // 2)]:
                 true = Superquadric(sq.scale, eps, sq.translation, sq.rotation)
                 pts = sample_variant(true, variant, prng)
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 est = fit_superquadric(pts, prior=prior)
                 times.append(time.perf_counter() - t0)
+                cpu.append(time.process_time() - c0)
                 ious.append(iou(true, est, prng))
             print(f"{prior:9s} {variant:9s} IoU med {np.median(ious):.4f} p10 "
-                  f"{np.percentile(ious, 10):.4f}  {1e3 * np.median(times):.1f} ms/fit")
+                  f"{np.percentile(ious, 10):.4f}  {1e3 * np.median(times):.1f} ms/fit wall, "
+                  f"{1e3 * np.median(cpu):.1f} ms cpu", flush=True)
 
 
 def main() -> None:

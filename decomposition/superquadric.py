@@ -527,7 +527,7 @@ def fit_superquadric(
     random_state: int | None = 0,
     *,
     f_scale: float = 0.1,
-    max_nfev: int = 200,
+    max_nfev: int = C.SQ_MAX_NFEV,
     n_probe: int = C.SQ_PROBE_NFEV,
     n_refine: int = C.SQ_REFINE_STARTS,
     trim_rounds: int = C.SQ_TRIM_ROUNDS,
@@ -557,8 +557,21 @@ def fit_superquadric(
         in units of F^e1 − 1 (0.1 ≈ a point 5 % of the size off the surface).
     random_state : int or None
         Seed of the subsample.
+    f_scale : float
+        Robust-loss scale (see ``loss``).
     max_nfev : int
-        Function evaluations per start.
+        Function-evaluation cap of each refinement (probes use ``n_probe``).
+    n_probe, n_refine : int
+        Evaluations of each start's probe; how many of the best probes may be refined.
+    trim_rounds : int
+        Outlier-trimming refits (robust losses only).
+    extent_penalty : bool
+        Bound each scale by the points' reach along its axis (see ``_Problem``); keeps
+        fits of open slices (segmented parts, single views) from growing.
+    extent_margin : float or None
+        Allowed overshoot of that bound (default ``kb.constants.SQ_EXTENT_MARGIN``, 10 %).
+    outlier_filter : bool or None
+        Drop sparse clutter by the k-NN rule first; None = on for robust losses.
 
     Returns
     -------

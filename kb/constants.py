@@ -62,8 +62,11 @@ SQ_REFINE_STARTS = 3
 # ... the search stops early once a fit's RMS radial distance is below this fraction of its
 # mean scale (an exact fit of clean points).
 SQ_EXACT_RMS = 1e-3
-# least_squares xtol = ftol = gtol of every refinement.
+# least_squares xtol = ftol = gtol of every refinement, and its evaluation cap (a sampled
+# superquadric converges in < 30; real parts that no superquadric fits exactly otherwise
+# spend hundreds of evaluations on sub-millimetre gains).
 SQ_TOL = 1e-8
+SQ_MAX_NFEV = 40
 # Extent bound (priors paper IV-A: dimension bounds from the cloud's occupancy): weight of
 # the one-sided penalty a_k > (1 + margin) * reach_k, in units of sqrt(n) / extent.
 SQ_EXTENT_WEIGHT = 3.0
