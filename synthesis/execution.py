@@ -183,22 +183,42 @@ class SimObject:
     part_centres: dict[str, NDArray[np.float64]] = field(default_factory=dict)
     raised: float = 0.0  # m the body was lifted onto the table (clouds, meshes)
 
+    def _create_hulls(self, p: Any, client: int) -> int:
+        """One rigid body of convex parts: the first is the base, the others fixed links.
+
+        Vertices are re-centred on the mass-weighted centroid so that the base's inertial
+        frame (pybullet's base pose) is the centre of mass; each part's mass is its share
+        of the hulls' volume.
+        """
+        volumes = np.array([_hull_volume(v) for v in self.convex_parts])
+        centroids = np.array([v.mean(axis=0) for v in self.convex_parts])
+        share = volumes / volumes.sum()
+        com = share @ centroids
+        shapes = [p.createCollisionShape(p.GEOM_MESH, vertices=(v - com).tolist(),
+                                         physicsClientId=client) for v in self.convex_parts]
+        visuals = [_hull_visual(p, client, v - com) for v in self.convex_parts]
+        T = self.world_T_body.copy()
+        T[:3, 3] = T[:3, :3] @ com + T[:3, 3]
+        pos, quat = _pos_quat(T)
+        masses = (self.mass * share).tolist()
+        k = len(shapes) - 1
+        return p.createMultiBody(
+            masses[0], shapes[0], visuals[0], pos, quat,
+            linkMasses=masses[1:], linkCollisionShapeIndices=shapes[1:],
+            linkVisualShapeIndices=visuals[1:], linkPositions=[[0.0, 0.0, 0.0]] * k,
+            linkOrientations=[[0.0, 0.0, 0.0, 1.0]] * k,
+            linkInertialFramePositions=[[0.0, 0.0, 0.0]] * k,
+            linkInertialFrameOrientations=[[0.0, 0.0, 0.0, 1.0]] * k,
+            linkParentIndices=[0] * k, linkJointTypes=[p.JOINT_FIXED] * k,
+            linkJointAxis=[[0.0, 0.0, 1.0]] * k, physicsClientId=client)
+
     def create(self, p: Any, client: int) -> int:
         """Create the body in ``client``; returns its unique id."""
         pos, quat = _pos_quat(self.world_T_body)
         if self.urdf is not None:
             uid = p.loadURDF(str(self.urdf), pos, quat, physicsClientId=client)
         else:
-            shapes = [p.createCollisionShape(p.GEOM_MESH, vertices=v.tolist(),
-                                             physicsClientId=client) for v in self.convex_parts]
-            if len(shapes) == 1:
-                shape = shapes[0]
-            else:
-                shape = p.createCollisionShapeArray(
-                    [p.GEOM_MESH] * len(self.convex_parts),
-                    vertices=[v.tolist() for v in self.convex_parts],
-                    physicsClientId=client)
-            uid = p.createMultiBody(self.mass, shape, -1, pos, quat, physicsClientId=client)
+            uid = self._create_hulls(p, client)
         for link in range(-1, p.getNumJoints(uid, physicsClientId=client)):
             p.changeDynamics(uid, link, lateralFriction=C.SIM_OBJECT_FRICTION,
                              spinningFriction=C.SIM_SPINNING_FRICTION,
@@ -223,6 +243,28 @@ def _quat_xyzw(R: NDArray[np.float64]) -> list[float]:
         q = [(R[0, 2] + R[2, 0]) / r, (R[1, 2] + R[2, 1]) / r, r / 4, (R[1, 0] - R[0, 1]) / r]
     q = np.asarray(q, dtype=np.float64)
     return (q / np.linalg.norm(q)).tolist()
+
+
+def _hull_visual(p: Any, client: int, v: NDArray[np.float64]) -> int:
+    """A visual mesh of a convex hull (for the recorder; -1 when degenerate)."""
+    from scipy.spatial import ConvexHull
+
+    try:
+        hull = ConvexHull(v)
+    except Exception:  # noqa: BLE001 - degenerate (flat) hull
+        return -1
+    return p.createVisualShape(p.GEOM_MESH, vertices=v.tolist(),
+                               indices=hull.simplices.ravel().tolist(),
+                               rgbaColor=[0.75, 0.35, 0.25, 1.0], physicsClientId=client)
+
+
+def _hull_volume(v: NDArray[np.float64]) -> float:
+    from scipy.spatial import ConvexHull
+
+    try:
+        return float(ConvexHull(v).volume)
+    except Exception:  # noqa: BLE001 - degenerate (flat) hull
+        return 1e-9
 
 
 def _pos_quat(T: NDArray[np.float64]) -> tuple[list[float], list[float]]:
@@ -706,7 +748,12 @@ def _attempt(sim: _Sim, spec: GraspSpec, obj: SimObject, world_T_object: NDArray
     squeeze = [False]
     order = [f for f in FINGERS if fingers[f].active]
     slots = {f: np.asarray(fingers[f].slots) for f in order}
-    limits = {f: float(sim.efforts[slots[f]].max()) for f in order}
+    # anti-windup: a finger that loses its contact must not wind its torque up to the
+    # motor limit and fling the part when it touches again; cap at twice the torque of its
+    # set-point on a fingertip lever
+    lever = 0.08 * hand.scale
+    limits = {f: min(float(sim.efforts[slots[f]].max()), 2.0 * fingers[f].set_point * lever)
+              for f in order}
     s_joint = np.zeros(len(q_open))
     rate = dt / C.SIM_CLOSE_TIME * 1.6
 
