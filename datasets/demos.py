@@ -75,7 +75,7 @@ import numpy as np
 import trimesh
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
-from scipy.spatial.transform import Rotation
+from scipy.spatial.transform import Rotation, Slerp
 from scipy.stats import norm
 
 from datasets import _geometry as geo
@@ -89,6 +89,7 @@ from datasets.objects import (
 )
 from kb import constants
 from kb.vocabulary import FINGERS, GRASP_IDS, PRIMITIVE_IDS, TASKS, grasp, primitive
+from synthesis.hand import HandModel, mean_squared_fingertip_distance
 
 __all__ = [
     "GRASPABILITY",
@@ -333,7 +334,6 @@ def _approach_frame(model: _Model, region: str, approach: str, rng: np.random.Ge
         y_h = -a
         x_h = np.cross(y_h, z_h)
         width = float(np.ptp(pts @ z_h))
-        centre = centre.copy()
     rotation = np.column_stack([x_h, y_h, z_h])
     roll = Rotation.from_rotvec(a * rng.normal(0.0, math.radians(8.0))).as_matrix()
     return roll @ rotation, centre, width
@@ -359,9 +359,8 @@ def _trial_frames(model: _Model, subject: _Subject, task: str, grasp_id: str,
     contacts = tips_obj.copy()
     contacts[touch] = _project_to_region(model, tips_obj[touch], region)
     contacts_hand = (contacts - object_T_hand[:3, 3]) @ rotation  # back in the hand frame
-    d_v = float(np.mean([np.sum((contacts_hand[FINGERS.index(p)]
-                                 - contacts_hand[FINGERS.index(q)]) ** 2)
-                         for p, q in _pairs()]))  # Eq. 25
+    d_v = float(mean_squared_fingertip_distance(dict(zip(FINGERS, contacts_hand,
+                                                         strict=True))))  # Eq. 25
 
     # Time line.
     speed = rng.uniform(0.85, 1.15)
@@ -375,7 +374,6 @@ def _trial_frames(model: _Model, subject: _Subject, task: str, grasp_id: str,
     t_hold0 = t_reach + t_close
     s_hold = np.clip((t - t_hold0) / t_hold, 0.0, 1.0)
     s_rel = _min_jerk((t - t_hold0 - t_hold) / t_release)
-    in_hold = (t >= t_hold0) & (t < t_hold0 + t_hold)
 
     # Hand in the object frame (before the task motion): rest -> pre-grasp -> grasp -> back.
     a = -rotation[:, 1]  # approach direction: the palm normal
@@ -385,8 +383,6 @@ def _trial_frames(model: _Model, subject: _Subject, task: str, grasp_id: str,
         s_close[:, None] - (object_T_hand[:3, 3] - pre) * s_rel[:, None]
     start_rot = Rotation.from_matrix(rotation) * Rotation.from_rotvec([0.0, 0.0, 0.6])
     key_rots = Rotation.concatenate([start_rot, Rotation.from_matrix(rotation)])
-    from scipy.spatial.transform import Slerp
-
     rot = Slerp([0.0, 1.0], key_rots)(s_reach).as_matrix()
     obj_T_hand_t = _pose(rot, pos)
 
@@ -417,10 +413,9 @@ def _trial_frames(model: _Model, subject: _Subject, task: str, grasp_id: str,
     level = np.where(touch, np.clip(rng.normal(*GRIP_FORCE, size=5), 1.0, None), 0.0)
     if "thumb" not in hand.active_fingers(grasp_id):
         level[0] = THUMB_REST_FORCE
+    # A slow 5 % tremor of the grip, and the sensors' noise floor everywhere.
     force = ramp[:, None] * level[None, :] * (1 + 0.05 * np.sin(7.0 * t)[:, None])
-    force = force + np.abs(rng.normal(0.0, TACTILE_NOISE_SIGMA, size=force.shape))
-    force[~in_hold & (ramp == 0)] = np.abs(
-        rng.normal(0.0, TACTILE_NOISE_SIGMA, size=force[~in_hold & (ramp == 0)].shape)) * 0.1
+    force += np.abs(rng.normal(0.0, TACTILE_NOISE_SIGMA, size=force.shape))
 
     out = {"t": t}
     sensors = ("wrist", "object", *FINGERS)
@@ -475,12 +470,6 @@ def _euler_zyx(rotation: NDArray[np.float64]) -> NDArray[np.float64]:
     pitch = -np.arcsin(np.clip(rotation[..., 2, 0], -1.0, 1.0))
     roll = np.arctan2(rotation[..., 2, 1], rotation[..., 2, 2])
     return np.stack([yaw, pitch, roll], axis=-1)
-
-
-def _pairs() -> tuple[tuple[str, str], ...]:
-    from kb.vocabulary import FINGER_PAIRS
-
-    return FINGER_PAIRS
 
 
 def _task_motion(task: str, s: NDArray[np.float64], pivot: NDArray) -> NDArray:
@@ -619,8 +608,6 @@ def generate_demonstrations(
     DemoSet
     """
     import pandas as pd
-
-    from synthesis.hand import HandModel
 
     start = time.perf_counter()
     subjects = _check_count(subjects, "subjects", 1, 100)

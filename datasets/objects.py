@@ -610,19 +610,29 @@ def _nunchuck(d: _Dims) -> _Spec:
     )
 
 
+def _flat_based_ellipsoid(radii: NDArray[np.float64], cut: float) -> trimesh.Trimesh:
+    """Ellipsoid sliced flat ``cut * radii[2]`` below its centre, resting on z = 0."""
+    e = geo.ellipsoid(radii)
+    v = e.vertices.copy()
+    v[:, 2] = np.maximum(v[:, 2], -cut * radii[2])
+    hull = trimesh.convex.convex_hull(v)
+    hull.apply_translation([0.0, 0.0, cut * radii[2]])
+    return hull
+
+
 def _wooden_cat(d: _Dims) -> _Spec:
     body_r = np.array([d("body_depth", 0.052, 0.05) / 2, d("body_width", 0.042, 0.05) / 2,
                        d("body_height", 0.064, 0.05) / 2])
     head_r = d("head_radius", 0.019, 0.05)
     wood, dark = (190, 140, 90), (150, 105, 65)
-    z_head = 2 * body_r[2] + 0.6 * head_r
+    z_head = 1.8 * body_r[2] + 0.6 * head_r  # the body is cut flat 0.2 r_z up: it sits
     ears = [geo.frustum(0.007, 0.0, 0.0, 0.013) for _ in range(2)]
     for ear, side in zip(ears, (-1, 1), strict=True):
         ear.apply_translation([0.004, side * 0.009, z_head + 0.7 * head_r])
     tail_path = [[-body_r[0] * 0.9, 0.0, 0.006], [-0.6 * body_r[0], body_r[1] * 1.1, 0.006],
                  [0.3 * body_r[0], body_r[1] * 1.25, 0.005], [0.8 * body_r[0], body_r[1], 0.005]]
     parts = [
-        _PartSpec("body", [geo.ellipsoid(body_r, [0, 0, body_r[2]])], wood, "ellipsoid"),
+        _PartSpec("body", [_flat_based_ellipsoid(body_r, 0.8)], wood, "ellipsoid"),
         _PartSpec("head", [geo.ellipsoid([head_r] * 3, [0.006, 0, z_head])] + ears, wood,
                   "sphere"),
         _PartSpec("tail", geo.tube(tail_path, 0.005), dark, "cylinder"),

@@ -132,3 +132,27 @@ def test_urdf_loads_in_pybullet_with_the_mass_and_convex_parts(tmp_path):
         pybullet.disconnect(client)
     with pytest.raises(ValueError, match="must end in .urdf"):
         hammer.to_urdf(tmp_path / "hammer.xml")
+
+
+def test_every_urdf_stands_still_on_a_table(tmp_path):
+    """Dropped 1 mm onto a plane, each object stays as it normally stands (tilt < 5 deg)."""
+    pybullet = pytest.importorskip("pybullet")
+    client = pybullet.connect(pybullet.DIRECT)
+    try:
+        pybullet.setGravity(0, 0, -9.81, physicsClientId=client)
+        plane = pybullet.createCollisionShape(pybullet.GEOM_PLANE, physicsClientId=client)
+        pybullet.createMultiBody(0, plane, physicsClientId=client)
+        for name in OBJECTS:
+            obj = make_object(name)
+            body = pybullet.loadURDF(str(obj.to_urdf(tmp_path / name / f"{name}.urdf")),
+                                     basePosition=[0, 0, 0.001], physicsClientId=client)
+            assert pybullet.getDynamicsInfo(body, -1, physicsClientId=client)[0] == \
+                pytest.approx(obj.mass, rel=1e-4)
+            for _ in range(240):  # 1 s at pybullet's 240 Hz
+                pybullet.stepSimulation(physicsClientId=client)
+            _, quat_xyzw = pybullet.getBasePositionAndOrientation(body, physicsClientId=client)
+            up = np.reshape(pybullet.getMatrixFromQuaternion(quat_xyzw), (3, 3))[2, 2]
+            assert np.degrees(np.arccos(min(1.0, up))) < 5.0, name
+            pybullet.removeBody(body, physicsClientId=client)
+    finally:
+        pybullet.disconnect(client)
