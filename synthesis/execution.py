@@ -826,6 +826,7 @@ def _attempt(sim: _Sim, spec: GraspSpec, obj: SimObject, world_T_object: NDArray
     lifted = world_T_grasp.copy()
     lifted[2, 3] += C.SIM_LIFT_HEIGHT
     sim_steps = n_app + n_close
+    hand_T_last = hand_T_obj0
     for k in range(1, n_lift + n_hold + 1):
         if k <= n_lift:
             sim.move_base(_interp_pose(world_T_grasp, lifted, k / n_lift))
@@ -834,8 +835,20 @@ def _attempt(sim: _Sim, spec: GraspSpec, obj: SimObject, world_T_object: NDArray
         recorder.capture(sim.p, sim.client, step)
         step += 1
         sim_steps += 1
-        if k % 48 == 0 and sim.object_pose()[2, 3] < z0 - 0.02:
-            break  # dropped: nothing more to learn from the hold
+        if k % C.SLIP_CHECK_STEPS == 0:
+            obj_pose = sim.object_pose()
+            if obj_pose[2, 3] < z0 - 0.02:
+                break  # dropped: nothing more to learn from the hold
+            # High-level stabiliser (handover Section 6.1.1 regulates the object position
+            # by the force set-points): the part moving in the hand raises every set-point.
+            hand_T_obj = np.linalg.inv(sim.hand_pose()) @ obj_pose
+            if np.linalg.norm(hand_T_obj[:3, 3] - hand_T_last[:3, 3]) > C.SLIP_REFLEX_DISTANCE:
+                for fg in fingers.values():
+                    fg.set_point = min(fg.set_point * C.SLIP_REFLEX_GAIN, C.GRIP_FORCE_MAX)
+                for f in order:
+                    limits[f] = min(float(sim.efforts[slots[f]].max()),
+                                    2.0 * fingers[f].set_point * lever)
+            hand_T_last = hand_T_obj
     forces = sim.finger_forces()
     final = sim.object_pose()
     lift = float(final[2, 3] - z0)
