@@ -225,13 +225,18 @@ SIM_SUCCESS_MIN_FINGERS = 2  # fingers still touching the object at the end
 # force passes the contact threshold; a per-finger force controller then holds the grip at
 # its set-point. Grip strength g = 2/3 f_thumb + 1/3 (f_index + f_middle) (Eq. 6.1).
 TACTILE_CONTACT_THRESHOLD = 0.5  # N
-GRIP_FORCE_MIN = 3.0  # N, per-finger set-point floor
+GRIP_FORCE_MIN = 5.0  # N, per-finger set-point floor
 GRIP_FORCE_MAX = 15.0  # N
 GRIP_SAFETY = 2.5  # set-points carry this multiple of the weight over the friction cone
 TACTILE_HOLD_FORCE = 1.0  # N, held by touching fingers until every active finger touches
 SIM_GUARDED_TORQUE = 0.12  # N m per joint while closing before contact (a compliant close)
 FORCE_KI = 0.4  # N m / (N s), integral gain of the per-finger force loop on motor torque
 FORCE_KP = 0.004  # N m / N, its proportional gain
+# Slip reflex of the high-level stabiliser: every SLIP_CHECK_STEPS during lift and hold, a
+# part that moved more than SLIP_REFLEX_DISTANCE in the hand multiplies the set-points.
+SLIP_CHECK_STEPS = 12  # 20 Hz at the 240 Hz step
+SLIP_REFLEX_DISTANCE = 0.002  # m per check (4 cm/s)
+SLIP_REFLEX_GAIN = 1.3
 
 # ----------------------------------------------------------------- datasets
 # Virtual depth sensor (datasets/sensor.py). Structured-light noise after Khoshelham &
