@@ -58,7 +58,7 @@ SQ_COORD_FLOOR = 1e-9
 # Fit schedule: every start is probed for this many function evaluations, the best few are
 # refined to convergence (fewer probes/refinements = faster, more = safer).
 SQ_PROBE_NFEV = 6
-SQ_REFINE_STARTS = 3
+SQ_REFINE_STARTS = 5
 # ... the search stops early once a fit's RMS radial distance is below this fraction of its
 # mean scale (an exact fit of clean points).
 SQ_EXACT_RMS = 1e-3
