@@ -764,6 +764,20 @@ def _ground_truth(everyday, names, people, meta, seed, sessions, rate) -> dict[s
                 for g, pg in task_grasp_table(obj, task, r).items():
                     acc[g] = acc.get(g, 0.0) + pr * pg / n_obj
         grasp_given_task[task] = dict(sorted(acc.items(), key=lambda kv: -kv[1]))
+    # What a learner counting every logged trial by its task recovers: the task study's
+    # P(G | T) mixed, for SHAPE_STUDY_TASK, with the shape study's P(G | Q) by trial counts.
+    n_task = {t: sum(1 for m in meta["task_study"] if m.task == t) for t in TASKS}
+    logged = {}
+    for task in TASKS:
+        acc = {g: p * n_task[task] for g, p in grasp_given_task[task].items()}
+        if task == SHAPE_STUDY_TASK:
+            for q, n in shape_counts.items():
+                for g, p in SHAPE_GRASPS[q].items():
+                    acc[g] = acc.get(g, 0.0) + n * p
+        total = sum(acc.values())
+        if total > 0:
+            logged[task] = dict(sorted(((g, v / total) for g, v in acc.items()),
+                                       key=lambda kv: -kv[1]))
     return {
         "graspkb": "demonstration-ground-truth",
         "version": 1,
@@ -783,6 +797,7 @@ def _ground_truth(everyday, names, people, meta, seed, sessions, rate) -> dict[s
             t: {o: {r: task_grasp_table(everyday[o], t, r) for r in everyday[o].regions}
                 for o in names} for t in TASKS},
         "grasp_given_task": grasp_given_task,
+        "grasp_given_task_logged": logged,
         "psi": {g: float(np.mean(v)) for g, v in sorted(psi.items(),
                                                         key=lambda kv: GRASP_IDS.index(kv[0]))},
         "object_parts": {o: {p.name: p.region for p in everyday[o].parts} for o in names},

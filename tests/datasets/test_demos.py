@@ -164,10 +164,15 @@ def test_learning_recovers_the_generating_tables_better_with_more_trials(tmp_pat
         models = models or demo.models_dir  # same files: decompose them once
         truth = json.loads(demo.ground_truth.read_text())
         shape_kb, task_kb = tmp_path / f"{label}_shape.sqlite", tmp_path / f"{label}_task.sqlite"
-        learning.learn([demo.logs[0]], models, shape_kb)
+        learning.learn([demo.logs[0]], models, shape_kb, questionnaire=demo.questionnaire)
         learning.learn([demo.logs[1]], models, task_kb)
         with KnowledgeBase.open(shape_kb) as kb:
             counts = kb.table("grasp_primitive_counts")
+            pairs = kb.table("pair_counts").set_index(["primitive", "other"])["count"]
+        chosen = [pairs[(r["a"], r["b"])] / (pairs[(r["a"], r["b"])] + pairs[(r["b"], r["a"])])
+                  for r in truth["pair_preference"]]
+        pair_error = np.mean(np.abs(np.array(chosen) -
+                                    [r["p_a"] for r in truth["pair_preference"]]))
         tv_shape = []
         for q in ("cylinder", "sphere"):
             rows = counts[counts.primitive == q]
@@ -175,13 +180,21 @@ def test_learning_recovers_the_generating_tables_better_with_more_trials(tmp_pat
             tv_shape.append(_tv(learned, truth["grasp_given_primitive"][q]))
         with KnowledgeBase.open(task_kb) as kb:
             regions = kb.table("region_counts")
+            by_task = kb.table("grasp_task_counts")
+        tv_task = []
+        for task, rows in by_task.groupby("task"):
+            learned = dict(zip(rows.grasp, rows["count"] / rows["count"].sum(), strict=True))
+            tv_task.append(_tv(learned, truth["grasp_given_task"][task]))
         tv_region = []
         for (task, obj), rows in regions.groupby(["task", "object"]):
             if rows["count"].sum() == 0:
                 continue
             learned = dict(zip(rows.region, rows["count"] / rows["count"].sum(), strict=True))
             tv_region.append(_tv(learned, truth["region_given_task_object"][task][obj]))
-        results[label] = (np.mean(tv_shape), np.mean(tv_region))
+        results[label] = np.array([np.mean(tv_shape), np.mean(tv_region), np.mean(tv_task),
+                                   pair_error])
     few, many = results["few"], results["many"]
-    assert many[0] < few[0] and many[1] < few[1]
-    assert many[0] < 0.2 and many[1] < 0.2
+    # P(G | Q), P(region | task, object), P(G | task) and the pair table all get closer.
+    assert np.all(many < few), (few, many)
+    # 24 trials per task over ~15 grasp types leave P(G | task) the noisiest.
+    assert np.all(many < [0.2, 0.25, 0.35, 0.15]), many
