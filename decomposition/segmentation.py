@@ -266,6 +266,7 @@ def segment_gmm(
         raise ValueError(f"tol must be positive, got {tol}")
 
     from sklearn.mixture import GaussianMixture
+    from threadpoolctl import threadpool_limits
 
     rng = np.random.default_rng(random_state)
     fit_points = points
@@ -276,21 +277,11 @@ def segment_gmm(
         raise ValueError(f"the cloud has fewer distinct points than k = {max(candidates)} "
                          "clusters; use a smaller k")
 
-    best, best_bic = None, np.inf
-    for kk in candidates:
-        if kk > len(fit_points):
-            continue
-        gmm = GaussianMixture(n_components=kk, covariance_type="full", tol=tol,
-                              max_iter=max_iter, init_params="kmeans",
-                              reg_covar=1e-9, random_state=seed)
-        gmm.fit(fit_points)
-        if not gmm.converged_:
-            logger.warning("GMM with k=%d did not converge in %d EM iterations", kk, max_iter)
-        bic = gmm.bic(fit_points) if len(candidates) > 1 else 0.0
-        if bic < best_bic:
-            best, best_bic = gmm, bic
-    assert best is not None
-    labels = best.predict(points)
+    # One thread: the fit is small, and OpenMP/BLAS thread pools oversubscribed on a busy
+    # machine made the same fit ten times slower (1.5 s instead of 0.15 s).
+    with threadpool_limits(limits=1):
+        best = _fit_best_gmm(GaussianMixture, fit_points, candidates, tol, max_iter, seed)
+        labels = best.predict(points)
     axis, magnitudes, i_min, i_max = major_axis(points)
     length = float(points[i_max[axis], axis] - points[i_min[axis], axis])
     # Drop clusters that received no point of the full cloud, then order top -> bottom.
@@ -301,3 +292,22 @@ def segment_gmm(
     bounds = tuple(float(best.means_[j, axis]) for j in order)
     return Segmentation(regions, indices, axis, length, magnitudes, bounds, "gmm",
                         np.arange(n))
+
+
+def _fit_best_gmm(gmm_cls: type, fit_points: NDArray, candidates: list[int], tol: float,
+                  max_iter: int, seed: int) -> object:
+    """Fit a mixture per candidate k; keep the lowest BIC (or the only one)."""
+    best, best_bic = None, np.inf
+    for kk in candidates:
+        if kk > len(fit_points):
+            continue
+        gmm = gmm_cls(n_components=kk, covariance_type="full", tol=tol, max_iter=max_iter,
+                      init_params="kmeans", reg_covar=1e-9, random_state=seed)
+        gmm.fit(fit_points)
+        if not gmm.converged_:
+            logger.warning("GMM with k=%d did not converge in %d EM iterations", kk, max_iter)
+        bic = gmm.bic(fit_points) if len(candidates) > 1 else 0.0
+        if bic < best_bic:
+            best, best_bic = gmm, bic
+    assert best is not None
+    return best
