@@ -66,7 +66,7 @@ import math
 import shutil
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from itertools import combinations
 from pathlib import Path
 from typing import Any
@@ -223,9 +223,6 @@ class _Model:
     lying: bool
     rest_height: float  # z of the model origin above the table
 
-    def region_of(self, pts: NDArray[np.float64]) -> NDArray[np.str_]:
-        return region_labels(pts[..., self.axis], self.bounds)
-
 
 def _model(name: str, mesh: trimesh.Trimesh) -> _Model:
     centroid = np.asarray(mesh.centroid, dtype=float)
@@ -290,7 +287,7 @@ def _pose(rotation: NDArray[np.float64], translation: NDArray[np.float64]) -> ND
 class _Subject:
     id: str
     hand_scale: float
-    hand: Any  # synthesis.hand.HandModel
+    hand: HandModel
     rng_seed: int
 
 
@@ -714,7 +711,7 @@ def generate_demonstrations(
     questionnaire = out / "questionnaire.csv"
     pd.DataFrame(answers, columns=["subject", "primitive_a", "primitive_b", "choice"]).to_csv(
         questionnaire, index=False)
-    trial_rows = [t.__dict__ for study in meta.values() for t in study]
+    trial_rows = [asdict(t) for study in meta.values() for t in study]
     trials_csv = out / "trials.csv"
     pd.DataFrame(trial_rows).to_csv(trials_csv, index=False)
     truth = _ground_truth(everyday, names, people, meta, seed, sessions, rate)

@@ -12,8 +12,8 @@ Ground truth per instance:
 
 - **regions**: the top / middle / bottom slabs of core Eq. 6 along the major axis of
   Eq. 2 (the axis with the largest extent; a tie goes to the vertical axis, the one a
-  standing object is measured along): top and bottom quarters and the middle half for a
-  length of 7 cm or more, two halves between 5 and 7 cm, ``whole`` below 5 cm;
+  standing object is measured along, then to x): top and bottom quarters and the middle
+  half for a length of 7 cm or more, two halves between 5 and 7 cm, ``whole`` below 5 cm;
 - **part.region**: the region holding the largest share of the part's surface area, or
   ``whole`` for a part, like a can's body, that spans (>= 85 % of) the object from end
   to end;
@@ -67,11 +67,16 @@ AXIS_NAMES = ("x", "y", "z")
 
 
 def major_axis(extents: ArrayLike) -> int:
-    """Index of the major axis (core Eq. 2): the largest extent; ties go to z, then y."""
+    """Index of the major axis (core Eq. 2): the largest extent; ties go to z, then x, then y.
+
+    The tie order is that of ``decomposition.segmentation``; the tolerance is 0.1 mm
+    because a faceted sphere's extents differ by a few hundredths of a millimetre. The
+    ground truth here is computed from the exact mesh bounds on purpose, independently of
+    the segmentation code it is used to test.
+    """
     ext = np.asarray(extents, dtype=float)
-    # Compare with a 0.1 mm tolerance so a cube counts as a tie.
     best = ext.max()
-    for axis in (2, 1, 0):
+    for axis in (2, 0, 1):
         if ext[axis] >= best - 1e-4:
             return axis
     raise AssertionError("unreachable")
