@@ -148,8 +148,9 @@ def run_cloud(args: argparse.Namespace) -> int:
         return 1
     out.parent.mkdir(parents=True, exist_ok=True)
     save_cloud(out, points, colors)
-    print(f"wrote {out}: {len(points)} points of the {obj.name} ({args.view} view, "
-          f"{args.noise} noise{', with table' if args.table else ''})")
+    noise = "Kinect noise" if args.noise == "kinect" else "no noise"
+    print(f"wrote {out}: {len(points)} points of the {obj.name} ({args.view} view, {noise}"
+          f"{', with table' if args.table else ''})")
     return 0
 
 
