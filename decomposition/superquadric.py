@@ -514,6 +514,9 @@ def _starts(points: NDArray, prior: str | None, lo_e: NDArray, hi_e: NDArray
         perm = [k for k in range(3) if k != z_axis] + [z_axis]
         r0 = _right_handed(vecs[:, perm])
         for eps in regimes:
+            # e1 = e2 = 1 is the same ellipsoid whichever axis is z: try it once.
+            if z_axis != 2 and eps[0] == eps[1] == 1.0 and len(regimes) > 1:
+                continue
             starts.append((r0, spread[perm], np.clip(eps, lo_e, hi_e)))
     return starts
 
@@ -591,7 +594,8 @@ def fit_superquadric(
     (covariance) matrix. Because the superquadric's z axis is special (e1 acts along it),
     each of the three principal axes is tried as z, and without a prior two more exponent
     starts — boxy (0.3, 0.3) and pointy-profile (1.5, 0.3) — reach basins the ellipsoid
-    start misses. Every start is probed for a few evaluations; the most promising (up to
+    start misses (7 starts: the e = (1, 1) ellipsoid is the same for every z choice, so
+    it is tried once). Every start is probed for a few evaluations; the most promising (up to
     ``n_refine``) are refined in turn until one passes through the points (RMS radial
     distance < 0.1 % of its size), and the lowest objective wins. Then, with
     ``loss != "linear"``, points farther than median + 3 MAD (radial distance) are
