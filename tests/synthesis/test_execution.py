@@ -55,6 +55,25 @@ def test_top_power_grasp_lifts_the_box(box):
     assert a.to_dict()["grasp"] == "g3"
 
 
+def test_top_power_grasp_lifts_the_bundled_cereal_box():
+    datasets = pytest.importorskip("datasets")
+    obj = datasets.make_object("cereal_box")
+    w, _, h = (float(e) for e in obj.extents)  # 0.07 m across the fingers, 0.27 m tall
+    R = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])  # palm down, fingers +x
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = np.array([0.0, 0.0, h / 2]) - C.HAND_WRIST_TO_PALM * R[:, 2]
+    pre = T.copy()
+    pre[2, 3] += 0.10
+    world_T_centre = np.eye(4)
+    world_T_centre[2, 3] = h / 2  # grasp poses in a frame at the box centre
+    grasp = {"grasp": "g11", "approach": "top", "part": "top", "object_T_grasp": T,
+             "object_T_pregrasp": pre, "aperture": w, "depth": h / 2}
+    (a,) = execute([grasp], obj, world_T_object=world_T_centre)
+    assert a.success, a.reason
+    assert a.lift_height > C.SIM_SUCCESS_LIFT
+
+
 def test_grasp_far_from_the_object_fails_and_the_next_is_tried(box):
     far = _top_grasp(offset=(0.0, 0.5, 0.0))
     attempts = execute([far, {**_top_grasp(), "rank": 2}], box, world_T_body=_standing())
