@@ -514,8 +514,10 @@ def _starts(points: NDArray, prior: str | None, lo_e: NDArray, hi_e: NDArray
         perm = [k for k in range(3) if k != z_axis] + [z_axis]
         r0 = _right_handed(vecs[:, perm])
         for eps in regimes:
-            # e1 = e2 = 1 is the same ellipsoid whichever axis is z: try it once.
-            if z_axis != 2 and eps[0] == eps[1] == 1.0 and len(regimes) > 1:
+            # With e1 = e2 the start is the same shape whichever axis is z: try it once.
+            # (Without a prior only for the ellipsoid: the boxy start's three versions
+            # lead to different basins often enough to keep.)
+            if z_axis != 2 and eps[0] == eps[1] and (prior is not None or eps[0] == 1.0):
                 continue
             starts.append((r0, spread[perm], np.clip(eps, lo_e, hi_e)))
     return starts
