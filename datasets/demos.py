@@ -704,7 +704,9 @@ def generate_demonstrations(
         n_frames += len(frame)
         path = out / "logs" / f"{study}.{log_format}"
         if log_format == "parquet":
-            frame.to_parquet(path, index=False)
+            # Dictionary-encode the label columns only: pyarrow's attempt on the noisy
+            # float columns (all values distinct) takes 85 % of the write time for nothing.
+            frame.to_parquet(path, index=False, use_dictionary=list(_LABEL_COLUMNS))
         else:
             frame.to_csv(path, index=False, float_format="%.6g")
         logs.append(path)
@@ -723,6 +725,9 @@ def generate_demonstrations(
                    len(trial_rows), n_frames, seconds)
 
 
+_LABEL_COLUMNS = ("subject", "object", "task", "grasp", "region")
+
+
 def _frames_table(rows: list[dict[str, NDArray]], meta: list[_Trial]):
     import pandas as pd
 
@@ -730,14 +735,14 @@ def _frames_table(rows: list[dict[str, NDArray]], meta: list[_Trial]):
     data: dict[str, Any] = {}
     cols = log_columns()
     for c in cols:
-        if c in ("subject", "object", "task", "grasp", "region"):
+        if c in _LABEL_COLUMNS:
             values = [getattr(m, c) for m in meta]
             data[c] = np.repeat(np.array(values, dtype=object), lengths)
         else:
             data[c] = np.concatenate([r[c] for r in rows])
     frame = pd.DataFrame(data, columns=cols)
     frame["trial"] = frame["trial"].astype(np.int64)
-    for c in ("subject", "object", "task", "grasp", "region"):
+    for c in _LABEL_COLUMNS:
         frame[c] = frame[c].astype("string")
     return frame
 
