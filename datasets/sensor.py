@@ -290,6 +290,9 @@ def render(
     vertices, faces, part, color = _scene(obj, o_T, table)
     obj_vertices = vertices[: len(vertices) - (4 if table else 0)]
     target = _default_target(obj_vertices)
+    if view == "full" and (camera_T_world is not None or isinstance(camera, Camera)):
+        raise ValueError("view='full' orbits the object from a camera position; give camera "
+                         "as a position (3,) or None, not a pose")
     if camera_T_world is not None:
         pose = np.asarray(camera_T_world, dtype=float)
         if pose.shape != (4, 4):
@@ -360,7 +363,8 @@ def render_cloud(
         Standing on the table (its frame's z = 0 is the table top).
     camera : array_like, shape (3,), or Camera, optional
         Camera position (world, m) looking at the object's bounding-box centre, or a full
-        :class:`Camera`. Default: 0.6 m in front of the object (on −x) and 0.4 m up.
+        :class:`Camera` (its resolution and field of view then replace the arguments).
+        Default: 0.6 m in front of the object (on −x) and 0.4 m up.
     camera_T_world : array_like, shape (4, 4), optional
         Alternatively the camera pose (optical frame: z forward, x right, y down).
     view : {"partial", "full"}

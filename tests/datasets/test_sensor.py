@@ -79,3 +79,5 @@ def test_bad_arguments_are_refused():
         render_cloud(mug, camera=[1.0, 2.0])
     with pytest.raises(ValueError, match="obj must be an EverydayObject"):
         render_cloud("mug")
+    with pytest.raises(ValueError, match="view='full' orbits the object"):
+        render_cloud(mug, view="full", camera_T_world=np.eye(4))
