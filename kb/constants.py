@@ -228,7 +228,6 @@ TACTILE_CONTACT_THRESHOLD = 0.5  # N
 GRIP_FORCE_MIN = 5.0  # N, per-finger set-point floor
 GRIP_FORCE_MAX = 15.0  # N
 GRIP_SAFETY = 2.5  # set-points carry this multiple of the weight over the friction cone
-TACTILE_HOLD_FORCE = 1.0  # N, held by touching fingers until every active finger touches
 SIM_GUARDED_TORQUE = 0.12  # N m per joint while closing before contact (a compliant close)
 FORCE_KI = 0.4  # N m / (N s), integral gain of the per-finger force loop on motor torque
 FORCE_KP = 0.004  # N m / N, its proportional gain

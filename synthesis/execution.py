@@ -245,6 +245,21 @@ def _quat_xyzw(R: NDArray[np.float64]) -> list[float]:
     return (q / np.linalg.norm(q)).tolist()
 
 
+def _hull_points(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The vertices of the convex hull of points (n, 3) (all of them when degenerate)."""
+    from scipy.spatial import ConvexHull
+
+    try:
+        return np.ascontiguousarray(v[ConvexHull(v).vertices], dtype=np.float64)
+    except Exception:  # noqa: BLE001 - degenerate (flat) point set
+        return np.asarray(v, dtype=np.float64)
+
+
+def _part_centres(model: Any) -> dict[str, NDArray[np.float64]]:
+    return {part.region: np.asarray(part.superquadric.translation, dtype=np.float64)
+            for part in model.parts if part.superquadric is not None}
+
+
 def _hull_visual(p: Any, client: int, v: NDArray[np.float64]) -> int:
     """A visual mesh of a convex hull (for the recorder; -1 when degenerate)."""
     from scipy.spatial import ConvexHull
@@ -289,8 +304,7 @@ def _hull_parts_from_model(model: Any) -> tuple[list[NDArray], list[float], dict
         sq = part.superquadric
         if sq is None:
             continue
-        mesh = sq.to_mesh()
-        parts.append(np.asarray(mesh.convex_hull.vertices, dtype=np.float64))
+        parts.append(_hull_points(np.asarray(sq.to_mesh(resolution=20).vertices)))
         volumes.append(float(sq.volume))
         centres[part.region] = np.asarray(sq.translation, dtype=np.float64)
     if not parts:
@@ -390,12 +404,12 @@ def _mesh_object(path: Path, world_T_body: NDArray | None) -> SimObject:
     geoms = list(pieces.geometry.values()) if hasattr(pieces, "geometry") else [pieces]
     hulls = tuple(np.asarray(g.vertices, dtype=np.float64) for g in geoms if len(g.vertices) >= 4)
     if not hulls:
-        hulls = (np.asarray(mesh.convex_hull.vertices),)
+        hulls = (_hull_points(np.asarray(mesh.vertices)),)
     T = np.eye(4) if world_T_body is None else world_T_body.copy()
     low = float((mesh.vertices @ T[:3, :3].T + T[:3, 3])[:, 2].min())
     raised = -low + 1e-3
     T[2, 3] += raised
-    volume = abs(float(mesh.volume)) if mesh.is_volume else float(mesh.convex_hull.volume)
+    volume = abs(float(mesh.volume)) if mesh.is_volume else sum(_hull_volume(v) for v in hulls)
     lo, hi = C.SIM_OBJECT_MASS_RANGE
     return SimObject(path.stem, T, T, convex_parts=hulls,
                      mass=float(np.clip(C.SIM_OBJECT_DENSITY * volume, lo, hi)), raised=raised)
@@ -758,9 +772,10 @@ def _attempt(sim: _Sim, spec: GraspSpec, obj: SimObject, world_T_object: NDArray
     rate = dt / C.SIM_CLOSE_TIME * 1.6
 
     def control(forces: Mapping[str, float], closing: bool) -> None:
-        """Closing along the synergy with a guarded (low) torque; on the tactile event
-        the finger switches to force control: a PI loop on its motor torque limit that
-        holds a light contact force until every active finger touches, then its grip
+        """Closing along the synergy with a guarded (low) torque; on the tactile event the
+        finger stops where it touched, so it does not push the part away while the others
+        arrive; once every active finger touches (or the closing time is up) each finger
+        is force-controlled: a PI loop on its motor torque limit towards its grip
         set-point (the low-level controller of handover Section 6.1.1)."""
         if not squeeze[0] and all(fingers[f].touching for f in order):
             squeeze[0] = True
@@ -770,11 +785,11 @@ def _attempt(sim: _Sim, spec: GraspSpec, obj: SimObject, world_T_object: NDArray
             if not fg.touching and force >= C.TACTILE_CONTACT_THRESHOLD:
                 fg.touching = True  # tactile event
                 fg.torque = C.SIM_GUARDED_TORQUE * hand.scale
-            if closing or fg.touching:
+            if (closing and not fg.touching) or squeeze[0]:
                 fg.s = min(fg.s + rate, 1.0)
             idx = slots[f]
-            if fg.touching:
-                err = (fg.set_point if squeeze[0] else C.TACTILE_HOLD_FORCE) - force
+            if fg.touching and squeeze[0]:
+                err = fg.set_point - force
                 fg.torque = min(max(fg.torque + C.FORCE_KI * err * dt, 0.02), limits[f])
                 tau = min(max(fg.torque + C.FORCE_KP * err, 0.02), limits[f])
                 torque[idx] = np.where(moving[idx], np.minimum(tau, sim.efforts[idx]),
@@ -936,8 +951,7 @@ def execute(
     hand_model = HandModel(hand)
     sim_obj = load_object(obj, world_T_body=world_T_body, seed=seed)
     if model is not None:
-        _, _, centres = _hull_parts_from_model(model)
-        sim_obj = replace(sim_obj, part_centres=centres)
+        sim_obj = replace(sim_obj, part_centres=_part_centres(model))
         if world_T_object is None:
             world_T_object = model.input_T_object
     if world_T_object is not None:

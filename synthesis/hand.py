@@ -674,7 +674,10 @@ def _mirror(chains: dict, links: list[LinkSpec]) -> tuple[dict, list[LinkSpec]]:
 # Per-finger postures (joint values proximal to distal) used to compose the 33 grasp types.
 # Fingers: (abd, mcp, pip, dip); little adds its cmc first; thumb (rot, abd, hub, mcp, ip).
 _FINGER_EXTENDED = (0.0, 0.0, 0.0, 0.0)
-_FINGER_CURLED = (0.0, 1.45, 1.5, 1.1)  # out of the way, tucked into the palm
+_FINGER_CURLED = (0.0, 1.45, 1.5, 1.1)  # tucked into the palm
+# Fingers outside a grasp stay extended, nearly straight in the palm plane: curled into the
+# palm they would stand 3-4 cm out in front of it, where the object is.
+_FINGER_IDLE = (0.0, 0.1, 0.1, 0.05)
 _WRAP_OPEN = (0.0, 0.05, 0.1, 0.05)
 _WRAP_CLOSED = (0.0, 1.5, 1.55, 1.2)
 _PAD_OPEN = (0.0, 0.25, 0.2, 0.1)
@@ -715,8 +718,9 @@ def _design_posture(hand: HandModel, gid: str) -> _Posture:
     Opposition type sets the finger pattern (palm: wrap around the object towards the
     palm; pad: fingertips towards the thumb pad; side: thumb onto the side of VF2), VF2 the
     fingers that close, VF3 a finger that presses along the object; the thumb is opposed
-    when abducted, along the index when adducted. Fingers outside the grasp curl out of
-    the way (precision) or stay extended (g17's index, g22's fingers), as people hold them.
+    when abducted, along the index when adducted. Fingers outside the grasp stay extended
+    in the palm plane, clear of the object (curled into the palm they would stand in front
+    of it).
     """
     g = grasp(gid)
     n = len(hand.joint_names)
@@ -762,7 +766,7 @@ def _design_posture(hand: HandModel, gid: str) -> _Posture:
         elif f in vf3:  # g17: the index extends along the tool
             put(f, _FINGER_EXTENDED, (0.0, 0.2, 0.1, 0.05))
         else:
-            put(f, _FINGER_CURLED, _FINGER_CURLED)
+            put(f, _FINGER_IDLE, _FINGER_IDLE)
 
     if g.opposition == "palm":
         if g.thumb == "abducted":

@@ -127,14 +127,16 @@ def _object_body(p: Any, client: int, model_path: Path | None) -> int | None:
     if isinstance(loaded, trimesh.Scene):
         loaded = loaded.dump(concatenate=True)
     if isinstance(loaded, trimesh.Trimesh) and len(loaded.faces):
-        mesh = loaded
+        vertices, faces = np.asarray(loaded.vertices), np.asarray(loaded.faces)
     else:
+        from scipy.spatial import ConvexHull
+
         from decomposition import load_cloud
 
-        points, _ = load_cloud(model_path)
-        mesh = trimesh.PointCloud(points).convex_hull
-    visual = p.createVisualShape(p.GEOM_MESH, vertices=mesh.vertices.tolist(),
-                                 indices=mesh.faces.ravel().tolist(),
+        vertices, _ = load_cloud(model_path)
+        faces = ConvexHull(vertices).simplices
+    visual = p.createVisualShape(p.GEOM_MESH, vertices=vertices.tolist(),
+                                 indices=faces.ravel().tolist(),
                                  rgbaColor=[0.8, 0.3, 0.2, 1.0], physicsClientId=client)
     return p.createMultiBody(0.0, -1, visual, physicsClientId=client)
 
