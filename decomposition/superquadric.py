@@ -21,6 +21,7 @@ e < 2: [0.1, 1.9]; concave up to 4.0 on request) or a shape prior (priors paper 
 
 from __future__ import annotations
 
+import functools
 import logging
 import time
 from dataclasses import dataclass, field
@@ -523,6 +524,21 @@ def _starts(points: NDArray, prior: str | None, lo_e: NDArray, hi_e: NDArray
     return starts
 
 
+def _single_threaded(func: Any) -> Any:
+    """Run with one BLAS/OpenMP thread: the fit's matrices are tiny (≤ 1000 × 11), and
+    on a busy machine a multi-threaded BLAS made the 1000-point refinement 3× slower."""
+
+    @functools.wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        from threadpoolctl import threadpool_limits
+
+        with threadpool_limits(limits=1):
+            return func(*args, **kwargs)
+
+    return wrapper
+
+
+@_single_threaded
 def fit_superquadric(
     points: ArrayLike,
     prior: str | None = None,
@@ -540,6 +556,7 @@ def fit_superquadric(
     outlier_filter: bool | None = None,
     extent_margin: float | None = None,
     refine: str | None = "radial",
+    refine_points: int = C.SQ_REFINE_POINTS,
 ) -> Superquadric:
     """Fit a superquadric to points by core Eq. 19.
 
@@ -589,6 +606,8 @@ def fit_superquadric(
         outside, so noisy clouds bias it; the radial residual is linear in the distance
         (benchmark, noisy clouds: median IoU 0.961 → 0.976). ``None`` returns the plain
         Eq. 19 optimum of the paper.
+    refine_points : int
+        Points (seeded subsample) the radial refinement uses, at least ``max_points``.
 
     Notes
     -----
@@ -692,6 +711,7 @@ def fit_superquadric(
     # median + 3 robust standard deviations (MAD) of the current fit and refit from it,
     # while that removes a noticeable share of the points (clean clouds stop at once).
     trimmed = 0
+    kept = all_pts
     for _ in range(trim_rounds if loss != "linear" else 0):
         sq = _from_internal(run[1], res.x)
         dist = sq.radial_distance(all_pts)
@@ -704,7 +724,8 @@ def fit_superquadric(
         if np.count_nonzero(inliers) < 11:
             break
         trimmed = int(np.count_nonzero(~inliers))
-        pts_in = _subsample(all_pts[inliers], max_points, rng)
+        kept = all_pts[inliers]
+        pts_in = _subsample(kept, max_points, rng)
         r0 = sq.rotation
         new_run = setup(pts_in, r0, sq.scale, np.asarray(sq.eps), sq.translation @ r0,
                         np.zeros(3))
@@ -715,10 +736,13 @@ def fit_superquadric(
     eq19_cost = float(np.sum(prob.residuals(res.x)[: len(prob.q)] ** 2)) * s0**2
     if refine == "radial":
         sq = _from_internal(r0, res.x)
-        points_in = prob.q @ r0.T
+        # More points here than in the multi-start search: with noise, the radial stage's
+        # accuracy is limited by the sample size (benchmark, noisy clouds: 300 -> 1000
+        # points lifts the median IoU 0.979 -> 0.988 for ~5 % more time a fit).
+        points_in = _subsample(kept, max(max_points, refine_points), rng)
         radial_run = setup(points_in, r0, sq.scale, np.asarray(sq.eps), res.x[5:8],
                            res.x[8:11], radial=True)
-        refined = solve(radial_run, radial_run[3], max_nfev)
+        refined = solve(radial_run, radial_run[3], min(max_nfev, C.SQ_REFINE_NFEV))
         res = refined
         eq19 = _Problem(points_in, r0, 1.0)
         eq19_cost = float(np.sum(eq19.residuals(res.x) ** 2))

@@ -45,6 +45,9 @@ GMM_MAX_ITER = 100
 # priors paper's ref. [2]; with a shape prior 50 are enough (priors paper Section VI).
 SQ_MAX_POINTS = 300
 SQ_MAX_POINTS_PRIOR = 50
+# The final radial refinement uses up to this many points (noise-limited accuracy).
+SQ_REFINE_POINTS = 1000
+SQ_REFINE_NFEV = 15  # its evaluation cap (it starts at the Eq. 19 optimum)
 # Fewer points than this and a part is kept but not fitted (11 parameters need > 11).
 SQ_MIN_POINTS = 20
 # Priors paper Eq. 4: prototype exponents (e1, e2) per shape class and the lower/upper
@@ -208,8 +211,8 @@ SIM_JOINT_DAMPING = 0.05  # N m s/rad
 SIM_OBJECT_FRICTION = 0.8  # objects built from meshes / superquadrics
 SIM_TABLE_FRICTION = 0.5
 # Bulk density for objects built from a cloud's superquadrics or a bare mesh: household
-# objects are hollow, so ~1/3 of water's density gives plausible masses (a mug ~ 0.3 kg).
-SIM_OBJECT_DENSITY = 350.0  # kg/m^3
+# objects are hollow, so a quarter of water's density gives plausible masses (a mug ~ 0.35 kg).
+SIM_OBJECT_DENSITY = 250.0  # kg/m^3
 SIM_OBJECT_MASS_RANGE = (0.03, 1.5)  # kg, clamp for the density-based mass
 # Execution (issue 7): fixed step, phases and the success rule.
 SIM_TIME_STEP = 1.0 / 240.0  # s
