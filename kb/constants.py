@@ -62,6 +62,7 @@ SQ_COORD_FLOOR = 1e-9
 # refined to convergence (fewer probes/refinements = faster, more = safer).
 SQ_PROBE_NFEV = 6
 SQ_REFINE_STARTS = 5
+SQ_CHALLENGER_NFEV = 20  # evaluations a challenger start gets before it must lead
 # ... the search stops early once a fit's RMS radial distance is below this fraction of its
 # mean scale (an exact fit of clean points).
 SQ_EXACT_RMS = 1e-3

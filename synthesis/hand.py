@@ -573,9 +573,26 @@ class HandModel:
             self._cache[key] = (s, a)
         return self._cache[key]
 
+    @property
+    def wrap_max_aperture(self) -> float:
+        """Widest part (m) a palm-opposition grasp wraps.
+
+        The part lies against the palm with its near side clear of the thumb's base (where
+        the thumb closes on it, see :meth:`grasp_centre`) and its far side at most a finger
+        radius beyond the knuckles, so that the proximal phalanges close past it rather
+        than onto it and push it out of the hand: 0.0625 m for the Shadow-sized hand.
+        """
+        knuckle = WRIST_TO_PALM_BASE + _KNUCKLES["index"][1] + _RADII[0]
+        thumb = WRIST_TO_PALM_BASE + _THUMB_BASE[2] + _RADII[0] + 0.003
+        return (knuckle - thumb) * self.scale
+
     def max_aperture(self, grasp_id: str) -> float:
-        """Widest object (m) the grasp type can enclose: the aperture of its pre-shape."""
+        """Widest object (m) the grasp type can hold: the aperture of its pre-shape, and for
+        the wraps (palm opposition, abducted thumb) at most :attr:`wrap_max_aperture`."""
         s, a = self._aperture_curve(grasp_id)
+        g = grasp(grasp_id)
+        if g.opposition == "palm" and g.thumb == "abducted":
+            return float(min(a.max(), self.wrap_max_aperture))
         return float(a.max())
 
     def min_aperture(self, grasp_id: str) -> float:

@@ -114,3 +114,11 @@ def test_validators(hand):
         hand.grasp_posture("g1", -0.01)
     with pytest.raises(ValueError, match="unknown grasp type"):
         hand.pregrasp_posture("g34")
+
+
+def test_wraps_are_limited_by_the_thumb_base_and_the_knuckles(hand):
+    # far side at most a finger radius past the index knuckle (0.1275 + 0.010), near side
+    # clear of the thumb base (0.0325 + 0.029 + 0.010 + 0.003): 0.063 m
+    assert hand.wrap_max_aperture == pytest.approx(0.063)
+    assert hand.max_aperture("g3") == pytest.approx(0.063)
+    assert hand.max_aperture("g27") > 0.1  # pad grasps are not wraps
