@@ -693,9 +693,15 @@ def fit_superquadric(
     probes = [solve(run, run[3], min(n_probe, max_nfev)) for run in runs]
     probe_obj = np.array([p.cost * run[2] ** 2 for p, run in zip(probes, runs, strict=True)])
     best = None
-    for k in np.argsort(probe_obj)[:n_refine]:
-        res = solve(runs[k], probes[k].x, max_nfev)
+    for rank, k in enumerate(np.argsort(probe_obj)[:n_refine]):
+        # Challengers (after the first) get a shorter run; one that overtakes the best
+        # is continued to the full budget.
+        budget = max_nfev if rank == 0 else min(max_nfev, C.SQ_CHALLENGER_NFEV)
+        res = solve(runs[k], probes[k].x, budget)
         objective = float(res.cost) * runs[k][2] ** 2  # comparable across starts
+        if rank > 0 and objective < best[0] and res.status == 0 and budget < max_nfev:
+            res = solve(runs[k], res.x, max_nfev - budget)
+            objective = float(res.cost) * runs[k][2] ** 2
         if best is None or objective < best[0]:
             best = (objective, runs[k], res)
         # A fit through the points (RMS radial distance ~0 relative to the size) cannot be
