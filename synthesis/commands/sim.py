@@ -22,7 +22,9 @@ def register(subparsers: Any) -> None:
         "execute", help="execute ranked grasps with the simulated hand (pybullet)",
         description="Execute a grasp list on an object in pybullet: approach, close with "
                     "tactile feedback, lift 0.10 m, hold 2 s; the ranked grasps are tried "
-                    "in order until one lifts the object.")
+                    "in order until one lifts the object. Exit status 0 when the attempts "
+                    "ran (lifted or not: the result feeds `graspkb feedback`), 1 when there "
+                    "is no grasp to execute, 2 for bad input.")
     ex.add_argument("object", metavar="CLOUD_OR_OBJECT",
                     help="a point cloud (built from its superquadrics), a mesh, a URDF, or "
                          "a bundled object name (datasets.OBJECTS)")
@@ -142,7 +144,9 @@ def run_execute(args: argparse.Namespace) -> int:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(doc, indent=1))
         print(f"wrote {args.json}")
-    return EXIT_OK if ok else EXIT_NO_RESULT
+    # Attempts that ran are a result (they feed `graspkb feedback`), lifted or not; 1 is
+    # kept for a grasp list with nothing to execute.
+    return EXIT_OK
 
 
 def _is_physical(path: Path) -> bool:
