@@ -560,9 +560,9 @@ class _Recorder:
 
 @dataclass
 class _Finger:
-    joints: list[int]  # pybullet joint indices
-    slots: list[int]  # positions in the HandModel joint vector
-    links: set[int]
+    """Controller state of one finger."""
+
+    slots: list[int]  # positions of its joints in the HandModel joint vector
     active: bool
     s: float = 0.0
     touching: bool = False
@@ -625,13 +625,14 @@ class _Sim:
 
     def move_base(self, world_T_hand: NDArray) -> None:
         pos, quat = _pos_quat(world_T_hand)
-        self.p.changeConstraint(self.constraint, pos, quat, maxForce=150.0,
+        self.p.changeConstraint(self.constraint, pos, quat, maxForce=C.SIM_BASE_MAX_FORCE,
                                 physicsClientId=self.client)
 
     def command(self, q: NDArray, torque: NDArray) -> None:
         self.p.setJointMotorControlArray(
             self.uid, self.joint_ids, self.p.POSITION_CONTROL, targetPositions=q.tolist(),
-            forces=torque.tolist(), positionGains=[0.15] * len(q), velocityGains=[1.0] * len(q),
+            forces=torque.tolist(), positionGains=[C.SIM_POSITION_GAIN] * len(q),
+            velocityGains=[1.0] * len(q),
             physicsClientId=self.client)
 
     def finger_forces(self) -> dict[str, float]:
@@ -748,9 +749,7 @@ def _attempt(sim: _Sim, spec: GraspSpec, obj: SimObject, world_T_object: NDArray
     fingers = {}
     for f in FINGERS:
         slots = list(hand.finger_joints[f])
-        fingers[f] = _Finger([sim.joint_ids[i] for i in slots], slots,
-                             {k for k, v in sim.link_finger.items() if v == f}, f in active,
-                             set_point=set_points.get(f, 0.0))
+        fingers[f] = _Finger(slots, f in active, set_point=set_points.get(f, 0.0))
     recorder.target = world_T_grasp[:3, 3]
     dt = C.SIM_TIME_STEP
     step = frame0
@@ -765,11 +764,11 @@ def _attempt(sim: _Sim, spec: GraspSpec, obj: SimObject, world_T_object: NDArray
     # anti-windup: a finger that loses its contact must not wind its torque up to the
     # motor limit and fling the part when it touches again; cap at twice the torque of its
     # set-point on a fingertip lever
-    lever = 0.08 * hand.scale
+    lever = C.FINGER_LEVER * hand.scale
     limits = {f: min(float(sim.efforts[slots[f]].max()), 2.0 * fingers[f].set_point * lever)
               for f in order}
     s_joint = np.zeros(len(q_open))
-    rate = dt / C.SIM_CLOSE_TIME * 1.6
+    rate = dt / C.SIM_SYNERGY_TIME  # closure fraction per step
 
     def control(forces: Mapping[str, float], closing: bool) -> None:
         """Closing along the synergy with a guarded (low) torque; on the tactile event the
@@ -818,7 +817,7 @@ def _attempt(sim: _Sim, spec: GraspSpec, obj: SimObject, world_T_object: NDArray
         step += 1
         if all(fg.touching or not fg.active for fg in fingers.values()):
             settle += 1
-            if settle > 36:  # 0.15 s of force control once every finger touches
+            if settle * dt > C.SIM_SETTLE_TIME:  # force control once every finger touches
                 break
     squeeze[0] = True  # closing time is up: grip with whatever touches
     touched = [f for f, fg in fingers.items() if fg.touching]
@@ -840,7 +839,6 @@ def _attempt(sim: _Sim, spec: GraspSpec, obj: SimObject, world_T_object: NDArray
     n_hold = int(round(C.SIM_HOLD_TIME / dt))
     lifted = world_T_grasp.copy()
     lifted[2, 3] += C.SIM_LIFT_HEIGHT
-    sim_steps = n_app + n_close
     hand_T_last = hand_T_obj0
     for k in range(1, n_lift + n_hold + 1):
         if k <= n_lift:
@@ -849,10 +847,9 @@ def _attempt(sim: _Sim, spec: GraspSpec, obj: SimObject, world_T_object: NDArray
         sim.step()
         recorder.capture(sim.p, sim.client, step)
         step += 1
-        sim_steps += 1
         if k % C.SLIP_CHECK_STEPS == 0:
             obj_pose = sim.object_pose()
-            if obj_pose[2, 3] < z0 - 0.02:
+            if obj_pose[2, 3] < z0 - C.SIM_DROP_DISTANCE:
                 break  # dropped: nothing more to learn from the hold
             # High-level stabiliser (handover Section 6.1.1 regulates the object position
             # by the force set-points): the part moving in the hand raises every set-point.
@@ -881,7 +878,7 @@ def _attempt(sim: _Sim, spec: GraspSpec, obj: SimObject, world_T_object: NDArray
         rank=spec.rank, grasp=gid, approach=spec.approach, part=spec.part,
         primitive=spec.primitive, variant=spec.variant, success=bool(ok), lift_height=lift,
         contacts={f: forces[f] for f in FINGERS}, grip_strength=grip_strength(forces),
-        slip=slip, wall_time=time.perf_counter() - t_start, sim_time=sim_steps * dt,
+        slip=slip, wall_time=time.perf_counter() - t_start, sim_time=(step - frame0) * dt,
         reason=reason,
     )
     log.info("grasp %d (%s, %s): %s", spec.rank, gid, spec.approach, reason)
