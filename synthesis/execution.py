@@ -386,10 +386,15 @@ def _vhacd(mesh_path: Path) -> Path:
         src = cache_dir() / f"src_{digest}.obj"
         trimesh.load(mesh_path, force="mesh").export(src)
         client = p.connect(p.DIRECT)
+        saved = os.dup(1)  # V-HACD prints its progress on the C stdout: silence it
         try:
-            p.vhacd(str(src), str(out), str(cache_dir() / f"vhacd_{digest}.log"),
-                    resolution=50000, maxNumVerticesPerCH=32, physicsClientId=client)
+            with open(os.devnull, "w") as devnull:
+                os.dup2(devnull.fileno(), 1)
+                p.vhacd(str(src), str(out), str(cache_dir() / f"vhacd_{digest}.log"),
+                        resolution=50000, maxNumVerticesPerCH=32, physicsClientId=client)
         finally:
+            os.dup2(saved, 1)
+            os.close(saved)
             p.disconnect(client)
     return out
 

@@ -172,3 +172,35 @@ def test_gui_without_display_falls_back_to_headless(box, monkeypatch, caplog):
     attempts = execute([far], box, world_T_body=_standing(), gui=True)
     assert len(attempts) == 1
     assert "no display" in caplog.text
+
+
+def test_mesh_object_is_decomposed_and_weighed(tmp_path):
+    import trimesh
+
+    from synthesis.execution import load_object
+
+    mesh = trimesh.creation.box(extents=(0.05, 0.05, 0.10))  # centred at the origin
+    mesh.export(tmp_path / "brick.obj")
+    obj = load_object(tmp_path / "brick.obj")
+    assert obj.convex_parts and obj.urdf is None
+    # 0.05 * 0.05 * 0.10 m^3 at the bulk density
+    assert obj.mass == pytest.approx(2.5e-4 * C.SIM_OBJECT_DENSITY, rel=1e-6)
+    # raised onto the table: its lowest point (z = -0.05) ends 1 mm above z = 0
+    assert obj.world_T_body[2, 3] == pytest.approx(0.051)
+
+
+def test_cloud_object_is_built_from_superquadrics(rng):
+    from synthesis.execution import load_object
+
+    # points on a 6 x 6 x 12 cm box standing on the table
+    u = rng.uniform(-1.0, 1.0, size=(3000, 3))
+    face = rng.integers(0, 3, 3000)
+    u[np.arange(3000), face] = np.sign(u[np.arange(3000), face])
+    points = u * [0.03, 0.03, 0.06] + [0.0, 0.0, 0.06]
+    obj = load_object(points)
+    assert len(obj.convex_parts) >= 1 and obj.part_centres
+    lo, hi = C.SIM_OBJECT_MASS_RANGE
+    assert lo <= obj.mass <= hi
+    lowest = min(float((v @ obj.world_T_body[:3, :3].T + obj.world_T_body[:3, 3])[:, 2].min())
+                 for v in obj.convex_parts)
+    assert lowest == pytest.approx(0.001, abs=1e-6)
