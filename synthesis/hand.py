@@ -23,6 +23,16 @@ the flexion axis along +x, so that a positive flexion curls the finger towards t
 (−y). The left hand is the mirror image through the hand's y-z plane: every fixed transform
 is conjugated by M = diag(−1, 1, 1) and every joint axis a becomes −M a, so the same joint
 vector gives the mirrored posture (``left.fingertip_poses(q) = M right.fingertip_poses(q) M``).
+
+Grasp postures: each of the 33 types has an open pre-shape and a fully closed posture built
+from its taxonomy row (opposition, VF2, VF3, thumb); the closing synergy is their difference.
+Apertures are measured between pad surfaces (pad opposition: thumb pad to the VF2 pads;
+side: thumb pad to the side of the VF2 middle phalanges; palm: VF2 pads to the palm at its
+centre); ``grasp_posture(g, width)`` searches the closure fraction along the synergy whose
+aperture is ``width``, so D_v (core Eq. 25) differs between the types. The wraps (palm
+opposition, abducted thumb) are limited to :attr:`HandModel.wrap_max_aperture` (6.3 cm), the
+room between the thumb's base and the knuckles: wider parts were squeezed out of the hand
+in simulation.
 """
 
 from __future__ import annotations
