@@ -758,8 +758,8 @@ def _design_posture(hand: HandModel, gid: str) -> _Posture:
         o, c = np.array(open_, dtype=np.float64), np.array(closed, dtype=np.float64)
         if finger == "little":  # cup the little finger's metacarpal in closure
             moves = not np.array_equal(o, c)
-            o = np.concatenate([[0.1 if moves else 0.4], o])
-            c = np.concatenate([[0.5 if moves else 0.4], c])
+            o = np.concatenate([[0.1 if moves else 0.0], o])
+            c = np.concatenate([[0.5 if moves else 0.0], c])
             o[1] += spread
             c[1] += spread
         elif finger != "thumb":
