@@ -26,7 +26,12 @@ from scipy.optimize import least_squares
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
-from decomposition.superquadric import Superquadric, _Problem, fit_superquadric
+from decomposition.superquadric import (
+    Superquadric,
+    _rot_zyx,
+    fit_superquadric,
+    inside_outside,
+)
 from kb import constants as C
 
 VARIANTS = ("full", "noisy", "partial", "outliers")
@@ -100,13 +105,17 @@ def baseline_fit(points: np.ndarray) -> Superquadric:
     """Plain least squares of Eq. 19 from the axis-aligned bounding box, one start."""
     lo, hi = points.min(axis=0), points.max(axis=0)
     half = np.maximum((hi - lo) / 2.0, 1e-4)
-    s0 = float(np.sqrt(np.prod(half)))
-    prob = _Problem(points, np.eye(3), s0)
+
+    def residuals(x: np.ndarray) -> np.ndarray:
+        local = (points - x[5:8]) @ _rot_zyx(*x[8:11])[0]
+        f = inside_outside(local, x[:3], x[3:5])
+        return np.sqrt(np.prod(x[:3])) * (f ** x[3] - 1.0)  # Eq. 19
+
     x0 = np.concatenate([half, [1.0, 1.0], (lo + hi) / 2.0, np.zeros(3)])
     e_lo, e_hi = C.EPS_CONVEX_BOUNDS
     lb = np.concatenate([[1e-5] * 3, [e_lo] * 2, [-np.inf] * 6])
     ub = np.concatenate([[np.inf] * 3, [e_hi] * 2, [np.inf] * 6])
-    res = least_squares(prob.residuals, x0, bounds=(lb, ub), method="trf", max_nfev=200)
+    res = least_squares(residuals, x0, bounds=(lb, ub), method="trf", max_nfev=200)
     return Superquadric.from_params(res.x)
 
 

@@ -347,132 +347,287 @@ class Superquadric:
 
 # --------------------------------------------------------------------------- fitting
 
-class _Problem:
-    """Residuals and analytic Jacobian of Eq. 19 for fixed points.
+def _rodrigues(omega: NDArray) -> NDArray:
+    """exp([ω]×) for a batch of rotation vectors (s, 3) → (s, 3, 3)."""
+    angle = np.sqrt(np.einsum("ij,ij->i", omega, omega))
+    small = angle < 1e-12
+    axis = omega / np.where(small, 1.0, angle)[:, None]
+    k = np.zeros((len(omega), 3, 3))
+    k[:, 0, 1], k[:, 0, 2], k[:, 1, 2] = -axis[:, 2], axis[:, 1], -axis[:, 0]
+    k[:, 1, 0], k[:, 2, 0], k[:, 2, 1] = axis[:, 2], -axis[:, 1], axis[:, 0]
+    sin, cos = np.sin(angle)[:, None, None], np.cos(angle)[:, None, None]
+    return np.eye(3) + sin * k + (1.0 - cos) * (k @ k)
 
-    Internal parameters x = (a1, a2, a3, e1, e2, tx, ty, tz, φ, θ, ψ) where the pose is
-    relative to a reference rotation R0 (the start's principal axes): local =
-    Rδ(φ, θ, ψ)ᵀ (R0ᵀ p − t). Starting from δ = 0 keeps the Euler angles away from their
-    gimbal lock at θ = ±π/2. Residuals are divided by a constant s0 (the start's
-    sqrt(a1 a2 a3)) so that robust-loss scales are in units of F^e1 − 1; this does not
-    move the minimum.
 
-    With ``radial=True`` the residuals are instead the radial distances to the surface,
-    ``|l| (1 − F^(−e1/2))`` (l the local point), divided by s0 (then a length): the
-    refinement stage, whose residual is linear in the distance of a point from the
-    surface, so that noise does not bias the scales as the F^e1 − 1 of Eq. 19 does.
+@dataclass
+class _Batch:
+    """Residuals and analytic Jacobian of Eq. 19 (or the radial distance) for a batch of
+    candidate superquadrics fitted to the same points.
 
-    With ``extent_weight > 0`` three rows are appended: ``w · max(0, a_k − (1 + μ) m_k)``
-    with m_k = max_i |local_ik| the data's reach along local axis k. They bound each
-    scale by the extent of the points (the dimension bounds "from the volume occupancy"
-    of priors paper Section IV-A, written in the moving superquadric frame), which keeps
-    a fit of an open slice — the middle part of a cylinder, a single view — from growing
-    along the open direction. A true superquadric never violates them: every axis has
-    an extreme point on the visible side of a convex shape.
+    Each candidate s has x_s = (a1, a2, a3, e1, e2, tx, ty, tz) and a rotation R_s
+    (world = R local + t). The Jacobian's last three columns are a rotation increment ω
+    on the right, R ← R exp([ω]×): local → local + local × ω, so dr/dω = ∇_l r × l.
+    Working on the rotation itself (not Euler angles) has no gimbal lock; the Euler
+    angles of Λ are read off the final R.
+
+    Residuals (point rows), divided by a constant s0 per candidate (the start's
+    sqrt(a1 a2 a3), or its mean scale for the radial stage), which does not move the
+    minimum and keeps robust-loss scales in units of F^e1 − 1:
+
+    * Eq. 19: ``sqrt(a1 a2 a3) (F^e1 − 1)``;
+    * radial: ``|l| (1 − F^(−e1/2))``, the distance to the surface along the ray from
+      the centre — linear in a point's distance from the surface, so that noise does
+      not bias the scales as the F^e1 − 1 of Eq. 19 does.
+
+    With ``extent_weight > 0`` three rows ``w · max(0, a_k − (1 + μ) m_k)`` follow, with
+    m_k = max_i |l_ik| the data's reach along local axis k. They bound each scale by
+    the extent of the points (the dimension bounds "from the volume occupancy" of
+    priors paper Section IV-A, in the moving superquadric frame): a fit of an open slice
+    — the middle of a cylinder, a single view — cannot grow along the open direction.
+    A true superquadric never violates them (every axis has an extreme point on the
+    visible side of a convex shape).
     """
 
-    def __init__(self, points: NDArray, r0: NDArray, s0: float,
-                 extent_weight: float = 0.0, extent_margin: float = 0.0,
-                 radial: bool = False) -> None:
-        self.q = points @ r0  # rows R0ᵀ p
-        self.inv_s0 = 1.0 / s0
-        self.radial = radial
-        self.extent_weight = extent_weight
-        self.extent_margin = extent_margin
-        self._x: NDArray | None = None
-        self._cache: tuple[NDArray, NDArray] | None = None
+    points_t: NDArray          # (3, n) the points, transposed
+    s0: NDArray                # (s,) residual unit per candidate
+    extent_weight: float = 0.0
+    extent_margin: float = 0.0
+    radial: bool = False
 
-    def _eval(self, x: NDArray) -> tuple[NDArray, NDArray]:
-        if self._x is not None and np.array_equal(x, self._x):
-            assert self._cache is not None
-            return self._cache
-        a = x[:3]
-        e1, e2 = x[3], x[4]
-        rd, d_phi, d_theta, d_psi = _rot_zyx(x[8], x[9], x[10])
-        d = self.q - x[5:8]
-        local = d @ rd
-        lx, ln_a, ln_b, ln_s, ln_g, ln_c, ln_f = _log_terms(local, a, e1, e2)
-        h = np.exp(e1 * ln_f)  # F^e1
-        s = np.sqrt(a[0] * a[1] * a[2]) * self.inv_s0
-        n = len(local)
+    def evaluate(self, x: NDArray, rot: NDArray, jac: bool = True
+                 ) -> tuple[NDArray, NDArray | None, NDArray]:
+        """Residuals (s, n + 3), Jacobian transposed (s, 11, n + 3) and F^e1 (s, n)."""
+        a = x[:, :3, None]
+        e1, e2 = x[:, 3, None], x[:, 4, None]
+        inv_s0 = (1.0 / self.s0)[:, None]
+        d = self.points_t[None] - x[:, 5:8, None]           # (s, 3, n)
+        local = np.matmul(rot.transpose(0, 2, 1), d)        # Rᵀ (p − t)
+        abs_l = np.abs(local)
+        lx = np.log(np.maximum(abs_l / a, C.SQ_COORD_FLOOR))
+        # A = (|x|/a1)^(2/e2), B likewise, S = A + B cannot overflow inside the scale and
+        # exponent bounds (|x|/a < 1e4, 2/e2 <= 20); G = S^(e2/e1) and C may, so F is
+        # summed in log space: ln F = max + log1p(q), q = exp(-|ln G - ln C|) <= 1.
+        ab = np.exp((2.0 / e2)[:, :, None] * lx[:, :2])
+        s_ab = ab[:, 0] + ab[:, 1]
+        a_s = ab[:, 0] / s_ab                                # A/S; B/S = 1 − A/S
+        ln_s = np.log(s_ab)
+        ln_g = (e2 / e1) * ln_s
+        ln_c = (2.0 / e1) * lx[:, 2]
+        diff = ln_g - ln_c
+        q = np.exp(-np.abs(diff))
+        ln_f = np.maximum(ln_g, ln_c) + np.log1p(q)
+        h = np.exp(e1 * ln_f)                                # F^e1
+        n = local.shape[2]
         extra = 3 if self.extent_weight > 0 else 0
-        r = np.empty(n + extra)
-
-        g_f = np.exp(ln_g - ln_f)  # G/F
-        c_f = np.exp(ln_c - ln_f)  # C/F
-        a_s = np.exp(ln_a - ln_s)  # A/S
-        b_s = 1.0 - a_s            # B/S
-        hg = h * g_f
-        # dH/d(local): 2 H (G/F)(A/S)/x, 2 H (G/F)(B/S)/y, 2 H (C/F)/z, with |x| floored.
-        floor = C.SQ_COORD_FLOOR * a
-        abs_local = np.abs(local)
-        safe = np.where(local >= 0, 1.0, -1.0) * np.maximum(abs_local, floor)
-        grad = np.empty_like(local)
-        grad[:, 0] = 2.0 * hg * a_s / safe[:, 0]
-        grad[:, 1] = 2.0 * hg * b_s / safe[:, 1]
-        grad[:, 2] = 2.0 * h * c_f / safe[:, 2]
-        # Points on a floored coordinate do not move F with it.
-        grad[abs_local < floor] = 0.0
-
-        jac = np.zeros((n + extra, 11))
-        ln_x, ln_y, ln_z = lx[:, 0], lx[:, 1], lx[:, 2]
-        # Scales: dH/da_k = -grad_k * local_k / a_k (F depends on local_k / a_k only).
-        dh_a = -grad * local / a
-        # dH/de1 = H [ln F - (e2 G ln S + 2 C ln Z) / (e1 F)]
-        dh_e1 = h * (ln_f - (e2 * g_f * ln_s + 2.0 * c_f * ln_z) / e1)
-        # dH/de2 = H (G/F) [ln S - 2 (A ln X + B ln Y) / (e2 S)]
-        dh_e2 = hg * (ln_s - 2.0 * (a_s * ln_x + b_s * ln_y) / e2)
-        dl_phi, dl_theta, dl_psi = d @ d_phi, d @ d_theta, d @ d_psi
+        r = np.empty((len(x), n + extra))
         if self.radial:
-            # d = |l| (1 - H^(-1/2)): dd = (1 - H^(-1/2)) d|l| + |l| H^(-3/2) / 2 dH.
-            norm = np.maximum(np.sqrt(np.einsum("ij,ij->i", local, local)), 1e-12)
-            hs = np.maximum(h, 1e-8)
-            inv_sqrt = 1.0 / np.sqrt(hs)
+            norm = np.sqrt(np.einsum("sjn,sjn->sn", local, local))
+            inv_sqrt = 1.0 / np.sqrt(np.maximum(h, 1e-8))
             w_dist = 1.0 - inv_sqrt
-            u = 0.5 * norm * inv_sqrt / hs * self.inv_s0
-            r[:n] = norm * w_dist * self.inv_s0
-            jac[:n, 0:3] = u[:, None] * dh_a
-            jac[:n, 3] = u * dh_e1
-            jac[:n, 4] = u * dh_e2
-            # Pose: gradient of d with respect to the local point.
-            g_pose = u[:, None] * grad + (w_dist * self.inv_s0 / norm)[:, None] * local
+            r[:, :n] = norm * w_dist * inv_s0
         else:
-            r[:n] = s * (h - 1.0)  # Eq. 19
-            # plus the derivative of the sqrt(a1 a2 a3) factor of Eq. 19.
-            jac[:n, 0:3] = s * (dh_a + (h - 1.0)[:, None] / (2.0 * a))
-            jac[:n, 3] = s * dh_e1
-            jac[:n, 4] = s * dh_e2
-            g_pose = s * grad
-        # Translation: local = (q - t) Rδ -> d/dt = -Rδ g; angles: d local/dφ = d dRδ/dφ.
-        jac[:n, 5:8] = -(g_pose @ rd.T)
-        jac[:n, 8] = np.einsum("ij,ij->i", g_pose, dl_phi)
-        jac[:n, 9] = np.einsum("ij,ij->i", g_pose, dl_theta)
-        jac[:n, 10] = np.einsum("ij,ij->i", g_pose, dl_psi)
+            s = np.sqrt(x[:, 0] * x[:, 1] * x[:, 2])[:, None] * inv_s0
+            r[:, :n] = s * (h - 1.0)  # Eq. 19
         if extra:
-            w, grow = self.extent_weight, 1.0 + self.extent_margin
-            i_max = abs_local.argmax(axis=0)
+            grow = 1.0 + self.extent_margin
+            i_max = abs_l.argmax(axis=2)                     # (s, 3)
+            rows_s = np.arange(len(x))[:, None]
+            reach = abs_l[rows_s, np.arange(3), i_max]
+            over = x[:, :3] - grow * reach
+            r[:, n:] = self.extent_weight * np.maximum(over, 0.0)
+        if not jac:
+            return r, None, h
+
+        g_f = np.where(diff >= 0.0, 1.0, q) / (1.0 + q)      # G/F; C/F = 1 − G/F
+        hg2 = 2.0 * h * g_f
+        # dH/d ln|l_k| = −dH/d ln a_k per axis: 2 H (G/F)(A/S), 2 H (G/F)(B/S), 2 H (C/F).
+        w = np.empty_like(local)
+        w[:, 0] = hg2 * a_s
+        w[:, 1] = hg2 - w[:, 0]
+        w[:, 2] = 2.0 * h - hg2
+        safe = np.copysign(np.maximum(abs_l, C.SQ_COORD_FLOOR * a), local)
+        grad = w / safe                                      # dH/d local
+        dh_a = -w / a
+        # dH/de1 = H [ln F − (e2 (G/F) ln S + 2 (C/F) ln Z) / e1]
+        dh_e1 = h * (ln_f - (e2 * g_f * ln_s + 2.0 * (1.0 - g_f) * lx[:, 2]) / e1)
+        # dH/de2 = H (G/F) [ln S − 2 ((A/S) ln X + (B/S) ln Y) / e2]
+        dh_e2 = 0.5 * hg2 * (ln_s - 2.0 * (lx[:, 1] + a_s * (lx[:, 0] - lx[:, 1])) / e2)
+        jt = np.empty((len(x), 11, n + extra))
+        if self.radial:
+            # d = |l| (1 − H^(−1/2)): dd = (1 − H^(−1/2)) d|l| + |l| H^(−3/2) / 2 dH.
+            u = 0.5 * norm * inv_sqrt**3 * inv_s0
+            jt[:, 0:3, :n] = u[:, None] * dh_a
+            jt[:, 3, :n] = u * dh_e1
+            jt[:, 4, :n] = u * dh_e2
+            g_pose = u[:, None] * grad
+            g_pose += (w_dist * inv_s0 / np.maximum(norm, 1e-12))[:, None] * local
+        else:
+            # plus the derivative of the sqrt(a1 a2 a3) factor of Eq. 19.
+            jt[:, 0:3, :n] = s[:, None] * (dh_a + (h - 1.0)[:, None] / (2.0 * a))
+            jt[:, 3, :n] = s * dh_e1
+            jt[:, 4, :n] = s * dh_e2
+            g_pose = s[:, None] * grad
+        jt[:, 5:8, :n] = -np.matmul(rot, g_pose)             # local = Rᵀ (p − t)
+        # ∇ · (l × ω) = ω · (∇ × l)
+        gx, gy, gz = g_pose[:, 0], g_pose[:, 1], g_pose[:, 2]
+        lxx, lyy, lzz = local[:, 0], local[:, 1], local[:, 2]
+        jt[:, 8, :n] = gy * lzz - gz * lyy
+        jt[:, 9, :n] = gz * lxx - gx * lzz
+        jt[:, 10, :n] = gx * lyy - gy * lxx
+        if extra:
+            rows = jt[:, :, n:]                              # (s, 11, 3): column k
+            rows[:] = 0.0
             k = np.arange(3)
-            reach = abs_local[i_max, k]
-            sign = np.where(local[i_max, k] >= 0, 1.0, -1.0)
-            over = a - grow * reach
-            active = over > 0
-            r[n:] = w * np.where(active, over, 0.0)
-            rows = jac[n:]
-            rows[k, k] = w
-            rows[:, 5:8] = (w * grow * sign)[:, None] * rd.T  # -d reach/dt = sign Rδ[:, k]
-            rows[:, 8] = -w * grow * sign * dl_phi[i_max, k]
-            rows[:, 9] = -w * grow * sign * dl_theta[i_max, k]
-            rows[:, 10] = -w * grow * sign * dl_psi[i_max, k]
-            rows[~active] = 0.0
-        self._x = x.copy()
-        self._cache = (r, jac)
-        return r, jac
+            wt = self.extent_weight * grow
+            # coordinate j of the point extreme along axis k: l_max[s, k, j]
+            l_max = local[rows_s, :, i_max]
+            sign = np.sign(l_max[:, k, k])
+            rows[:, k, k] = self.extent_weight
+            # −d reach_k/dt = sign_k R[:, k]; d reach_k/dω = sign_k (l × ω)_k, whose
+            # ω-gradients are (0, −lz, ly), (lz, 0, −lx), (−ly, lx, 0) for k = 0, 1, 2.
+            rows[:, 5:8, :] = wt * sign[:, None, :] * rot
+            ws = -wt * sign
+            rows[:, 9, 0], rows[:, 10, 0] = -ws[:, 0] * l_max[:, 0, 2], ws[:, 0] * l_max[:, 0, 1]
+            rows[:, 8, 1], rows[:, 10, 1] = ws[:, 1] * l_max[:, 1, 2], -ws[:, 1] * l_max[:, 1, 0]
+            rows[:, 8, 2], rows[:, 9, 2] = -ws[:, 2] * l_max[:, 2, 1], ws[:, 2] * l_max[:, 2, 0]
+            rows *= (over > 0)[:, None, :]
+        return r, jt, h
 
-    def residuals(self, x: NDArray) -> NDArray:
-        return self._eval(x)[0]
 
-    def jacobian(self, x: NDArray) -> NDArray:
-        return self._eval(x)[1]
+def _robust(loss: str, r2: NDArray) -> tuple[NDArray, NDArray]:
+    """ρ(z) and ρ'(z) of scipy's losses, z = (r / f_scale)²."""
+    if loss == "soft_l1":
+        t = np.sqrt(1.0 + r2)
+        return 2.0 * (t - 1.0), 1.0 / t
+    if loss == "huber":
+        t = np.sqrt(np.maximum(r2, 1.0))
+        return np.where(r2 <= 1.0, r2, 2.0 * t - 1.0), 1.0 / t
+    if loss == "cauchy":
+        return np.log1p(r2), 1.0 / (1.0 + r2)
+    return r2, np.ones_like(r2)
+
+
+@dataclass
+class _LMResult:
+    x: NDArray            # (s, 8) a, e, t
+    rot: NDArray          # (s, 3, 3)
+    cost: NDArray         # (s,) ½ Σ loss, in residual units
+    evaluations: int      # candidate-evaluations (one per candidate per call)
+    status: NDArray       # (s,) 0 budget, 1 cost change, 2 step size, 3 exact, −1 dropped
+
+
+def _levenberg_marquardt(
+    batch: _Batch, x: NDArray, rot: NDArray, lb: NDArray, ub: NDArray, max_iter: int,
+    *, loss: str = "linear", f_scale: float = 1.0,
+    schedule: tuple[tuple[int, int], ...] = (), exact_rms: float = 0.0,
+) -> _LMResult:
+    """Batched Levenberg–Marquardt over candidates fitted to the same points.
+
+    Marquardt damping (A + λ diag A) δ = −g with A = J̃ᵀJ̃, g = J̃ᵀr̃ (robust losses by
+    iteratively reweighted rows, J̃ = sqrt(ρ') J: the exact gradient of the robust cost,
+    the Gauss–Newton Hessian of it); λ by Nielsen's gain-ratio rule. Box bounds on
+    (a, e, t) by projection: variables on a bound whose gradient pushes outward are held
+    (their rows of the system fixed to δ = 0), the step is clipped into the box and its
+    predicted decrease computed for the clipped step. All candidates' 11 × 11 systems are
+    solved in one batched ``np.linalg.solve``.
+
+    A candidate stops when an accepted step lowers its cost by less than
+    ``SQ_LM_FTOL`` relative, when its step is below ``SQ_LM_XTOL`` relative, or when its
+    point residuals are within ``exact_rms`` (RMS of F^e1 − 1, over 2 ≈ the relative
+    radial distance; 0 = off): then every candidate stops (an exact fit cannot be
+    beaten). ``schedule`` drops losers: ``(iteration, keep)`` keeps the ``keep`` lowest
+    costs · s0² (comparable across candidates) after that many iterations.
+    """
+    s = len(x)
+    x, rot = x.copy(), rot.copy()
+    n = batch.points_t.shape[1]
+    scale2 = batch.s0**2
+    f2 = f_scale**2
+
+    def cost_of(r: NDArray) -> tuple[NDArray, NDArray]:
+        if loss == "linear":
+            return 0.5 * np.einsum("ij,ij->i", r, r), np.ones_like(r[:, :n])
+        rho, drho = _robust(loss, r[:, :n] ** 2 / f2)
+        c = 0.5 * (f2 * rho.sum(axis=1) + np.einsum("ij,ij->i", r[:, n:], r[:, n:]))
+        return c, drho
+
+    r, jt, h = batch.evaluate(x, rot)
+    cost, wts = cost_of(r)
+    evaluations = s
+    lam = np.full(s, C.SQ_LM_LAMBDA0)
+    nu = np.full(s, 2.0)
+    status = np.zeros(s, dtype=int)
+    running = np.ones(s, dtype=bool)
+    eye = np.eye(11, dtype=bool)
+    lb_full = np.r_[lb, [-np.inf] * 3]
+    ub_full = np.r_[ub, [np.inf] * 3]
+    schedule_at = dict(schedule)
+
+    def point_rms(hv: NDArray) -> NDArray:
+        return 0.5 * np.sqrt(np.mean((hv - 1.0) ** 2, axis=1))
+
+    for it in range(max_iter):
+        if it in schedule_at:
+            alive = np.flatnonzero(status >= 0)
+            order = alive[np.argsort(cost[alive] * scale2[alive])]
+            dropped = order[schedule_at[it]:]
+            status[dropped], running[dropped] = -1, False
+        idx = np.flatnonzero(running)
+        if len(idx) == 0:
+            break
+        if exact_rms > 0:
+            alive = np.flatnonzero(status >= 0)
+            best = alive[np.argmin(cost[alive] * scale2[alive])]
+            if point_rms(h[best:best + 1])[0] < exact_rms:
+                status[best] = 3
+                running[:] = False
+                break
+        sub_jt = jt[idx]
+        sub_r = r[idx]
+        if loss != "linear":
+            sw = np.sqrt(wts[idx])
+            sub_jt = sub_jt.copy()
+            sub_jt[:, :, :n] *= sw[:, None, :]
+            sub_r = sub_r.copy()
+            sub_r[:, :n] *= sw
+        a_mat = np.matmul(sub_jt, sub_jt.transpose(0, 2, 1))        # (k, 11, 11)
+        grad = np.matmul(sub_jt, sub_r[:, :, None])[:, :, 0]        # (k, 11)
+        xs = np.concatenate([x[idx], np.zeros((len(idx), 3))], axis=1)
+        held = ((xs <= lb_full) & (grad > 0)) | ((xs >= ub_full) & (grad < 0))
+        diag = np.maximum(np.diagonal(a_mat, axis1=1, axis2=2), 1e-30)
+        m = a_mat + (lam[idx, None] * diag)[:, :, None] * eye
+        rhs = -grad
+        m[held[:, :, None] | held[:, None, :]] = 0.0
+        m[:, eye] += held  # held variables: δ = 0
+        rhs[held] = 0.0
+        step = np.linalg.solve(m, rhs[:, :, None])[:, :, 0]
+        trial = np.clip(xs + step, lb_full, ub_full)
+        step = trial - xs
+        predicted = -(np.einsum("ij,ij->i", grad, step)
+                      + 0.5 * np.einsum("ij,ijk,ik->i", step, a_mat, step))
+        rot_trial = np.matmul(rot[idx], _rodrigues(step[:, 8:]))
+        batch_k = _Batch(batch.points_t, batch.s0[idx], batch.extent_weight,
+                         batch.extent_margin, batch.radial)
+        r_t, jt_t, h_t = batch_k.evaluate(trial[:, :8], rot_trial)
+        evaluations += len(idx)
+        cost_t, wts_t = cost_of(r_t)
+        gain = (cost[idx] - cost_t) / np.maximum(predicted, 1e-300)
+        accept = (gain > 0) & np.isfinite(cost_t)
+        # Nielsen's update of λ.
+        lam_acc = lam[idx] * np.maximum(1.0 / 3.0, 1.0 - (2.0 * np.clip(gain, 0.0, 1.0) - 1.0) ** 3)
+        lam[idx] = np.where(accept, lam_acc, lam[idx] * nu[idx])
+        nu[idx] = np.where(accept, 2.0, 2.0 * nu[idx])
+        small_step = (np.abs(step) <= C.SQ_LM_XTOL * (np.abs(xs) + C.SQ_LM_XTOL)).all(axis=1)
+        small_change = accept & (cost[idx] - cost_t <= C.SQ_LM_FTOL * cost[idx])
+        acc = idx[accept]
+        x[acc] = trial[accept, :8]
+        rot[acc] = rot_trial[accept]
+        r[acc], jt[acc], h[acc] = r_t[accept], jt_t[accept], h_t[accept]
+        cost[acc], wts[acc] = cost_t[accept], wts_t[accept]
+        done = small_change | small_step | (lam[idx] > C.SQ_LM_LAMBDA_MAX)
+        status[idx[done]] = np.where(small_change[done], 1, 2)
+        running[idx[done]] = False
+    return _LMResult(x, rot, cost, evaluations, status)
 
 
 def _eps_bounds(prior: str | None, concave: bool) -> tuple[NDArray, NDArray]:
@@ -524,15 +679,22 @@ def _starts(points: NDArray, prior: str | None, lo_e: NDArray, hi_e: NDArray
     return starts
 
 
+@functools.lru_cache(maxsize=1)
+def _thread_controller() -> Any:
+    from threadpoolctl import ThreadpoolController
+
+    # Built once: discovering the loaded BLAS/OpenMP libraries costs ~1 ms, limiting
+    # through a known controller ~20 us.
+    return ThreadpoolController()
+
+
 def _single_threaded(func: Any) -> Any:
-    """Run with one BLAS/OpenMP thread: the fit's matrices are tiny (≤ 1000 × 11), and
-    on a busy machine a multi-threaded BLAS made the 1000-point refinement 3× slower."""
+    """Run with one BLAS/OpenMP thread: the fit's matrices are tiny (11 × ≤ 1000), and
+    on a busy machine a multi-threaded BLAS made them several times slower."""
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
-        from threadpoolctl import threadpool_limits
-
-        with threadpool_limits(limits=1):
+        with _thread_controller().limit(limits=1):
             return func(*args, **kwargs)
 
     return wrapper
@@ -575,31 +737,28 @@ def fit_superquadric(
         Fit on a seeded subsample of at most this many points; ``None`` = 300, or 50
         with a prior (priors paper Section VI: 50 suffice with a prior).
     loss : {"linear", "soft_l1", "huber", "cauchy"}
-        ``least_squares`` loss; the robust ones down-weight outliers, with ``f_scale``
-        in units of F^e1 − 1 (0.1 ≈ a point 5 % of the size off the surface).
+        Loss of the residuals (scipy's definitions); the robust ones down-weight
+        outliers, with ``f_scale`` in units of F^e1 − 1 (0.1 ≈ a point 5 % of the size
+        off the surface).
     random_state : int or None
         Seed of the subsample.
     f_scale : float
         Robust-loss scale (see ``loss``).
     max_nfev : int
-        Function-evaluation cap of each refinement (probes use ``n_probe``).
+        Iteration cap of the multi-start search (each iteration evaluates every
+        running start once).
     n_probe, n_refine : int
-        Evaluations of each start's probe; how many of the best probes may be refined.
+        After ``n_probe`` iterations only the ``n_refine`` lowest starts go on; after
+        ``n_probe + SQ_CHALLENGER_NFEV`` only the lowest.
     trim_rounds : int
         Outlier-trimming refits (robust losses only).
     extent_penalty : bool
-        Bound each scale by the points' reach along its axis (see ``_Problem``); keeps
+        Bound each scale by the points' reach along its axis (see ``_Batch``); keeps
         fits of open slices (segmented parts, single views) from growing.
     extent_margin : float or None
         Allowed overshoot of that bound (default ``kb.constants.SQ_EXTENT_MARGIN``, 10 %).
     outlier_filter : bool or None
         Drop sparse clutter by the k-NN rule first; None = on for robust losses.
-
-    Returns
-    -------
-    Superquadric
-        With ``diagnostics`` (cost of Eq. 19, iterations, RMS radial distance, …).
-
     refine : {"radial", None}
         After the Eq. 19 fit, refine on the radial distance to the surface (same bounds,
         loss and extent bound). Eq. 19's F^e1 − 1 grows quadratically with the distance
@@ -609,6 +768,15 @@ def fit_superquadric(
     refine_points : int
         Points (seeded subsample) the radial refinement uses, at least ``max_points``.
 
+    Returns
+    -------
+    Superquadric
+        With ``diagnostics``: ``cost`` (Eq. 19 at the result, m³), ``iterations``
+        (start-evaluations of the residuals and Jacobian, summed over starts),
+        ``rms`` (RMS radial distance, m), ``time`` (s), ``n_points``, ``restarts``
+        (starts tried), ``trimmed``, ``status`` (1 cost change below tolerance, 2 step
+        below tolerance, 3 exact fit, 0 iteration cap).
+
     Notes
     -----
     Starts (core §3.2): e1 = e2 = 1, the centroid, scales and axes from the inertia
@@ -616,16 +784,15 @@ def fit_superquadric(
     each of the three principal axes is tried as z, and without a prior two more exponent
     starts — boxy (0.3, 0.3) and pointy-profile (1.5, 0.3) — reach basins the ellipsoid
     start misses (7 starts: the e = (1, 1) ellipsoid is the same for every z choice, so
-    it is tried once). Every start is probed for a few evaluations; the most promising (up to
-    ``n_refine``) are refined in turn until one passes through the points (RMS radial
-    distance < 0.1 % of its size), and the lowest objective wins. Then, with
-    ``loss != "linear"``, points farther than median + 3 MAD (radial distance) are
-    trimmed and the fit repeated; finally the radial refinement (``refine``).
+    it is tried once). All starts run together in one batched Levenberg–Marquardt
+    (:func:`_levenberg_marquardt`); losers are dropped on the schedule of ``n_probe`` /
+    ``n_refine``, and the search ends early once the leading start passes through the
+    points (RMS radial distance < 0.1 % of its size). Then, with ``loss != "linear"``,
+    points farther than median + 3 MAD (radial distance) are trimmed and the fit
+    repeated; finally the radial refinement (``refine``).
     Eq. 18 of the core paper prints the inside-outside function without the y exponent;
     the standard form of DESIGN.md is used (module docstring).
     """
-    from scipy.optimize import least_squares
-
     t_start = time.perf_counter()
     if prior is not None and prior not in C.SQ_PRIOR_EPS:
         raise ValueError(f"unknown prior {prior!r}; valid priors: none, {', '.join(PRIORS)}")
@@ -654,64 +821,41 @@ def fit_superquadric(
 
     lo_e, hi_e = _eps_bounds(prior, concave)
     fit_pts = _subsample(all_pts, max_points, rng)
-    centroid = fit_pts.mean(axis=0)
     extent = float(np.ptp(fit_pts, axis=0).max())
     a_lo, a_hi = max(1e-6, 1e-3 * extent), 2.0 * extent
     weight = C.SQ_EXTENT_WEIGHT * np.sqrt(len(fit_pts)) / extent if extent_penalty else 0.0
     margin = C.SQ_EXTENT_MARGIN if extent_margin is None else extent_margin
 
-    def setup(points: NDArray, r0: NDArray, scale0: NDArray, eps0: NDArray,
-              t0: NDArray, angles0: NDArray, radial: bool = False) -> tuple:
+    def setup(points: NDArray, scale0: NDArray, eps0: NDArray, t0: NDArray,
+              radial: bool = False) -> tuple[_Batch, NDArray, NDArray, NDArray]:
+        """The problem on `points` from starts (k, 3) scales, (k, 2) exponents, (k, 3)
+        centres: its batch, clipped x0 (k, 8) and bounds (8,)."""
+        scale0 = np.clip(scale0, a_lo, a_hi)
         # Residual unit: sqrt(a1 a2 a3) of the start (Eq. 19) or its mean scale (radial).
-        s0 = float(np.mean(scale0) if radial else np.sqrt(np.prod(np.clip(scale0, a_lo,
-                                                                          a_hi))))
+        s0 = scale0.mean(axis=1) if radial else np.sqrt(np.prod(scale0, axis=1))
         ext = float(np.ptp(points, axis=0).max())
-        prob = _Problem(points, r0, s0, weight * ext / extent, margin, radial)
-        centre = points.mean(axis=0) @ r0
-        lb = np.concatenate([[a_lo] * 3, lo_e, centre - ext, [-np.inf] * 3])
-        ub = np.concatenate([[a_hi] * 3, hi_e, centre + ext, [np.inf] * 3])
-        pad = np.r_[1e-9 * (ub[:8] - lb[:8]), np.zeros(3)]  # strictly inside the box
-        x0 = np.clip(np.concatenate([scale0, eps0, t0, angles0]), lb + pad, ub - pad)
-        return prob, r0, s0, x0, lb, ub
+        batch = _Batch(np.ascontiguousarray(points.T), s0, weight * ext / extent, margin,
+                       radial)
+        centre = points.mean(axis=0)
+        lb = np.concatenate([[a_lo] * 3, lo_e, centre - ext])
+        ub = np.concatenate([[a_hi] * 3, hi_e, centre + ext])
+        x0 = np.clip(np.concatenate([scale0, eps0, t0], axis=1), lb, ub)
+        return batch, x0, lb, ub
 
-    nfev_total = 0
-
-    def solve(run: tuple, x0: NDArray, nfev: int) -> Any:
-        nonlocal nfev_total
-        prob, _, _, _, lb, ub = run
-        # F^e1 - 1 is about twice the relative radial distance: same robust scale for both.
-        scale = f_scale / 2.0 if prob.radial else f_scale
-        res = least_squares(prob.residuals, x0, jac=prob.jacobian, bounds=(lb, ub),
-                            method="trf", loss=loss, f_scale=scale, max_nfev=nfev,
-                            x_scale="jac", xtol=C.SQ_TOL, ftol=C.SQ_TOL, gtol=C.SQ_TOL)
-        nfev_total += res.nfev
-        return res
-
-    runs = [setup(fit_pts, r0, scale0, eps0, centroid @ r0, np.zeros(3))
-            for r0, scale0, eps0 in _starts(fit_pts, prior, lo_e, hi_e)]
-    # Short probes from every start; the lowest objectives are refined to convergence.
-    probes = [solve(run, run[3], min(n_probe, max_nfev)) for run in runs]
-    probe_obj = np.array([p.cost * run[2] ** 2 for p, run in zip(probes, runs, strict=True)])
-    best = None
-    for rank, k in enumerate(np.argsort(probe_obj)[:n_refine]):
-        # Challengers (after the first) get a shorter run; one that overtakes the best
-        # is continued to the full budget.
-        budget = max_nfev if rank == 0 else min(max_nfev, C.SQ_CHALLENGER_NFEV)
-        res = solve(runs[k], probes[k].x, budget)
-        objective = float(res.cost) * runs[k][2] ** 2  # comparable across starts
-        if rank > 0 and objective < best[0] and res.status == 0 and budget < max_nfev:
-            res = solve(runs[k], res.x, max_nfev - budget)
-            objective = float(res.cost) * runs[k][2] ** 2
-        if best is None or objective < best[0]:
-            best = (objective, runs[k], res)
-        # A fit through the points (RMS radial distance ~0 relative to the size) cannot be
-        # beaten: stop. Otherwise the next most promising start may find a deeper basin.
-        sq = _from_internal(runs[k][1], res.x)
-        rel_rms = np.sqrt(np.mean(sq.radial_distance(fit_pts) ** 2)) / np.mean(sq.scale)
-        if best[2] is res and rel_rms < C.SQ_EXACT_RMS:
-            break
-    assert best is not None
-    _, run, res = best
+    # F^e1 - 1 is about twice the relative radial distance: same robust scale for both.
+    robust = {"loss": loss, "f_scale": f_scale}
+    starts = _starts(fit_pts, prior, lo_e, hi_e)
+    rot0 = np.stack([s[0] for s in starts])
+    batch, x0, lb, ub = setup(fit_pts, np.stack([s[1] for s in starts]),
+                              np.stack([s[2] for s in starts]),
+                              np.tile(fit_pts.mean(axis=0), (len(starts), 1)))
+    schedule = ((n_probe, n_refine), (n_probe + C.SQ_CHALLENGER_NFEV, 1))
+    res = _levenberg_marquardt(batch, x0, rot0, lb, ub, max_nfev, schedule=schedule,
+                               exact_rms=C.SQ_EXACT_RMS, **robust)
+    evaluations = res.evaluations
+    alive = np.flatnonzero(res.status >= 0)
+    k = alive[np.argmin(res.cost[alive] * batch.s0[alive] ** 2)]
+    x, rot, status = res.x[k], res.rot[k], int(res.status[k])
 
     # Outlier rejection (robust losses): drop points whose radial distance is beyond
     # median + 3 robust standard deviations (MAD) of the current fit and refit from it,
@@ -719,7 +863,7 @@ def fit_superquadric(
     trimmed = 0
     kept = all_pts
     for _ in range(trim_rounds if loss != "linear" else 0):
-        sq = _from_internal(run[1], res.x)
+        sq = _from_state(x, rot)
         dist = sq.radial_distance(all_pts)
         med = float(np.median(dist))
         mad = 1.4826 * float(np.median(np.abs(dist - med)))
@@ -731,46 +875,48 @@ def fit_superquadric(
             break
         trimmed = int(np.count_nonzero(~inliers))
         kept = all_pts[inliers]
-        pts_in = _subsample(kept, max_points, rng)
-        r0 = sq.rotation
-        new_run = setup(pts_in, r0, sq.scale, np.asarray(sq.eps), sq.translation @ r0,
-                        np.zeros(3))
-        res = solve(new_run, new_run[3], max_nfev)
-        run = new_run
+        fit_pts = _subsample(kept, max_points, rng)
+        batch, x0, lb, ub = setup(fit_pts, x[None, :3], x[None, 3:5], x[None, 5:8])
+        res = _levenberg_marquardt(batch, x0, rot[None], lb, ub, max_nfev, **robust)
+        evaluations += res.evaluations
+        x, rot, status = res.x[0], res.rot[0], int(res.status[0])
 
-    prob, r0, s0 = run[0], run[1], run[2]
-    eq19_cost = float(np.sum(prob.residuals(res.x)[: len(prob.q)] ** 2)) * s0**2
     if refine == "radial":
-        sq = _from_internal(r0, res.x)
         # More points here than in the multi-start search: with noise, the radial stage's
         # accuracy is limited by the sample size (benchmark, noisy clouds: 300 -> 1000
         # points lifts the median IoU 0.979 -> 0.988 for ~5 % more time a fit).
         points_in = _subsample(kept, max(max_points, refine_points), rng)
-        radial_run = setup(points_in, r0, sq.scale, np.asarray(sq.eps), res.x[5:8],
-                           res.x[8:11], radial=True)
-        refined = solve(radial_run, radial_run[3], min(max_nfev, C.SQ_REFINE_NFEV))
-        res = refined
-        eq19 = _Problem(points_in, r0, 1.0)
-        eq19_cost = float(np.sum(eq19.residuals(res.x) ** 2))
-    sq = _from_internal(r0, res.x)
-    cost = eq19_cost  # Eq. 19 at the returned parameters (m^3)
-    rms = float(np.sqrt(np.mean(sq.radial_distance(prob.q @ r0.T) ** 2)))
+        batch, x0, lb, ub = setup(points_in, x[None, :3], x[None, 3:5], x[None, 5:8],
+                                  radial=True)
+        res = _levenberg_marquardt(batch, x0, rot[None], lb, ub,
+                                   min(max_nfev, C.SQ_REFINE_NFEV),
+                                   loss=loss, f_scale=f_scale / 2.0,
+                                   exact_rms=C.SQ_REFINE_EXACT_RMS)
+        evaluations += res.evaluations
+        x, rot, status = res.x[0], res.rot[0], int(res.status[0])
+    else:
+        points_in = fit_pts
+    sq = _from_state(x, rot)
+    # Eq. 19 at the returned parameters (m^3), on the points of the last stage.
+    eq19 = _Batch(np.ascontiguousarray(points_in.T), np.ones(1))
+    cost = float(np.sum(eq19.evaluate(x[None], rot[None], jac=False)[0] ** 2))
+    rms = float(np.sqrt(np.mean(sq.radial_distance(fit_pts) ** 2)))
     diagnostics = {
         "cost": cost,
-        "iterations": int(nfev_total),
+        "iterations": int(evaluations),
         "rms": rms,
         "time": time.perf_counter() - t_start,
-        "n_points": len(prob.q),
-        "restarts": len(runs),
+        "n_points": len(fit_pts),
+        "restarts": len(starts),
         "trimmed": trimmed,
-        "status": int(res.status),
+        "status": status,
         "points_centroid": all_pts.mean(axis=0).tolist(),
     }
     return Superquadric(sq.scale, sq.eps, sq.translation, sq.rotation, diagnostics)
 
 
-def _from_internal(r0: NDArray, x: NDArray) -> Superquadric:
-    return Superquadric(x[:3], (x[3], x[4]), r0 @ x[5:8], r0 @ _rot_zyx(*x[8:11])[0])
+def _from_state(x: NDArray, rot: NDArray) -> Superquadric:
+    return Superquadric(x[:3], (x[3], x[4]), x[5:8], rot)
 
 
 def _subsample(points: NDArray, n: int, rng: np.random.Generator) -> NDArray:

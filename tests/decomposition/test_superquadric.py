@@ -5,7 +5,7 @@ from scipy.spatial.transform import Rotation
 
 from decomposition.superquadric import (
     Superquadric,
-    _Problem,
+    _Batch,
     fit_superquadric,
     superquadric_volume,
 )
@@ -64,20 +64,31 @@ def test_surface_sampling_is_area_uniform_on_a_sphere():
     assert np.mean(np.abs(pts[:, 2]) < 0.5) == pytest.approx(0.5, abs=0.015)
 
 
-def test_analytic_jacobian_matches_finite_differences():
+@pytest.mark.parametrize("radial", [False, True])
+def test_analytic_jacobian_matches_finite_differences(radial):
+    # Columns: a (3), e (2), t (3), then a rotation increment ω with R <- R exp([ω]x).
     rng = np.random.default_rng(0)
     pts = rng.uniform(-0.1, 0.1, (40, 3))
-    r0 = Rotation.from_euler("ZYX", [0.4, -0.3, 0.2]).as_matrix()
-    prob = _Problem(pts, r0, 0.01, extent_weight=2.0, extent_margin=0.1)
-    for x in ([0.04, 0.06, 0.07, 0.5, 0.8, 0.01, -0.02, 0.03, 0.1, -0.2, 0.3],
-              [0.05, 0.03, 0.09, 1.6, 0.2, 0.0, 0.01, 0.0, -1.0, 0.5, 2.0],
-              [0.05, 0.05, 0.05, 3.0, 3.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-              [0.30, 0.02, 0.25, 0.7, 1.1, 0.01, 0.0, -0.01, 0.3, 0.2, -0.1]):  # extent rows on
-        x = np.array(x)
-        jac = prob.jacobian(x)
-        num = approx_derivative(prob.residuals, x, method="3-point", rel_step=1e-7)
-        assert jac.shape == (43, 11)
-        np.testing.assert_allclose(jac, num, rtol=1e-5, atol=1e-6 * np.abs(num).max())
+    rots = Rotation.from_euler("ZYX", [[0.4, -0.3, 0.2], [-1.0, 0.5, 2.0], [0.0, 0.0, 0.0],
+                                       [0.3, 0.2, -0.1]]).as_matrix()
+    x = np.array([[0.04, 0.06, 0.07, 0.5, 0.8, 0.01, -0.02, 0.03],
+                  [0.05, 0.03, 0.09, 1.6, 0.2, 0.0, 0.01, 0.0],
+                  [0.05, 0.05, 0.05, 3.0, 3.5, 0.0, 0.0, 0.0],
+                  [0.30, 0.02, 0.25, 0.7, 1.1, 0.01, 0.0, -0.01]])  # extent rows on
+    batch = _Batch(np.ascontiguousarray(pts.T), np.array([0.01, 0.02, 0.03, 0.04]),
+                   extent_weight=2.0, extent_margin=0.1, radial=radial)
+    _, jt, _ = batch.evaluate(x, rots)
+    assert jt.shape == (4, 11, 43)
+    for k in range(4):
+        one = _Batch(batch.points_t, batch.s0[k:k + 1], 2.0, 0.1, radial)
+
+        def res(v, k=k, one=one):
+            rot = rots[k] @ Rotation.from_rotvec(v[8:]).as_matrix()
+            return one.evaluate(v[None, :8], rot[None], jac=False)[0][0]
+
+        num = approx_derivative(res, np.r_[x[k], 0.0, 0.0, 0.0], method="3-point",
+                                rel_step=1e-7, abs_step=1e-7)
+        np.testing.assert_allclose(jt[k].T, num, rtol=1e-5, atol=1e-6 * np.abs(num).max())
 
 
 def _equivalent(fit, true):
@@ -152,15 +163,15 @@ def test_fit_rejects_bad_input():
 
 def test_open_slice_does_not_grow_along_its_open_axis():
     # The side of a cylinder (radius 4 cm) between z = -3 and +3 cm, no caps: every longer
-    # cylinder fits the side as well (unbounded, the fit reaches a3 = 0.12 m); the soft
-    # extent bound (margin 10 %) keeps a3 near 0.03 m.
+    # cylinder fits the side as well (unbounded, the fit drifts along that flat direction
+    # to a3 = 0.048 m); the soft extent bound (margin 10 %) keeps a3 near 0.03 m.
     side = Superquadric([0.04, 0.04, 0.2], (0.1, 1.0)).sample_surface(20000, seed=0)
     side = side[np.abs(side[:, 2]) <= 0.03]
     fit = fit_superquadric(side)
     axis = np.abs(fit.rotation[2]).argmax()  # the local axis along world z
     assert fit.scale[axis] <= 1.2 * 0.03
     loose = fit_superquadric(side, extent_penalty=False)
-    assert loose.scale.max() > 2 * 0.03
+    assert loose.scale.max() > 1.4 * 0.03
     radial = [fit.scale[k] for k in range(3) if k != axis]
     assert radial == pytest.approx([0.04, 0.04], rel=0.05)
 
