@@ -71,6 +71,15 @@ SQ_EXACT_RMS = 1e-3
 # spend hundreds of evaluations on sub-millimetre gains).
 SQ_TOL = 1e-8
 SQ_MAX_NFEV = 40
+# Batched Levenberg-Marquardt of the fit (decomposition.superquadric): initial Marquardt
+# damping (relative to diag JtJ), the damping at which a start counts as stuck, and the
+# stopping tolerances: relative cost decrease of an accepted step, relative step size.
+SQ_LM_LAMBDA0 = 1e-3
+SQ_LM_LAMBDA_MAX = 1e10
+SQ_LM_FTOL = 1e-6
+SQ_LM_XTOL = 1e-8
+# The radial refinement stops once the points lie on the surface to this fraction of its size.
+SQ_REFINE_EXACT_RMS = 1e-6
 # Extent bound (priors paper IV-A: dimension bounds from the cloud's occupancy): weight of
 # the one-sided penalty a_k > (1 + margin) * reach_k, in units of sqrt(n) / extent.
 SQ_EXTENT_WEIGHT = 3.0
