@@ -268,8 +268,12 @@ def _hull_visual(p: Any, client: int, v: NDArray[np.float64]) -> int:
         hull = ConvexHull(v)
     except Exception:  # noqa: BLE001 - degenerate (flat) hull
         return -1
+    faces = hull.simplices.copy()
+    a, b, c = (v[faces[:, k]] for k in range(3))
+    inward = np.einsum("ij,ij->i", np.cross(b - a, c - a), hull.equations[:, :3]) < 0
+    faces[inward] = faces[inward][:, ::-1]  # counter-clockwise seen from outside
     return p.createVisualShape(p.GEOM_MESH, vertices=v.tolist(),
-                               indices=hull.simplices.ravel().tolist(),
+                               indices=faces.ravel().tolist(),
                                rgbaColor=[0.75, 0.35, 0.25, 1.0], physicsClientId=client)
 
 
