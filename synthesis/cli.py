@@ -93,6 +93,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("graspkb: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # The reader (`graspkb kb show KB | head`) went away: not an error of ours.
+        # Point stdout at devnull so the interpreter's final flush does not raise again.
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
     return EXIT_OK if status is None else int(status)
 
 

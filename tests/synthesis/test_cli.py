@@ -20,3 +20,13 @@ def test_console_script_runs():
     out = subprocess.run([sys.executable, "-m", "synthesis.cli", "--version"],
                          capture_output=True, text=True)
     assert out.returncode == 0 and "graspkb" in out.stdout
+
+
+def test_closed_pipe_is_not_a_traceback():
+    # `graspkb datasets objects | head -1`: the reader has gone. Unbuffered (-u) so the
+    # first print meets the closed pipe inside main(), deterministically.
+    code = ("import os, sys; r, w = os.pipe(); os.close(r); os.dup2(w, 1); "
+            "from synthesis.cli import main; sys.exit(main(['datasets', 'objects']))")
+    proc = subprocess.run([sys.executable, "-u", "-c", code], capture_output=True, text=True)
+    assert "Traceback" not in proc.stderr and "BrokenPipeError" not in proc.stderr
+    assert proc.returncode == 0
