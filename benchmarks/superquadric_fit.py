@@ -119,7 +119,7 @@ def baseline_fit(points: np.ndarray) -> Superquadric:
     return Superquadric.from_params(res.x)
 
 
-def run(n_shapes: int, seed: int) -> None:
+def run(n_shapes: int, seed: int, baseline: bool = True) -> None:
     rng = np.random.default_rng(seed)
     shapes = [random_superquadric(rng) for _ in range(n_shapes)]
     methods = {
@@ -128,6 +128,8 @@ def run(n_shapes: int, seed: int) -> None:
         "ours soft_l1": lambda p: fit_superquadric(p, loss="soft_l1"),  # + outlier filter
         "baseline bbox-LS": baseline_fit,
     }
+    if not baseline:
+        del methods["baseline bbox-LS"]
     print(f"{n_shapes} superquadrics per variant, seed {seed}; IoU median / p10, "
           "Chamfer median (mm), time per fit median (wall ms, process CPU ms)")
     print(f"{'variant':9s} {'method':18s} {'IoU med':>8s} {'IoU p10':>8s} "
@@ -176,8 +178,10 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="15 shapes per variant")
     parser.add_argument("--shapes", type=int, default=None)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--skip-baseline", action="store_true",
+                        help="development runs only: the baseline fit takes 1-8 s a cloud")
     args = parser.parse_args()
-    run(args.shapes or (15 if args.quick else 60), args.seed)
+    run(args.shapes or (15 if args.quick else 60), args.seed, not args.skip_baseline)
 
 
 if __name__ == "__main__":

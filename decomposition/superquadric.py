@@ -391,7 +391,7 @@ class _Batch:
     points_t: NDArray          # (3, n) the points, transposed
     s0: NDArray                # (s,) residual unit per candidate
     extent_weight: float = 0.0
-    extent_margin: float = 0.0
+    extent_margin: float | NDArray = 0.0  # μ, or one per local axis (3,)
     radial: bool = False
 
     def evaluate(self, x: NDArray, rot: NDArray, jac: bool = True
@@ -429,7 +429,7 @@ class _Batch:
             s = np.sqrt(x[:, 0] * x[:, 1] * x[:, 2])[:, None] * inv_s0
             r[:, :n] = s * (h - 1.0)  # Eq. 19
         if extra:
-            grow = 1.0 + self.extent_margin
+            grow = 1.0 + np.broadcast_to(self.extent_margin, (len(x), 3))
             i_max = abs_l.argmax(axis=2)                     # (s, 3)
             rows_s = np.arange(len(x))[:, None]
             reach = abs_l[rows_s, np.arange(3), i_max]
@@ -485,7 +485,7 @@ class _Batch:
             rows[:, k, k] = self.extent_weight
             # −d reach_k/dt = sign_k R[:, k]; d reach_k/dω = sign_k (l × ω)_k, whose
             # ω-gradients are (0, −lz, ly), (lz, 0, −lx), (−ly, lx, 0) for k = 0, 1, 2.
-            rows[:, 5:8, :] = wt * sign[:, None, :] * rot
+            rows[:, 5:8, :] = (wt * sign)[:, None, :] * rot
             ws = -wt * sign
             rows[:, 9, 0], rows[:, 10, 0] = -ws[:, 0] * l_max[:, 0, 2], ws[:, 0] * l_max[:, 0, 1]
             rows[:, 8, 1], rows[:, 10, 1] = ws[:, 1] * l_max[:, 1, 2], -ws[:, 1] * l_max[:, 1, 0]
@@ -611,14 +611,18 @@ def _levenberg_marquardt(
         r_t, jt_t, h_t = batch_k.evaluate(trial[:, :8], rot_trial)
         evaluations += len(idx)
         cost_t, wts_t = cost_of(r_t)
-        gain = (cost[idx] - cost_t) / np.maximum(predicted, 1e-300)
+        near_gauss_newton = lam[idx] <= C.SQ_LM_LAMBDA_CONVERGED
+        gain = (cost[idx] - cost_t) / np.maximum(predicted, 1e-12 * cost[idx] + 1e-300)
         accept = (gain > 0) & np.isfinite(cost_t)
         # Nielsen's update of λ.
         lam_acc = lam[idx] * np.maximum(1.0 / 3.0, 1.0 - (2.0 * np.clip(gain, 0.0, 1.0) - 1.0) ** 3)
         lam[idx] = np.where(accept, lam_acc, lam[idx] * nu[idx])
         nu[idx] = np.where(accept, 2.0, 2.0 * nu[idx])
         small_step = (np.abs(step) <= C.SQ_LM_XTOL * (np.abs(xs) + C.SQ_LM_XTOL)).all(axis=1)
-        small_change = accept & (cost[idx] - cost_t <= C.SQ_LM_FTOL * cost[idx])
+        # A small decrease means convergence only for a nearly undamped step: a heavily
+        # damped one is short and decreases little anywhere.
+        small_change = (accept & near_gauss_newton
+                        & (cost[idx] - cost_t <= C.SQ_LM_FTOL * cost[idx]))
         acc = idx[accept]
         x[acc] = trial[accept, :8]
         rot[acc] = rot_trial[accept]
@@ -845,17 +849,30 @@ def fit_superquadric(
     # F^e1 - 1 is about twice the relative radial distance: same robust scale for both.
     robust = {"loss": loss, "f_scale": f_scale}
     starts = _starts(fit_pts, prior, lo_e, hi_e)
-    rot0 = np.stack([s[0] for s in starts])
-    batch, x0, lb, ub = setup(fit_pts, np.stack([s[1] for s in starts]),
+    # The multi-start search runs on a smaller seeded subsample (which basin, not the last
+    # digit); the leader then continues on all fit points (for the plain Eq. 19 result;
+    # the radial refinement, on more points still, does that job otherwise).
+    search_pts = _subsample(fit_pts, C.SQ_SEARCH_POINTS, rng)
+    two_phase = len(search_pts) < len(fit_pts) and (refine is None or loss != "linear")
+    n_search = min(n_probe + C.SQ_CHALLENGER_NFEV, max_nfev) if two_phase else max_nfev
+    batch, x0, lb, ub = setup(search_pts, np.stack([s[1] for s in starts]),
                               np.stack([s[2] for s in starts]),
-                              np.tile(fit_pts.mean(axis=0), (len(starts), 1)))
+                              np.tile(search_pts.mean(axis=0), (len(starts), 1)))
     schedule = ((n_probe, n_refine), (n_probe + C.SQ_CHALLENGER_NFEV, 1))
-    res = _levenberg_marquardt(batch, x0, rot0, lb, ub, max_nfev, schedule=schedule,
-                               exact_rms=C.SQ_EXACT_RMS, **robust)
+    res = _levenberg_marquardt(batch, x0, np.stack([s[0] for s in starts]), lb, ub,
+                               n_search, schedule=schedule, exact_rms=C.SQ_EXACT_RMS,
+                               **robust)
     evaluations = res.evaluations
     alive = np.flatnonzero(res.status >= 0)
     k = alive[np.argmin(res.cost[alive] * batch.s0[alive] ** 2)]
     x, rot, status = res.x[k], res.rot[k], int(res.status[k])
+    if two_phase:
+        batch, x0, lb, ub = setup(fit_pts, x[None, :3], x[None, 3:5], x[None, 5:8])
+        res = _levenberg_marquardt(batch, x0, rot[None], lb, ub,
+                                   max(max_nfev - n_search, 1),
+                                   exact_rms=C.SQ_EXACT_RMS, **robust)
+        evaluations += res.evaluations
+        x, rot, status = res.x[0], res.rot[0], int(res.status[0])
 
     # Outlier rejection (robust losses): drop points whose radial distance is beyond
     # median + 3 robust standard deviations (MAD) of the current fit and refit from it,
@@ -888,6 +905,7 @@ def fit_superquadric(
         points_in = _subsample(kept, max(max_points, refine_points), rng)
         batch, x0, lb, ub = setup(points_in, x[None, :3], x[None, 3:5], x[None, 5:8],
                                   radial=True)
+        batch.extent_margin = _open_margins(points_in, x, rot, margin)
         res = _levenberg_marquardt(batch, x0, rot[None], lb, ub,
                                    min(max_nfev, C.SQ_REFINE_NFEV),
                                    loss=loss, f_scale=f_scale / 2.0,
@@ -913,6 +931,33 @@ def fit_superquadric(
         "points_centroid": all_pts.mean(axis=0).tolist(),
     }
     return Superquadric(sq.scale, sq.eps, sq.translation, sq.rotation, diagnostics)
+
+
+def _open_margins(points: NDArray, x: NDArray, rot: NDArray, margin: float) -> NDArray:
+    """Extent-bound margin per local axis: μ (1 − w_k), w_k the width of the data at its
+    reach along axis k.
+
+    The margin lets a scale pass the points' reach where a sampled surface misses its
+    true extreme: the tip of a rounded or pointy end, whose cross-section shrinks to a
+    point (w → 0, margin μ). Where the data is as wide at its reach as the shape is —
+    a flat face, or the open cut of a segmented slice, whose rim lies on the side at
+    the cut — the reach is the extent itself (w → 1, margin 0): a slice of a cylinder
+    would otherwise grow past its cut by the margin, because the rounded edges of
+    e1 ≥ 0.1 fit the rim better when they lie beyond it. w_k is the largest normalised
+    cross-section radius, sqrt(Σ_j≠k (l_j / a_j)²) capped at 1, of the points within
+    ``SQ_REACH_BAND`` of the reach (the superquadric's own cross-section there is
+    ~0.3 for an ellipsoid, ~1 for a box or cylinder).
+    """
+    local = (points - x[5:8]) @ rot
+    rel = np.abs(local) / x[:3]
+    reach = rel.max(axis=0)
+    out = np.empty(3)
+    for k in range(3):
+        near = rel[:, k] >= (1.0 - C.SQ_REACH_BAND) * reach[k]
+        others = np.delete(rel[near], k, axis=1)
+        width = float(np.sqrt(np.einsum("ij,ij->i", others, others)).max())
+        out[k] = margin * (1.0 - min(width, 1.0))
+    return out
 
 
 def _from_state(x: NDArray, rot: NDArray) -> Superquadric:

@@ -58,11 +58,15 @@ SQ_PRIOR_DELTA_LOWER = {"cylinder": (0.0, 0.2), "box": (0.0, 0.0), "sphere": (0.
 SQ_PRIOR_DELTA_UPPER = {"cylinder": (0.4, 0.2), "box": (0.4, 0.4), "sphere": (0.2, 0.2)}
 # Numerical floor for |x| / a in the inside-outside function (avoids 0 ** negative).
 SQ_COORD_FLOOR = 1e-9
-# Fit schedule: every start is probed for this many function evaluations, the best few are
-# refined to convergence (fewer probes/refinements = faster, more = safer).
+# Fit schedule (batched iterations of all starts): after PROBE iterations the REFINE_STARTS
+# lowest go on (7 = all: dropping two at the probe lost the right basin on some clean
+# clouds), after CHALLENGER more only the lowest (fewer = faster, more = safer).
 SQ_PROBE_NFEV = 6
-SQ_REFINE_STARTS = 5
-SQ_CHALLENGER_NFEV = 20  # evaluations a challenger start gets before it must lead
+SQ_REFINE_STARTS = 7
+SQ_CHALLENGER_NFEV = 20
+# The multi-start search runs on a seeded subsample of this many of the fit points; the
+# leader then continues on all of them.
+SQ_SEARCH_POINTS = 100
 # ... the search stops early once a fit's RMS radial distance is below this fraction of its
 # mean scale (an exact fit of clean points).
 SQ_EXACT_RMS = 1e-3
@@ -74,9 +78,10 @@ SQ_MAX_NFEV = 40
 # Batched Levenberg-Marquardt of the fit (decomposition.superquadric): initial Marquardt
 # damping (relative to diag JtJ), the damping at which a start counts as stuck, and the
 # stopping tolerances: relative cost decrease of an accepted step, relative step size.
-SQ_LM_LAMBDA0 = 1e-3
+SQ_LM_LAMBDA0 = 0.1
 SQ_LM_LAMBDA_MAX = 1e10
-SQ_LM_FTOL = 1e-6
+SQ_LM_LAMBDA_CONVERGED = 1.0  # a small cost change ends a start only below this damping
+SQ_LM_FTOL = 1e-3
 SQ_LM_XTOL = 1e-8
 # The radial refinement stops once the points lie on the surface to this fraction of its size.
 SQ_REFINE_EXACT_RMS = 1e-6
@@ -84,6 +89,9 @@ SQ_REFINE_EXACT_RMS = 1e-6
 # the one-sided penalty a_k > (1 + margin) * reach_k, in units of sqrt(n) / extent.
 SQ_EXTENT_WEIGHT = 3.0
 SQ_EXTENT_MARGIN = 0.1
+# ... that margin shrinks to 0 along an axis where the points within this fraction of their
+# reach are as wide as the shape (a flat face, the open cut of a segmented slice).
+SQ_REACH_BAND = 0.05
 # Outlier trimming after the fit: radial distance > median + 3 * max(MAD sigma,
 # MIN_SPREAD * mean scale) is an outlier; refit while more than MIN_FRACTION are flagged.
 SQ_TRIM_ROUNDS = 3

@@ -203,3 +203,57 @@ def test_radial_refinement_removes_the_noise_bias_of_eq19():
     assert refined.eps == pytest.approx((1.5, 1.2), abs=0.06)
     with pytest.raises(ValueError, match="refine must be None or 'radial'"):
         fit_superquadric(pts, refine="geometric")
+
+
+def _quarters(points):
+    """Top / middle / bottom slices at the quarter points of z, as the major-axis
+    segmentation (core Eq. 6) cuts a standing object: the end slices keep their cap or
+    face, the cut faces are open."""
+    z = points[:, 2]
+    lo, hi = z.min(), z.max()
+    quarter = (hi - lo) / 4.0
+    return {"top": points[z >= hi - quarter],
+            "middle": points[(z > lo + quarter) & (z < hi - quarter)],
+            "bottom": points[z <= lo + quarter]}
+
+
+def _surface(mesh, n, seed):
+    import trimesh
+
+    return trimesh.sample.sample_surface(mesh, n, seed=seed)[0]
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_slices_of_a_standing_cylinder_are_cylinders(seed):
+    # Radius 3 cm, height 20 cm (the bottle of tests/learning): the top and bottom quarters
+    # are 5 cm tall (a3 = 0.025 m) with one closed cap, the middle half 10 cm (a3 = 0.05 m)
+    # with none. Every slice must come out a cylinder: e1 small, e2 near 1, a1 = a2 = 0.03.
+    import trimesh
+
+    cloud = _surface(trimesh.creation.cylinder(radius=0.03, height=0.2, sections=64),
+                     20000, seed)
+    half_height = {"top": 0.025, "middle": 0.05, "bottom": 0.025}
+    for region, pts in _quarters(cloud).items():
+        fit = fit_superquadric(pts, random_state=seed)
+        assert fit.primitive == "cylinder", (region, fit)
+        assert fit.eps[0] < 0.3 and abs(fit.eps[1] - 1.0) < 0.15, (region, fit.eps)
+        axis = np.abs(fit.rotation[2]).argmax()  # the local axis along world z
+        assert axis == 2, (region, fit.rotation)
+        np.testing.assert_allclose(fit.scale, [0.03, 0.03, half_height[region]], rtol=0.1,
+                                   err_msg=region)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_slices_of_a_standing_box_are_boxes(seed):
+    # A 4 x 9 x 24 cm box: the end quarters are 6 cm tall, half-sizes (0.02, 0.045, 0.03)
+    # (all differ: 0.045 / 0.03 = 1.5 > 1.2), the middle half (0.02, 0.045, 0.06).
+    import trimesh
+
+    cloud = _surface(trimesh.creation.box([0.04, 0.09, 0.24]), 20000, seed)
+    half = {"top": 0.03, "middle": 0.06, "bottom": 0.03}
+    for region, pts in _quarters(cloud).items():
+        fit = fit_superquadric(pts, random_state=seed)
+        assert fit.primitive == "box", (region, fit)
+        assert max(fit.eps) < 0.3, (region, fit.eps)
+        np.testing.assert_allclose(np.sort(fit.scale), np.sort([0.02, 0.045, half[region]]),
+                                   rtol=0.1, err_msg=region)
