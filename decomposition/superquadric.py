@@ -14,9 +14,10 @@ Fitting (core Eq. 19, Solina & Bajcsy's error-of-fit) minimises over the 11 para
 
     sum_i ( sqrt(a1 a2 a3) (F(x_i; Λ)^e1 - 1) )^2
 
-with :func:`scipy.optimize.least_squares` (trust-region reflective, bounds on the scales
-and exponents) and an analytic Jacobian. Exponent bounds follow the core paper (convex
-e < 2: [0.1, 1.9]; concave up to 4.0 on request) or a shape prior (priors paper Eq. 4).
+with a batched numpy Levenberg–Marquardt (all starts in one array, bounds on the scales,
+exponents and centre by projection) and an analytic Jacobian. Exponent bounds follow the
+core paper (convex e < 2: [0.1, 1.9]; concave up to 4.0 on request) or a shape prior
+(priors paper Eq. 4).
 """
 
 from __future__ import annotations
@@ -348,15 +349,24 @@ class Superquadric:
 # --------------------------------------------------------------------------- fitting
 
 def _rodrigues(omega: NDArray) -> NDArray:
-    """exp([ω]×) for a batch of rotation vectors (s, 3) → (s, 3, 3)."""
+    """exp([ω]×) for a batch of rotation vectors (s, 3) → (s, 3, 3):
+    I + sin θ K + (1 − cos θ) K², K = [ω/θ]×, written as c I + s K + (1 − c) k kᵀ."""
     angle = np.sqrt(np.einsum("ij,ij->i", omega, omega))
-    small = angle < 1e-12
-    axis = omega / np.where(small, 1.0, angle)[:, None]
-    k = np.zeros((len(omega), 3, 3))
-    k[:, 0, 1], k[:, 0, 2], k[:, 1, 2] = -axis[:, 2], axis[:, 1], -axis[:, 0]
-    k[:, 1, 0], k[:, 2, 0], k[:, 2, 1] = axis[:, 2], -axis[:, 1], axis[:, 0]
-    sin, cos = np.sin(angle)[:, None, None], np.cos(angle)[:, None, None]
-    return np.eye(3) + sin * k + (1.0 - cos) * (k @ k)
+    axis = omega / np.maximum(angle, 1e-300)[:, None]
+    sin, cos = np.sin(angle), np.cos(angle)
+    out = (1.0 - cos)[:, None, None] * axis[:, :, None] * axis[:, None, :]
+    out[:, _DIAG, _DIAG] += cos[:, None]
+    sk = sin[:, None] * axis
+    out[:, 2, 1] += sk[:, 0]
+    out[:, 1, 2] -= sk[:, 0]
+    out[:, 0, 2] += sk[:, 1]
+    out[:, 2, 0] -= sk[:, 1]
+    out[:, 1, 0] += sk[:, 2]
+    out[:, 0, 1] -= sk[:, 2]
+    return out
+
+
+_DIAG = np.arange(3)
 
 
 @dataclass
@@ -394,9 +404,13 @@ class _Batch:
     extent_margin: float | NDArray = 0.0  # μ, or one per local axis (3,)
     radial: bool = False
 
-    def evaluate(self, x: NDArray, rot: NDArray, jac: bool = True
-                 ) -> tuple[NDArray, NDArray | None, NDArray]:
-        """Residuals (s, n + 3), Jacobian transposed (s, 11, n + 3) and F^e1 (s, n)."""
+    def evaluate(self, x: NDArray, rot: NDArray, jac: bool | str = True
+                 ) -> tuple[NDArray, Any, NDArray]:
+        """Residuals (s, n + 3), Jacobian transposed (s, 11, n + 3) and F^e1 (s, n).
+
+        ``jac=False`` skips the Jacobian (None); ``jac="lazy"`` returns a function that
+        computes it from this evaluation's intermediates (for a step that is accepted).
+        """
         a = x[:, :3, None]
         e1, e2 = x[:, 3, None], x[:, 4, None]
         inv_s0 = (1.0 / self.s0)[:, None]
@@ -438,6 +452,26 @@ class _Batch:
         if not jac:
             return r, None, h
 
+        def jacobian() -> NDArray:
+            return self._jacobian(x, rot, local, abs_l, lx, a_s, ln_s, diff, q, ln_f, h,
+                                  norm if self.radial else None,
+                                  inv_sqrt if self.radial else None,
+                                  w_dist if self.radial else None,
+                                  None if self.radial else s,
+                                  (i_max, rows_s, over, grow) if extra else None)
+
+        return r, (jacobian if jac == "lazy" else jacobian()), h
+
+    def _jacobian(self, x: NDArray, rot: NDArray, local: NDArray, abs_l: NDArray,
+                  lx: NDArray, a_s: NDArray, ln_s: NDArray, diff: NDArray, q: NDArray,
+                  ln_f: NDArray, h: NDArray, norm: NDArray | None,
+                  inv_sqrt: NDArray | None, w_dist: NDArray | None, s: NDArray | None,
+                  ext: tuple | None) -> NDArray:
+        a = x[:, :3, None]
+        e1, e2 = x[:, 3, None], x[:, 4, None]
+        inv_s0 = (1.0 / self.s0)[:, None]
+        n = local.shape[2]
+        extra = 3 if ext is not None else 0
         g_f = np.where(diff >= 0.0, 1.0, q) / (1.0 + q)      # G/F; C/F = 1 − G/F
         hg2 = 2.0 * h * g_f
         # dH/d ln|l_k| = −dH/d ln a_k per axis: 2 H (G/F)(A/S), 2 H (G/F)(B/S), 2 H (C/F).
@@ -474,7 +508,8 @@ class _Batch:
         jt[:, 8, :n] = gy * lzz - gz * lyy
         jt[:, 9, :n] = gz * lxx - gx * lzz
         jt[:, 10, :n] = gx * lyy - gy * lxx
-        if extra:
+        if ext is not None:
+            i_max, rows_s, over, grow = ext
             rows = jt[:, :, n:]                              # (s, 11, 3): column k
             rows[:] = 0.0
             k = np.arange(3)
@@ -491,7 +526,7 @@ class _Batch:
             rows[:, 8, 1], rows[:, 10, 1] = ws[:, 1] * l_max[:, 1, 2], -ws[:, 1] * l_max[:, 1, 0]
             rows[:, 8, 2], rows[:, 9, 2] = -ws[:, 2] * l_max[:, 2, 1], ws[:, 2] * l_max[:, 2, 0]
             rows *= (over > 0)[:, None, :]
-        return r, jt, h
+        return jt
 
 
 def _robust(loss: str, r2: NDArray) -> tuple[NDArray, NDArray]:
@@ -539,99 +574,111 @@ def _levenberg_marquardt(
     costs · s0² (comparable across candidates) after that many iterations.
     """
     s = len(x)
-    x, rot = x.copy(), rot.copy()
+    out_x, out_rot = x.copy(), rot.copy()
+    out_cost = np.zeros(s)
+    status = np.zeros(s, dtype=int)
     n = batch.points_t.shape[1]
-    scale2 = batch.s0**2
     f2 = f_scale**2
 
-    def cost_of(r: NDArray) -> tuple[NDArray, NDArray]:
+    def cost_of(r: NDArray) -> tuple[NDArray, NDArray | None]:
         if loss == "linear":
-            return 0.5 * np.einsum("ij,ij->i", r, r), np.ones_like(r[:, :n])
+            return 0.5 * np.einsum("ij,ij->i", r, r), None
         rho, drho = _robust(loss, r[:, :n] ** 2 / f2)
         c = 0.5 * (f2 * rho.sum(axis=1) + np.einsum("ij,ij->i", r[:, n:], r[:, n:]))
         return c, drho
 
+    # Working arrays hold the candidates still in the race (ids); a candidate that has
+    # converged stays in them with its step forced to 0 until the race is compacted.
+    ids = np.arange(s)
+    x, rot = x.copy(), rot.copy()
     r, jt, h = batch.evaluate(x, rot)
     cost, wts = cost_of(r)
     evaluations = s
     lam = np.full(s, C.SQ_LM_LAMBDA0)
     nu = np.full(s, 2.0)
-    status = np.zeros(s, dtype=int)
     running = np.ones(s, dtype=bool)
     eye = np.eye(11, dtype=bool)
     lb_full = np.r_[lb, [-np.inf] * 3]
     ub_full = np.r_[ub, [np.inf] * 3]
     schedule_at = dict(schedule)
 
-    def point_rms(hv: NDArray) -> NDArray:
-        return 0.5 * np.sqrt(np.mean((hv - 1.0) ** 2, axis=1))
+    def keep(sel: NDArray) -> None:
+        nonlocal ids, x, rot, r, jt, h, cost, wts, lam, nu, running, batch
+        ids, x, rot, r, jt, h = ids[sel], x[sel], rot[sel], r[sel], jt[sel], h[sel]
+        cost, lam, nu, running = cost[sel], lam[sel], nu[sel], running[sel]
+        wts = None if wts is None else wts[sel]
+        batch = _Batch(batch.points_t, batch.s0[sel], batch.extent_weight,
+                       batch.extent_margin, batch.radial)
 
     for it in range(max_iter):
-        if it in schedule_at:
-            alive = np.flatnonzero(status >= 0)
-            order = alive[np.argsort(cost[alive] * scale2[alive])]
-            dropped = order[schedule_at[it]:]
-            status[dropped], running[dropped] = -1, False
-        idx = np.flatnonzero(running)
-        if len(idx) == 0:
+        if it in schedule_at and schedule_at[it] < len(ids):
+            order = np.argsort(cost * batch.s0**2)
+            status[ids[order[schedule_at[it]:]]] = -1
+            out_x[ids], out_rot[ids], out_cost[ids] = x, rot, cost
+            keep(np.sort(order[: schedule_at[it]]))
+        if not running.any():
             break
         if exact_rms > 0:
-            alive = np.flatnonzero(status >= 0)
-            best = alive[np.argmin(cost[alive] * scale2[alive])]
-            if point_rms(h[best:best + 1])[0] < exact_rms:
-                status[best] = 3
+            best = int(np.argmin(cost * batch.s0**2))
+            if 0.5 * np.sqrt(np.mean((h[best] - 1.0) ** 2)) < exact_rms:
+                status[ids[best]] = 3
                 running[:] = False
                 break
-        sub_jt = jt[idx]
-        sub_r = r[idx]
-        if loss != "linear":
-            sw = np.sqrt(wts[idx])
-            sub_jt = sub_jt.copy()
+        if wts is None:
+            sub_jt, sub_r = jt, r
+        else:
+            sw = np.sqrt(wts)
+            sub_jt = jt.copy()
             sub_jt[:, :, :n] *= sw[:, None, :]
-            sub_r = sub_r.copy()
+            sub_r = r.copy()
             sub_r[:, :n] *= sw
         a_mat = np.matmul(sub_jt, sub_jt.transpose(0, 2, 1))        # (k, 11, 11)
         grad = np.matmul(sub_jt, sub_r[:, :, None])[:, :, 0]        # (k, 11)
-        xs = np.concatenate([x[idx], np.zeros((len(idx), 3))], axis=1)
+        xs = np.zeros((len(ids), 11))
+        xs[:, :8] = x
         held = ((xs <= lb_full) & (grad > 0)) | ((xs >= ub_full) & (grad < 0))
+        held[~running] = True                                        # converged: δ = 0
         diag = np.maximum(np.diagonal(a_mat, axis1=1, axis2=2), 1e-30)
-        m = a_mat + (lam[idx, None] * diag)[:, :, None] * eye
-        rhs = -grad
+        m = a_mat + (lam[:, None] * diag)[:, :, None] * eye
         m[held[:, :, None] | held[:, None, :]] = 0.0
         m[:, eye] += held  # held variables: δ = 0
-        rhs[held] = 0.0
+        rhs = np.where(held, 0.0, -grad)
         step = np.linalg.solve(m, rhs[:, :, None])[:, :, 0]
         trial = np.clip(xs + step, lb_full, ub_full)
         step = trial - xs
         predicted = -(np.einsum("ij,ij->i", grad, step)
                       + 0.5 * np.einsum("ij,ijk,ik->i", step, a_mat, step))
-        rot_trial = np.matmul(rot[idx], _rodrigues(step[:, 8:]))
-        batch_k = _Batch(batch.points_t, batch.s0[idx], batch.extent_weight,
-                         batch.extent_margin, batch.radial)
-        r_t, jt_t, h_t = batch_k.evaluate(trial[:, :8], rot_trial)
-        evaluations += len(idx)
+        rot_trial = np.matmul(rot, _rodrigues(step[:, 8:]))
+        r_t, jt_lazy, h_t = batch.evaluate(trial[:, :8], rot_trial, jac="lazy")
+        evaluations += int(running.sum())
         cost_t, wts_t = cost_of(r_t)
-        near_gauss_newton = lam[idx] <= C.SQ_LM_LAMBDA_CONVERGED
-        gain = (cost[idx] - cost_t) / np.maximum(predicted, 1e-12 * cost[idx] + 1e-300)
-        accept = (gain > 0) & np.isfinite(cost_t)
+        near_gauss_newton = lam <= C.SQ_LM_LAMBDA_CONVERGED
+        gain = (cost - cost_t) / np.maximum(predicted, 1e-12 * cost + 1e-300)
+        accept = running & (gain > 0) & np.isfinite(cost_t)
         # Nielsen's update of λ.
-        lam_acc = lam[idx] * np.maximum(1.0 / 3.0, 1.0 - (2.0 * np.clip(gain, 0.0, 1.0) - 1.0) ** 3)
-        lam[idx] = np.where(accept, lam_acc, lam[idx] * nu[idx])
-        nu[idx] = np.where(accept, 2.0, 2.0 * nu[idx])
+        lam_acc = lam * np.maximum(1.0 / 3.0, 1.0 - (2.0 * np.clip(gain, 0.0, 1.0) - 1.0) ** 3)
+        lam = np.where(accept, lam_acc, lam * nu)
+        nu = np.where(accept, 2.0, 2.0 * nu)
         small_step = (np.abs(step) <= C.SQ_LM_XTOL * (np.abs(xs) + C.SQ_LM_XTOL)).all(axis=1)
         # A small decrease means convergence only for a nearly undamped step: a heavily
         # damped one is short and decreases little anywhere.
-        small_change = (accept & near_gauss_newton
-                        & (cost[idx] - cost_t <= C.SQ_LM_FTOL * cost[idx]))
-        acc = idx[accept]
-        x[acc] = trial[accept, :8]
-        rot[acc] = rot_trial[accept]
-        r[acc], jt[acc], h[acc] = r_t[accept], jt_t[accept], h_t[accept]
-        cost[acc], wts[acc] = cost_t[accept], wts_t[accept]
-        done = small_change | small_step | (lam[idx] > C.SQ_LM_LAMBDA_MAX)
-        status[idx[done]] = np.where(small_change[done], 1, 2)
-        running[idx[done]] = False
-    return _LMResult(x, rot, cost, evaluations, status)
+        small_change = accept & near_gauss_newton & (cost - cost_t <= C.SQ_LM_FTOL * cost)
+        x = np.where(accept[:, None], trial[:, :8], x)
+        rot = np.where(accept[:, None, None], rot_trial, rot)
+        r = np.where(accept[:, None], r_t, r)
+        if accept.all():
+            jt = jt_lazy()
+        elif accept.any():
+            jt = np.where(accept[:, None, None], jt_lazy(), jt)
+        h = np.where(accept[:, None], h_t, h)
+        cost = np.where(accept, cost_t, cost)
+        if wts is not None:
+            wts = np.where(accept[:, None], wts_t, wts)
+        done = running & (small_change | small_step | (lam > C.SQ_LM_LAMBDA_MAX))
+        status[ids[done]] = np.where(small_change[done], 1, 2)
+        running &= ~done
+    out_x[ids], out_rot[ids], out_cost[ids] = x, rot, cost
+    return _LMResult(out_x, out_rot, out_cost, evaluations, status)
 
 
 def _eps_bounds(prior: str | None, concave: bool) -> tuple[NDArray, NDArray]:
@@ -789,11 +836,15 @@ def fit_superquadric(
     starts — boxy (0.3, 0.3) and pointy-profile (1.5, 0.3) — reach basins the ellipsoid
     start misses (7 starts: the e = (1, 1) ellipsoid is the same for every z choice, so
     it is tried once). All starts run together in one batched Levenberg–Marquardt
-    (:func:`_levenberg_marquardt`); losers are dropped on the schedule of ``n_probe`` /
-    ``n_refine``, and the search ends early once the leading start passes through the
-    points (RMS radial distance < 0.1 % of its size). Then, with ``loss != "linear"``,
-    points farther than median + 3 MAD (radial distance) are trimmed and the fit
-    repeated; finally the radial refinement (``refine``).
+    (:func:`_levenberg_marquardt`) on a seeded subsample of ``SQ_SEARCH_POINTS`` of the
+    fit points; losers are dropped on the schedule of ``n_probe`` / ``n_refine``, and the
+    search ends early once the leading start passes through the points (RMS radial
+    distance < 0.1 % of its size). The leader continues on all fit points when the plain
+    Eq. 19 result is asked for (``refine=None``) or before trimming; with
+    ``loss != "linear"``, points farther than median + 3 MAD (radial distance) are
+    trimmed and the fit repeated; finally the radial refinement (``refine``), whose
+    extent bound has no margin along axes where the data is as wide at its reach as the
+    shape (open cuts of segmented slices, flat faces; see ``_open_margins``).
     Eq. 18 of the core paper prints the inside-outside function without the y exponent;
     the standard form of DESIGN.md is used (module docstring).
     """

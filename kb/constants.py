@@ -47,7 +47,7 @@ SQ_MAX_POINTS = 300
 SQ_MAX_POINTS_PRIOR = 50
 # The final radial refinement uses up to this many points (noise-limited accuracy).
 SQ_REFINE_POINTS = 1000
-SQ_REFINE_NFEV = 15  # its evaluation cap (it starts at the Eq. 19 optimum)
+SQ_REFINE_NFEV = 15  # its iteration cap (it starts at the multi-start search's leader)
 # Fewer points than this and a part is kept but not fitted (11 parameters need > 11).
 SQ_MIN_POINTS = 20
 # Priors paper Eq. 4: prototype exponents (e1, e2) per shape class and the lower/upper
@@ -63,21 +63,21 @@ SQ_COORD_FLOOR = 1e-9
 # clouds), after CHALLENGER more only the lowest (fewer = faster, more = safer).
 SQ_PROBE_NFEV = 6
 SQ_REFINE_STARTS = 7
-SQ_CHALLENGER_NFEV = 20
-# The multi-start search runs on a seeded subsample of this many of the fit points; the
-# leader then continues on all of them.
+SQ_CHALLENGER_NFEV = 10
+# The multi-start search runs on a seeded subsample of this many of the fit points (60
+# lost partial/noisy clouds in the benchmark); the leader then continues on all of them.
 SQ_SEARCH_POINTS = 100
 # ... the search stops early once a fit's RMS radial distance is below this fraction of its
 # mean scale (an exact fit of clean points).
 SQ_EXACT_RMS = 1e-3
-# least_squares xtol = ftol = gtol of every refinement, and its evaluation cap (a sampled
-# superquadric converges in < 30; real parts that no superquadric fits exactly otherwise
-# spend hundreds of evaluations on sub-millimetre gains).
-SQ_TOL = 1e-8
+# Iteration cap of the Eq. 19 fit (a sampled superquadric converges in < 30; real parts
+# that no superquadric fits exactly otherwise spend hundreds on sub-millimetre gains).
 SQ_MAX_NFEV = 40
 # Batched Levenberg-Marquardt of the fit (decomposition.superquadric): initial Marquardt
-# damping (relative to diag JtJ), the damping at which a start counts as stuck, and the
-# stopping tolerances: relative cost decrease of an accepted step, relative step size.
+# damping (relative to diag JtJ; 1e-3 took first steps into wrong basins on partial
+# views), the damping at which a start counts as stuck, and the stopping tolerances:
+# relative cost decrease of an accepted step (1e-3: real parts otherwise creep on for
+# tens of iterations at < 0.1 % each), relative step size.
 SQ_LM_LAMBDA0 = 0.1
 SQ_LM_LAMBDA_MAX = 1e10
 SQ_LM_LAMBDA_CONVERGED = 1.0  # a small cost change ends a start only below this damping

@@ -257,3 +257,14 @@ def test_slices_of_a_standing_box_are_boxes(seed):
         assert max(fit.eps) < 0.3, (region, fit.eps)
         np.testing.assert_allclose(np.sort(fit.scale), np.sort([0.02, 0.045, half[region]]),
                                    rtol=0.1, err_msg=region)
+
+
+def test_rotation_increment_is_the_exponential_map():
+    from decomposition.superquadric import _rodrigues
+
+    omega = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, np.pi / 2], [0.3, -1.2, 2.0]])
+    rot = _rodrigues(omega)
+    np.testing.assert_allclose(rot[0], np.eye(3), atol=1e-15)
+    # A quarter turn about z takes x to y.
+    np.testing.assert_allclose(rot[1] @ [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], atol=1e-15)
+    np.testing.assert_allclose(rot[2], Rotation.from_rotvec(omega[2]).as_matrix(), atol=1e-14)
