@@ -432,7 +432,7 @@ class _Batch:
         ln_f = np.maximum(ln_g, ln_c) + np.log1p(q)
         h = np.exp(e1 * ln_f)                                # F^e1
         n = local.shape[2]
-        extra = 3 if self.extent_weight > 0 else 0
+        extra = 6 if self.extent_weight > 0 else 0
         r = np.empty((len(x), n + extra))
         if self.radial:
             norm = np.sqrt(np.einsum("sjn,sjn->sn", local, local))
@@ -446,8 +446,17 @@ class _Batch:
             grow = 1.0 + np.broadcast_to(self.extent_margin, (len(x), 3))
             i_max = abs_l.argmax(axis=2)                     # (s, 3)
             rows_s = np.arange(len(x))[:, None]
-            reach = abs_l[rows_s, np.arange(3), i_max]
-            over = x[:, :3] - grow * reach
+            k3 = np.arange(3)
+            sign = np.sign(local[rows_s, k3, i_max])
+            # The reach on the other side, max_i (−sign_k l_ik): below −δ a_k the points
+            # lie all on one side of the centre (a slice fitted as part of a longer
+            # shape); never for a view of a symmetric shape, whose silhouette crosses
+            # every central plane.
+            i_opp = (-sign[:, :, None] * local).argmax(axis=2)
+            reach = abs_l[rows_s, k3, i_max]
+            reach_opp = -sign * local[rows_s, k3, i_opp]
+            over = np.concatenate([x[:, :3] - grow * reach,
+                                   -reach_opp - C.SQ_EXTENT_ONE_SIDED * x[:, :3]], axis=1)
             r[:, n:] = self.extent_weight * np.maximum(over, 0.0)
         if not jac:
             return r, None, h
@@ -458,7 +467,8 @@ class _Batch:
                                   inv_sqrt if self.radial else None,
                                   w_dist if self.radial else None,
                                   None if self.radial else s,
-                                  (i_max, rows_s, over, grow) if extra else None)
+                                  (i_max, i_opp, sign, rows_s, over, grow) if extra
+                                  else None)
 
         return r, (jacobian if jac == "lazy" else jacobian()), h
 
@@ -471,7 +481,7 @@ class _Batch:
         e1, e2 = x[:, 3, None], x[:, 4, None]
         inv_s0 = (1.0 / self.s0)[:, None]
         n = local.shape[2]
-        extra = 3 if ext is not None else 0
+        extra = 6 if ext is not None else 0
         g_f = np.where(diff >= 0.0, 1.0, q) / (1.0 + q)      # G/F; C/F = 1 − G/F
         hg2 = 2.0 * h * g_f
         # dH/d ln|l_k| = −dH/d ln a_k per axis: 2 H (G/F)(A/S), 2 H (G/F)(B/S), 2 H (C/F).
@@ -509,23 +519,30 @@ class _Batch:
         jt[:, 9, :n] = gz * lxx - gx * lzz
         jt[:, 10, :n] = gx * lyy - gy * lxx
         if ext is not None:
-            i_max, rows_s, over, grow = ext
-            rows = jt[:, :, n:]                              # (s, 11, 3): column k
-            rows[:] = 0.0
+            i_max, i_opp, sign, rows_s, over, grow = ext
+            jt[:, :, n:] = 0.0
             k = np.arange(3)
-            wt = self.extent_weight * grow
-            # coordinate j of the point extreme along axis k: l_max[s, k, j]
-            l_max = local[rows_s, :, i_max]
-            sign = np.sign(l_max[:, k, k])
-            rows[:, k, k] = self.extent_weight
-            # −d reach_k/dt = sign_k R[:, k]; d reach_k/dω = sign_k (l × ω)_k, whose
-            # ω-gradients are (0, −lz, ly), (lz, 0, −lx), (−ly, lx, 0) for k = 0, 1, 2.
-            rows[:, 5:8, :] = (wt * sign)[:, None, :] * rot
-            ws = -wt * sign
-            rows[:, 9, 0], rows[:, 10, 0] = -ws[:, 0] * l_max[:, 0, 2], ws[:, 0] * l_max[:, 0, 1]
-            rows[:, 8, 1], rows[:, 10, 1] = ws[:, 1] * l_max[:, 1, 2], -ws[:, 1] * l_max[:, 1, 0]
-            rows[:, 8, 2], rows[:, 9, 2] = -ws[:, 2] * l_max[:, 2, 1], ws[:, 2] * l_max[:, 2, 0]
-            rows *= (over > 0)[:, None, :]
+            w0 = self.extent_weight
+            for side, (idx, sgn, da, g) in enumerate(
+                    ((i_max, sign, 1.0, grow), (i_opp, -sign, -C.SQ_EXTENT_ONE_SIDED, 1.0))):
+                # over = da a_k − g reach_k (+ const): columns k of the rows of this side
+                rows = jt[:, :, n + 3 * side:n + 3 * side + 3]
+                wt = w0 * np.broadcast_to(g, (len(x), 3))
+                # coordinate j of the extreme point along axis k: l_max[s, k, j]
+                l_max = local[rows_s, :, idx]
+                rows[:, k, k] = w0 * da
+                # reach_k = sgn_k l_k: −d reach_k/dt = sgn_k R[:, k]; d reach_k/dω =
+                # sgn_k (l × ω)_k, whose ω-gradients are (0, −lz, ly), (lz, 0, −lx),
+                # (−ly, lx, 0) for k = 0, 1, 2.
+                rows[:, 5:8, :] = (wt * sgn)[:, None, :] * rot
+                ws = -wt * sgn
+                rows[:, 9, 0] = -ws[:, 0] * l_max[:, 0, 2]
+                rows[:, 10, 0] = ws[:, 0] * l_max[:, 0, 1]
+                rows[:, 8, 1] = ws[:, 1] * l_max[:, 1, 2]
+                rows[:, 10, 1] = -ws[:, 1] * l_max[:, 1, 0]
+                rows[:, 8, 2] = -ws[:, 2] * l_max[:, 2, 1]
+                rows[:, 9, 2] = ws[:, 2] * l_max[:, 2, 0]
+                rows *= (over[:, 3 * side:3 * side + 3] > 0)[:, None, :]
         return jt
 
 
@@ -905,7 +922,10 @@ def fit_superquadric(
     # the radial refinement, on more points still, does that job otherwise).
     search_pts = _subsample(fit_pts, C.SQ_SEARCH_POINTS, rng)
     two_phase = len(search_pts) < len(fit_pts) and (refine is None or loss != "linear")
-    n_search = min(n_probe + C.SQ_CHALLENGER_NFEV, max_nfev) if two_phase else max_nfev
+    # Once only the leader is left, the search stops if another stage polishes it.
+    finished_later = two_phase or refine is not None
+    n_search = (min(n_probe + C.SQ_CHALLENGER_NFEV, max_nfev) if finished_later
+                else max_nfev)
     batch, x0, lb, ub = setup(search_pts, np.stack([s[1] for s in starts]),
                               np.stack([s[2] for s in starts]),
                               np.tile(search_pts.mean(axis=0), (len(starts), 1)))

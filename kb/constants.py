@@ -64,9 +64,10 @@ SQ_COORD_FLOOR = 1e-9
 SQ_PROBE_NFEV = 6
 SQ_REFINE_STARTS = 7
 SQ_CHALLENGER_NFEV = 10
-# The multi-start search runs on a seeded subsample of this many of the fit points (60
-# lost partial/noisy clouds in the benchmark); the leader then continues on all of them.
-SQ_SEARCH_POINTS = 100
+# The multi-start search runs on a seeded subsample of this many of the fit points (the
+# leader then continues on all of them); 300 = all by default: 100 lost partial views in
+# the benchmark (p10 IoU 0.99 -> 0.96) for ~25 % less time.
+SQ_SEARCH_POINTS = 300
 # ... the search stops early once a fit's RMS radial distance is below this fraction of its
 # mean scale (an exact fit of clean points).
 SQ_EXACT_RMS = 1e-3
@@ -92,6 +93,10 @@ SQ_EXTENT_MARGIN = 0.1
 # ... that margin shrinks to 0 along an axis where the points within this fraction of their
 # reach are as wide as the shape (a flat face, the open cut of a segmented slice).
 SQ_REACH_BAND = 0.05
+# ... and the centre may lie at most this fraction of a scale beyond the points along its
+# axis (all points on one side: an open slice fitted as the end of a longer shape). A view
+# of a symmetric shape never trips it: its silhouette crosses every central plane.
+SQ_EXTENT_ONE_SIDED = 0.05
 # Outlier trimming after the fit: radial distance > median + 3 * max(MAD sigma,
 # MIN_SPREAD * mean scale) is an outlier; refit while more than MIN_FRACTION are flagged.
 SQ_TRIM_ROUNDS = 3
@@ -228,6 +233,9 @@ SIM_ROLLING_FRICTION = 0.0001
 SIM_JOINT_DAMPING = 0.05  # N m s/rad
 SIM_OBJECT_FRICTION = 0.8  # objects built from meshes / superquadrics
 SIM_TABLE_FRICTION = 0.5
+# The executed hand (open pre-shape) keeps this far above the table plane at the pre-grasp
+# and grasp poses (m): a hand pressed on the table can neither reach nor close.
+SIM_TABLE_CLEARANCE = 0.003
 # Bulk density for objects built from a cloud's superquadrics or a bare mesh: household
 # objects are hollow, so a quarter of water's density gives plausible masses (a mug ~ 0.35 kg).
 SIM_OBJECT_DENSITY = 250.0  # kg/m^3

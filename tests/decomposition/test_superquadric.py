@@ -78,7 +78,7 @@ def test_analytic_jacobian_matches_finite_differences(radial):
     batch = _Batch(np.ascontiguousarray(pts.T), np.array([0.01, 0.02, 0.03, 0.04]),
                    extent_weight=2.0, extent_margin=0.1, radial=radial)
     _, jt, _ = batch.evaluate(x, rots)
-    assert jt.shape == (4, 11, 43)
+    assert jt.shape == (4, 11, 46)
     for k in range(4):
         one = _Batch(batch.points_t, batch.s0[k:k + 1], 2.0, 0.1, radial)
 
