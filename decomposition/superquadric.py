@@ -389,13 +389,17 @@ class _Batch:
       the centre — linear in a point's distance from the surface, so that noise does
       not bias the scales as the F^e1 − 1 of Eq. 19 does.
 
-    With ``extent_weight > 0`` three rows ``w · max(0, a_k − (1 + μ) m_k)`` follow, with
-    m_k = max_i |l_ik| the data's reach along local axis k. They bound each scale by
-    the extent of the points (the dimension bounds "from the volume occupancy" of
-    priors paper Section IV-A, in the moving superquadric frame): a fit of an open slice
-    — the middle of a cylinder, a single view — cannot grow along the open direction.
-    A true superquadric never violates them (every axis has an extreme point on the
-    visible side of a convex shape).
+    With ``extent_weight > 0`` six rows follow. Three are ``w · max(0, a_k − (1 + μ_k)
+    m_k)`` with m_k = max_i |l_ik| the data's reach along local axis k: they bound each
+    scale by the extent of the points (the dimension bounds "from the volume occupancy"
+    of priors paper Section IV-A, in the moving superquadric frame), so that a fit of an
+    open slice — the middle of a cylinder, a single view — cannot grow along the open
+    direction. A true superquadric never violates them (every axis has an extreme point
+    on the visible side of a convex shape). Three more are ``w · max(0, −o_k − δ a_k)``
+    with o_k = max_i (−σ_k l_ik) the reach on the other side of the centre (σ_k the sign
+    of the extreme point): they keep the centre within δ a_k of the points, which a view
+    of a symmetric shape always satisfies (its silhouette crosses every central plane)
+    and an end slice fitted as part of a longer shape does not.
     """
 
     points_t: NDArray          # (3, n) the points, transposed
@@ -406,7 +410,7 @@ class _Batch:
 
     def evaluate(self, x: NDArray, rot: NDArray, jac: bool | str = True
                  ) -> tuple[NDArray, Any, NDArray]:
-        """Residuals (s, n + 3), Jacobian transposed (s, 11, n + 3) and F^e1 (s, n).
+        """Residuals (s, n + 6), Jacobian transposed (s, 11, n + 6) and F^e1 (s, n).
 
         ``jac=False`` skips the Jacobian (None); ``jac="lazy"`` returns a function that
         computes it from this evaluation's intermediates (for a step that is accepted).

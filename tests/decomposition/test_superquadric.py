@@ -268,3 +268,16 @@ def test_rotation_increment_is_the_exponential_map():
     # A quarter turn about z takes x to y.
     np.testing.assert_allclose(rot[1] @ [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], atol=1e-15)
     np.testing.assert_allclose(rot[2], Rotation.from_rotvec(omega[2]).as_matrix(), atol=1e-14)
+
+
+def test_end_slice_is_not_fitted_as_the_shape_it_was_cut_from():
+    # Points on a sampled 1 x 0.9 x 0.8 m box superquadric (e = 0.1) with x >= 0.25: the
+    # whole box passes through them exactly, centred 0.25 m beyond the points. The
+    # one-sided rows keep the centre within 5 % of a scale of the points (x >= ~0.24), so
+    # the slice's x half-size is at most (0.5 - 0.24) / 1 instead of 0.5.
+    box = Superquadric([0.5, 0.45, 0.4], (0.1, 0.1))
+    pts = box.sample_surface(1500, seed=0)
+    fit = fit_superquadric(pts[pts[:, 0] >= 0.25])
+    along_x = np.abs(fit.rotation[0]).argmax()  # the local axis along world x
+    assert fit.translation[0] >= 0.25 - 0.05 * fit.scale[along_x] - 1e-3
+    assert fit.scale[along_x] <= 0.27
