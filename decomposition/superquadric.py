@@ -939,8 +939,15 @@ def fit_superquadric(
                                **robust)
     evaluations = res.evaluations
     alive = np.flatnonzero(res.status >= 0)
-    k = alive[np.argmin(res.cost[alive] * batch.s0[alive] ** 2)]
+    ranked = alive[np.argsort(res.cost[alive] * batch.s0[alive] ** 2)]
+    k = ranked[0]
     x, rot, status = res.x[k], res.rot[k], int(res.status[k])
+    # The runners-up the radial stage also refines (in the same batch): a search stopped
+    # at its budget can rank the right basin second (a short, wide open slice).
+    runners = (ranked[1:C.SQ_RADIAL_CANDIDATES]
+               if refine is not None and loss == "linear" and res.status[k] != 3
+               else ranked[:0])
+    runners_x, runners_rot = res.x[runners], res.rot[runners]
     if two_phase:
         batch, x0, lb, ub = setup(fit_pts, x[None, :3], x[None, 3:5], x[None, 5:8])
         res = _levenberg_marquardt(batch, x0, rot[None], lb, ub,
@@ -978,15 +985,19 @@ def fit_superquadric(
         # accuracy is limited by the sample size (benchmark, noisy clouds: 300 -> 1000
         # points lifts the median IoU 0.979 -> 0.988 for ~5 % more time a fit).
         points_in = _subsample(kept, max(max_points, refine_points), rng)
-        batch, x0, lb, ub = setup(points_in, x[None, :3], x[None, 3:5], x[None, 5:8],
+        xs = np.vstack([x[None], runners_x])
+        rots = np.concatenate([rot[None], runners_rot])
+        batch, x0, lb, ub = setup(points_in, xs[:, :3], xs[:, 3:5], xs[:, 5:8],
                                   radial=True)
-        batch.extent_margin = _open_margins(points_in, x, rot, margin)
-        res = _levenberg_marquardt(batch, x0, rot[None], lb, ub,
+        batch.extent_margin = np.stack([_open_margins(points_in, xi, ri, margin)
+                                        for xi, ri in zip(xs, rots, strict=True)])
+        res = _levenberg_marquardt(batch, x0, rots, lb, ub,
                                    min(max_nfev, C.SQ_REFINE_NFEV),
                                    loss=loss, f_scale=f_scale / 2.0,
                                    exact_rms=C.SQ_REFINE_EXACT_RMS)
         evaluations += res.evaluations
-        x, rot, status = res.x[0], res.rot[0], int(res.status[0])
+        k = int(np.argmin(res.cost * batch.s0**2))
+        x, rot, status = res.x[k], res.rot[k], int(res.status[k])
     else:
         points_in = fit_pts
     sq = _from_state(x, rot)

@@ -48,6 +48,9 @@ SQ_MAX_POINTS_PRIOR = 50
 # The final radial refinement uses up to this many points (noise-limited accuracy).
 SQ_REFINE_POINTS = 1000
 SQ_REFINE_NFEV = 15  # its iteration cap (it starts at the multi-start search's leader)
+# ... and the search's two runners-up too, in the same batch (3 = leader + two): the lower
+# radial cost wins (the can's middle slice in benchmarks/query.py: rounded_box -> cylinder).
+SQ_RADIAL_CANDIDATES = 3
 # Fewer points than this and a part is kept but not fitted (11 parameters need > 11).
 SQ_MIN_POINTS = 20
 # Priors paper Eq. 4: prototype exponents (e1, e2) per shape class and the lower/upper
