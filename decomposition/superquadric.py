@@ -863,9 +863,11 @@ def fit_superquadric(
     distance < 0.1 % of its size). The leader continues on all fit points when the plain
     Eq. 19 result is asked for (``refine=None``) or before trimming; with
     ``loss != "linear"``, points farther than median + 3 MAD (radial distance) are
-    trimmed and the fit repeated; finally the radial refinement (``refine``), whose
-    extent bound has no margin along axes where the data is as wide at its reach as the
-    shape (open cuts of segmented slices, flat faces; see ``_open_margins``).
+    trimmed and the fit repeated; finally the radial refinement (``refine``) of the
+    leader and the ``SQ_RADIAL_CANDIDATES - 1`` runners-up in one batch, the lowest
+    radial cost winning, with an extent bound that has no margin along axes where the
+    data is as wide at its reach as the shape (open cuts of segmented slices, flat
+    faces; see ``_open_margins``).
     Eq. 18 of the core paper prints the inside-outside function without the y exponent;
     the standard form of DESIGN.md is used (module docstring).
     """
