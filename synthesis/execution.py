@@ -732,7 +732,37 @@ def _aligned(spec: GraspSpec, obj: SimObject, hand: HandModel, world_T_object: N
         holding[1] = min(holding[1], -(depth + hand.palm_clearance + margin))
     shift = np.eye(4)
     shift[:3, 3] = centre - holding
-    return world_T_pre @ shift, world_T_grasp @ shift
+    world_T_pre, world_T_grasp = world_T_pre @ shift, world_T_grasp @ shift
+    # The shift can undo the synthesis' table offset (core Section 6.2): a side pad grasp's
+    # fingertips meet on the thumb side, so centring them lowers the little finger's side
+    # of the hand by centimetres. Raise both poses until the open hand clears the table.
+    q_open = hand.pregrasp_posture(spec.grasp)
+    low = min(_lowest_point(hand, T, q_open) for T in (world_T_pre, world_T_grasp))
+    if low < C.SIM_TABLE_CLEARANCE:
+        world_T_pre, world_T_grasp = world_T_pre.copy(), world_T_grasp.copy()
+        world_T_pre[2, 3] += C.SIM_TABLE_CLEARANCE - low
+        world_T_grasp[2, 3] += C.SIM_TABLE_CLEARANCE - low
+    return world_T_pre, world_T_grasp
+
+
+def _lowest_point(hand: HandModel, world_T_hand: NDArray, q: NDArray) -> float:
+    """Lowest world z (m) of the hand's collision shapes in posture q at a pose."""
+    poses = hand.link_poses(q)
+    low = np.inf
+    for link in hand.links:
+        if link.shape == "none":
+            continue
+        T = world_T_hand @ poses[link.name] @ link.link_T_shape
+        if link.shape == "box":
+            half = np.asarray(link.size) / 2
+            z = T[2, 3] - float(np.abs(T[2, :3]) @ half)
+        elif link.shape == "capsule":
+            r, length = link.size
+            z = T[2, 3] - abs(T[2, 2]) * length / 2 - r
+        else:
+            z = T[2, 3] - link.size[0]
+        low = min(low, float(z))
+    return low
 
 
 def _attempt(sim: _Sim, spec: GraspSpec, obj: SimObject, world_T_object: NDArray,
