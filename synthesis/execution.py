@@ -858,8 +858,18 @@ def _attempt(sim: _Sim, spec: GraspSpec, obj: SimObject, world_T_object: NDArray
             settle += 1
             if settle * dt > C.SIM_SETTLE_TIME:  # force control once every finger touches
                 break
-    squeeze[0] = True  # closing time is up: grip with whatever touches
     touched = [f for f, fg in fingers.items() if fg.touching]
+    if touched and settle * dt <= C.SIM_SETTLE_TIME:
+        # closing time is up before every finger touched: grip with whatever touches, and
+        # let the force loops reach their set-points before the lift (lifting at once
+        # started with ~1-2 N fingertip forces, and the part slipped in the first steps)
+        squeeze[0] = True
+        for _ in range(int(round(C.SIM_SETTLE_TIME / dt))):
+            control(sim.finger_forces(), closing=False)
+            sim.step()
+            recorder.capture(sim.p, sim.client, step)
+            step += 1
+    squeeze[0] = True
     if not touched:  # nothing to lift: skip the lift and hold
         forces = sim.finger_forces()
         reason = "no finger reached the object" + (
