@@ -224,6 +224,13 @@ ROUND_SECTION_E2 = (0.75, 1.5)
 # Rank pool (core Section 5.2.1): Beta(1, 1) prior on the success rate of a (primitive, grasp,
 # approach, task) context; the weight is the posterior mean relative to the prior mean 0.5.
 RANK_POOL_PRIOR = (1.0, 1.0)
+# Approach/fit term of the score (synthesis.ranking.aperture_fit; core Section 5.2.1: the
+# approach depends on the object size and the hand kinematics): side approaches of pad and
+# side opposition keep full weight on parts up to the first width and fall linearly to
+# FIT_MIN at the second (m). graspkb's numbers for its Shadow-sized hand, from simulated
+# outcomes by approach, opposition and width (side pad grasps of 4-8 cm parts lifted ~1 in 7).
+FIT_SIDE_PAD_WIDTH = (0.035, 0.065)
+FIT_MIN = 0.3
 
 # ----------------------------------------------------------------- hand and simulation
 # Core Eq. 35: Delta W_H, the distance from the wrist to the centre of the palm, along the

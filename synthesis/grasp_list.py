@@ -37,7 +37,7 @@ from kb import constants as C
 from kb.vocabulary import GRASP_IDS, GRASPS, check_task, grasp
 from synthesis import feasibility as feas
 from synthesis.poses import check_transform, grasp_poses, quat_xyzw
-from synthesis.ranking import approach_term, rank_pool_weight, score
+from synthesis.ranking import aperture_fit, approach_term, rank_pool_weight, score
 
 __all__ = [
     "GraspCandidate",
@@ -80,7 +80,7 @@ class GraspCandidate:
     object_T_pregrasp, object_T_grasp : ndarray, shape (4, 4)
         Hand-frame poses in the object frame (m).
     factors : dict
-        ``part``, ``grasp``, ``approach``, ``rank_pool``; ``score`` is their product.
+        ``part``, ``grasp``, ``approach``, ``fit``, ``rank_pool``; ``score`` is their product.
     aperture : float
         Width of the part across the grasp (m), what the hand has to span.
     lift : float
@@ -341,7 +341,9 @@ def synthesize_query(
                 if key not in pool:  # one point query per context (no pandas import)
                     pool[key] = rank_pool_weight(*kb.outcome_counts(*key, task))
                 factors = {"part": p_part, "grasp": float(grasp_post[part.region][gid]),
-                           "approach": approach_weight[pose.approach], "rank_pool": pool[key]}
+                           "approach": approach_weight[pose.approach],
+                           "fit": aperture_fit(gid, pose.approach, pose.width),
+                           "rank_pool": pool[key]}
                 reason = (approach_reason
                           or feas.check_side_only(pose.approach, gid)
                           or pose_reason

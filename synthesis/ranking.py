@@ -2,7 +2,7 @@
 
 The score of a candidate is a product of factors, every one kept in the output::
 
-    score = P(part) * P(grasp type | part's primitive) * approach term * rank-pool weight
+    score = P(part) * P(grasp type | part's primitive) * approach term * fit * rank-pool weight
 
 * ``part``: the graspable-part posterior (Eq. 23 from the pair table, or Eq. 28 from the
   task table when a task is given).
@@ -10,6 +10,9 @@ The score of a candidate is a product of factors, every one kept in the output::
 * ``approach``: the prior of the approach direction, per task (Section 5.2.1: the top
   approach is "usually the chosen one for simple tasks like pick-up and place";
   :data:`kb.constants.APPROACH_PRIOR_BY_TASK`).
+* ``fit``: the approach/fit term of the hand (Section 5.2.1: the approach depends on "the
+  object size" and "the hand kinematic" as well as the task) — how well this hand does this
+  grasp type from this approach on a part this wide (:func:`aperture_fit`).
 * ``rank_pool``: the learned re-weighting of Section 5.2.1 ("a high weight is assigned to the
   grasp in case of a success in a specific context, if a failure happens, the grasp will have
   a lower weight"). The paper's rank pool is a partner's Gaussian-process regressor; graspkb
@@ -36,6 +39,7 @@ from kb.vocabulary import check_approach, check_task, grasp, primitive
 
 __all__ = [
     "FACTORS",
+    "aperture_fit",
     "approach_term",
     "rank_pool_weight",
     "read_execution_result",
@@ -45,7 +49,7 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-FACTORS: tuple[str, ...] = ("part", "grasp", "approach", "rank_pool")
+FACTORS: tuple[str, ...] = ("part", "grasp", "approach", "fit", "rank_pool")
 
 
 def approach_term(approach: str, task: str | None = None) -> float:
@@ -53,6 +57,48 @@ def approach_term(approach: str, task: str | None = None) -> float:
     approach = check_approach(approach)
     table = C.APPROACH_PRIOR if task is None else C.APPROACH_PRIOR_BY_TASK[check_task(task)]
     return float(table[approach])
+
+
+def aperture_fit(grasp_id: str, approach: str, width: float) -> float:
+    """The approach/fit term: how well the hand holds a part this wide in this grasp type
+    from this approach (1 = no reservation).
+
+    Side approaches of pad and side opposition (the fingertips, not the palm, against the
+    thumb): the hand comes from the side with its thumb up (:mod:`synthesis.poses`), so the
+    VF2 fingertips close horizontally round the part while it stands on the table. A part
+    up to :data:`~kb.constants.FIT_SIDE_PAD_WIDTH` ``[0]`` wide is enclosed by the pads
+    before they touch it; a wider one is met by the fingertips on its near flank only and
+    is pushed or tipped over as they sweep in: the term falls linearly to
+    :data:`~kb.constants.FIT_MIN` at ``FIT_SIDE_PAD_WIDTH[1]`` (the widths are this
+    hand's, measured in simulation: side pad grasps of 4-8 cm parts lifted about one time
+    in seven, top pad grasps and side wraps of the same parts two times in three). Every
+    other combination: 1 (the aperture rule of :mod:`synthesis.feasibility` already
+    removes what the hand cannot span).
+
+    Parameters
+    ----------
+    grasp_id : str
+    approach : {"top", "side"}
+    width : float
+        The part's width across the grasp (m), the candidate's ``aperture``.
+
+    Examples
+    --------
+    >>> aperture_fit("g27", "top", 0.06), aperture_fit("g27", "side", 0.03)
+    (1.0, 1.0)
+    >>> round(aperture_fit("g27", "side", 0.05), 3)  # midway between 3.5 and 6.5 cm
+    0.65
+    """
+    approach = check_approach(approach)
+    width = float(width)
+    if not math.isfinite(width) or width < 0.0:
+        raise ValueError(f"width must be a finite length >= 0 in metres, got {width}")
+    g = grasp(grasp_id)
+    if approach != "side" or g.opposition == "palm":
+        return 1.0
+    lo, hi = C.FIT_SIDE_PAD_WIDTH
+    t = min(max((width - lo) / (hi - lo), 0.0), 1.0)
+    return float(1.0 - t * (1.0 - C.FIT_MIN))
 
 
 def rank_pool_weight(

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from synthesis.ranking import approach_term, rank_pool_weight, score
+from synthesis.ranking import aperture_fit, approach_term, rank_pool_weight, score
 
 
 def test_rank_pool_weight_is_beta_posterior_mean_over_half():
@@ -26,7 +26,20 @@ def test_approach_term_per_task():
     assert approach_term("side", "pick_pour") > approach_term("top", "pick_pour")
 
 
+def test_aperture_fit_penalises_side_pad_grasps_of_wide_parts():
+    # FIT_SIDE_PAD_WIDTH = (3.5, 6.5) cm, FIT_MIN = 0.3: linear in between
+    assert aperture_fit("g27", "side", 0.035) == 1.0
+    assert aperture_fit("g27", "side", 0.05) == pytest.approx(1 - 0.5 * 0.7)
+    assert aperture_fit("g13", "side", 0.08) == pytest.approx(0.3)
+    assert aperture_fit("g16", "side", 0.065) == pytest.approx(0.3)  # side opposition
+    # palm opposition (wraps) and top approaches keep full weight
+    assert aperture_fit("g3", "side", 0.06) == 1.0
+    assert aperture_fit("g27", "top", 0.08) == 1.0
+
+
 def test_validators():
+    with pytest.raises(ValueError, match="width must be a finite length >= 0"):
+        aperture_fit("g27", "side", -0.01)
     with pytest.raises(ValueError, match="outcome counts must be >= 0"):
         rank_pool_weight(-1, 0)
     with pytest.raises(ValueError, match="Beta prior parameters must be > 0"):
