@@ -23,6 +23,7 @@ _LAZY: dict[str, str] = {
     # segmentation, superquadrics, object model
     "Superquadric": "decomposition.superquadric",
     "fit_superquadric": "decomposition.superquadric",
+    "fit_superquadrics": "decomposition.superquadric",
     "classify_primitive": "decomposition.primitives",
     "Part": "decomposition.model",
     "ObjectModel": "decomposition.model",

@@ -20,7 +20,7 @@ from .segmentation import (
     segment_gmm,
     segment_major_axis,
 )
-from .superquadric import PRIORS, Superquadric, check_degenerate, fit_superquadric
+from .superquadric import PRIORS, Superquadric, check_degenerate, fit_superquadrics
 
 __all__ = ["METHODS", "FRAMES", "ObjectModel", "Part", "decompose"]
 
@@ -220,7 +220,7 @@ def decompose(
     k : int or "bic"
         GMM clusters (``method="gmm"`` only).
     loss, max_points
-        Passed to :func:`fit_superquadric`.
+        Passed to :func:`fit_superquadrics` (all parts are fitted in one batch).
 
     Returns
     -------
@@ -265,25 +265,49 @@ def decompose(
     timings["segmentation"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    parts = []
+    parts: list[Part | None] = []
+    to_fit: list[tuple[int, str, NDArray, NDArray]] = []  # (slot, region, idx, graspable)
     for region, idx in zip(seg.regions, seg.indices, strict=True):
         graspable = seg.graspable if region == "whole" else idx
+        reason = None
         if len(idx) < min_part_points:
             reason = (f"{len(idx)} points, fewer than the {min_part_points} a superquadric "
                       "fit needs")
+        else:
+            try:
+                check_degenerate(points_obj[idx])
+            except ValueError as exc:  # a degenerate slice (e.g. one flat layer of points)
+                reason = str(exc)
+        if reason is not None:
             parts.append(Part(region, idx, reason=reason, graspable=graspable))
             logger.info("%s part not fitted: %s", region, reason)
             continue
+        to_fit.append((len(parts), region, idx, graspable))
+        parts.append(None)
+    if to_fit:
+        # All parts in one batched fit: each solver iteration's numpy overhead is paid
+        # once for the object instead of once per part.
+        options = {"prior": prior, "concave": concave, "max_points": max_points,
+                   "loss": loss, "random_state": random_state}
         try:
-            sq = fit_superquadric(points_obj[idx], prior=prior, concave=concave,
-                                  max_points=max_points, loss=loss,
-                                  random_state=random_state)
-        except ValueError as exc:  # a degenerate slice (e.g. one flat layer of points)
-            parts.append(Part(region, idx, reason=str(exc), graspable=graspable))
-            logger.info("%s part not fitted: %s", region, exc)
-            continue
-        parts.append(Part(region, idx, sq, sq.primitive, True, None, graspable,
-                          sq.primitive_margin))
+            fits: list[Superquadric | ValueError] = list(fit_superquadrics(
+                [points_obj[idx] for _, _, idx, _ in to_fit], **options))
+        except ValueError:
+            # A part the robust path's outlier filter left degenerate: find it, fit the
+            # others one by one.
+            fits = []
+            for _, _, idx, _ in to_fit:
+                try:
+                    fits.append(fit_superquadrics([points_obj[idx]], **options)[0])
+                except ValueError as exc:
+                    fits.append(exc)
+        for (slot, region, idx, graspable), sq in zip(to_fit, fits, strict=True):
+            if isinstance(sq, ValueError):
+                parts[slot] = Part(region, idx, reason=str(sq), graspable=graspable)
+                logger.info("%s part not fitted: %s", region, sq)
+                continue
+            parts[slot] = Part(region, idx, sq, sq.primitive, True, None, graspable,
+                               sq.primitive_margin)
     timings["fit"] = time.perf_counter() - t0
     timings["total"] = time.perf_counter() - t_total
     points_obj = np.array(points_obj)

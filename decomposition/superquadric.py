@@ -25,6 +25,7 @@ from __future__ import annotations
 import functools
 import logging
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -41,6 +42,7 @@ __all__ = [
     "PRIORS",
     "Superquadric",
     "fit_superquadric",
+    "fit_superquadrics",
     "inside_outside",
     "superquadric_volume",
 ]
@@ -402,11 +404,25 @@ class _Batch:
     and an end slice fitted as part of a longer shape does not.
     """
 
-    points_t: NDArray          # (3, n) the points, transposed
+    points_t: NDArray          # (3, n) shared points, or (s, 3, n) one set per candidate
     s0: NDArray                # (s,) residual unit per candidate
-    extent_weight: float = 0.0
-    extent_margin: float | NDArray = 0.0  # μ, or one per local axis (3,)
+    extent_weight: float | NDArray = 0.0  # w, or one per candidate (s, 1)
+    extent_margin: float | NDArray = 0.0  # μ, one per local axis (3,) or (s, 3)
     radial: bool = False
+    mask: NDArray | None = None  # (s, n) 1 for a point row, 0 for padding; None = all 1
+
+    def __post_init__(self) -> None:
+        if self.points_t.ndim == 2:
+            self.points_t = self.points_t[None]
+
+    def take(self, sel: NDArray) -> _Batch:
+        """The batch of the candidates ``sel`` (indices)."""
+        def per(a: Any) -> Any:
+            return a[sel] if isinstance(a, np.ndarray) and a.ndim == 2 else a
+
+        pts = self.points_t if len(self.points_t) == 1 else self.points_t[sel]
+        return _Batch(pts, self.s0[sel], per(self.extent_weight), per(self.extent_margin),
+                      self.radial, None if self.mask is None else self.mask[sel])
 
     def evaluate(self, x: NDArray, rot: NDArray, jac: bool | str = True
                  ) -> tuple[NDArray, Any, NDArray]:
@@ -417,8 +433,11 @@ class _Batch:
         """
         a = x[:, :3, None]
         e1, e2 = x[:, 3, None], x[:, 4, None]
+        # 1/s0, times the row mask: padded rows have residual and Jacobian 0.
         inv_s0 = (1.0 / self.s0)[:, None]
-        d = self.points_t[None] - x[:, 5:8, None]           # (s, 3, n)
+        if self.mask is not None:
+            inv_s0 = inv_s0 * self.mask
+        d = self.points_t - x[:, 5:8, None]                 # (s, 3, n)
         local = np.matmul(rot.transpose(0, 2, 1), d)        # Rᵀ (p − t)
         abs_l = np.abs(local)
         lx = np.log(np.maximum(abs_l / a, C.SQ_COORD_FLOOR))
@@ -436,7 +455,7 @@ class _Batch:
         ln_f = np.maximum(ln_g, ln_c) + np.log1p(q)
         h = np.exp(e1 * ln_f)                                # F^e1
         n = local.shape[2]
-        extra = 6 if self.extent_weight > 0 else 0
+        extra = 6 if np.any(np.asarray(self.extent_weight) > 0) else 0
         r = np.empty((len(x), n + extra))
         if self.radial:
             norm = np.sqrt(np.einsum("sjn,sjn->sn", local, local))
@@ -466,8 +485,8 @@ class _Batch:
             return r, None, h
 
         def jacobian() -> NDArray:
-            return self._jacobian(x, rot, local, abs_l, lx, a_s, ln_s, diff, q, ln_f, h,
-                                  norm if self.radial else None,
+            return self._jacobian(x, rot, inv_s0, local, abs_l, lx, a_s, ln_s, diff, q,
+                                  ln_f, h, norm if self.radial else None,
                                   inv_sqrt if self.radial else None,
                                   w_dist if self.radial else None,
                                   None if self.radial else s,
@@ -476,14 +495,14 @@ class _Batch:
 
         return r, (jacobian if jac == "lazy" else jacobian()), h
 
-    def _jacobian(self, x: NDArray, rot: NDArray, local: NDArray, abs_l: NDArray,
-                  lx: NDArray, a_s: NDArray, ln_s: NDArray, diff: NDArray, q: NDArray,
+    def _jacobian(self, x: NDArray, rot: NDArray, inv_s0: NDArray, local: NDArray,
+                  abs_l: NDArray, lx: NDArray, a_s: NDArray, ln_s: NDArray,
+                  diff: NDArray, q: NDArray,
                   ln_f: NDArray, h: NDArray, norm: NDArray | None,
                   inv_sqrt: NDArray | None, w_dist: NDArray | None, s: NDArray | None,
                   ext: tuple | None) -> NDArray:
         a = x[:, :3, None]
         e1, e2 = x[:, 3, None], x[:, 4, None]
-        inv_s0 = (1.0 / self.s0)[:, None]
         n = local.shape[2]
         extra = 6 if ext is not None else 0
         g_f = np.where(diff >= 0.0, 1.0, q) / (1.0 + q)      # G/F; C/F = 1 − G/F
@@ -568,16 +587,17 @@ class _LMResult:
     x: NDArray            # (s, 8) a, e, t
     rot: NDArray          # (s, 3, 3)
     cost: NDArray         # (s,) ½ Σ loss, in residual units
-    evaluations: int      # candidate-evaluations (one per candidate per call)
+    evaluations: NDArray  # (g,) candidate-evaluations per group (one per candidate a call)
     status: NDArray       # (s,) 0 budget, 1 cost change, 2 step size, 3 exact, −1 dropped
 
 
 def _levenberg_marquardt(
-    batch: _Batch, x: NDArray, rot: NDArray, lb: NDArray, ub: NDArray, max_iter: int,
-    *, loss: str = "linear", f_scale: float = 1.0,
+    batch: _Batch, x: NDArray, rot: NDArray, lb: NDArray, ub: NDArray,
+    max_iter: int | ArrayLike, *, loss: str = "linear", f_scale: float = 1.0,
     schedule: tuple[tuple[int, int], ...] = (), exact_rms: float = 0.0,
+    groups: NDArray | None = None,
 ) -> _LMResult:
-    """Batched Levenberg–Marquardt over candidates fitted to the same points.
+    """Batched Levenberg–Marquardt over candidates, in groups fitted to the same points.
 
     Marquardt damping (A + λ diag A) δ = −g with A = J̃ᵀJ̃, g = J̃ᵀr̃ (robust losses by
     iteratively reweighted rows, J̃ = sqrt(ρ') J: the exact gradient of the robust cost,
@@ -593,13 +613,22 @@ def _levenberg_marquardt(
     radial distance; 0 = off): then every candidate stops (an exact fit cannot be
     beaten). ``schedule`` drops losers: ``(iteration, keep)`` keeps the ``keep`` lowest
     costs · s0² (comparable across candidates) after that many iterations.
+
+    ``groups`` (s,) numbers the candidates' groups 0 … g − 1 (default: one group): the
+    starts of one point set each, several sets solved in one batch (``batch`` holds each
+    candidate's points, padded rows masked out). The schedule, the exact-fit stop and
+    the iteration cap (``max_iter``, one or one per group) act within a group, so each
+    group's result is that of the group solved alone. ``lb``, ``ub``: (8,) or (s, 8).
     """
     s = len(x)
     out_x, out_rot = x.copy(), rot.copy()
     out_cost = np.zeros(s)
     status = np.zeros(s, dtype=int)
-    n = batch.points_t.shape[1]
+    n = batch.points_t.shape[2]
     f2 = f_scale**2
+    gid = np.zeros(s, dtype=int) if groups is None else np.asarray(groups, dtype=int)
+    n_groups = int(gid.max()) + 1
+    budget = np.broadcast_to(np.asarray(max_iter, dtype=int), (n_groups,))
 
     def cost_of(r: NDArray) -> tuple[NDArray, NDArray | None]:
         if loss == "linear":
@@ -614,36 +643,54 @@ def _levenberg_marquardt(
     x, rot = x.copy(), rot.copy()
     r, jt, h = batch.evaluate(x, rot)
     cost, wts = cost_of(r)
-    evaluations = s
+    evaluations = np.bincount(gid, minlength=n_groups)
     lam = np.full(s, C.SQ_LM_LAMBDA0)
     nu = np.full(s, 2.0)
     running = np.ones(s, dtype=bool)
     eye = np.eye(11, dtype=bool)
-    lb_full = np.r_[lb, [-np.inf] * 3]
-    ub_full = np.r_[ub, [np.inf] * 3]
+    inf3 = np.full((s, 3), np.inf)
+    lb_full = np.concatenate([np.broadcast_to(lb, (s, 8)), -inf3], axis=1)
+    ub_full = np.concatenate([np.broadcast_to(ub, (s, 8)), inf3], axis=1)
     schedule_at = dict(schedule)
+    n_rows = (np.full(s, float(n)) if batch.mask is None else batch.mask.sum(axis=1))
 
     def keep(sel: NDArray) -> None:
-        nonlocal ids, x, rot, r, jt, h, cost, wts, lam, nu, running, batch
-        ids, x, rot, r, jt, h = ids[sel], x[sel], rot[sel], r[sel], jt[sel], h[sel]
+        nonlocal ids, gid, x, rot, r, jt, h, cost, wts, lam, nu, running, batch
+        nonlocal lb_full, ub_full, n_rows
+        ids, gid, x, rot, r, jt, h = (ids[sel], gid[sel], x[sel], rot[sel], r[sel],
+                                      jt[sel], h[sel])
         cost, lam, nu, running = cost[sel], lam[sel], nu[sel], running[sel]
+        lb_full, ub_full, n_rows = lb_full[sel], ub_full[sel], n_rows[sel]
         wts = None if wts is None else wts[sel]
-        batch = _Batch(batch.points_t, batch.s0[sel], batch.extent_weight,
-                       batch.extent_margin, batch.radial)
+        batch = batch.take(sel)
 
-    for it in range(max_iter):
-        if it in schedule_at and schedule_at[it] < len(ids):
-            order = np.argsort(cost * batch.s0**2)
-            status[ids[order[schedule_at[it]:]]] = -1
-            out_x[ids], out_rot[ids], out_cost[ids] = x, rot, cost
-            keep(np.sort(order[: schedule_at[it]]))
+    for it in range(int(budget.max())):
+        running &= budget[gid] > it  # a group's cap ends its candidates (status 0)
+        if it in schedule_at:
+            score = cost * batch.s0**2
+            sel = np.ones(len(ids), dtype=bool)
+            for g in range(n_groups):
+                members = np.flatnonzero(gid == g)
+                if budget[g] > it and schedule_at[it] < len(members):
+                    sel[members[np.argsort(score[members])[schedule_at[it]:]]] = False
+            if not sel.all():
+                status[ids[~sel]] = -1
+                out_x[ids], out_rot[ids], out_cost[ids] = x, rot, cost
+                keep(np.flatnonzero(sel))
         if not running.any():
             break
         if exact_rms > 0:
-            best = int(np.argmin(cost * batch.s0**2))
-            if 0.5 * np.sqrt(np.mean((h[best] - 1.0) ** 2)) < exact_rms:
-                status[ids[best]] = 3
-                running[:] = False
+            score = cost * batch.s0**2
+            for g in np.unique(gid[running]):
+                members = np.flatnonzero(gid == g)
+                best = members[np.argmin(score[members])]
+                res2 = (h[best] - 1.0) ** 2
+                if batch.mask is not None:
+                    res2 = res2 * batch.mask[best]
+                if 0.5 * np.sqrt(res2.sum() / n_rows[best]) < exact_rms:
+                    status[ids[best]] = 3
+                    running[members] = False
+            if not running.any():
                 break
         if wts is None:
             sub_jt, sub_r = jt, r
@@ -671,7 +718,7 @@ def _levenberg_marquardt(
                       + 0.5 * np.einsum("ij,ijk,ik->i", step, a_mat, step))
         rot_trial = np.matmul(rot, _rodrigues(step[:, 8:]))
         r_t, jt_lazy, h_t = batch.evaluate(trial[:, :8], rot_trial, jac="lazy")
-        evaluations += int(running.sum())
+        evaluations += np.bincount(gid[running], minlength=n_groups)
         cost_t, wts_t = cost_of(r_t)
         near_gauss_newton = lam <= C.SQ_LM_LAMBDA_CONVERGED
         gain = (cost - cost_t) / np.maximum(predicted, 1e-12 * cost + 1e-300)
@@ -772,7 +819,6 @@ def _single_threaded(func: Any) -> Any:
     return wrapper
 
 
-@_single_threaded
 def fit_superquadric(
     points: ArrayLike,
     prior: str | None = None,
@@ -871,6 +917,144 @@ def fit_superquadric(
     Eq. 18 of the core paper prints the inside-outside function without the y exponent;
     the standard form of DESIGN.md is used (module docstring).
     """
+    return _fit([points], ["points"], prior=prior, concave=concave, max_points=max_points,
+                loss=loss, random_state=random_state, f_scale=f_scale, max_nfev=max_nfev,
+                n_probe=n_probe, n_refine=n_refine, trim_rounds=trim_rounds,
+                extent_penalty=extent_penalty, outlier_filter=outlier_filter,
+                extent_margin=extent_margin, refine=refine, refine_points=refine_points)[0]
+
+
+def fit_superquadrics(
+    point_sets: Sequence[ArrayLike],
+    prior: str | None = None,
+    concave: bool = False,
+    max_points: int | None = None,
+    loss: str = "linear",
+    random_state: int | None = 0,
+    *,
+    f_scale: float = 0.1,
+    max_nfev: int = C.SQ_MAX_NFEV,
+    n_probe: int = C.SQ_PROBE_NFEV,
+    n_refine: int = C.SQ_REFINE_STARTS,
+    trim_rounds: int = C.SQ_TRIM_ROUNDS,
+    extent_penalty: bool = True,
+    outlier_filter: bool | None = None,
+    extent_margin: float | None = None,
+    refine: str | None = "radial",
+    refine_points: int = C.SQ_REFINE_POINTS,
+) -> list[Superquadric]:
+    """Fit one superquadric to each of several point sets (the parts of an object) at once.
+
+    Each result is that of :func:`fit_superquadric` on its set with the same arguments
+    (same seeded subsamples, starts, start dropping, stopping and radial refinement, up
+    to rounding in the sums); the sets' starts are solved together in each stage's
+    batched Levenberg–Marquardt, so a stage costs one solver's numpy overhead per
+    iteration for all sets instead of one per set. Ragged sets are padded to a common
+    size with a 0/1 row mask (padded rows add nothing to the cost, the Jacobian or the
+    stopping tests).
+
+    Parameters
+    ----------
+    point_sets : sequence of array_like, each shape (n_i, 3)
+        Points of each part (m), n_i ≥ 11.
+    prior, concave, max_points, loss, random_state, f_scale, max_nfev, n_probe, n_refine,
+    trim_rounds, extent_penalty, outlier_filter, extent_margin, refine, refine_points
+        As :func:`fit_superquadric`, for every set (``random_state`` seeds each set's
+        subsamples alike, as a separate call would).
+
+    Returns
+    -------
+    list of Superquadric
+        One per set, in order; ``diagnostics["time"]`` is the time of the whole batch.
+    """
+    sets = list(point_sets)
+    if not sets:
+        raise ValueError("point_sets must hold at least one (n, 3) array of points, got none")
+    return _fit(sets, [f"point_sets[{i}]" for i in range(len(sets))], prior=prior,
+                concave=concave, max_points=max_points, loss=loss,
+                random_state=random_state, f_scale=f_scale, max_nfev=max_nfev,
+                n_probe=n_probe, n_refine=n_refine, trim_rounds=trim_rounds,
+                extent_penalty=extent_penalty, outlier_filter=outlier_filter,
+                extent_margin=extent_margin, refine=refine, refine_points=refine_points)
+
+
+@dataclass
+class _Problem:
+    """One set's stage problem: its points, starts and bounds (see ``_stack``)."""
+
+    points: NDArray       # (n, 3)
+    x0: NDArray           # (k, 8) starts, clipped into the bounds
+    rot0: NDArray         # (k, 3, 3)
+    s0: NDArray           # (k,) residual units
+    weight: float         # extent-row weight
+    lb: NDArray           # (8,)
+    ub: NDArray           # (8,)
+    margin: float | NDArray = 0.0  # extent margin, or one per start and axis (k, 3)
+
+
+def _stack(problems: list[_Problem], radial: bool
+           ) -> tuple[_Batch, NDArray, NDArray, NDArray, NDArray, NDArray]:
+    """One batch of every problem's starts: batch, x0, rot0, lb, ub (s, 8), groups (s,).
+
+    Sets of fewer points than the largest are padded with copies of their first point
+    (so the extent rows' maxima and their arg-maxima are those of the set) and masked."""
+    counts = np.array([len(p.x0) for p in problems])
+    groups = np.repeat(np.arange(len(problems)), counts)
+    x0 = np.concatenate([p.x0 for p in problems])
+    rot0 = np.concatenate([p.rot0 for p in problems])
+    s0 = np.concatenate([p.s0 for p in problems])
+    lb = np.repeat(np.stack([p.lb for p in problems]), counts, axis=0)
+    ub = np.repeat(np.stack([p.ub for p in problems]), counts, axis=0)
+    margin = np.concatenate([np.broadcast_to(p.margin, (len(p.x0), 3)) for p in problems])
+    if len(problems) == 1:
+        p = problems[0]
+        batch = _Batch(np.ascontiguousarray(p.points.T), s0, p.weight, margin, radial)
+        return batch, x0, rot0, lb, ub, groups
+    n = max(len(p.points) for p in problems)
+    points_t = np.empty((len(x0), 3, n))
+    mask = np.ones((len(x0), n))
+    for p, first in zip(problems, np.cumsum(counts) - counts, strict=True):
+        block = slice(first, first + len(p.x0))
+        points_t[block, :, :len(p.points)] = p.points.T
+        points_t[block, :, len(p.points):] = p.points[0, :, None]
+        mask[block, len(p.points):] = 0.0
+    weight = np.repeat([p.weight for p in problems], counts)[:, None]
+    batch = _Batch(points_t, s0, weight, margin, radial,
+                   None if mask.all() else mask)
+    return batch, x0, rot0, lb, ub, groups
+
+
+@dataclass
+class _PartFit:
+    """The state of one set's fit between the stages of ``_fit``."""
+
+    all_pts: NDArray
+    rng: np.random.Generator
+    fit_pts: NDArray
+    extent: float
+    weight: float
+    starts: list = field(default_factory=list)
+    search_pts: NDArray | None = None
+    two_phase: bool = False
+    n_search: int = 0
+    x: NDArray | None = None
+    rot: NDArray | None = None
+    status: int = 0
+    evaluations: int = 0
+    runners_x: NDArray | None = None
+    runners_rot: NDArray | None = None
+    kept: NDArray | None = None
+    trimmed: int = 0
+    points_in: NDArray | None = None
+
+
+@_single_threaded
+def _fit(sets: list[ArrayLike], names: list[str], *, prior: str | None, concave: bool,
+         max_points: int | None, loss: str, random_state: int | None, f_scale: float,
+         max_nfev: int, n_probe: int, n_refine: int, trim_rounds: int,
+         extent_penalty: bool, outlier_filter: bool | None, extent_margin: float | None,
+         refine: str | None, refine_points: int) -> list[Superquadric]:
+    """The fit of :func:`fit_superquadric` for every set, each stage one batch."""
     t_start = time.perf_counter()
     if prior is not None and prior not in C.SQ_PRIOR_EPS:
         raise ValueError(f"unknown prior {prior!r}; valid priors: none, {', '.join(PRIORS)}")
@@ -878,147 +1062,188 @@ def fit_superquadric(
         raise ValueError(f"refine must be None or 'radial', got {refine!r}")
     if loss not in _LOSSES:
         raise ValueError(f"unknown loss {loss!r}; valid losses: {', '.join(_LOSSES)}")
-    pts = check_points(points, "points", min_points=11)
     if max_points is None:
         max_points = C.SQ_MAX_POINTS_PRIOR if prior is not None else C.SQ_MAX_POINTS
     if max_points < 11:
         raise ValueError(f"max_points must be at least 11 (11 parameters), got {max_points}")
-    check_degenerate(pts)
     if outlier_filter is None:
         outlier_filter = loss != "linear"
-    if outlier_filter and len(pts) > 4 * C.SQ_OUTLIER_K:
-        # Sparse points far from any surface (uniform clutter, sensor flying pixels) are
-        # removed by the k-NN rule of decomposition.cleaning before the robust fit.
-        from .cleaning import remove_statistical_outliers
-
-        keep = remove_statistical_outliers(pts, C.SQ_OUTLIER_K, C.SQ_OUTLIER_STD_RATIO)
-        if np.count_nonzero(keep) >= 11:
-            pts = pts[keep]
-    all_pts = pts
-    rng = np.random.default_rng(random_state)
-
     lo_e, hi_e = _eps_bounds(prior, concave)
-    fit_pts = _subsample(all_pts, max_points, rng)
-    extent = float(np.ptp(fit_pts, axis=0).max())
-    a_lo, a_hi = max(1e-6, 1e-3 * extent), 2.0 * extent
-    weight = C.SQ_EXTENT_WEIGHT * np.sqrt(len(fit_pts)) / extent if extent_penalty else 0.0
     margin = C.SQ_EXTENT_MARGIN if extent_margin is None else extent_margin
+    # F^e1 - 1 is about twice the relative radial distance: same robust scale for both.
+    robust = {"loss": loss, "f_scale": f_scale}
+    schedule = ((n_probe, n_refine), (n_probe + C.SQ_CHALLENGER_NFEV, 1))
 
-    def setup(points: NDArray, scale0: NDArray, eps0: NDArray, t0: NDArray,
-              radial: bool = False) -> tuple[_Batch, NDArray, NDArray, NDArray]:
+    def prepare(points: ArrayLike, name: str) -> _PartFit:
+        pts = check_points(points, name, min_points=11)
+        try:
+            check_degenerate(pts)
+        except ValueError as exc:
+            if name == "points":
+                raise
+            raise ValueError(f"{name}: {exc}") from None
+        if outlier_filter and len(pts) > 4 * C.SQ_OUTLIER_K:
+            # Sparse points far from any surface (uniform clutter, sensor flying pixels)
+            # are removed by the k-NN rule of decomposition.cleaning before the robust fit.
+            from .cleaning import remove_statistical_outliers
+
+            keep = remove_statistical_outliers(pts, C.SQ_OUTLIER_K, C.SQ_OUTLIER_STD_RATIO)
+            if np.count_nonzero(keep) >= 11:
+                pts = pts[keep]
+        rng = np.random.default_rng(random_state)
+        fit_pts = _subsample(pts, max_points, rng)
+        extent = float(np.ptp(fit_pts, axis=0).max())
+        weight = (C.SQ_EXTENT_WEIGHT * np.sqrt(len(fit_pts)) / extent if extent_penalty
+                  else 0.0)
+        part = _PartFit(pts, rng, fit_pts, extent, weight, kept=pts)
+        part.starts = _starts(fit_pts, prior, lo_e, hi_e)
+        # The multi-start search runs on a smaller seeded subsample (which basin, not the
+        # last digit); the leader then continues on all fit points (for the plain Eq. 19
+        # result; the radial refinement, on more points still, does that job otherwise).
+        part.search_pts = _subsample(fit_pts, C.SQ_SEARCH_POINTS, rng)
+        part.two_phase = (len(part.search_pts) < len(fit_pts)
+                          and (refine is None or loss != "linear"))
+        # Once only the leader is left, the search stops if another stage polishes it.
+        finished_later = part.two_phase or refine is not None
+        part.n_search = (min(n_probe + C.SQ_CHALLENGER_NFEV, max_nfev) if finished_later
+                         else max_nfev)
+        return part
+
+    def setup(part: _PartFit, points: NDArray, scale0: NDArray, eps0: NDArray,
+              t0: NDArray, rot0: NDArray, radial: bool = False) -> _Problem:
         """The problem on `points` from starts (k, 3) scales, (k, 2) exponents, (k, 3)
-        centres: its batch, clipped x0 (k, 8) and bounds (8,)."""
+        centres, (k, 3, 3) rotations."""
+        a_lo, a_hi = max(1e-6, 1e-3 * part.extent), 2.0 * part.extent
         scale0 = np.clip(scale0, a_lo, a_hi)
         # Residual unit: sqrt(a1 a2 a3) of the start (Eq. 19) or its mean scale (radial).
         s0 = scale0.mean(axis=1) if radial else np.sqrt(np.prod(scale0, axis=1))
         ext = float(np.ptp(points, axis=0).max())
-        batch = _Batch(np.ascontiguousarray(points.T), s0, weight * ext / extent, margin,
-                       radial)
         centre = points.mean(axis=0)
         lb = np.concatenate([[a_lo] * 3, lo_e, centre - ext])
         ub = np.concatenate([[a_hi] * 3, hi_e, centre + ext])
         x0 = np.clip(np.concatenate([scale0, eps0, t0], axis=1), lb, ub)
-        return batch, x0, lb, ub
+        return _Problem(points, x0, rot0, s0, part.weight * ext / part.extent, lb, ub,
+                        margin)
 
-    # F^e1 - 1 is about twice the relative radial distance: same robust scale for both.
-    robust = {"loss": loss, "f_scale": f_scale}
-    starts = _starts(fit_pts, prior, lo_e, hi_e)
-    # The multi-start search runs on a smaller seeded subsample (which basin, not the last
-    # digit); the leader then continues on all fit points (for the plain Eq. 19 result;
-    # the radial refinement, on more points still, does that job otherwise).
-    search_pts = _subsample(fit_pts, C.SQ_SEARCH_POINTS, rng)
-    two_phase = len(search_pts) < len(fit_pts) and (refine is None or loss != "linear")
-    # Once only the leader is left, the search stops if another stage polishes it.
-    finished_later = two_phase or refine is not None
-    n_search = (min(n_probe + C.SQ_CHALLENGER_NFEV, max_nfev) if finished_later
-                else max_nfev)
-    batch, x0, lb, ub = setup(search_pts, np.stack([s[1] for s in starts]),
-                              np.stack([s[2] for s in starts]),
-                              np.tile(search_pts.mean(axis=0), (len(starts), 1)))
-    schedule = ((n_probe, n_refine), (n_probe + C.SQ_CHALLENGER_NFEV, 1))
-    res = _levenberg_marquardt(batch, x0, np.stack([s[0] for s in starts]), lb, ub,
-                               n_search, schedule=schedule, exact_rms=C.SQ_EXACT_RMS,
-                               **robust)
-    evaluations = res.evaluations
-    alive = np.flatnonzero(res.status >= 0)
-    ranked = alive[np.argsort(res.cost[alive] * batch.s0[alive] ** 2)]
-    k = ranked[0]
-    x, rot, status = res.x[k], res.rot[k], int(res.status[k])
-    # The runners-up the radial stage also refines (in the same batch): a search stopped
-    # at its budget can rank the right basin second (a short, wide open slice).
-    runners = (ranked[1:C.SQ_RADIAL_CANDIDATES]
-               if refine is not None and loss == "linear" and res.status[k] != 3
-               else ranked[:0])
-    runners_x, runners_rot = res.x[runners], res.rot[runners]
-    if two_phase:
-        batch, x0, lb, ub = setup(fit_pts, x[None, :3], x[None, 3:5], x[None, 5:8])
-        res = _levenberg_marquardt(batch, x0, rot[None], lb, ub,
-                                   max(max_nfev - n_search, 1),
-                                   exact_rms=C.SQ_EXACT_RMS, **robust)
-        evaluations += res.evaluations
-        x, rot, status = res.x[0], res.rot[0], int(res.status[0])
+    def restart(part: _PartFit, points: NDArray) -> _Problem:
+        x = part.x
+        return setup(part, points, x[None, :3], x[None, 3:5], x[None, 5:8], part.rot[None])
+
+    def solve(parts: list[_PartFit], problems: list[_Problem], budgets: list[int],
+              radial: bool = False, **kwargs: Any) -> tuple[_LMResult, _Batch, NDArray]:
+        batch, x0, rot0, lb, ub, groups = _stack(problems, radial)
+        res = _levenberg_marquardt(batch, x0, rot0, lb, ub, budgets, groups=groups,
+                                   **kwargs)
+        for part, evaluations in zip(parts, res.evaluations, strict=True):
+            part.evaluations += int(evaluations)
+        return res, batch, groups
+
+    parts = [prepare(p, name) for p, name in zip(sets, names, strict=True)]
+
+    # Stage 1: the multi-start search of every set.
+    problems = [setup(p, p.search_pts, np.stack([s[1] for s in p.starts]),
+                      np.stack([s[2] for s in p.starts]),
+                      np.tile(p.search_pts.mean(axis=0), (len(p.starts), 1)),
+                      np.stack([s[0] for s in p.starts])) for p in parts]
+    res, batch, groups = solve(parts, problems, [p.n_search for p in parts],
+                               schedule=schedule, exact_rms=C.SQ_EXACT_RMS, **robust)
+    for g, part in enumerate(parts):
+        alive = np.flatnonzero((groups == g) & (res.status >= 0))
+        ranked = alive[np.argsort(res.cost[alive] * batch.s0[alive] ** 2)]
+        k = ranked[0]
+        part.x, part.rot, part.status = res.x[k], res.rot[k], int(res.status[k])
+        # The runners-up the radial stage also refines (in the same batch): a search
+        # stopped at its budget can rank the right basin second (a short, wide open slice).
+        runners = (ranked[1:C.SQ_RADIAL_CANDIDATES]
+                   if refine is not None and loss == "linear" and res.status[k] != 3
+                   else ranked[:0])
+        part.runners_x, part.runners_rot = res.x[runners], res.rot[runners]
+
+    # Stage 2: the leader continues on all fit points.
+    two = [p for p in parts if p.two_phase]
+    if two:
+        res, _, _ = solve(two, [restart(p, p.fit_pts) for p in two],
+                          [max(max_nfev - p.n_search, 1) for p in two],
+                          exact_rms=C.SQ_EXACT_RMS, **robust)
+        for g, part in enumerate(two):
+            part.x, part.rot, part.status = res.x[g], res.rot[g], int(res.status[g])
 
     # Outlier rejection (robust losses): drop points whose radial distance is beyond
     # median + 3 robust standard deviations (MAD) of the current fit and refit from it,
     # while that removes a noticeable share of the points (clean clouds stop at once).
-    trimmed = 0
-    kept = all_pts
-    for _ in range(trim_rounds if loss != "linear" else 0):
-        sq = _from_state(x, rot)
-        dist = sq.radial_distance(all_pts)
-        med = float(np.median(dist))
-        mad = 1.4826 * float(np.median(np.abs(dist - med)))
-        tau = med + 3.0 * max(mad, C.SQ_TRIM_MIN_SPREAD * float(np.mean(sq.scale)))
-        inliers = dist <= tau
-        if np.count_nonzero(~inliers) <= C.SQ_TRIM_MIN_FRACTION * len(all_pts):
+    trimming = parts if loss != "linear" else []
+    for _ in range(trim_rounds):
+        refit = []
+        for part in trimming:
+            sq = _from_state(part.x, part.rot)
+            dist = sq.radial_distance(part.all_pts)
+            med = float(np.median(dist))
+            mad = 1.4826 * float(np.median(np.abs(dist - med)))
+            tau = med + 3.0 * max(mad, C.SQ_TRIM_MIN_SPREAD * float(np.mean(sq.scale)))
+            inliers = dist <= tau
+            if np.count_nonzero(~inliers) <= C.SQ_TRIM_MIN_FRACTION * len(part.all_pts):
+                continue
+            if np.count_nonzero(inliers) < 11:
+                continue
+            part.trimmed = int(np.count_nonzero(~inliers))
+            part.kept = part.all_pts[inliers]
+            part.fit_pts = _subsample(part.kept, max_points, part.rng)
+            refit.append(part)
+        if not refit:
             break
-        if np.count_nonzero(inliers) < 11:
-            break
-        trimmed = int(np.count_nonzero(~inliers))
-        kept = all_pts[inliers]
-        fit_pts = _subsample(kept, max_points, rng)
-        batch, x0, lb, ub = setup(fit_pts, x[None, :3], x[None, 3:5], x[None, 5:8])
-        res = _levenberg_marquardt(batch, x0, rot[None], lb, ub, max_nfev, **robust)
-        evaluations += res.evaluations
-        x, rot, status = res.x[0], res.rot[0], int(res.status[0])
+        res, _, _ = solve(refit, [restart(p, p.fit_pts) for p in refit],
+                          [max_nfev] * len(refit), **robust)
+        for g, part in enumerate(refit):
+            part.x, part.rot, part.status = res.x[g], res.rot[g], int(res.status[g])
+        trimming = refit
 
     if refine == "radial":
         # More points here than in the multi-start search: with noise, the radial stage's
         # accuracy is limited by the sample size (benchmark, noisy clouds: 300 -> 1000
         # points lifts the median IoU 0.979 -> 0.988 for ~5 % more time a fit).
-        points_in = _subsample(kept, max(max_points, refine_points), rng)
-        xs = np.vstack([x[None], runners_x])
-        rots = np.concatenate([rot[None], runners_rot])
-        batch, x0, lb, ub = setup(points_in, xs[:, :3], xs[:, 3:5], xs[:, 5:8],
-                                  radial=True)
-        batch.extent_margin = np.stack([_open_margins(points_in, xi, ri, margin)
-                                        for xi, ri in zip(xs, rots, strict=True)])
-        res = _levenberg_marquardt(batch, x0, rots, lb, ub,
-                                   min(max_nfev, C.SQ_REFINE_NFEV),
-                                   loss=loss, f_scale=f_scale / 2.0,
+        problems = []
+        for part in parts:
+            part.points_in = _subsample(part.kept, max(max_points, refine_points), part.rng)
+            xs = np.vstack([part.x[None], part.runners_x])
+            rots = np.concatenate([part.rot[None], part.runners_rot])
+            problem = setup(part, part.points_in, xs[:, :3], xs[:, 3:5], xs[:, 5:8], rots,
+                            radial=True)
+            problem.margin = np.stack([_open_margins(part.points_in, xi, ri, margin)
+                                       for xi, ri in zip(xs, rots, strict=True)])
+            problems.append(problem)
+        res, batch, groups = solve(parts, problems,
+                                   [min(max_nfev, C.SQ_REFINE_NFEV)] * len(parts),
+                                   radial=True, loss=loss, f_scale=f_scale / 2.0,
                                    exact_rms=C.SQ_REFINE_EXACT_RMS)
-        evaluations += res.evaluations
-        k = int(np.argmin(res.cost * batch.s0**2))
-        x, rot, status = res.x[k], res.rot[k], int(res.status[k])
+        for g, part in enumerate(parts):
+            members = np.flatnonzero(groups == g)
+            k = members[np.argmin(res.cost[members] * batch.s0[members] ** 2)]
+            part.x, part.rot, part.status = res.x[k], res.rot[k], int(res.status[k])
     else:
-        points_in = fit_pts
-    sq = _from_state(x, rot)
-    # Eq. 19 at the returned parameters (m^3), on the points of the last stage.
-    eq19 = _Batch(np.ascontiguousarray(points_in.T), np.ones(1))
-    cost = float(np.sum(eq19.evaluate(x[None], rot[None], jac=False)[0] ** 2))
-    rms = float(np.sqrt(np.mean(sq.radial_distance(fit_pts) ** 2)))
-    diagnostics = {
-        "cost": cost,
-        "iterations": int(evaluations),
-        "rms": rms,
-        "time": time.perf_counter() - t_start,
-        "n_points": len(fit_pts),
-        "restarts": len(starts),
-        "trimmed": trimmed,
-        "status": status,
-        "points_centroid": all_pts.mean(axis=0).tolist(),
-    }
-    return Superquadric(sq.scale, sq.eps, sq.translation, sq.rotation, diagnostics)
+        for part in parts:
+            part.points_in = part.fit_pts
+
+    elapsed = time.perf_counter() - t_start
+    out = []
+    for part in parts:
+        sq = _from_state(part.x, part.rot)
+        # Eq. 19 at the returned parameters (m^3), on the points of the last stage.
+        eq19 = _Batch(np.ascontiguousarray(part.points_in.T), np.ones(1))
+        cost = float(np.sum(eq19.evaluate(part.x[None], part.rot[None], jac=False)[0] ** 2))
+        rms = float(np.sqrt(np.mean(sq.radial_distance(part.fit_pts) ** 2)))
+        diagnostics = {
+            "cost": cost,
+            "iterations": part.evaluations,
+            "rms": rms,
+            "time": elapsed,
+            "n_points": len(part.fit_pts),
+            "restarts": len(part.starts),
+            "trimmed": part.trimmed,
+            "status": part.status,
+            "points_centroid": part.all_pts.mean(axis=0).tolist(),
+        }
+        out.append(Superquadric(sq.scale, sq.eps, sq.translation, sq.rotation, diagnostics))
+    return out
 
 
 def _open_margins(points: NDArray, x: NDArray, rot: NDArray, margin: float) -> NDArray:

@@ -3,7 +3,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from decomposition import ObjectModel, decompose
-from decomposition.superquadric import Superquadric
+from decomposition.superquadric import Superquadric, fit_superquadric
 
 
 def _bottle():
@@ -30,6 +30,18 @@ def test_decompose_bottle_major_axis():
     assert model.primitives == tuple(p.primitive for p in model.parts)
     assert set(model.timings) >= {"frame", "segmentation", "fit", "total"}
     assert sum(p.n_points for p in model.parts) == len(pts)
+
+
+def test_parts_fitted_in_one_batch_equal_separate_fits():
+    # decompose fits the bottle's three parts in one batch; each equals the fit of that
+    # part's object-frame points alone (same seed).
+    model = decompose(_bottle())
+    for part in model.parts:
+        alone = fit_superquadric(model.points[part.indices])
+        np.testing.assert_allclose(part.superquadric.scale, alone.scale, rtol=1e-6)
+        np.testing.assert_allclose(part.superquadric.eps, alone.eps, rtol=1e-6)
+        np.testing.assert_allclose(part.superquadric.translation, alone.translation,
+                                   atol=1e-9)
 
 
 def test_decompose_lying_object_pca_frame():

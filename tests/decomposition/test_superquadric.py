@@ -7,6 +7,7 @@ from decomposition.superquadric import (
     Superquadric,
     _Batch,
     fit_superquadric,
+    fit_superquadrics,
     superquadric_volume,
 )
 
@@ -281,3 +282,40 @@ def test_end_slice_is_not_fitted_as_the_shape_it_was_cut_from():
     along_x = np.abs(fit.rotation[0]).argmax()  # the local axis along world x
     assert fit.translation[0] >= 0.25 - 0.05 * fit.scale[along_x] - 1e-3
     assert fit.scale[along_x] <= 0.27
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"refine": None}, {"loss": "soft_l1"},
+                                    {"prior": "cylinder"}])
+def test_batched_fit_equals_separate_fits(kwargs):
+    # A 2000-point noisy cylinder and a 150-point box in one batch: the box's rows are
+    # padded to the cylinder's sample size and masked, and each set keeps its own start
+    # dropping and stopping, so each result is the separate fit's up to rounding
+    # (same starts, same steps; only the order of sums over padded rows may differ).
+    rng = np.random.default_rng(3)
+    cyl = Superquadric([0.03, 0.03, 0.08], (0.1, 1.0), *_pose(1)).sample_surface(2000, seed=1)
+    cyl = cyl + rng.normal(0.0, 5e-4, cyl.shape)
+    box = Superquadric([0.05, 0.02, 0.04], (0.1, 0.1), *_pose(2)).sample_surface(150, seed=2)
+    batched = fit_superquadrics([cyl, box], **kwargs)
+    assert len(batched) == 2
+    for pts, fit in zip([cyl, box], batched, strict=True):
+        alone = fit_superquadric(pts, **kwargs)
+        np.testing.assert_allclose(fit.scale, alone.scale, rtol=1e-6)
+        np.testing.assert_allclose(fit.eps, alone.eps, rtol=1e-6)
+        np.testing.assert_allclose(fit.translation, alone.translation, atol=1e-9)
+        assert fit.diagnostics["iterations"] == alone.diagnostics["iterations"]
+        assert fit.diagnostics["status"] == alone.diagnostics["status"]
+    # And the batch is not one set twice: the cylinder is the longer (0.08 m vs 0.05 m;
+    # the cylinder prior rounds the box a little, hence 15 %).
+    assert batched[0].scale.max() == pytest.approx(0.08, rel=0.05)
+    assert batched[1].scale.max() == pytest.approx(0.05, rel=0.15)
+
+
+def test_batched_fit_rejects_bad_sets():
+    rng = np.random.default_rng(0)
+    good = rng.normal(size=(50, 3))
+    with pytest.raises(ValueError, match="at least one"):
+        fit_superquadrics([])
+    with pytest.raises(ValueError, match=r"point_sets\[1\] needs at least 11 points"):
+        fit_superquadrics([good, good[:5]])
+    with pytest.raises(ValueError, match=r"point_sets\[1\]: the points are planar"):
+        fit_superquadrics([good, np.c_[good[:, :2], np.zeros(50)]])
