@@ -252,7 +252,7 @@ SIM_OBJECT_DENSITY = 250.0  # kg/m^3
 SIM_OBJECT_MASS_RANGE = (0.03, 1.5)  # kg, clamp for the density-based mass
 # Execution (issue 7): fixed step, phases and the success rule.
 SIM_TIME_STEP = 1.0 / 240.0  # s
-SIM_SOLVER_ITERATIONS = 40
+SIM_SOLVER_ITERATIONS = 60  # contacts converge: success@1 21/23/25/24/26 of 32 at 40/50/60/70/80
 SIM_APPROACH_TIME = 0.4  # s, pre-grasp -> grasp along the approach axis
 SIM_CLOSE_TIME = 0.8  # s, budget for the tactile closing phase
 SIM_SYNERGY_TIME = 0.5  # s, a free finger runs its whole closing synergy in this time
