@@ -717,7 +717,16 @@ def _levenberg_marquardt(
         predicted = -(np.einsum("ij,ij->i", grad, step)
                       + 0.5 * np.einsum("ij,ijk,ik->i", step, a_mat, step))
         rot_trial = np.matmul(rot, _rodrigues(step[:, 8:]))
-        r_t, jt_lazy, h_t = batch.evaluate(trial[:, :8], rot_trial, jac="lazy")
+        run = np.flatnonzero(running)
+        if len(run) == len(ids):
+            r_t, jt_lazy, h_t = batch.evaluate(trial[:, :8], rot_trial, jac="lazy")
+        else:
+            # Converged candidates (step 0) wait for the next compaction: only the
+            # running ones are evaluated.
+            r_run, jt_lazy, h_run = batch.take(run).evaluate(trial[run, :8], rot_trial[run],
+                                                             jac="lazy")
+            r_t, h_t = r.copy(), h.copy()
+            r_t[run], h_t[run] = r_run, h_run
         evaluations += np.bincount(gid[running], minlength=n_groups)
         cost_t, wts_t = cost_of(r_t)
         near_gauss_newton = lam <= C.SQ_LM_LAMBDA_CONVERGED
@@ -734,7 +743,10 @@ def _levenberg_marquardt(
         x = np.where(accept[:, None], trial[:, :8], x)
         rot = np.where(accept[:, None, None], rot_trial, rot)
         r = np.where(accept[:, None], r_t, r)
-        if accept.all():
+        if len(run) < len(ids):
+            if accept.any():
+                jt[run[accept[run]]] = jt_lazy()[accept[run]]
+        elif accept.all():
             jt = jt_lazy()
         elif accept.any():
             jt = np.where(accept[:, None, None], jt_lazy(), jt)
