@@ -231,6 +231,10 @@ RANK_POOL_PRIOR = (1.0, 1.0)
 # outcomes by approach, opposition and width (side pad grasps of 4-8 cm parts lifted ~1 in 7).
 FIT_SIDE_PAD_WIDTH = (0.035, 0.065)
 FIT_MIN = 0.3
+# ... and the lever term (synthesis.ranking.lever_term): 1 at the object's centroid, FIT_MIN at
+# this horizontal distance of the grasped part's centre from it (m; a 20 cm lever of the weight
+# is what a fingertip grip of a ladle's end could not hold in simulation).
+FIT_LEVER_LENGTH = 0.2
 
 # ----------------------------------------------------------------- hand and simulation
 # Core Eq. 35: Delta W_H, the distance from the wrist to the centre of the palm, along the

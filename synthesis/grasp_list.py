@@ -37,7 +37,13 @@ from kb import constants as C
 from kb.vocabulary import GRASP_IDS, GRASPS, check_task, grasp
 from synthesis import feasibility as feas
 from synthesis.poses import check_transform, grasp_poses, quat_xyzw
-from synthesis.ranking import aperture_fit, approach_term, rank_pool_weight, score
+from synthesis.ranking import (
+    aperture_fit,
+    approach_term,
+    lever_term,
+    rank_pool_weight,
+    score,
+)
 
 __all__ = [
     "GraspCandidate",
@@ -80,7 +86,8 @@ class GraspCandidate:
     object_T_pregrasp, object_T_grasp : ndarray, shape (4, 4)
         Hand-frame poses in the object frame (m).
     factors : dict
-        ``part``, ``grasp``, ``approach``, ``fit``, ``rank_pool``; ``score`` is their product.
+        ``part``, ``grasp``, ``approach``, ``fit``, ``lever``, ``rank_pool``; ``score`` is
+        their product.
     aperture : float
         Width of the part across the grasp (m), what the hand has to span.
     lift : float
@@ -318,11 +325,19 @@ def synthesize_query(
     # object or its frontal side" in that order).
     variant_order = {None: 0, hand: 1, "front": 2}
     records: list[tuple[tuple, dict[str, Any]]] = []  # (sort key, GraspCandidate fields)
+    # the object's centroid from its parts (superquadric volumes, uniform density): the
+    # weight's lever about a grasp (ranking.lever_term)
+    volumes = np.array([float(p.superquadric.volume) for p in fitted])
+    centres = np.array([np.asarray(p.superquadric.translation, dtype=np.float64)
+                        for p in fitted])
+    centroid = volumes @ centres / max(float(volumes.sum()), 1e-12)
     for part in fitted:
         sq = part.superquadric
         obstacles = [(o.region, o.superquadric) for o in fitted if o is not part]
         p_part = float(part_post[part.region])
         half_height = float(sq.scale[int(np.argmax(np.abs(sq.rotation.T @ up)))])
+        offset = np.asarray(sq.translation, dtype=np.float64) - centroid
+        lever = lever_term(float(np.linalg.norm(offset - (offset @ up) * up)))
         for pose in grasp_poses(sq.rotation, sq.scale, sq.translation, hand=hand, up=up,
                                 view=view_obj, eps=sq.eps):
             G, P, lift = pose.object_T_grasp, pose.object_T_pregrasp, 0.0
@@ -343,6 +358,7 @@ def synthesize_query(
                 factors = {"part": p_part, "grasp": float(grasp_post[part.region][gid]),
                            "approach": approach_weight[pose.approach],
                            "fit": aperture_fit(gid, pose.approach, pose.width),
+                           "lever": lever,
                            "rank_pool": pool[key]}
                 reason = (approach_reason
                           or feas.check_side_only(pose.approach, gid)

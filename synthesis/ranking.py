@@ -2,7 +2,7 @@
 
 The score of a candidate is a product of factors, every one kept in the output::
 
-    score = P(part) * P(grasp type | part's primitive) * approach term * fit * rank-pool weight
+    score = P(part) * P(grasp type | part's primitive) * approach * fit * lever * rank pool
 
 * ``part``: the graspable-part posterior (Eq. 23 from the pair table, or Eq. 28 from the
   task table when a task is given).
@@ -13,6 +13,8 @@ The score of a candidate is a product of factors, every one kept in the output::
 * ``fit``: the approach/fit term of the hand (Section 5.2.1: the approach depends on "the
   object size" and "the hand kinematic" as well as the task) — how well this hand does this
   grasp type from this approach on a part this wide (:func:`aperture_fit`).
+* ``lever``: the weight's torque about the grasp (:func:`lever_term`): parts far from the
+  object's centroid, horizontally, rank lower.
 * ``rank_pool``: the learned re-weighting of Section 5.2.1 ("a high weight is assigned to the
   grasp in case of a success in a specific context, if a failure happens, the grasp will have
   a lower weight"). The paper's rank pool is a partner's Gaussian-process regressor; graspkb
@@ -41,6 +43,7 @@ __all__ = [
     "FACTORS",
     "aperture_fit",
     "approach_term",
+    "lever_term",
     "rank_pool_weight",
     "read_execution_result",
     "record_feedback",
@@ -49,7 +52,7 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-FACTORS: tuple[str, ...] = ("part", "grasp", "approach", "fit", "rank_pool")
+FACTORS: tuple[str, ...] = ("part", "grasp", "approach", "fit", "lever", "rank_pool")
 
 
 def approach_term(approach: str, task: str | None = None) -> float:
@@ -99,6 +102,27 @@ def aperture_fit(grasp_id: str, approach: str, width: float) -> float:
     lo, hi = C.FIT_SIDE_PAD_WIDTH
     t = min(max((width - lo) / (hi - lo), 0.0), 1.0)
     return float(1.0 - t * (1.0 - C.FIT_MIN))
+
+
+def lever_term(distance: float) -> float:
+    """Part of the fit term: how far (m, horizontally) the grasp is from the object's centroid.
+
+    The hand holds the weight m g at a lever ``distance`` from the grasp; the fingers resist
+    the torque only by torsional friction at their pads (a pad grasp) or by a wrap's span,
+    so a lying ladle or screwdriver held at its end tips out of the hand while one held
+    near its middle does not. 1 at the centroid, falling linearly to
+    :data:`~kb.constants.FIT_MIN` at :data:`~kb.constants.FIT_LEVER_LENGTH`. The centroid
+    is estimated from the cloud (the parts' superquadric volumes, uniform density).
+
+    Examples
+    --------
+    >>> lever_term(0.0), round(lever_term(0.05), 3)
+    (1.0, 0.825)
+    """
+    d = float(distance)
+    if not math.isfinite(d) or d < 0.0:
+        raise ValueError(f"distance must be a finite length >= 0 in metres, got {distance}")
+    return float(max(C.FIT_MIN, 1.0 - d / C.FIT_LEVER_LENGTH * (1.0 - C.FIT_MIN)))
 
 
 def rank_pool_weight(

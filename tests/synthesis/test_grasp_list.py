@@ -76,7 +76,7 @@ def test_ranking_follows_the_posteriors(small_kb):
     assert (best.part, best.grasp, best.approach) == ("top", "g1", "top")
     # Eq. 29-30: (8 + 1) / (10 + 33) for g1 on a cylinder; approach 0.5; no outcomes.
     assert best.factors == pytest.approx({"part": 10 / 11, "grasp": 9 / 43, "approach": 0.5,
-                                          "fit": 1.0, "rank_pool": 1.0})
+                                          "fit": 1.0, "lever": 1.0, "rank_pool": 1.0})
     assert best.score == pytest.approx(10 / 11 * 9 / 43 * 0.5)
     scores = [c.score for c in q.candidates]
     assert scores == sorted(scores, reverse=True)

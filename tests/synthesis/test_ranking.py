@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from synthesis.ranking import aperture_fit, approach_term, rank_pool_weight, score
+from synthesis.ranking import aperture_fit, approach_term, lever_term, rank_pool_weight, score
 
 
 def test_rank_pool_weight_is_beta_posterior_mean_over_half():
@@ -37,7 +37,16 @@ def test_aperture_fit_penalises_side_pad_grasps_of_wide_parts():
     assert aperture_fit("g27", "top", 0.08) == 1.0
 
 
+def test_lever_term_is_linear_to_the_floor():
+    # FIT_LEVER_LENGTH = 0.2 m, FIT_MIN = 0.3: 1 - d / 0.2 * 0.7
+    assert lever_term(0.0) == 1.0
+    assert lever_term(0.1) == pytest.approx(0.65)
+    assert lever_term(0.5) == pytest.approx(0.3)
+
+
 def test_validators():
+    with pytest.raises(ValueError, match="distance must be a finite length >= 0"):
+        lever_term(float("nan"))
     with pytest.raises(ValueError, match="width must be a finite length >= 0"):
         aperture_fit("g27", "side", -0.01)
     with pytest.raises(ValueError, match="outcome counts must be >= 0"):
