@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 import pytest
 
 from datasets.default_kb import build_default_kb, bundled_data_dir, default_kb_path
-from datasets.demos import SHAPE_STUDY_DEMOS, generate_demonstrations
+from datasets.demos import SHAPE_STUDY_DEMOS
 from datasets.objects import OBJECTS
 
 COUNT_TABLES = ("pair_counts", "region_counts", "task_primitive_counts",
@@ -45,24 +43,18 @@ def test_bundled_kb_holds_the_paper_sized_study():
                                               "task_study.parquet"]
 
 
-def test_bundled_kb_was_learned_from_the_seeded_demonstrations(tmp_path):
-    """Regenerating with seed 0 reproduces, byte for byte, the files the KB learned."""
-    from learning.logs import file_sha256
-
-    demos = generate_demonstrations(tmp_path / "demos", seed=0)
-    with _open() as kb:
-        learned = dict(zip(kb.table("provenance")["file"], kb.table("provenance")["sha256"],
-                           strict=True))
-    for path in (*demos.logs, demos.questionnaire):
-        assert file_sha256(path) == learned[path.name], path.name
-
-
-@pytest.mark.skipif(not os.environ.get("GRASPKB_SLOW_TESTS"),
-                    reason="a full rebuild takes about a minute; set GRASPKB_SLOW_TESTS=1")
 def test_bundled_kb_matches_a_full_rebuild(tmp_path):
+    """A seeded rebuild learns byte-identical logs into the same counts as the shipped file.
+
+    This is the check that the bundled KB is current: after a change to the hand model,
+    the demonstrations, decomposition or learning, run `graspkb datasets build-default-kb`.
+    """
     rebuilt = tmp_path / "kb.sqlite"
     build_default_kb(rebuilt)
     with _open() as shipped, _open(rebuilt) as fresh:
+        hashes = [dict(zip(kb.table("provenance")["file"], kb.table("provenance")["sha256"],
+                           strict=True)) for kb in (shipped, fresh)]
+        assert hashes[0] == hashes[1], "bundled KB is stale: run graspkb datasets build-default-kb"
         for table in COUNT_TABLES:
             a = shipped.table(table).sort_values(list(shipped.table(table).columns))
             b = fresh.table(table).sort_values(list(fresh.table(table).columns))
