@@ -19,8 +19,13 @@ import logging
 import pkgutil
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 __all__ = ["main", "build_parser", "UsageError"]
+
+# Options naming a file a command writes: their folders are created, as `-o out/x.json`
+# users expect (a store_true `--json` is a flag, not a path, and is left alone).
+_OUTPUT_OPTIONS = ("output", "json", "plot", "export", "record")
 
 EXIT_OK = 0
 EXIT_NO_RESULT = 1
@@ -82,6 +87,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USER_ERROR
     _configure_logging(args.verbose, args.quiet)
     try:
+        for option in _OUTPUT_OPTIONS:
+            value = getattr(args, option, None)
+            if isinstance(value, str) and value:
+                Path(value).parent.mkdir(parents=True, exist_ok=True)
         status = args.func(args)
     except (ValueError, FileNotFoundError, IsADirectoryError, NotADirectoryError,
             PermissionError, FileExistsError) as exc:

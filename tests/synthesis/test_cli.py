@@ -30,3 +30,12 @@ def test_closed_pipe_is_not_a_traceback():
     proc = subprocess.run([sys.executable, "-u", "-c", code], capture_output=True, text=True)
     assert "Traceback" not in proc.stderr and "BrokenPipeError" not in proc.stderr
     assert proc.returncode == 0
+
+
+def test_output_folders_are_created(tmp_path, capsys):
+    from datasets.default_kb import bundled_data_dir
+
+    cloud = bundled_data_dir() / "samples" / "bottle_partial.ply"
+    out = tmp_path / "new" / "deeper" / "model.json"
+    assert main(["decompose", str(cloud), "--json", str(out)]) == 0
+    assert out.is_file() and out.stat().st_size > 0
