@@ -10,7 +10,6 @@
 
 from __future__ import annotations
 
-import json
 import logging
 from pathlib import Path
 from typing import Any
@@ -235,15 +234,10 @@ def replay_result(
     """
     from synthesis.execution import execute, model_from_grasp_list
     from synthesis.grasp_list import read_grasp_list
+    from synthesis.ranking import read_execution_result
 
     path = Path(result_path)
-    try:
-        doc = json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{path} is not valid JSON ({exc.msg} at line {exc.lineno})") from None
-    if not isinstance(doc, dict) or doc.get("graspkb") != "execution-result":
-        raise ValueError(f"{path} is not a graspkb execution result (expected \"graspkb\": "
-                         "\"execution-result\")")
+    doc = read_execution_result(path)
     if not doc.get("grasps"):
         raise ValueError(f"{path} does not name its grasp list; re-run `graspkb execute "
                          "--grasps GRASPS.json --json RESULT.json`")
