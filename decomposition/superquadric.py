@@ -369,6 +369,14 @@ def _rodrigues(omega: NDArray) -> NDArray:
 
 
 _DIAG = np.arange(3)
+# The extent rows' local axis k = m mod 3 per row m, and the Levi-Civita symbols
+# ε[j, k_m, i] of the cross products (e_k × l)_j = ε_jki l_i.
+_K6 = np.array([0, 1, 2, 0, 1, 2])
+_M6 = np.arange(6)
+_LEVI_CIVITA = np.zeros((3, 3, 3))
+for _i, _j, _k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+    _LEVI_CIVITA[_i, _j, _k], _LEVI_CIVITA[_i, _k, _j] = 1.0, -1.0
+_EPS6 = _LEVI_CIVITA[:, _K6, :].transpose(1, 0, 2)  # (6, 3, 3): [m, j, i] = ε[j, k_m, i]
 
 
 @dataclass
@@ -410,10 +418,21 @@ class _Batch:
     extent_margin: float | NDArray = 0.0  # μ, one per local axis (3,) or (s, 3)
     radial: bool = False
     mask: NDArray | None = None  # (s, n) 1 for a point row, 0 for padding; None = all 1
+    # Precision of the per-point work (float32: about twice as fast for exp / log); the
+    # residuals and the Jacobian are returned in float64 either way.
+    dtype: type = np.float64
 
     def __post_init__(self) -> None:
+        self.points_t = np.asarray(self.points_t, dtype=self.dtype)
         if self.points_t.ndim == 2:
             self.points_t = self.points_t[None]
+        # Per-evaluation constants: 1/s0 times the row mask (padded rows have residual
+        # and Jacobian 0), and whether the six extent rows are on.
+        inv_s0 = (1.0 / np.asarray(self.s0, dtype=np.float64))[:, None]
+        if self.mask is not None:
+            inv_s0 = inv_s0 * self.mask
+        self._inv_s0 = inv_s0.astype(self.dtype)
+        self._extra = 6 if np.any(np.asarray(self.extent_weight) > 0) else 0
 
     def take(self, sel: NDArray) -> _Batch:
         """The batch of the candidates ``sel`` (indices)."""
@@ -422,40 +441,44 @@ class _Batch:
 
         pts = self.points_t if len(self.points_t) == 1 else self.points_t[sel]
         return _Batch(pts, self.s0[sel], per(self.extent_weight), per(self.extent_margin),
-                      self.radial, None if self.mask is None else self.mask[sel])
+                      self.radial, None if self.mask is None else self.mask[sel], self.dtype)
 
     def evaluate(self, x: NDArray, rot: NDArray, jac: bool | str = True
                  ) -> tuple[NDArray, Any, NDArray]:
         """Residuals (s, n + 6), Jacobian transposed (s, 11, n + 6) and F^e1 (s, n).
 
         ``jac=False`` skips the Jacobian (None); ``jac="lazy"`` returns a function that
-        computes it from this evaluation's intermediates (for a step that is accepted).
+        computes it from this evaluation's intermediates (for a step that is accepted),
+        of every candidate or of the candidates ``sel`` (indices) only.
         """
-        a = x[:, :3, None]
-        e1, e2 = x[:, 3, None], x[:, 4, None]
-        # 1/s0, times the row mask: padded rows have residual and Jacobian 0.
-        inv_s0 = (1.0 / self.s0)[:, None]
-        if self.mask is not None:
-            inv_s0 = inv_s0 * self.mask
-        d = self.points_t - x[:, 5:8, None]                 # (s, 3, n)
-        local = np.matmul(rot.transpose(0, 2, 1), d)        # Rᵀ (p − t)
+        xf = x.astype(self.dtype, copy=False)
+        a = xf[:, :3, None]
+        e1, e2 = xf[:, 3, None], xf[:, 4, None]
+        inv_s0 = self._inv_s0
+        d = self.points_t - xf[:, 5:8, None]                # (s, 3, n)
+        rot_f = rot.astype(self.dtype, copy=False)
+        local = np.matmul(rot_f.transpose(0, 2, 1), d)      # Rᵀ (p − t)
         abs_l = np.abs(local)
         lx = np.log(np.maximum(abs_l / a, C.SQ_COORD_FLOOR))
-        # A = (|x|/a1)^(2/e2), B likewise, S = A + B cannot overflow inside the scale and
-        # exponent bounds (|x|/a < 1e4, 2/e2 <= 20); G = S^(e2/e1) and C may, so F is
-        # summed in log space: ln F = max + log1p(q), q = exp(-|ln G - ln C|) <= 1.
-        ab = np.exp((2.0 / e2)[:, :, None] * lx[:, :2])
-        s_ab = ab[:, 0] + ab[:, 1]
-        a_s = ab[:, 0] / s_ab                                # A/S; B/S = 1 − A/S
-        ln_s = np.log(s_ab)
+        # A = (|x|/a1)^(2/e2), B, G = S^(e2/e1) and C may overflow (|x|/a up to 1e4,
+        # exponents up to 20): S and F are summed in log space, ln(u + v) = max +
+        # ln(1 + q), q = exp(−|ln u − ln v|) <= 1; A/S = 1/(1 + q) or q/(1 + q).
+        two_e2 = 2.0 / e2
+        ln_a = two_e2 * lx[:, 0]
+        diff_ab = ln_a - two_e2 * lx[:, 1]
+        q_ab = np.exp(-np.abs(diff_ab))
+        one_q_ab = 1.0 + q_ab
+        ln_s = np.maximum(ln_a, ln_a - diff_ab) + np.log(one_q_ab)
+        a_s = np.where(diff_ab >= 0.0, 1.0, q_ab) / one_q_ab   # A/S; B/S = 1 − A/S
         ln_g = (e2 / e1) * ln_s
         ln_c = (2.0 / e1) * lx[:, 2]
         diff = ln_g - ln_c
         q = np.exp(-np.abs(diff))
-        ln_f = np.maximum(ln_g, ln_c) + np.log1p(q)
+        one_q = 1.0 + q
+        ln_f = np.maximum(ln_g, ln_c) + np.log(one_q)
         h = np.exp(e1 * ln_f)                                # F^e1
         n = local.shape[2]
-        extra = 6 if np.any(np.asarray(self.extent_weight) > 0) else 0
+        extra = self._extra
         r = np.empty((len(x), n + extra))
         if self.radial:
             norm = np.sqrt(np.einsum("sjn,sjn->sn", local, local))
@@ -463,7 +486,7 @@ class _Batch:
             w_dist = 1.0 - inv_sqrt
             r[:, :n] = norm * w_dist * inv_s0
         else:
-            s = np.sqrt(x[:, 0] * x[:, 1] * x[:, 2])[:, None] * inv_s0
+            s = np.sqrt(xf[:, 0] * xf[:, 1] * xf[:, 2])[:, None] * inv_s0
             r[:, :n] = s * (h - 1.0)  # Eq. 19
         if extra:
             grow = 1.0 + np.broadcast_to(self.extent_margin, (len(x), 3))
@@ -484,28 +507,31 @@ class _Batch:
         if not jac:
             return r, None, h
 
-        def jacobian() -> NDArray:
-            return self._jacobian(x, rot, inv_s0, local, abs_l, lx, a_s, ln_s, diff, q,
-                                  ln_f, h, norm if self.radial else None,
-                                  inv_sqrt if self.radial else None,
-                                  w_dist if self.radial else None,
-                                  None if self.radial else s,
-                                  (i_max, i_opp, sign, rows_s, over, grow) if extra
-                                  else None)
+        parts = [xf, rot_f, inv_s0, local, abs_l, lx, a_s, ln_s, diff, q / one_q, ln_f, h,
+                 norm if self.radial else None, inv_sqrt if self.radial else None,
+                 w_dist if self.radial else None, None if self.radial else s]
+        ext = [i_max, i_opp, sign, over, np.broadcast_to(grow, (len(x), 3)),
+               np.broadcast_to(self.extent_weight, (len(x), 1))] if extra else None
+
+        def jacobian(sel: NDArray | None = None) -> NDArray:
+            if sel is None:
+                return self._jacobian(*parts, ext)
+            return self._jacobian(*[None if v is None else v[sel] for v in parts],
+                                  None if ext is None else [v[sel] for v in ext])
 
         return r, (jacobian if jac == "lazy" else jacobian()), h
 
     def _jacobian(self, x: NDArray, rot: NDArray, inv_s0: NDArray, local: NDArray,
                   abs_l: NDArray, lx: NDArray, a_s: NDArray, ln_s: NDArray,
-                  diff: NDArray, q: NDArray,
-                  ln_f: NDArray, h: NDArray, norm: NDArray | None,
+                  diff: NDArray, q_f: NDArray, ln_f: NDArray, h: NDArray, norm: NDArray | None,
                   inv_sqrt: NDArray | None, w_dist: NDArray | None, s: NDArray | None,
-                  ext: tuple | None) -> NDArray:
+                  ext: list | None) -> NDArray:
         a = x[:, :3, None]
         e1, e2 = x[:, 3, None], x[:, 4, None]
         n = local.shape[2]
         extra = 6 if ext is not None else 0
-        g_f = np.where(diff >= 0.0, 1.0, q) / (1.0 + q)      # G/F; C/F = 1 − G/F
+        # G/F = 1/(1 + q) if G >= C else q/(1 + q); C/F = 1 − G/F (q_f = q/(1 + q)).
+        g_f = np.where(diff >= 0.0, 1.0 - q_f, q_f)
         hg2 = 2.0 * h * g_f
         # dH/d ln|l_k| = −dH/d ln a_k per axis: 2 H (G/F)(A/S), 2 H (G/F)(B/S), 2 H (C/F).
         w = np.empty_like(local)
@@ -542,30 +568,23 @@ class _Batch:
         jt[:, 9, :n] = gz * lxx - gx * lzz
         jt[:, 10, :n] = gx * lyy - gy * lxx
         if ext is not None:
-            i_max, i_opp, sign, rows_s, over, grow = ext
-            jt[:, :, n:] = 0.0
-            k = np.arange(3)
-            w0 = self.extent_weight
-            for side, (idx, sgn, da, g) in enumerate(
-                    ((i_max, sign, 1.0, grow), (i_opp, -sign, -C.SQ_EXTENT_ONE_SIDED, 1.0))):
-                # over = da a_k − g reach_k (+ const): columns k of the rows of this side
-                rows = jt[:, :, n + 3 * side:n + 3 * side + 3]
-                wt = w0 * np.broadcast_to(g, (len(x), 3))
-                # coordinate j of the extreme point along axis k: l_max[s, k, j]
-                l_max = local[rows_s, :, idx]
-                rows[:, k, k] = w0 * da
-                # reach_k = sgn_k l_k: −d reach_k/dt = sgn_k R[:, k]; d reach_k/dω =
-                # sgn_k (l × ω)_k, whose ω-gradients are (0, −lz, ly), (lz, 0, −lx),
-                # (−ly, lx, 0) for k = 0, 1, 2.
-                rows[:, 5:8, :] = (wt * sgn)[:, None, :] * rot
-                ws = -wt * sgn
-                rows[:, 9, 0] = -ws[:, 0] * l_max[:, 0, 2]
-                rows[:, 10, 0] = ws[:, 0] * l_max[:, 0, 1]
-                rows[:, 8, 1] = ws[:, 1] * l_max[:, 1, 2]
-                rows[:, 10, 1] = -ws[:, 1] * l_max[:, 1, 0]
-                rows[:, 8, 2] = -ws[:, 2] * l_max[:, 2, 1]
-                rows[:, 9, 2] = ws[:, 2] * l_max[:, 2, 0]
-                rows *= (over[:, 3 * side:3 * side + 3] > 0)[:, None, :]
+            # The six extent rows at once: row m bounds local axis k = m mod 3 through
+            # the extreme point along it (m < 3) or the farthest on the other side.
+            i_max, i_opp, sign, over, grow, w0 = ext
+            idx = np.concatenate([i_max, i_opp], axis=1)                 # (s, 6)
+            sgn = np.concatenate([sign, -sign], axis=1)
+            wt = w0 * np.concatenate([np.broadcast_to(grow, (len(x), 3)),
+                                      np.ones((len(x), 3))], axis=1)
+            ext_t = np.zeros((len(x), 11, 6))
+            # over_m = da_m a_k − g_m reach_m (+ const), da = 1 or −δ.
+            ext_t[:, _K6, _M6] = w0 * np.repeat([1.0, -C.SQ_EXTENT_ONE_SIDED], 3)
+            # reach_m = sgn_m l_k: −d reach/dt = sgn_m R[:, k]; d reach/dω = sgn_m e_k × l.
+            ext_t[:, 5:8, :] = (wt * sgn)[:, None, :] * rot[:, :, _K6]
+            l_ext = local[np.arange(len(x))[:, None], :, idx]            # (s, 6, 3)
+            ext_t[:, 8:11, :] = (np.einsum("mji,smi->sjm", _EPS6, l_ext)
+                                 * (-wt * sgn)[:, None, :])
+            ext_t *= (over > 0)[:, None, :]
+            jt[:, :, n:] = ext_t
         return jt
 
 
@@ -637,12 +656,26 @@ def _levenberg_marquardt(
         c = 0.5 * (f2 * rho.sum(axis=1) + np.einsum("ij,ij->i", r[:, n:], r[:, n:]))
         return c, drho
 
+    def normal_equations(jt: NDArray, r: NDArray, wts: NDArray | None
+                         ) -> tuple[NDArray, NDArray]:
+        """A = J̃ᵀJ̃ (k, 11, 11) and g = J̃ᵀr̃ (k, 11); scales a fresh ``jt`` in place."""
+        if wts is not None:
+            sw = np.sqrt(wts)
+            jt[:, :, :n] *= sw[:, None, :]
+            r = r.copy()
+            r[:, :n] *= sw
+        return (np.matmul(jt, jt.transpose(0, 2, 1)),
+                np.matmul(jt, r[:, :, None])[:, :, 0])
+
     # Working arrays hold the candidates still in the race (ids); a candidate that has
     # converged stays in them with its step forced to 0 until the race is compacted.
+    # Only the normal equations of the current points are kept, not their Jacobians.
     ids = np.arange(s)
     x, rot = x.copy(), rot.copy()
     r, jt, h = batch.evaluate(x, rot)
     cost, wts = cost_of(r)
+    a_mat, grad = normal_equations(jt, r, wts)
+    del jt
     evaluations = np.bincount(gid, minlength=n_groups)
     lam = np.full(s, C.SQ_LM_LAMBDA0)
     nu = np.full(s, 2.0)
@@ -655,10 +688,10 @@ def _levenberg_marquardt(
     n_rows = (np.full(s, float(n)) if batch.mask is None else batch.mask.sum(axis=1))
 
     def keep(sel: NDArray) -> None:
-        nonlocal ids, gid, x, rot, r, jt, h, cost, wts, lam, nu, running, batch
+        nonlocal ids, gid, x, rot, r, a_mat, grad, h, cost, wts, lam, nu, running, batch
         nonlocal lb_full, ub_full, n_rows
-        ids, gid, x, rot, r, jt, h = (ids[sel], gid[sel], x[sel], rot[sel], r[sel],
-                                      jt[sel], h[sel])
+        ids, gid, x, rot, r, h = ids[sel], gid[sel], x[sel], rot[sel], r[sel], h[sel]
+        a_mat, grad = a_mat[sel], grad[sel]
         cost, lam, nu, running = cost[sel], lam[sel], nu[sel], running[sel]
         lb_full, ub_full, n_rows = lb_full[sel], ub_full[sel], n_rows[sel]
         wts = None if wts is None else wts[sel]
@@ -692,16 +725,6 @@ def _levenberg_marquardt(
                     running[members] = False
             if not running.any():
                 break
-        if wts is None:
-            sub_jt, sub_r = jt, r
-        else:
-            sw = np.sqrt(wts)
-            sub_jt = jt.copy()
-            sub_jt[:, :, :n] *= sw[:, None, :]
-            sub_r = r.copy()
-            sub_r[:, :n] *= sw
-        a_mat = np.matmul(sub_jt, sub_jt.transpose(0, 2, 1))        # (k, 11, 11)
-        grad = np.matmul(sub_jt, sub_r[:, :, None])[:, :, 0]        # (k, 11)
         xs = np.zeros((len(ids), 11))
         xs[:, :8] = x
         held = ((xs <= lb_full) & (grad > 0)) | ((xs >= ub_full) & (grad < 0))
@@ -743,13 +766,13 @@ def _levenberg_marquardt(
         x = np.where(accept[:, None], trial[:, :8], x)
         rot = np.where(accept[:, None, None], rot_trial, rot)
         r = np.where(accept[:, None], r_t, r)
-        if len(run) < len(ids):
-            if accept.any():
-                jt[run[accept[run]]] = jt_lazy()[accept[run]]
-        elif accept.all():
-            jt = jt_lazy()
-        elif accept.any():
-            jt = np.where(accept[:, None, None], jt_lazy(), jt)
+        # The Jacobian only where the step was accepted (accepted ⊆ running = run).
+        acc = np.flatnonzero(accept)
+        if len(acc):
+            pos = np.searchsorted(run, acc)
+            jt_acc = jt_lazy(None if len(pos) == len(run) else pos)
+            a_mat[acc], grad[acc] = normal_equations(
+                jt_acc, r_t[acc], None if wts_t is None else wts_t[acc])
         h = np.where(accept[:, None], h_t, h)
         cost = np.where(accept, cost_t, cost)
         if wts is not None:
@@ -1004,7 +1027,7 @@ class _Problem:
     margin: float | NDArray = 0.0  # extent margin, or one per start and axis (k, 3)
 
 
-def _stack(problems: list[_Problem], radial: bool
+def _stack(problems: list[_Problem], radial: bool, dtype: type = np.float64
            ) -> tuple[_Batch, NDArray, NDArray, NDArray, NDArray, NDArray]:
     """One batch of every problem's starts: batch, x0, rot0, lb, ub (s, 8), groups (s,).
 
@@ -1020,10 +1043,11 @@ def _stack(problems: list[_Problem], radial: bool
     margin = np.concatenate([np.broadcast_to(p.margin, (len(p.x0), 3)) for p in problems])
     if len(problems) == 1:
         p = problems[0]
-        batch = _Batch(np.ascontiguousarray(p.points.T), s0, p.weight, margin, radial)
+        batch = _Batch(np.ascontiguousarray(p.points.T), s0, p.weight, margin, radial,
+                       dtype=dtype)
         return batch, x0, rot0, lb, ub, groups
     n = max(len(p.points) for p in problems)
-    points_t = np.empty((len(x0), 3, n))
+    points_t = np.empty((len(x0), 3, n), dtype=dtype)
     mask = np.ones((len(x0), n))
     for p, first in zip(problems, np.cumsum(counts) - counts, strict=True):
         block = slice(first, first + len(p.x0))
@@ -1032,7 +1056,7 @@ def _stack(problems: list[_Problem], radial: bool
         mask[block, len(p.points):] = 0.0
     weight = np.repeat([p.weight for p in problems], counts)[:, None]
     batch = _Batch(points_t, s0, weight, margin, radial,
-                   None if mask.all() else mask)
+                   None if mask.all() else mask, dtype)
     return batch, x0, rot0, lb, ub, groups
 
 
@@ -1143,7 +1167,8 @@ def _fit(sets: list[ArrayLike], names: list[str], *, prior: str | None, concave:
 
     def solve(parts: list[_PartFit], problems: list[_Problem], budgets: list[int],
               radial: bool = False, **kwargs: Any) -> tuple[_LMResult, _Batch, NDArray]:
-        batch, x0, rot0, lb, ub, groups = _stack(problems, radial)
+        dtype = np.float32 if C.SQ_FLOAT32 else np.float64
+        batch, x0, rot0, lb, ub, groups = _stack(problems, radial, dtype)
         res = _levenberg_marquardt(batch, x0, rot0, lb, ub, budgets, groups=groups,
                                    **kwargs)
         for part, evaluations in zip(parts, res.evaluations, strict=True):
@@ -1226,6 +1251,7 @@ def _fit(sets: list[ArrayLike], names: list[str], *, prior: str | None, concave:
         res, batch, groups = solve(parts, problems,
                                    [min(max_nfev, C.SQ_REFINE_NFEV)] * len(parts),
                                    radial=True, loss=loss, f_scale=f_scale / 2.0,
+                                   schedule=((C.SQ_RADIAL_RACE_NFEV, 1),),
                                    exact_rms=C.SQ_REFINE_EXACT_RMS)
         for g, part in enumerate(parts):
             members = np.flatnonzero(groups == g)

@@ -51,6 +51,13 @@ SQ_REFINE_NFEV = 15  # its iteration cap (it starts at the multi-start search's 
 # ... and the search's two runners-up too, in the same batch (3 = leader + two): the lower
 # radial cost wins (the can's middle slice in benchmarks/query.py: rounded_box -> cylinder).
 SQ_RADIAL_CANDIDATES = 3
+# ... raced for this many iterations, then only the lowest radial cost goes on (the big
+# differences show by then; query benchmark: decompose -10 ms, same superquadric_fit IoUs).
+SQ_RADIAL_RACE_NFEV = 5
+# The solver's per-point work (logs, exps, Jacobian entries) in float32, about twice as
+# fast; residuals, costs and the 11 x 11 normal equations stay float64 (superquadric_fit
+# benchmark: the same IoUs to 1e-4; fits resolve radial distances to ~1e-6 of the size).
+SQ_FLOAT32 = True
 # Fewer points than this and a part is kept but not fitted (11 parameters need > 11).
 SQ_MIN_POINTS = 20
 # Priors paper Eq. 4: prototype exponents (e1, e2) per shape class and the lower/upper

@@ -92,6 +92,27 @@ def test_analytic_jacobian_matches_finite_differences(radial):
         np.testing.assert_allclose(jt[k].T, num, rtol=1e-5, atol=1e-6 * np.abs(num).max())
 
 
+
+@pytest.mark.parametrize("radial", [False, True])
+def test_float32_evaluation_matches_float64(radial):
+    # The solver's fast path: the same residuals and Jacobian to float32 rounding (the
+    # analytic Jacobian itself is checked in float64 above).
+    rng = np.random.default_rng(1)
+    pts = rng.uniform(-0.1, 0.1, (50, 3))
+    rots = Rotation.from_euler("ZYX", [[0.4, -0.3, 0.2], [-1.0, 0.5, 2.0]]).as_matrix()
+    x = np.array([[0.04, 0.06, 0.07, 0.5, 0.8, 0.01, -0.02, 0.03],
+                  [0.08, 0.03, 0.09, 0.1, 1.9, 0.0, 0.01, 0.0]])
+    out = {}
+    for dtype in (np.float64, np.float32):
+        batch = _Batch(np.ascontiguousarray(pts.T), np.array([0.01, 0.02]),
+                       extent_weight=2.0, extent_margin=0.1, radial=radial, dtype=dtype)
+        out[dtype] = batch.evaluate(x, rots)
+    (r64, jt64, h64), (r32, jt32, h32) = out[np.float64], out[np.float32]
+    assert r32.dtype == jt32.dtype == np.float64  # what the solver sums stays float64
+    np.testing.assert_allclose(h32, h64, rtol=1e-5)
+    np.testing.assert_allclose(r32, r64, rtol=1e-4, atol=1e-5 * np.abs(r64).max())
+    np.testing.assert_allclose(jt32, jt64, rtol=1e-3, atol=1e-5 * np.abs(jt64).max())
+
 def _equivalent(fit, true):
     """Compare scales/exponents up to the symmetry that swaps the local axes.
 
