@@ -13,6 +13,7 @@ _LAZY: dict[str, str] = {
     "Camera": "datasets.sensor",
     "render": "datasets.sensor",
     "build_default_kb": "datasets.default_kb",
+    "practice": "datasets.practice",
 }
 
 __getattr__, __dir__, __all__ = attach(__name__, _LAZY)

@@ -21,6 +21,7 @@ from importlib import resources
 from pathlib import Path
 
 from datasets.demos import generate_demonstrations
+from kb import constants
 
 __all__ = ["DEFAULT_KB_SEED", "build_default_kb", "build_samples", "bundled_data_dir",
            "default_kb_path"]
@@ -46,7 +47,8 @@ def default_kb_path() -> Path:
 
 
 def build_default_kb(path: str | Path | None = None, seed: int = DEFAULT_KB_SEED,
-                     overwrite: bool = True):
+                     overwrite: bool = True, practice_instances: int | None = None,
+                     workers: int = 2):
     """Generate the default demonstrations and learn the default knowledge base.
 
     Parameters
@@ -59,6 +61,12 @@ def build_default_kb(path: str | Path | None = None, seed: int = DEFAULT_KB_SEED
         Seed of the demonstrations (the bundled file uses 0).
     overwrite : bool
         Replace an existing file (default); False refuses it.
+    practice_instances : int, optional
+        Practice instances per object for the rank pool (:func:`datasets.practice.practice`;
+        default :data:`kb.constants.PRACTICE_INSTANCES`, about a minute per instance on two
+        cores); 0 learns the demonstrations only.
+    workers : int
+        Processes of the practice.
 
     Returns
     -------
@@ -77,6 +85,14 @@ def build_default_kb(path: str | Path | None = None, seed: int = DEFAULT_KB_SEED
         staging = Path(tmp) / "default_kb.sqlite"
         summary = learning.learn(list(demos.logs), demos.models_dir, staging,
                                  questionnaire=demos.questionnaire, random_state=seed)
+        n_practice = (constants.PRACTICE_INSTANCES if practice_instances is None
+                      else int(practice_instances))
+        if n_practice > 0:
+            from datasets.practice import practice
+
+            result = practice(staging, "all", n_practice, workers=workers)
+            logger.info("practice: %d trials, %d lifted, %.0f s", result["trials"],
+                        result["successes"], result["seconds"])
         shutil.move(str(staging), path)
     logger.info("default knowledge base written to %s", path)
     return summary

@@ -68,6 +68,8 @@ __all__ = [
     "primitive_posterior",
     "object_posterior",
     "default_regions",
+    "kernel_outcomes",
+    "kernel_weights",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -451,3 +453,80 @@ def object_posterior(
     # The likelihood of the whole sequence is one product over its parts (Eq. 32).
     likelihood = tables[:, list(region_indices), list(primitive_indices)].prod(axis=1)
     return bayes_update(prior, likelihood)
+
+
+# --------------------------------------------------------------------------- rank pool (5.2.1)
+
+
+def kernel_outcomes(
+    query: ArrayLike,
+    trials: ArrayLike,
+    success: ArrayLike,
+    length_scales: ArrayLike,
+    trial_weights: ArrayLike | None = None,
+) -> tuple[FloatArray, FloatArray]:
+    """Kernel-weighted success and failure counts of executed trials at query contexts.
+
+    The rank pool of core Section 5.2.1 weighs a grasp up after successes "in a specific
+    context" and down after failures; the paper's pool is a Gaussian-process regressor over
+    the context. graspkb keeps the Beta–Bernoulli form of its counted pool and lets every
+    trial count by its similarity to the query, a squared-exponential kernel::
+
+        k_ij = w_j exp(-1/2 sum_d ((x_id - t_jd) / l_d)^2)
+        S_i = sum_j k_ij y_j,   F_i = sum_j k_ij (1 - y_j)
+
+    so a trial in exactly the query's context counts 1, as a stored count does, and one far
+    from it nothing. ``(S + 1) / (S + F + 2)`` is then the kernel-smoothed success rate
+    (Nadaraya–Watson with a Beta(1, 1) prior).
+
+    Parameters
+    ----------
+    query : array_like, shape (m, d)
+        Context features of the candidates.
+    trials : array_like, shape (n, d)
+        Context features of the executed trials.
+    success : array_like, shape (n,)
+        Outcome of each trial (bool or 0/1).
+    length_scales : array_like, shape (d,)
+        Kernel length scale per feature (> 0, units of the features).
+    trial_weights : array_like, shape (n,) or (m, n), optional
+        Extra weight per trial (or per candidate and trial), in [0, 1]; default 1.
+
+    Returns
+    -------
+    S, F : ndarray, shape (m,)
+        Weighted successes and failures.
+
+    Examples
+    --------
+    One success at the query's own context and one failure one length scale away:
+
+    >>> S, F = kernel_outcomes([[0.0]], [[0.0], [1.0]], [1, 0], [1.0])
+    >>> float(S[0]), round(float(F[0]), 4)  # exp(-1/2) = 0.6065
+    (1.0, 0.6065)
+    """
+    x = np.atleast_2d(np.asarray(query, dtype=np.float64))
+    t = np.asarray(trials, dtype=np.float64).reshape(-1, x.shape[1])
+    y = np.asarray(success, dtype=np.float64).reshape(-1)
+    ell = np.asarray(length_scales, dtype=np.float64).reshape(-1)
+    if len(y) != len(t):
+        raise ValueError(f"success must have one outcome per trial ({len(t)}), got {len(y)}")
+    k = kernel_weights(x, t, ell)
+    if trial_weights is not None:
+        k = k * np.asarray(trial_weights, dtype=np.float64)
+    return k @ y, k @ (1.0 - y)
+
+
+def kernel_weights(query: ArrayLike, trials: ArrayLike, length_scales: ArrayLike) -> FloatArray:
+    """Squared-exponential kernel ``exp(-1/2 sum_d ((x_id - t_jd) / l_d)^2)``, shape (m, n).
+
+    >>> round(float(kernel_weights([[0.0, 0.0]], [[0.02, 0.0]], [0.01, 1.0])[0, 0]), 4)
+    0.1353
+    """
+    x = np.atleast_2d(np.asarray(query, dtype=np.float64))
+    t = np.asarray(trials, dtype=np.float64).reshape(-1, x.shape[1])
+    ell = np.asarray(length_scales, dtype=np.float64).reshape(-1)
+    if ell.shape != (x.shape[1],) or np.any(ell <= 0):
+        raise ValueError(f"length_scales must be {x.shape[1]} positive lengths, got {ell}")
+    z = (x[:, None, :] - t[None, :, :]) / ell
+    return np.exp(-0.5 * np.einsum("mnd,mnd->mn", z, z))

@@ -19,6 +19,12 @@ read by :mod:`kb.inference`. The schema (version :data:`SCHEMA_VERSION`):
                               object present
 ``rank_pool``                 grasp outcomes ``primitive, grasp, approach, task`` ->
                               ``successes, failures`` (core Section 5.2.1); task ``''`` = any
+``rank_pool_trials``          one row per executed grasp with its context features
+                              (:data:`kb.constants.RANK_POOL_FEATURES`), its ``object`` (``''``
+                              when unknown), ``source`` (``practice`` or ``feedback``) and
+                              ``success``: the rank pool's kernel-weighted outcomes
+                              (:func:`kb.inference.kernel_outcomes`); files made before it
+                              existed gain it on a writable open and read as empty
 ``grasp_feature_counts``      per grasp type ``n`` labelled stable grasps and ``dv_sum`` of
                               their Eq. 25 ``D_v``; view ``psi_thresholds`` = ``dv_sum / n``
                               (the ψ of Eq. 26)
@@ -127,8 +133,17 @@ def _schema_sql() -> str:
         "CREATE TABLE inference_results (query TEXT NOT NULL, evidence TEXT NOT NULL, "
         "state TEXT NOT NULL, probability REAL NOT NULL, "
         "PRIMARY KEY (query, evidence, state));",
+        _TRIALS_SQL + ";",
     ]
     return "\n".join(parts).rstrip(";")
+
+
+_TRIAL_KEYS = ("object", "source", "primitive", "grasp", "approach", "task")
+_TRIALS_SQL = (
+    "CREATE TABLE rank_pool_trials (id INTEGER PRIMARY KEY AUTOINCREMENT, "
+    + ", ".join(f"{k} TEXT NOT NULL" for k in _TRIAL_KEYS) + ", "
+    + ", ".join(f"{f} REAL NOT NULL" for f in constants.RANK_POOL_FEATURES)
+    + ", success INTEGER NOT NULL)")
 
 
 def _canonical(column: str) -> Callable[[Any], str] | None:
@@ -177,6 +192,7 @@ class KnowledgeBase:
         self.readonly = readonly
         self._depth = 0
         self._derived: _Derived | None = None
+        self._trials: dict[str, np.ndarray] | None = None
 
     # ------------------------------------------------------------------ opening
 
@@ -239,6 +255,8 @@ class KnowledgeBase:
             if not exists:
                 kb._create_schema()
             kb._check_schema()
+            if not readonly:
+                kb._add_trials_table()
         except BaseException:
             con.close()
             raise
@@ -263,6 +281,16 @@ class KnowledgeBase:
             self._con.executemany(
                 "INSERT INTO task_primitive_counts VALUES (?, ?, 0)",
                 [(t, q) for t in TASKS for q in PRIMITIVE_IDS])
+
+    def _has_table(self, name: str) -> bool:
+        return bool(self._query("SELECT 1 FROM sqlite_master WHERE name = ?", (name,)))
+
+    def _add_trials_table(self) -> None:
+        """Add ``rank_pool_trials`` to a file written before it existed (schema 1 stays
+        readable by older graspkb: they ignore the extra table)."""
+        if not self._has_table("rank_pool_trials"):
+            with self.transaction():
+                self._con.execute(_TRIALS_SQL)
 
     def _check_schema(self) -> None:
         try:
@@ -511,6 +539,76 @@ class KnowledgeBase:
         rows = self._query("SELECT successes, failures FROM rank_pool WHERE primitive = ? "
                            "AND grasp = ? AND approach = ? AND task = ?", key)
         return (int(rows[0][0]), int(rows[0][1])) if rows else (0, 0)
+
+    def record_trials(self, trials: Sequence[Mapping[str, Any]]) -> int:
+        """Store executed grasps with their context features (the rank pool's evidence).
+
+        Parameters
+        ----------
+        trials : sequence of dict
+            Each with ``primitive``, ``grasp``, ``approach``, ``success``, every feature of
+            :data:`kb.constants.RANK_POOL_FEATURES` (metres), and optionally ``task``,
+            ``object`` (the object's name when known) and ``source``
+            (default ``"feedback"``).
+
+        Returns
+        -------
+        int
+            Rows written (all or none: one transaction).
+        """
+        rows = []
+        for i, t in enumerate(trials):
+            missing = [k for k in ("primitive", "grasp", "approach", "success",
+                                   *constants.RANK_POOL_FEATURES) if t.get(k) is None]
+            if missing:
+                raise ValueError(f"trial {i} lacks {', '.join(missing)}; a rank-pool trial "
+                                 "needs its grasp context, features and outcome")
+            feats = [float(t[f]) for f in constants.RANK_POOL_FEATURES]
+            if not all(np.isfinite(feats)):
+                raise ValueError(f"trial {i} has a non-finite feature: {feats}")
+            task = t.get("task")
+            rows.append((str(t.get("object") or ""), str(t.get("source") or "feedback"),
+                         _canonical("primitive")(t["primitive"]),
+                         _canonical("grasp")(t["grasp"]), check_approach(t["approach"]),
+                         "" if task in (None, "") else check_task(task), *feats,
+                         int(bool(t["success"]))))
+        if not rows:
+            return 0
+        cols = (*_TRIAL_KEYS, *constants.RANK_POOL_FEATURES, "success")
+        with self.transaction():
+            self._con.executemany(
+                f"INSERT INTO rank_pool_trials ({', '.join(cols)}) "
+                f"VALUES ({', '.join('?' * len(cols))})", rows)
+        self._trials = None
+        return len(rows)
+
+    def rank_pool_trials(self, exclude_object: str | None = None) -> dict[str, np.ndarray]:
+        """The stored trials as arrays: ``grasp, approach, primitive, task, object`` (n,)
+        str, ``features`` (n, d) in the order of :data:`kb.constants.RANK_POOL_FEATURES`,
+        ``success`` (n,) bool. Empty arrays for a file without the table.
+
+        ``exclude_object`` drops that object's rows (leave-one-object-out evaluation).
+        """
+        if getattr(self, "_trials", None) is None:
+            cols = ("grasp", "approach", "primitive", "task", "object")
+            if self._has_table("rank_pool_trials"):
+                rows = self._query(
+                    f"SELECT {', '.join(cols)}, {', '.join(constants.RANK_POOL_FEATURES)}, "
+                    "success FROM rank_pool_trials ORDER BY id")
+            else:
+                rows = []
+            n_f = len(constants.RANK_POOL_FEATURES)
+            out = {c: np.array([r[i] for r in rows], dtype=object).astype(str)
+                   for i, c in enumerate(cols)}
+            out["features"] = np.array([r[5:5 + n_f] for r in rows],
+                                       dtype=np.float64).reshape(len(rows), n_f)
+            out["success"] = np.array([bool(r[-1]) for r in rows], dtype=bool)
+            self._trials = out
+        out = self._trials
+        if exclude_object:
+            keep = out["object"] != exclude_object
+            return {k: v[keep] for k, v in out.items()}
+        return out
 
     # ------------------------------------------------------------------ derived arrays
 

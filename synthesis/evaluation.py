@@ -21,6 +21,7 @@ import logging
 import time
 import zlib
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -28,11 +29,13 @@ from numpy.typing import NDArray
 
 from kb import constants as C
 
-__all__ = ["METHODS", "evaluate", "format_report", "power_side_grasp"]
+__all__ = ["METHODS", "RANK_POOL_MODES", "Scene", "evaluate", "format_report",
+           "power_side_grasp", "scene"]
 
 log = logging.getLogger(__name__)
 
 METHODS = ("graspkb", "random", "power_side")
+RANK_POOL_MODES = ("all", "other-objects", "none")
 
 
 def _rz(angle: float) -> NDArray[np.float64]:
@@ -65,6 +68,60 @@ def power_side_grasp(model: Any, hand: str = "right") -> dict[str, Any]:
     return {"rank": 1, "grasp": "g3", "approach": "side", "part": "whole",
             "primitive": None, "object_T_grasp": T, "object_T_pregrasp": pre,
             "aperture": 2.0 * depth, "depth": depth}
+
+
+@dataclass(frozen=True)
+class Scene:
+    """One seeded instance of a bundled object on the table, as the sensor sees it."""
+
+    name: str
+    obj: Any                       # datasets.EverydayObject
+    world_T_body: NDArray[np.float64]
+    points: NDArray[np.float64]    # (n, 3) partial cloud, world frame (m)
+    seed: int                      # the instance's seed (shape, sensor noise, execution)
+    rng: np.random.Generator       # the instance's generator, after the scene's draws
+
+
+def scene(name: str, index: int, seed: int = 0) -> Scene:
+    """Instance ``index`` of object kind ``name`` under master seed ``seed``: its shape
+    seed, a yaw on the table and a camera azimuth (±0.5 rad about the default view), and
+    the partial cloud the virtual sensor sees. ``evaluate`` uses seed 0; the rank pool's
+    practice (:mod:`datasets.practice`) other seeds, so they never share an instance."""
+    import datasets
+
+    rng = np.random.default_rng([seed, zlib.crc32(name.encode()), index])
+    inst_seed = int(rng.integers(0, 2**31 - 1))
+    obj = datasets.make_object(name, seed=inst_seed)
+    world_T_body = _rz(float(rng.uniform(-np.pi, np.pi)))
+    azimuth = float(rng.uniform(-0.5, 0.5))
+    camera = _rz(azimuth)[:3, :3] @ np.asarray(C.SENSOR_DEFAULT_OFFSET)
+    points, _ = datasets.render_cloud(obj, camera, world_T_object=world_T_body, seed=inst_seed)
+    return Scene(name, obj, world_T_body, points, inst_seed, rng)
+
+
+class _PoolView:
+    """A knowledge base whose rank-pool trials are filtered (everything else delegated):
+    ``"other-objects"`` drops the trials of the object being evaluated (leave-one-object-
+    out), ``"none"`` drops them all."""
+
+    def __init__(self, kb: Any, mode: str, name: str):
+        self._kb, self._mode, self._name = kb, mode, name
+
+    def __getattr__(self, attr: str) -> Any:
+        return getattr(self._kb, attr)
+
+    def rank_pool_trials(self, exclude_object: str | None = None) -> dict[str, NDArray]:
+        trials = self._kb.rank_pool_trials(exclude_object)
+        if self._mode == "none":
+            return {k: v[:0] for k, v in trials.items()}
+        keep = trials["object"] != self._name
+        return {k: v[keep] for k, v in trials.items()}
+
+
+def _pool_view(kb: Any, mode: str, name: str) -> Any:
+    if mode == "all" or not hasattr(kb, "rank_pool_trials"):
+        return kb
+    return _PoolView(kb, mode, name)
 
 
 def _score(attempts: Sequence[Any], top_k: int) -> dict[str, Any]:
@@ -102,6 +159,7 @@ def evaluate(
     top_k: int = 5,
     hand: str = "right",
     methods: Sequence[str] = METHODS,
+    rank_pool: str = "all",
 ) -> dict[str, Any]:
     """Success rates of query-then-execute on the bundled objects, with two baselines.
 
@@ -122,6 +180,10 @@ def evaluate(
     hand : {"right", "left"}
     methods : sequence of str
         Subset of :data:`METHODS`.
+    rank_pool : {"all", "other-objects", "none"}
+        Which of the KB's executed trials the rank pool uses: all, those of the other
+        object kinds only (how the pool generalises to an object it never practised on),
+        or none (the knowledge base's posteriors alone).
 
     Returns
     -------
@@ -144,6 +206,9 @@ def evaluate(
     bad = [m for m in methods if m not in METHODS]
     if bad:
         raise ValueError(f"unknown methods {bad}; valid: {', '.join(METHODS)}")
+    if rank_pool not in RANK_POOL_MODES:
+        raise ValueError(f"rank_pool must be one of {', '.join(RANK_POOL_MODES)}, "
+                         f"got {rank_pool!r}")
     task = None if task is None else check_task(task)
     needs_kb = any(m in ("graspkb", "random") for m in methods)
     own_kb = needs_kb and not hasattr(kb, "grasp_posterior")
@@ -152,18 +217,13 @@ def evaluate(
     t0 = time.perf_counter()
     try:
         for name in names:
+            pool_kb = _pool_view(store, rank_pool, name) if needs_kb else None
             for i in range(int(instances)):
-                rng = np.random.default_rng([seed, zlib.crc32(name.encode()), i])
-                inst_seed = int(rng.integers(0, 2**31 - 1))
-                obj = datasets.make_object(name, seed=inst_seed)
-                world_T_body = _rz(float(rng.uniform(-np.pi, np.pi)))
-                azimuth = float(rng.uniform(-0.5, 0.5))
-                offset = _rz(azimuth)[:3, :3] @ np.asarray(C.SENSOR_DEFAULT_OFFSET)
-                camera = np.array([0.0, 0.0, 0.0]) + offset
-                points, _ = datasets.render_cloud(obj, camera, world_T_object=world_T_body,
-                                                  seed=inst_seed)
-                model = decompose(points, random_state=0)
-                candidates = synthesize(model, store, task=task, hand=hand) if needs_kb else []
+                sc = scene(name, i, seed)
+                obj, world_T_body, rng, inst_seed = sc.obj, sc.world_T_body, sc.rng, sc.seed
+                model = decompose(sc.points, random_state=0)
+                candidates = (synthesize(model, pool_kb, task=task, hand=hand) if needs_kb
+                              else [])
                 sim_obj = load_object(obj, world_T_body=world_T_body)
                 row: dict[str, Any] = {"object": name, "instance": i, "seed": inst_seed,
                                        "candidates": len(candidates)}
@@ -191,6 +251,7 @@ def evaluate(
     per_object = {n: {m: _summary([t[m] for t in trials if t["object"] == n]) for m in methods}
                   for n in names}
     return {"task": task, "instances": int(instances), "seed": seed, "top_k": top_k,
+            "rank_pool": rank_pool,
             "methods": list(methods), "overall": overall, "per_object": per_object,
             "trials": trials, "wall_time": time.perf_counter() - t0}
 

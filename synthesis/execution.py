@@ -82,6 +82,8 @@ class Attempt:
         Simulated seconds.
     reason : str
         Why it succeeded or failed, one line.
+    features : dict or None
+        The candidate's rank-pool context features (``graspkb feedback`` stores them).
     """
 
     rank: int
@@ -98,6 +100,7 @@ class Attempt:
     wall_time: float
     sim_time: float
     reason: str
+    features: dict[str, float] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (the ``attempts`` entries of the execution-result file)."""
@@ -105,6 +108,8 @@ class Attempt:
         for k in ("lift_height", "grip_strength", "slip", "wall_time", "sim_time"):
             d[k] = round(float(d[k]), 5)
         d["contacts"] = {f: round(float(v), 4) for f, v in self.contacts.items()}
+        if d["features"] is None:
+            del d["features"]
         return d
 
 
@@ -125,6 +130,7 @@ class GraspSpec:
     primitive: str | None = None
     variant: str | None = None
     depth: float | None = None  # palm centre to part centre along the approach (m)
+    features: Mapping[str, float] | None = None  # the rank pool's context of the candidate
 
     @classmethod
     def from_any(cls, item: Any, rank: int) -> GraspSpec:
@@ -147,6 +153,8 @@ class GraspSpec:
             approach=get("approach"), part=get("part"), primitive=get("primitive"),
             variant=get("variant"),
             depth=float(get("depth")) if get("depth") is not None else None,
+            features=({str(k): float(v) for k, v in get("features").items()}
+                      if isinstance(get("features"), Mapping) and get("features") else None),
         )
 
 
@@ -880,6 +888,7 @@ def _attempt(sim: _Sim, spec: GraspSpec, obj: SimObject, world_T_object: NDArray
             contacts={f: forces[f] for f in FINGERS}, grip_strength=grip_strength(forces),
             slip=0.0, wall_time=time.perf_counter() - t_start,
             sim_time=(step - frame0) * dt, reason=reason,
+            features=None if spec.features is None else dict(spec.features),
         ), step
     hand_T_obj0 = np.linalg.inv(sim.hand_pose()) @ sim.object_pose()
     z0 = sim.object_pose()[2, 3]
@@ -928,7 +937,7 @@ def _attempt(sim: _Sim, spec: GraspSpec, obj: SimObject, world_T_object: NDArray
         primitive=spec.primitive, variant=spec.variant, success=bool(ok), lift_height=lift,
         contacts={f: forces[f] for f in FINGERS}, grip_strength=grip_strength(forces),
         slip=slip, wall_time=time.perf_counter() - t_start, sim_time=(step - frame0) * dt,
-        reason=reason,
+        reason=reason, features=None if spec.features is None else dict(spec.features),
     )
     log.info("grasp %d (%s, %s): %s", spec.rank, gid, spec.approach, reason)
     return attempt, step

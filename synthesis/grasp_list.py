@@ -113,6 +113,7 @@ class GraspCandidate:
     lift: float = 0.0
     feasible: bool = True
     reason: str | None = None
+    features: dict[str, float] = field(default_factory=dict, repr=False)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (DESIGN.md / common brief grasp-list entry)."""
@@ -129,6 +130,8 @@ class GraspCandidate:
             "pregrasp": pose(self.object_T_pregrasp), "grasp_pose": pose(self.object_T_grasp),
             "factors": dict(self.factors), "aperture": self.aperture, "lift": self.lift,
         }
+        if self.features:
+            out["features"] = dict(self.features)
         if not self.feasible:
             out["feasible"] = False
             out["reason"] = self.reason
@@ -149,7 +152,8 @@ class GraspCandidate:
                 factors={k: float(v) for k, v in d.get("factors", {}).items()},
                 aperture=float(d.get("aperture", float("nan"))),
                 lift=float(d.get("lift", 0.0)),
-                feasible=bool(d.get("feasible", True)), reason=d.get("reason"))
+                feasible=bool(d.get("feasible", True)), reason=d.get("reason"),
+                features={k: float(v) for k, v in (d.get("features") or {}).items()})
         except KeyError as exc:
             raise ValueError(f"grasp entry lacks {exc.args[0]!r}") from None
 
@@ -331,13 +335,17 @@ def synthesize_query(
     centres = np.array([np.asarray(p.superquadric.translation, dtype=np.float64)
                         for p in fitted])
     centroid = volumes @ centres / max(float(volumes.sum()), 1e-12)
+    length = float(model.segmentation.length)
+    trials = _rank_pool_trials(kb)
     for part in fitted:
         sq = part.superquadric
         obstacles = [(o.region, o.superquadric) for o in fitted if o is not part]
         p_part = float(part_post[part.region])
         half_height = float(sq.scale[int(np.argmax(np.abs(sq.rotation.T @ up)))])
         offset = np.asarray(sq.translation, dtype=np.float64) - centroid
-        lever = lever_term(float(np.linalg.norm(offset - (offset @ up) * up)))
+        lever_distance = float(np.linalg.norm(offset - (offset @ up) * up))
+        lever = lever_term(lever_distance)
+        height = float(T_io[2, :3] @ np.asarray(sq.translation, dtype=np.float64) + T_io[2, 3])
         for pose in grasp_poses(sq.rotation, sq.scale, sq.translation, hand=hand, up=up,
                                 view=view_obj, eps=sq.eps):
             G, P, lift = pose.object_T_grasp, pose.object_T_pregrasp, 0.0
@@ -351,15 +359,22 @@ def synthesize_query(
             pose_reason = feas.check_pose(G, P, T_io, obstacles)
             approach_reason = feas.check_top_on_standing(pose.approach, part.region,
                                                          bool(model.vertical))
-            for gid in GRASP_IDS:
+            features = {"width": float(pose.width), "height": height,
+                        "part_height": 2.0 * half_height, "length": length,
+                        "lever": lever_distance}
+            kernel_s, kernel_f = _kernel_counts(trials, features, part.primitive,
+                                                pose.approach, task)
+            for gi, gid in enumerate(GRASP_IDS):
                 key = (part.primitive, gid, pose.approach)
                 if key not in pool:  # one point query per context (no pandas import)
-                    pool[key] = rank_pool_weight(*kb.outcome_counts(*key, task))
+                    pool[key] = kb.outcome_counts(*key, task)
+                s_n, f_n = pool[key]
                 factors = {"part": p_part, "grasp": float(grasp_post[part.region][gid]),
                            "approach": approach_weight[pose.approach],
                            "fit": aperture_fit(gid, pose.approach, pose.width),
                            "lever": lever,
-                           "rank_pool": pool[key]}
+                           "rank_pool": rank_pool_weight(s_n + kernel_s[gi],
+                                                         f_n + kernel_f[gi])}
                 reason = (approach_reason
                           or feas.check_side_only(pose.approach, gid)
                           or pose_reason
@@ -373,7 +388,7 @@ def synthesize_query(
                      "approach": pose.approach, "variant": pose.variant,
                      "object_T_pregrasp": P, "object_T_grasp": G, "factors": factors,
                      "aperture": pose.width, "lift": lift, "feasible": reason is None,
-                     "reason": reason}))
+                     "reason": reason, "features": features}))
     records.sort(key=lambda r: r[0])
     n_feasible = sum(1 for k, _ in records if not k[0])
     keep = n_feasible if top_k is None else min(n_feasible, int(top_k))
@@ -384,6 +399,39 @@ def synthesize_query(
     timings["total"] = t3 - t0
     return GraspQuery(model, ranked, discarded, dict(part_post), grasp_post, objects,
                       identity, task, hand, timings)
+
+
+def _rank_pool_trials(kb: Any) -> dict[str, NDArray] | None:
+    """The KB's executed trials, with the grasp index of each (None when it has none)."""
+    get = getattr(kb, "rank_pool_trials", None)
+    trials = get() if get is not None else None
+    if trials is None or len(trials["success"]) == 0:
+        return None
+    index = {g: i for i, g in enumerate(GRASP_IDS)}
+    return dict(trials, grasp_index=np.array([index[g] for g in trials["grasp"]], dtype=int))
+
+
+def _kernel_counts(trials: dict[str, NDArray] | None, features: Mapping[str, float],
+                   primitive: str, approach: str, task: str | None
+                   ) -> tuple[NDArray, NDArray]:
+    """Kernel-weighted successes and failures (33,) per grasp type at one pose's context
+    (rank pool, core Section 5.2.1; :func:`kb.inference.kernel_outcomes`)."""
+    n = len(GRASP_IDS)
+    if trials is None:
+        return np.zeros(n), np.zeros(n)
+    from kb.inference import kernel_weights
+
+    same = trials["approach"] == approach
+    if not same.any():
+        return np.zeros(n), np.zeros(n)
+    w = np.where(trials["primitive"][same] == primitive, 1.0, C.RANK_POOL_OTHER_PRIMITIVE)
+    w = w * np.where(trials["task"][same] == (task or ""), 1.0, C.RANK_POOL_OTHER_TASK)
+    x = np.array([[features[f] for f in C.RANK_POOL_FEATURES]])
+    k = w * kernel_weights(x, trials["features"][same], C.RANK_POOL_LENGTH_SCALES)[0]
+    y = trials["success"][same]
+    gi = trials["grasp_index"][same]
+    return (np.bincount(gi, weights=k * y, minlength=n),
+            np.bincount(gi, weights=k * (1.0 - y), minlength=n))
 
 
 def synthesize(

@@ -132,8 +132,8 @@ def rank_pool_weight(
 
     Parameters
     ----------
-    successes, failures : int
-        Outcome counts of the context.
+    successes, failures : float
+        Outcome counts of the context (kernel-weighted pseudo-counts are fractional).
     prior : (float, float)
         Beta prior (alpha, beta); the default Beta(1, 1) gives ``(s + 1) / (s + f + 2) / 0.5``.
 
@@ -142,8 +142,8 @@ def rank_pool_weight(
     >>> rank_pool_weight(0, 0), rank_pool_weight(2, 0), rank_pool_weight(0, 2)
     (1.0, 1.5, 0.5)
     """
-    s, f = int(successes), int(failures)
-    if s < 0 or f < 0:
+    s, f = float(successes), float(failures)
+    if not (s >= 0 and f >= 0 and math.isfinite(s + f)):
         raise ValueError(f"outcome counts must be >= 0, got successes={s}, failures={f}")
     alpha, beta = (float(v) for v in prior)
     if not (alpha > 0 and beta > 0):
@@ -197,6 +197,11 @@ def _outcomes(data: Mapping[str, Any]) -> Iterable[tuple[str, str, str, str | No
 def record_feedback(kb: Any, data: Mapping[str, Any]) -> dict[str, int]:
     """Add the outcomes of an execution result to the KB's rank pool.
 
+    An attempt that carries its candidate's context ``features`` (every attempt of
+    ``graspkb execute`` on a ``graspkb query`` list does) is stored as a trial
+    (``rank_pool_trials``, weighted by its similarity to later candidates); one without
+    them adds to the counts of its (primitive, grasp, approach, task) context.
+
     Parameters
     ----------
     kb : kb.KnowledgeBase
@@ -211,7 +216,19 @@ def record_feedback(kb: Any, data: Mapping[str, Any]) -> dict[str, int]:
     """
     outcomes = list(_outcomes(data))  # validate everything before writing anything
     counts = {"successes": 0, "failures": 0}
-    for prim, gid, approach, task, success in outcomes:
-        kb.record_outcome(prim, gid, approach, task, success)
-        counts["successes" if success else "failures"] += 1
+    trials = []
+    with kb.transaction():  # all or nothing
+        for (prim, gid, approach, task, success), a in zip(outcomes, data["attempts"],
+                                                          strict=True):
+            features = a.get("features")
+            if isinstance(features, Mapping) and all(f in features
+                                                     for f in C.RANK_POOL_FEATURES):
+                trials.append({"primitive": prim, "grasp": gid, "approach": approach,
+                               "task": task, "success": success, "source": "feedback",
+                               "object": str(data.get("object") or ""),
+                               **{f: features[f] for f in C.RANK_POOL_FEATURES}})
+            else:
+                kb.record_outcome(prim, gid, approach, task, success)
+            counts["successes" if success else "failures"] += 1
+        kb.record_trials(trials)
     return counts

@@ -6,6 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
+from kb import constants as C
+
 
 def _resolution(text: str) -> tuple[int, int]:
     try:
@@ -87,7 +89,29 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     build.add_argument("--samples", action="store_true",
                        help="also rewrite the bundled sample clouds and sample logs")
     build.add_argument("--overwrite", action="store_true", help="replace an existing -o file")
+    build.add_argument("--practice-instances", type=int, default=None, metavar="N",
+                       help="practice instances per object for the rank pool (default "
+                            f"{C.PRACTICE_INSTANCES}; 0 = no practice, a minute faster per "
+                            "instance)")
     build.set_defaults(func=run_build_default_kb)
+
+    prac = sub.add_parser(
+        "practice", help="practise grasps in simulation to fill a KB's rank pool",
+        description="For each bundled object, seeded practice instances (never those of "
+                    "`graspkb evaluate`) are queried and their best candidates executed in "
+                    "pybullet; every attempt is stored in the KB's rank pool (core Section "
+                    "5.2.1), replacing earlier practice.")
+    prac.add_argument("--kb", required=True, help="a writable knowledge base")
+    prac.add_argument("--objects", default="all", help="'all' or comma-separated names")
+    prac.add_argument("--instances", type=int, default=C.PRACTICE_INSTANCES, metavar="N")
+    prac.add_argument("--top", type=int, default=C.PRACTICE_TOP_K, metavar="K",
+                      help="candidates executed per instance")
+    prac.add_argument("--seed", type=int, default=1, help="master seed (not 0, evaluate's)")
+    prac.add_argument("--task", default="pick_lift")
+    prac.add_argument("--workers", type=int, default=2, help="processes")
+    prac.add_argument("--keep", action="store_true",
+                      help="add to earlier practice trials instead of replacing them")
+    prac.set_defaults(func=run_practice)
 
 
 def _refuse_existing(path: Path, overwrite: bool) -> None:
@@ -174,8 +198,25 @@ def run_build_default_kb(args: argparse.Namespace) -> int:
     path = default_kb_path() if args.output is None else Path(args.output)
     if args.output is not None:
         _refuse_existing(path, args.overwrite)
-    summary = build_default_kb(path, seed=args.seed)
+    summary = build_default_kb(path, seed=args.seed,
+                               practice_instances=args.practice_instances)
     print(summary.format())
     if args.samples:
         print(f"samples written to {build_samples(seed=args.seed)}")
+    return 0
+
+
+def run_practice(args: argparse.Namespace) -> int:
+    from datasets.practice import practice
+    from kb.vocabulary import check_task
+
+    objects = "all" if args.objects == "all" else [s.strip() for s in args.objects.split(",")
+                                                   if s.strip()]
+    result = practice(args.kb, objects, args.instances, top_k=args.top, seed=args.seed,
+                      task=check_task(args.task), workers=args.workers,
+                      replace=not args.keep)
+    for name, (ok, n) in result["per_object"].items():
+        print(f"{name:<14} {ok:>3} of {n:>3} lifted")
+    print(f"{result['trials']} trials ({result['successes']} lifted) stored in {args.kb} "
+          f"in {result['seconds']:.0f} s")
     return 0

@@ -58,6 +58,9 @@ def register(subparsers: Any) -> None:
     ev.add_argument("--task", default="pick_lift", help="task of the queries")
     ev.add_argument("--json", metavar="OUT.json", help="write per-trial results")
     ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--rank-pool", default="all", choices=("all", "other-objects", "none"),
+                    help="the KB's executed trials the rank pool uses: all (default), only "
+                         "the other objects' (leave-one-object-out), or none")
     ev.set_defaults(func=run_evaluate)
 
     rp = subparsers.add_parser(
@@ -193,7 +196,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
     if args.instances < 1:
         raise ValueError(f"--instances must be >= 1, got {args.instances}")
     report = evaluate(objects, instances=args.instances, kb=args.kb, task=args.task,
-                      seed=args.seed)
+                      seed=args.seed, rank_pool=args.rank_pool)
     print(format_report(report))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)

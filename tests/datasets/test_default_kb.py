@@ -39,8 +39,9 @@ def test_bundled_kb_holds_the_paper_sized_study():
         per_cell = regions.groupby(["task", "object"])["count"].sum()
         assert (per_cell == 10).all() and len(per_cell) == 3 * len(OBJECTS)
         provenance = kb.table("provenance")
-        assert sorted(provenance["file"]) == ["questionnaire.csv", "shape_study.parquet",
-                                              "task_study.parquet"]
+        learned = provenance[provenance["kind"] != "practice"]
+        assert sorted(learned["file"]) == ["questionnaire.csv", "shape_study.parquet",
+                                           "task_study.parquet"]
 
 
 def test_bundled_kb_matches_a_full_rebuild(tmp_path):
@@ -50,10 +51,13 @@ def test_bundled_kb_matches_a_full_rebuild(tmp_path):
     the demonstrations, decomposition or learning, run `graspkb datasets build-default-kb`.
     """
     rebuilt = tmp_path / "kb.sqlite"
-    build_default_kb(rebuilt)
+    build_default_kb(rebuilt, practice_instances=0)  # the practice: see the test below
     with _open() as shipped, _open(rebuilt) as fresh:
-        hashes = [dict(zip(kb.table("provenance")["file"], kb.table("provenance")["sha256"],
-                           strict=True)) for kb in (shipped, fresh)]
+        hashes = []
+        for kb in (shipped, fresh):
+            prov = kb.table("provenance")
+            prov = prov[prov["kind"] != "practice"]
+            hashes.append(dict(zip(prov["file"], prov["sha256"], strict=True)))
         assert hashes[0] == hashes[1], "bundled KB is stale: run graspkb datasets build-default-kb"
         for table in COUNT_TABLES:
             a = shipped.table(table).sort_values(list(shipped.table(table).columns))
@@ -88,3 +92,30 @@ def test_sample_logs_validate():
         assert read_log(path, strict=True).skipped == {}
     assert (demos / "models" / "mug.obj").is_file()
     assert (demos / "ground_truth.json").is_file()
+
+
+def test_bundled_rank_pool_practised_on_the_bundled_tables():
+    """The shipped rank pool (datasets.practice) ranked its candidates with the shipped
+    posteriors: after a rebuild of the learned tables the practice must be run again
+    (`graspkb datasets build-default-kb` does both)."""
+    import hashlib
+    import json
+
+    from datasets.practice import PRACTICE_SEED, tables_digest
+    from kb import constants as C
+
+    with _open() as kb:
+        prov = kb.table("provenance")
+        rows = prov[prov["kind"] == "practice"]
+        assert len(rows) == 1, "no practice in the bundled KB: run build-default-kb"
+        settings = json.loads(rows.iloc[0]["file"])
+        assert settings["objects"] == list(OBJECTS) and settings["seed"] == PRACTICE_SEED
+        assert settings["instances"] == C.PRACTICE_INSTANCES
+        digest = hashlib.sha256(json.dumps(
+            {"settings": settings, "learned_tables": tables_digest(kb)},
+            sort_keys=True).encode()).hexdigest()
+        assert rows.iloc[0]["sha256"] == digest, "rank pool practised on other tables: rebuild"
+        trials = kb.table("rank_pool_trials")
+        # every attempt of every instance stored: objects x instances x top-k at most
+        assert 0 < len(trials) <= len(OBJECTS) * C.PRACTICE_INSTANCES * C.PRACTICE_TOP_K
+        assert set(trials["object"]) == set(OBJECTS) and set(trials["source"]) == {"practice"}

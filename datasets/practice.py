@@ -1,0 +1,188 @@
+"""Practice in simulation: the rank pool's executed trials (core Section 5.2.1).
+
+Core Section 5.2.1: "Simulations were done a priori to test specific grasps in different
+hand poses and different contexts to assist the grasp rank pool to update the weights of
+each grasp in specific situations and with specific objects." :func:`practice` does that
+for the bundled everyday objects: for each kind, ``instances`` seeded instances (shape, yaw
+on the table, camera azimuth; master seed :data:`PRACTICE_SEED`, never the seed 0 that
+``graspkb evaluate`` uses, so practice and evaluation share no instance), each seen as a
+partial cloud, queried and its ``top_k`` best candidates executed in pybullet — all of
+them, not only up to the first success. The candidates of an instance are ranked with the
+trials of the kind's earlier instances already in the pool, so later instances try what
+the earlier ones have not ruled out. Every attempt becomes a ``rank_pool_trials`` row
+(grasp type, approach, primitive, task, the context features of
+:data:`kb.constants.RANK_POOL_FEATURES`, the object's name, ``source = "practice"``).
+
+Object kinds run in parallel processes; each kind's practice sees only its own trials (and
+those already in the KB), so the result does not depend on the number of workers.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import time
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from kb import constants as C
+
+__all__ = ["PRACTICE_SEED", "practice", "practice_object", "tables_digest"]
+
+log = logging.getLogger(__name__)
+
+PRACTICE_SEED = 1  # master seed of the practice instances (evaluate uses 0)
+
+# learned tables whose digest the practice records (it ranked with them)
+_LEARNED_TABLES = ("pair_counts", "region_counts", "task_primitive_counts",
+                   "grasp_primitive_counts", "grasp_task_counts", "component_counts")
+
+
+class _WithTrials:
+    """A knowledge base plus trials not yet stored (everything else delegated)."""
+
+    def __init__(self, kb: Any, rows: list[dict[str, Any]]):
+        self._kb, self._rows = kb, rows
+
+    def __getattr__(self, attr: str) -> Any:
+        return getattr(self._kb, attr)
+
+    def rank_pool_trials(self, exclude_object: str | None = None) -> dict[str, np.ndarray]:
+        base = self._kb.rank_pool_trials(exclude_object)
+        rows = [r for r in self._rows if r["object"] != exclude_object]
+        if not rows:
+            return base
+        extra = {c: np.array([r[c] or "" for r in rows]).astype(str)
+                 for c in ("grasp", "approach", "primitive", "task", "object")}
+        extra["features"] = np.array([[r[f] for f in C.RANK_POOL_FEATURES] for r in rows],
+                                     dtype=np.float64)
+        extra["success"] = np.array([bool(r["success"]) for r in rows])
+        return {k: np.concatenate([base[k], extra[k]]) for k in base}
+
+
+def practice_object(kb_path: str | Path, name: str, instances: int, *,
+                    top_k: int = C.PRACTICE_TOP_K, seed: int = PRACTICE_SEED,
+                    task: str | None = "pick_lift", hand: str = "right"
+                    ) -> list[dict[str, Any]]:
+    """The practice trials of one object kind (see the module docstring); nothing is
+    written. Returns the ``rank_pool_trials`` rows."""
+    from decomposition import decompose
+    from kb import KnowledgeBase
+    from synthesis.evaluation import scene
+    from synthesis.execution import execute, load_object
+    from synthesis.grasp_list import synthesize
+
+    rows: list[dict[str, Any]] = []
+    with KnowledgeBase.open(kb_path, readonly=True) as kb:
+        view = _WithTrials(kb, rows)
+        for i in range(int(instances)):
+            sc = scene(name, i, seed)
+            model = decompose(sc.points, random_state=0)
+            candidates = synthesize(model, view, task=task, hand=hand, top_k=top_k)
+            if not candidates:
+                log.info("practice %s #%d: no feasible grasp", name, i)
+                continue
+            sim_obj = load_object(sc.obj, world_T_body=sc.world_T_body)
+            attempts = execute(candidates, sim_obj, model=model, hand=hand, seed=sc.seed,
+                               stop_on_success=False)
+            for c, a in zip(candidates, attempts, strict=True):
+                rows.append({"object": name, "source": "practice", "primitive": c.primitive,
+                             "grasp": c.grasp, "approach": c.approach, "task": task,
+                             "success": bool(a.success), **c.features})
+            log.info("practice %s #%d: %d of %d lifted", name, i,
+                     sum(a.success for a in attempts), len(attempts))
+    return rows
+
+
+def tables_digest(kb: Any) -> str:
+    """SHA-256 of the learned count tables (what a practice ranked its candidates with)."""
+    h = hashlib.sha256()
+    for table in _LEARNED_TABLES:
+        frame = kb.table(table)
+        frame = frame.sort_values(list(frame.columns)).reset_index(drop=True)
+        h.update(table.encode())
+        h.update(frame.to_csv(index=False).encode())
+    return h.hexdigest()
+
+
+def practice(kb_path: str | Path, objects: str | Sequence[str] = "all", instances: int = 3,
+             *, top_k: int = C.PRACTICE_TOP_K, seed: int = PRACTICE_SEED,
+             task: str | None = "pick_lift", hand: str = "right", workers: int = 2,
+             replace: bool = True) -> dict[str, Any]:
+    """Run the practice and store its trials in the knowledge base ``kb_path``.
+
+    Parameters
+    ----------
+    kb_path : path
+        A writable knowledge base (its posteriors rank the candidates).
+    objects : "all" or sequence of str
+        Object kinds (:data:`datasets.OBJECTS`).
+    instances : int
+        Practice instances per kind.
+    top_k : int
+        Candidates executed per instance.
+    seed : int
+        Master seed of the instances (must not be evaluate's 0).
+    task : str or None
+        Task of the queries and of the stored trials.
+    workers : int
+        Processes (object kinds run in parallel; the result does not depend on it).
+    replace : bool
+        Drop earlier practice trials first (default); False adds to them.
+
+    Returns
+    -------
+    dict
+        ``trials``, ``successes``, per-object ``{name: (successes, trials)}``, ``seconds``.
+    """
+    import datasets
+    from kb import KnowledgeBase
+
+    names = list(datasets.OBJECTS) if objects == "all" else list(objects)
+    unknown = [n for n in names if n not in datasets.OBJECTS]
+    if unknown:
+        raise ValueError(f"unknown objects {unknown}; bundled: {', '.join(datasets.OBJECTS)}")
+    if int(instances) < 1:
+        raise ValueError(f"instances must be >= 1, got {instances}")
+    if int(top_k) < 1:
+        raise ValueError(f"top_k must be >= 1, got {top_k}")
+    if seed == 0:
+        raise ValueError("seed 0 is the evaluation's; practise on another seed (default 1)")
+    kb_path = Path(kb_path)
+    with KnowledgeBase.open(kb_path) as kb:  # fail early: missing, read-only, not a KB
+        if kb.readonly:
+            raise ValueError(f"{kb_path} is read-only; practise on a copy of it")
+        if replace:
+            with kb.transaction():
+                kb._con.execute("DELETE FROM rank_pool_trials WHERE source = 'practice'")
+                kb._con.execute("DELETE FROM provenance WHERE kind = 'practice'")
+    t0 = time.perf_counter()
+    kwargs = {"top_k": int(top_k), "seed": int(seed), "task": task, "hand": hand}
+    if workers > 1 and len(names) > 1:
+        with ProcessPoolExecutor(max_workers=int(workers)) as pool:
+            futures = [pool.submit(practice_object, kb_path, n, int(instances), **kwargs)
+                       for n in names]
+            per_object = [f.result() for f in futures]
+    else:
+        per_object = [practice_object(kb_path, n, int(instances), **kwargs) for n in names]
+    rows = [r for block in per_object for r in block]
+    settings = {"objects": names, "instances": int(instances), **kwargs}
+    with KnowledgeBase.open(kb_path) as kb:
+        with kb.transaction():
+            kb.record_trials(rows)
+            digest = hashlib.sha256(json.dumps(
+                {"settings": settings, "learned_tables": tables_digest(kb)},
+                sort_keys=True).encode()).hexdigest()
+            kb.add_provenance("practice", json.dumps(settings, sort_keys=True), digest,
+                              rows=len(rows), trials=len(names) * int(instances),
+                              trials_used=len(rows))
+    summary = {name: (sum(r["success"] for r in block), len(block))
+               for name, block in zip(names, per_object, strict=True)}
+    return {"trials": len(rows), "successes": sum(r["success"] for r in rows),
+            "per_object": summary, "seconds": time.perf_counter() - t0,
+            "settings": settings, "digest": digest}

@@ -1,0 +1,172 @@
+"""The rank pool's executed trials: kernel-weighted outcomes, storage, feedback, practice."""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+
+import numpy as np
+import pytest
+
+from kb import KnowledgeBase
+from kb import constants as C
+from kb.inference import kernel_outcomes, kernel_weights
+from synthesis.grasp_list import synthesize
+from synthesis.ranking import record_feedback
+from tests.synthesis.test_grasp_list import small_kb, two_part_object  # noqa: F401
+
+FEATURES = C.RANK_POOL_FEATURES
+
+
+def _trial(c, success, **extra):
+    return {"primitive": c.primitive, "grasp": c.grasp, "approach": c.approach,
+            "task": None, "success": success, **c.features, **extra}
+
+
+def test_kernel_outcomes_by_hand():
+    # features (width, height) with length scales (1 cm, 2 cm); the query at (3 cm, 5 cm)
+    trials = [[0.03, 0.05], [0.04, 0.05], [0.03, 0.09]]
+    S, F = kernel_outcomes([[0.03, 0.05]], trials, [1, 0, 0], [0.01, 0.02])
+    assert S[0] == pytest.approx(1.0)  # the trial in the query's own context counts 1
+    # one length scale away in width: exp(-1/2); two in height: exp(-2)
+    assert F[0] == pytest.approx(np.exp(-0.5) + np.exp(-2.0))
+    S, F = kernel_outcomes([[0.03, 0.05]], trials, [1, 1, 1], [0.01, 0.02],
+                           trial_weights=[0.5, 1.0, 0.0])
+    assert (S[0], F[0]) == (pytest.approx(0.5 + np.exp(-0.5)), 0.0)
+    assert kernel_weights([[0.0]], np.zeros((0, 1)), [1.0]).shape == (1, 0)
+    with pytest.raises(ValueError, match="length_scales must be 2 positive lengths"):
+        kernel_outcomes([[0.0, 0.0]], trials, [1, 0, 0], [0.01, 0.0])
+    with pytest.raises(ValueError, match="one outcome per trial"):
+        kernel_outcomes([[0.0, 0.0]], trials, [1, 0], [0.01, 0.02])
+
+
+def test_failures_in_a_candidates_context_lower_it(small_kb):  # noqa: F811
+    before = synthesize(two_part_object(), small_kb)
+    best = before[0]
+    assert set(best.features) == set(FEATURES)
+    assert best.features["width"] == pytest.approx(best.aperture)
+    # the top part's centre is 15 cm above the table (the object's centroid 10 cm up)
+    assert best.features["height"] == pytest.approx(0.15)
+    assert small_kb.record_trials([_trial(best, False) for _ in range(3)]) == 3
+    after = synthesize(two_part_object(), small_kb)
+    same = next(c for c in after if (c.grasp, c.part, c.approach, c.variant)
+                == (best.grasp, best.part, best.approach, best.variant))
+    # three failures at exactly its context: Beta(1, 1) mean 1 / 5, over 0.5
+    assert same.factors["rank_pool"] == pytest.approx(0.4)
+    assert same.score == pytest.approx(best.score * 0.4)
+    assert after[0] is not same and same.rank > 1
+    # another grasp type on the same pose keeps its weight
+    other = next(c for c in after if c.part == best.part and c.approach == best.approach
+                 and c.grasp != best.grasp)
+    assert other.factors["rank_pool"] == 1.0
+
+
+def test_a_trial_far_from_the_context_counts_nothing(small_kb):  # noqa: F811
+    best = synthesize(two_part_object(), small_kb)[0]
+    far = _trial(best, False)
+    far["width"] += 10 * C.RANK_POOL_LENGTH_SCALES[0]  # ten length scales wider
+    small_kb.record_trials([far])
+    def same():
+        return next(c for c in synthesize(two_part_object(), small_kb)
+                    if (c.grasp, c.part, c.approach, c.variant)
+                    == (best.grasp, best.part, best.approach, best.variant))
+
+    assert same().factors["rank_pool"] == pytest.approx(1.0, abs=1e-9)
+    # a trial on another primitive weighs RANK_POOL_OTHER_PRIMITIVE (0.5): one failure
+    # gives (0 + 1) / (0.5 + 2) / 0.5 = 0.8
+    small_kb.record_trials([_trial(best, False, primitive="box")])
+    assert same().factors["rank_pool"] == pytest.approx(
+        1.0 / (C.RANK_POOL_OTHER_PRIMITIVE + 2.0) / 0.5)
+
+
+def test_feedback_stores_trials_with_features_and_counts_without(small_kb):  # noqa: F811
+    best = synthesize(two_part_object(), small_kb)[0]
+    data = {"graspkb": "execution-result", "task": "pick_lift", "object": "mug",
+            "attempts": [
+                {"grasp": best.grasp, "primitive": best.primitive, "approach": best.approach,
+                 "success": True, "features": dict(best.features)},
+                {"grasp": "g2", "primitive": "cylinder", "approach": "side",
+                 "success": False}]}
+    assert record_feedback(small_kb, data) == {"successes": 1, "failures": 1}
+    trials = small_kb.table("rank_pool_trials")
+    assert len(trials) == 1
+    row = trials.iloc[0]
+    assert (row["object"], row["source"], row["task"], row["success"]) == (
+        "mug", "feedback", "pick_lift", 1)
+    assert row["width"] == pytest.approx(best.features["width"])
+    assert small_kb.outcome_counts("cylinder", "g2", "side", "pick_lift") == (0, 1)
+
+
+def test_trials_validation_and_all_or_nothing(small_kb):  # noqa: F811
+    best = synthesize(two_part_object(), small_kb)[0]
+    bad = _trial(best, True)
+    del bad["lever"]
+    with pytest.raises(ValueError, match="trial 1 lacks lever"):
+        small_kb.record_trials([_trial(best, True), bad])
+    assert len(small_kb.table("rank_pool_trials")) == 0
+    nan = _trial(best, True, width=float("nan"))
+    with pytest.raises(ValueError, match="non-finite feature"):
+        small_kb.record_trials([nan])
+    with pytest.raises(ValueError, match="unknown grasp"):
+        small_kb.record_trials([_trial(best, True, grasp="g99")])
+
+
+def test_a_file_without_the_trials_table_reads_empty_and_gains_it(tmp_path):
+    path = tmp_path / "old.sqlite"
+    KnowledgeBase.open(path, create=True).close()
+    con = sqlite3.connect(path)
+    con.execute("DROP TABLE rank_pool_trials")
+    con.commit()
+    con.close()
+    with KnowledgeBase.open(path, readonly=True) as kb:
+        trials = kb.rank_pool_trials()
+        assert trials["features"].shape == (0, len(FEATURES)) and len(trials["grasp"]) == 0
+    with KnowledgeBase.open(path) as kb:  # writable: the table is added
+        assert "rank_pool_trials" in kb.tables()
+
+
+def test_practice_runs_executes_and_stores_its_trials(tmp_path):
+    from datasets.practice import practice, tables_digest
+
+    path = tmp_path / "kb.sqlite"
+    KnowledgeBase.open(path, create=True).close()
+    with pytest.raises(ValueError, match="seed 0 is the evaluation's"):
+        practice(path, ["can"], 1, seed=0)
+    with pytest.raises(ValueError, match="unknown objects"):
+        practice(path, ["teapot"], 1)
+    result = practice(path, ["can"], 1, top_k=2, workers=1)
+    assert result["trials"] == 2 and result["per_object"]["can"][1] == 2
+    with KnowledgeBase.open(path) as kb:
+        trials = kb.table("rank_pool_trials")
+        assert list(trials["source"]) == ["practice"] * 2
+        assert set(trials["object"]) == {"can"} and set(trials["task"]) == {"pick_lift"}
+        assert np.isfinite(trials[list(FEATURES)].to_numpy()).all()
+        prov = kb.table("provenance")
+        row = prov[prov["kind"] == "practice"].iloc[0]
+        settings = json.loads(row["file"])
+        assert settings["instances"] == 1 and settings["top_k"] == 2
+        import hashlib
+
+        expected = hashlib.sha256(json.dumps(
+            {"settings": settings, "learned_tables": tables_digest(kb)},
+            sort_keys=True).encode()).hexdigest()
+        assert row["sha256"] == expected
+    # a second practice replaces the first
+    practice(path, ["can"], 1, top_k=1, workers=1)
+    with KnowledgeBase.open(path) as kb:
+        assert len(kb.table("rank_pool_trials")) == 1
+        assert (kb.table("provenance")["kind"] == "practice").sum() == 1
+
+
+def test_evaluation_pool_views_filter_trials(small_kb):  # noqa: F811
+    from synthesis.evaluation import _pool_view
+
+    best = synthesize(two_part_object(), small_kb)[0]
+    small_kb.record_trials([_trial(best, False, object="mug"),
+                            _trial(best, True, object="can")])
+    assert _pool_view(small_kb, "all", "mug") is small_kb
+    assert list(_pool_view(small_kb, "other-objects", "mug").rank_pool_trials()["object"]) \
+        == ["can"]
+    assert len(_pool_view(small_kb, "none", "mug").rank_pool_trials()["object"]) == 0
+    # the view still answers every other KB query
+    assert _pool_view(small_kb, "none", "mug").outcome_counts("cylinder", "g1", "top") == (0, 0)
