@@ -231,6 +231,22 @@ ROUND_SECTION_E2 = (0.75, 1.5)
 # Rank pool (core Section 5.2.1): Beta(1, 1) prior on the success rate of a (primitive, grasp,
 # approach, task) context; the weight is the posterior mean relative to the prior mean 0.5.
 RANK_POOL_PRIOR = (1.0, 1.0)
+# The rank pool's executed trials (core Section 5.2.1: "simulations were done a priori to test
+# specific grasps in different hand poses and different contexts"; the paper's pool is a
+# partner's Gaussian-process regressor): each trial of the same grasp type and approach adds
+# its outcome with the weight k = exp(-1/2 sum ((x - x_i) / l)^2) of a squared-exponential
+# kernel over these context features (m; all read off the cloud's decomposition) —
+# the part's width across the grasp, its centre's height above the table, its vertical
+# extent, the object's largest extent (Eq. 1) and the grasp's horizontal lever about the
+# object's centroid — times the factors below for another primitive or another task.
+RANK_POOL_FEATURES = ("width", "height", "part_height", "length", "lever")
+RANK_POOL_LENGTH_SCALES = (0.01, 0.015, 0.02, 0.03, 0.02)
+RANK_POOL_OTHER_PRIMITIVE = 0.5
+RANK_POOL_OTHER_TASK = 0.5
+# Candidates executed per practice instance (datasets.practice).
+PRACTICE_TOP_K = 6
+# Practice instances per object kind in the bundled default KB (datasets.default_kb).
+PRACTICE_INSTANCES = 3
 # Approach/fit term of the score (synthesis.ranking.aperture_fit; core Section 5.2.1: the
 # approach depends on the object size and the hand kinematics): side approaches of pad and
 # side opposition keep full weight on parts up to the first width and fall linearly to
