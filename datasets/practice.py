@@ -46,19 +46,22 @@ _LEARNED_TABLES = ("pair_counts", "region_counts", "task_primitive_counts",
 class _WithTrials:
     """A knowledge base plus trials not yet stored (everything else delegated)."""
 
-    def __init__(self, kb: Any, rows: list[dict[str, Any]]):
-        self._kb, self._rows = kb, rows
+    def __init__(self, kb: Any, rows: list[dict[str, Any]], drop_practice: bool):
+        self._kb, self._rows, self._drop = kb, rows, drop_practice
 
     def __getattr__(self, attr: str) -> Any:
         return getattr(self._kb, attr)
 
     def rank_pool_trials(self, exclude_object: str | None = None) -> dict[str, np.ndarray]:
         base = self._kb.rank_pool_trials(exclude_object)
+        if self._drop:  # the practice being replaced does not rank the new one
+            keep = base["source"] != "practice"
+            base = {k: v[keep] for k, v in base.items()}
         rows = [r for r in self._rows if r["object"] != exclude_object]
         if not rows:
             return base
         extra = {c: np.array([r[c] or "" for r in rows]).astype(str)
-                 for c in ("grasp", "approach", "primitive", "task", "object")}
+                 for c in ("grasp", "approach", "primitive", "task", "object", "source")}
         extra["features"] = np.array([[r[f] for f in C.RANK_POOL_FEATURES] for r in rows],
                                      dtype=np.float64)
         extra["success"] = np.array([bool(r["success"]) for r in rows])
@@ -67,10 +70,11 @@ class _WithTrials:
 
 def practice_object(kb_path: str | Path, name: str, instances: int, *,
                     top_k: int = C.PRACTICE_TOP_K, seed: int = PRACTICE_SEED,
-                    task: str | None = "pick_lift", hand: str = "right"
-                    ) -> list[dict[str, Any]]:
+                    task: str | None = "pick_lift", hand: str = "right",
+                    replace: bool = True) -> list[dict[str, Any]]:
     """The practice trials of one object kind (see the module docstring); nothing is
-    written. Returns the ``rank_pool_trials`` rows."""
+    written (``replace``: earlier practice trials in the KB do not rank the candidates).
+    Returns the ``rank_pool_trials`` rows."""
     from decomposition import decompose
     from kb import KnowledgeBase
     from synthesis.evaluation import scene
@@ -79,7 +83,7 @@ def practice_object(kb_path: str | Path, name: str, instances: int, *,
 
     rows: list[dict[str, Any]] = []
     with KnowledgeBase.open(kb_path, readonly=True) as kb:
-        view = _WithTrials(kb, rows)
+        view = _WithTrials(kb, rows, replace)
         for i in range(int(instances)):
             sc = scene(name, i, seed)
             model = decompose(sc.points, random_state=0)
@@ -156,13 +160,11 @@ def practice(kb_path: str | Path, objects: str | Sequence[str] = "all", instance
     kb_path = Path(kb_path)
     with KnowledgeBase.open(kb_path) as kb:  # fail early: missing, read-only, not a KB
         if kb.readonly:
-            raise ValueError(f"{kb_path} is read-only; practise on a copy of it")
-        if replace:
-            with kb.transaction():
-                kb._con.execute("DELETE FROM rank_pool_trials WHERE source = 'practice'")
-                kb._con.execute("DELETE FROM provenance WHERE kind = 'practice'")
+            raise ValueError(f"{kb.path} is read-only (the bundled default is); practise "
+                             "on a copy of it")
     t0 = time.perf_counter()
-    kwargs = {"top_k": int(top_k), "seed": int(seed), "task": task, "hand": hand}
+    kwargs = {"top_k": int(top_k), "seed": int(seed), "task": task, "hand": hand,
+              "replace": bool(replace)}
     if workers > 1 and len(names) > 1:
         with ProcessPoolExecutor(max_workers=int(workers)) as pool:
             futures = [pool.submit(practice_object, kb_path, n, int(instances), **kwargs)
@@ -171,9 +173,12 @@ def practice(kb_path: str | Path, objects: str | Sequence[str] = "all", instance
     else:
         per_object = [practice_object(kb_path, n, int(instances), **kwargs) for n in names]
     rows = [r for block in per_object for r in block]
-    settings = {"objects": names, "instances": int(instances), **kwargs}
+    settings = {"objects": names, "instances": int(instances),
+                **{k: v for k, v in kwargs.items() if k != "replace"}}
     with KnowledgeBase.open(kb_path) as kb:
-        with kb.transaction():
+        with kb.transaction():  # one transaction: a failure leaves the KB as it was
+            if replace:
+                kb.delete_practice()
             kb.record_trials(rows)
             digest = hashlib.sha256(json.dumps(
                 {"settings": settings, "learned_tables": tables_digest(kb)},

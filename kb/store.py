@@ -582,15 +582,28 @@ class KnowledgeBase:
         self._trials = None
         return len(rows)
 
+    def delete_practice(self) -> int:
+        """Remove the simulated practice's trials and provenance (``datasets.practice``
+        replaces them); feedback trials stay. Returns the trials removed."""
+        if not self._has_table("rank_pool_trials"):
+            return 0
+        with self.transaction():
+            n = self._con.execute(
+                "DELETE FROM rank_pool_trials WHERE source = 'practice'").rowcount
+            self._con.execute("DELETE FROM provenance WHERE kind = 'practice'")
+        self._trials = None
+        return int(n)
+
     def rank_pool_trials(self, exclude_object: str | None = None) -> dict[str, np.ndarray]:
-        """The stored trials as arrays: ``grasp, approach, primitive, task, object`` (n,)
-        str, ``features`` (n, d) in the order of :data:`kb.constants.RANK_POOL_FEATURES`,
-        ``success`` (n,) bool. Empty arrays for a file without the table.
+        """The stored trials as arrays: ``grasp, approach, primitive, task, object,
+        source`` (n,) str, ``features`` (n, d) in the order of
+        :data:`kb.constants.RANK_POOL_FEATURES`, ``success`` (n,) bool. Empty arrays for a
+        file without the table.
 
         ``exclude_object`` drops that object's rows (leave-one-object-out evaluation).
         """
         if getattr(self, "_trials", None) is None:
-            cols = ("grasp", "approach", "primitive", "task", "object")
+            cols = ("grasp", "approach", "primitive", "task", "object", "source")
             if self._has_table("rank_pool_trials"):
                 rows = self._query(
                     f"SELECT {', '.join(cols)}, {', '.join(constants.RANK_POOL_FEATURES)}, "
@@ -600,7 +613,7 @@ class KnowledgeBase:
             n_f = len(constants.RANK_POOL_FEATURES)
             out = {c: np.array([r[i] for r in rows], dtype=object).astype(str)
                    for i, c in enumerate(cols)}
-            out["features"] = np.array([r[5:5 + n_f] for r in rows],
+            out["features"] = np.array([r[len(cols):len(cols) + n_f] for r in rows],
                                        dtype=np.float64).reshape(len(rows), n_f)
             out["success"] = np.array([bool(r[-1]) for r in rows], dtype=bool)
             self._trials = out

@@ -151,11 +151,15 @@ def test_practice_runs_executes_and_stores_its_trials(tmp_path):
             {"settings": settings, "learned_tables": tables_digest(kb)},
             sort_keys=True).encode()).hexdigest()
         assert row["sha256"] == expected
-    # a second practice replaces the first
+        first = trials.iloc[0]
+        kb.record_trials([{**first.to_dict(), "source": "feedback"}])  # a user's outcome
+    # a second practice replaces the first; the feedback stays
     practice(path, ["can"], 1, top_k=1, workers=1)
     with KnowledgeBase.open(path) as kb:
-        assert len(kb.table("rank_pool_trials")) == 1
+        assert sorted(kb.table("rank_pool_trials")["source"]) == ["feedback", "practice"]
         assert (kb.table("provenance")["kind"] == "practice").sum() == 1
+    with pytest.raises(ValueError, match="read-only"):
+        practice("default", ["can"], 1)
 
 
 def test_evaluation_pool_views_filter_trials(small_kb):  # noqa: F811
