@@ -4,11 +4,15 @@
    each attempt simulates ~3.7 s): a top power grasp (g3) lifting a standing box, repeated.
 2. ``evaluate`` on the bundled objects — success@1, success within the top 5, mean attempts —
    for graspkb and, in the same run, the two baselines (a random feasible grasp order, and a
-   side power grasp at the centroid). Goals: success@1 >= 80 %, top-5 >= 95 %.
+   side power grasp at the centroid). Goals: success@1 >= 80 %, top-5 >= 95 %. graspkb is
+   run with the practised rank pool (``all``; the practice instances are never the
+   evaluated ones) and leave-one-object-out (``other-objects``: each object is ranked
+   with the trials of the other fifteen only), the honest figure for an unseen object.
 
 Usage::
 
     .venv/bin/python benchmarks/execution.py [--quick] [--kb KB] [--instances N]
+        [--rank-pool all,other-objects,none]
 """
 
 from __future__ import annotations
@@ -65,22 +69,34 @@ def attempt_timing(repeats: int) -> None:
           f"{'met' if med <= 1.0 else 'NOT met'}")
 
 
-def evaluation(objects, instances: int, kb: str | None) -> None:
+def evaluation(objects, instances: int, kb: str | None, pools: list[str]) -> None:
     from synthesis.evaluation import evaluate, format_report
 
-    t0 = time.perf_counter()
-    try:
-        report = evaluate(objects, instances=instances, kb=kb)
-    except (ValueError, FileNotFoundError) as exc:
-        print(f"evaluate: skipped ({exc})")
-        return
-    print(format_report(report))
-    o = report["overall"]
-    g = o["graspkb"]
-    print(f"graspkb success@1 {g['success_at_1']:.0%} (goal >= 80 %), top-5 "
-          f"{g['success_top5']:.0%} (goal >= 95 %); baselines: random @1 "
-          f"{o['random']['success_at_1']:.0%}, side power @1 "
-          f"{o['power_side']['success_at_1']:.0%}; {time.perf_counter() - t0:.0f} s")
+    figures = {}
+    for k, pool in enumerate(pools):
+        t0 = time.perf_counter()
+        # the baselines do not use the rank pool: run them once, with the first mode
+        methods = ("graspkb", "random", "power_side") if k == 0 else ("graspkb",)
+        try:
+            report = evaluate(objects, instances=instances, kb=kb, rank_pool=pool,
+                              methods=methods)
+        except (ValueError, FileNotFoundError) as exc:
+            print(f"evaluate: skipped ({exc})")
+            return
+        print(f"\nrank pool: {pool}")
+        print(format_report(report))
+        figures[pool] = report["overall"]["graspkb"]
+        if k == 0:
+            baselines = report["overall"]
+        print(f"({time.perf_counter() - t0:.0f} s)")
+    print("\nsummary (graspkb; goals success@1 >= 80 %, top-5 >= 95 %)")
+    for pool, g in figures.items():
+        print(f"  rank pool {pool:<14} success@1 {g['success_at_1']:6.1%}  top-5 "
+              f"{g['success_top5']:6.1%}  mean attempts {g['mean_attempts']:.2f}")
+    for m in ("random", "power_side"):
+        b = baselines[m]
+        print(f"  baseline {m:<15} success@1 {b['success_at_1']:6.1%}  top-5 "
+              f"{b['success_top5']:6.1%}  mean attempts {b['mean_attempts']:.2f}")
 
 
 def main(argv=None) -> int:
@@ -88,11 +104,16 @@ def main(argv=None) -> int:
     parser.add_argument("--quick", action="store_true",
                         help="3 timing runs, 5 objects x 1 instance")
     parser.add_argument("--kb", help="knowledge base (default: the bundled one)")
-    parser.add_argument("--instances", type=int, default=None)
+    parser.add_argument("--instances", type=int, default=None,
+                        help="instances per object (default 3; 1 with --quick)")
+    parser.add_argument("--rank-pool", default="all,other-objects",
+                        help="comma-separated rank-pool modes of evaluate: all (the "
+                             "practised pool), other-objects (leave-one-object-out), none")
     args = parser.parse_args(argv)
     attempt_timing(3 if args.quick else 10)
     objects = ["bottle", "mug", "can", "rubik_cube", "tennis_ball"] if args.quick else "all"
-    evaluation(objects, args.instances or (1 if args.quick else 2), args.kb)
+    evaluation(objects, args.instances or (1 if args.quick else 3), args.kb,
+               [m.strip() for m in args.rank_pool.split(",") if m.strip()])
     return 0
 
 
