@@ -582,6 +582,15 @@ class KnowledgeBase:
         self._trials = None
         return len(rows)
 
+    def outcome_table(self, task: str | None = None
+                      ) -> dict[tuple[str, str, str], tuple[int, int]]:
+        """Every ``(primitive, grasp, approach) -> (successes, failures)`` of one task's
+        contexts (``None``: the task-free ones), in one read."""
+        key = "" if task is None else check_task(task)
+        rows = self._query("SELECT primitive, grasp, approach, successes, failures "
+                           "FROM rank_pool WHERE task = ?", (key,))
+        return {(r[0], r[1], r[2]): (int(r[3]), int(r[4])) for r in rows}
+
     def delete_practice(self) -> int:
         """Remove the simulated practice's trials and provenance (``datasets.practice``
         replaces them); feedback trials stay. Returns the trials removed."""

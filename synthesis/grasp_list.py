@@ -38,11 +38,10 @@ from kb.vocabulary import GRASP_IDS, GRASPS, check_task, grasp
 from synthesis import feasibility as feas
 from synthesis.poses import check_transform, grasp_poses, quat_xyzw
 from synthesis.ranking import (
-    aperture_fit,
+    aperture_fit_all,
     approach_term,
     lever_term,
-    rank_pool_weight,
-    score,
+    rank_pool_weights,
 )
 
 __all__ = [
@@ -321,7 +320,6 @@ def synthesize_query(
     T_io = check_transform(model.input_T_object, "input_T_object")
     up = T_io[:3, :3].T @ np.array([0.0, 0.0, 1.0])
     view_obj = T_io[:3, :3].T @ np.asarray(view, dtype=np.float64)
-    pool: dict[tuple[str, str, str], float] = {}
     approach_weight = {a: approach_term(a, task) for a in ("top", "side")}
     names = {g.id: g.name for g in GRASPS}
     order = {r: i for i, r in enumerate(regions)}
@@ -337,6 +335,9 @@ def synthesize_query(
     centroid = volumes @ centres / max(float(volumes.sum()), 1e-12)
     length = float(model.segmentation.length)
     trials = _rank_pool_trials(kb)
+    outcomes = kb.outcome_table(task)  # the counted rank pool, one read
+    grasp_rows = {r: np.array([float(post[g]) for g in GRASP_IDS])
+                  for r, post in grasp_post.items()}
     for part in fitted:
         sq = part.superquadric
         obstacles = [(o.region, o.superquadric) for o in fitted if o is not part]
@@ -364,22 +365,26 @@ def synthesize_query(
                         "lever": lever_distance}
             kernel_s, kernel_f = _kernel_counts(trials, features, part.primitive,
                                                 pose.approach, task)
+            counts = np.array([outcomes.get((part.primitive, g, pose.approach), (0, 0))
+                               for g in GRASP_IDS], dtype=np.float64).reshape(-1, 2)
+            fit = aperture_fit_all(pose.approach, pose.width)
+            weight = rank_pool_weights(counts[:, 0] + kernel_s, counts[:, 1] + kernel_f)
+            p_grasp = grasp_rows[part.region]
+            a_w = approach_weight[pose.approach]
+            # the product in the order of ranking.FACTORS (score() of each factors dict)
+            totals = p_part * p_grasp * a_w * fit * lever * weight
+            if not np.all(np.isfinite(totals) & (totals >= 0.0)):
+                raise ValueError(f"a score factor of {part.region} is not a finite number "
+                                 ">= 0")
             for gi, gid in enumerate(GRASP_IDS):
-                key = (part.primitive, gid, pose.approach)
-                if key not in pool:  # one point query per context (no pandas import)
-                    pool[key] = kb.outcome_counts(*key, task)
-                s_n, f_n = pool[key]
-                factors = {"part": p_part, "grasp": float(grasp_post[part.region][gid]),
-                           "approach": approach_weight[pose.approach],
-                           "fit": aperture_fit(gid, pose.approach, pose.width),
-                           "lever": lever,
-                           "rank_pool": rank_pool_weight(s_n + kernel_s[gi],
-                                                         f_n + kernel_f[gi])}
+                factors = {"part": p_part, "grasp": float(p_grasp[gi]), "approach": a_w,
+                           "fit": float(fit[gi]), "lever": lever,
+                           "rank_pool": float(weight[gi])}
                 reason = (approach_reason
                           or feas.check_side_only(pose.approach, gid)
                           or pose_reason
                           or feas.check_aperture(gid, pose.width, hand))
-                total = score(factors)
+                total = float(totals[gi])
                 records.append((
                     (reason is not None, -total, order[part.region], pose.approach != "top",
                      variant_order.get(pose.variant, 3), gid),

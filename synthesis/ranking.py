@@ -36,15 +36,20 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
 from kb import constants as C
-from kb.vocabulary import check_approach, check_task, grasp, primitive
+from kb.vocabulary import GRASP_IDS, check_approach, check_task, grasp, primitive
 
 __all__ = [
     "FACTORS",
     "aperture_fit",
+    "aperture_fit_all",
     "approach_term",
     "lever_term",
     "rank_pool_weight",
+    "rank_pool_weights",
     "read_execution_result",
     "record_feedback",
     "score",
@@ -53,6 +58,7 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 FACTORS: tuple[str, ...] = ("part", "grasp", "approach", "fit", "lever", "rank_pool")
+_PALM_OPPOSITION = np.array([grasp(g).opposition == "palm" for g in GRASP_IDS])
 
 
 def approach_term(approach: str, task: str | None = None) -> float:
@@ -104,6 +110,18 @@ def aperture_fit(grasp_id: str, approach: str, width: float) -> float:
     return float(1.0 - t * (1.0 - C.FIT_MIN))
 
 
+def aperture_fit_all(approach: str, width: float) -> NDArray[np.float64]:
+    """:func:`aperture_fit` of every grasp type (33,), in the order of
+    :data:`kb.vocabulary.GRASP_IDS`, for one approach and width (one query pose)."""
+    fit = aperture_fit("g1", "side", width)  # validates width; g1 is palm opposition: 1
+    if check_approach(approach) != "side":
+        return np.ones(len(GRASP_IDS))
+    lo, hi = C.FIT_SIDE_PAD_WIDTH
+    t = min(max((float(width) - lo) / (hi - lo), 0.0), 1.0)
+    fit = 1.0 - t * (1.0 - C.FIT_MIN)
+    return np.where(_PALM_OPPOSITION, 1.0, fit)
+
+
 def lever_term(distance: float) -> float:
     """Part of the fit term: how far (m, horizontally) the grasp is from the object's centroid.
 
@@ -145,6 +163,19 @@ def rank_pool_weight(
     s, f = float(successes), float(failures)
     if not (s >= 0 and f >= 0 and math.isfinite(s + f)):
         raise ValueError(f"outcome counts must be >= 0, got successes={s}, failures={f}")
+    alpha, beta = (float(v) for v in prior)
+    if not (alpha > 0 and beta > 0):
+        raise ValueError(f"Beta prior parameters must be > 0, got {prior}")
+    return ((s + alpha) / (s + f + alpha + beta)) / (alpha / (alpha + beta))
+
+
+def rank_pool_weights(successes: ArrayLike, failures: ArrayLike,
+                      prior: tuple[float, float] = C.RANK_POOL_PRIOR) -> NDArray[np.float64]:
+    """:func:`rank_pool_weight` elementwise over arrays of (pseudo-)counts."""
+    s = np.asarray(successes, dtype=np.float64)
+    f = np.asarray(failures, dtype=np.float64)
+    if not (np.all(s >= 0) and np.all(f >= 0) and np.all(np.isfinite(s + f))):
+        raise ValueError("outcome counts must be finite and >= 0")
     alpha, beta = (float(v) for v in prior)
     if not (alpha > 0 and beta > 0):
         raise ValueError(f"Beta prior parameters must be > 0, got {prior}")
