@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from synthesis.ranking import aperture_fit, approach_term, lever_term, rank_pool_weight, score
@@ -59,3 +60,27 @@ def test_validators():
         approach_term("top", "juggle")
     with pytest.raises(ValueError, match="unknown approach 'bottom'"):
         approach_term("bottom")
+
+
+def test_vectorised_fit_and_pool_weights_equal_the_scalar_ones():
+    from kb.vocabulary import GRASP_IDS
+    from synthesis.ranking import (
+        aperture_fit,
+        aperture_fit_all,
+        rank_pool_weight,
+        rank_pool_weights,
+    )
+
+    for approach in ("top", "side"):
+        for width in (0.02, 0.05, 0.09):
+            assert aperture_fit_all(approach, width).tolist() == pytest.approx(
+                [aperture_fit(g, approach, width) for g in GRASP_IDS])
+    # side pad grasps at 5 cm: 0.65 (the doctest); the palm grasps keep 1
+    side = dict(zip(GRASP_IDS, aperture_fit_all("side", 0.05), strict=True))
+    assert side["g27"] == pytest.approx(0.65) and side["g3"] == 1.0
+    s, f = np.array([0.0, 2.0, 0.5]), np.array([0.0, 0.0, 1.5])
+    assert rank_pool_weights(s, f).tolist() == pytest.approx(
+        [rank_pool_weight(a, b) for a, b in zip(s, f, strict=True)])
+    assert rank_pool_weights(s, f)[2] == pytest.approx(1.5 / 4.0 / 0.5)
+    with pytest.raises(ValueError, match="finite and >= 0"):
+        rank_pool_weights([-1.0], [0.0])
