@@ -25,7 +25,7 @@ from __future__ import annotations
 import json
 import logging
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -157,6 +157,33 @@ class GraspCandidate:
             raise ValueError(f"grasp entry lacks {exc.args[0]!r}") from None
 
 
+class _Lazy(Sequence):
+    """A list built from ``items`` by ``make`` on first access."""
+
+    def __init__(self, items: list, make: Any):
+        self._items, self._make, self._list = items, make, None
+
+    def _built(self) -> list:
+        if self._list is None:
+            self._list = [self._make(i) for i in self._items]
+        return self._list
+
+    def __getitem__(self, index: Any) -> Any:
+        return self._built()[index]
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def __add__(self, other: Any) -> list:
+        return self._built() + list(other)
+
+    def __radd__(self, other: Any) -> list:
+        return list(other) + self._built()
+
+    def __repr__(self) -> str:
+        return repr(self._built())
+
+
 @dataclass(frozen=True)
 class GraspQuery:
     """Everything one query produced.
@@ -184,7 +211,7 @@ class GraspQuery:
 
     model: Any
     candidates: list[GraspCandidate]
-    discarded: list[GraspCandidate]
+    discarded: Sequence[GraspCandidate]
     part_posterior: dict[str, float]
     grasp_posteriors: dict[str, dict[str, float]]
     object_posterior: dict[str, float]
@@ -326,7 +353,9 @@ def synthesize_query(
     # Ties: the hand's side before the front (Section 5.2.1 names "the right side of the
     # object or its frontal side" in that order).
     variant_order = {None: 0, hand: 1, "front": 2}
-    records: list[tuple[tuple, dict[str, Any]]] = []  # (sort key, GraspCandidate fields)
+    # (sort key, context index, grasp index, reason); a context per pose of a part
+    records: list[tuple[tuple, int, int, str | None]] = []
+    contexts: list[tuple] = []
     # the object's centroid from its parts (superquadric volumes, uniform density): the
     # weight's lever about a grasp (ranking.lever_term)
     volumes = np.array([float(p.superquadric.volume) for p in fitted])
@@ -335,9 +364,13 @@ def synthesize_query(
     centroid = volumes @ centres / max(float(volumes.sum()), 1e-12)
     length = float(model.segmentation.length)
     trials = _rank_pool_trials(kb)
+    kernel_cache: dict = {}
     outcomes = kb.outcome_table(task)  # the counted rank pool, one read
     grasp_rows = {r: np.array([float(post[g]) for g in GRASP_IDS])
                   for r, post in grasp_post.items()}
+    limits = np.array([feas.aperture_limits(g, hand) for g in GRASP_IDS])
+    lo_ap, hi_ap = limits[:, 0], limits[:, 1]
+    side_only = [g in C.SIDE_ONLY_GRASPS for g in GRASP_IDS]
     for part in fitted:
         sq = part.superquadric
         obstacles = [(o.region, o.superquadric) for o in fitted if o is not part]
@@ -364,7 +397,7 @@ def synthesize_query(
                         "part_height": 2.0 * half_height, "length": length,
                         "lever": lever_distance}
             kernel_s, kernel_f = _kernel_counts(trials, features, part.primitive,
-                                                pose.approach, task)
+                                                pose.approach, task, kernel_cache)
             counts = np.array([outcomes.get((part.primitive, g, pose.approach), (0, 0))
                                for g in GRASP_IDS], dtype=np.float64).reshape(-1, 2)
             fit = aperture_fit_all(pose.approach, pose.width)
@@ -376,29 +409,48 @@ def synthesize_query(
             if not np.all(np.isfinite(totals) & (totals >= 0.0)):
                 raise ValueError(f"a score factor of {part.region} is not a finite number "
                                  ">= 0")
+            ctx = len(contexts)
+            contexts.append((part, pose, P, G, lift, features, p_part, p_grasp, a_w, fit,
+                             lever, weight))
+            # the rules in check_candidate's order; the aperture's message is written
+            # only for a candidate that is shown (True stands for it until then)
+            ap_ok = (lo_ap <= pose.width) & (pose.width <= hi_ap)
+            rank_key = (order[part.region], pose.approach != "top",
+                        variant_order.get(pose.variant, 3))
             for gi, gid in enumerate(GRASP_IDS):
-                factors = {"part": p_part, "grasp": float(p_grasp[gi]), "approach": a_w,
-                           "fit": float(fit[gi]), "lever": lever,
-                           "rank_pool": float(weight[gi])}
                 reason = (approach_reason
-                          or feas.check_side_only(pose.approach, gid)
+                          or (side_only[gi] and pose.approach == "top"
+                              and feas.check_side_only(pose.approach, gid))
                           or pose_reason
-                          or feas.check_aperture(gid, pose.width, hand))
+                          or (not ap_ok[gi]))
                 total = float(totals[gi])
-                records.append((
-                    (reason is not None, -total, order[part.region], pose.approach != "top",
-                     variant_order.get(pose.variant, 3), gid),
-                    {"score": total, "grasp": gid, "grasp_name": names[gid],
-                     "part": part.region, "primitive": part.primitive,
-                     "approach": pose.approach, "variant": pose.variant,
-                     "object_T_pregrasp": P, "object_T_grasp": G, "factors": factors,
-                     "aperture": pose.width, "lift": lift, "feasible": reason is None,
-                     "reason": reason, "features": features}))
+                records.append(((reason is not False, -total, *rank_key, gid), ctx, gi,
+                                reason))
+
+    def candidate(record: tuple, rank: int | None) -> GraspCandidate:
+        _, ctx, gi, reason = record
+        part, pose, P, G, lift, features, p_part, p_grasp, a_w, fit, lever, weight = \
+            contexts[ctx]
+        gid = GRASP_IDS[gi]
+        if reason is True:
+            reason = feas.check_aperture(gid, pose.width, hand)
+        elif reason is False:
+            reason = None
+        factors = {"part": p_part, "grasp": float(p_grasp[gi]), "approach": a_w,
+                   "fit": float(fit[gi]), "lever": lever, "rank_pool": float(weight[gi])}
+        return GraspCandidate(
+            rank=rank, score=-record[0][1], grasp=gid, grasp_name=names[gid],
+            part=part.region, primitive=part.primitive, approach=pose.approach,
+            variant=pose.variant, object_T_pregrasp=P, object_T_grasp=G, factors=factors,
+            aperture=pose.width, lift=lift, feasible=reason is None, reason=reason,
+            features=features)
+
     records.sort(key=lambda r: r[0])
-    n_feasible = sum(1 for k, _ in records if not k[0])
+    n_feasible = sum(1 for r in records if not r[0][0])
     keep = n_feasible if top_k is None else min(n_feasible, int(top_k))
-    ranked = [GraspCandidate(rank=i, **f) for i, (_, f) in enumerate(records[:keep], start=1)]
-    discarded = [GraspCandidate(rank=None, **f) for _, f in records[n_feasible:]]
+    ranked = [candidate(r, i) for i, r in enumerate(records[:keep], start=1)]
+    # the discarded are built when asked for (--explain, why_empty): most queries never do
+    discarded = _Lazy(records[n_feasible:], lambda r: candidate(r, None))
     t3 = time.perf_counter()
     timings["poses"] = t3 - t2
     timings["total"] = t3 - t0
@@ -417,26 +469,33 @@ def _rank_pool_trials(kb: Any) -> dict[str, NDArray] | None:
 
 
 def _kernel_counts(trials: dict[str, NDArray] | None, features: Mapping[str, float],
-                   primitive: str, approach: str, task: str | None
-                   ) -> tuple[NDArray, NDArray]:
+                   primitive: str, approach: str, task: str | None,
+                   cache: dict | None = None) -> tuple[NDArray, NDArray]:
     """Kernel-weighted successes and failures (33,) per grasp type at one pose's context
-    (rank pool, core Section 5.2.1; :func:`kb.inference.kernel_outcomes`)."""
+    (rank pool, core Section 5.2.1; :func:`kb.inference.kernel_outcomes`). ``cache`` keeps
+    the trial selection and weights of each (primitive, approach) within a query."""
     n = len(GRASP_IDS)
     if trials is None:
         return np.zeros(n), np.zeros(n)
     from kb.inference import kernel_weights
 
-    same = trials["approach"] == approach
-    if not same.any():
+    key = (primitive, approach)
+    sel = None if cache is None else cache.get(key)
+    if sel is None:
+        same = trials["approach"] == approach
+        w = np.where(trials["primitive"][same] == primitive, 1.0, C.RANK_POOL_OTHER_PRIMITIVE)
+        w = w * np.where(trials["task"][same] == (task or ""), 1.0, C.RANK_POOL_OTHER_TASK)
+        y = trials["success"][same].astype(np.float64)
+        sel = (trials["features"][same], w * y, w * (1.0 - y), trials["grasp_index"][same])
+        if cache is not None:
+            cache[key] = sel
+    feats, w_s, w_f, gi = sel
+    if len(gi) == 0:
         return np.zeros(n), np.zeros(n)
-    w = np.where(trials["primitive"][same] == primitive, 1.0, C.RANK_POOL_OTHER_PRIMITIVE)
-    w = w * np.where(trials["task"][same] == (task or ""), 1.0, C.RANK_POOL_OTHER_TASK)
     x = np.array([[features[f] for f in C.RANK_POOL_FEATURES]])
-    k = w * kernel_weights(x, trials["features"][same], C.RANK_POOL_LENGTH_SCALES)[0]
-    y = trials["success"][same]
-    gi = trials["grasp_index"][same]
-    return (np.bincount(gi, weights=k * y, minlength=n),
-            np.bincount(gi, weights=k * (1.0 - y), minlength=n))
+    k = kernel_weights(x, feats, C.RANK_POOL_LENGTH_SCALES)[0]
+    return (np.bincount(gi, weights=k * w_s, minlength=n),
+            np.bincount(gi, weights=k * w_f, minlength=n))
 
 
 def synthesize(
