@@ -143,6 +143,12 @@ def practice(kb_path: str | Path, objects: str | Sequence[str] = "all", instance
     -------
     dict
         ``trials``, ``successes``, per-object ``{name: (successes, trials)}``, ``seconds``.
+
+    Notes
+    -----
+    The KB records the practice as a ``provenance`` row (kind ``practice``, its attempts as
+    ``rows``, its instances as ``trials``) whose ``sha256`` digests the settings (kept in
+    ``meta["practice"]``) with the learned tables it ranked with (:func:`tables_digest`).
     """
     import datasets
     from kb import KnowledgeBase
@@ -183,9 +189,12 @@ def practice(kb_path: str | Path, objects: str | Sequence[str] = "all", instance
             digest = hashlib.sha256(json.dumps(
                 {"settings": settings, "learned_tables": tables_digest(kb)},
                 sort_keys=True).encode()).hexdigest()
-            kb.add_provenance("practice", json.dumps(settings, sort_keys=True), digest,
-                              rows=len(rows), trials=len(names) * int(instances),
-                              trials_used=len(rows))
+            n_inst = len(names) * int(instances)
+            kb.add_provenance(
+                "practice", f"simulated practice: {len(names)} objects x {int(instances)} "
+                f"instances, top {int(top_k)}, seed {int(seed)}", digest, rows=len(rows),
+                trials=n_inst, trials_used=n_inst)
+            kb.set_meta("practice", settings)  # what the digest covers, with the tables
     summary = {name: (sum(r["success"] for r in block), len(block))
                for name, block in zip(names, per_object, strict=True)}
     return {"trials": len(rows), "successes": sum(r["success"] for r in rows),

@@ -600,6 +600,7 @@ class KnowledgeBase:
             n = self._con.execute(
                 "DELETE FROM rank_pool_trials WHERE source = 'practice'").rowcount
             self._con.execute("DELETE FROM provenance WHERE kind = 'practice'")
+            self._con.execute("DELETE FROM meta WHERE key = 'practice'")
         self._trials = None
         return int(n)
 

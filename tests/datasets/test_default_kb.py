@@ -108,7 +108,7 @@ def test_bundled_rank_pool_practised_on_the_bundled_tables():
         prov = kb.table("provenance")
         rows = prov[prov["kind"] == "practice"]
         assert len(rows) == 1, "no practice in the bundled KB: run build-default-kb"
-        settings = json.loads(rows.iloc[0]["file"])
+        settings = kb.meta("practice")
         assert settings["objects"] == list(OBJECTS) and settings["seed"] == PRACTICE_SEED
         assert settings["instances"] == C.PRACTICE_INSTANCES
         digest = hashlib.sha256(json.dumps(

@@ -143,7 +143,7 @@ def test_practice_runs_executes_and_stores_its_trials(tmp_path):
         assert np.isfinite(trials[list(FEATURES)].to_numpy()).all()
         prov = kb.table("provenance")
         row = prov[prov["kind"] == "practice"].iloc[0]
-        settings = json.loads(row["file"])
+        settings = kb.meta("practice")
         assert settings["instances"] == 1 and settings["top_k"] == 2
         import hashlib
 
