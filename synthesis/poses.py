@@ -131,6 +131,10 @@ _APPROACHES = ("top", "side")
 # ----------------------------------------------------------------------------- validation
 
 
+_EYE3 = np.eye(3)
+_LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
+
+
 def check_rotation(rotation: ArrayLike, name: str = "rotation") -> NDArray[np.float64]:
     """Return ``rotation`` as a (3, 3) float64 array, or raise if it is not a rotation."""
     R = np.asarray(rotation, dtype=np.float64)
@@ -138,7 +142,10 @@ def check_rotation(rotation: ArrayLike, name: str = "rotation") -> NDArray[np.fl
         raise ValueError(f"{name} must have shape (3, 3), got {R.shape}")
     if not np.all(np.isfinite(R)):
         raise ValueError(f"{name} must be finite")
-    if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0.0:
+    # |R^T R - I| <= 1e-6 elementwise (np.allclose's test with rtol 0, at a tenth of
+    # its cost: this runs for every pose of every query); det from the rows' triple product
+    if not (float(np.abs(R.T @ R - _EYE3).max()) <= 1e-6
+            and float(np.dot(np.cross(R[0], R[1]), R[2])) >= 0.0):
         raise ValueError(f"{name} must be a proper rotation matrix (orthonormal, det +1)")
     return R
 
@@ -148,7 +155,7 @@ def check_transform(transform: ArrayLike, name: str = "transform") -> NDArray[np
     T = np.asarray(transform, dtype=np.float64)
     if T.shape != (4, 4):
         raise ValueError(f"{name} must have shape (4, 4), got {T.shape}")
-    if not np.allclose(T[3], [0.0, 0.0, 0.0, 1.0]):
+    if not float(np.abs(T[3] - _LAST_ROW).max()) <= 1e-8:  # NaN fails too
         raise ValueError(f"{name} must have last row (0, 0, 0, 1), got {T[3].tolist()}")
     check_rotation(T[:3, :3], f"{name}[:3, :3]")
     if not np.all(np.isfinite(T[:3, 3])):
