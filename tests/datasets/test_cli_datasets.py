@@ -72,3 +72,22 @@ def test_console_script_runs():
                             capture_output=True, text=True, check=False)
     assert result.returncode == 2
     assert result.stderr.startswith("graspkb: error: unknown object 'nope'")
+
+
+def test_practice_fills_a_kbs_rank_pool_and_refuses_bad_input(tmp_path, capsys):
+    from kb import KnowledgeBase
+
+    path = tmp_path / "kb.sqlite"
+    KnowledgeBase.open(path, create=True).close()
+    assert main(["datasets", "practice", "--kb", str(path), "--objects", "can",
+                 "--instances", "1", "--top", "2", "--workers", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "of   2 lifted" in out and "2 trials" in out
+    with KnowledgeBase.open(path) as kb:
+        assert len(kb.table("rank_pool_trials")) == 2
+    assert main(["datasets", "practice", "--kb", "default", "--objects", "can"]) == 2
+    assert "read-only" in capsys.readouterr().err
+    assert main(["datasets", "practice", "--kb", str(path), "--objects", "teapot"]) == 2
+    assert "unknown objects ['teapot']" in capsys.readouterr().err
+    assert main(["datasets", "practice", "--kb", str(tmp_path / "none.sqlite")]) == 2
+    assert "not found" in capsys.readouterr().err

@@ -1,0 +1,49 @@
+"""``synthesis.evaluation``: query-then-execute figures on a bundled object, and its inputs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from synthesis.evaluation import evaluate, format_report, scene
+
+
+def test_scene_is_seeded_and_the_practice_seed_differs():
+    a, b, c = scene("can", 0, 0), scene("can", 0, 0), scene("can", 0, 1)
+    assert a.seed == b.seed and np.array_equal(a.points, b.points)
+    assert c.seed != a.seed
+    # the can stands on the table: its cloud lies between the table and its height
+    assert a.points[:, 2].min() > -0.005 and a.points[:, 2].max() < 0.14
+
+
+def test_evaluate_one_object_reports_consistent_figures():
+    report = evaluate(["can"], instances=1, methods=("graspkb", "power_side"),
+                      rank_pool="none")
+    assert report["rank_pool"] == "none" and len(report["trials"]) == 1
+    row = report["trials"][0]
+    for method in ("graspkb", "power_side"):
+        r = row[method]
+        assert 1 <= r["tried"] <= 5 and len(r["reasons"]) == r["tried"]
+        # success@1 means one attempt; a success within the top 5 stops the attempts
+        if r["success_at_1"]:
+            assert r["attempts"] == 1 and r["success_top5"]
+        if r["success_top5"]:
+            assert r["attempts"] == r["tried"] and "lifted" in r["reasons"][-1]
+        else:
+            assert r["attempts"] == 5
+    assert row["power_side"]["first_grasp"] == "g3" and row["power_side"]["tried"] == 1
+    overall = report["overall"]["graspkb"]
+    assert overall["success_at_1"] == float(row["graspkb"]["success_at_1"])
+    text = format_report(report)
+    assert "can" in text and "overall" in text and "1 trials" in text
+
+
+def test_evaluate_validates_its_inputs():
+    with pytest.raises(ValueError, match=r"unknown objects \['teapot'\]"):
+        evaluate(["teapot"])
+    with pytest.raises(ValueError, match="instances must be >= 1"):
+        evaluate(["can"], instances=0)
+    with pytest.raises(ValueError, match="unknown methods"):
+        evaluate(["can"], methods=("oracle",))
+    with pytest.raises(ValueError, match="rank_pool must be one of all, other-objects, none"):
+        evaluate(["can"], rank_pool="mine")
