@@ -14,6 +14,7 @@ _LAZY: dict[str, str] = {
     "render": "datasets.sensor",
     "build_default_kb": "datasets.default_kb",
     "practice": "datasets.practice",
+    "object_names": "datasets.objects",
 }
 
 __getattr__, __dir__, __all__ = attach(__name__, _LAZY)

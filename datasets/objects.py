@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -50,6 +50,7 @@ from kb.vocabulary import GRASP_IDS, REGIONS, TASKS
 
 __all__ = [
     "OBJECTS",
+    "object_names",
     "EverydayObject",
     "ObjectPart",
     "make_object",
@@ -860,6 +861,16 @@ def _normalise(table: Mapping[str, float], keep: set[str] | None = None) -> dict
     if s <= 0:
         raise ValueError("preference table has no mass over the object's regions")
     return {k: v / s for k, v in items.items()}
+
+
+def object_names(objects: str | Sequence[str] = "all") -> list[str]:
+    """``"all"`` (every bundled kind, in :data:`OBJECTS` order) or the given names,
+    checked: an unknown name raises ``ValueError`` listing the bundled ones."""
+    names = list(OBJECTS) if objects == "all" else list(objects)
+    unknown = [n for n in names if n not in OBJECTS]
+    if unknown:
+        raise ValueError(f"unknown objects {unknown}; bundled: {', '.join(OBJECTS)}")
+    return names
 
 
 def make_object(name: str, seed: int | None = None, scale: float = 1.0) -> EverydayObject:

@@ -150,13 +150,10 @@ def practice(kb_path: str | Path, objects: str | Sequence[str] = "all", instance
     ``rows``, its instances as ``trials``) whose ``sha256`` digests the settings (kept in
     ``meta["practice"]``) with the learned tables it ranked with (:func:`tables_digest`).
     """
-    import datasets
+    from datasets.objects import object_names
     from kb import KnowledgeBase
 
-    names = list(datasets.OBJECTS) if objects == "all" else list(objects)
-    unknown = [n for n in names if n not in datasets.OBJECTS]
-    if unknown:
-        raise ValueError(f"unknown objects {unknown}; bundled: {', '.join(datasets.OBJECTS)}")
+    names = object_names(objects)
     if int(instances) < 1:
         raise ValueError(f"instances must be >= 1, got {instances}")
     if int(top_k) < 1:

@@ -190,17 +190,14 @@ def evaluate(
     dict
         ``overall`` and ``per_object`` figures per method and the ``trials`` rows.
     """
-    import datasets
+    from datasets.objects import object_names
     from decomposition import decompose
     from kb import KnowledgeBase
     from kb.vocabulary import check_task
     from synthesis.execution import execute, load_object
     from synthesis.grasp_list import synthesize
 
-    names = list(datasets.OBJECTS) if objects == "all" else list(objects)
-    unknown = [n for n in names if n not in datasets.OBJECTS]
-    if unknown:
-        raise ValueError(f"unknown objects {unknown}; bundled: {', '.join(datasets.OBJECTS)}")
+    names = object_names(objects)
     if int(instances) < 1:
         raise ValueError(f"instances must be >= 1, got {instances}")
     bad = [m for m in methods if m not in METHODS]
