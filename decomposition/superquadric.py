@@ -369,6 +369,7 @@ def _rodrigues(omega: NDArray) -> NDArray:
 
 
 _DIAG = np.arange(3)
+_DIAG11 = np.arange(11)
 # The extent rows' local axis k = m mod 3 per row m, and the Levi-Civita symbols
 # ε[j, k_m, i] of the cross products (e_k × l)_j = ε_jki l_i.
 _K6 = np.array([0, 1, 2, 0, 1, 2])
@@ -377,6 +378,11 @@ _LEVI_CIVITA = np.zeros((3, 3, 3))
 for _i, _j, _k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
     _LEVI_CIVITA[_i, _j, _k], _LEVI_CIVITA[_i, _k, _j] = 1.0, -1.0
 _EPS6 = _LEVI_CIVITA[:, _K6, :].transpose(1, 0, 2)  # (6, 3, 3): [m, j, i] = ε[j, k_m, i]
+# Row m's cross product (e_k × l)_j has one term, sign _CROSS_S[m, j] times l_i,
+# i = _CROSS_I[m, j] (0 and any i where j = k).
+_CROSS_I = np.abs(_EPS6).argmax(axis=2)
+_CROSS_S = _EPS6.sum(axis=2)
+_DA6 = np.repeat([1.0, -C.SQ_EXTENT_ONE_SIDED], 3)  # d over_m / d a_{k_m}
 
 
 @dataclass
@@ -426,13 +432,17 @@ class _Batch:
         self.points_t = np.asarray(self.points_t, dtype=self.dtype)
         if self.points_t.ndim == 2:
             self.points_t = self.points_t[None]
-        # Per-evaluation constants: 1/s0 times the row mask (padded rows have residual
-        # and Jacobian 0), and whether the six extent rows are on.
+        # Per-batch constants: 1/s0 times the row mask (padded rows have residual and
+        # Jacobian 0), whether the six extent rows are on, their weight and growth.
+        s = len(self.s0)
         inv_s0 = (1.0 / np.asarray(self.s0, dtype=np.float64))[:, None]
         if self.mask is not None:
             inv_s0 = inv_s0 * self.mask
         self._inv_s0 = inv_s0.astype(self.dtype)
         self._extra = 6 if np.any(np.asarray(self.extent_weight) > 0) else 0
+        self._weight = np.array(np.broadcast_to(self.extent_weight, (s, 1)), dtype=np.float64)
+        self._grow = 1.0 + np.array(np.broadcast_to(self.extent_margin, (s, 3)),
+                                    dtype=np.float64)
 
     def take(self, sel: NDArray) -> _Batch:
         """The batch of the candidates ``sel`` (indices)."""
@@ -443,146 +453,177 @@ class _Batch:
         return _Batch(pts, self.s0[sel], per(self.extent_weight), per(self.extent_margin),
                       self.radial, None if self.mask is None else self.mask[sel], self.dtype)
 
-    def evaluate(self, x: NDArray, rot: NDArray, jac: bool | str = True
-                 ) -> tuple[NDArray, Any, NDArray]:
+    def evaluate(self, x: NDArray, rot: NDArray, jac: bool | str = True,
+                 sel: NDArray | None = None) -> tuple[NDArray, Any, NDArray]:
         """Residuals (s, n + 6), Jacobian transposed (s, 11, n + 6) and F^e1 (s, n).
 
-        ``jac=False`` skips the Jacobian (None); ``jac="lazy"`` returns a function that
-        computes it from this evaluation's intermediates (for a step that is accepted),
-        of every candidate or of the candidates ``sel`` (indices) only.
+        ``x`` (s, ≥ 8) and ``rot`` (s, 3, 3) are the candidates' states; with ``sel``
+        (indices) they are those of the batch's candidates ``sel`` only (the others are
+        not evaluated). ``jac=False`` skips the Jacobian (None); ``jac="lazy"`` returns a
+        function that computes it from this evaluation's intermediates (for a step that
+        is accepted), of every evaluated candidate or of the positions ``sub`` among them.
         """
-        xf = x.astype(self.dtype, copy=False)
+        pts = self.points_t if sel is None or len(self.points_t) == 1 else self.points_t[sel]
+        inv_s0 = self._inv_s0 if sel is None else self._inv_s0[sel]
+        k = len(x)
+        xf = x[:, :8].astype(self.dtype)
         a = xf[:, :3, None]
         e1, e2 = xf[:, 3, None], xf[:, 4, None]
-        inv_s0 = self._inv_s0
-        d = self.points_t - xf[:, 5:8, None]                # (s, 3, n)
         rot_f = rot.astype(self.dtype, copy=False)
-        local = np.matmul(rot_f.transpose(0, 2, 1), d)      # Rᵀ (p − t)
+        local = np.matmul(rot_f.transpose(0, 2, 1), pts - xf[:, 5:8, None])  # Rᵀ (p − t)
         abs_l = np.abs(local)
-        lx = np.log(np.maximum(abs_l / a, C.SQ_COORD_FLOOR))
+        lx = np.divide(abs_l, a)
+        np.maximum(lx, C.SQ_COORD_FLOOR, out=lx)
+        np.log(lx, out=lx)
         # A = (|x|/a1)^(2/e2), B, G = S^(e2/e1) and C may overflow (|x|/a up to 1e4,
         # exponents up to 20): S and F are summed in log space, ln(u + v) = max +
-        # ln(1 + q), q = exp(−|ln u − ln v|) <= 1; A/S = 1/(1 + q) or q/(1 + q).
+        # ln(1 + q), q = exp(−|ln u − ln v|) <= 1; A/S = 1/(1 + q) if A >= B, else
+        # q/(1 + q) = 1 − 1/(1 + q): 1/2 ± (1/(1 + q) − 1/2), the sign that of ln A − ln B.
         two_e2 = 2.0 / e2
         ln_a = two_e2 * lx[:, 0]
-        diff_ab = ln_a - two_e2 * lx[:, 1]
-        q_ab = np.exp(-np.abs(diff_ab))
-        one_q_ab = 1.0 + q_ab
-        ln_s = np.maximum(ln_a, ln_a - diff_ab) + np.log(one_q_ab)
-        a_s = np.where(diff_ab >= 0.0, 1.0, q_ab) / one_q_ab   # A/S; B/S = 1 − A/S
+        ln_b = two_e2 * lx[:, 1]
+        diff_ab = ln_a - ln_b
+        one_q = np.abs(diff_ab)
+        np.negative(one_q, out=one_q)
+        np.exp(one_q, out=one_q)
+        one_q += 1.0
+        ln_s = np.maximum(ln_a, ln_b)
+        ln_s += np.log(one_q)
+        a_s = np.divide(1.0, one_q, out=ln_a)                # A/S; B/S = 1 − A/S
+        a_s -= 0.5
+        np.copysign(a_s, diff_ab, out=a_s)
+        a_s += 0.5
         ln_g = (e2 / e1) * ln_s
         ln_c = (2.0 / e1) * lx[:, 2]
         diff = ln_g - ln_c
-        q = np.exp(-np.abs(diff))
-        one_q = 1.0 + q
-        ln_f = np.maximum(ln_g, ln_c) + np.log(one_q)
-        h = np.exp(e1 * ln_f)                                # F^e1
+        one_qf = np.abs(diff)
+        np.negative(one_qf, out=one_qf)
+        np.exp(one_qf, out=one_qf)
+        one_qf += 1.0
+        ln_f = np.maximum(ln_g, ln_c)
+        ln_f += np.log(one_qf)
+        h = e1 * ln_f
+        np.exp(h, out=h)                                     # F^e1
         n = local.shape[2]
         extra = self._extra
-        r = np.empty((len(x), n + extra))
+        r = np.empty((k, n + extra))
+        norm = inv_sqrt = w_dist = s = None
         if self.radial:
             norm = np.sqrt(np.einsum("sjn,sjn->sn", local, local))
-            inv_sqrt = 1.0 / np.sqrt(np.maximum(h, 1e-8))
+            inv_sqrt = np.maximum(h, 1e-8)
+            np.sqrt(inv_sqrt, out=inv_sqrt)
+            np.divide(1.0, inv_sqrt, out=inv_sqrt)
             w_dist = 1.0 - inv_sqrt
-            r[:, :n] = norm * w_dist * inv_s0
+            np.multiply(norm * w_dist, inv_s0, out=r[:, :n])
         else:
             s = np.sqrt(xf[:, 0] * xf[:, 1] * xf[:, 2])[:, None] * inv_s0
-            r[:, :n] = s * (h - 1.0)  # Eq. 19
+            np.multiply(s, h - 1.0, out=r[:, :n])           # Eq. 19
+        ext = None
         if extra:
-            grow = 1.0 + np.broadcast_to(self.extent_margin, (len(x), 3))
-            i_max = abs_l.argmax(axis=2)                     # (s, 3)
-            rows_s = np.arange(len(x))[:, None]
-            k3 = np.arange(3)
-            sign = np.sign(local[rows_s, k3, i_max])
-            # The reach on the other side, max_i (−sign_k l_ik): below −δ a_k the points
-            # lie all on one side of the centre (a slice fitted as part of a longer
-            # shape); never for a view of a symmetric shape, whose silhouette crosses
-            # every central plane.
-            i_opp = (-sign[:, :, None] * local).argmax(axis=2)
-            reach = abs_l[rows_s, k3, i_max]
-            reach_opp = -sign * local[rows_s, k3, i_opp]
-            over = np.concatenate([x[:, :3] - grow * reach,
-                                   -reach_opp - C.SQ_EXTENT_ONE_SIDED * x[:, :3]], axis=1)
-            r[:, n:] = self.extent_weight * np.maximum(over, 0.0)
+            grow = self._grow if sel is None else self._grow[sel]
+            weight = self._weight if sel is None else self._weight[sel]
+            # The reach along each local axis and the reach on the other side of the
+            # centre, max_i (−σ_k l_ik) with σ_k the sign of the extreme point: below
+            # −δ a_k the points lie all on one side of the centre (a slice fitted as
+            # part of a longer shape); never for a view of a symmetric shape, whose
+            # silhouette crosses every central plane.
+            l_hi, neg_lo = local.max(axis=2), -local.min(axis=2)          # (s, 3)
+            over = np.empty((k, 6))
+            over[:, :3] = x[:, :3] - grow * np.maximum(l_hi, neg_lo)
+            over[:, 3:] = -np.minimum(l_hi, neg_lo) - C.SQ_EXTENT_ONE_SIDED * x[:, :3]
+            np.multiply(weight, np.maximum(over, 0.0), out=r[:, n:])
+            ext = (l_hi >= neg_lo, over, grow, weight)
         if not jac:
             return r, None, h
 
-        parts = [xf, rot_f, inv_s0, local, abs_l, lx, a_s, ln_s, diff, q / one_q, ln_f, h,
-                 norm if self.radial else None, inv_sqrt if self.radial else None,
-                 w_dist if self.radial else None, None if self.radial else s]
-        ext = [i_max, i_opp, sign, over, np.broadcast_to(grow, (len(x), 3)),
-               np.broadcast_to(self.extent_weight, (len(x), 1))] if extra else None
+        parts = (xf, rot_f, inv_s0, local, abs_l, lx, a_s, ln_s, diff, one_qf, ln_f, h,
+                 norm, inv_sqrt, w_dist, s)
 
-        def jacobian(sel: NDArray | None = None) -> NDArray:
-            if sel is None:
+        def jacobian(sub: NDArray | None = None) -> NDArray:
+            if sub is None:
                 return self._jacobian(*parts, ext)
-            return self._jacobian(*[None if v is None else v[sel] for v in parts],
-                                  None if ext is None else [v[sel] for v in ext])
+            return self._jacobian(*[None if v is None else v[sub] for v in parts],
+                                  None if ext is None else [v[sub] for v in ext])
 
         return r, (jacobian if jac == "lazy" else jacobian()), h
 
     def _jacobian(self, x: NDArray, rot: NDArray, inv_s0: NDArray, local: NDArray,
                   abs_l: NDArray, lx: NDArray, a_s: NDArray, ln_s: NDArray,
-                  diff: NDArray, q_f: NDArray, ln_f: NDArray, h: NDArray, norm: NDArray | None,
-                  inv_sqrt: NDArray | None, w_dist: NDArray | None, s: NDArray | None,
-                  ext: list | None) -> NDArray:
+                  diff: NDArray, one_qf: NDArray, ln_f: NDArray, h: NDArray,
+                  norm: NDArray | None, inv_sqrt: NDArray | None, w_dist: NDArray | None,
+                  s: NDArray | None, ext: Any) -> NDArray:
         a = x[:, :3, None]
         e1, e2 = x[:, 3, None], x[:, 4, None]
-        n = local.shape[2]
+        k, n = len(x), local.shape[2]
         extra = 6 if ext is not None else 0
-        # G/F = 1/(1 + q) if G >= C else q/(1 + q); C/F = 1 − G/F (q_f = q/(1 + q)).
-        g_f = np.where(diff >= 0.0, 1.0 - q_f, q_f)
-        hg2 = 2.0 * h * g_f
+        # G/F = 1/(1 + q) if G >= C else q/(1 + q); C/F = 1 − G/F (as A/S above).
+        g_f = np.divide(1.0, one_qf)
+        g_f -= 0.5
+        np.copysign(g_f, diff, out=g_f)
+        g_f += 0.5
+        h2 = 2.0 * h
+        hg2 = h2 * g_f
         # dH/d ln|l_k| = −dH/d ln a_k per axis: 2 H (G/F)(A/S), 2 H (G/F)(B/S), 2 H (C/F).
         w = np.empty_like(local)
-        w[:, 0] = hg2 * a_s
-        w[:, 1] = hg2 - w[:, 0]
-        w[:, 2] = 2.0 * h - hg2
-        safe = np.copysign(np.maximum(abs_l, C.SQ_COORD_FLOOR * a), local)
-        grad = w / safe                                      # dH/d local
-        dh_a = -w / a
+        np.multiply(hg2, a_s, out=w[:, 0])
+        np.subtract(hg2, w[:, 0], out=w[:, 1])
+        np.subtract(h2, hg2, out=w[:, 2])
+        grad = np.maximum(abs_l, C.SQ_COORD_FLOOR * a)
+        np.copysign(grad, local, out=grad)
+        np.divide(w, grad, out=grad)                         # dH/d local
         # dH/de1 = H [ln F − (e2 (G/F) ln S + 2 (C/F) ln Z) / e1]
         dh_e1 = h * (ln_f - (e2 * g_f * ln_s + 2.0 * (1.0 - g_f) * lx[:, 2]) / e1)
         # dH/de2 = H (G/F) [ln S − 2 ((A/S) ln X + (B/S) ln Y) / e2]
         dh_e2 = 0.5 * hg2 * (ln_s - 2.0 * (lx[:, 1] + a_s * (lx[:, 0] - lx[:, 1])) / e2)
-        jt = np.empty((len(x), 11, n + extra))
+        jt = np.empty((k, 11, n + extra))
         if self.radial:
-            # d = |l| (1 − H^(−1/2)): dd = (1 − H^(−1/2)) d|l| + |l| H^(−3/2) / 2 dH.
-            u = 0.5 * norm * inv_sqrt**3 * inv_s0
-            jt[:, 0:3, :n] = u[:, None] * dh_a
-            jt[:, 3, :n] = u * dh_e1
-            jt[:, 4, :n] = u * dh_e2
-            g_pose = u[:, None] * grad
+            # d = |l| (1 − H^(−1/2)): dd = (1 − H^(−1/2)) d|l| + |l| H^(−3/2) / 2 dH,
+            # and dH/da_k = −w_k / a_k.
+            u = 0.5 * norm * inv_sqrt * inv_sqrt * inv_sqrt * inv_s0
+            np.multiply(w, -u[:, None] / a, out=jt[:, 0:3, :n])
+            np.multiply(u, dh_e1, out=jt[:, 3, :n])
+            np.multiply(u, dh_e2, out=jt[:, 4, :n])
+            g_pose = grad
+            g_pose *= u[:, None]
             g_pose += (w_dist * inv_s0 / np.maximum(norm, 1e-12))[:, None] * local
         else:
-            # plus the derivative of the sqrt(a1 a2 a3) factor of Eq. 19.
-            jt[:, 0:3, :n] = s[:, None] * (dh_a + (h - 1.0)[:, None] / (2.0 * a))
-            jt[:, 3, :n] = s * dh_e1
-            jt[:, 4, :n] = s * dh_e2
-            g_pose = s[:, None] * grad
-        jt[:, 5:8, :n] = -np.matmul(rot, g_pose)             # local = Rᵀ (p − t)
+            # plus the derivative of the sqrt(a1 a2 a3) factor of Eq. 19:
+            # s (dH/da_k + (H − 1) / (2 a_k)) = s / a_k ((H − 1) / 2 − w_k).
+            w -= (0.5 * (h - 1.0))[:, None]
+            np.multiply(w, -s[:, None] / a, out=jt[:, 0:3, :n])
+            np.multiply(s, dh_e1, out=jt[:, 3, :n])
+            np.multiply(s, dh_e2, out=jt[:, 4, :n])
+            g_pose = grad
+            g_pose *= s[:, None]
+        np.negative(np.matmul(rot, g_pose), out=jt[:, 5:8, :n])  # local = Rᵀ (p − t)
         # ∇ · (l × ω) = ω · (∇ × l)
         gx, gy, gz = g_pose[:, 0], g_pose[:, 1], g_pose[:, 2]
         lxx, lyy, lzz = local[:, 0], local[:, 1], local[:, 2]
-        jt[:, 8, :n] = gy * lzz - gz * lyy
-        jt[:, 9, :n] = gz * lxx - gx * lzz
-        jt[:, 10, :n] = gx * lyy - gy * lxx
+        np.multiply(gy, lzz, out=jt[:, 8, :n])
+        jt[:, 8, :n] -= gz * lyy
+        np.multiply(gz, lxx, out=jt[:, 9, :n])
+        jt[:, 9, :n] -= gx * lzz
+        np.multiply(gx, lyy, out=jt[:, 10, :n])
+        jt[:, 10, :n] -= gy * lxx
         if ext is not None:
             # The six extent rows at once: row m bounds local axis k = m mod 3 through
             # the extreme point along it (m < 3) or the farthest on the other side.
-            i_max, i_opp, sign, over, grow, w0 = ext
-            idx = np.concatenate([i_max, i_opp], axis=1)                 # (s, 6)
+            pos, over, grow, weight = ext
+            i_hi, i_lo = local.argmax(axis=2), local.argmin(axis=2)
+            idx = np.concatenate([np.where(pos, i_hi, i_lo), np.where(pos, i_lo, i_hi)],
+                                 axis=1)                                  # (s, 6)
+            sign = np.where(pos, 1.0, -1.0)
             sgn = np.concatenate([sign, -sign], axis=1)
-            wt = w0 * np.concatenate([np.broadcast_to(grow, (len(x), 3)),
-                                      np.ones((len(x), 3))], axis=1)
-            ext_t = np.zeros((len(x), 11, 6))
+            wt = weight * np.concatenate([grow, np.ones((k, 3))], axis=1)
+            ext_t = np.zeros((k, 11, 6))
             # over_m = da_m a_k − g_m reach_m (+ const), da = 1 or −δ.
-            ext_t[:, _K6, _M6] = w0 * np.repeat([1.0, -C.SQ_EXTENT_ONE_SIDED], 3)
+            ext_t[:, _K6, _M6] = weight * _DA6
             # reach_m = sgn_m l_k: −d reach/dt = sgn_m R[:, k]; d reach/dω = sgn_m e_k × l.
-            ext_t[:, 5:8, :] = (wt * sgn)[:, None, :] * rot[:, :, _K6]
-            l_ext = local[np.arange(len(x))[:, None], :, idx]            # (s, 6, 3)
-            ext_t[:, 8:11, :] = (np.einsum("mji,smi->sjm", _EPS6, l_ext)
-                                 * (-wt * sgn)[:, None, :])
+            wsgn = wt * sgn
+            ext_t[:, 5:8, :] = wsgn[:, None, :] * rot[:, :, _K6]
+            # (e_k × l)_j = ε_jki l_i: one component of l per j, gathered with its sign.
+            l_ext = local[np.arange(k)[:, None, None], _CROSS_I, idx[:, :, None]]  # (s, 6, 3)
+            ext_t[:, 8:11, :] = (l_ext * (_CROSS_S * -wsgn[:, :, None])).transpose(0, 2, 1)
             ext_t *= (over > 0)[:, None, :]
             jt[:, :, n:] = ext_t
         return jt
@@ -642,12 +683,15 @@ def _levenberg_marquardt(
     s = len(x)
     out_x, out_rot = x.copy(), rot.copy()
     out_cost = np.zeros(s)
+    out_evals = np.zeros(s, dtype=int)
     status = np.zeros(s, dtype=int)
     n = batch.points_t.shape[2]
     f2 = f_scale**2
     gid = np.zeros(s, dtype=int) if groups is None else np.asarray(groups, dtype=int)
+    gid_all = gid
     n_groups = int(gid.max()) + 1
     budget = np.broadcast_to(np.asarray(max_iter, dtype=int), (n_groups,))
+    caps = {int(b) for b in budget}
 
     def cost_of(r: NDArray) -> tuple[NDArray, NDArray | None]:
         if loss == "linear":
@@ -668,39 +712,50 @@ def _levenberg_marquardt(
                 np.matmul(jt, r[:, :, None])[:, :, 0])
 
     # Working arrays hold the candidates still in the race (ids); a candidate that has
-    # converged stays in them with its step forced to 0 until the race is compacted.
-    # Only the normal equations of the current points are kept, not their Jacobians.
+    # converged stays in them with its step forced to 0 (it still ranks in the schedule
+    # and the exact-fit test) until a schedule drop compacts the race; only the running
+    # ones are evaluated. Only the normal equations of the current points are kept, not
+    # their residuals or Jacobians. x carries the 11 unknowns of a step, the last three
+    # (the rotation increment) always 0 between steps.
     ids = np.arange(s)
-    x, rot = x.copy(), rot.copy()
-    r, jt, h = batch.evaluate(x, rot)
+    x11 = np.zeros((s, 11))
+    x11[:, :8] = x
+    rot = rot.copy()
+    r, jt, h = batch.evaluate(x11, rot)
     cost, wts = cost_of(r)
     a_mat, grad = normal_equations(jt, r, wts)
-    del jt
-    evaluations = np.bincount(gid, minlength=n_groups)
+    del jt, r, wts
+    n_evals = np.ones(s, dtype=int)
     lam = np.full(s, C.SQ_LM_LAMBDA0)
     nu = np.full(s, 2.0)
     running = np.ones(s, dtype=bool)
-    eye = np.eye(11, dtype=bool)
     inf3 = np.full((s, 3), np.inf)
     lb_full = np.concatenate([np.broadcast_to(lb, (s, 8)), -inf3], axis=1)
     ub_full = np.concatenate([np.broadcast_to(ub, (s, 8)), inf3], axis=1)
     schedule_at = dict(schedule)
     n_rows = (np.full(s, float(n)) if batch.mask is None else batch.mask.sum(axis=1))
+    s0sq = batch.s0**2
+    cap = budget[gid]
+    member = gid[None, :] == np.arange(n_groups)[:, None]   # (g, s)
 
     def keep(sel: NDArray) -> None:
-        nonlocal ids, gid, x, rot, r, a_mat, grad, h, cost, wts, lam, nu, running, batch
-        nonlocal lb_full, ub_full, n_rows
-        ids, gid, x, rot, r, h = ids[sel], gid[sel], x[sel], rot[sel], r[sel], h[sel]
-        a_mat, grad = a_mat[sel], grad[sel]
+        nonlocal ids, gid, x11, rot, a_mat, grad, h, cost, lam, nu, running, batch
+        nonlocal lb_full, ub_full, n_rows, s0sq, cap, member, n_evals
+        ids, gid, x11, rot, h = ids[sel], gid[sel], x11[sel], rot[sel], h[sel]
+        a_mat, grad, n_evals = a_mat[sel], grad[sel], n_evals[sel]
         cost, lam, nu, running = cost[sel], lam[sel], nu[sel], running[sel]
         lb_full, ub_full, n_rows = lb_full[sel], ub_full[sel], n_rows[sel]
-        wts = None if wts is None else wts[sel]
+        s0sq, cap, member = s0sq[sel], cap[sel], member[:, sel]
         batch = batch.take(sel)
 
+    def write_out() -> None:
+        out_x[ids], out_rot[ids], out_cost[ids], out_evals[ids] = x11[:, :8], rot, cost, n_evals
+
     for it in range(int(budget.max())):
-        running &= budget[gid] > it  # a group's cap ends its candidates (status 0)
+        if it in caps:
+            running &= cap > it  # a group's cap ends its candidates (status 0)
         if it in schedule_at:
-            score = cost * batch.s0**2
+            score = cost * s0sq
             sel = np.ones(len(ids), dtype=bool)
             for g in range(n_groups):
                 members = np.flatnonzero(gid == g)
@@ -708,79 +763,84 @@ def _levenberg_marquardt(
                     sel[members[np.argsort(score[members])[schedule_at[it]:]]] = False
             if not sel.all():
                 status[ids[~sel]] = -1
-                out_x[ids], out_rot[ids], out_cost[ids] = x, rot, cost
+                write_out()
                 keep(np.flatnonzero(sel))
         if not running.any():
             break
         if exact_rms > 0:
-            score = cost * batch.s0**2
-            for g in np.unique(gid[running]):
-                members = np.flatnonzero(gid == g)
-                best = members[np.argmin(score[members])]
-                res2 = (h[best] - 1.0) ** 2
-                if batch.mask is not None:
-                    res2 = res2 * batch.mask[best]
-                if 0.5 * np.sqrt(res2.sum() / n_rows[best]) < exact_rms:
-                    status[ids[best]] = 3
-                    running[members] = False
-            if not running.any():
-                break
-        xs = np.zeros((len(ids), 11))
-        xs[:, :8] = x
-        held = ((xs <= lb_full) & (grad > 0)) | ((xs >= ub_full) & (grad < 0))
-        held[~running] = True                                        # converged: δ = 0
-        diag = np.maximum(np.diagonal(a_mat, axis1=1, axis2=2), 1e-30)
-        m = a_mat + (lam[:, None] * diag)[:, :, None] * eye
-        m[held[:, :, None] | held[:, None, :]] = 0.0
-        m[:, eye] += held  # held variables: δ = 0
-        rhs = np.where(held, 0.0, -grad)
-        step = np.linalg.solve(m, rhs[:, :, None])[:, :, 0]
-        trial = np.clip(xs + step, lb_full, ub_full)
-        step = trial - xs
-        predicted = -(np.einsum("ij,ij->i", grad, step)
-                      + 0.5 * np.einsum("ij,ijk,ik->i", step, a_mat, step))
+            # Every group at once (groups are few): its lowest cost · s0², and whether
+            # that candidate's point residuals F^e1 − 1 have an RMS below exact_rms.
+            best = np.where(member, cost * s0sq, np.inf).argmin(axis=1)   # (g,)
+            res2 = np.square(h[best] - 1.0)
+            if batch.mask is not None:
+                res2 *= batch.mask[best]
+            exact = ((0.5 * np.sqrt(res2.sum(axis=1) / n_rows[best]) < exact_rms)
+                     & (member & running).any(axis=1))
+            if exact.any():
+                status[ids[best[exact]]] = 3
+                running &= ~exact[gid]
+                if not running.any():
+                    break
+        held = ((x11 <= lb_full) & (grad > 0)) | ((x11 >= ub_full) & (grad < 0))
+        held |= ~running[:, None]                                    # converged: δ = 0
+        free = ~held
+        # (A + λ diag A) δ = −g on the free variables, δ = 0 on the held ones.
+        diag = np.diagonal(a_mat, axis1=1, axis2=2)
+        m = a_mat * (free[:, :, None] & free[:, None, :])
+        m[:, _DIAG11, _DIAG11] = np.where(held, 1.0,
+                                          diag + lam[:, None] * np.maximum(diag, 1e-30))
+        step = np.linalg.solve(m, (-grad * free)[:, :, None])[:, :, 0]
+        trial = np.minimum(np.maximum(x11 + step, lb_full), ub_full)
+        step = trial - x11
+        predicted = -np.einsum("ij,ij->i", step,
+                               grad + 0.5 * np.matmul(a_mat, step[:, :, None])[:, :, 0])
         rot_trial = np.matmul(rot, _rodrigues(step[:, 8:]))
         run = np.flatnonzero(running)
-        if len(run) == len(ids):
-            r_t, jt_lazy, h_t = batch.evaluate(trial[:, :8], rot_trial, jac="lazy")
+        all_run = len(run) == len(ids)
+        if all_run:
+            r_t, jt_lazy, h_t = batch.evaluate(trial, rot_trial, jac="lazy")
+            cost_t, wts_t = cost_of(r_t)
         else:
             # Converged candidates (step 0) wait for the next compaction: only the
-            # running ones are evaluated.
-            r_run, jt_lazy, h_run = batch.take(run).evaluate(trial[run, :8], rot_trial[run],
-                                                             jac="lazy")
-            r_t, h_t = r.copy(), h.copy()
-            r_t[run], h_t[run] = r_run, h_run
-        evaluations += np.bincount(gid[running], minlength=n_groups)
-        cost_t, wts_t = cost_of(r_t)
+            # running ones are evaluated; the others keep their cost (gain 0).
+            r_t, jt_lazy, h_t = batch.evaluate(trial[run], rot_trial[run], jac="lazy",
+                                               sel=run)
+            cost_run, wts_t = cost_of(r_t)
+            cost_t = cost.copy()
+            cost_t[run] = cost_run
+        n_evals += running
         near_gauss_newton = lam <= C.SQ_LM_LAMBDA_CONVERGED
         gain = (cost - cost_t) / np.maximum(predicted, 1e-12 * cost + 1e-300)
         accept = running & (gain > 0) & np.isfinite(cost_t)
         # Nielsen's update of λ.
-        lam_acc = lam * np.maximum(1.0 / 3.0, 1.0 - (2.0 * np.clip(gain, 0.0, 1.0) - 1.0) ** 3)
-        lam = np.where(accept, lam_acc, lam * nu)
+        gain = np.minimum(np.maximum(gain, 0.0), 1.0)
+        lam = np.where(accept, lam * np.maximum(1.0 / 3.0, 1.0 - (2.0 * gain - 1.0) ** 3),
+                       lam * nu)
         nu = np.where(accept, 2.0, 2.0 * nu)
-        small_step = (np.abs(step) <= C.SQ_LM_XTOL * (np.abs(xs) + C.SQ_LM_XTOL)).all(axis=1)
+        small_step = (np.abs(step) <= C.SQ_LM_XTOL * (np.abs(x11) + C.SQ_LM_XTOL)).all(axis=1)
         # A small decrease means convergence only for a nearly undamped step: a heavily
         # damped one is short and decreases little anywhere.
         small_change = accept & near_gauss_newton & (cost - cost_t <= C.SQ_LM_FTOL * cost)
-        x = np.where(accept[:, None], trial[:, :8], x)
-        rot = np.where(accept[:, None, None], rot_trial, rot)
-        r = np.where(accept[:, None], r_t, r)
-        # The Jacobian only where the step was accepted (accepted ⊆ running = run).
+        # The accepted steps (accepted ⊆ running = run), and their Jacobians' normal
+        # equations; x11's rotation increment stays 0 (the step is in rot).
         acc = np.flatnonzero(accept)
         if len(acc):
-            pos = np.searchsorted(run, acc)
-            jt_acc = jt_lazy(None if len(pos) == len(run) else pos)
+            pos = acc if all_run else np.searchsorted(run, acc)
+            every = len(pos) == len(r_t)
+            x11[acc, :8] = trial[acc, :8]
+            rot[acc] = rot_trial[acc]
+            cost[acc] = cost_t[acc]
+            h[acc] = h_t if every else h_t[pos]
+            jt_acc = jt_lazy(None if every else pos)
             a_mat[acc], grad[acc] = normal_equations(
-                jt_acc, r_t[acc], None if wts_t is None else wts_t[acc])
-        h = np.where(accept[:, None], h_t, h)
-        cost = np.where(accept, cost_t, cost)
-        if wts is not None:
-            wts = np.where(accept[:, None], wts_t, wts)
+                jt_acc, r_t if every else r_t[pos],
+                None if wts_t is None else (wts_t if every else wts_t[pos]))
         done = running & (small_change | small_step | (lam > C.SQ_LM_LAMBDA_MAX))
-        status[ids[done]] = np.where(small_change[done], 1, 2)
-        running &= ~done
-    out_x[ids], out_rot[ids], out_cost[ids] = x, rot, cost
+        if done.any():
+            status[ids[done]] = np.where(small_change[done], 1, 2)
+            running &= ~done
+    write_out()
+    evaluations = np.bincount(gid_all, weights=out_evals, minlength=n_groups).astype(int)
     return _LMResult(out_x, out_rot, out_cost, evaluations, status)
 
 
@@ -808,7 +868,7 @@ def _starts(points: NDArray, prior: str | None, lo_e: NDArray, hi_e: NDArray
             ) -> list[tuple[NDArray, NDArray, NDArray]]:
     """Initial (R0, scale, eps) per start: core §3.2 (ellipsoid, centroid, inertia axes)
     with each principal axis in turn as the superquadric z, in two exponent regimes."""
-    centroid = points.mean(axis=0)
+    centroid = _mean(points)
     cov = np.cov((points - centroid).T)
     _, vecs = np.linalg.eigh(cov)
     starts = []
@@ -1154,7 +1214,7 @@ def _fit(sets: list[ArrayLike], names: list[str], *, prior: str | None, concave:
         # Residual unit: sqrt(a1 a2 a3) of the start (Eq. 19) or its mean scale (radial).
         s0 = scale0.mean(axis=1) if radial else np.sqrt(np.prod(scale0, axis=1))
         ext = float(np.ptp(points, axis=0).max())
-        centre = points.mean(axis=0)
+        centre = _mean(points)
         lb = np.concatenate([[a_lo] * 3, lo_e, centre - ext])
         ub = np.concatenate([[a_hi] * 3, hi_e, centre + ext])
         x0 = np.clip(np.concatenate([scale0, eps0, t0], axis=1), lb, ub)
@@ -1180,7 +1240,7 @@ def _fit(sets: list[ArrayLike], names: list[str], *, prior: str | None, concave:
     # Stage 1: the multi-start search of every set.
     problems = [setup(p, p.search_pts, np.stack([s[1] for s in p.starts]),
                       np.stack([s[2] for s in p.starts]),
-                      np.tile(p.search_pts.mean(axis=0), (len(p.starts), 1)),
+                      np.tile(_mean(p.search_pts), (len(p.starts), 1)),
                       np.stack([s[0] for s in p.starts])) for p in parts]
     res, batch, groups = solve(parts, problems, [p.n_search for p in parts],
                                schedule=schedule, exact_rms=C.SQ_EXACT_RMS, **robust)
@@ -1278,7 +1338,7 @@ def _fit(sets: list[ArrayLike], names: list[str], *, prior: str | None, concave:
             "restarts": len(part.starts),
             "trimmed": part.trimmed,
             "status": part.status,
-            "points_centroid": part.all_pts.mean(axis=0).tolist(),
+            "points_centroid": _mean(part.all_pts).tolist(),
         }
         out.append(Superquadric(sq.scale, sq.eps, sq.translation, sq.rotation, diagnostics))
     return out
@@ -1301,14 +1361,11 @@ def _open_margins(points: NDArray, x: NDArray, rot: NDArray, margin: float) -> N
     """
     local = (points - x[5:8]) @ rot
     rel = np.abs(local) / x[:3]
-    reach = rel.max(axis=0)
-    out = np.empty(3)
-    for k in range(3):
-        near = rel[:, k] >= (1.0 - C.SQ_REACH_BAND) * reach[k]
-        others = np.delete(rel[near], k, axis=1)
-        width = float(np.sqrt(np.einsum("ij,ij->i", others, others)).max())
-        out[k] = margin * (1.0 - min(width, 1.0))
-    return out
+    near = rel >= (1.0 - C.SQ_REACH_BAND) * rel.max(axis=0)          # (n, 3) per axis k
+    sq = rel * rel
+    others = sq[:, [1, 0, 0]] + sq[:, [2, 2, 1]]                      # Σ_j≠k (l_j / a_j)²
+    width = np.sqrt(np.where(near, others, 0.0).max(axis=0))
+    return margin * (1.0 - np.minimum(width, 1.0))
 
 
 def _from_state(x: NDArray, rot: NDArray) -> Superquadric:
@@ -1321,13 +1378,22 @@ def _subsample(points: NDArray, n: int, rng: np.random.Generator) -> NDArray:
     return points[rng.choice(len(points), size=n, replace=False)]
 
 
+def _mean(points: NDArray) -> NDArray:
+    """Column means of (n, 3) points as one BLAS product (``mean(axis=0)`` reduces
+    along the short rows, ~20 times slower on 20 000 points)."""
+    return np.ones(len(points)) @ points / len(points)
+
+
 def check_degenerate(points: NDArray, rtol: float = 1e-6) -> None:
     """Raise ``ValueError`` for clouds with no volume: identical, collinear or planar.
 
-    Judged from the singular values of the centred cloud relative to the largest.
+    Judged from the singular values of the centred cloud relative to the largest: the
+    square roots of the eigenvalues of its 3 × 3 scatter matrix (a (3, n) product and a
+    3 × 3 eigen-solve instead of an SVD of the whole (n, 3) cloud).
     """
-    centred = points - points.mean(axis=0)
-    sv = np.linalg.svd(centred, compute_uv=False)
+    centred = points - _mean(points)
+    ev = np.linalg.eigvalsh(centred.T @ centred)[::-1]
+    sv = np.sqrt(np.maximum(ev, 0.0))
     if sv[0] <= 1e-12:
         raise ValueError("all points are identical; a superquadric needs a 3-D spread of "
                          "points")
