@@ -1324,12 +1324,14 @@ def _fit(sets: list[ArrayLike], names: list[str], *, prior: str | None, concave:
     elapsed = time.perf_counter() - t_start
     out = []
     for part in parts:
-        sq = _from_state(part.x, part.rot)
+        diagnostics: dict[str, Any] = {}  # filled below (one validated Superquadric a part)
+        sq = Superquadric(part.x[:3], (part.x[3], part.x[4]), part.x[5:8], part.rot,
+                          diagnostics)
         # Eq. 19 at the returned parameters (m^3), on the points of the last stage.
         eq19 = _Batch(np.ascontiguousarray(part.points_in.T), np.ones(1))
         cost = float(np.sum(eq19.evaluate(part.x[None], part.rot[None], jac=False)[0] ** 2))
         rms = float(np.sqrt(np.mean(sq.radial_distance(part.fit_pts) ** 2)))
-        diagnostics = {
+        diagnostics.update({
             "cost": cost,
             "iterations": part.evaluations,
             "rms": rms,
@@ -1339,8 +1341,8 @@ def _fit(sets: list[ArrayLike], names: list[str], *, prior: str | None, concave:
             "trimmed": part.trimmed,
             "status": part.status,
             "points_centroid": _mean(part.all_pts).tolist(),
-        }
-        out.append(Superquadric(sq.scale, sq.eps, sq.translation, sq.rotation, diagnostics))
+        })
+        out.append(sq)
     return out
 
 
