@@ -46,6 +46,7 @@ __all__ = [
     "check_candidate",
     "check_obstacles",
     "check_pose",
+    "check_poses",
     "check_side_only",
     "check_table",
     "check_top_on_standing",
@@ -254,12 +255,57 @@ def check_pose(
     wrist_to_palm: float = C.HAND_WRIST_TO_PALM,
 ) -> str | None:
     """Rules 4 and 5 (they depend on the pose only) at the grasp and at the pre-grasp."""
-    for label, T in (("grasp", object_T_grasp), ("pre-grasp", object_T_pregrasp)):
-        pts = hand_volume_points(T, wrist_to_palm)
-        reason = check_table(pts, input_T_object) or check_obstacles(pts, obstacles)
-        if reason:
-            return f"{reason} at the {label}"
-    return None
+    return check_poses([object_T_grasp], [object_T_pregrasp], input_T_object, obstacles,
+                       wrist_to_palm)[0]
+
+
+def check_poses(
+    object_T_grasps: Sequence[ArrayLike],
+    object_T_pregrasps: Sequence[ArrayLike],
+    input_T_object: ArrayLike,
+    obstacles: Sequence[tuple[str, _InsideOutside]] = (),
+    wrist_to_palm: float = C.HAND_WRIST_TO_PALM,
+    clearance: float = C.TABLE_CLEARANCE,
+    shrink: float = C.OBSTACLE_SHRINK,
+) -> list[str | None]:
+    """:func:`check_pose` of several poses at once (one inside-outside call per obstacle).
+
+    Returns the reason of each (grasp, pre-grasp) pair, as :func:`check_pose` words it
+    (the grasp first, then the pre-grasp; at each the table, then the obstacles in order),
+    or None.
+    """
+    n = len(object_T_grasps)
+    if n == 0:
+        return []
+    T = np.stack([np.asarray(G, dtype=np.float64) for G in object_T_grasps]
+                 + [np.asarray(P, dtype=np.float64) for P in object_T_pregrasps])
+    pts = hand_volume_points(T, wrist_to_palm)                 # (2n, m, 3)
+    m = pts.shape[1]
+    T_io = np.asarray(input_T_object, dtype=np.float64)
+    lowest = (pts @ T_io[2, :3] + T_io[2, 3]).min(axis=1)      # (2n,)
+    flat = pts.reshape(-1, 3)
+    inside = []
+    for _, sq in obstacles:
+        F = np.asarray(sq.inside_outside(flat), dtype=np.float64)
+        radial = np.power(np.maximum(F, 0.0), float(sq.eps[0]) / 2.0)
+        inside.append(np.count_nonzero((radial < shrink).reshape(2 * n, m), axis=1))
+    reasons: list[str | None] = []
+    for i in range(n):
+        reason = None
+        for label, row in (("grasp", i), ("pre-grasp", n + i)):
+            if lowest[row] < -clearance:
+                reason = f"hand goes {-lowest[row] * 100:.1f} cm below the table"
+            else:
+                for (name, _), counts in zip(obstacles, inside, strict=True):
+                    if counts[row]:
+                        reason = (f"hand collides with the {name} part ({counts[row]} of "
+                                  f"{m} hand points)")
+                        break
+            if reason:
+                reason = f"{reason} at the {label}"
+                break
+        reasons.append(reason)
+    return reasons
 
 
 def table_lift(

@@ -380,6 +380,7 @@ def synthesize_query(
         lever_distance = float(np.linalg.norm(offset - (offset @ up) * up))
         lever = lever_term(lever_distance)
         height = float(T_io[2, :3] @ np.asarray(sq.translation, dtype=np.float64) + T_io[2, 3])
+        placed = []
         for pose in grasp_poses(sq.rotation, sq.scale, sq.translation, hand=hand, up=up,
                                 view=view_obj, eps=sq.eps):
             G, P, lift = pose.object_T_grasp, pose.object_T_pregrasp, 0.0
@@ -390,7 +391,10 @@ def synthesize_query(
                     G[:3, 3] += lift * up
                     P[:3, 3] += lift * up
                 lift = lift or 0.0
-            pose_reason = feas.check_pose(G, P, T_io, obstacles)
+            placed.append((pose, G, P, lift))
+        pose_reasons = feas.check_poses([x[1] for x in placed], [x[2] for x in placed], T_io,
+                                        obstacles)
+        for (pose, G, P, lift), pose_reason in zip(placed, pose_reasons, strict=True):
             approach_reason = feas.check_top_on_standing(pose.approach, part.region,
                                                          bool(model.vertical))
             features = {"width": float(pose.width), "height": height,
