@@ -69,3 +69,30 @@ def test_validators():
         hand_volume_points(np.eye(3))
     with pytest.raises(ValueError, match="unknown grasp type 'g34'"):
         check_aperture("g34", 0.01)
+
+
+def test_batched_pose_check_words_each_pose_as_the_single_one():
+    from decomposition import Superquadric
+    from synthesis.feasibility import check_pose, check_poses
+
+    poses = grasp_poses(np.eye(3), [0.03, 0.05, 0.02], [0, 0, 0], symmetric=True)
+    assert [(p.approach, p.variant) for p in poses] == [("top", None), ("side", "right"),
+                                                        ("side", "front")]
+    # a box where the top pre-grasp's fingers are (10 cm up, 10 cm along +x)
+    box = Superquadric(np.array([0.03, 0.03, 0.02]), (0.1, 0.1), np.array([0.1, 0.0, 0.13]))
+    G = [p.object_T_grasp for p in poses]
+    P = [p.object_T_pregrasp for p in poses]
+    input_T_object = np.eye(4)
+    for height, expected in ((0.05, ("collides", None, None)),
+                             (0.03, ("collides", "below", "below"))):
+        input_T_object[2, 3] = height  # the part's centre this high above the table
+        batched = check_poses(G, P, input_T_object, [("top", box)])
+        single = [check_pose(g, q, input_T_object, [("top", box)])
+                  for g, q in zip(G, P, strict=True)]
+        assert batched == single
+        for reason, word in zip(batched, expected, strict=True):
+            assert (reason is None) if word is None else (word in reason)
+    assert batched[0].startswith("hand collides with the top part (")
+    assert batched[0].endswith(" of 90 hand points) at the pre-grasp")
+    assert batched[1] == "hand goes 1.4 cm below the table at the grasp"
+    assert check_poses([], [], input_T_object) == []
