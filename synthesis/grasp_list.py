@@ -481,8 +481,7 @@ def _kernel_counts(trials: dict[str, NDArray] | None, features: Mapping[str, flo
     n = len(GRASP_IDS)
     if trials is None:
         return np.zeros(n), np.zeros(n)
-    from kb.inference import kernel_weights
-
+    ell = np.asarray(C.RANK_POOL_LENGTH_SCALES, dtype=np.float64)
     key = (primitive, approach)
     sel = None if cache is None else cache.get(key)
     if sel is None:
@@ -490,14 +489,16 @@ def _kernel_counts(trials: dict[str, NDArray] | None, features: Mapping[str, flo
         w = np.where(trials["primitive"][same] == primitive, 1.0, C.RANK_POOL_OTHER_PRIMITIVE)
         w = w * np.where(trials["task"][same] == (task or ""), 1.0, C.RANK_POOL_OTHER_TASK)
         y = trials["success"][same].astype(np.float64)
-        sel = (trials["features"][same], w * y, w * (1.0 - y), trials["grasp_index"][same])
+        sel = (trials["features"][same] / ell, w * y, w * (1.0 - y),
+               trials["grasp_index"][same])
         if cache is not None:
             cache[key] = sel
-    feats, w_s, w_f, gi = sel
+    scaled, w_s, w_f, gi = sel
     if len(gi) == 0:
         return np.zeros(n), np.zeros(n)
-    x = np.array([[features[f] for f in C.RANK_POOL_FEATURES]])
-    k = kernel_weights(x, feats, C.RANK_POOL_LENGTH_SCALES)[0]
+    # kb.inference.kernel_weights, on features already divided by the length scales
+    z = scaled - np.array([features[f] for f in C.RANK_POOL_FEATURES]) / ell
+    k = np.exp(-0.5 * np.einsum("nd,nd->n", z, z))
     return (np.bincount(gi, weights=k * w_s, minlength=n),
             np.bincount(gi, weights=k * w_f, minlength=n))
 
