@@ -239,6 +239,12 @@ RANK_POOL_PRIOR = (1.0, 1.0)
 # the part's width across the grasp, its centre's height above the table, its vertical
 # extent, the object's largest extent (Eq. 1) and the grasp's horizontal lever about the
 # object's centroid — times the factors below for another primitive or another task.
+# Length scales (m): about the variation between instances of one kind. Broader ones,
+# (4, 6, 6, 20, 3) cm, predict the practice's 288 outcomes better (cross-validated
+# log-likelihood per trial -0.522 leaving the trial out, -0.589 leaving its object out,
+# against -0.551 / -0.663 here and -0.648 for one success rate for all) but ranked worse in
+# `graspkb evaluate` (success@1 / top-5 88 / 94 % against 91 / 97 %, 16 objects x 2): the
+# ranking needs the sharper memory of which contexts failed.
 RANK_POOL_FEATURES = ("width", "height", "part_height", "length", "lever")
 RANK_POOL_LENGTH_SCALES = (0.01, 0.015, 0.02, 0.03, 0.02)
 RANK_POOL_OTHER_PRIMITIVE = 0.5
