@@ -355,20 +355,21 @@ def _rodrigues(omega: NDArray) -> NDArray:
     I + sin θ K + (1 − cos θ) K², K = [ω/θ]×, written as c I + s K + (1 − c) k kᵀ."""
     angle = np.sqrt(np.einsum("ij,ij->i", omega, omega))
     axis = omega / np.maximum(angle, 1e-300)[:, None]
-    sin, cos = np.sin(angle), np.cos(angle)
-    out = (1.0 - cos)[:, None, None] * axis[:, :, None] * axis[:, None, :]
+    sin, cos = np.sin(angle)[:, None], np.cos(angle)
+    out = ((1.0 - cos)[:, None, None] * axis[:, :, None]) * axis[:, None, :]
     out[:, _DIAG, _DIAG] += cos[:, None]
-    sk = sin[:, None] * axis
-    out[:, 2, 1] += sk[:, 0]
-    out[:, 1, 2] -= sk[:, 0]
-    out[:, 0, 2] += sk[:, 1]
-    out[:, 2, 0] -= sk[:, 1]
-    out[:, 1, 0] += sk[:, 2]
-    out[:, 0, 1] -= sk[:, 2]
+    # The skew part s K, (s, 9) raveled: +s k at (2,1), (0,2), (1,0), −s k at (1,2), (2,0),
+    # (0,1) for k = (kx, ky, kz).
+    sk = sin * axis
+    flat = out.reshape(-1, 9)
+    flat[:, _SKEW_PLUS] += sk
+    flat[:, _SKEW_MINUS] -= sk
     return out
 
 
 _DIAG = np.arange(3)
+_SKEW_PLUS = np.array([7, 2, 3])    # raveled (2, 1), (0, 2), (1, 0)
+_SKEW_MINUS = np.array([5, 6, 1])   # raveled (1, 2), (2, 0), (0, 1)
 _DIAG11 = np.arange(11)
 # The extent rows' local axis k = m mod 3 per row m, and the Levi-Civita symbols
 # ε[j, k_m, i] of the cross products (e_k × l)_j = ε_jki l_i.
@@ -857,39 +858,38 @@ def _eps_bounds(prior: str | None, concave: bool) -> tuple[NDArray, NDArray]:
     return lo, hi
 
 
-def _right_handed(r: NDArray) -> NDArray:
-    if np.linalg.det(r) < 0:
-        r = r.copy()
-        r[:, 0] = -r[:, 0]
-    return r
-
-
 def _starts(points: NDArray, prior: str | None, lo_e: NDArray, hi_e: NDArray
             ) -> list[tuple[NDArray, NDArray, NDArray]]:
     """Initial (R0, scale, eps) per start: core §3.2 (ellipsoid, centroid, inertia axes)
     with each principal axis in turn as the superquadric z, in two exponent regimes."""
-    centroid = _mean(points)
-    cov = np.cov((points - centroid).T)
-    _, vecs = np.linalg.eigh(cov)
-    starts = []
-    proj = (points - centroid) @ vecs
+    centred = points - _mean(points)
+    # The inertia axes: eigenvectors of the scatter matrix (those of np.cov, whose own
+    # column means and checks cost more than the fit's setup otherwise does).
+    ev, vecs = np.linalg.eigh(centred.T @ centred)
     # Scales from the spread along the inertia axes: sqrt(3 var) is exact for the surface
-    # of an ellipsoid (var = a^2/3 for points spread over the surface).
-    spread = np.sqrt(3.0 * np.maximum(proj.var(axis=0), 1e-12))
+    # of an ellipsoid (var = a^2/3 for points spread over the surface); the variance
+    # along eigenvector j is its eigenvalue / n.
+    spread = np.sqrt(3.0 * np.maximum(ev / len(points), 1e-12))
     if prior is not None:
         regimes = [np.array(C.SQ_PRIOR_EPS[prior], dtype=float)]
     else:
         regimes = [np.array(e, dtype=float) for e in _REGIMES]
-    for z_axis in (2, 1, 0):
+    clipped = [np.minimum(np.maximum(eps, lo_e), hi_e) for eps in regimes]
+    handed = np.linalg.det(vecs)
+    starts = []
+    # z = each axis in turn, (x, y) the other two in order: permutations of parity +, −, +.
+    for z_axis, parity in ((2, 1.0), (1, -1.0), (0, 1.0)):
         perm = [k for k in range(3) if k != z_axis] + [z_axis]
-        r0 = _right_handed(vecs[:, perm])
-        for eps in regimes:
+        r0 = vecs[:, perm]
+        if parity * handed < 0:  # right-handed: flip the first axis
+            r0[:, 0] = -r0[:, 0]
+        for eps, eps0 in zip(regimes, clipped, strict=True):
             # With e1 = e2 the start is the same shape whichever axis is z: try it once.
             # (Without a prior only for the ellipsoid: the boxy start's three versions
             # lead to different basins often enough to keep.)
             if z_axis != 2 and eps[0] == eps[1] and (prior is not None or eps[0] == 1.0):
                 continue
-            starts.append((r0, spread[perm], np.clip(eps, lo_e, hi_e)))
+            starts.append((r0, spread[perm], eps0))
     return starts
 
 
@@ -1305,8 +1305,7 @@ def _fit(sets: list[ArrayLike], names: list[str], *, prior: str | None, concave:
             rots = np.concatenate([part.rot[None], part.runners_rot])
             problem = setup(part, part.points_in, xs[:, :3], xs[:, 3:5], xs[:, 5:8], rots,
                             radial=True)
-            problem.margin = np.stack([_open_margins(part.points_in, xi, ri, margin)
-                                       for xi, ri in zip(xs, rots, strict=True)])
+            problem.margin = _open_margins(part.points_in, xs, rots, margin)
             problems.append(problem)
         res, batch, groups = solve(parts, problems,
                                    [min(max_nfev, C.SQ_REFINE_NFEV)] * len(parts),
@@ -1322,17 +1321,28 @@ def _fit(sets: list[ArrayLike], names: list[str], *, prior: str | None, concave:
             part.points_in = part.fit_pts
 
     elapsed = time.perf_counter() - t_start
+    # Eq. 19 at the returned parameters (m^3), on the points of each set's last stage:
+    # every set in one (padded, masked) evaluation.
+    n_max = max(len(part.points_in) for part in parts)
+    points_t = np.empty((len(parts), 3, n_max))
+    mask = np.zeros((len(parts), n_max))
+    for i, part in enumerate(parts):
+        m = len(part.points_in)
+        points_t[i, :, :m] = part.points_in.T
+        points_t[i, :, m:] = part.points_in[0, :, None]
+        mask[i, :m] = 1.0
+    eq19 = _Batch(points_t, np.ones(len(parts)), mask=mask)
+    r = eq19.evaluate(np.stack([part.x for part in parts]),
+                      np.stack([part.rot for part in parts]), jac=False)[0]
+    costs = np.einsum("ij,ij->i", r, r)
     out = []
-    for part in parts:
+    for part, cost in zip(parts, costs, strict=True):
         diagnostics: dict[str, Any] = {}  # filled below (one validated Superquadric a part)
         sq = Superquadric(part.x[:3], (part.x[3], part.x[4]), part.x[5:8], part.rot,
                           diagnostics)
-        # Eq. 19 at the returned parameters (m^3), on the points of the last stage.
-        eq19 = _Batch(np.ascontiguousarray(part.points_in.T), np.ones(1))
-        cost = float(np.sum(eq19.evaluate(part.x[None], part.rot[None], jac=False)[0] ** 2))
         rms = float(np.sqrt(np.mean(sq.radial_distance(part.fit_pts) ** 2)))
         diagnostics.update({
-            "cost": cost,
+            "cost": float(cost),
             "iterations": part.evaluations,
             "rms": rms,
             "time": elapsed,
@@ -1347,8 +1357,8 @@ def _fit(sets: list[ArrayLike], names: list[str], *, prior: str | None, concave:
 
 
 def _open_margins(points: NDArray, x: NDArray, rot: NDArray, margin: float) -> NDArray:
-    """Extent-bound margin per local axis: μ (1 − w_k), w_k the width of the data at its
-    reach along axis k.
+    """Extent-bound margin per candidate (states x (k, ≥ 8), rotations (k, 3, 3)) and local
+    axis, (k, 3): μ (1 − w_k), w_k the width of the data (n, 3) at its reach along axis k.
 
     The margin lets a scale pass the points' reach where a sampled surface misses its
     true extreme: the tip of a rounded or pointy end, whose cross-section shrinks to a
@@ -1361,12 +1371,13 @@ def _open_margins(points: NDArray, x: NDArray, rot: NDArray, margin: float) -> N
     ``SQ_REACH_BAND`` of the reach (the superquadric's own cross-section there is
     ~0.3 for an ellipsoid, ~1 for a box or cylinder).
     """
-    local = (points - x[5:8]) @ rot
-    rel = np.abs(local) / x[:3]
-    near = rel >= (1.0 - C.SQ_REACH_BAND) * rel.max(axis=0)          # (n, 3) per axis k
+    # Local coordinates (k, 3, n), reductions along the points (contiguous).
+    local = np.matmul(rot.transpose(0, 2, 1), points.T - x[:, 5:8, None])
+    rel = np.abs(local) / x[:, :3, None]
+    near = rel >= (1.0 - C.SQ_REACH_BAND) * rel.max(axis=2, keepdims=True)  # per axis k
     sq = rel * rel
     others = sq[:, [1, 0, 0]] + sq[:, [2, 2, 1]]                      # Σ_j≠k (l_j / a_j)²
-    width = np.sqrt(np.where(near, others, 0.0).max(axis=0))
+    width = np.sqrt(np.where(near, others, 0.0).max(axis=2))
     return margin * (1.0 - np.minimum(width, 1.0))
 
 
