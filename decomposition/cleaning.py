@@ -619,7 +619,7 @@ def to_object_frame(
     input_T_object = np.eye(4)
     input_T_object[:3, :3] = rotation
     input_T_object[:3, 3] = centroid
-    return centered @ rotation, input_T_object
+    return (centered @ rotation if axes == "pca" else centered), input_T_object
 
 
 def mirror_complete(

@@ -1397,6 +1397,15 @@ def _mean(points: NDArray) -> NDArray:
     return np.ones(len(points)) @ points / len(points)
 
 
+def _scatter(points: NDArray) -> NDArray:
+    """Scatter matrix Σ (p − p̄)(p − p̄)ᵀ (3, 3) of (n, 3) points, centred and multiplied
+    as contiguous (3, n) rows (broadcasting over the rows of 3 and the (3, n) × (n, 3)
+    product of the transposed view are each ~3 times slower on 20 000 points)."""
+    rows = np.ascontiguousarray(points.T)
+    rows -= _mean(points)[:, None]
+    return np.einsum("in,jn->ij", rows, rows)
+
+
 def check_degenerate(points: NDArray, rtol: float = 1e-6) -> None:
     """Raise ``ValueError`` for clouds with no volume: identical, collinear or planar.
 
@@ -1404,8 +1413,7 @@ def check_degenerate(points: NDArray, rtol: float = 1e-6) -> None:
     square roots of the eigenvalues of its 3 × 3 scatter matrix (a (3, n) product and a
     3 × 3 eigen-solve instead of an SVD of the whole (n, 3) cloud).
     """
-    centred = points - _mean(points)
-    ev = np.linalg.eigvalsh(centred.T @ centred)[::-1]
+    ev = np.linalg.eigvalsh(_scatter(points))[::-1]
     sv = np.sqrt(np.maximum(ev, 0.0))
     if sv[0] <= 1e-12:
         raise ValueError("all points are identical; a superquadric needs a 3-D spread of "
