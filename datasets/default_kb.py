@@ -3,9 +3,11 @@
 ``build_default_kb`` draws the paper-sized demonstration set of :mod:`datasets.demos`
 (10 subjects, 510 shape demonstrations, one task trial per subject, everyday object and
 task, the 78-pair questionnaire) into a temporary folder and learns every table from it
-with :func:`learning.learn`. Everything is seeded, so the same graspkb gives the same
-counts; the shipped ``datasets/data/default_kb.sqlite`` is such a build (a test rebuilds
-it and compares the counts).
+with :func:`learning.learn`, then fills the rank pool by the simulated practice of
+:mod:`datasets.practice` (three instances of each bundled object, about three minutes on
+two cores). Everything is seeded, so the same graspkb gives the same counts; the shipped
+``datasets/data/default_kb.sqlite`` is such a build (a test rebuilds the learned tables and
+compares the counts, another checks the practice ranked with them).
 
 ``build_samples`` writes the small bundled samples: the README demo cloud
 ``samples/mug_partial.ply`` (a Kinect-noise partial view of the standing mug, table
