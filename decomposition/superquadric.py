@@ -1401,8 +1401,10 @@ def _scatter(points: NDArray) -> NDArray:
     """Scatter matrix Σ (p − p̄)(p − p̄)ᵀ (3, 3) of (n, 3) points, centred and multiplied
     as contiguous (3, n) rows (broadcasting over the rows of 3 and the (3, n) × (n, 3)
     product of the transposed view are each ~3 times slower on 20 000 points)."""
-    rows = np.ascontiguousarray(points.T)
-    rows -= _mean(points)[:, None]
+    # a new C-ordered (3, n) array whatever the layout of `points`: np.ascontiguousarray
+    # of the transpose of a Fortran-ordered cloud is a view, and centring it in place
+    # moved the caller's cloud
+    rows = np.subtract(points.T, _mean(points)[:, None], order="C")
     return np.einsum("in,jn->ij", rows, rows)
 
 

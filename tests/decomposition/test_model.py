@@ -134,3 +134,23 @@ def test_cli_user_errors_exit_2(tmp_path, capsys):
     np.save(cloud, _bottle())
     assert main(["decompose", str(cloud), "--method", "gmm", "--k", "x"]) == 2
     assert "--k must be an integer 1..3 or 'bic'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("order", ["C", "F"])
+def test_decompose_leaves_the_callers_cloud_alone(order):
+    """A read-only cloud in either memory order goes through untouched (an in-place centring
+    of a Fortran-ordered cloud once moved the caller's points and zeroed the frame's
+    origin), and the object frame maps the model's points back onto the input."""
+    from datasets import make_object, render_cloud
+
+    pts, _ = render_cloud(make_object("bottle"), view="partial", resolution=(160, 120),
+                          seed=0)
+    cloud = np.array(pts + [0.3, -0.2, 0.0], order=order)
+    cloud.setflags(write=False)
+    before = cloud.copy()
+    model = decompose(cloud)
+    assert np.array_equal(cloud, before)
+    back = model.points @ model.input_T_object[:3, :3].T + model.input_T_object[:3, 3]
+    assert back.shape == cloud.shape and np.allclose(back, cloud, atol=1e-12)
+    # the origin is the centroid of the cloud: 0.3 m, -0.2 m off the world's
+    assert np.allclose(model.input_T_object[:3, 3], before.mean(axis=0), atol=1e-12)
