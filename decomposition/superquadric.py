@@ -483,26 +483,14 @@ class _Batch:
         two_e2 = 2.0 / e2
         ln_a = two_e2 * lx[:, 0]
         ln_b = two_e2 * lx[:, 1]
-        diff_ab = ln_a - ln_b
-        one_q = np.abs(diff_ab)
-        np.negative(one_q, out=one_q)
-        np.exp(one_q, out=one_q)
-        one_q += 1.0
-        ln_s = np.maximum(ln_a, ln_b)
-        ln_s += np.log(one_q)
+        ln_s, one_q, diff_ab = _log_add(ln_a, ln_b)
         a_s = np.divide(1.0, one_q, out=ln_a)                # A/S; B/S = 1 − A/S
         a_s -= 0.5
         np.copysign(a_s, diff_ab, out=a_s)
         a_s += 0.5
         ln_g = (e2 / e1) * ln_s
         ln_c = (2.0 / e1) * lx[:, 2]
-        diff = ln_g - ln_c
-        one_qf = np.abs(diff)
-        np.negative(one_qf, out=one_qf)
-        np.exp(one_qf, out=one_qf)
-        one_qf += 1.0
-        ln_f = np.maximum(ln_g, ln_c)
-        ln_f += np.log(one_qf)
+        ln_f, one_qf, diff = _log_add(ln_g, ln_c)
         h = e1 * ln_f
         np.exp(h, out=h)                                     # F^e1
         n = local.shape[2]
@@ -628,6 +616,19 @@ class _Batch:
             ext_t *= (over > 0)[:, None, :]
             jt[:, :, n:] = ext_t
         return jt
+
+
+def _log_add(ln_u: NDArray, ln_v: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+    """ln(u + v) = max + ln(1 + q), q = exp(−|ln u − ln v|) <= 1, from ln u and ln v;
+    also ``1 + q`` and ``ln u − ln v`` (new arrays, the inputs untouched)."""
+    diff = ln_u - ln_v
+    one_q = np.abs(diff)
+    np.negative(one_q, out=one_q)
+    np.exp(one_q, out=one_q)
+    one_q += 1.0
+    total = np.maximum(ln_u, ln_v)
+    total += np.log(one_q)
+    return total, one_q, diff
 
 
 def _robust(loss: str, r2: NDArray) -> tuple[NDArray, NDArray]:
