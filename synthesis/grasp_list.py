@@ -353,8 +353,10 @@ def synthesize_query(
     # Ties: the hand's side before the front (Section 5.2.1 names "the right side of the
     # object or its frontal side" in that order).
     variant_order = {None: 0, hand: 1, "front": 2}
-    # (sort key, context index, grasp index, reason); a context per pose of a part
-    records: list[tuple[tuple, int, int, str | None]] = []
+    # (sort key, context index, grasp index, reason), a context per pose of a part; the
+    # reason is a rule's message, True for the aperture rule (worded when the candidate is
+    # built) or False for a feasible candidate
+    records: list[tuple[tuple, int, int, str | bool]] = []
     contexts: list[tuple] = []
     # the object's centroid from its parts (superquadric volumes, uniform density): the
     # weight's lever about a grasp (ranking.lever_term)
@@ -416,8 +418,7 @@ def synthesize_query(
             ctx = len(contexts)
             contexts.append((part, pose, P, G, lift, features, p_part, p_grasp, a_w, fit,
                              lever, weight))
-            # the rules in check_candidate's order; the aperture's message is written
-            # only for a candidate that is shown (True stands for it until then)
+            # the rules in check_candidate's order: 1, 2, 4-5, 3
             ap_ok = (lo_ap <= pose.width) & (pose.width <= hi_ap)
             rank_key = (order[part.region], pose.approach != "top",
                         variant_order.get(pose.variant, 3))
