@@ -103,11 +103,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "5.2.1), replacing earlier practice.")
     prac.add_argument("--kb", required=True, help="a writable knowledge base")
     prac.add_argument("--objects", default="all", help="'all' or comma-separated names")
-    prac.add_argument("--instances", type=int, default=C.PRACTICE_INSTANCES, metavar="N")
+    prac.add_argument("--instances", type=int, default=C.PRACTICE_INSTANCES, metavar="N",
+                      help=f"practice instances per object (default {C.PRACTICE_INSTANCES})")
     prac.add_argument("--top", type=int, default=C.PRACTICE_TOP_K, metavar="K",
-                      help="candidates executed per instance")
+                      help=f"candidates executed per instance (default {C.PRACTICE_TOP_K})")
     prac.add_argument("--seed", type=int, default=1, help="master seed (not 0, evaluate's)")
-    prac.add_argument("--task", default="pick_lift")
+    prac.add_argument("--task", default="pick_lift",
+                      help="task of the queries and of the stored trials")
     prac.add_argument("--workers", type=int, default=2, help="processes")
     prac.add_argument("--keep", action="store_true",
                       help="add to earlier practice trials instead of replacing them")
