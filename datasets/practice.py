@@ -52,19 +52,18 @@ class _WithTrials:
     def __getattr__(self, attr: str) -> Any:
         return getattr(self._kb, attr)
 
-    def rank_pool_trials(self, exclude_object: str | None = None) -> dict[str, np.ndarray]:
-        base = self._kb.rank_pool_trials(exclude_object)
-        if self._drop:  # the practice being replaced does not rank the new one
-            keep = base["source"] != "practice"
-            base = {k: v[keep] for k, v in base.items()}
-        rows = [r for r in self._rows if r["object"] != exclude_object]
+    def rank_pool_trials(self, exclude_object: str | None = None,
+                         exclude_source: str | None = None) -> dict[str, np.ndarray]:
+        from kb.store import trial_arrays
+
+        # the practice being replaced does not rank the new one
+        base = self._kb.rank_pool_trials(exclude_object,
+                                         "practice" if self._drop else exclude_source)
+        rows = [r for r in self._rows
+                if r["object"] != exclude_object and r["source"] != exclude_source]
         if not rows:
             return base
-        extra = {c: np.array([r[c] or "" for r in rows]).astype(str)
-                 for c in ("grasp", "approach", "primitive", "task", "object", "source")}
-        extra["features"] = np.array([[r[f] for f in C.RANK_POOL_FEATURES] for r in rows],
-                                     dtype=np.float64)
-        extra["success"] = np.array([bool(r["success"]) for r in rows])
+        extra = trial_arrays(rows)
         return {k: np.concatenate([base[k], extra[k]]) for k in base}
 
 

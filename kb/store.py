@@ -73,7 +73,7 @@ from .vocabulary import (
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
-__all__ = ["KnowledgeBase", "KnowledgeBaseError", "SCHEMA_VERSION", "COUNT_TABLES",
+__all__ = ["KnowledgeBase", "KnowledgeBaseError", "SCHEMA_VERSION", "COUNT_TABLES", "trial_arrays",
            "default_kb_path"]
 
 logger = logging.getLogger(__name__)
@@ -139,6 +139,22 @@ def _schema_sql() -> str:
 
 
 _TRIAL_KEYS = ("object", "source", "primitive", "grasp", "approach", "task")
+# the text columns of the array form of the trials (trial_arrays)
+_TRIAL_TEXT = ("grasp", "approach", "primitive", "task", "object", "source")
+
+
+def trial_arrays(trials: Sequence[Mapping[str, Any]]) -> dict[str, np.ndarray]:
+    """Rank-pool trials (dicts with the ``rank_pool_trials`` columns) as arrays:
+    ``grasp, approach, primitive, task, object, source`` (n,) str (None as ``""``),
+    ``features`` (n, d) in the order of :data:`kb.constants.RANK_POOL_FEATURES`,
+    ``success`` (n,) bool."""
+    out = {c: np.array([t.get(c) or "" for t in trials], dtype=object).astype(str)
+           for c in _TRIAL_TEXT}
+    out["features"] = np.array([[t[f] for f in constants.RANK_POOL_FEATURES] for t in trials],
+                               dtype=np.float64).reshape(len(trials),
+                                                         len(constants.RANK_POOL_FEATURES))
+    out["success"] = np.array([bool(t["success"]) for t in trials], dtype=bool)
+    return out
 _TRIALS_SQL = (
     "CREATE TABLE rank_pool_trials (id INTEGER PRIMARY KEY AUTOINCREMENT, "
     + ", ".join(f"{k} TEXT NOT NULL" for k in _TRIAL_KEYS) + ", "
@@ -604,34 +620,26 @@ class KnowledgeBase:
         self._trials = None
         return int(n)
 
-    def rank_pool_trials(self, exclude_object: str | None = None) -> dict[str, np.ndarray]:
-        """The stored trials as arrays: ``grasp, approach, primitive, task, object,
-        source`` (n,) str, ``features`` (n, d) in the order of
-        :data:`kb.constants.RANK_POOL_FEATURES`, ``success`` (n,) bool. Empty arrays for a
-        file without the table.
+    def rank_pool_trials(self, exclude_object: str | None = None,
+                         exclude_source: str | None = None) -> dict[str, np.ndarray]:
+        """The stored trials in the array form of :func:`trial_arrays` (empty for a file
+        without the table).
 
-        ``exclude_object`` drops that object's rows (leave-one-object-out evaluation).
+        ``exclude_object`` drops that object's rows (leave-one-object-out evaluation),
+        ``exclude_source`` those of that source (a practice being replaced).
         """
         if getattr(self, "_trials", None) is None:
-            cols = ("grasp", "approach", "primitive", "task", "object", "source")
-            if self._has_table("rank_pool_trials"):
-                rows = self._query(
-                    f"SELECT {', '.join(cols)}, {', '.join(constants.RANK_POOL_FEATURES)}, "
-                    "success FROM rank_pool_trials ORDER BY id")
-            else:
-                rows = []
-            n_f = len(constants.RANK_POOL_FEATURES)
-            out = {c: np.array([r[i] for r in rows], dtype=object).astype(str)
-                   for i, c in enumerate(cols)}
-            out["features"] = np.array([r[len(cols):len(cols) + n_f] for r in rows],
-                                       dtype=np.float64).reshape(len(rows), n_f)
-            out["success"] = np.array([bool(r[-1]) for r in rows], dtype=bool)
-            self._trials = out
+            cols = (*_TRIAL_TEXT, *constants.RANK_POOL_FEATURES, "success")
+            rows = (self._query(f"SELECT {', '.join(cols)} FROM rank_pool_trials ORDER BY id")
+                    if self._has_table("rank_pool_trials") else [])
+            self._trials = trial_arrays([dict(zip(cols, r, strict=True)) for r in rows])
         out = self._trials
+        keep = np.ones(len(out["success"]), dtype=bool)
         if exclude_object:
-            keep = out["object"] != exclude_object
-            return {k: v[keep] for k, v in out.items()}
-        return out
+            keep &= out["object"] != exclude_object
+        if exclude_source:
+            keep &= out["source"] != exclude_source
+        return out if keep.all() else {k: v[keep] for k, v in out.items()}
 
     # ------------------------------------------------------------------ derived arrays
 

@@ -110,12 +110,15 @@ class _PoolView:
     def __getattr__(self, attr: str) -> Any:
         return getattr(self._kb, attr)
 
-    def rank_pool_trials(self, exclude_object: str | None = None) -> dict[str, NDArray]:
-        trials = self._kb.rank_pool_trials(exclude_object)
+    def rank_pool_trials(self, exclude_object: str | None = None,
+                         exclude_source: str | None = None) -> dict[str, NDArray]:
+        """The KB's trials without the evaluated object's (``exclude_object`` is that
+        object), or none."""
         if self._mode == "none":
-            return {k: v[:0] for k, v in trials.items()}
-        keep = trials["object"] != self._name
-        return {k: v[keep] for k, v in trials.items()}
+            from kb.store import trial_arrays
+
+            return trial_arrays([])
+        return self._kb.rank_pool_trials(self._name, exclude_source)
 
 
 def _pool_view(kb: Any, mode: str, name: str) -> Any:
