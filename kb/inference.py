@@ -464,6 +464,8 @@ def kernel_outcomes(
     success: ArrayLike,
     length_scales: ArrayLike,
     trial_weights: ArrayLike | None = None,
+    groups: ArrayLike | None = None,
+    n_groups: int | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """Kernel-weighted success and failure counts of executed trials at query contexts.
 
@@ -491,10 +493,14 @@ def kernel_outcomes(
         Kernel length scale per feature (> 0, units of the features).
     trial_weights : array_like, shape (n,) or (m, n), optional
         Extra weight per trial (or per candidate and trial), in [0, 1]; default 1.
+    groups : array_like of int, shape (n,), optional
+        A group index per trial (a grasp type, say): the sums are then taken per group.
+    n_groups : int, optional
+        Number of groups (default: the largest index + 1).
 
     Returns
     -------
-    S, F : ndarray, shape (m,)
+    S, F : ndarray, shape (m,), or (m, n_groups) with ``groups``
         Weighted successes and failures.
 
     Examples
@@ -505,16 +511,26 @@ def kernel_outcomes(
     >>> float(S[0]), round(float(F[0]), 4)  # exp(-1/2) = 0.6065
     (1.0, 0.6065)
     """
-    x = np.atleast_2d(np.asarray(query, dtype=np.float64))
-    t = np.asarray(trials, dtype=np.float64).reshape(-1, x.shape[1])
     y = np.asarray(success, dtype=np.float64).reshape(-1)
-    ell = np.asarray(length_scales, dtype=np.float64).reshape(-1)
-    if len(y) != len(t):
-        raise ValueError(f"success must have one outcome per trial ({len(t)}), got {len(y)}")
-    k = kernel_weights(x, t, ell)
+    k = kernel_weights(query, trials, length_scales)
+    if len(y) != k.shape[1]:
+        raise ValueError(f"success must have one outcome per trial ({k.shape[1]}), "
+                         f"got {len(y)}")
     if trial_weights is not None:
         k = k * np.asarray(trial_weights, dtype=np.float64)
-    return k @ y, k @ (1.0 - y)
+    if groups is None:
+        return k @ y, k @ (1.0 - y)
+    g = np.asarray(groups, dtype=np.intp).reshape(-1)
+    if len(g) != len(y):
+        raise ValueError(f"groups must have one index per trial ({len(y)}), got {len(g)}")
+    size = int(g.max()) + 1 if n_groups is None and len(g) else int(n_groups or 0)
+
+    def per_group(weights: FloatArray) -> FloatArray:
+        if len(weights) == 1:  # one query: one bincount
+            return np.bincount(g, weights=weights[0], minlength=size)[None]
+        return np.stack([np.bincount(g, weights=row, minlength=size) for row in weights])
+
+    return per_group(k * y), per_group(k * (1.0 - y))
 
 
 def kernel_weights(query: ArrayLike, trials: ArrayLike, length_scales: ArrayLike) -> FloatArray:
@@ -523,10 +539,13 @@ def kernel_weights(query: ArrayLike, trials: ArrayLike, length_scales: ArrayLike
     >>> round(float(kernel_weights([[0.0, 0.0]], [[0.02, 0.0]], [0.01, 1.0])[0, 0]), 4)
     0.1353
     """
-    x = np.atleast_2d(np.asarray(query, dtype=np.float64))
+    x = np.asarray(query, dtype=np.float64)
+    if x.ndim == 1:
+        x = x[None]
     t = np.asarray(trials, dtype=np.float64).reshape(-1, x.shape[1])
-    ell = np.asarray(length_scales, dtype=np.float64).reshape(-1)
-    if ell.shape != (x.shape[1],) or np.any(ell <= 0):
+    ell = np.asarray(length_scales, dtype=np.float64)
+    if ell.shape != (x.shape[1],) or not np.all(ell > 0):
         raise ValueError(f"length_scales must be {x.shape[1]} positive lengths, got {ell}")
-    z = (x[:, None, :] - t[None, :, :]) / ell
-    return np.exp(-0.5 * np.einsum("mnd,mnd->mn", z, z))
+    z = (x[:, None, :] - t) / ell
+    z *= z
+    return np.exp(-0.5 * z.sum(axis=2))

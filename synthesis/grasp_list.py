@@ -482,26 +482,23 @@ def _kernel_counts(trials: dict[str, NDArray] | None, features: Mapping[str, flo
     n = len(GRASP_IDS)
     if trials is None:
         return np.zeros(n), np.zeros(n)
-    ell = np.asarray(C.RANK_POOL_LENGTH_SCALES, dtype=np.float64)
+    from kb.inference import kernel_outcomes
+
     key = (primitive, approach)
     sel = None if cache is None else cache.get(key)
     if sel is None:
         same = trials["approach"] == approach
         w = np.where(trials["primitive"][same] == primitive, 1.0, C.RANK_POOL_OTHER_PRIMITIVE)
         w = w * np.where(trials["task"][same] == (task or ""), 1.0, C.RANK_POOL_OTHER_TASK)
-        y = trials["success"][same].astype(np.float64)
-        sel = (trials["features"][same] / ell, w * y, w * (1.0 - y),
+        sel = (trials["features"][same], trials["success"][same], w,
                trials["grasp_index"][same])
         if cache is not None:
             cache[key] = sel
-    scaled, w_s, w_f, gi = sel
-    if len(gi) == 0:
-        return np.zeros(n), np.zeros(n)
-    # kb.inference.kernel_weights, on features already divided by the length scales
-    z = scaled - np.array([features[f] for f in C.RANK_POOL_FEATURES]) / ell
-    k = np.exp(-0.5 * np.einsum("nd,nd->n", z, z))
-    return (np.bincount(gi, weights=k * w_s, minlength=n),
-            np.bincount(gi, weights=k * w_f, minlength=n))
+    feats, success, w, gi = sel
+    x = np.array([[features[f] for f in C.RANK_POOL_FEATURES]])
+    s, f = kernel_outcomes(x, feats, success, C.RANK_POOL_LENGTH_SCALES, trial_weights=w,
+                           groups=gi, n_groups=n)
+    return s[0], f[0]
 
 
 def synthesize(
