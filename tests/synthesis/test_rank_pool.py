@@ -33,6 +33,12 @@ def test_kernel_outcomes_by_hand():
     S, F = kernel_outcomes([[0.03, 0.05]], trials, [1, 1, 1], [0.01, 0.02],
                            trial_weights=[0.5, 1.0, 0.0])
     assert (S[0], F[0]) == (pytest.approx(0.5 + np.exp(-0.5)), 0.0)
+    # per group: trials 0 and 2 in group 0, trial 1 in group 2 (group 1 has none)
+    S, F = kernel_outcomes([[0.03, 0.05]], trials, [1, 0, 0], [0.01, 0.02],
+                           groups=[0, 2, 0], n_groups=3)
+    assert S.shape == F.shape == (1, 3)
+    assert S[0].tolist() == pytest.approx([1.0, 0.0, 0.0])
+    assert F[0].tolist() == pytest.approx([np.exp(-2.0), 0.0, np.exp(-0.5)])
     assert kernel_weights([[0.0]], np.zeros((0, 1)), [1.0]).shape == (1, 0)
     with pytest.raises(ValueError, match="length_scales must be 2 positive lengths"):
         kernel_outcomes([[0.0, 0.0]], trials, [1, 0, 0], [0.01, 0.0])
