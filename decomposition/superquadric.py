@@ -594,7 +594,9 @@ class _Batch:
         jt[:, 9, :n] -= gx * lzz
         np.multiply(gx, lyy, out=jt[:, 10, :n])
         jt[:, 10, :n] -= gy * lxx
-        if ext is not None:
+        if ext is not None and not (ext[1] > 0).any():
+            jt[:, :, n:] = 0.0  # no bound is violated: the six rows are 0 (usually)
+        elif ext is not None:
             # The six extent rows at once: row m bounds local axis k = m mod 3 through
             # the extreme point along it (m < 3) or the farthest on the other side.
             pos, over, grow, weight = ext
