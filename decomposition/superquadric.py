@@ -595,7 +595,7 @@ class _Batch:
         np.multiply(gx, lyy, out=jt[:, 10, :n])
         jt[:, 10, :n] -= gy * lxx
         if ext is not None and not (ext[1] > 0).any():
-            jt[:, :, n:] = 0.0  # no bound is violated: the six rows are 0 (usually)
+            jt[:, :, n:] = 0.0  # no bound is violated (about half the calls): six zero rows
         elif ext is not None:
             # The six extent rows at once: row m bounds local axis k = m mod 3 through
             # the extreme point along it (m < 3) or the farthest on the other side.
