@@ -594,29 +594,32 @@ class _Batch:
         jt[:, 9, :n] -= gx * lzz
         np.multiply(gx, lyy, out=jt[:, 10, :n])
         jt[:, 10, :n] -= gy * lxx
-        if ext is not None and not (ext[1] > 0).any():
-            jt[:, :, n:] = 0.0  # no bound is violated (about half the calls): six zero rows
-        elif ext is not None:
-            # The six extent rows at once: row m bounds local axis k = m mod 3 through
-            # the extreme point along it (m < 3) or the farthest on the other side.
-            pos, over, grow, weight = ext
-            i_hi, i_lo = local.argmax(axis=2), local.argmin(axis=2)
-            idx = np.concatenate([np.where(pos, i_hi, i_lo), np.where(pos, i_lo, i_hi)],
-                                 axis=1)                                  # (s, 6)
-            sign = np.where(pos, 1.0, -1.0)
-            sgn = np.concatenate([sign, -sign], axis=1)
-            wt = weight * np.concatenate([grow, np.ones((k, 3))], axis=1)
-            ext_t = np.zeros((k, 11, 6))
-            # over_m = da_m a_k − g_m reach_m (+ const), da = 1 or −δ.
-            ext_t[:, _K6, _M6] = weight * _DA6
-            # reach_m = sgn_m l_k: −d reach/dt = sgn_m R[:, k]; d reach/dω = sgn_m e_k × l.
-            wsgn = wt * sgn
-            ext_t[:, 5:8, :] = wsgn[:, None, :] * rot[:, :, _K6]
-            # (e_k × l)_j = ε_jki l_i: one component of l per j, gathered with its sign.
-            l_ext = local[np.arange(k)[:, None, None], _CROSS_I, idx[:, :, None]]  # (s, 6, 3)
-            ext_t[:, 8:11, :] = (l_ext * (_CROSS_S * -wsgn[:, :, None])).transpose(0, 2, 1)
-            ext_t *= (over > 0)[:, None, :]
-            jt[:, :, n:] = ext_t
+        if ext is None:
+            return jt
+        pos, over, grow, weight = ext
+        violated = over > 0
+        if not violated.any():  # about half the calls: six zero rows
+            jt[:, :, n:] = 0.0
+            return jt
+        # The six extent rows at once: row m bounds local axis k = m mod 3 through
+        # the extreme point along it (m < 3) or the farthest on the other side.
+        i_hi, i_lo = local.argmax(axis=2), local.argmin(axis=2)
+        idx = np.concatenate([np.where(pos, i_hi, i_lo), np.where(pos, i_lo, i_hi)],
+                             axis=1)                                  # (s, 6)
+        sign = np.where(pos, 1.0, -1.0)
+        sgn = np.concatenate([sign, -sign], axis=1)
+        wt = weight * np.concatenate([grow, np.ones((k, 3))], axis=1)
+        ext_t = np.zeros((k, 11, 6))
+        # over_m = da_m a_k − g_m reach_m (+ const), da = 1 or −δ.
+        ext_t[:, _K6, _M6] = weight * _DA6
+        # reach_m = sgn_m l_k: −d reach/dt = sgn_m R[:, k]; d reach/dω = sgn_m e_k × l.
+        wsgn = wt * sgn
+        ext_t[:, 5:8, :] = wsgn[:, None, :] * rot[:, :, _K6]
+        # (e_k × l)_j = ε_jki l_i: one component of l per j, gathered with its sign.
+        l_ext = local[np.arange(k)[:, None, None], _CROSS_I, idx[:, :, None]]  # (s, 6, 3)
+        ext_t[:, 8:11, :] = (l_ext * (_CROSS_S * -wsgn[:, :, None])).transpose(0, 2, 1)
+        ext_t *= violated[:, None, :]
+        jt[:, :, n:] = ext_t
         return jt
 
 
