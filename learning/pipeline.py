@@ -183,11 +183,11 @@ def learn(log_paths: Sequence[str | Path], models_dir: str | Path | None,
     log_paths = [Path(p) for p in log_paths]
     if not log_paths and questionnaire is None:
         raise ValueError("nothing to learn: give demonstration logs and/or --questionnaire")
-    if log_paths and models_dir is None:
-        models_dir = _models_beside(log_paths[0])
     for p in [*log_paths, *([Path(questionnaire)] if questionnaire else [])]:
         if not p.is_file():
             raise FileNotFoundError(f"{p} not found")
+    if log_paths and models_dir is None:  # after the check: a missing log has no folder
+        models_dir = _models_beside(log_paths[0])
     hashes = [file_sha256(p) for p in log_paths]
     q_hash = file_sha256(questionnaire) if questionnaire else None
     seen: dict[str, Path] = {}
@@ -225,11 +225,14 @@ def learn(log_paths: Sequence[str | Path], models_dir: str | Path | None,
 
 def _models_beside(log: Path) -> Path:
     """The models folder beside a log (DESIGN.md): ``<log dir>/models`` or ``../models``."""
-    for folder in (log.parent / "models", log.parent.parent / "models"):
+    here = log.absolute().parent  # a bare file name's parent and grandparent are both "."
+    folders = (here / "models", here.parent / "models")
+    for folder in folders:
         if folder.is_dir():
             return folder
-    raise ValueError(f"no models folder beside {log} (looked for {log.parent / 'models'} and "
-                     f"{log.parent.parent / 'models'}); pass --models DIR")
+    raise ValueError(f"no models folder beside {log} (looked for "
+                     f"{' and '.join(str(f) for f in dict.fromkeys(folders))}); "
+                     "pass --models DIR")
 
 
 def _write(kb: KnowledgeBase, summary: LearnSummary, writes: list[tuple[str, pd.DataFrame]],

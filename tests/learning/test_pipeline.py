@@ -149,7 +149,11 @@ def test_models_folder_beside_the_log(tmp_path, models_dir):
     logs = tmp_path / "set" / "logs"
     logs.mkdir(parents=True)
     make_log(_trials()[:2]).to_csv(logs / "demo.csv", index=False)
-    with pytest.raises(ValueError, match="no models folder beside.*--models DIR"):
+    with pytest.raises(ValueError, match="no models folder beside.*--models DIR") as err:
         learn([logs / "demo.csv"], None, tmp_path / "kb.sqlite")
+    # both places it looked, by full path: <log dir>/models and the folder above's
+    assert f"{logs / 'models'} and {tmp_path / 'set' / 'models'}" in str(err.value)
+    with pytest.raises(FileNotFoundError, match="missing.csv not found"):  # before the folder
+        learn([logs / "missing.csv"], None, tmp_path / "kb.sqlite")
     shutil.copytree(models_dir, tmp_path / "set" / "models")  # DESIGN.md layout: ../models
     assert learn([logs / "demo.csv"], None, tmp_path / "kb.sqlite").trials_used == 2
