@@ -251,7 +251,7 @@ class KnowledgeBase:
                 raise KnowledgeBaseError(f"{path} is empty, not a graspkb knowledge base; "
                                          "build one with `graspkb learn`")
             raise FileNotFoundError(f"knowledge base {path} not found; build one with "
-                                    "`graspkb learn LOG --models DIR --kb {path}`")
+                                    f"`graspkb learn LOG --models DIR --kb {path}`")
         if exists:
             with path.open("rb") as fh:
                 magic = fh.read(len(_SQLITE_MAGIC))

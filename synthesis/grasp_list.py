@@ -42,6 +42,7 @@ from synthesis.ranking import (
     approach_term,
     lever_term,
     rank_pool_weights,
+    read_json,
 )
 
 __all__ = [
@@ -577,10 +578,7 @@ def read_grasp_list(path: str | Path) -> dict[str, Any]:
         ``discarded`` when present) lists of :class:`GraspCandidate`.
     """
     path = Path(path)
-    try:
-        data = json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{path} is not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    data = read_json(path)
     if not isinstance(data, dict) or data.get("graspkb") != FORMAT:
         raise ValueError(f"{path} is not a graspkb grasp list (expected \"graspkb\": "
                          f"\"{FORMAT}\")")

@@ -196,13 +196,25 @@ def score(factors: Mapping[str, float]) -> float:
 # ----------------------------------------------------------------------------- feedback
 
 
+def read_json(path: str | Path) -> Any:
+    """A JSON file's content, or a one-line error naming the file and what is wrong."""
+    path = Path(path)
+    if path.is_dir():
+        raise IsADirectoryError(f"{path} is a directory, not a JSON file")
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} not found")
+    try:
+        return json.loads(path.read_bytes().decode("utf-8"))
+    except UnicodeDecodeError:
+        raise ValueError(f"{path} is not a text file, so not JSON") from None
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path} is not valid JSON ({exc.msg} at line {exc.lineno})") from None
+
+
 def read_execution_result(path: str | Path) -> dict[str, Any]:
     """Read and validate an execution-result JSON (``graspkb execute --json``)."""
     path = Path(path)
-    try:
-        data = json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{path} is not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    data = read_json(path)
     if not isinstance(data, dict) or data.get("graspkb") != "execution-result":
         raise ValueError(f"{path} is not a graspkb execution result "
                          "(expected \"graspkb\": \"execution-result\")")

@@ -220,6 +220,9 @@ def run_replay(args: argparse.Namespace) -> int:
         attempts = replay_result(path, obj=args.object, record=args.record, gui=args.gui)
         _print_attempts(attempts, sys.stdout)
     else:
+        if path.suffix.lower() not in (".csv", ".txt", ".parquet", ".pq"):
+            raise ValueError(f"{path} is neither an execution result (.json, from `graspkb "
+                             "execute --json`) nor a demonstration log (.csv or .parquet)")
         if not args.trial:
             raise ValueError("replaying a demonstration log needs --trial ID")
         summary = replay_log(path, args.trial, record=args.record, gui=args.gui)

@@ -123,3 +123,27 @@ def test_query_bundled_sample_with_the_default_kb(capsys):
     assert main(["query", str(sample), "--top", "3"]) == 0
     out = capsys.readouterr().out
     assert "graspable part:" in out and out.count("\n") >= 6
+
+
+def test_result_files_that_are_missing_binary_or_not_json_exit_2(tmp_path, can_cloud,
+                                                                 kb_path, capsys):
+    # Each error is one line naming the file and what is wrong with it.
+    bad_json = tmp_path / "broken.json"
+    bad_json.write_text('{"graspkb": ')
+    cases = [
+        (["feedback", str(tmp_path / "nope.json"), "--kb", str(kb_path)],
+         f"{tmp_path / 'nope.json'} not found"),
+        (["feedback", str(tmp_path), "--kb", str(kb_path)],
+         f"{tmp_path} is a directory, not a JSON file"),
+        (["feedback", str(can_cloud), "--kb", str(kb_path)],
+         f"{can_cloud} is not a text file, so not JSON"),
+        (["feedback", str(bad_json), "--kb", str(kb_path)],
+         f"{bad_json} is not valid JSON (Expecting value at line 1)"),
+        (["replay", str(can_cloud)], "is neither an execution result (.json"),
+        (["kb", "show", str(tmp_path / "no.sqlite")],
+         f"--kb {tmp_path / 'no.sqlite'}`"),  # the path filled into the suggested command
+    ]
+    for argv, message in cases:
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert message in err and err.count("\n") == 1 and "Traceback" not in err, err
