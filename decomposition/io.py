@@ -197,7 +197,7 @@ def sample_mesh(
     else:
         mesh = mesh_or_path
     vertices = np.asarray(mesh.vertices, dtype=np.float64)
-    faces = np.asarray(mesh.faces, dtype=np.int64)
+    faces = np.asarray(getattr(mesh, "faces", ()), dtype=np.int64)  # a PointCloud has none
     if len(faces) == 0:
         raise ValueError("mesh has no faces to sample; load it as a point cloud instead")
     tri = vertices[faces]  # (f, 3, 3)
@@ -838,6 +838,10 @@ def _load_trimesh(path: Path) -> Any:
 
     try:
         loaded = trimesh.load(path, force="mesh", process=False)
+        if len(loaded.vertices) == 0 and len(loaded.faces) == 0:
+            # Forced to a mesh, a file of vertices only (an OBJ point-cloud export) comes
+            # back empty; loaded as it is, it is a point cloud.
+            loaded = trimesh.load(path, process=False)
     except Exception as exc:  # trimesh raises many types for bad files
         raise ValueError(f"{path}: could not read the mesh: {exc}") from None
     return loaded

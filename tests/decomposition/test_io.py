@@ -293,6 +293,21 @@ def test_mesh_files_are_sampled_on_the_surface(tmp_path, ext):
     assert not np.array_equal(points, load_cloud(path, n_points=300, seed=2)[0])
 
 
+
+def test_an_obj_of_vertices_only_is_read_as_its_points(tmp_path):
+    # A point-cloud export to OBJ ("v" lines, no "f"): its vertices, in file order.
+    points = np.array([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.0, 0.2, 0.0], [0.0, 0.0, 0.3]])
+    path = tmp_path / "scan.obj"
+    path.write_text("".join(f"v {x} {y} {z}\n" for x, y, z in points))
+    got, colors = load_cloud(path)
+    np.testing.assert_array_equal(got, points)
+    assert colors is None
+    with pytest.raises(ValueError, match="no faces to sample"):
+        sample_mesh(path, 10)
+    (tmp_path / "empty.obj").write_text("o nothing\n")
+    with pytest.raises(ValueError, match="the mesh is empty"):
+        load_cloud(tmp_path / "empty.obj")
+
 def test_sample_mesh_is_area_weighted():
     import trimesh
 
