@@ -90,18 +90,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         for option in _OUTPUT_OPTIONS:
             value = getattr(args, option, None)
             if isinstance(value, str) and value:
-                Path(value).parent.mkdir(parents=True, exist_ok=True)
+                folder = Path(value).parent
+                try:
+                    folder.mkdir(parents=True, exist_ok=True)
+                except OSError as exc:
+                    raise ValueError(f"cannot write {value}: cannot make its folder {folder} "
+                                     f"({exc.strerror or exc})") from None
         status = args.func(args)
-    except (ValueError, FileNotFoundError, IsADirectoryError, NotADirectoryError,
-            PermissionError, FileExistsError) as exc:
-        message = str(exc) or exc.__class__.__name__
-        if isinstance(exc, OSError) and exc.filename and str(exc.filename) not in message:
-            message = f"{message}: {exc.filename}"
-        print(f"graspkb: error: {message.splitlines()[0]}", file=sys.stderr)
-        return EXIT_USER_ERROR
-    except KeyboardInterrupt:
-        print("graspkb: interrupted", file=sys.stderr)
-        return 130
     except BrokenPipeError:
         # The reader (`graspkb kb show KB | head`) went away: not an error of ours.
         # Point stdout at devnull so the interpreter's final flush does not raise again.
@@ -109,6 +104,16 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
+    except (ValueError, OSError) as exc:  # missing, unreadable or unwritable files too
+        message = str(exc) or exc.__class__.__name__
+        if isinstance(exc, OSError) and exc.filename and exc.strerror:
+            # the system's wording, not "[Errno 2] No such file or directory: 'x'"
+            message = f"{exc.filename}: {exc.strerror}"
+        print(f"graspkb: error: {message.splitlines()[0]}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    except KeyboardInterrupt:
+        print("graspkb: interrupted", file=sys.stderr)
+        return 130
     return EXIT_OK if status is None else int(status)
 
 

@@ -39,3 +39,29 @@ def test_output_folders_are_created(tmp_path, capsys):
     out = tmp_path / "new" / "deeper" / "model.json"
     assert main(["decompose", str(cloud), "--json", str(out)]) == 0
     assert out.is_file() and out.stat().st_size > 0
+    # A folder that cannot be made (a file is in the way): one line naming both, exit 2.
+    (tmp_path / "afile").write_text("")
+    blocked = tmp_path / "afile" / "sub" / "model.json"
+    assert main(["decompose", str(cloud), "--json", str(blocked)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"graspkb: error: cannot write {blocked}: cannot make its folder "
+                          f"{blocked.parent} (") and err.count("\n") == 1
+
+
+def test_system_errors_read_as_the_file_and_the_reason(tmp_path, capsys, monkeypatch):
+    # An OSError from deep inside (here: writing the JSON) is one line, "FILE: reason",
+    # not Python's "[Errno 28] No space left on device: 'FILE'".
+    import errno
+    import os
+
+    from datasets.default_kb import bundled_data_dir
+
+    out = tmp_path / "model.json"
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(out))
+
+    monkeypatch.setattr("json.dump", full)
+    cloud = bundled_data_dir() / "samples" / "bottle_partial.ply"
+    assert main(["decompose", str(cloud), "--json", str(out)]) == 2
+    assert capsys.readouterr().err == f"graspkb: error: {out}: No space left on device\n"
