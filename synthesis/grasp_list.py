@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -49,6 +50,7 @@ __all__ = [
     "GraspCandidate",
     "GraspQuery",
     "MIN_POINTS",
+    "query_points",
     "read_grasp_list",
     "synthesize",
     "synthesize_query",
@@ -237,19 +239,37 @@ class GraspQuery:
 # ----------------------------------------------------------------------------- Algorithm 4
 
 
-def _as_model(points_or_model: Any, method: str, random_state: int) -> Any:
-    if hasattr(points_or_model, "parts") and hasattr(points_or_model, "input_T_object"):
-        return points_or_model
-    from decomposition import decompose
+def query_points(points: ArrayLike) -> NDArray[np.float64]:
+    """The finite points of an object cloud a query can use, or a one-line ValueError.
 
-    pts = np.asarray(points_or_model, dtype=np.float64)
+    (n, 3) metres; at least :data:`MIN_POINTS` finite points; at most
+    :data:`~kb.constants.UNIT_WARNING_EXTENT` wide (a wider cloud is in millimetres or holds
+    a whole scene: every candidate would be discarded, a silent empty answer).
+    """
+    pts = np.asarray(points, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] != 3:
         raise ValueError(f"points must have shape (n, 3), got {pts.shape}")
     finite = np.isfinite(pts).all(axis=1)
     if int(finite.sum()) < MIN_POINTS:
         raise ValueError(f"cloud has {int(finite.sum())} finite points; a query needs at "
                          f"least {MIN_POINTS} (is the file empty or the crop too tight?)")
-    return decompose(pts[finite], method=method, random_state=random_state)
+    pts = pts[finite]
+    # An even subset is enough for the guess (load_cloud's unit check), off the query time.
+    subset = pts[::max(1, len(pts) // 4096)]
+    extent = max(float(subset[:, j].max() - subset[:, j].min()) for j in range(3))
+    if extent > C.UNIT_WARNING_EXTENT:
+        raise ValueError(f"the cloud spans {extent:.4g} m, more than {C.UNIT_WARNING_EXTENT:g} "
+                         "m: in millimetres, scale it by 0.001 (--scale 0.001); a whole "
+                         "scene, crop it to the object (graspkb clean)")
+    return pts
+
+
+def _as_model(points_or_model: Any, method: str, random_state: int) -> Any:
+    if hasattr(points_or_model, "parts") and hasattr(points_or_model, "input_T_object"):
+        return points_or_model
+    from decomposition import decompose
+
+    return decompose(query_points(points_or_model), method=method, random_state=random_state)
 
 
 def _identity(kb: Any, primitives: list[str], regions: list[str]) -> tuple[dict, str | None]:
@@ -283,8 +303,9 @@ def synthesize_query(
     ----------
     points_or_model : ndarray, shape (n, 3), or decomposition.ObjectModel
         The object's cloud in the world frame (m, z up, table z = 0), or its decomposition.
-    kb : kb.KnowledgeBase or None
-        The knowledge base; None opens the bundled default one for this query.
+    kb : kb.KnowledgeBase, path or None
+        The knowledge base; a path or None (the bundled default one) is opened for this
+        query.
     task : str, optional
         ``pick_place``, ``pick_lift`` or ``pick_pour``.
     hand : {"right", "left"}
@@ -300,14 +321,19 @@ def synthesize_query(
     Raises
     ------
     ValueError
-        A bad cloud (too few points), nothing fittable, an unknown task or hand, a KB
-        without the tables the query needs.
+        A bad cloud (too few points, or metres wide: millimetres or a whole scene),
+        nothing fittable, an unknown task or hand, a KB without the tables the query needs.
+    FileNotFoundError
+        A KB path that does not exist.
     """
-    if kb is None:
+    if kb is None or isinstance(kb, (str, os.PathLike)):
         from kb import KnowledgeBase
 
-        with KnowledgeBase.open() as default_kb:
-            return synthesize_query(points_or_model, default_kb, task, hand, top_k, method,
+        if kb is not None and not Path(kb).is_file():
+            raise FileNotFoundError(f"knowledge base {kb} not found; pass a .sqlite written "
+                                    "by `graspkb learn`, or None for the bundled one")
+        with KnowledgeBase.open(kb) as opened:
+            return synthesize_query(points_or_model, opened, task, hand, top_k, method,
                                     view=view, random_state=random_state)
     t0 = time.perf_counter()
     if task is not None:

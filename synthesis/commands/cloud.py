@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from kb.constants import UNIT_WARNING_EXTENT
+from synthesis.commands import positive_float
 
 
 def _bounds(text: str) -> tuple[float, ...]:
@@ -18,23 +19,13 @@ def _bounds(text: str) -> tuple[float, ...]:
     return values
 
 
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return value
-
-
 def register(subparsers: argparse._SubParsersAction) -> None:
     info = subparsers.add_parser(
         "info", help="point count, bounding box, extents, colour and unit guess of a cloud",
         description="Print the point count, bounding box, extents, whether colour is present "
                     "and a guess of the units of a point-cloud or mesh file.")
     info.add_argument("cloud", metavar="CLOUD", help="point cloud or mesh file")
-    info.add_argument("--scale", type=_positive_float, default=None,
+    info.add_argument("--scale", type=positive_float, default=None,
                       help="multiply coordinates by S first (0.001 for millimetres)")
     info.set_defaults(func=run_info)
 
@@ -46,7 +37,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     clean.add_argument("cloud", metavar="CLOUD", help="point cloud or mesh file")
     clean.add_argument("-o", "--output", required=True, metavar="OUT",
                        help="output .ply or .pcd file")
-    clean.add_argument("--voxel", type=_positive_float, default=None, metavar="M",
+    clean.add_argument("--voxel", type=positive_float, default=None, metavar="M",
                        help="voxel edge in metres (e.g. 0.003)")
     clean.add_argument("--remove-table", action="store_true",
                        help="remove the dominant plane and everything below it")
@@ -56,7 +47,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        metavar="xmin,xmax,ymin,ymax,zmin,zmax",
                        help="keep only points inside this box (metres); write --crop=-0.5,... when "
                             "xmin is negative")
-    clean.add_argument("--scale", type=_positive_float, default=None,
+    clean.add_argument("--scale", type=positive_float, default=None,
                        help="multiply coordinates by S first (0.001 for millimetres)")
     clean.add_argument("--ascii", action="store_true", help="write the text variant")
     clean.set_defaults(func=run_clean)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from synthesis.commands import positive_float
+
 __all__ = ["register", "run_decompose"]
 
 
@@ -25,7 +27,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--k", default="3", metavar="K",
                    help="GMM clusters 1..3 or 'bic' (only with --method gmm)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--scale", type=float, default=None,
+    p.add_argument("--scale", type=positive_float, default=None,
                    help="multiply coordinates by S first (0.001 for millimetres)")
     p.add_argument("--json", metavar="OUT.json", default=None, help="write the model as JSON")
     p.add_argument("--plot", metavar="OUT.png", default=None,

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from kb.vocabulary import TASKS
+from synthesis.commands import positive_float
 
 EXIT_OK, EXIT_NO_RESULT = 0, 1
 
@@ -33,6 +34,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="write a GLB scene: cloud, superquadrics, a hand marker per grasp")
     p.add_argument("--explain", action="store_true",
                    help="also list the discarded candidates with their reasons")
+    p.add_argument("--scale", type=positive_float, default=None,
+                   help="multiply coordinates by S first (0.001 for millimetres)")
     p.add_argument("--seed", type=int, default=0, help="seed of the decomposition")
     p.set_defaults(func=run_query)
 
@@ -63,7 +66,7 @@ def run_query(args: argparse.Namespace) -> int:
 
     if args.top < 0:
         raise ValueError(f"--top must be >= 0, got {args.top}")
-    points, _colors = load_cloud(args.cloud)
+    points, _colors = load_cloud(args.cloud, scale=args.scale)
     with _open_kb(args.kb) as kb:
         q = synthesize_query(points, kb, task=args.task, hand=args.hand,
                              top_k=args.top or None, method=args.method,

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from synthesis.cli import EXIT_NO_RESULT, EXIT_OK
+from synthesis.commands import positive_float
 
 __all__ = ["register", "run_evaluate", "run_execute", "run_replay"]
 
@@ -42,6 +43,9 @@ def register(subparsers: Any) -> None:
     ex.add_argument("--record", metavar="OUT.gif",
                     help="write the attempts as a GIF (or PNG frames for another suffix)")
     ex.add_argument("--json", metavar="RESULT.json", help="write the execution result")
+    ex.add_argument("--scale", type=positive_float, default=None,
+                    help="multiply a cloud's coordinates by S first (0.001 for millimetres; "
+                         "without --grasps)")
     ex.add_argument("--seed", type=int, default=0, help="seed (object instance, noise)")
     ex.set_defaults(func=run_execute)
 
@@ -110,6 +114,9 @@ def run_execute(args: argparse.Namespace) -> int:
     world_T_object = None
     hand = args.hand
     if args.grasps:
+        if args.scale is not None:
+            raise ValueError("--scale applies to a cloud queried here; with --grasps the "
+                             "grasp list holds the object it was computed on")
         data = _load_grasps(args.grasps)
         grasps = data["grasps"]
         world_T_object = data["world_T_object"]
@@ -164,11 +171,12 @@ def _query(args: argparse.Namespace) -> tuple[Any, Any, list]:
     """No grasp list: a cloud (rendered for a bundled object), decomposed and queried."""
     from decomposition import decompose, load_cloud
     from kb import KnowledgeBase
-    from synthesis.grasp_list import synthesize
+    from synthesis.grasp_list import query_points, synthesize
 
     source = Path(args.object)
     if source.exists() and not _is_physical(source):
-        points, _ = load_cloud(source)
+        points, _ = load_cloud(source, scale=args.scale)
+        points = query_points(points)
         obj: Any = None
     else:
         import datasets

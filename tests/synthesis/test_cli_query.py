@@ -147,3 +147,29 @@ def test_result_files_that_are_missing_binary_or_not_json_exit_2(tmp_path, can_c
         assert main(argv) == 2, argv
         err = capsys.readouterr().err
         assert message in err and err.count("\n") == 1 and "Traceback" not in err, err
+
+
+def test_query_scale_rescues_a_millimetre_cloud(tmp_path, can_cloud, kb_path, capsys):
+    from decomposition import load_cloud
+
+    mm = tmp_path / "can_mm.ply"
+    save_cloud(mm, load_cloud(can_cloud)[0] * 1000.0)
+    assert main(["query", str(mm), "--kb", str(kb_path)]) == 2
+    assert "in millimetres, scale it by 0.001 (--scale 0.001)" in capsys.readouterr().err
+    # The same grasps as the metre cloud's (to the float32 rounding of the files: tied
+    # scores may swap places).
+    lists = []
+    for cloud, extra in ((mm, ["--scale", "0.001"]), (can_cloud, [])):
+        out = tmp_path / f"{cloud.stem}.json"
+        assert main(["query", str(cloud), "--kb", str(kb_path), "--top", "0", "--json",
+                     str(out), *extra]) == 0
+        grasps = json.loads(out.read_text())["grasps"]
+        lists.append((sorted(g["score"] for g in grasps),
+                      sorted((g["grasp"], g["part"], g["approach"]) for g in grasps)))
+    (scores_mm, kinds_mm), (scores_m, kinds_m) = lists
+    assert kinds_mm == kinds_m and len(kinds_m) > 0
+    np.testing.assert_allclose(scores_mm, scores_m, rtol=1e-4)
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exc:
+        main(["decompose", str(can_cloud), "--scale", "-1"])
+    assert exc.value.code == 2 and "expected a positive number" in capsys.readouterr().err

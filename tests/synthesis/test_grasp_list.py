@@ -200,6 +200,21 @@ def test_validators(small_kb, tmp_path):
         read_grasp_list(bad)
 
 
+def test_a_cloud_metres_wide_is_an_error_not_an_empty_list(small_kb, tmp_path):
+    # A 12 cm can saved in millimetres spans 120 "m": every candidate would be discarded.
+    can = cylinder(0.035, 0.06, [0, 0, 0]).sample_surface(600, seed=0) + [0.5, 0.0, 0.06]
+    assert synthesize(can, small_kb)  # in metres: grasps
+    with pytest.raises(ValueError, match=r"the cloud spans 120 m, more than 3 m: in "
+                                         r"millimetres, scale it by 0\.001"):
+        synthesize(can * 1000.0, small_kb)
+    # The KB may be given by its path (opened for the query) or be missing: one line each.
+    small_kb.close()
+    path = tmp_path / "kb.sqlite"
+    assert [c.grasp for c in synthesize(can, path)] == [c.grasp for c in synthesize(can, str(path))]
+    with pytest.raises(FileNotFoundError, match="knowledge base .*nope.sqlite not found"):
+        synthesize(can, tmp_path / "nope.sqlite")
+
+
 def test_object_identity_and_task_table(small_kb):
     # Two known objects: a "can" of three cylinders, grasped by its middle to pour, and a
     # "crate" of three boxes.
