@@ -272,10 +272,16 @@ def read_questionnaire(path: str | Path, strict: bool = False) -> tuple[pd.DataF
     chosen_a = (frame["choice"] == frame["primitive_a"]).to_numpy()
     chosen_b = (frame["choice"] == frame["primitive_b"]).to_numpy()
     bad |= ~(chosen_a | chosen_b)
-    if strict and bad.any():
-        row = int(np.flatnonzero(bad)[0])
-        raise ValueError(f"questionnaire {path}: row {row + 2}: choice must be primitive_a or "
-                         f"primitive_b, all valid primitives ({', '.join(PRIMITIVE_IDS)})")
+    if bad.any():
+        rows = np.flatnonzero(bad) + 2  # file lines: the header is line 1
+        if strict:
+            raise ValueError(f"questionnaire {path}: row {rows[0]}: choice must be "
+                             "primitive_a or primitive_b, all valid primitives "
+                             f"({', '.join(PRIMITIVE_IDS)})")
+        logger.warning("questionnaire %s: skipped %d row(s) (line %s%s): each needs two "
+                       "valid primitives and a choice of one of them; --strict stops at the "
+                       "first", path, len(rows), ", ".join(map(str, rows[:5])),
+                       ", …" if len(rows) > 5 else "")
     frame = frame.loc[~bad].copy()
     frame["other"] = np.where(frame["choice"] == frame["primitive_a"], frame["primitive_b"],
                               frame["primitive_a"])

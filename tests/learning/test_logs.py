@@ -76,12 +76,13 @@ def test_unsupported_file_type(tmp_path):
         read_log(tmp_path / "missing.csv")
 
 
-def test_questionnaire(tmp_path):
+def test_questionnaire(tmp_path, caplog):
     q = tmp_path / "q.csv"
     q.write_text("subject,primitive_a,primitive_b,choice\ns1,Cylinder,box,cylinder\n"
                  "s1,box,sphere,cube\n")
     answers, skipped = read_questionnaire(q)
     assert skipped == 1 and answers[["choice", "other"]].values.tolist() == [["cylinder", "box"]]
+    assert "skipped 1 row(s) (line 3)" in caplog.text  # the user can find it
     with pytest.raises(ValueError, match="row 3: choice must be primitive_a or primitive_b"):
         read_questionnaire(q, strict=True)
     q.write_text("subject,primitive_a,choice\n")
