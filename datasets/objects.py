@@ -693,26 +693,29 @@ def _hammer(d: _Dims) -> _Spec:
     head_len = d("head_length", 0.10, 0.05)
     head_s = d("head_size", 0.025, 0.05)
     y0, y1 = -0.5 * length, 0.5 * length
-    split = y0 + 0.45 * length
+    # The head, the wider end, at -y: the bottom, as decomposition names a lying object's
+    # wider end (segmentation.wider_end); the grip is the top. (Turned by pi about z from
+    # the earlier +y head, so the same hammer: the head's offset is along -x too.)
+    split = y1 - 0.45 * length
     zc = head_s / 2  # the head lies on its side; the handle hovers 1-2 mm above the table
     parts = [
-        _PartSpec("grip", [geo.rounded_box([hw, split - y0, ht], 0.006,
-                                           [0, 0.5 * (y0 + split), zc])],
+        _PartSpec("grip", [geo.rounded_box([hw, y1 - split, ht], 0.006,
+                                           [0, 0.5 * (split + y1), zc])],
                   (30, 30, 30), "cuboid"),
-        _PartSpec("shaft", [geo.rounded_box([0.85 * hw, y1 - split, 0.85 * ht], 0.005,
-                                            [0, 0.5 * (split + y1), zc])],
+        _PartSpec("shaft", [geo.rounded_box([0.85 * hw, split - y0, 0.85 * ht], 0.005,
+                                            [0, 0.5 * (y0 + split), zc])],
                   (170, 120, 70), "cuboid"),
-        _PartSpec("head", [geo.box([head_len, head_s, head_s], [0.15 * head_len, y1, zc])],
+        _PartSpec("head", [geo.box([head_len, head_s, head_s], [-0.15 * head_len, y0, zc])],
                   (120, 120, 130), "cuboid", density_factor=12.0),
     ]
     return _Spec(
         parts, 0.6,
-        _prefs({"top": 0.10, "middle": 0.35, "bottom": 0.55},
-               {"top": 0.10, "middle": 0.40, "bottom": 0.50},
-               {"top": 0.10, "middle": 0.30, "bottom": 0.60}),
-        {"bottom": {"g3": 0.3, "g1": 0.2, "g17": 0.2, "g5": 0.15, "g4": 0.15},
+        _prefs({"top": 0.55, "middle": 0.35, "bottom": 0.10},
+               {"top": 0.50, "middle": 0.40, "bottom": 0.10},
+               {"top": 0.60, "middle": 0.30, "bottom": 0.10}),
+        {"top": {"g3": 0.3, "g1": 0.2, "g17": 0.2, "g5": 0.15, "g4": 0.15},
          "middle": {"g2": 0.3, "g3": 0.3, "g4": 0.2, "g16": 0.2},
-         "top": {"g8": 0.3, "g14": 0.3, "g9": 0.2, "g3": 0.2}},
+         "bottom": {"g8": 0.3, "g14": 0.3, "g9": 0.2, "g3": 0.2}},
     )
 
 

@@ -19,6 +19,7 @@ from .segmentation import (
     major_axis,
     segment_gmm,
     segment_major_axis,
+    wider_end,
 )
 from .superquadric import PRIORS, Superquadric, check_degenerate, fit_superquadrics
 
@@ -200,6 +201,10 @@ def decompose(
 ) -> ObjectModel:
     """Decompose an object cloud into parts with superquadrics (core Section 3).
 
+    The regions are named top → bottom along the major axis, top up; a lying object with
+    one clearly wider end has that end as its bottom, whatever its yaw
+    (:func:`~decomposition.segmentation.wider_end`).
+
     Parameters
     ----------
     points : array_like, shape (n, 3)
@@ -262,6 +267,9 @@ def decompose(
         seg = segment_gmm(points_obj, k=k, random_state=random_state)
     if frame == "axis":
         vertical = seg.major_axis == 2
+    if not vertical and wider_end(points_obj, seg.major_axis,
+                                  np.asarray(input_T_object)[2, :3]) > 0:
+        seg = seg.reverse()  # a lying object's wider end is its bottom (wider_end)
     timings["segmentation"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()

@@ -10,12 +10,20 @@ Two methods, both on a cloud already in the object-centred frame:
 
 Both return a :class:`Segmentation` (regions ordered top → bottom, point indices per
 region, the major axis and its length).
+
+Which end is ``top``: the positive end of the major axis (Eqs. 3–4), which for a standing
+object is up. A lying object's major axis is horizontal, and its positive end is whichever
+end the object's yaw puts there; :func:`wider_end` names such an object's ends by shape
+instead (its clearly wider end is ``bottom``, like a standing object's base), so that the
+model a knowledge base was learned from and the same object on the table, turned any way,
+agree on which end is which. :func:`~decomposition.decompose` applies it
+(:meth:`Segmentation.reverse`).
 """
 
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -28,6 +36,7 @@ __all__ = [
     "major_axis",
     "segment_gmm",
     "segment_major_axis",
+    "wider_end",
 ]
 
 logger = logging.getLogger(__name__)
@@ -62,6 +71,9 @@ class Segmentation:
     graspable : ndarray of int
         For ``whole``: the points around the centroid (central band of the major axis,
         half the length wide — the B_m of Eq. 7); otherwise all points.
+    reversed : bool
+        ``top`` is the major axis' negative end (a lying object named by its wider end,
+        :meth:`reverse`); False: its positive end, as in Eqs. 3–4.
     """
 
     regions: tuple[str, ...]
@@ -72,6 +84,17 @@ class Segmentation:
     bounds: tuple[float, ...]
     method: str
     graspable: NDArray[np.intp] = field(repr=False)
+    reversed: bool = False
+
+    def reverse(self) -> Segmentation:
+        """The same parts with ``top`` and ``bottom`` swapped (``reversed`` toggled): for a
+        lying object whose wider end is on the major axis' positive side (see
+        :func:`wider_end`). GMM ``bounds`` stay ordered top → bottom."""
+        if len(self.regions) == 1:
+            return self
+        bounds = self.bounds[::-1] if self.method == "gmm" else self.bounds
+        return replace(self, indices=self.indices[::-1], bounds=bounds,
+                       reversed=not self.reversed)
 
     def region(self, name: str) -> NDArray[np.intp]:
         """Indices of one region; ``ValueError`` listing the regions present."""
@@ -134,6 +157,64 @@ def major_axis(points: NDArray[np.float64]) -> tuple[int, NDArray[np.float64],
     best = magnitudes.max()
     axis = next(k for k in _TIE_ORDER if magnitudes[k] >= best - C.MAJOR_AXIS_TIE_TOL)
     return axis, magnitudes, i_min, i_max
+
+
+def wider_end(points_obj: NDArray[np.float64], axis: int, up: NDArray[np.float64]) -> int:
+    """Which end of the major axis a lying object's wider end is on: +1, -1, or 0.
+
+    The paper's regions are named along the major axis with top up. For a lying object
+    the axis is horizontal, and the end on its positive side depends on the object's yaw:
+    a hammer learned from its model and queried on the table would name its head `top`
+    in one and `bottom` in the other. This names the ends by shape instead: the object
+    lies when its extent along ``up`` is at most :data:`~kb.constants.LYING_MAX_HEIGHT_RATIO`
+    of its length; its long horizontal direction is the principal axis of the points
+    projected on the horizontal plane; each end's width is the lateral spread (2nd to
+    98th percentile, across that direction in the horizontal plane) of the quarter of
+    the length at that end. When one end is at least
+    :data:`~kb.constants.END_WIDTH_RATIO` times as wide as the other, the result is the
+    sign of that end along ``axis``; otherwise (a standing object, ends alike, or an axis
+    across the long direction) 0.
+
+    Parameters
+    ----------
+    points_obj : ndarray, shape (n, 3)
+        Cloud in the object frame (m).
+    axis : int
+        The segmentation's major axis (0, 1 or 2).
+    up : ndarray, shape (3,)
+        The world's up in the object frame (unit).
+    """
+    pts = points_obj[::max(1, len(points_obj) // C.END_WIDTH_MAX_POINTS)]
+    up = np.asarray(up, dtype=np.float64)
+    heights = pts @ up
+    length = float(pts[:, axis].max() - pts[:, axis].min())
+    if length <= 0.0 or float(heights.max() - heights.min()) > (
+            C.LYING_MAX_HEIGHT_RATIO * length):
+        return 0
+    flat = pts - np.outer(heights, up)
+    flat -= flat.mean(axis=0)
+    _, vectors = np.linalg.eigh(flat.T @ flat)
+    u, v = vectors[:, 2], vectors[:, 1]  # long horizontal direction; across it (both ⟂ up)
+    along_axis = float(u[axis])
+    if abs(along_axis) < 0.5:  # the major axis more than 60 deg from the long direction
+        return 0
+    s, t = flat @ u, flat @ v
+    quarter = (float(s.max()) - float(s.min())) / 4.0
+
+    def width(sel: NDArray[np.bool_]) -> float:
+        lo, hi = np.percentile(t[sel], [2.0, 98.0])
+        return float(hi - lo)
+
+    w_plus, w_minus = width(s >= s.max() - quarter), width(s <= s.min() + quarter)
+    if max(w_plus, w_minus) <= 0.0:  # a line of points: no end is wider
+        return 0
+    if w_plus >= C.END_WIDTH_RATIO * w_minus:
+        wide = 1.0
+    elif w_minus >= C.END_WIDTH_RATIO * w_plus:
+        wide = -1.0
+    else:
+        return 0
+    return 1 if wide * along_axis > 0 else -1
 
 
 def segment_major_axis(

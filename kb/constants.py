@@ -30,6 +30,17 @@ UNIT_WARNING_EXTENT = 3.0  # m
 # centroid" as its graspable region; we take the central band of the major axis whose width
 # is the middle boundary B_m of Eq. 7 (half the length), i.e. |P^a - c^a| <= length / 4.
 WHOLE_GRASPABLE_FRACTION = 0.5  # of the major-axis length, centred on the centroid
+# Which end of a lying object is `top` (segmentation.wider_end): the paper names the slabs
+# along the major axis by the world's up, which a lying object's horizontal axis does not
+# have, so its top would be whichever end its yaw puts on the axis' positive side. An
+# object counts as lying when its height is at most this fraction of its length; its
+# wider end (the lateral spread of the end quarter along its long horizontal axis) is
+# then `bottom`, like a standing object's base, when it is at least END_WIDTH_RATIO times
+# the other end's (on the bundled clouds: hammer 3.1-3.7, screwdriver 3.0-4.3, ladle
+# 5.6-8.3; banana and nunchuck 1.2-1.5 stay undecided, named as before).
+LYING_MAX_HEIGHT_RATIO = 0.5
+END_WIDTH_RATIO = 2.0
+END_WIDTH_MAX_POINTS = 4096  # an even subset is enough for two spreads
 # Eq. 2 leaves ties between axis magnitudes open; magnitudes within this are equal and the
 # tie goes to z (the vertical), then x, then y.
 MAJOR_AXIS_TIE_TOL = 1e-9  # m

@@ -86,8 +86,8 @@ def test_seeded_instances_vary_deterministically():
 
 def test_hammer_centre_of_mass_sits_towards_its_steel_head():
     hammer = make_object("hammer")
-    head_y = hammer.part("head").mesh.centroid[1]
-    assert 0 < hammer.center_mass[1] < head_y
+    head_y = hammer.part("head").mesh.centroid[1]  # at -y: the wider end is the bottom
+    assert head_y < hammer.center_mass[1] < 0
     assert np.all(np.linalg.eigvalsh(hammer.inertia) > 0)
 
 
@@ -156,3 +156,26 @@ def test_every_urdf_stands_still_on_a_table(tmp_path):
             pybullet.removeBody(body, physicsClientId=client)
     finally:
         pybullet.disconnect(client)
+
+
+@pytest.mark.parametrize("name", OBJECTS)
+def test_ground_truth_regions_are_named_as_decomposition_names_them(name):
+    # Learning votes contacts into the decomposition's regions and compares them with the
+    # logged ground truth, so both must call the same end top; for a lying object with a
+    # clearly wider end (the hammer's head, the ladle's bowl, the screwdriver's handle)
+    # that end is the bottom in both (decomposition.segmentation.wider_end).
+    from decomposition import decompose
+
+    obj = make_object(name)
+    pts = np.asarray(trimesh.sample.sample_surface(obj.mesh, 6000, seed=5)[0])
+    model = decompose(pts)
+    if model.major_axis != obj.major_axis:
+        # Eq. 1 measures between two extreme POINTS: on a box's or a ball's flat or round
+        # faces they can lie farther apart along another axis than along the longest
+        # extent, so the slabs themselves differ (cube, ball, cereal box).
+        assert name in ("rubik_cube", "cereal_box", "tennis_ball"), name
+        return
+    named = np.full(len(pts), "", dtype=object)
+    for part in model.parts:
+        named[part.indices] = part.region
+    assert np.mean(named == obj.region_of(pts)) >= 0.95, (name, model.segmentation.reversed)

@@ -53,6 +53,53 @@ def test_decompose_lying_object_pca_frame():
     assert np.linalg.det(model.input_T_object[:3, :3]) == pytest.approx(1.0)
 
 
+
+def _lying_hammer(yaw):
+    """Handle 24 x 2.6 x 2.2 cm along x (x -0.12..0.12), head 2.5 x 10 x 2.5 cm across its
+    +x end, lying on the table; turned by ``yaw`` about the vertical."""
+    handle = Superquadric([0.12, 0.013, 0.011], (0.1, 0.1), [0, 0, 0.0125]).sample_surface(
+        2000, 1)
+    head = Superquadric([0.0125, 0.05, 0.0125], (0.1, 0.1), [0.1325, 0, 0.0125]
+                        ).sample_surface(1500, 2)
+    return np.vstack([handle, head]) @ Rotation.from_euler("z", yaw).as_matrix().T
+
+
+@pytest.mark.parametrize("yaw", [0.0, np.pi, 0.7, -2.4])
+def test_a_lying_object_names_its_wider_end_bottom_whatever_its_yaw(yaw):
+    # Length 0.27 m (three parts); the head end's lateral spread (10 cm) is ~4x the
+    # handle end's (2.6 cm), so the head is `bottom` and the handle's end `top` however
+    # the object is turned; the paper's naming alone would follow the yaw (top = the end
+    # on the major axis' positive side).
+    pts = _lying_hammer(yaw)
+    model = decompose(pts)
+    assert model.regions == ("top", "middle", "bottom") and not model.vertical
+    head_dir = Rotation.from_euler("z", yaw).as_matrix()[:, 0]  # handle -> head, world
+    along = model.world_points @ head_dir  # from the handle's centre; ends -0.12, 0.145
+    bottom, top = model.part("bottom").indices, model.part("top").indices
+    # The slabs are quarters along a world axis: along the object (yaw 0, pi) the head end
+    # from 0.079 m and the handle end to -0.054 m; turned, slanted slabs at the same ends.
+    assert along[bottom].min() > 0.075 and along[top].max() < -0.035
+    axis = np.asarray(model.input_T_object)[:3, model.major_axis]
+    # reversed exactly when the head is on the positive side of the segmentation axis
+    assert model.segmentation.reversed == bool(axis @ head_dir > 0)
+
+
+def test_lying_objects_with_alike_ends_and_standing_ones_keep_the_papers_naming():
+    from decomposition.segmentation import wider_end
+
+    up = np.array([0.0, 0.0, 1.0])
+    bar = Superquadric([0.12, 0.02, 0.015], (0.1, 0.1), [0, 0, 0.015]).sample_surface(3000, 3)
+    assert wider_end(bar - bar.mean(axis=0), 0, up) == 0  # ends alike
+    model = decompose(bar)
+    assert not model.segmentation.reversed
+    assert model.world_points[model.part("top").indices, 0].min() > 0.05  # + end is top
+    # A standing object (height > half its length) is not lying, however unlike its ends.
+    tall = _lying_hammer(0.0) * [1.0, 1.0, 12.0]  # 30 cm tall, 27 cm long
+    assert wider_end(tall - tall.mean(axis=0), 0, up) == 0
+    # A major axis across the long direction decides nothing.
+    flat = _lying_hammer(0.0)
+    assert wider_end(flat - flat.mean(axis=0), 1, up) == 0
+
 def test_small_object_is_whole_with_graspable_band():
     cube = Superquadric([0.02, 0.02, 0.02], (0.1, 0.1)).sample_surface(1500, 0)
     model = decompose(cube, prior="box")
