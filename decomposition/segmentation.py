@@ -164,8 +164,8 @@ def wider_end(points_obj: NDArray[np.float64], axis: int, up: NDArray[np.float64
 
     The paper's regions are named along the major axis with top up. For a lying object
     the axis is horizontal, and the end on its positive side depends on the object's yaw:
-    a hammer learned from its model and queried on the table would name its head `top`
-    in one and `bottom` in the other. This names the ends by shape instead: the object
+    a hammer learned from its model and queried on the table would name its head ``top``
+    in one and ``bottom`` in the other. This names the ends by shape instead: the object
     lies when its extent along ``up`` is at most :data:`~kb.constants.LYING_MAX_HEIGHT_RATIO`
     of its length; its long horizontal direction is the principal axis of the points
     projected on the horizontal plane; each end's width is the lateral spread (2nd to
