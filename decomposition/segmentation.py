@@ -191,7 +191,7 @@ def wider_end(points_obj: NDArray[np.float64], axis: int, up: NDArray[np.float64
     if length <= 0.0 or float(heights.max() - heights.min()) > (
             C.LYING_MAX_HEIGHT_RATIO * length):
         return 0
-    flat = pts - np.outer(heights, up)
+    flat = pts - heights[:, None] * up
     flat -= flat.mean(axis=0)
     _, vectors = np.linalg.eigh(flat.T @ flat)
     u, v = vectors[:, 2], vectors[:, 1]  # long horizontal direction; across it (both ⟂ up)
@@ -202,8 +202,10 @@ def wider_end(points_obj: NDArray[np.float64], axis: int, up: NDArray[np.float64
     quarter = (float(s.max()) - float(s.min())) / 4.0
 
     def width(sel: NDArray[np.bool_]) -> float:
-        lo, hi = np.percentile(t[sel], [2.0, 98.0])
-        return float(hi - lo)
+        ends = t[sel]
+        k = int(0.02 * (len(ends) - 1))  # 2nd and 98th percentiles, without interpolation
+        lo_hi = np.partition(ends, (k, len(ends) - 1 - k))
+        return float(lo_hi[len(ends) - 1 - k] - lo_hi[k])
 
     w_plus, w_minus = width(s >= s.max() - quarter), width(s <= s.min() + quarter)
     if max(w_plus, w_minus) <= 0.0:  # a line of points: no end is wider

@@ -40,7 +40,7 @@ WHOLE_GRASPABLE_FRACTION = 0.5  # of the major-axis length, centred on the centr
 # 5.6-8.3; banana and nunchuck 1.2-1.5 stay undecided, named as before).
 LYING_MAX_HEIGHT_RATIO = 0.5
 END_WIDTH_RATIO = 2.0
-END_WIDTH_MAX_POINTS = 4096  # an even subset is enough for two spreads
+END_WIDTH_MAX_POINTS = 2048  # an even subset is enough for two spreads
 # Eq. 2 leaves ties between axis magnitudes open; magnitudes within this are equal and the
 # tie goes to z (the vertical), then x, then y.
 MAJOR_AXIS_TIE_TOL = 1e-9  # m
