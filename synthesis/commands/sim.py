@@ -184,6 +184,9 @@ def _query(args: argparse.Namespace) -> tuple[Any, Any, list]:
         if source.exists() or args.object not in tuple(datasets.OBJECTS):
             raise ValueError(f"without --grasps the object must be a point cloud or a bundled "
                              f"object ({', '.join(datasets.OBJECTS)}), got {args.object!r}")
+        if args.scale is not None:
+            raise ValueError("--scale applies to a point-cloud file; a bundled object is "
+                             "rendered in metres")
         obj = datasets.make_object(args.object, seed=args.seed)
         points, _ = datasets.render_cloud(obj, seed=args.seed)
     model = decompose(points, random_state=args.seed)

@@ -163,6 +163,12 @@ def test_cli_execute_bad_input_exits_2(box, tmp_path, capsys):
     assert main(["execute", str(box), "--grasps", str(grasps), "--attempts", "0"]) == 2
     assert "--attempts must be >= 1" in capsys.readouterr().err
     assert main(["replay", str(tmp_path / "missing.json")]) == 2
+    capsys.readouterr()
+    # --scale rescales a cloud that is queried here, nothing else
+    assert main(["execute", str(box), "--grasps", str(grasps), "--scale", "0.001"]) == 2
+    assert "with --grasps the grasp list holds the object" in capsys.readouterr().err
+    assert main(["execute", "mug", "--task", "pick_lift", "--scale", "0.001"]) == 2
+    assert "--scale applies to a point-cloud file" in capsys.readouterr().err
 
 
 def test_gui_without_display_falls_back_to_headless(box, monkeypatch, caplog):
