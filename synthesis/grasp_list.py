@@ -329,10 +329,7 @@ def synthesize_query(
     if kb is None or isinstance(kb, (str, os.PathLike)):
         from kb import KnowledgeBase
 
-        if kb is not None and not Path(kb).is_file():
-            raise FileNotFoundError(f"knowledge base {kb} not found; pass a .sqlite written "
-                                    "by `graspkb learn`, or None for the bundled one")
-        with KnowledgeBase.open(kb) as opened:
+        with KnowledgeBase.open(kb) as opened:  # a missing path: its one-line error
             return synthesize_query(points_or_model, opened, task, hand, top_k, method,
                                     view=view, random_state=random_state)
     t0 = time.perf_counter()
