@@ -37,6 +37,7 @@ __all__ = [
     "save_cloud",
     "sample_mesh",
     "lzf_decompress",
+    "guess_extent",
     "CLOUD_EXTENSIONS",
     "MESH_EXTENSIONS",
     "SUPPORTED_EXTENSIONS",
@@ -328,6 +329,17 @@ def _to_uint8(cols: NDArray[Any], what: str) -> Colors:
     return np.rint(values).astype(np.uint8)
 
 
+def guess_extent(points: Points) -> float:
+    """The largest axis-aligned extent of a cloud (m), from an even subset of its points.
+
+    For the unit check (millimetres vs metres is a factor 1000, so a guess is enough): the
+    subset keeps it off the load and query times. Column-wise: numpy's axis-0 reduction
+    over (n, 3) is several times slower.
+    """
+    subset = points[::max(1, len(points) // _UNIT_CHECK_POINTS)]
+    return max(float(subset[:, j].max() - subset[:, j].min()) for j in range(3))
+
+
 def _finish(
     path: Path, points: Points, colors: Colors | None, scale: float | None
 ) -> tuple[Points, Colors | None]:
@@ -347,11 +359,7 @@ def _finish(
         colors = None if colors is None else colors[finite]
     if scale is not None:
         points *= scale  # points is always a fresh array here
-    # The unit check is a guess (mm vs m is a factor 1000), so an even subset is enough and
-    # keeps the check off the load time. Column-wise: numpy's axis-0 reduction over (n, 3)
-    # is several times slower.
-    subset = points[::max(1, n // _UNIT_CHECK_POINTS)]
-    extent = max(float(subset[:, j].max() - subset[:, j].min()) for j in range(3))
+    extent = guess_extent(points)
     if extent > UNIT_WARNING_EXTENT:
         logger.warning(
             "%s: cloud extent %.4g exceeds %g m, so it is probably in millimetres; "

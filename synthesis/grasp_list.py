@@ -253,10 +253,10 @@ def query_points(points: ArrayLike) -> NDArray[np.float64]:
     if int(finite.sum()) < MIN_POINTS:
         raise ValueError(f"cloud has {int(finite.sum())} finite points; a query needs at "
                          f"least {MIN_POINTS} (is the file empty or the crop too tight?)")
+    from decomposition.io import guess_extent
+
     pts = pts[finite]
-    # An even subset is enough for the guess (load_cloud's unit check), off the query time.
-    subset = pts[::max(1, len(pts) // 4096)]
-    extent = max(float(subset[:, j].max() - subset[:, j].min()) for j in range(3))
+    extent = guess_extent(pts)  # load_cloud's unit check
     if extent > C.UNIT_WARNING_EXTENT:
         raise ValueError(f"the cloud spans {extent:.4g} m, more than {C.UNIT_WARNING_EXTENT:g} "
                          "m: in millimetres, scale it by 0.001 (--scale 0.001); a whole "
