@@ -33,6 +33,7 @@ __all__ = [
     "POSE_COLUMNS",
     "FORCE_COLUMNS",
     "REQUIRED_COLUMNS",
+    "LOG_SUFFIXES",
     "DemoLog",
     "file_sha256",
     "read_log",
@@ -41,6 +42,9 @@ __all__ = [
 ]
 
 logger = logging.getLogger(__name__)
+
+_PARQUET_SUFFIXES, _CSV_SUFFIXES = (".parquet", ".pq"), (".csv", ".txt")
+LOG_SUFFIXES = _PARQUET_SUFFIXES + _CSV_SUFFIXES  # what read_log reads
 
 ID_COLUMNS: tuple[str, ...] = ("trial", "subject", "object", "task", "t")
 _POSE_SUFFIXES = ("x", "y", "z", "roll", "pitch", "yaw")
@@ -102,9 +106,9 @@ def _read_table(path: Path) -> pd.DataFrame:
         raise FileNotFoundError(f"log {path} not found")
     suffix = path.suffix.lower()
     try:
-        if suffix in (".parquet", ".pq"):
+        if suffix in _PARQUET_SUFFIXES:
             return pd.read_parquet(path)
-        if suffix in (".csv", ".txt"):
+        if suffix in _CSV_SUFFIXES:
             return pd.read_csv(path)
     except (ValueError, OSError) as exc:
         raise ValueError(f"cannot read log {path}: {str(exc).splitlines()[0]}") from None

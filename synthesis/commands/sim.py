@@ -231,7 +231,9 @@ def run_replay(args: argparse.Namespace) -> int:
         attempts = replay_result(path, obj=args.object, record=args.record, gui=args.gui)
         _print_attempts(attempts, sys.stdout)
     else:
-        if path.suffix.lower() not in (".csv", ".txt", ".parquet", ".pq"):
+        from learning.logs import LOG_SUFFIXES
+
+        if path.suffix.lower() not in LOG_SUFFIXES:
             raise ValueError(f"{path} is neither an execution result (.json, from `graspkb "
                              "execute --json`) nor a demonstration log (.csv or .parquet)")
         if not args.trial:
