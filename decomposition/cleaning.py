@@ -29,6 +29,7 @@ from kb.constants import (
     PLANE_RANSAC_SCORE_POINTS,
     RADIUS_OUTLIER_MIN_NEIGHBORS,
     RADIUS_OUTLIER_RADIUS,
+    ROBOT_VIEW_DIRECTION,
     SATURATION_RADIUS,
     SATURATION_THRESHOLD,
     VOXEL_SIZE,
@@ -47,6 +48,7 @@ __all__ = [
     "remove_table",
     "saturation_filter",
     "segment_plane",
+    "table_frame",
     "to_object_frame",
     "voxel_downsample",
 ]
@@ -576,6 +578,64 @@ def remove_table(
 # --------------------------------------------------------------------------- frames
 
 
+def table_frame(plane: ArrayLike, points: ArrayLike,
+                sensor: ArrayLike = (0.0, 0.0, 0.0)) -> NDArray[np.float64]:
+    """The world frame graspkb works in, from a table plane found in another frame.
+
+    DESIGN.md's world frame has z up and the table top at z = 0. A depth camera's cloud
+    has z along the view instead; this is the rigid transform that levels it:
+
+    - +z is the plane's normal on the object side (as :func:`remove_table` orients it)
+      and the plane is z = 0;
+    - the origin is the sensor's foot on the table (the sensor sits at (0, 0, h));
+    - +x is the direction from the sensor to the points' centroid, on the table: the robot
+      looks along ``ROBOT_VIEW_DIRECTION`` = +x, as the query assumes. A sensor straight
+      above the points keeps the input's x axis (or y) on the table instead.
+
+    Parameters
+    ----------
+    plane : array_like, shape (4,)
+        (a, b, c, d) of ``a x + b y + c z + d = 0`` in the input frame, unit normal
+        pointing to the object side.
+    points : array_like, shape (n, 3)
+        The object's points in the input frame (their centroid sets the view).
+    sensor : array_like, shape (3,)
+        The sensor's origin in the input frame (a camera frame's is its origin).
+
+    Returns
+    -------
+    world_T_input : ndarray, shape (4, 4)
+        Maps input coordinates to the table frame: ``p_world = R p_in + t``.
+    """
+    pl = np.asarray(plane, dtype=np.float64)
+    if pl.shape != (4,) or not np.isfinite(pl).all() or not np.linalg.norm(pl[:3]) > 0:
+        raise ValueError(f"plane must be 4 finite numbers (a, b, c, d) with a normal, got "
+                         f"{plane!r}")
+    norm = float(np.linalg.norm(pl[:3]))
+    z, d = pl[:3] / norm, pl[3] / norm
+    origin = np.asarray(sensor, dtype=np.float64)
+    if origin.shape != (3,) or not np.isfinite(origin).all():
+        raise ValueError(f"sensor must be a finite 3-vector, got {sensor!r}")
+    pts = _as_points(points, what="table_frame")
+    foot = origin - (z @ origin + d) * z  # the sensor's orthogonal projection on the plane
+    x = None
+    for direction in (pts.mean(axis=0) - origin, np.eye(3)[0], np.eye(3)[1]):
+        along = direction - (direction @ z) * z
+        if np.linalg.norm(along) > 1e-6 * max(1.0, float(np.linalg.norm(direction))):
+            x = along / np.linalg.norm(along)
+            break
+    assert x is not None  # the input's x and y cannot both be along z
+    view = np.asarray(ROBOT_VIEW_DIRECTION, dtype=np.float64)
+    # input -> (x, y, z) on the table, then a yaw putting x on the robot's view direction
+    R = np.vstack([x, np.cross(z, x), z])
+    c, s = view[0], view[1]
+    R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ R
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = -R @ foot
+    return T
+
+
 def to_object_frame(
     points: ArrayLike, axes: str = "world"
 ) -> tuple[Points, NDArray[np.float64]]:
@@ -717,6 +777,7 @@ class CleanResult:
     colors: Colors | None
     steps: tuple[CleaningStep, ...]
     plane: NDArray[np.float64] | None = field(default=None)
+    world_T_input: NDArray[np.float64] | None = field(default=None)  # set by ``level``
 
 
 def clean_cloud(
@@ -727,6 +788,8 @@ def clean_cloud(
     voxel: float | None = None,
     table: bool = False,
     outliers: bool = False,
+    level: bool = False,
+    sensor: ArrayLike = (0.0, 0.0, 0.0),
     options: CleaningOptions = CleaningOptions(),  # noqa: B008 (frozen, immutable)
 ) -> CleanResult:
     """Apply, in order: non-finite removal, box crop, voxel down-sampling, table removal,
@@ -744,6 +807,12 @@ def clean_cloud(
         Remove the dominant plane and what lies below it.
     outliers : bool
         Statistical outlier removal with ``options.outlier_k``, ``options.outlier_std_ratio``.
+    level : bool
+        Move the result into the table frame of :func:`table_frame` (z up, the table at
+        z = 0, the sensor above the origin looking along +x): what a camera-frame cloud
+        needs before a query. Needs ``table``; the transform is ``world_T_input``.
+    sensor : array_like, shape (3,)
+        The sensor origin in the input frame, for ``level`` (a camera frame's: 0, 0, 0).
     options : CleaningOptions
 
     Returns
@@ -755,6 +824,9 @@ def clean_cloud(
     ValueError
         A step leaves no points (the message names the step and what to change).
     """
+    if level and not table:
+        raise ValueError("level needs table: the table plane defines the frame (pass "
+                         "table=True; graspkb clean --level does)")
     pts = _as_points(points, finite=False)
     cols = None if colors is None else np.asarray(colors)
     if cols is not None and cols.shape != pts.shape:
@@ -792,5 +864,16 @@ def clean_cloud(
         apply("outliers", remove_statistical_outliers(pts, options.outlier_k,
                                                       options.outlier_std_ratio),
               f"k={options.outlier_k}, std_ratio={options.outlier_std_ratio:g}")
+    world_T_input = None
+    if level:
+        assert plane is not None
+        world_T_input = table_frame(plane, pts, sensor)
+        pts = pts @ world_T_input[:3, :3].T + world_T_input[:3, 3]
+        tilt = float(np.degrees(np.arccos(np.clip(plane[2], -1.0, 1.0))))
+        height = float(world_T_input[2, :3] @ np.asarray(sensor, dtype=np.float64)
+                       + world_T_input[2, 3])
+        steps.append(CleaningStep("level", len(pts), len(pts),
+                                  f"table normal {tilt:.1f} deg from the input z; sensor "
+                                  f"{height:.3f} m above the table"))
     return CleanResult(pts, None if cols is None else np.asarray(cols, dtype=np.uint8),
-                       tuple(steps), plane)
+                       tuple(steps), plane, world_T_input)

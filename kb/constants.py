@@ -26,6 +26,12 @@ EPS_CONVEX_BOUNDS = (0.1, 1.9)
 EPS_CONCAVE_BOUNDS = (0.1, 4.0)
 # Units check: an object cloud larger than this is probably in millimetres.
 UNIT_WARNING_EXTENT = 3.0  # m
+# Frame check of a query (DESIGN.md: world frame, z up, the table top at z = 0): an object
+# cloud whose lowest point is this far above the table, or this far below it, is probably
+# in another frame (a camera's: z along the view), where the table rules and the top / side
+# approaches are wrong. The bundled sensor's partial views start within 1.5 cm of it.
+FRAME_WARNING_HEIGHT = 0.10  # m above z = 0
+FRAME_WARNING_DEPTH = 0.02  # m below z = 0 (sensor noise on the table is millimetres)
 # Core Section 3.1.1 (Algorithm 1): a single `whole` part marks "the points around the
 # centroid" as its graspable region; we take the central band of the major axis whose width
 # is the middle boundary B_m of Eq. 7 (half the length), i.e. |P^a - c^a| <= length / 4.

@@ -244,7 +244,9 @@ def query_points(points: ArrayLike) -> NDArray[np.float64]:
 
     (n, 3) metres; at least :data:`MIN_POINTS` finite points; at most
     :data:`~kb.constants.UNIT_WARNING_EXTENT` wide (a wider cloud is in millimetres or holds
-    a whole scene: every candidate would be discarded, a silent empty answer).
+    a whole scene: every candidate would be discarded, a silent empty answer). A cloud
+    whose lowest point is far above or below the table top z = 0 is probably in another
+    frame: a warning says so (its grasps are computed, in the frame given).
     """
     pts = np.asarray(points, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] != 3:
@@ -261,6 +263,13 @@ def query_points(points: ArrayLike) -> NDArray[np.float64]:
         raise ValueError(f"the cloud spans {extent:.4g} m, more than {C.UNIT_WARNING_EXTENT:g} "
                          "m: in millimetres, scale it by 0.001 (--scale 0.001); a whole "
                          "scene, crop it to the object (graspkb clean)")
+    low = float(pts[:, 2].min())
+    if low > C.FRAME_WARNING_HEIGHT or low < -C.FRAME_WARNING_DEPTH:
+        where = "above" if low > 0 else "below"
+        log.warning("the cloud's lowest point is %.3f m %s the table top: graspkb expects "
+                    "the world frame, z up, with the table at z = 0, which its table rules "
+                    "and top/side approaches assume (a camera-frame scan with its table: "
+                    "graspkb clean --level)", abs(low), where)
     return pts
 
 

@@ -33,7 +33,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "clean", help="crop, down-sample, remove the table and outliers; write the result",
         description="Clean a point cloud: drop non-finite points, then optionally crop to a "
                     "box, voxel down-sample, remove the support table (RANSAC) and remove "
-                    "statistical outliers, in that order. Prints what each step removed.")
+                    "statistical outliers, in that order. Prints what each step removed. "
+                    "--level then moves a camera-frame cloud into the frame queries expect "
+                    "(z up, the table top at z = 0).")
     clean.add_argument("cloud", metavar="CLOUD", help="point cloud or mesh file")
     clean.add_argument("-o", "--output", required=True, metavar="OUT",
                        help="output .ply or .pcd file")
@@ -49,6 +51,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                             "xmin is negative")
     clean.add_argument("--scale", type=positive_float, default=None,
                        help="multiply coordinates by S first (0.001 for millimetres)")
+    clean.add_argument("--level", action="store_true",
+                       help="express the result in the table frame: z up along the table's "
+                            "normal, the table at z = 0, the sensor (the input's origin) "
+                            "above the origin looking along +x; implies --remove-table")
+    clean.add_argument("--transform", metavar="OUT.json", default=None,
+                       help="with --level, write world_T_input (4x4: input -> table frame) "
+                            "to map grasps back to the sensor frame")
     clean.add_argument("--ascii", action="store_true", help="write the text variant")
     clean.set_defaults(func=run_clean)
 
@@ -87,13 +96,29 @@ def run_clean(args: argparse.Namespace) -> int:
     out = Path(args.output)
     if out.suffix.lower() not in (".ply", ".pcd"):
         raise ValueError(f"output must be a .ply or .pcd file, got {args.output!r}")
+    if args.transform is not None and not args.level:
+        raise ValueError("--transform writes the --level transform; add --level")
     points, colors = load_cloud(args.cloud, scale=args.scale)
     result = clean_cloud(points, colors, crop=args.crop, voxel=args.voxel,
-                         table=args.remove_table, outliers=args.outliers)
+                         table=args.remove_table or args.level, outliers=args.outliers,
+                         level=args.level)
     print(f"loaded {len(points)} points from {args.cloud}")
     for step in result.steps:
         detail = f" ({step.detail})" if step.detail else ""
         print(f"{step.name + ':':<12}removed {step.removed:>8} -> {step.n_after} points{detail}")
     save_cloud(out, result.points, result.colors, ascii=args.ascii)
     print(f"wrote {len(result.points)} points to {out}")
+    if result.world_T_input is not None:
+        import json
+
+        import numpy as np
+
+        rows = np.array2string(result.world_T_input, precision=4, suppress_small=True)
+        print("world_T_input (input -> table frame):\n" + rows)
+        if args.transform is not None:
+            Path(args.transform).write_text(json.dumps(
+                {"graspkb": "frame", "version": 1, "cloud": str(args.cloud),
+                 "world_T_input": result.world_T_input.tolist(),
+                 "plane": [float(v) for v in result.plane]}, indent=2) + "\n")
+            print(f"wrote the transform to {args.transform}")
     return 0

@@ -17,6 +17,7 @@ from decomposition.cleaning import (
     remove_table,
     saturation_filter,
     segment_plane,
+    table_frame,
     to_object_frame,
     voxel_downsample,
 )
@@ -189,6 +190,60 @@ def test_tilted_table_is_found(rng):
     assert abs(plane[:3] @ offset + plane[3]) < 0.001  # the offset point lies on the plane
     assert keep[len(table):][box[:, 2] > 0.006].all()
     assert keep[:len(table)].mean() < 0.002
+
+
+def _camera_view(points, position, target):
+    """World points in the frame of a camera at ``position`` looking at ``target`` (x right,
+    y down, z along the view, as depth sensors export)."""
+    f = np.asarray(target, float) - position
+    f /= np.linalg.norm(f)
+    r = np.cross(f, [0.0, 0.0, 1.0])
+    r /= np.linalg.norm(r)
+    camera_R_world = np.vstack([r, np.cross(f, r), f])
+    return (points - position) @ camera_R_world.T
+
+
+def test_level_brings_a_camera_frame_scene_back_to_the_table_frame(rng):
+    table, box = table_scene(rng)
+    # The camera 0.6 m in front of the box (on -x) and 0.45 m up, looking down at it: its
+    # foot on the table is (-0.6, 0, 0) and its view along +x, so the table frame is the
+    # world frame moved by +0.6 m in x.
+    cam = np.array([-0.6, 0.0, 0.45])
+    pts = _camera_view(np.vstack([table, box]), cam, [0.0, 0.0, 0.04])
+    result = clean_cloud(pts, table=True, level=True)
+    # every point, table and box, within 2 mm of where it belongs (the plane's fit error
+    # over the 0.6 m table)
+    T = result.world_T_input
+    world = np.vstack([table, box])
+    np.testing.assert_allclose(pts @ T[:3, :3].T + T[:3, 3], world + [0.6, 0.0, 0.0],
+                               atol=0.002)
+    # what is kept is the box above the table band, now 0.6 m in front of the origin
+    assert result.points[:, 2].min() > 0.0
+    assert len(result.points) > 0.95 * np.count_nonzero(box[:, 2] > 0.006)
+    np.testing.assert_allclose(result.points.min(axis=0)[:2], [0.55, -0.03], atol=0.003)
+    np.testing.assert_allclose(result.points.max(axis=0), [0.65, 0.03, 0.08], atol=0.003)
+    # the transform maps the camera to 0.45 m above the origin
+    np.testing.assert_allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-12)
+    np.testing.assert_allclose(T[:3, 3], [0.0, 0.0, 0.45], atol=0.002)
+    assert result.steps[-1].name == "level" and "0.450 m above the table" in \
+        result.steps[-1].detail
+
+
+def test_table_frame_from_above_and_bad_input():
+    # A sensor straight above the points: the view has no horizontal part, the input's x
+    # axis is kept; the plane z = 0.3 with the normal down (object below the sensor).
+    plane = np.array([0.0, 0.0, -1.0, 0.3])  # -z + 0.3 = 0, object side z < 0.3
+    pts = np.array([[0.01, 0.0, 0.25], [-0.01, 0.0, 0.25], [0.0, 0.01, 0.26],
+                    [0.0, -0.01, 0.26]])
+    T = table_frame(plane, pts, sensor=[0.0, 0.0, 0.0])
+    world = pts @ T[:3, :3].T + T[:3, 3]
+    np.testing.assert_allclose(world[:, 2], [0.05, 0.05, 0.04, 0.04], atol=1e-12)
+    np.testing.assert_allclose(T[:3, 0], [1.0, 0.0, 0.0], atol=1e-12)  # input x stays x
+    np.testing.assert_allclose(T[:3, 3] @ [0, 0, 1], 0.3, atol=1e-12)  # the sensor 0.3 m up
+    with pytest.raises(ValueError, match="plane must be 4 finite numbers"):
+        table_frame([0, 0, 0, 1], pts)
+    with pytest.raises(ValueError, match="level needs table"):
+        clean_cloud(pts, level=True)
 
 
 def test_axis_constraint_picks_the_table_over_a_larger_wall(rng):

@@ -62,6 +62,36 @@ def test_clean_with_outliers_and_ascii_ply(scene, tmp_path, capsys):
     assert b"format ascii 1.0" in out.read_bytes()[:60]
 
 
+def test_clean_level_turns_a_camera_frame_scene_into_the_table_frame(scene, tmp_path, capsys):
+    import json
+
+    points, colors = load_cloud(scene)
+    # a camera 0.5 m in front of the block (on -x) and 0.4 m up, looking at it: x right,
+    # y down, z along the view
+    cam = np.array([-0.5, 0.0, 0.4])
+    f = -cam / np.linalg.norm(cam)
+    r = np.cross(f, [0.0, 0.0, 1.0])
+    r /= np.linalg.norm(r)
+    camera_R_world = np.vstack([r, np.cross(f, r), f])
+    cam_file = save_cloud(tmp_path / "cam.ply", (points - cam) @ camera_R_world.T, colors)
+    out, frame = tmp_path / "level.ply", tmp_path / "frame.json"
+    assert main(["clean", str(cam_file), "-o", str(out), "--level", "--transform",
+                 str(frame)]) == 0
+    text = capsys.readouterr().out
+    assert "level:" in text and "sensor 0.400 m above the table" in text
+    block, _ = load_cloud(out)
+    assert len(block) == 500  # the table band dropped, the block (1-8 cm up) kept
+    # the block 0.5 m in front of the origin (the camera's foot), on the table
+    np.testing.assert_allclose(block.min(axis=0), [0.45, -0.03, 0.01], atol=0.003)
+    np.testing.assert_allclose(block.max(axis=0), [0.55, 0.03, 0.08], atol=0.003)
+    data = json.loads(frame.read_text())
+    assert data["graspkb"] == "frame"
+    T = np.array(data["world_T_input"])
+    np.testing.assert_allclose(T[:3, 3], [0.0, 0.0, 0.4], atol=0.002)  # the camera
+    assert main(["clean", str(scene), "-o", str(out), "--transform", str(frame)]) == 2
+    assert "--transform writes the --level transform; add --level" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("argv, match", [
     (["info", "missing.ply"], "point cloud file not found: missing.ply"),
     (["clean", "{scene}", "-o", "out.xyz"], "output must be a .ply or .pcd file"),

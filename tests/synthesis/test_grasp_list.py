@@ -215,6 +215,20 @@ def test_a_cloud_metres_wide_is_an_error_not_an_empty_list(small_kb, tmp_path):
         synthesize(can, tmp_path / "nope.sqlite")
 
 
+def test_a_cloud_off_the_table_plane_is_warned(small_kb, caplog):
+    # DESIGN.md's frame has the table at z = 0; a camera-frame cloud floats (or sinks)
+    can = cylinder(0.035, 0.06, [0, 0, 0]).sample_surface(600, seed=0) + [0.5, 0.0, 0.06]
+    with caplog.at_level("WARNING", logger="synthesis.grasp_list"):
+        assert synthesize(can, small_kb)
+    assert not caplog.records
+    for shift, words in ((0.8, "0.800 m above"), (-0.5, "0.500 m below")):
+        caplog.clear()
+        with caplog.at_level("WARNING", logger="synthesis.grasp_list"):
+            synthesize(can + [0.0, 0.0, shift], small_kb)
+        assert f"the cloud's lowest point is {words} the table top" in caplog.text
+        assert "z = 0" in caplog.text
+
+
 def test_object_identity_and_task_table(small_kb):
     # Two known objects: a "can" of three cylinders, grasped by its middle to pour, and a
     # "crate" of three boxes.
