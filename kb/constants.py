@@ -286,6 +286,8 @@ FIT_LEVER_LENGTH = 0.2
 # Core Eq. 35: Delta W_H, the distance from the wrist to the centre of the palm, along the
 # hand frame's +z. Set for the Shadow-hand-sized model of synthesis/hand.py.
 HAND_WRIST_TO_PALM = 0.08  # m
+# Fingertip pad radius (m) of that hand, for feasibility rule 6 when synthesis.hand is absent.
+FINGERTIP_RADIUS = 0.009
 # pybullet contact and joint parameters of the hand (synthesis/urdf.py): rubber-like pads.
 SIM_HAND_FRICTION = 1.0
 SIM_SPINNING_FRICTION = 0.002

@@ -25,6 +25,10 @@ Rules:
 5. **Other parts** (multi paper Section 8.2, Eqs. 8.10-8.11: the other superquadrics of the
    object are obstacles, tested with their inside-outside function at points representing
    the hand occupancy, Fig. 8.9): no hand-volume point inside another part.
+6. **Reach from the top** (graspkb's, for the hand of ``synthesis.hand``): a top grasp holds
+   a part by its sides, and the fingertip pads, resting at least their radius above the
+   table, press a part whose top is lower than that radius on its upper edge only (a coin,
+   a card: it is squeezed out, or nothing is touched).
 """
 
 from __future__ import annotations
@@ -47,6 +51,7 @@ __all__ = [
     "check_obstacles",
     "check_pose",
     "check_poses",
+    "check_reach",
     "check_side_only",
     "check_table",
     "check_top_on_standing",
@@ -172,6 +177,26 @@ def check_aperture(grasp_id: str, width: float, hand: str = "right") -> str | No
     return None
 
 
+def fingertip_radius(hand: str = "right") -> float:
+    """Radius (m) of the fingertip pads (``HandModel.tip_radius``, or
+    :data:`kb.constants.FINGERTIP_RADIUS` without the hand model)."""
+    try:
+        from synthesis.hand import HandModel
+    except ImportError:  # the hand model is not installed
+        return float(C.FINGERTIP_RADIUS)
+    return float(_hand_model(hand, HandModel).tip_radius)
+
+
+def check_reach(approach: str, part_top: float, hand: str = "right") -> str | None:
+    """Rule 6: a top grasp needs the part's top (m above the table) at or above the
+    fingertips' radius, or they cannot reach its sides."""
+    radius = fingertip_radius(hand)
+    if approach == "top" and part_top < radius:
+        return (f"part top {part_top * 1000:.1f} mm above the table, below the fingertips' "
+                f"{radius * 1000:.0f} mm radius: they cannot reach its sides from the top")
+    return None
+
+
 def check_table(
     points: NDArray[np.float64],
     input_T_object: ArrayLike,
@@ -234,13 +259,17 @@ def check_candidate(
     obstacles: Sequence[tuple[str, _InsideOutside]] = (),
     hand: str = "right",
     wrist_to_palm: float = C.HAND_WRIST_TO_PALM,
+    part_top: float | None = None,
 ) -> str | None:
     """All rules; the first failing rule's reason, or None when feasible.
 
-    Order: rules 1-2 (approach), 4-5 (the pose: table, other parts), 3 (aperture), so that a
-    pose that cannot be reached is reported as such for every grasp type.
+    Order: rules 1, 6 (approach, reach; rule 6 when ``part_top``, the part's highest point
+    above the table in metres, is given), 2 (grasp type), 4-5 (the pose: table, other
+    parts), 3 (aperture), so that a pose that cannot be reached is reported as such for
+    every grasp type.
     """
     return (check_top_on_standing(approach, region, vertical)
+            or (None if part_top is None else check_reach(approach, part_top, hand))
             or check_side_only(approach, grasp_id)
             or check_pose(object_T_grasp, object_T_pregrasp, input_T_object, obstacles,
                           wrist_to_palm)

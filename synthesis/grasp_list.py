@@ -415,6 +415,7 @@ def synthesize_query(
         lever_distance = float(np.linalg.norm(offset - (offset @ up) * up))
         lever = lever_term(lever_distance)
         height = float(T_io[2, :3] @ np.asarray(sq.translation, dtype=np.float64) + T_io[2, 3])
+        reach_reason = feas.check_reach("top", height + half_height, hand)  # the part's top
         placed = []
         for pose in grasp_poses(sq.rotation, sq.scale, sq.translation, hand=hand, up=up,
                                 view=view_obj, eps=sq.eps):
@@ -430,8 +431,9 @@ def synthesize_query(
         pose_reasons = feas.check_poses([x[1] for x in placed], [x[2] for x in placed], T_io,
                                         obstacles)
         for (pose, G, P, lift), pose_reason in zip(placed, pose_reasons, strict=True):
-            approach_reason = feas.check_top_on_standing(pose.approach, part.region,
-                                                         bool(model.vertical))
+            approach_reason = (feas.check_top_on_standing(pose.approach, part.region,
+                                                          bool(model.vertical))
+                               or (reach_reason if pose.approach == "top" else None))
             features = {"width": float(pose.width), "height": height,
                         "part_height": 2.0 * half_height, "length": length,
                         "lever": lever_distance}

@@ -1,4 +1,4 @@
-"""Feasibility rules: top on standing parts, side-only grasps, aperture, table."""
+"""Feasibility rules: top on standing parts, side-only grasps, aperture, table, reach."""
 
 from __future__ import annotations
 
@@ -9,6 +9,8 @@ from kb import constants as C
 from synthesis.feasibility import (
     aperture_limits,
     check_aperture,
+    check_candidate,
+    check_reach,
     check_side_only,
     check_table,
     check_top_on_standing,
@@ -41,6 +43,27 @@ def test_aperture_rule_uses_the_grasp_range():
     # Pinches need thin parts: a tip pinch holds at most MAX_APERTURE_PINCH.
     assert aperture_limits("g24")[1] <= C.MAX_APERTURE_PINCH < hi
     assert "exceeds the g24 (tip pinch) aperture 5.0 cm" in check_aperture("g24", 0.06)
+
+
+def test_reach_rule_needs_the_part_top_above_the_fingertip_radius():
+    from synthesis.hand import HandModel
+
+    r = HandModel("right").tip_radius  # 9 mm
+    assert check_reach("top", 0.005) == (
+        "part top 5.0 mm above the table, below the fingertips' 9 mm radius: they cannot "
+        "reach its sides from the top")
+    assert check_reach("top", r) is None and check_reach("top", 0.02) is None
+    assert check_reach("side", 0.005) is None  # the table rule judges side grasps
+    # in check_candidate, after rule 1 and before the others (a coin lying on the table)
+    top = grasp_poses(np.eye(3), [0.012, 0.012, 0.001], [0, 0, 0], approaches=("top",),
+                      symmetric=False)[0]
+    T = np.eye(4)
+    T[2, 3] = 0.001
+    common = dict(approach="top", region="whole", vertical=False, grasp_id="g24",
+                  width=top.width, object_T_grasp=top.object_T_grasp,
+                  object_T_pregrasp=top.object_T_pregrasp, input_T_object=T)
+    assert check_candidate(**common, part_top=0.002).startswith("part top 2.0 mm")
+    assert check_candidate(**common) != check_candidate(**common, part_top=0.002)
 
 
 def test_hand_volume_points_span_palm_and_fingers():

@@ -215,6 +215,17 @@ def test_a_cloud_metres_wide_is_an_error_not_an_empty_list(small_kb, tmp_path):
         synthesize(can, tmp_path / "nope.sqlite")
 
 
+def test_a_coin_lying_on_the_table_has_no_top_grasp(small_kb):
+    # A 2.5 cm coin, 2 mm thick: its top is 2 mm up, below the 9 mm fingertips, which would
+    # press its edge from above and squeeze it away (feasibility rule 6).
+    coin = cylinder(0.0125, 0.001, [0, 0, 0]).sample_surface(800, seed=0) + [0.4, 0.0, 0.001]
+    query = synthesize_query(coin, small_kb)
+    assert not query.candidates
+    reasons = {c.reason for c in query.discarded if c.approach == "top"}
+    assert reasons and all(r.startswith("part top 2.0 mm above the table, below the "
+                                        "fingertips' 9 mm radius") for r in reasons), reasons
+
+
 def test_a_cloud_off_the_table_plane_is_warned(small_kb, caplog):
     # DESIGN.md's frame has the table at z = 0; a camera-frame cloud floats (or sinks)
     can = cylinder(0.035, 0.06, [0, 0, 0]).sample_surface(600, seed=0) + [0.5, 0.0, 0.06]
