@@ -162,6 +162,16 @@ def _hand_model(hand: str, cls: Any) -> Any:
     return cls(hand)
 
 
+def _two_lengths_cm(a: float, b: float) -> tuple[str, str]:
+    """Two lengths (m) in cm with one decimal, or two when one would show them equal
+    ("8.5 cm is below the closure 8.5 cm" reads as a bug)."""
+    for digits in (1, 2, 3):
+        fa, fb = f"{a * 100:.{digits}f}", f"{b * 100:.{digits}f}"
+        if fa != fb:
+            break
+    return fa, fb
+
+
 def check_aperture(grasp_id: str, width: float, hand: str = "right") -> str | None:
     """Rule 3: the part's width across the grasp within the grasp type's aperture range."""
     lo, hi = aperture_limits(grasp_id, hand)
@@ -169,11 +179,11 @@ def check_aperture(grasp_id: str, width: float, hand: str = "right") -> str | No
         return None
     g = lookup_grasp(grasp_id)
     if width > hi:
-        return (f"part width {width * 100:.1f} cm exceeds the {g.id} ({g.name}) aperture "
-                f"{hi * 100:.1f} cm")
+        w, limit = _two_lengths_cm(width, hi)
+        return f"part width {w} cm exceeds the {g.id} ({g.name}) aperture {limit} cm"
     if width < lo:
-        return (f"part width {width * 100:.1f} cm is below the {g.id} ({g.name}) closure "
-                f"{lo * 100:.1f} cm")
+        w, limit = _two_lengths_cm(width, lo)
+        return f"part width {w} cm is below the {g.id} ({g.name}) closure {limit} cm"
     return None
 
 

@@ -43,6 +43,12 @@ def test_aperture_rule_uses_the_grasp_range():
     # Pinches need thin parts: a tip pinch holds at most MAX_APERTURE_PINCH.
     assert aperture_limits("g24")[1] <= C.MAX_APERTURE_PINCH < hi
     assert "exceeds the g24 (tip pinch) aperture 5.0 cm" in check_aperture("g24", 0.06)
+    # lengths that round alike at one decimal get two ("8.5 cm is below the closure 8.5 cm")
+    from synthesis.feasibility import _two_lengths_cm
+
+    assert _two_lengths_cm(0.0848, 0.0852) == ("8.48", "8.52")
+    assert _two_lengths_cm(0.082, 0.085) == ("8.2", "8.5")
+    assert _two_lengths_cm(0.08480, 0.08484) == ("8.480", "8.484")
 
 
 def test_reach_rule_needs_the_part_top_above_the_fingertip_radius():
