@@ -875,5 +875,9 @@ def clean_cloud(
         steps.append(CleaningStep("level", len(pts), len(pts),
                                   f"table normal {tilt:.1f} deg from the input z; sensor "
                                   f"{height:.3f} m above the table"))
+        if height <= 0.0:  # a sensor sees the table from the object's side
+            logger.warning("level: the sensor lies %.3f m below the plane taken for the "
+                           "table, so that plane is probably a wall or the floor; crop the "
+                           "scan to the table and its objects first", -height)
     return CleanResult(pts, None if cols is None else np.asarray(cols, dtype=np.uint8),
                        tuple(steps), plane, world_T_input)

@@ -229,6 +229,18 @@ def test_level_brings_a_camera_frame_scene_back_to_the_table_frame(rng):
         result.steps[-1].detail
 
 
+def test_level_warns_when_the_sensor_is_under_the_plane(rng, caplog):
+    # The same scene with the sensor given below the table: the plane cannot be the table
+    table, box = table_scene(rng)
+    with caplog.at_level("WARNING", logger="decomposition.cleaning"):
+        clean_cloud(np.vstack([table, box]), table=True, level=True, sensor=[0.0, 0.0, 0.5])
+    assert not caplog.records
+    with caplog.at_level("WARNING", logger="decomposition.cleaning"):
+        clean_cloud(np.vstack([table, box]), table=True, level=True,
+                    sensor=[0.0, 0.0, -0.5])
+    assert "the sensor lies 0.500 m below the plane taken for the table" in caplog.text
+
+
 def test_table_frame_from_above_and_bad_input():
     # A sensor straight above the points: the view has no horizontal part, the input's x
     # axis is kept; the plane z = 0.3 with the normal down (object below the sensor).
