@@ -1,7 +1,7 @@
 """Feasibility rules for grasp candidates (core paper Section 6.1; multi paper Section 8.2).
 
 Each rule is a small function that returns ``None`` when the candidate passes, or a
-one-line reason when it fails; :func:`check_candidate` runs them (1, 2, 4, 5, 3) and returns
+one-line reason when it fails; :func:`check_candidate` runs them (1, 6, 2, 4, 5, 3) and returns
 the first reason. A discarded candidate keeps its reason (``graspkb query --explain``).
 
 Rules:
@@ -55,6 +55,7 @@ __all__ = [
     "check_side_only",
     "check_table",
     "check_top_on_standing",
+    "fingertip_radius",
     "hand_volume_points",
     "table_lift",
 ]
