@@ -58,6 +58,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     cloud.add_argument("--view", choices=("partial", "full"), default="partial")
     cloud.add_argument("--noise", choices=("none", "kinect"), default="kinect")
     cloud.add_argument("--table", action="store_true", help="keep the table points")
+    cloud.add_argument("--frame", choices=("world", "camera"), default="world",
+                       help="write the points in the world frame (default) or, as a real "
+                            "depth sensor does, in the camera's optical frame (z forward, "
+                            "x right, y down; graspkb clean --level brings them back)")
     cloud.add_argument("--seed", type=int, default=None,
                        help="varied object instance S and noise seed S (default: nominal, 0)")
     cloud.add_argument("--resolution", type=_resolution, default=(320, 240),
@@ -158,25 +162,31 @@ def run_mesh(args: argparse.Namespace) -> int:
 
 def run_cloud(args: argparse.Namespace) -> int:
     from datasets.objects import make_object
-    from datasets.sensor import render_cloud
+    from datasets.sensor import render
     from decomposition import save_cloud
 
     out = Path(args.output)
     if out.suffix.lower() not in (".ply", ".pcd"):
         raise ValueError(f"output must end in .ply or .pcd, got {out.name!r}")
     _refuse_existing(out, args.overwrite)
+    if args.frame == "camera" and args.view != "partial":
+        raise ValueError("--frame camera needs --view partial (a full view merges eight "
+                         "cameras)")
     obj = make_object(args.name, seed=args.seed)
-    points, colors = render_cloud(obj, view=args.view, noise=args.noise, table=args.table,
-                                  resolution=args.resolution,
-                                  seed=0 if args.seed is None else args.seed)
+    cloud = render(obj, view=args.view, noise=args.noise, table=args.table,
+                   resolution=args.resolution, seed=0 if args.seed is None else args.seed)
+    points, colors = cloud.points, cloud.colors
     if len(points) == 0:
         print(f"graspkb: the camera sees nothing of the {obj.name}")
         return 1
+    if args.frame == "camera":
+        world_T_camera = cloud.cameras[0].world_T_camera
+        points = (points - world_T_camera[:3, 3]) @ world_T_camera[:3, :3]
     out.parent.mkdir(parents=True, exist_ok=True)
     save_cloud(out, points, colors)
     noise = "Kinect noise" if args.noise == "kinect" else "no noise"
     print(f"wrote {out}: {len(points)} points of the {obj.name} ({args.view} view, {noise}"
-          f"{', with table' if args.table else ''})")
+          f"{', with table' if args.table else ''}, {args.frame} frame)")
     return 0
 
 

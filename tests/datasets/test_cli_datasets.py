@@ -37,6 +37,42 @@ def test_cloud_writes_a_ply_that_loads(tmp_path):
     assert points[:, 2].max() < 0.215 and points[:, 2].min() > -0.005
 
 
+def test_a_camera_frame_scan_levelled_by_clean_is_the_world_cloud(tmp_path, capsys):
+    # The sensor's own frame (z forward, y down), table included, then graspkb clean
+    # --level: the levelled cloud is the world-frame one up to a yaw and a shift on the
+    # table, so heights and horizontal distances from the camera's foot are the same.
+    import numpy as np
+
+    from decomposition import load_cloud
+
+    args = ["datasets", "cloud", "can", "--resolution", "160x120", "--noise", "none"]
+    world, scan, level = (tmp_path / f"{n}.ply" for n in ("world", "scan", "level"))
+    assert main([*args, "-o", str(world)]) == 0
+    assert main([*args, "--table", "--frame", "camera", "-o", str(scan)]) == 0
+    assert "camera frame" in capsys.readouterr().out
+    cam_points, _ = load_cloud(scan)
+    assert cam_points[:, 2].min() > 0.3  # depth along the view: the scan is not z up
+    assert main(["clean", str(scan), "-o", str(level), "--level"]) == 0
+    assert "sensor 0.400 m above the table" in capsys.readouterr().out  # SENSOR_DEFAULT_OFFSET
+    got, _ = load_cloud(level)
+    ref, _ = load_cloud(world)
+    ref = ref[ref[:, 2] > 0.006]  # clean keeps what is clear of the table band
+    assert abs(len(got) - len(ref)) < 0.02 * len(ref)
+    for q in (0.05, 0.5, 0.95):
+        assert abs(np.quantile(got[:, 2], q) - np.quantile(ref[:, 2], q)) < 0.002
+    # horizontal distance from the camera's foot, the levelled frame's origin: the camera
+    # sits 0.6 m in front (-x) of the can's bounding-box centre
+    lo, hi = ref.min(axis=0), ref.max(axis=0)
+    foot = np.array([(lo[0] + hi[0]) / 2 - 0.6, (lo[1] + hi[1]) / 2])
+    r_ref = np.linalg.norm(ref[:, :2] - foot, axis=1)
+    r_got = np.linalg.norm(got[:, :2], axis=1)
+    for q in (0.05, 0.5, 0.95):
+        assert abs(np.quantile(r_got, q) - np.quantile(r_ref, q)) < 0.004
+    assert main(["datasets", "cloud", "can", "--view", "full", "--frame", "camera", "-o",
+                 str(tmp_path / "f.ply")]) == 2
+    assert "--frame camera needs --view partial" in capsys.readouterr().err
+
+
 def test_demos_writes_the_set(tmp_path, capsys):
     out = tmp_path / "demos"
     assert main(["datasets", "demos", "--subjects", "1", "--objects", "cup", "-o",
