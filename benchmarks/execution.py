@@ -12,7 +12,7 @@
 Usage::
 
     .venv/bin/python benchmarks/execution.py [--quick] [--kb KB] [--instances N]
-        [--rank-pool all,other-objects,none]
+        [--rank-pool all,other-objects,none] [--hand right|left]
 """
 
 from __future__ import annotations
@@ -69,7 +69,8 @@ def attempt_timing(repeats: int) -> None:
           f"{'met' if med <= 1.0 else 'NOT met'}")
 
 
-def evaluation(objects, instances: int, kb: str | None, pools: list[str]) -> None:
+def evaluation(objects, instances: int, kb: str | None, pools: list[str],
+               hand: str = "right") -> None:
     from synthesis.evaluation import evaluate, format_report
 
     figures = {}
@@ -79,7 +80,7 @@ def evaluation(objects, instances: int, kb: str | None, pools: list[str]) -> Non
         methods = ("graspkb", "random", "power_side") if k == 0 else ("graspkb",)
         try:
             report = evaluate(objects, instances=instances, kb=kb, rank_pool=pool,
-                              methods=methods)
+                              methods=methods, hand=hand)
         except (ValueError, FileNotFoundError) as exc:
             print(f"evaluate: skipped ({exc})")
             return
@@ -89,7 +90,7 @@ def evaluation(objects, instances: int, kb: str | None, pools: list[str]) -> Non
         if k == 0:
             baselines = report["overall"]
         print(f"({time.perf_counter() - t0:.0f} s)")
-    print("\nsummary (graspkb; goals success@1 >= 80 %, top-5 >= 95 %)")
+    print(f"\nsummary (graspkb, {hand} hand; goals success@1 >= 80 %, top-5 >= 95 %)")
     for pool, g in figures.items():
         print(f"  rank pool {pool:<14} success@1 {g['success_at_1']:6.1%}  top-5 "
               f"{g['success_top5']:6.1%}  mean attempts {g['mean_attempts']:.2f}")
@@ -109,11 +110,13 @@ def main(argv=None) -> int:
     parser.add_argument("--rank-pool", default="all,other-objects",
                         help="comma-separated rank-pool modes of evaluate: all (the "
                              "practised pool), other-objects (leave-one-object-out), none")
+    parser.add_argument("--hand", choices=("right", "left"), default="right",
+                        help="the simulated hand of the evaluation (default right)")
     args = parser.parse_args(argv)
     attempt_timing(3 if args.quick else 10)
     objects = ["bottle", "mug", "can", "rubik_cube", "tennis_ball"] if args.quick else "all"
     evaluation(objects, args.instances or (1 if args.quick else 3), args.kb,
-               [m.strip() for m in args.rank_pool.split(",") if m.strip()])
+               [m.strip() for m in args.rank_pool.split(",") if m.strip()], args.hand)
     return 0
 
 

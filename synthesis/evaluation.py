@@ -209,6 +209,8 @@ def evaluate(
     if rank_pool not in RANK_POOL_MODES:
         raise ValueError(f"rank_pool must be one of {', '.join(RANK_POOL_MODES)}, "
                          f"got {rank_pool!r}")
+    if hand not in ("right", "left"):
+        raise ValueError(f"hand must be 'right' or 'left', got {hand!r}")
     task = None if task is None else check_task(task)
     needs_kb = any(m in ("graspkb", "random") for m in methods)
     own_kb = needs_kb and not hasattr(kb, "grasp_posterior")
@@ -251,7 +253,7 @@ def evaluate(
     per_object = {n: {m: _summary([t[m] for t in trials if t["object"] == n]) for m in methods}
                   for n in names}
     return {"task": task, "instances": int(instances), "seed": seed, "top_k": top_k,
-            "rank_pool": rank_pool,
+            "hand": hand, "rank_pool": rank_pool,
             "methods": list(methods), "overall": overall, "per_object": per_object,
             "trials": trials, "wall_time": time.perf_counter() - t0}
 
@@ -261,7 +263,8 @@ def format_report(report: dict[str, Any]) -> str:
     methods = report["methods"]
     head = f"{'object':<14}" + "".join(f" {m + ' @1':>15} {'top5':>6} {'att':>5}"
                                        for m in methods)
-    lines = [f"task {report['task']}, {report['instances']} instance(s) per object", head]
+    lines = [f"task {report['task']}, {report['instances']} instance(s) per object, "
+             f"{report.get('hand', 'right')} hand", head]
 
     def row(label: str, figures: dict[str, dict[str, float]]) -> str:
         cells = "".join(f" {figures[m]['success_at_1']:>15.0%} {figures[m]['success_top5']:>6.0%}"

@@ -62,6 +62,8 @@ def register(subparsers: Any) -> None:
     ev.add_argument("--task", default="pick_lift", help="task of the queries")
     ev.add_argument("--json", metavar="OUT.json", help="write per-trial results")
     ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--hand", choices=("right", "left"), default="right",
+                    help="the simulated hand (default right)")
     ev.add_argument("--rank-pool", default="all", choices=("all", "other-objects", "none"),
                     help="the KB's executed trials the rank pool uses: all (default), only "
                          "the other objects' (leave-one-object-out), or none")
@@ -207,7 +209,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
     if args.instances < 1:
         raise ValueError(f"--instances must be >= 1, got {args.instances}")
     report = evaluate(objects, instances=args.instances, kb=args.kb, task=args.task,
-                      seed=args.seed, rank_pool=args.rank_pool)
+                      seed=args.seed, hand=args.hand, rank_pool=args.rank_pool)
     print(format_report(report))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)

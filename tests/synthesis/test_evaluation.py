@@ -36,6 +36,7 @@ def test_evaluate_one_object_reports_consistent_figures():
     assert overall["success_at_1"] == float(row["graspkb"]["success_at_1"])
     text = format_report(report)
     assert "can" in text and "overall" in text and "1 trials" in text
+    assert report["hand"] == "right" and "1 instance(s) per object, right hand" in text
 
 
 def test_evaluate_validates_its_inputs():
@@ -47,3 +48,5 @@ def test_evaluate_validates_its_inputs():
         evaluate(["can"], methods=("oracle",))
     with pytest.raises(ValueError, match="rank_pool must be one of all, other-objects, none"):
         evaluate(["can"], rank_pool="mine")
+    with pytest.raises(ValueError, match="hand must be 'right' or 'left', got 'middle'"):
+        evaluate(["can"], hand="middle")
