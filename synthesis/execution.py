@@ -1032,14 +1032,17 @@ def execute(
 
 
 def result_json(attempts: Sequence[Attempt], *, task: str | None = None,
-                obj: str | None = None, grasps_file: str | None = None) -> dict[str, Any]:
-    """The execution-result document (input of ``graspkb feedback``)."""
+                obj: str | None = None, grasps_file: str | None = None,
+                hand: str | None = None) -> dict[str, Any]:
+    """The execution-result document (input of ``graspkb feedback``; ``hand`` is the hand
+    that executed, which ``graspkb replay`` uses again)."""
     return {
         "graspkb": "execution-result",
         "version": 1,
         "task": task,
         "object": obj,
         "grasps": grasps_file,
+        "hand": hand,
         "success": any(a.success for a in attempts),
         "attempts": [a.to_dict() for a in attempts],
     }

@@ -230,7 +230,8 @@ def replay_result(
     """Re-execute (and record) the attempts of an execution result.
 
     The result names its object and grasp list (``graspkb execute --json``); the same
-    grasps, in the same order, are executed again (every attempt, successes included).
+    grasps, in the same order, are executed again (every attempt, successes included), by
+    the hand that executed them (the result's, else the grasp list's).
     """
     from synthesis.execution import execute, model_from_grasp_list
     from synthesis.grasp_list import read_grasp_list
@@ -260,5 +261,5 @@ def replay_result(
     else:
         model = stored
     return execute(grasps, target, world_T_object=data["world_T_object"], model=model,
-                   hand=data.get("hand") or "right", record=record, gui=gui,
+                   hand=doc.get("hand") or data.get("hand") or "right", record=record, gui=gui,
                    stop_on_success=False)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import sys
 from pathlib import Path
 from typing import Any
@@ -16,6 +17,8 @@ from synthesis.cli import EXIT_NO_RESULT, EXIT_OK
 from synthesis.commands import positive_float
 
 __all__ = ["register", "run_evaluate", "run_execute", "run_replay"]
+
+log = logging.getLogger(__name__)
 
 
 def register(subparsers: Any) -> None:
@@ -123,7 +126,12 @@ def run_execute(args: argparse.Namespace) -> int:
         grasps = data["grasps"]
         world_T_object = data["world_T_object"]
         task = data.get("task")
-        hand = hand or data.get("hand") or "right"
+        listed = data.get("hand")
+        if hand and listed and hand != listed:
+            log.warning("the grasps in %s were computed for the %s hand; the %s hand meets "
+                        "them mirrored (query again with --hand %s)", args.grasps, listed,
+                        hand, hand)
+        hand = hand or listed or "right"
         stored = model_from_grasp_list(data)
         source = Path(args.object)
         is_cloud = source.exists() and not _is_physical(source)
@@ -152,7 +160,8 @@ def run_execute(args: argparse.Namespace) -> int:
     if args.record:
         print(f"wrote {args.record}")
     if args.json:
-        doc = result_json(attempts, task=task, obj=str(args.object), grasps_file=args.grasps)
+        doc = result_json(attempts, task=task, obj=str(args.object), grasps_file=args.grasps,
+                          hand=hand)
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(doc, indent=1))
         print(f"wrote {args.json}")

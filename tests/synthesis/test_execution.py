@@ -144,10 +144,23 @@ def test_cli_execute_writes_the_result_for_feedback(tmp_path, capsys):
     assert "success after 1 attempt(s)" in out
     doc = json.loads((tmp_path / "result.json").read_text())
     assert doc["graspkb"] == "execution-result" and doc["task"] == "pick_lift"
+    assert doc["hand"] == "right"  # the grasp list's, the hand replay uses again
     assert doc["attempts"][0]["grasp"] == "g3" and doc["attempts"][0]["success"] is True
     # the result replays: the same grasp on the same object, again a success
     assert main(["replay", str(tmp_path / "result.json")]) == 0
     assert "lifted" in capsys.readouterr().out
+
+
+def test_cli_execute_warns_when_the_hand_is_not_the_grasp_lists(box, tmp_path, caplog):
+    from synthesis.cli import main
+
+    grasps = _grasp_list(tmp_path / "grasps.json", [_top_grasp()])  # a right-hand list
+    out = tmp_path / "result.json"
+    with caplog.at_level("WARNING", logger="synthesis.commands.sim"):
+        assert main(["execute", str(box), "--grasps", str(grasps), "--hand", "left",
+                     "--attempts", "1", "--json", str(out)]) == 0
+    assert "computed for the right hand; the left hand meets them mirrored" in caplog.text
+    assert json.loads(out.read_text())["hand"] == "left"  # what executed, for replay
 
 
 def test_cli_execute_bad_input_exits_2(box, tmp_path, capsys):
