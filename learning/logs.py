@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from kb.constants import UNIT_WARNING_EXTENT
 from kb.vocabulary import FINGERS, PRIMITIVE_IDS, check_region, check_task, grasp, primitive
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -234,6 +235,13 @@ def read_log(path: str | Path, strict: bool = False) -> DemoLog:
         keep = ~frame["trial"].isin(list(reasons)).to_numpy()
         frame = frame.loc[keep].reset_index(drop=True)
         logger.info("%s: skipped %d of %d trials", path, len(reasons), trials)
+    if len(frame):  # units: a wrist that travels metres in one demonstration is in mm
+        wrist = frame.groupby("trial", sort=False)[["wrist_x", "wrist_y", "wrist_z"]]
+        extent = float((wrist.max() - wrist.min()).to_numpy().max())
+        if extent > UNIT_WARNING_EXTENT:
+            logger.warning("%s: the wrist moves over %.4g m in one trial, so the log is "
+                           "probably in millimetres; graspkb logs are in metres (scale every "
+                           "_x, _y, _z column by 0.001)", path, extent)
     return DemoLog(path=path, sha256=file_sha256(path), frames=frame, rows=rows,
                    trials=trials, skipped=dict(Counter(reasons.values())),
                    skipped_trials=tuple(reasons.items()))

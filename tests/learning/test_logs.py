@@ -33,6 +33,19 @@ def test_reads_csv_and_parquet_alike(tmp_path):
     assert a.frames["grasp"].iloc[0] == "g1" and a.frames["task"].iloc[0] == "pick_lift"
 
 
+def test_a_log_in_millimetres_is_warned(tmp_path, caplog):
+    frame = _three()
+    with caplog.at_level("WARNING", logger="learning.logs"):
+        read_log(_log(tmp_path, frame))
+    assert not caplog.records  # metres: the wrist moves centimetres
+    xyz = [c for c in frame.columns if c.endswith(("_x", "_y", "_z"))]
+    frame[xyz] = frame[xyz] * 1000.0
+    frame["wrist_x"] += np.linspace(0.0, 500.0, len(frame))  # half a metre of reach, in mm
+    with caplog.at_level("WARNING", logger="learning.logs"):
+        read_log(_log(tmp_path, frame, "mm.csv"))
+    assert "probably in millimetres; graspkb logs are in metres (scale every _x" in caplog.text
+
+
 def test_missing_columns_are_all_listed(tmp_path):
     frame = _three().drop(columns=["wrist_x", "thumb_force"])
     with pytest.raises(ValueError, match="lacks columns wrist_x, thumb_force"):
