@@ -242,6 +242,12 @@ def read_log(path: str | Path, strict: bool = False) -> DemoLog:
             logger.warning("%s: the wrist moves over %.4g m in one trial, so the log is "
                            "probably in millimetres; graspkb logs are in metres (scale every "
                            "_x, _y, _z column by 0.001)", path, extent)
+        angles = [c for c in POSE_COLUMNS if c.endswith(("_roll", "_pitch", "_yaw"))]
+        largest = max(float(np.abs(frame[c].to_numpy()).max()) for c in angles)
+        if largest > 2.0 * np.pi + 1e-6:
+            logger.warning("%s: an angle of %.4g, beyond 2 pi, so the log's roll, pitch and "
+                           "yaw are probably in degrees; graspkb logs are in radians (scale "
+                           "them by pi / 180)", path, largest)
     return DemoLog(path=path, sha256=file_sha256(path), frames=frame, rows=rows,
                    trials=trials, skipped=dict(Counter(reasons.values())),
                    skipped_trials=tuple(reasons.items()))

@@ -33,7 +33,7 @@ def test_reads_csv_and_parquet_alike(tmp_path):
     assert a.frames["grasp"].iloc[0] == "g1" and a.frames["task"].iloc[0] == "pick_lift"
 
 
-def test_a_log_in_millimetres_is_warned(tmp_path, caplog):
+def test_a_log_in_millimetres_or_degrees_is_warned(tmp_path, caplog):
     frame = _three()
     with caplog.at_level("WARNING", logger="learning.logs"):
         read_log(_log(tmp_path, frame))
@@ -44,6 +44,13 @@ def test_a_log_in_millimetres_is_warned(tmp_path, caplog):
     with caplog.at_level("WARNING", logger="learning.logs"):
         read_log(_log(tmp_path, frame, "mm.csv"))
     assert "probably in millimetres; graspkb logs are in metres (scale every _x" in caplog.text
+    caplog.clear()
+    frame = _three()
+    frame["wrist_yaw"] = 90.0  # degrees
+    with caplog.at_level("WARNING", logger="learning.logs"):
+        read_log(_log(tmp_path, frame, "deg.csv"))
+    assert "an angle of 90, beyond 2 pi, so the log's roll, pitch and yaw are probably in " \
+        "degrees" in caplog.text
 
 
 def test_missing_columns_are_all_listed(tmp_path):
