@@ -47,8 +47,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        help="statistical outlier removal (k=20, 2 standard deviations)")
     clean.add_argument("--crop", type=_bounds, default=None,
                        metavar="xmin,xmax,ymin,ymax,zmin,zmax",
-                       help="keep only points inside this box (metres); write --crop=-0.5,... when "
-                            "xmin is negative")
+                       help="keep only points inside this box (metres, the input's frame, "
+                            "before --level); write --crop=-0.5,... when xmin is negative")
     clean.add_argument("--scale", type=positive_float, default=None,
                        help="multiply coordinates by S first (0.001 for millimetres)")
     clean.add_argument("--level", action="store_true",
