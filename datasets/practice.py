@@ -10,7 +10,7 @@ partial cloud, queried and its ``top_k`` best candidates executed in pybullet â€
 them, not only up to the first success. The candidates of an instance are ranked with the
 trials of the kind's earlier instances already in the pool, so later instances try what
 the earlier ones have not ruled out. Every attempt becomes a ``rank_pool_trials`` row
-(grasp type, approach, primitive, task, the context features of
+(grasp type, approach, primitive, task, hand, the context features of
 :data:`kb.constants.RANK_POOL_FEATURES`, the object's name, ``source = "practice"``).
 
 Object kinds run in parallel processes; each kind's practice sees only its own trials (and
@@ -96,7 +96,7 @@ def practice_object(kb_path: str | Path, name: str, instances: int, *,
             for c, a in zip(candidates, attempts, strict=True):
                 rows.append({"object": name, "source": "practice", "primitive": c.primitive,
                              "grasp": c.grasp, "approach": c.approach, "task": task,
-                             "success": bool(a.success), **c.features})
+                             "hand": hand, "success": bool(a.success), **c.features})
             log.info("practice %s #%d: %d of %d lifted", name, i,
                      sum(a.success for a in attempts), len(attempts))
     return rows

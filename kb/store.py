@@ -21,10 +21,12 @@ read by :mod:`kb.inference`. The schema (version :data:`SCHEMA_VERSION`):
                               ``successes, failures`` (core Section 5.2.1); task ``''`` = any
 ``rank_pool_trials``          one row per executed grasp with its context features
                               (:data:`kb.constants.RANK_POOL_FEATURES`), its ``object`` (``''``
-                              when unknown), ``source`` (``practice`` or ``feedback``) and
-                              ``success``: the rank pool's kernel-weighted outcomes
-                              (:func:`kb.inference.kernel_outcomes`); files made before it
-                              existed gain it on a writable open and read as empty
+                              when unknown), ``source`` (``practice`` or ``feedback``),
+                              ``hand`` and ``success``: the rank pool's kernel-weighted
+                              outcomes (:func:`kb.inference.kernel_outcomes`); files made
+                              before it existed gain it on a writable open and read as empty,
+                              files made before ``hand`` gain it (``right``) likewise and
+                              read as the right hand's
 ``grasp_feature_counts``      per grasp type ``n`` labelled stable grasps and ``dv_sum`` of
                               their Eq. 25 ``D_v``; view ``psi_thresholds`` = ``dv_sum / n``
                               (the ψ of Eq. 26)
@@ -138,17 +140,20 @@ def _schema_sql() -> str:
     return "\n".join(parts).rstrip(";")
 
 
-_TRIAL_KEYS = ("object", "source", "primitive", "grasp", "approach", "task")
+_TRIAL_KEYS = ("object", "source", "primitive", "grasp", "approach", "task", "hand")
 # the text columns of the array form of the trials (trial_arrays)
-_TRIAL_TEXT = ("grasp", "approach", "primitive", "task", "object", "source")
+_TRIAL_TEXT = ("grasp", "approach", "primitive", "task", "object", "source", "hand")
+_HANDS = ("right", "left")
 
 
 def trial_arrays(trials: Sequence[Mapping[str, Any]]) -> dict[str, np.ndarray]:
     """Rank-pool trials (dicts with the ``rank_pool_trials`` columns) as arrays:
-    ``grasp, approach, primitive, task, object, source`` (n,) str (None as ``""``),
+    ``grasp, approach, primitive, task, object, source, hand`` (n,) str (None as ``""``,
+    a missing hand as ``"right"``, the only hand before trials recorded it),
     ``features`` (n, d) in the order of :data:`kb.constants.RANK_POOL_FEATURES`,
     ``success`` (n,) bool."""
-    out = {c: np.array([t.get(c) or "" for t in trials], dtype=object).astype(str)
+    out = {c: np.array([t.get(c) or ("right" if c == "hand" else "") for t in trials],
+                       dtype=object).astype(str)
            for c in _TRIAL_TEXT}
     out["features"] = np.array([[t[f] for f in constants.RANK_POOL_FEATURES] for t in trials],
                                dtype=np.float64).reshape(len(trials),
@@ -302,11 +307,20 @@ class KnowledgeBase:
         return bool(self._query("SELECT 1 FROM sqlite_master WHERE name = ?", (name,)))
 
     def _add_trials_table(self) -> None:
-        """Add ``rank_pool_trials`` to a file written before it existed (schema 1 stays
-        readable by older graspkb: they ignore the extra table)."""
+        """Add ``rank_pool_trials`` to a file written before it existed, and its ``hand``
+        column to one written before trials recorded the hand (every earlier trial was the
+        right hand's). Schema 1 stays readable by older graspkb: they ignore the extras."""
         if not self._has_table("rank_pool_trials"):
             with self.transaction():
                 self._con.execute(_TRIALS_SQL)
+        elif not self._trials_have_hand():
+            with self.transaction():
+                self._con.execute("ALTER TABLE rank_pool_trials ADD COLUMN hand TEXT NOT NULL "
+                                  "DEFAULT 'right'")
+
+    def _trials_have_hand(self) -> bool:
+        return any(row[1] == "hand" for row in
+                   self._query("PRAGMA table_info(rank_pool_trials)"))
 
     def _check_schema(self) -> None:
         try:
@@ -564,8 +578,8 @@ class KnowledgeBase:
         trials : sequence of dict
             Each with ``primitive``, ``grasp``, ``approach``, ``success``, every feature of
             :data:`kb.constants.RANK_POOL_FEATURES` (metres), and optionally ``task``,
-            ``object`` (the object's name when known) and ``source``
-            (default ``"feedback"``).
+            ``object`` (the object's name when known), ``source`` (default
+            ``"feedback"``) and ``hand`` (the hand that executed, default ``"right"``).
 
         Returns
         -------
@@ -583,10 +597,13 @@ class KnowledgeBase:
             if not all(np.isfinite(feats)):
                 raise ValueError(f"trial {i} has a non-finite feature: {feats}")
             task = t.get("task")
+            hand = str(t.get("hand") or "right")
+            if hand not in _HANDS:
+                raise ValueError(f"trial {i}: hand must be 'right' or 'left', got {hand!r}")
             rows.append((str(t.get("object") or ""), str(t.get("source") or "feedback"),
                          _canonical("primitive")(t["primitive"]),
                          _canonical("grasp")(t["grasp"]), check_approach(t["approach"]),
-                         "" if task in (None, "") else check_task(task), *feats,
+                         "" if task in (None, "") else check_task(task), hand, *feats,
                          int(bool(t["success"]))))
         if not rows:
             return 0
@@ -630,8 +647,13 @@ class KnowledgeBase:
         """
         if getattr(self, "_trials", None) is None:
             cols = (*_TRIAL_TEXT, *constants.RANK_POOL_FEATURES, "success")
-            rows = (self._query(f"SELECT {', '.join(cols)} FROM rank_pool_trials ORDER BY id")
-                    if self._has_table("rank_pool_trials") else [])
+            if not self._has_table("rank_pool_trials"):
+                rows = []
+            else:  # a read-only file from before the hand column: the right hand's trials
+                select = [c if c != "hand" or self._trials_have_hand() else "'right'"
+                          for c in cols]
+                rows = self._query(f"SELECT {', '.join(select)} FROM rank_pool_trials "
+                                   "ORDER BY id")
             self._trials = trial_arrays([dict(zip(cols, r, strict=True)) for r in rows])
         out = self._trials
         keep = np.ones(len(out["success"]), dtype=bool)

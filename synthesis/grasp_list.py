@@ -438,7 +438,7 @@ def synthesize_query(
                         "part_height": 2.0 * half_height, "length": length,
                         "lever": lever_distance}
             kernel_s, kernel_f = _kernel_counts(trials, features, part.primitive,
-                                                pose.approach, task, kernel_cache)
+                                                pose.approach, task, kernel_cache, hand)
             counts = np.array([outcomes.get((part.primitive, g, pose.approach), (0, 0))
                                for g in GRASP_IDS], dtype=np.float64).reshape(-1, 2)
             fit = aperture_fit_all(pose.approach, pose.width)
@@ -510,7 +510,7 @@ def _rank_pool_trials(kb: Any) -> dict[str, NDArray] | None:
 
 def _kernel_counts(trials: dict[str, NDArray] | None, features: Mapping[str, float],
                    primitive: str, approach: str, task: str | None,
-                   cache: dict | None = None) -> tuple[NDArray, NDArray]:
+                   cache: dict | None = None, hand: str = "right") -> tuple[NDArray, NDArray]:
     """Kernel-weighted successes and failures (33,) per grasp type at one pose's context
     (rank pool, core Section 5.2.1; :func:`kb.inference.kernel_outcomes`). ``cache`` keeps
     the trial selection and weights of each (primitive, approach) within a query."""
@@ -525,6 +525,8 @@ def _kernel_counts(trials: dict[str, NDArray] | None, features: Mapping[str, flo
         same = trials["approach"] == approach
         w = np.where(trials["primitive"][same] == primitive, 1.0, C.RANK_POOL_OTHER_PRIMITIVE)
         w = w * np.where(trials["task"][same] == (task or ""), 1.0, C.RANK_POOL_OTHER_TASK)
+        if "hand" in trials:
+            w = w * np.where(trials["hand"][same] == hand, 1.0, C.RANK_POOL_OTHER_HAND)
         sel = (trials["features"][same], trials["success"][same], w,
                trials["grasp_index"][same])
         if cache is not None:

@@ -242,7 +242,8 @@ def record_feedback(kb: Any, data: Mapping[str, Any]) -> dict[str, int]:
 
     An attempt that carries its candidate's context ``features`` (every attempt of
     ``graspkb execute`` on a ``graspkb query`` list does) is stored as a trial
-    (``rank_pool_trials``, weighted by its similarity to later candidates); one without
+    (``rank_pool_trials``, with the result's ``hand``, weighted by its similarity to later
+    candidates); one without
     them adds to the counts of its (primitive, grasp, approach, task) context.
 
     Parameters
@@ -258,6 +259,9 @@ def record_feedback(kb: Any, data: Mapping[str, Any]) -> dict[str, int]:
         ``{"successes": n, "failures": m}`` recorded.
     """
     outcomes = list(_outcomes(data))  # validate everything before writing anything
+    hand = data.get("hand") or "right"  # results before they recorded it: the right hand
+    if hand not in ("right", "left"):
+        raise ValueError(f"the result's hand must be 'right' or 'left', got {hand!r}")
     counts = {"successes": 0, "failures": 0}
     trials = []
     with kb.transaction():  # all or nothing
@@ -268,7 +272,7 @@ def record_feedback(kb: Any, data: Mapping[str, Any]) -> dict[str, int]:
                                                      for f in C.RANK_POOL_FEATURES):
                 trials.append({"primitive": prim, "grasp": gid, "approach": approach,
                                "task": task, "success": success, "source": "feedback",
-                               "object": str(data.get("object") or ""),
+                               "object": str(data.get("object") or ""), "hand": hand,
                                **{f: features[f] for f in C.RANK_POOL_FEATURES}})
             else:
                 kb.record_outcome(prim, gid, approach, task, success)

@@ -85,6 +85,26 @@ def test_a_trial_far_from_the_context_counts_nothing(small_kb):  # noqa: F811
         1.0 / (C.RANK_POOL_OTHER_PRIMITIVE + 2.0) / 0.5)
 
 
+def test_a_trial_of_the_other_hand_counts_half(small_kb):  # noqa: F811
+    # The hammer is chiral (the left hand lifts it, the right does not): a left-hand
+    # failure in a right-hand candidate's very context weighs RANK_POOL_OTHER_HAND (0.5),
+    # (0 + 1) / (0.5 + 2) / 0.5 = 0.8; for a left-hand query it counts in full, 1 / 3 / 0.5
+    best = synthesize(two_part_object(), small_kb)[0]
+    small_kb.record_trials([_trial(best, False, hand="left")])
+
+    def weight(hand):
+        return next(c for c in synthesize(two_part_object(), small_kb, hand=hand)
+                    if (c.grasp, c.part, c.approach, c.features["width"])
+                    == (best.grasp, best.part, best.approach, best.features["width"])
+                    ).factors["rank_pool"]
+
+    assert weight("right") == pytest.approx(1.0 / (C.RANK_POOL_OTHER_HAND + 2.0) / 0.5)
+    assert weight("left") == pytest.approx(1.0 / 3.0 / 0.5)
+    assert small_kb.rank_pool_trials()["hand"].tolist() == ["left"]
+    with pytest.raises(ValueError, match="trial 0: hand must be 'right' or 'left'"):
+        small_kb.record_trials([_trial(best, False, hand="both")])
+
+
 def test_feedback_stores_trials_with_features_and_counts_without(small_kb):  # noqa: F811
     best = synthesize(two_part_object(), small_kb)[0]
     data = {"graspkb": "execution-result", "task": "pick_lift", "object": "mug",
@@ -97,8 +117,13 @@ def test_feedback_stores_trials_with_features_and_counts_without(small_kb):  # n
     trials = small_kb.table("rank_pool_trials")
     assert len(trials) == 1
     row = trials.iloc[0]
-    assert (row["object"], row["source"], row["task"], row["success"]) == (
-        "mug", "feedback", "pick_lift", 1)
+    assert (row["object"], row["source"], row["task"], row["success"], row["hand"]) == (
+        "mug", "feedback", "pick_lift", 1, "right")  # a result without its hand: right
+    # a result that names its hand stores it
+    record_feedback(small_kb, {**data, "hand": "left", "attempts": data["attempts"][:1]})
+    assert small_kb.table("rank_pool_trials")["hand"].tolist() == ["right", "left"]
+    with pytest.raises(ValueError, match="the result's hand must be 'right' or 'left'"):
+        record_feedback(small_kb, {**data, "hand": "third"})
     assert row["width"] == pytest.approx(best.features["width"])
     assert small_kb.outcome_counts("cylinder", "g2", "side", "pick_lift") == (0, 1)
 
@@ -129,6 +154,31 @@ def test_a_file_without_the_trials_table_reads_empty_and_gains_it(tmp_path):
         assert trials["features"].shape == (0, len(FEATURES)) and len(trials["grasp"]) == 0
     with KnowledgeBase.open(path) as kb:  # writable: the table is added
         assert "rank_pool_trials" in kb.tables()
+
+
+def test_a_file_whose_trials_lack_the_hand_reads_them_as_the_right_hands(tmp_path):
+    # trials recorded before the hand column: one row, then read-only and writable opens
+    path = tmp_path / "old.sqlite"
+    KnowledgeBase.open(path, create=True).close()
+    con = sqlite3.connect(path)
+    con.execute("DROP TABLE rank_pool_trials")
+    con.execute("CREATE TABLE rank_pool_trials (id INTEGER PRIMARY KEY AUTOINCREMENT, "
+                + ", ".join(f"{k} TEXT NOT NULL" for k in ("object", "source", "primitive",
+                                                           "grasp", "approach", "task"))
+                + ", " + ", ".join(f"{f} REAL NOT NULL" for f in FEATURES)
+                + ", success INTEGER NOT NULL)")
+    con.execute("INSERT INTO rank_pool_trials (object, source, primitive, grasp, approach, "
+                f"task, {', '.join(FEATURES)}, success) VALUES ('mug', 'practice', "
+                f"'cylinder', 'g1', 'top', '', {', '.join(['0.05'] * len(FEATURES))}, 1)")
+    con.commit()
+    con.close()
+    with KnowledgeBase.open(path, readonly=True) as kb:
+        assert kb.rank_pool_trials()["hand"].tolist() == ["right"]
+    with KnowledgeBase.open(path) as kb:  # writable: the column is added, right by default
+        kb.record_trials([{"primitive": "box", "grasp": "g2", "approach": "side",
+                           "success": False, "hand": "left",
+                           **dict.fromkeys(FEATURES, 0.04)}])
+        assert kb.rank_pool_trials()["hand"].tolist() == ["right", "left"]
 
 
 def test_practice_runs_executes_and_stores_its_trials(tmp_path):
