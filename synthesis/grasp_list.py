@@ -574,7 +574,8 @@ def _object_dict(q: GraspQuery) -> dict[str, Any]:
 
 
 def write_grasp_list(
-    path: str | Path, query: GraspQuery, cloud: str | None = None, explain: bool = False
+    path: str | Path, query: GraspQuery, cloud: str | None = None, explain: bool = False,
+    input_T_world: ArrayLike | None = None,
 ) -> Path:
     """Write the JSON of a query (common brief, "Grasp candidates").
 
@@ -588,6 +589,11 @@ def write_grasp_list(
         Where the cloud came from.
     explain : bool
         Also write the discarded candidates (key ``discarded``).
+    input_T_world : array_like, shape (4, 4), optional
+        The sensor frame the cloud was levelled from (the inverse of ``graspkb clean
+        --level``'s ``world_T_input``): then ``input_T_world`` and each grasp's
+        ``input_T_grasp`` and ``input_T_pregrasp`` (hand poses in that frame) are written
+        too, for a robot that works in it.
     """
     data: dict[str, Any] = {
         "graspkb": FORMAT, "version": VERSION, "cloud": cloud, "task": query.task,
@@ -599,6 +605,13 @@ def write_grasp_list(
     }
     if explain:
         data["discarded"] = [c.to_dict() for c in query.discarded]
+    if input_T_world is not None:
+        in_T_w = check_transform(input_T_world, "input_T_world")
+        in_T_obj = in_T_w @ np.asarray(query.model.input_T_object, dtype=float)
+        data["input_T_world"] = in_T_w.tolist()
+        for entry, c in zip(data["grasps"], query.candidates, strict=True):
+            entry["input_T_grasp"] = (in_T_obj @ c.object_T_grasp).tolist()
+            entry["input_T_pregrasp"] = (in_T_obj @ c.object_T_pregrasp).tolist()
     path = Path(path)
     path.write_text(json.dumps(data, indent=1))
     return path

@@ -109,16 +109,13 @@ def run_clean(args: argparse.Namespace) -> int:
     save_cloud(out, result.points, result.colors, ascii=args.ascii)
     print(f"wrote {len(result.points)} points to {out}")
     if result.world_T_input is not None:
-        import json
-
         import numpy as np
+
+        from decomposition.cleaning import save_frame
 
         rows = np.array2string(result.world_T_input, precision=4, suppress_small=True)
         print("world_T_input (input -> table frame):\n" + rows)
         if args.transform is not None:
-            Path(args.transform).write_text(json.dumps(
-                {"graspkb": "frame", "version": 1, "cloud": str(args.cloud),
-                 "world_T_input": result.world_T_input.tolist(),
-                 "plane": [float(v) for v in result.plane]}, indent=2) + "\n")
-            print(f"wrote the transform to {args.transform}")
+            save_frame(args.transform, result.world_T_input, result.plane, str(args.cloud))
+            print(f"wrote the transform to {args.transform} (graspkb query --frame takes it)")
     return 0

@@ -28,6 +28,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--method", choices=("major-axis", "gmm"), default="major-axis",
                    help="segmentation method")
     p.add_argument("--json", metavar="OUT.json", help="write the grasp list as JSON")
+    p.add_argument("--frame", metavar="FRAME.json",
+                   help="the frame file of graspkb clean --level --transform: the JSON then "
+                        "also holds each grasp in the sensor's frame (input_T_grasp)")
     p.add_argument("--plot", metavar="OUT.png",
                    help="draw the parts (most probable graspable part in red) and grasp frames")
     p.add_argument("--export", metavar="OUT.glb",
@@ -66,6 +69,13 @@ def run_query(args: argparse.Namespace) -> int:
 
     if args.top < 0:
         raise ValueError(f"--top must be >= 0, got {args.top}")
+    input_T_world = None
+    if args.frame is not None:
+        from decomposition.cleaning import load_frame
+
+        if not args.json:
+            raise ValueError("--frame adds sensor-frame poses to the --json output; add --json")
+        input_T_world = np.linalg.inv(load_frame(args.frame))
     points, _colors = load_cloud(args.cloud, scale=args.scale)
     with _open_kb(args.kb) as kb:
         q = synthesize_query(points, kb, task=args.task, hand=args.hand,
@@ -93,7 +103,8 @@ def run_query(args: argparse.Namespace) -> int:
     if args.explain:
         _print_discarded(q.discarded, out)
     if args.json:
-        write_grasp_list(args.json, q, cloud=str(args.cloud), explain=args.explain)
+        write_grasp_list(args.json, q, cloud=str(args.cloud), explain=args.explain,
+                         input_T_world=input_T_world)
         print(f"wrote {args.json}", file=out)
     if args.plot:
         from synthesis.plotting import plot_query

@@ -52,7 +52,9 @@ def test_a_camera_frame_scan_levelled_by_clean_is_the_world_cloud(tmp_path, caps
     assert "camera frame" in capsys.readouterr().out
     cam_points, _ = load_cloud(scan)
     assert cam_points[:, 2].min() > 0.3  # depth along the view: the scan is not z up
-    assert main(["clean", str(scan), "-o", str(level), "--level"]) == 0
+    frame = tmp_path / "frame.json"
+    assert main(["clean", str(scan), "-o", str(level), "--level", "--transform",
+                 str(frame)]) == 0
     assert "sensor 0.400 m above the table" in capsys.readouterr().out  # SENSOR_DEFAULT_OFFSET
     got, _ = load_cloud(level)
     ref, _ = load_cloud(world)
@@ -71,6 +73,26 @@ def test_a_camera_frame_scan_levelled_by_clean_is_the_world_cloud(tmp_path, caps
     assert main(["datasets", "cloud", "can", "--view", "full", "--frame", "camera", "-o",
                  str(tmp_path / "f.ply")]) == 2
     assert "--frame camera needs --view partial" in capsys.readouterr().err
+    # the grasps back in the camera's frame: a query with the frame file writes them
+    import json
+
+    grasps = tmp_path / "grasps.json"
+    assert main(["query", str(level), "--top", "3", "--json", str(grasps), "--frame",
+                 str(frame)]) == 0
+    data = json.loads(grasps.read_text())
+    world_T_input = np.array(json.loads(frame.read_text())["world_T_input"])
+    np.testing.assert_allclose(np.array(data["input_T_world"]) @ world_T_input, np.eye(4),
+                               atol=1e-12)
+    first = data["grasps"][0]
+    expected = (np.linalg.inv(world_T_input) @ np.array(data["world_T_object"])
+                @ np.array(first["object_T_grasp"]))
+    np.testing.assert_allclose(first["input_T_grasp"], expected, atol=1e-12)
+    # the wrist in the camera frame: in front of it (z along the view), 0.4-0.8 m away
+    assert 0.3 < first["input_T_grasp"][2][3] < 0.8
+    assert main(["query", str(level), "--frame", str(frame)]) == 2
+    assert "--frame adds sensor-frame poses to the --json output" in capsys.readouterr().err
+    assert main(["query", str(level), "--json", str(grasps), "--frame", str(grasps)]) == 2
+    assert "is not a graspkb frame file" in capsys.readouterr().err
 
 
 def test_demos_writes_the_set(tmp_path, capsys):
