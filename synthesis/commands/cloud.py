@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from kb.constants import UNIT_WARNING_EXTENT
+from kb.constants import FRAME_WARNING_DEPTH, FRAME_WARNING_HEIGHT, UNIT_WARNING_EXTENT
 from synthesis.commands import positive_float
 
 
@@ -30,7 +30,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     info.set_defaults(func=run_info)
 
     clean = subparsers.add_parser(
-        "clean", help="crop, down-sample, remove the table and outliers; write the result",
+        "clean", help="crop, down-sample, remove the table and outliers, level a camera "
+                      "scan; write the result",
         description="Clean a point cloud: drop non-finite points, then optionally crop to a "
                     "box, voxel down-sample, remove the support table (RANSAC) and remove "
                     "statistical outliers, in that order. Prints what each step removed. "
@@ -76,6 +77,11 @@ def run_info(args: argparse.Namespace) -> int:
         units = f"probably millimetres (extent > {UNIT_WARNING_EXTENT:g} m): use --scale 0.001"
     else:
         units = "metres"
+    if lo[2] > FRAME_WARNING_HEIGHT or lo[2] < -FRAME_WARNING_DEPTH:
+        frame = (f"not the table frame: the lowest point is at z = {lo[2]:.3f} m, the table "
+                 "top should be z = 0 (a camera-frame scan? graspkb clean --level)")
+    else:
+        frame = f"table frame, z up (lowest point z = {lo[2]:.3f} m)"
     fmt = "[{:.4f}, {:.4f}, {:.4f}]".format
     print(f"file:     {args.cloud}")
     print(f"points:   {len(points)}")
@@ -84,6 +90,7 @@ def run_info(args: argparse.Namespace) -> int:
     print(f"extents:  {fmt(*extent)} m")
     print(f"colour:   {'yes' if colors is not None else 'no'}")
     print(f"units:    {units}")
+    print(f"frame:    {frame}")
     return 0
 
 

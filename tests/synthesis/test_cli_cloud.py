@@ -29,6 +29,7 @@ def test_info_prints_count_bounds_colour_and_units(scene, capsys):
     assert "points:   2500" in out
     assert "colour:   yes" in out
     assert "units:    metres" in out
+    assert "frame:    table frame, z up" in out
     extents = [float(v) for v in out.split("extents:")[1].split("[")[1].split("]")[0].split(",")]
     assert extents[0] == pytest.approx(0.6, abs=0.01)
 
@@ -74,6 +75,9 @@ def test_clean_level_turns_a_camera_frame_scene_into_the_table_frame(scene, tmp_
     r /= np.linalg.norm(r)
     camera_R_world = np.vstack([r, np.cross(f, r), f])
     cam_file = save_cloud(tmp_path / "cam.ply", (points - cam) @ camera_R_world.T, colors)
+    assert main(["info", str(cam_file)]) == 0
+    assert "frame:    not the table frame: the lowest point is at z = " in \
+        capsys.readouterr().out
     out, frame = tmp_path / "level.ply", tmp_path / "frame.json"
     assert main(["clean", str(cam_file), "-o", str(out), "--level", "--transform",
                  str(frame)]) == 0
