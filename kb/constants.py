@@ -32,6 +32,11 @@ UNIT_WARNING_EXTENT = 3.0  # m
 # approaches are wrong. The bundled sensor's partial views start within 1.5 cm of it.
 FRAME_WARNING_HEIGHT = 0.10  # m above z = 0
 FRAME_WARNING_DEPTH = 0.02  # m below z = 0 (sensor noise on the table is millimetres)
+# ... and a cloud that still holds its table: more than this share of its points within
+# PLANE_DISTANCE_THRESHOLD of z = 0, spread wider than TABLE_WARNING_WIDTH (an object's bottom
+# rim is a few per cent of a partial view; a coin is centimetres wide).
+TABLE_WARNING_FRACTION = 0.5
+TABLE_WARNING_WIDTH = 0.2  # m
 # Core Section 3.1.1 (Algorithm 1): a single `whole` part marks "the points around the
 # centroid" as its graspable region; we take the central band of the major axis whose width
 # is the middle boundary B_m of Eq. 7 (half the length), i.e. |P^a - c^a| <= length / 4.

@@ -263,6 +263,14 @@ def query_points(points: ArrayLike) -> NDArray[np.float64]:
         raise ValueError(f"the cloud spans {extent:.4g} m, more than {C.UNIT_WARNING_EXTENT:g} "
                          "m: in millimetres, scale it by 0.001 (--scale 0.001); a whole "
                          "scene, crop it to the object (graspkb clean)")
+    on_table = np.abs(pts[:, 2]) <= C.PLANE_DISTANCE_THRESHOLD
+    share = float(np.count_nonzero(on_table)) / len(pts)
+    if share > C.TABLE_WARNING_FRACTION:
+        flat = pts[on_table, :2]
+        if float(np.ptp(flat, axis=0).max()) > C.TABLE_WARNING_WIDTH:
+            log.warning("%.0f %% of the cloud lies on the table plane z = 0, %.2f m wide: it "
+                        "still holds the table; remove it first (graspkb clean "
+                        "--remove-table)", 100.0 * share, float(np.ptp(flat, axis=0).max()))
     low = float(pts[:, 2].min())
     if low > C.FRAME_WARNING_HEIGHT or low < -C.FRAME_WARNING_DEPTH:
         where = "above" if low > 0 else "below"

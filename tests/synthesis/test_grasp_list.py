@@ -238,6 +238,17 @@ def test_a_cloud_off_the_table_plane_is_warned(small_kb, caplog):
             synthesize(can + [0.0, 0.0, shift], small_kb)
         assert f"the cloud's lowest point is {words} the table top" in caplog.text
         assert "z = 0" in caplog.text
+    # the can with the table it stands on (60 cm square, 1 mm noise): the table's 1800
+    # points and the can's bottom face on z = 0, 78 % of 2400 (the bundled partial views
+    # have at most 4 % there)
+    rng = np.random.default_rng(0)
+    table = np.column_stack([rng.uniform(0.2, 0.8, (1800, 1)), rng.uniform(-0.3, 0.3, (1800, 1)),
+                             rng.normal(0.0, 0.001, (1800, 1))])
+    caplog.clear()
+    with caplog.at_level("WARNING", logger="synthesis.grasp_list"):
+        synthesize_query(np.vstack([can, table]), small_kb)
+    assert "78 % of the cloud lies on the table plane z = 0, 0.60 m wide: it still holds " \
+        "the table; remove it first (graspkb clean --remove-table)" in caplog.text
 
 
 def test_object_identity_and_task_table(small_kb):
