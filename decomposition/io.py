@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from kb import constants as C
 from kb.constants import MESH_SAMPLE_POINTS, UNIT_WARNING_EXTENT
 
 __all__ = [
@@ -38,6 +39,7 @@ __all__ = [
     "sample_mesh",
     "lzf_decompress",
     "guess_extent",
+    "check_table_frame",
     "CLOUD_EXTENSIONS",
     "MESH_EXTENSIONS",
     "SUPPORTED_EXTENSIONS",
@@ -338,6 +340,27 @@ def guess_extent(points: Points) -> float:
     """
     subset = points[::max(1, len(points) // _UNIT_CHECK_POINTS)]
     return max(float(subset[:, j].max() - subset[:, j].min()) for j in range(3))
+
+
+def check_table_frame(pts: Points) -> None:
+    """Warn when a world-frame object cloud (finite, (n, 3), m) does not look like one: most
+    of it on z = 0 over a table's width (its table is still in it), or its lowest point
+    far above or below the table top z = 0 (another frame, a camera's)."""
+    on_table = np.abs(pts[:, 2]) <= C.PLANE_DISTANCE_THRESHOLD
+    share = float(np.count_nonzero(on_table)) / len(pts)
+    if share > C.TABLE_WARNING_FRACTION:
+        width = float(np.ptp(pts[on_table, :2], axis=0).max())
+        if width > C.TABLE_WARNING_WIDTH:
+            logger.warning("%.0f %% of the cloud lies on the table plane z = 0, %.2f m wide: "
+                           "it still holds the table; remove it first (graspkb clean "
+                           "--remove-table)", 100.0 * share, width)
+    low = float(pts[:, 2].min())
+    if low > C.FRAME_WARNING_HEIGHT or low < -C.FRAME_WARNING_DEPTH:
+        logger.warning("the cloud's lowest point is %.3f m %s the table top: graspkb "
+                       "expects the world frame, z up, with the table at z = 0, which its "
+                       "table rules and top/side approaches assume (a camera-frame scan with "
+                       "its table: graspkb clean --level)", abs(low),
+                       "above" if low > 0 else "below")
 
 
 def _finish(

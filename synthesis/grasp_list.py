@@ -244,9 +244,10 @@ def query_points(points: ArrayLike) -> NDArray[np.float64]:
 
     (n, 3) metres; at least :data:`MIN_POINTS` finite points; at most
     :data:`~kb.constants.UNIT_WARNING_EXTENT` wide (a wider cloud is in millimetres or holds
-    a whole scene: every candidate would be discarded, a silent empty answer). A cloud
-    whose lowest point is far above or below the table top z = 0 is probably in another
-    frame: a warning says so (its grasps are computed, in the frame given).
+    a whole scene: every candidate would be discarded, a silent empty answer). A cloud that
+    still holds its table, or lies far above or below the table top z = 0 (another frame),
+    is warned of (:func:`decomposition.io.check_table_frame`; its grasps are computed, in
+    the frame given).
     """
     pts = np.asarray(points, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] != 3:
@@ -255,7 +256,7 @@ def query_points(points: ArrayLike) -> NDArray[np.float64]:
     if int(finite.sum()) < MIN_POINTS:
         raise ValueError(f"cloud has {int(finite.sum())} finite points; a query needs at "
                          f"least {MIN_POINTS} (is the file empty or the crop too tight?)")
-    from decomposition.io import guess_extent
+    from decomposition.io import check_table_frame, guess_extent
 
     pts = pts[finite]
     extent = guess_extent(pts)  # load_cloud's unit check
@@ -263,21 +264,7 @@ def query_points(points: ArrayLike) -> NDArray[np.float64]:
         raise ValueError(f"the cloud spans {extent:.4g} m, more than {C.UNIT_WARNING_EXTENT:g} "
                          "m: in millimetres, scale it by 0.001 (--scale 0.001); a whole "
                          "scene, crop it to the object (graspkb clean)")
-    on_table = np.abs(pts[:, 2]) <= C.PLANE_DISTANCE_THRESHOLD
-    share = float(np.count_nonzero(on_table)) / len(pts)
-    if share > C.TABLE_WARNING_FRACTION:
-        flat = pts[on_table, :2]
-        if float(np.ptp(flat, axis=0).max()) > C.TABLE_WARNING_WIDTH:
-            log.warning("%.0f %% of the cloud lies on the table plane z = 0, %.2f m wide: it "
-                        "still holds the table; remove it first (graspkb clean "
-                        "--remove-table)", 100.0 * share, float(np.ptp(flat, axis=0).max()))
-    low = float(pts[:, 2].min())
-    if low > C.FRAME_WARNING_HEIGHT or low < -C.FRAME_WARNING_DEPTH:
-        where = "above" if low > 0 else "below"
-        log.warning("the cloud's lowest point is %.3f m %s the table top: graspkb expects "
-                    "the world frame, z up, with the table at z = 0, which its table rules "
-                    "and top/side approaches assume (a camera-frame scan with its table: "
-                    "graspkb clean --level)", abs(low), where)
+    check_table_frame(pts)
     return pts
 
 

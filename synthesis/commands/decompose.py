@@ -66,13 +66,14 @@ def format_table(model) -> str:  # noqa: ANN001 - ObjectModel, imported lazily
 def run_decompose(args: argparse.Namespace) -> int:
     import json
 
-    from decomposition.io import load_cloud
+    from decomposition.io import check_table_frame, load_cloud
     from decomposition.model import decompose
 
     k = _parse_k(args.k)
     if args.scale is not None and not args.scale > 0:
         raise ValueError(f"--scale must be positive, got {args.scale}")
     points, _ = load_cloud(args.cloud, scale=args.scale)
+    check_table_frame(points)  # the standing / lying call reads z as up
     model = decompose(points, method=args.method, frame=args.frame, prior=args.prior,
                       concave=args.concave, random_state=args.seed, k=k)
     orientation = "vertical" if model.vertical else "horizontal"

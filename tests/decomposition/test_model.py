@@ -173,6 +173,17 @@ def test_json_plot_and_glb_through_the_cli(tmp_path, capsys):
     assert len(scene.geometry) == 4  # the points and three superquadric meshes
 
 
+def test_cli_warns_of_a_cloud_off_the_table_frame(tmp_path, caplog):
+    # the standing / lying call reads z as up: a cloud 0.8 m up (a camera's frame) is warned
+    from decomposition.io import save_cloud
+    from synthesis.cli import main
+
+    cloud = save_cloud(tmp_path / "up.ply", _bottle() + [0.0, 0.0, 0.8])
+    with caplog.at_level("WARNING", logger="decomposition.io"):
+        assert main(["decompose", str(cloud)]) == 0
+    assert "the cloud's lowest point is 0.800 m above the table top" in caplog.text
+
+
 def test_cli_user_errors_exit_2(tmp_path, capsys):
     from synthesis.cli import main
 

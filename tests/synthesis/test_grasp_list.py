@@ -229,12 +229,12 @@ def test_a_coin_lying_on_the_table_has_no_top_grasp(small_kb):
 def test_a_cloud_off_the_table_plane_is_warned(small_kb, caplog):
     # DESIGN.md's frame has the table at z = 0; a camera-frame cloud floats (or sinks)
     can = cylinder(0.035, 0.06, [0, 0, 0]).sample_surface(600, seed=0) + [0.5, 0.0, 0.06]
-    with caplog.at_level("WARNING", logger="synthesis.grasp_list"):
+    with caplog.at_level("WARNING", logger="decomposition.io"):
         assert synthesize(can, small_kb)
     assert not caplog.records
     for shift, words in ((0.8, "0.800 m above"), (-0.5, "0.500 m below")):
         caplog.clear()
-        with caplog.at_level("WARNING", logger="synthesis.grasp_list"):
+        with caplog.at_level("WARNING", logger="decomposition.io"):
             synthesize(can + [0.0, 0.0, shift], small_kb)
         assert f"the cloud's lowest point is {words} the table top" in caplog.text
         assert "z = 0" in caplog.text
@@ -245,7 +245,7 @@ def test_a_cloud_off_the_table_plane_is_warned(small_kb, caplog):
     table = np.column_stack([rng.uniform(0.2, 0.8, (1800, 1)), rng.uniform(-0.3, 0.3, (1800, 1)),
                              rng.normal(0.0, 0.001, (1800, 1))])
     caplog.clear()
-    with caplog.at_level("WARNING", logger="synthesis.grasp_list"):
+    with caplog.at_level("WARNING", logger="decomposition.io"):
         synthesize_query(np.vstack([can, table]), small_kb)
     assert "78 % of the cloud lies on the table plane z = 0, 0.60 m wide: it still holds " \
         "the table; remove it first (graspkb clean --remove-table)" in caplog.text
