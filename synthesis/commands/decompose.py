@@ -70,8 +70,6 @@ def run_decompose(args: argparse.Namespace) -> int:
     from decomposition.model import decompose
 
     k = _parse_k(args.k)
-    if args.scale is not None and not args.scale > 0:
-        raise ValueError(f"--scale must be positive, got {args.scale}")
     points, _ = load_cloud(args.cloud, scale=args.scale)
     check_table_frame(points)  # the standing / lying call reads z as up
     model = decompose(points, method=args.method, frame=args.frame, prior=args.prior,
