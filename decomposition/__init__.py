@@ -18,8 +18,6 @@ _LAZY: dict[str, str] = {
     "saturation_filter": "decomposition.cleaning",
     "to_object_frame": "decomposition.cleaning",
     "table_frame": "decomposition.cleaning",
-    "save_frame": "decomposition.cleaning",
-    "load_frame": "decomposition.cleaning",
     "mirror_complete": "decomposition.cleaning",
     "clean_cloud": "decomposition.cleaning",
     "CleaningOptions": "decomposition.cleaning",

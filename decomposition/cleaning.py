@@ -41,14 +41,12 @@ __all__ = [
     "CleanResult",
     "clean_cloud",
     "crop_box",
-    "load_frame",
     "mirror_complete",
     "remove_nonfinite",
     "remove_radius_outliers",
     "remove_statistical_outliers",
     "remove_table",
     "saturation_filter",
-    "save_frame",
     "segment_plane",
     "table_frame",
     "to_object_frame",
@@ -636,59 +634,6 @@ def table_frame(plane: ArrayLike, points: ArrayLike,
     T[:3, :3] = R
     T[:3, 3] = -R @ foot
     return T
-
-
-_FRAME_FORMAT = "frame"
-
-
-def save_frame(path: Any, world_T_input: ArrayLike, plane: ArrayLike | None = None,
-               cloud: str | None = None) -> Any:
-    """Write a ``world_T_input`` transform (``graspkb clean --level --transform``) as JSON:
-    ``{"graspkb": "frame", "version": 1, "cloud", "world_T_input", "plane"}``."""
-    import json
-    from pathlib import Path
-
-    T = _rigid(world_T_input, "world_T_input")
-    doc = {"graspkb": _FRAME_FORMAT, "version": 1, "cloud": cloud,
-           "world_T_input": T.tolist(),
-           "plane": None if plane is None else [float(v) for v in np.ravel(plane)]}
-    out = Path(path)
-    out.write_text(json.dumps(doc, indent=2) + "\n")
-    return out
-
-
-def load_frame(path: Any) -> NDArray[np.float64]:
-    """The ``world_T_input`` (4, 4) of a frame file of :func:`save_frame`, or a one-line
-    ValueError naming what is wrong."""
-    import json
-    from pathlib import Path
-
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"frame file not found: {path}")
-    try:
-        doc = json.loads(path.read_text())
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ValueError(f"{path} is not valid JSON ({str(exc).splitlines()[0]})") from None
-    if not isinstance(doc, dict) or doc.get("graspkb") != _FRAME_FORMAT:
-        raise ValueError(f"{path} is not a graspkb frame file (expected \"graspkb\": "
-                         f"\"{_FRAME_FORMAT}\"; write one with graspkb clean --level "
-                         "--transform)")
-    return _rigid(doc.get("world_T_input"), f"{path}: world_T_input")
-
-
-def _rigid(T: Any, name: str) -> NDArray[np.float64]:
-    try:
-        M = np.asarray(T, dtype=np.float64)
-    except (TypeError, ValueError):
-        M = np.zeros(0)
-    if M.shape != (4, 4) or not np.isfinite(M).all():
-        raise ValueError(f"{name} must be a finite 4x4 matrix")
-    R = M[:3, :3]
-    if (np.abs(M[3] - [0, 0, 0, 1]).max() > 1e-8 or np.abs(R @ R.T - np.eye(3)).max() > 1e-6
-            or np.linalg.det(R) < 0):
-        raise ValueError(f"{name} must be a rigid transform (a rotation, last row 0 0 0 1)")
-    return M
 
 
 def to_object_frame(

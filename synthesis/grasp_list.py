@@ -50,8 +50,10 @@ __all__ = [
     "GraspCandidate",
     "GraspQuery",
     "MIN_POINTS",
+    "load_frame",
     "query_points",
     "read_grasp_list",
+    "save_frame",
     "synthesize",
     "synthesize_query",
     "write_grasp_list",
@@ -634,3 +636,31 @@ def read_grasp_list(path: str | Path) -> dict[str, Any]:
     if "discarded" in data:
         data["discarded"] = [GraspCandidate.from_dict(g) for g in data["discarded"]]
     return data
+
+
+FRAME_FORMAT = "frame"
+
+
+def save_frame(path: str | Path, world_T_input: ArrayLike, plane: ArrayLike | None = None,
+               cloud: str | None = None) -> Path:
+    """Write the ``world_T_input`` of ``graspkb clean --level --transform`` as JSON:
+    ``{"graspkb": "frame", "version": 1, "cloud", "world_T_input", "plane"}``."""
+    T = check_transform(world_T_input, "world_T_input")
+    doc = {"graspkb": FRAME_FORMAT, "version": 1, "cloud": cloud,
+           "world_T_input": T.tolist(),
+           "plane": None if plane is None else [float(v) for v in np.ravel(plane)]}
+    path = Path(path)
+    path.write_text(json.dumps(doc, indent=2) + "\n")
+    return path
+
+
+def load_frame(path: str | Path) -> NDArray[np.float64]:
+    """The ``world_T_input`` (4, 4) of a frame file of :func:`save_frame`, or a one-line
+    error naming what is wrong."""
+    path = Path(path)
+    doc = read_json(path)
+    if not isinstance(doc, dict) or doc.get("graspkb") != FRAME_FORMAT:
+        raise ValueError(f"{path} is not a graspkb frame file (expected \"graspkb\": "
+                         f"\"{FRAME_FORMAT}\"; write one with graspkb clean --level "
+                         "--transform)")
+    return check_transform(doc.get("world_T_input"), f"{path}: world_T_input")

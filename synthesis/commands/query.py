@@ -71,7 +71,7 @@ def run_query(args: argparse.Namespace) -> int:
         raise ValueError(f"--top must be >= 0, got {args.top}")
     input_T_world = None
     if args.frame is not None:
-        from decomposition.cleaning import load_frame
+        from synthesis.grasp_list import load_frame
 
         if not args.json:
             raise ValueError("--frame adds sensor-frame poses to the --json output; add --json")

@@ -10,14 +10,12 @@ from decomposition.cleaning import (
     CleaningOptions,
     clean_cloud,
     crop_box,
-    load_frame,
     mirror_complete,
     remove_nonfinite,
     remove_radius_outliers,
     remove_statistical_outliers,
     remove_table,
     saturation_filter,
-    save_frame,
     segment_plane,
     table_frame,
     to_object_frame,
@@ -241,21 +239,6 @@ def test_level_warns_when_the_sensor_is_under_the_plane(rng, caplog):
         clean_cloud(np.vstack([table, box]), table=True, level=True,
                     sensor=[0.0, 0.0, -0.5])
     assert "the sensor lies 0.500 m below the plane taken for the table" in caplog.text
-
-
-def test_frame_files_round_trip_and_refuse_what_is_not_rigid(tmp_path):
-    T = np.eye(4)
-    T[:3, :3] = Rotation.from_euler("ZYX", [0.3, -0.2, 1.1]).as_matrix()
-    T[:3, 3] = [0.1, -0.2, 0.45]
-    path = save_frame(tmp_path / "frame.json", T, plane=[0, 0, 1, 0], cloud="scan.ply")
-    np.testing.assert_array_equal(load_frame(path), T)
-    with pytest.raises(ValueError, match="world_T_input must be a rigid transform"):
-        save_frame(tmp_path / "bad.json", np.diag([2.0, 1.0, 1.0, 1.0]))
-    with pytest.raises(FileNotFoundError, match="frame file not found"):
-        load_frame(tmp_path / "missing.json")
-    (tmp_path / "text.json").write_text("not json")
-    with pytest.raises(ValueError, match="is not valid JSON"):
-        load_frame(tmp_path / "text.json")
 
 
 def test_table_frame_from_above_and_bad_input():

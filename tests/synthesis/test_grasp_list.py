@@ -15,7 +15,14 @@ from decomposition.superquadric import Superquadric
 from kb import KnowledgeBase
 from kb import constants as C
 from kb.constants import HAND_WRIST_TO_PALM as D
-from synthesis.grasp_list import read_grasp_list, synthesize, synthesize_query, write_grasp_list
+from synthesis.grasp_list import (
+    load_frame,
+    read_grasp_list,
+    save_frame,
+    synthesize,
+    synthesize_query,
+    write_grasp_list,
+)
 from synthesis.poses import paper_grasp_frame
 
 
@@ -249,6 +256,23 @@ def test_a_cloud_off_the_table_plane_is_warned(small_kb, caplog):
         synthesize_query(np.vstack([can, table]), small_kb)
     assert "78 % of the cloud lies on the table plane z = 0, 0.60 m wide: it still holds " \
         "the table; remove it first (graspkb clean --remove-table)" in caplog.text
+
+
+def test_frame_files_round_trip_and_refuse_what_is_not_rigid(tmp_path):
+    from scipy.spatial.transform import Rotation
+
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_euler("ZYX", [0.3, -0.2, 1.1]).as_matrix()
+    T[:3, 3] = [0.1, -0.2, 0.45]
+    path = save_frame(tmp_path / "frame.json", T, plane=[0, 0, 1, 0], cloud="scan.ply")
+    np.testing.assert_array_equal(load_frame(path), T)
+    with pytest.raises(ValueError, match=r"world_T_input\[:3, :3\] must be a proper rotation"):
+        save_frame(tmp_path / "bad.json", np.diag([2.0, 1.0, 1.0, 1.0]))
+    with pytest.raises(FileNotFoundError, match="missing.json not found"):
+        load_frame(tmp_path / "missing.json")
+    (tmp_path / "text.json").write_text("not json")
+    with pytest.raises(ValueError, match="is not valid JSON"):
+        load_frame(tmp_path / "text.json")
 
 
 def test_object_identity_and_task_table(small_kb):
