@@ -188,8 +188,8 @@ def practice(kb_path: str | Path, objects: str | Sequence[str] = "all", instance
             n_inst = len(names) * int(instances)
             kb.add_provenance(
                 "practice", f"simulated practice: {len(names)} objects x {int(instances)} "
-                f"instances, top {int(top_k)}, seed {int(seed)}", digest, rows=len(rows),
-                trials=n_inst, trials_used=n_inst)
+                f"instances, top {int(top_k)}, seed {int(seed)}, {hand} hand", digest,
+                rows=len(rows), trials=n_inst, trials_used=n_inst)
             kb.set_meta("practice", settings)  # what the digest covers, with the tables
     summary = {name: (sum(r["success"] for r in block), len(block))
                for name, block in zip(names, per_object, strict=True)}

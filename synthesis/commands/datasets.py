@@ -114,9 +114,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     prac.add_argument("--seed", type=int, default=1, help="master seed (not 0, evaluate's)")
     prac.add_argument("--task", default="pick_lift",
                       help="task of the queries and of the stored trials")
+    prac.add_argument("--hand", choices=("right", "left"), default="right",
+                      help="the hand that practises (its trials count fully for its own "
+                           "queries, half for the other hand's)")
     prac.add_argument("--workers", type=int, default=2, help="processes")
     prac.add_argument("--keep", action="store_true",
-                      help="add to earlier practice trials instead of replacing them")
+                      help="add to earlier practice trials (e.g. the other hand's) instead "
+                           "of replacing them")
     prac.set_defaults(func=run_practice)
 
 
@@ -225,7 +229,7 @@ def run_practice(args: argparse.Namespace) -> int:
     objects = "all" if args.objects == "all" else [s.strip() for s in args.objects.split(",")
                                                    if s.strip()]
     result = practice(args.kb, objects, args.instances, top_k=args.top, seed=args.seed,
-                      task=check_task(args.task), workers=args.workers,
+                      task=check_task(args.task), hand=args.hand, workers=args.workers,
                       replace=not args.keep)
     for name, (ok, n) in result["per_object"].items():
         print(f"{name:<14} {ok:>3} of {n:>3} lifted")

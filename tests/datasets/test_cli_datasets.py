@@ -142,7 +142,15 @@ def test_practice_fills_a_kbs_rank_pool_and_refuses_bad_input(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "of   2 lifted" in out and "2 trials" in out
     with KnowledgeBase.open(path) as kb:
-        assert len(kb.table("rank_pool_trials")) == 2
+        assert list(kb.table("rank_pool_trials")["hand"]) == ["right"] * 2
+    # the other hand adds its own trials, named in the provenance
+    assert main(["datasets", "practice", "--kb", str(path), "--objects", "can", "--hand",
+                 "left", "--keep", "--instances", "1", "--top", "1", "--workers", "1"]) == 0
+    capsys.readouterr()
+    with KnowledgeBase.open(path) as kb:
+        assert sorted(kb.table("rank_pool_trials")["hand"]) == ["left", "right", "right"]
+        assert kb.table("provenance")["file"].str.endswith("left hand").any()
+        assert kb.meta("practice")["hand"] == "left"
     assert main(["datasets", "practice", "--kb", "default", "--objects", "can"]) == 2
     assert "read-only" in capsys.readouterr().err
     assert main(["datasets", "practice", "--kb", str(path), "--objects", "teapot"]) == 2
