@@ -84,6 +84,8 @@ class Attempt:
         Why it succeeded or failed, one line.
     features : dict or None
         The candidate's rank-pool context features (``graspkb feedback`` stores them).
+    lift_contacts : dict of str to float or None
+        Normal force per finger when the lift began (N); None when nothing was lifted.
     """
 
     rank: int
@@ -101,6 +103,7 @@ class Attempt:
     sim_time: float
     reason: str
     features: dict[str, float] | None = None
+    lift_contacts: dict[str, float] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (the ``attempts`` entries of the execution-result file)."""
@@ -108,8 +111,11 @@ class Attempt:
         for k in ("lift_height", "grip_strength", "slip", "wall_time", "sim_time"):
             d[k] = round(float(d[k]), 5)
         d["contacts"] = {f: round(float(v), 4) for f, v in self.contacts.items()}
-        if d["features"] is None:
-            del d["features"]
+        for k in ("features", "lift_contacts"):
+            if d[k] is None:
+                del d[k]
+        if self.lift_contacts is not None:
+            d["lift_contacts"] = {f: round(float(v), 4) for f, v in self.lift_contacts.items()}
         return d
 
 
@@ -703,6 +709,16 @@ def _set_points(hand: HandModel, gid: str, active: Sequence[str], mass: float) -
     return dict.fromkeys(active, base)
 
 
+def _grip_converged(forces: Mapping[str, float], fingers: Mapping[str, Any]) -> bool:
+    """Whether every finger in contact presses at least GRIP_CONVERGED of its set-point.
+
+    A finger that touched and lost its contact is not waited for: it cannot converge, and
+    squeezing on with the others pushed the part out of the hand.
+    """
+    return all(forces[f] >= C.GRIP_CONVERGED * fg.set_point for f, fg in fingers.items()
+               if fg.active and forces[f] >= C.TACTILE_CONTACT_THRESHOLD)
+
+
 def grip_strength(forces: Mapping[str, float]) -> float:
     """Handover paper Eq. 6.1: g = 2/3 f_thumb + 1/3 (f_index + f_middle), newtons."""
     return 2.0 / 3.0 * forces.get("thumb", 0.0) + (
@@ -855,28 +871,28 @@ def _attempt(sim: _Sim, spec: GraspSpec, obj: SimObject, world_T_object: NDArray
     displaced = np.linalg.norm(sim.object_pose()[:3, 3] - object_start[:3, 3])
     # close with tactile feedback
     n_close = int(round(C.SIM_CLOSE_TIME / dt))
-    settle = 0
     for _ in range(n_close):
-        forces = sim.finger_forces()
-        control(forces, closing=True)
+        control(sim.finger_forces(), closing=True)
         sim.step()
         recorder.capture(sim.p, sim.client, step)
         step += 1
         if all(fg.touching or not fg.active for fg in fingers.values()):
-            settle += 1
-            if settle * dt > C.SIM_SETTLE_TIME:  # force control once every finger touches
-                break
+            break
     touched = [f for f, fg in fingers.items() if fg.touching]
-    if touched and settle * dt <= C.SIM_SETTLE_TIME:
-        # closing time is up before every finger touched: grip with whatever touches, and
-        # let the force loops reach their set-points before the lift (lifting at once
-        # started with ~1-2 N fingertip forces, and the part slipped in the first steps)
+    if touched:
+        # Force control before the lift, with whatever touches when the closing time is
+        # up: at least SIM_SETTLE_TIME, then until the grip has converged (lifting on a
+        # half-built grip, at a third of the set-points, slid the part out of the fingers).
         squeeze[0] = True
-        for _ in range(int(round(C.SIM_SETTLE_TIME / dt))):
-            control(sim.finger_forces(), closing=False)
+        n_min = int(round(C.SIM_SETTLE_TIME / dt))
+        for k in range(1, int(round(C.SIM_SETTLE_MAX / dt)) + 1):
+            forces = sim.finger_forces()
+            control(forces, closing=False)
             sim.step()
             recorder.capture(sim.p, sim.client, step)
             step += 1
+            if k >= n_min and _grip_converged(forces, fingers):
+                break
     squeeze[0] = True
     if not touched:  # nothing to lift: skip the lift and hold
         forces = sim.finger_forces()
@@ -890,6 +906,7 @@ def _attempt(sim: _Sim, spec: GraspSpec, obj: SimObject, world_T_object: NDArray
             sim_time=(step - frame0) * dt, reason=reason,
             features=None if spec.features is None else dict(spec.features),
         ), step
+    lift_contacts = sim.finger_forces()
     hand_T_obj0 = np.linalg.inv(sim.hand_pose()) @ sim.object_pose()
     z0 = sim.object_pose()[2, 3]
     # lift, then hold
@@ -938,6 +955,7 @@ def _attempt(sim: _Sim, spec: GraspSpec, obj: SimObject, world_T_object: NDArray
         contacts={f: forces[f] for f in FINGERS}, grip_strength=grip_strength(forces),
         slip=slip, wall_time=time.perf_counter() - t_start, sim_time=(step - frame0) * dt,
         reason=reason, features=None if spec.features is None else dict(spec.features),
+        lift_contacts={f: lift_contacts[f] for f in FINGERS},
     )
     log.info("grasp %d (%s, %s): %s", spec.rank, gid, spec.approach, reason)
     return attempt, step

@@ -74,6 +74,21 @@ def test_top_power_grasp_lifts_the_bundled_cereal_box():
     assert a.lift_height > C.SIM_SUCCESS_LIFT
 
 
+def test_the_lift_waits_for_the_grip_to_converge(box):
+    # A tripod (g14) takes the handover paper's set-points (Eq. 6.1): on the 0.2 kg box,
+    # g = 2.5 * 0.2 * 9.81 / 0.8 = 6.13 N for the thumb and g / 2 = 3.07 N for the index
+    # and middle. The lift begins only once each presses 90 % of its set-point.
+    (a,) = execute([_top_grasp("g14")], box, world_T_body=_standing())
+    assert a.success, a.reason
+    g = C.GRIP_SAFETY * 0.2 * 9.81 / min(C.SIM_HAND_FRICTION, C.SIM_OBJECT_FRICTION)
+    assert g == pytest.approx(6.13, abs=0.01)
+    f = a.lift_contacts
+    assert f["thumb"] >= C.GRIP_CONVERGED * g
+    assert f["index"] >= C.GRIP_CONVERGED * g / 2 and f["middle"] >= C.GRIP_CONVERGED * g / 2
+    assert f["ring"] == f["little"] == 0.0  # not part of a tripod
+    assert a.to_dict()["lift_contacts"]["thumb"] == pytest.approx(f["thumb"], abs=1e-4)
+
+
 def test_grasp_far_from_the_object_fails_and_the_next_is_tried(box):
     far = _top_grasp(offset=(0.0, 0.5, 0.0))
     attempts = execute([far, {**_top_grasp(), "rank": 2}], box, world_T_body=_standing())
