@@ -317,9 +317,9 @@ SIM_APPROACH_TIME = 0.4  # s, pre-grasp -> grasp along the approach axis
 SIM_CLOSE_TIME = 0.8  # s, budget for the tactile closing phase
 SIM_SYNERGY_TIME = 0.5  # s, a free finger runs its whole closing synergy in this time
 SIM_SETTLE_TIME = 0.15  # s of force control once every finger touches, before the lift
-# ... and longer, up to SIM_SETTLE_MAX, until the grip has converged: every touching finger
-# presses at least GRIP_CONVERGED of its set-point (lifting on a half-built grip slid the
-# part out of the fingers).
+# ... and longer, up to SIM_SETTLE_MAX, until the grip has converged: every finger in
+# contact presses at least GRIP_CONVERGED of its set-point (lifting on a half-built grip
+# slid the part out of the fingers).
 SIM_SETTLE_MAX = 0.5  # s
 GRIP_CONVERGED = 0.9
 SIM_DROP_DISTANCE = 0.02  # m below its start: the object fell, the hold is cut short

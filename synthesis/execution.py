@@ -8,9 +8,10 @@ the grasp type's synergy until its tactile normal force passes
 :data:`~kb.constants.TACTILE_CONTACT_THRESHOLD`, then a per-finger force controller (a PI
 loop on the finger's motor torque limit, the low-level controller of the handover paper
 Section 6.1.1) holds its force set-point; for three-finger precision grasps the set-points
-satisfy the grip strength of Eq. 6.1, g = 2/3 f_thumb + 1/3 (f_index + f_middle). The hand
-lifts 0.10 m and holds 2 s. Success: the object rose at least 0.05 m and two or more
-fingers still touch it.
+satisfy the grip strength of Eq. 6.1, g = 2/3 f_thumb + 1/3 (f_index + f_middle). Once
+every finger in contact presses :data:`~kb.constants.GRIP_CONVERGED` of its set-point
+(after 0.15 s of force control, at most 0.5 s), the hand lifts 0.10 m and holds 2 s.
+Success: the object rose at least 0.05 m and two or more fingers still touch it.
 
 pybullet is imported here only; every call names its physics client; joints are looked up
 by name.
