@@ -40,6 +40,7 @@ __all__ = [
     "lzf_decompress",
     "guess_extent",
     "check_table_frame",
+    "lowest_point_on_table",
     "CLOUD_EXTENSIONS",
     "MESH_EXTENSIONS",
     "SUPPORTED_EXTENSIONS",
@@ -342,6 +343,12 @@ def guess_extent(points: Points) -> float:
     return max(float(subset[:, j].max() - subset[:, j].min()) for j in range(3))
 
 
+def lowest_point_on_table(low: float) -> bool:
+    """Whether a cloud's lowest z (m) is where an object on the table top z = 0 has it:
+    at most FRAME_WARNING_HEIGHT above it and FRAME_WARNING_DEPTH below it."""
+    return -C.FRAME_WARNING_DEPTH <= low <= C.FRAME_WARNING_HEIGHT
+
+
 def check_table_frame(pts: Points) -> None:
     """Warn when a world-frame object cloud (finite, (n, 3), m) does not look like one: most
     of it on z = 0 over a table's width (its table is still in it), or its lowest point
@@ -355,7 +362,7 @@ def check_table_frame(pts: Points) -> None:
                            "it still holds the table; remove it first (graspkb clean "
                            "--remove-table)", 100.0 * share, width)
     low = float(pts[:, 2].min())
-    if low > C.FRAME_WARNING_HEIGHT or low < -C.FRAME_WARNING_DEPTH:
+    if not lowest_point_on_table(low):
         logger.warning("the cloud's lowest point is %.3f m %s the table top: graspkb "
                        "expects the world frame, z up, with the table at z = 0, which its "
                        "table rules and top/side approaches assume (a camera-frame scan with "

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from kb.constants import FRAME_WARNING_DEPTH, FRAME_WARNING_HEIGHT, UNIT_WARNING_EXTENT
+from kb.constants import UNIT_WARNING_EXTENT
 from synthesis.commands import positive_float
 
 
@@ -66,7 +66,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run_info(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from decomposition.io import load_cloud
+    from decomposition.io import load_cloud, lowest_point_on_table
 
     points, colors = load_cloud(args.cloud, scale=args.scale)
     lo = np.array([points[:, j].min() for j in range(3)])
@@ -77,7 +77,7 @@ def run_info(args: argparse.Namespace) -> int:
         units = f"probably millimetres (extent > {UNIT_WARNING_EXTENT:g} m): use --scale 0.001"
     else:
         units = "metres"
-    if lo[2] > FRAME_WARNING_HEIGHT or lo[2] < -FRAME_WARNING_DEPTH:
+    if not lowest_point_on_table(float(lo[2])):
         frame = (f"not the table frame: the lowest point is at z = {lo[2]:.3f} m, the table "
                  "top should be z = 0 (a camera-frame scan? graspkb clean --level)")
     else:
