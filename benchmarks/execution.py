@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from kb import constants as C
+from kb.vocabulary import HANDS
 
 
 def _box(path: Path, size=(0.045, 0.045, 0.12), mass=0.2) -> Path:
@@ -110,7 +111,7 @@ def main(argv=None) -> int:
     parser.add_argument("--rank-pool", default="all,other-objects",
                         help="comma-separated rank-pool modes of evaluate: all (the "
                              "practised pool), other-objects (leave-one-object-out), none")
-    parser.add_argument("--hand", choices=("right", "left"), default="right",
+    parser.add_argument("--hand", choices=HANDS, default="right",
                         help="the simulated hand of the evaluation (default right)")
     args = parser.parse_args(argv)
     attempt_timing(3 if args.quick else 10)

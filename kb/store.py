@@ -66,6 +66,7 @@ from .vocabulary import (
     REGIONS,
     TASKS,
     check_approach,
+    check_hand,
     check_region,
     check_task,
     grasp,
@@ -143,7 +144,6 @@ def _schema_sql() -> str:
 _TRIAL_KEYS = ("object", "source", "primitive", "grasp", "approach", "task", "hand")
 # the text columns of the array form of the trials (trial_arrays)
 _TRIAL_TEXT = ("grasp", "approach", "primitive", "task", "object", "source", "hand")
-_HANDS = ("right", "left")
 
 
 def trial_arrays(trials: Sequence[Mapping[str, Any]]) -> dict[str, np.ndarray]:
@@ -597,9 +597,7 @@ class KnowledgeBase:
             if not all(np.isfinite(feats)):
                 raise ValueError(f"trial {i} has a non-finite feature: {feats}")
             task = t.get("task")
-            hand = str(t.get("hand") or "right")
-            if hand not in _HANDS:
-                raise ValueError(f"trial {i}: hand must be 'right' or 'left', got {hand!r}")
+            hand = check_hand(str(t.get("hand") or "right"), f"trial {i}: hand")
             rows.append((str(t.get("object") or ""), str(t.get("source") or "feedback"),
                          _canonical("primitive")(t["primitive"]),
                          _canonical("grasp")(t["grasp"]), check_approach(t["approach"]),

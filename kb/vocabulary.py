@@ -22,10 +22,12 @@ __all__ = [
     "REGIONS",
     "TASKS",
     "APPROACHES",
+    "HANDS",
     "Grasp",
     "Primitive",
     "check_approach",
     "check_finger",
+    "check_hand",
     "check_region",
     "check_task",
     "grasp",
@@ -54,6 +56,8 @@ TASKS: tuple[str, ...] = ("pick_place", "pick_lift", "pick_pour")
 
 APPROACHES: tuple[str, ...] = ("top", "side")
 
+HANDS: tuple[str, ...] = ("right", "left")
+
 
 def _normalise(name: str) -> str:
     return " ".join(str(name).strip().lower().replace("_", " ").replace("-", " ").split())
@@ -81,6 +85,14 @@ def check_region(region: str) -> str:
 def check_finger(finger: str) -> str:
     """Return the canonical finger name, or raise ``ValueError`` listing the valid ones."""
     return _check_choice(finger, FINGERS, "finger")
+
+
+def check_hand(hand: str, what: str = "hand") -> str:
+    """Return ``hand`` if it is ``"right"`` or ``"left"`` (exactly), else raise ``ValueError``
+    naming ``what``."""
+    if hand not in HANDS:
+        raise ValueError(f"{what} must be 'right' or 'left', got {hand!r}")
+    return hand
 
 
 def check_approach(approach: str) -> str:

@@ -196,7 +196,7 @@ def evaluate(
     from datasets.objects import object_names
     from decomposition import decompose
     from kb import KnowledgeBase
-    from kb.vocabulary import check_task
+    from kb.vocabulary import check_hand, check_task
     from synthesis.execution import execute, load_object
     from synthesis.grasp_list import synthesize
 
@@ -209,8 +209,7 @@ def evaluate(
     if rank_pool not in RANK_POOL_MODES:
         raise ValueError(f"rank_pool must be one of {', '.join(RANK_POOL_MODES)}, "
                          f"got {rank_pool!r}")
-    if hand not in ("right", "left"):
-        raise ValueError(f"hand must be 'right' or 'left', got {hand!r}")
+    check_hand(hand)
     task = None if task is None else check_task(task)
     needs_kb = any(m in ("graspkb", "random") for m in methods)
     own_kb = needs_kb and not hasattr(kb, "grasp_posterior")

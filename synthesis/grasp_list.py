@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from kb import constants as C
-from kb.vocabulary import GRASP_IDS, GRASPS, check_task, grasp
+from kb.vocabulary import GRASP_IDS, GRASPS, check_hand, check_task, grasp
 from synthesis import feasibility as feas
 from synthesis.poses import check_transform, grasp_poses, quat_xyzw
 from synthesis.ranking import (
@@ -341,8 +341,7 @@ def synthesize_query(
     t0 = time.perf_counter()
     if task is not None:
         task = check_task(task)
-    if hand not in ("right", "left"):
-        raise ValueError(f"hand must be 'right' or 'left', got {hand!r}")
+    check_hand(hand)
     if top_k is not None and int(top_k) < 1:
         raise ValueError(f"top_k must be a positive number of grasps, got {top_k}")
     timings: dict[str, float] = {}

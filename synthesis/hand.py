@@ -45,7 +45,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from kb import constants
-from kb.vocabulary import FINGER_PAIRS, FINGERS, GRASP_IDS, grasp
+from kb.vocabulary import FINGER_PAIRS, FINGERS, GRASP_IDS, check_hand, grasp
 
 __all__ = [
     "HandModel",
@@ -255,8 +255,7 @@ class HandModel:
     _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        if self.side not in ("right", "left"):
-            raise ValueError(f"side must be 'right' or 'left', got {self.side!r}")
+        check_hand(self.side, "side")
         if not (np.isfinite(self.scale) and 0.2 <= self.scale <= 5.0):
             raise ValueError(f"scale must be a number in [0.2, 5], got {self.scale!r}")
 

@@ -105,6 +105,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from kb import constants as C
 from kb.constants import HAND_WRIST_TO_PALM, PREGRASP_DISTANCE, SCALE_ALIKE_RATIO
+from kb.vocabulary import check_hand
 
 __all__ = [
     "H_T_R",
@@ -395,8 +396,7 @@ def grasp_poses(
     if a.shape != (3,) or not np.all(np.isfinite(a)) or np.any(a <= 0.0):
         raise ValueError(f"scale must be three positive lengths in metres, got {a.tolist()}")
     c = _check_vector(centre, "centre")
-    if hand not in ("right", "left"):
-        raise ValueError(f"hand must be 'right' or 'left', got {hand!r}")
+    check_hand(hand)
     for name in approaches:
         if name not in _APPROACHES:
             raise ValueError(f"approach must be 'top' or 'side', got {name!r}")

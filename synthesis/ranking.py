@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from kb import constants as C
-from kb.vocabulary import GRASP_IDS, check_approach, check_task, grasp, primitive
+from kb.vocabulary import GRASP_IDS, check_approach, check_hand, check_task, grasp, primitive
 
 __all__ = [
     "FACTORS",
@@ -259,9 +259,8 @@ def record_feedback(kb: Any, data: Mapping[str, Any]) -> dict[str, int]:
         ``{"successes": n, "failures": m}`` recorded.
     """
     outcomes = list(_outcomes(data))  # validate everything before writing anything
-    hand = data.get("hand") or "right"  # results before they recorded it: the right hand
-    if hand not in ("right", "left"):
-        raise ValueError(f"the result's hand must be 'right' or 'left', got {hand!r}")
+    # results from before they recorded it: the right hand
+    hand = check_hand(data.get("hand") or "right", "the result's hand")
     counts = {"successes": 0, "failures": 0}
     trials = []
     with kb.transaction():  # all or nothing

@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 from kb import constants as C
+from kb.vocabulary import HANDS
 
 
 def _resolution(text: str) -> tuple[int, int]:
@@ -114,7 +115,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     prac.add_argument("--seed", type=int, default=1, help="master seed (not 0, evaluate's)")
     prac.add_argument("--task", default="pick_lift",
                       help="task of the queries and of the stored trials")
-    prac.add_argument("--hand", choices=("right", "left"), default="right",
+    prac.add_argument("--hand", choices=HANDS, default="right",
                       help="the hand that practises (its trials count fully for its own "
                            "queries, half for the other hand's)")
     prac.add_argument("--workers", type=int, default=2, help="processes")

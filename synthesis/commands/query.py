@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from kb.vocabulary import TASKS
+from kb.vocabulary import HANDS, TASKS
 from synthesis.commands import positive_float
 
 EXIT_OK, EXIT_NO_RESULT = 0, 1
@@ -22,7 +22,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                                  "world frame, z up, table at z = 0")
     p.add_argument("--task", choices=TASKS, help="task context (default: none)")
     p.add_argument("--kb", help="knowledge base (default: the bundled one)")
-    p.add_argument("--hand", choices=("right", "left"), default="right")
+    p.add_argument("--hand", choices=HANDS, default="right")
     p.add_argument("--top", type=int, default=10, metavar="K",
                    help="show / keep the K best grasps (default 10; 0 = all)")
     p.add_argument("--method", choices=("major-axis", "gmm"), default="major-axis",

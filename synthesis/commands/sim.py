@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from kb.vocabulary import HANDS
 from synthesis.cli import EXIT_NO_RESULT, EXIT_OK
 from synthesis.commands import positive_float
 
@@ -40,7 +41,7 @@ def register(subparsers: Any) -> None:
     ex.add_argument("--kb", help="knowledge base for --task (default: the bundled one)")
     ex.add_argument("--attempts", type=int, default=None, metavar="K",
                     help="try at most K grasps (default: all)")
-    ex.add_argument("--hand", choices=("right", "left"), default=None,
+    ex.add_argument("--hand", choices=HANDS, default=None,
                     help="hand (default: the grasp list's, else right)")
     ex.add_argument("--gui", action="store_true", help="show the pybullet window")
     ex.add_argument("--record", metavar="OUT.gif",
@@ -65,7 +66,7 @@ def register(subparsers: Any) -> None:
     ev.add_argument("--task", default="pick_lift", help="task of the queries")
     ev.add_argument("--json", metavar="OUT.json", help="write per-trial results")
     ev.add_argument("--seed", type=int, default=0)
-    ev.add_argument("--hand", choices=("right", "left"), default="right",
+    ev.add_argument("--hand", choices=HANDS, default="right",
                     help="the simulated hand (default right)")
     ev.add_argument("--rank-pool", default="all", choices=("all", "other-objects", "none"),
                     help="the KB's executed trials the rank pool uses: all (default), only "
