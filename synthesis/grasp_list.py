@@ -521,8 +521,7 @@ def _kernel_counts(trials: dict[str, NDArray] | None, features: Mapping[str, flo
         same = trials["approach"] == approach
         w = np.where(trials["primitive"][same] == primitive, 1.0, C.RANK_POOL_OTHER_PRIMITIVE)
         w = w * np.where(trials["task"][same] == (task or ""), 1.0, C.RANK_POOL_OTHER_TASK)
-        if "hand" in trials:
-            w = w * np.where(trials["hand"][same] == hand, 1.0, C.RANK_POOL_OTHER_HAND)
+        w = w * np.where(trials["hand"][same] == hand, 1.0, C.RANK_POOL_OTHER_HAND)
         sel = (trials["features"][same], trials["success"][same], w,
                trials["grasp_index"][same])
         if cache is not None:
