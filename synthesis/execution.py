@@ -894,7 +894,6 @@ def _attempt(sim: _Sim, spec: GraspSpec, obj: SimObject, world_T_object: NDArray
             step += 1
             if k >= n_min and _grip_converged(forces, fingers):
                 break
-    squeeze[0] = True
     if not touched:  # nothing to lift: skip the lift and hold
         forces = sim.finger_forces()
         reason = "no finger reached the object" + (
