@@ -195,12 +195,10 @@ def test_tilted_table_is_found(rng):
 def _camera_view(points, position, target):
     """World points in the frame of a camera at ``position`` looking at ``target`` (x right,
     y down, z along the view, as depth sensors export)."""
-    f = np.asarray(target, float) - position
-    f /= np.linalg.norm(f)
-    r = np.cross(f, [0.0, 0.0, 1.0])
-    r /= np.linalg.norm(r)
-    camera_R_world = np.vstack([r, np.cross(f, r), f])
-    return (points - position) @ camera_R_world.T
+    from datasets.sensor import look_at
+
+    world_T_camera = look_at(position, target)
+    return (points - world_T_camera[:3, 3]) @ world_T_camera[:3, :3]
 
 
 def test_level_brings_a_camera_frame_scene_back_to_the_table_frame(rng):

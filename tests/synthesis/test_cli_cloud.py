@@ -69,12 +69,11 @@ def test_clean_level_turns_a_camera_frame_scene_into_the_table_frame(scene, tmp_
     points, colors = load_cloud(scene)
     # a camera 0.5 m in front of the block (on -x) and 0.4 m up, looking at it: x right,
     # y down, z along the view
-    cam = np.array([-0.5, 0.0, 0.4])
-    f = -cam / np.linalg.norm(cam)
-    r = np.cross(f, [0.0, 0.0, 1.0])
-    r /= np.linalg.norm(r)
-    camera_R_world = np.vstack([r, np.cross(f, r), f])
-    cam_file = save_cloud(tmp_path / "cam.ply", (points - cam) @ camera_R_world.T, colors)
+    from datasets.sensor import look_at
+
+    world_T_camera = look_at([-0.5, 0.0, 0.4], [0.0, 0.0, 0.0])
+    cam_file = save_cloud(tmp_path / "cam.ply",
+                          (points - world_T_camera[:3, 3]) @ world_T_camera[:3, :3], colors)
     assert main(["info", str(cam_file)]) == 0
     assert "frame:    not the table frame: the lowest point is at z = " in \
         capsys.readouterr().out
