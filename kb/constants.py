@@ -272,7 +272,7 @@ RANK_POOL_LENGTH_SCALES = (0.01, 0.015, 0.02, 0.03, 0.02)
 RANK_POOL_OTHER_PRIMITIVE = 0.5
 RANK_POOL_OTHER_TASK = 0.5
 # ... and for a trial of the other hand: a mirror-symmetric object behaves alike for both,
-# a chiral one (the bundled hammer: left 1 of 3 lifted, right 0 of 3) does not.
+# a chiral one (the bundled hammer: which instances lift differs between hands) does not.
 RANK_POOL_OTHER_HAND = 0.5
 # Candidates executed per practice instance (datasets.practice).
 PRACTICE_TOP_K = 6
