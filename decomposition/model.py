@@ -186,6 +186,18 @@ def _vertical_frame(points_obj: NDArray, input_T_object: NDArray, axis: int,
     return points_obj, input_T_object, bool(up >= np.cos(C.VERTICAL_MAX_ANGLE))
 
 
+def _table_support(pts: NDArray, input_T_object: NDArray) -> tuple[NDArray, float] | None:
+    """The table top z = min(0, lowest z) as a support plane in the object frame (n · p >=
+    c with n = world z in that frame), or None when the cloud does not stand on z = 0."""
+    from .io import lowest_point_on_table
+
+    low = float(pts[:, 2].min())
+    if not lowest_point_on_table(low):
+        return None
+    world_t = np.asarray(input_T_object)
+    return world_t[2, :3].copy(), min(0.0, low) - float(world_t[2, 3])
+
+
 def decompose(
     points: ArrayLike,
     method: str = "major-axis",
@@ -198,6 +210,7 @@ def decompose(
     k: int | str = C.GMM_K_MAX,
     loss: str = "linear",
     max_points: int | None = None,
+    table: bool = True,
 ) -> ObjectModel:
     """Decompose an object cloud into parts with superquadrics (core Section 3).
 
@@ -226,6 +239,12 @@ def decompose(
         GMM clusters (``method="gmm"`` only).
     loss, max_points
         Passed to :func:`fit_superquadrics` (all parts are fitted in one batch).
+    table : bool
+        Keep every part above the table top z = 0 (``support`` of
+        :func:`fit_superquadrics`) when the cloud stands on it, its lowest point within
+        ``FRAME_WARNING_DEPTH`` below and ``FRAME_WARNING_HEIGHT`` above z = 0 (then at
+        ``min(0, lowest z)``). A view never sees an object's bottom, and a fit of what it
+        sees can otherwise reach centimetres into the table. False: no support plane.
 
     Returns
     -------
@@ -296,7 +315,8 @@ def decompose(
         # All parts in one batched fit: each solver iteration's numpy overhead is paid
         # once for the object instead of once per part.
         options = {"prior": prior, "concave": concave, "max_points": max_points,
-                   "loss": loss, "random_state": random_state}
+                   "loss": loss, "random_state": random_state,
+                   "support": _table_support(pts, input_T_object) if table else None}
         try:
             fits: list[Superquadric | ValueError] = list(fit_superquadrics(
                 [points_obj[idx] for _, _, idx, _ in to_fit], **options))

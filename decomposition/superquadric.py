@@ -15,7 +15,9 @@ Fitting (core Eq. 19, Solina & Bajcsy's error-of-fit) minimises over the 11 para
     sum_i ( sqrt(a1 a2 a3) (F(x_i; Λ)^e1 - 1) )^2
 
 with a batched numpy Levenberg–Marquardt (all starts in one array, bounds on the scales,
-exponents and centre by projection) and an analytic Jacobian. Exponent bounds follow the
+exponents and centre by projection) and an analytic Jacobian; optionally a support plane
+(the table under an object) bounds the solid from below through its closed-form support
+function. Exponent bounds follow the
 core paper (convex e < 2: [0.1, 1.9]; concave up to 4.0 on request) or a shape prior
 (priors paper Eq. 4).
 """
@@ -133,6 +135,59 @@ def superquadric_volume(scale: ArrayLike, eps: ArrayLike) -> float:
     e1, e2 = (float(v) for v in eps)
     return float(2.0 * a1 * a2 * a3 * e1 * e2 * beta(e1 / 2.0 + 1.0, e1)
                  * beta(e2 / 2.0, e2 / 2.0))
+
+
+def _support(scale: NDArray, eps: NDArray, d: NDArray, grad: bool = False) -> Any:
+    """Support function h(d) = max d · l over the solid F(l) <= 1 (local frame), for
+    candidates: scales (s, 3), exponents (s, 2), directions (s, 3).
+
+    F <= 1 is the unit ball of the nested norm ((|x/a1|^p2 + |y/a2|^p2)^(p1/p2) +
+    |z/a3|^p1)^(1/p1), p = 2/e; its support function is the dual norm of a ∘ d, nested
+    alike with the dual exponents q = p / (p − 1) = 2 / (2 − e)::
+
+        h = ((|a1 d1|^q2 + |a2 d2|^q2)^(q1/q2) + |a3 d3|^q1)^(1/q1)
+
+    (an ellipsoid's sqrt(Σ (a_k d_k)²) at e = 1, a box's Σ |a_k d_k| as e → 0). Exponents
+    above ``SQ_SUPPORT_EPS_MAX`` are taken at it: a concave shape (e > 2) reaches as far
+    as its convex hull, whose support is that of e = 2 (q = ∞, max_k |a_k d_k|), which
+    q = 2 / (2 − 1.9) = 20 overestimates by at most 3^(1/20) − 1 = 6 %.
+
+    Returns h (s,), or with ``grad`` also dh/da (s, 3), dh/de (s, 2) and dh/dd (s, 3).
+    Computed on β = |b| / max|b|, floored at 1e-12 (h is homogeneous of degree 1 in
+    b = a ∘ d, its gradient of degree 0), so that no power underflows.
+    """
+    e_cap = C.SQ_SUPPORT_EPS_MAX
+    q = 2.0 / (2.0 - np.minimum(eps, e_cap))
+    q1, q2 = q[:, 0], q[:, 1]
+    b = scale * d
+    m = np.abs(b).max(axis=1)
+    beta = np.abs(b)
+    beta /= m[:, None]
+    np.maximum(beta, 1e-12, out=beta)                         # β^20 >= 1e-240
+    pw = np.power(beta, q[:, [1, 1, 0]])                      # β1^q2, β2^q2, β3^q1
+    u = pw[:, 0] + pw[:, 1]
+    h2 = np.power(u, 1.0 / q2)                                # (β1^q2 + β2^q2)^(1/q2)
+    t1 = np.power(h2, q1)
+    v = t1 + pw[:, 2]
+    hn = np.power(v, 1.0 / q1)
+    if not grad:
+        return m * hn
+    h = m * hn
+    # dh/db_k = h'^(1−q1) H2^(q1−q2) β_k^(q2−1) (k = 1, 2), h'^(1−q1) β3^(q1−1) (k = 3):
+    # β_k^(q−1) = β_k^q / β_k.
+    outer = hn / v                                            # h'^(1−q1) = h' / v
+    dh_db = pw / beta
+    dh_db[:, :2] *= (outer * t1 / u)[:, None]                 # H2^(q1−q2) = t1 / u
+    dh_db[:, 2] *= outer
+    dh_db *= np.sign(b)
+    # d ln h / d q1 and / d q2 (through H2), then dq/de = q² / 2.
+    ln_beta = np.log(beta)
+    ln_u, ln_v, ln_h2 = np.log(u), np.log(v), np.log(h2)
+    dln_q1 = -ln_v / q1**2 + (t1 * ln_h2 + pw[:, 2] * ln_beta[:, 2]) / (q1 * v)
+    dln_h2_q2 = -ln_u / q2**2 + np.einsum("sk,sk->s", pw[:, :2], ln_beta[:, :2]) / (q2 * u)
+    dh_de = np.stack([dln_q1, (t1 / v) * dln_h2_q2], axis=1) * h[:, None] * 0.5 * q**2
+    dh_de *= eps < e_cap
+    return h, dh_db * d, dh_de, dh_db * scale
 
 
 def _unit_sphere(n_lat: int, n_lon: int) -> tuple[NDArray, NDArray]:
@@ -285,6 +340,18 @@ class Superquadric:
         ln_f = _log_terms(local, self.scale, *self.eps)[-1]
         return np.linalg.norm(local, axis=1) * np.abs(1.0 - np.exp(-0.5 * self.eps[0] * ln_f))
 
+    def support(self, direction: ArrayLike) -> float:
+        """max over the solid of direction · p (m, outer frame): how far the solid reaches
+        along a unit direction; −support(−u) is its lowest point along u (the closed form of
+        ``_support``)."""
+        u = np.asarray(direction, dtype=np.float64).reshape(3)
+        norm = float(np.linalg.norm(u))
+        if not np.isfinite(norm) or norm == 0.0:
+            raise ValueError(f"direction must be a finite non-zero 3-vector, got {u.tolist()}")
+        u = u / norm
+        h = _support(self.scale[None], np.array([self.eps]), (u @ self.rotation)[None])
+        return float(h[0] + u @ self.translation)
+
     def _project_local(self, unit: NDArray) -> NDArray:
         """Scale local directions onto the surface: u / F(u)^(e1/2) (F homogeneous)."""
         ln_f = _log_terms(unit, self.scale, *self.eps)[-1]
@@ -417,6 +484,12 @@ class _Batch:
     of the extreme point): they keep the centre within δ a_k of the points, which a view
     of a symmetric shape always satisfies (its silhouette crosses every central plane)
     and an end slice fitted as part of a longer shape does not.
+
+    With a ``support`` plane (n, c), one more row ``w_s · max(0, c − (n · t − h(Rᵀ n)))``
+    keeps the solid in the half-space n · p >= c: its lowest point along n, through the
+    support function h of ``_support``. A view of an object on a table sees its top and
+    one side, never its bottom, and the extent rows measure the reach from the fitted
+    centre, which can sink below the table with the solid around it.
     """
 
     points_t: NDArray          # (3, n) shared points, or (s, 3, n) one set per candidate
@@ -428,6 +501,8 @@ class _Batch:
     # Precision of the per-point work (float32: about twice as fast for exp / log); the
     # residuals and the Jacobian are returned in float64 either way.
     dtype: type = np.float64
+    support: NDArray | None = None  # (4,): unit normal n and offset c, or None
+    support_weight: float | NDArray = 0.0  # w_s, or one per candidate (s, 1)
 
     def __post_init__(self) -> None:
         self.points_t = np.asarray(self.points_t, dtype=self.dtype)
@@ -444,6 +519,10 @@ class _Batch:
         self._weight = np.array(np.broadcast_to(self.extent_weight, (s, 1)), dtype=np.float64)
         self._grow = 1.0 + np.array(np.broadcast_to(self.extent_margin, (s, 3)),
                                     dtype=np.float64)
+        self._sup = self.support is not None and bool(np.any(
+            np.asarray(self.support_weight) > 0))
+        self._sup_weight = np.array(np.broadcast_to(self.support_weight, (s, 1)),
+                                    dtype=np.float64)[:, 0]
 
     def take(self, sel: NDArray) -> _Batch:
         """The batch of the candidates ``sel`` (indices)."""
@@ -452,11 +531,13 @@ class _Batch:
 
         pts = self.points_t if len(self.points_t) == 1 else self.points_t[sel]
         return _Batch(pts, self.s0[sel], per(self.extent_weight), per(self.extent_margin),
-                      self.radial, None if self.mask is None else self.mask[sel], self.dtype)
+                      self.radial, None if self.mask is None else self.mask[sel], self.dtype,
+                      self.support, per(self.support_weight))
 
     def evaluate(self, x: NDArray, rot: NDArray, jac: bool | str = True,
                  sel: NDArray | None = None) -> tuple[NDArray, Any, NDArray]:
-        """Residuals (s, n + 6), Jacobian transposed (s, 11, n + 6) and F^e1 (s, n).
+        """Residuals (s, n + m), Jacobian transposed (s, 11, n + m) and F^e1 (s, n); m
+        = 6 extent rows (if on) + 1 support row (if on).
 
         ``x`` (s, ≥ 8) and ``rot`` (s, 3, 3) are the candidates' states; with ``sel``
         (indices) they are those of the batch's candidates ``sel`` only (the others are
@@ -495,7 +576,7 @@ class _Batch:
         np.exp(h, out=h)                                     # F^e1
         n = local.shape[2]
         extra = self._extra
-        r = np.empty((k, n + extra))
+        r = np.empty((k, n + extra + self._sup))
         norm = inv_sqrt = w_dist = s = None
         if self.radial:
             norm = np.sqrt(np.einsum("sjn,sjn->sn", local, local))
@@ -520,8 +601,14 @@ class _Batch:
             over = np.empty((k, 6))
             over[:, :3] = x[:, :3] - grow * np.maximum(l_hi, neg_lo)
             over[:, 3:] = -np.minimum(l_hi, neg_lo) - C.SQ_EXTENT_ONE_SIDED * x[:, :3]
-            np.multiply(weight, np.maximum(over, 0.0), out=r[:, n:])
+            np.multiply(weight, np.maximum(over, 0.0), out=r[:, n:n + 6])
             ext = (l_hi >= neg_lo, over, grow, weight)
+        sup = None
+        if self._sup:
+            sup_w = self._sup_weight if sel is None else self._sup_weight[sel]
+            d_n, depth = self._support_depth(x, rot)
+            np.multiply(sup_w, np.maximum(depth, 0.0), out=r[:, -1])
+            sup = (x, d_n, depth, sup_w)
         if not jac:
             return r, None, h
 
@@ -529,22 +616,52 @@ class _Batch:
                  norm, inv_sqrt, w_dist, s)
 
         def jacobian(sub: NDArray | None = None) -> NDArray:
+            if sup is not None:  # the support row's, for the candidates asked for only
+                sup_sub = sup if sub is None else [v[sub] for v in sup]
+                sup_jac = self._support_jacobian(*sup_sub)
+            else:
+                sup_jac = None
             if sub is None:
-                return self._jacobian(*parts, ext)
+                return self._jacobian(*parts, ext, sup_jac)
             return self._jacobian(*[None if v is None else v[sub] for v in parts],
-                                  None if ext is None else [v[sub] for v in ext])
+                                  None if ext is None else [v[sub] for v in ext], sup_jac)
 
         return r, (jacobian if jac == "lazy" else jacobian()), h
+
+    def _support_depth(self, x: NDArray, rot: NDArray) -> tuple[NDArray, NDArray]:
+        """Rᵀ n (s, 3) and the solid's depth below the plane, c − n · t + h(Rᵀ n) (s,)."""
+        normal, offset = self.support[:3], self.support[3]
+        d = np.matmul(normal, rot)                                  # Rᵀ n
+        return d, offset - x[:, 5:8] @ normal + _support(x[:, :3], x[:, 3:5], d)
+
+    def _support_jacobian(self, x: NDArray, d: NDArray, depth: NDArray,
+                          weight: NDArray) -> NDArray | None:
+        """The support row's Jacobian (s, 11), None where no candidate is below."""
+        below = np.flatnonzero(depth > 0)
+        if not len(below):
+            return None
+        d = d[below]
+        _, dh_da, dh_de, dh_dd = _support(x[below, :3], x[below, 3:5], d, grad=True)
+        sub = np.empty((len(below), 11))
+        sub[:, :3], sub[:, 3:5], sub[:, 5:8] = dh_da, dh_de, -self.support[:3]
+        # d' = d + d × ω under R <- R exp([ω]×): dh/dω = ∇_d h × d.
+        g, dx, dy, dz = dh_dd, d[:, 0], d[:, 1], d[:, 2]
+        sub[:, 8] = g[:, 1] * dz - g[:, 2] * dy
+        sub[:, 9] = g[:, 2] * dx - g[:, 0] * dz
+        sub[:, 10] = g[:, 0] * dy - g[:, 1] * dx
+        row = np.zeros((len(x), 11))
+        row[below] = sub * weight[below, None]
+        return row
 
     def _jacobian(self, x: NDArray, rot: NDArray, inv_s0: NDArray, local: NDArray,
                   abs_l: NDArray, lx: NDArray, a_s: NDArray, ln_s: NDArray,
                   diff: NDArray, one_qf: NDArray, ln_f: NDArray, h: NDArray,
                   norm: NDArray | None, inv_sqrt: NDArray | None, w_dist: NDArray | None,
-                  s: NDArray | None, ext: Any) -> NDArray:
+                  s: NDArray | None, ext: Any, sup: NDArray | None = None) -> NDArray:
         a = x[:, :3, None]
         e1, e2 = x[:, 3, None], x[:, 4, None]
         k, n = len(x), local.shape[2]
-        extra = 6 if ext is not None else 0
+        extra = (6 if ext is not None else 0) + self._sup
         # G/F = 1/(1 + q) if G >= C else q/(1 + q); C/F = 1 − G/F (as A/S above).
         g_f = np.divide(1.0, one_qf)
         g_f -= 0.5
@@ -594,12 +711,14 @@ class _Batch:
         jt[:, 9, :n] -= gx * lzz
         np.multiply(gx, lyy, out=jt[:, 10, :n])
         jt[:, 10, :n] -= gy * lxx
+        if self._sup:
+            jt[:, :, -1] = 0.0 if sup is None else sup
         if ext is None:
             return jt
         pos, over, grow, weight = ext
         violated = over > 0
         if not violated.any():  # about half the calls: six zero rows
-            jt[:, :, n:] = 0.0
+            jt[:, :, n:n + 6] = 0.0
             return jt
         # The six extent rows at once: row m bounds local axis k = m mod 3 through
         # the extreme point along it (m < 3) or the farthest on the other side.
@@ -619,7 +738,7 @@ class _Batch:
         l_ext = local[np.arange(k)[:, None, None], _CROSS_I, idx[:, :, None]]  # (s, 6, 3)
         ext_t[:, 8:11, :] = (l_ext * (_CROSS_S * -wsgn[:, :, None])).transpose(0, 2, 1)
         ext_t *= violated[:, None, :]
-        jt[:, :, n:] = ext_t
+        jt[:, :, n:n + 6] = ext_t
         return jt
 
 
@@ -938,6 +1057,7 @@ def fit_superquadric(
     extent_margin: float | None = None,
     refine: str | None = "radial",
     refine_points: int = C.SQ_REFINE_POINTS,
+    support: tuple[ArrayLike, float] | None = None,
 ) -> Superquadric:
     """Fit a superquadric to points by core Eq. 19.
 
@@ -986,6 +1106,11 @@ def fit_superquadric(
         Eq. 19 optimum of the paper.
     refine_points : int
         Points (seeded subsample) the radial refinement uses, at least ``max_points``.
+    support : (array_like (3,), float) or None
+        A support plane (normal, offset): the solid is kept in the half-space
+        normal · p >= offset by a penalty on its lowest point along the normal (weight
+        ``kb.constants.SQ_SUPPORT_WEIGHT``; see ``_Batch``). :func:`decompose` passes the
+        table top under an object standing on it, whose bottom no view sees.
 
     Returns
     -------
@@ -1022,7 +1147,8 @@ def fit_superquadric(
                 loss=loss, random_state=random_state, f_scale=f_scale, max_nfev=max_nfev,
                 n_probe=n_probe, n_refine=n_refine, trim_rounds=trim_rounds,
                 extent_penalty=extent_penalty, outlier_filter=outlier_filter,
-                extent_margin=extent_margin, refine=refine, refine_points=refine_points)[0]
+                extent_margin=extent_margin, refine=refine, refine_points=refine_points,
+                support=support)[0]
 
 
 def fit_superquadrics(
@@ -1043,6 +1169,7 @@ def fit_superquadrics(
     extent_margin: float | None = None,
     refine: str | None = "radial",
     refine_points: int = C.SQ_REFINE_POINTS,
+    support: tuple[ArrayLike, float] | None = None,
 ) -> list[Superquadric]:
     """Fit one superquadric to each of several point sets (the parts of an object) at once.
 
@@ -1059,7 +1186,7 @@ def fit_superquadrics(
     point_sets : sequence of array_like, each shape (n_i, 3)
         Points of each part (m), n_i ≥ 11.
     prior, concave, max_points, loss, random_state, f_scale, max_nfev, n_probe, n_refine,
-    trim_rounds, extent_penalty, outlier_filter, extent_margin, refine, refine_points
+    trim_rounds, extent_penalty, outlier_filter, extent_margin, refine, refine_points, support
         As :func:`fit_superquadric`, for every set (``random_state`` seeds each set's
         subsamples alike, as a separate call would).
 
@@ -1076,7 +1203,8 @@ def fit_superquadrics(
                 random_state=random_state, f_scale=f_scale, max_nfev=max_nfev,
                 n_probe=n_probe, n_refine=n_refine, trim_rounds=trim_rounds,
                 extent_penalty=extent_penalty, outlier_filter=outlier_filter,
-                extent_margin=extent_margin, refine=refine, refine_points=refine_points)
+                extent_margin=extent_margin, refine=refine, refine_points=refine_points,
+                support=support)
 
 
 @dataclass
@@ -1091,11 +1219,14 @@ class _Problem:
     lb: NDArray           # (8,)
     ub: NDArray           # (8,)
     margin: float | NDArray = 0.0  # extent margin, or one per start and axis (k, 3)
+    support_weight: float = 0.0  # support-row weight (0: no support plane)
 
 
-def _stack(problems: list[_Problem], radial: bool, dtype: type = np.float64
+def _stack(problems: list[_Problem], radial: bool, dtype: type = np.float64,
+           support: NDArray | None = None
            ) -> tuple[_Batch, NDArray, NDArray, NDArray, NDArray, NDArray]:
-    """One batch of every problem's starts: batch, x0, rot0, lb, ub (s, 8), groups (s,).
+    """One batch of every problem's starts: batch, x0, rot0, lb, ub (s, 8), groups (s,);
+    ``support`` is the support plane (4,) of every set, or None.
 
     Sets of fewer points than the largest are padded with copies of their first point
     (so the extent rows' maxima and their arg-maxima are those of the set) and masked."""
@@ -1110,7 +1241,7 @@ def _stack(problems: list[_Problem], radial: bool, dtype: type = np.float64
     if len(problems) == 1:
         p = problems[0]
         batch = _Batch(np.ascontiguousarray(p.points.T), s0, p.weight, margin, radial,
-                       dtype=dtype)
+                       dtype=dtype, support=support, support_weight=p.support_weight)
         return batch, x0, rot0, lb, ub, groups
     n = max(len(p.points) for p in problems)
     points_t = np.empty((len(x0), 3, n), dtype=dtype)
@@ -1121,8 +1252,9 @@ def _stack(problems: list[_Problem], radial: bool, dtype: type = np.float64
         points_t[block, :, len(p.points):] = p.points[0, :, None]
         mask[block, len(p.points):] = 0.0
     weight = np.repeat([p.weight for p in problems], counts)[:, None]
+    support_weight = np.repeat([p.support_weight for p in problems], counts)[:, None]
     batch = _Batch(points_t, s0, weight, margin, radial,
-                   None if mask.all() else mask, dtype)
+                   None if mask.all() else mask, dtype, support, support_weight)
     return batch, x0, rot0, lb, ub, groups
 
 
@@ -1135,6 +1267,7 @@ class _PartFit:
     fit_pts: NDArray
     extent: float
     weight: float
+    support_weight: float = 0.0
     starts: list = field(default_factory=list)
     search_pts: NDArray | None = None
     two_phase: bool = False
@@ -1155,9 +1288,11 @@ def _fit(sets: list[ArrayLike], names: list[str], *, prior: str | None, concave:
          max_points: int | None, loss: str, random_state: int | None, f_scale: float,
          max_nfev: int, n_probe: int, n_refine: int, trim_rounds: int,
          extent_penalty: bool, outlier_filter: bool | None, extent_margin: float | None,
-         refine: str | None, refine_points: int) -> list[Superquadric]:
+         refine: str | None, refine_points: int, support: Any = None
+         ) -> list[Superquadric]:
     """The fit of :func:`fit_superquadric` for every set, each stage one batch."""
     t_start = time.perf_counter()
+    plane = _check_support(support)
     if prior is not None and prior not in C.SQ_PRIOR_EPS:
         raise ValueError(f"unknown prior {prior!r}; valid priors: none, {', '.join(PRIORS)}")
     if refine not in (None, "radial"):
@@ -1198,6 +1333,8 @@ def _fit(sets: list[ArrayLike], names: list[str], *, prior: str | None, concave:
         weight = (C.SQ_EXTENT_WEIGHT * np.sqrt(len(fit_pts)) / extent if extent_penalty
                   else 0.0)
         part = _PartFit(pts, rng, fit_pts, extent, weight, kept=pts)
+        if plane is not None:
+            part.support_weight = C.SQ_SUPPORT_WEIGHT * np.sqrt(len(fit_pts)) / extent
         part.starts = _starts(fit_pts, prior, lo_e, hi_e)
         # The multi-start search runs on a smaller seeded subsample (which basin, not the
         # last digit); the leader then continues on all fit points (for the plain Eq. 19
@@ -1225,7 +1362,7 @@ def _fit(sets: list[ArrayLike], names: list[str], *, prior: str | None, concave:
         ub = np.concatenate([[a_hi] * 3, hi_e, centre + ext])
         x0 = np.clip(np.concatenate([scale0, eps0, t0], axis=1), lb, ub)
         return _Problem(points, x0, rot0, s0, part.weight * ext / part.extent, lb, ub,
-                        margin)
+                        margin, part.support_weight * ext / part.extent)
 
     def restart(part: _PartFit, points: NDArray) -> _Problem:
         x = part.x
@@ -1234,7 +1371,7 @@ def _fit(sets: list[ArrayLike], names: list[str], *, prior: str | None, concave:
     def solve(parts: list[_PartFit], problems: list[_Problem], budgets: list[int],
               radial: bool = False, **kwargs: Any) -> tuple[_LMResult, _Batch, NDArray]:
         dtype = np.float32 if C.SQ_FLOAT32 else np.float64
-        batch, x0, rot0, lb, ub, groups = _stack(problems, radial, dtype)
+        batch, x0, rot0, lb, ub, groups = _stack(problems, radial, dtype, plane)
         res = _levenberg_marquardt(batch, x0, rot0, lb, ub, budgets, groups=groups,
                                    **kwargs)
         for part, evaluations in zip(parts, res.evaluations, strict=True):
@@ -1360,6 +1497,25 @@ def _fit(sets: list[ArrayLike], names: list[str], *, prior: str | None, concave:
         })
         out.append(sq)
     return out
+
+
+def _check_support(support: Any) -> NDArray | None:
+    """``(normal, offset)`` → the plane (4,) (unit normal n, offset c: n · p >= c), or None."""
+    if support is None:
+        return None
+    try:
+        normal, offset = support
+        normal = np.asarray(normal, dtype=np.float64).reshape(3)
+        offset = float(offset)
+    except (TypeError, ValueError):
+        raise ValueError("support must be (normal, offset): a 3-vector and a number, the "
+                         "half-space normal · p >= offset the solid stays in (the table "
+                         f"top under an object: ((0, 0, 1), 0.0)), got {support!r}") from None
+    length = float(np.linalg.norm(normal))
+    if not (np.isfinite(length) and np.isfinite(offset)) or length == 0.0:
+        raise ValueError(f"support's normal must be a finite non-zero 3-vector and its offset "
+                         f"finite, got {normal.tolist()} and {offset}")
+    return np.append(normal / length, offset / length)
 
 
 def _open_margins(points: NDArray, x: NDArray, rot: NDArray, margin: float) -> NDArray:

@@ -129,6 +129,12 @@ SQ_REACH_BAND = 0.05
 # axis (all points on one side: an open slice fitted as the end of a longer shape). A view
 # of a symmetric shape never trips it: its silhouette crosses every central plane.
 SQ_EXTENT_ONE_SIDED = 0.05
+# Support plane (decompose: the table top under an object standing on it): weight of the
+# one-sided penalty on the solid's depth below the plane, in units of sqrt(n) / extent like
+# the extent rows', and the exponent at which its support function is taken for concave
+# shapes (superquadric._support).
+SQ_SUPPORT_WEIGHT = 30.0
+SQ_SUPPORT_EPS_MAX = 1.9
 # Outlier trimming after the fit: radial distance > median + 3 * max(MAD sigma,
 # MIN_SPREAD * mean scale) is an outlier; refit while more than MIN_FRACTION are flagged.
 SQ_TRIM_ROUNDS = 3

@@ -34,14 +34,49 @@ def test_decompose_bottle_major_axis():
 
 def test_parts_fitted_in_one_batch_equal_separate_fits():
     # decompose fits the bottle's three parts in one batch; each equals the fit of that
-    # part's object-frame points alone (same seed).
+    # part's object-frame points alone (same seed), with the same support plane: the
+    # table top z = 0 (the bottle's lowest point), in the object frame.
     model = decompose(_bottle())
+    world_t = np.asarray(model.input_T_object)
+    table = (world_t[2, :3], -world_t[2, 3])
     for part in model.parts:
-        alone = fit_superquadric(model.points[part.indices])
+        alone = fit_superquadric(model.points[part.indices], support=table)
         np.testing.assert_allclose(part.superquadric.scale, alone.scale, rtol=1e-6)
         np.testing.assert_allclose(part.superquadric.eps, alone.eps, rtol=1e-6)
         np.testing.assert_allclose(part.superquadric.translation, alone.translation,
                                    atol=1e-9)
+
+
+def _lowest(model, part, up=-1.0):
+    """The lowest (up = 1: highest) world z of a part's superquadric (m)."""
+    world_t = np.asarray(model.input_T_object)
+    return world_t[2, 3] + up * part.superquadric.support(up * world_t[2, :3])
+
+
+def test_parts_stay_above_the_table():
+    # The evaluation's hammer, instance 0: a 2.4 cm tall view from the sensor, cut by the
+    # world axes into slabs. Without the table, the fit of the middle slab (the handle
+    # and part of the head, seen from above and one side) reaches 4 cm into the table and
+    # is 6.7 cm tall; with it, every part stays above z = 0 (to 1 mm) and is at most 10 %
+    # taller than the hammer's highest point.
+    from synthesis.evaluation import scene
+
+    pts = scene("hammer", 0, 0).points
+    height = float(pts[:, 2].max())
+    free = decompose(pts, table=False)
+    middle = free.part("middle")
+    assert _lowest(free, middle) < -0.03
+    assert _lowest(free, middle, up=1.0) - _lowest(free, middle) > 2.5 * height
+    model = decompose(pts)
+    for part in model.parts:
+        assert _lowest(model, part) >= -1e-3, part.region
+        assert _lowest(model, part, up=1.0) - _lowest(model, part) <= 1.1 * height
+    # A cloud far above the table (held up, or in another frame) gets no support plane:
+    # the same fits as without it, 0.5 m higher.
+    raised = decompose(pts + [0.0, 0.0, 0.5])
+    for part, alone in zip(raised.parts, free.parts, strict=True):
+        np.testing.assert_allclose(part.superquadric.scale, alone.superquadric.scale,
+                                   rtol=1e-6)
 
 
 def test_decompose_lying_object_pca_frame():

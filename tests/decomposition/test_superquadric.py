@@ -93,6 +93,84 @@ def test_analytic_jacobian_matches_finite_differences(radial):
 
 
 
+def test_support_is_the_farthest_reach_of_the_solid():
+    # An ellipsoid's support is sqrt(sum (a_k u_k)^2) (+ u . t): along (1, 1, 0) / sqrt 2,
+    # sqrt((0.03^2 + 0.04^2) / 2) = 0.035355; its lowest point along z is 0.2 - 0.12.
+    ell = Superquadric([0.03, 0.04, 0.12], (1.0, 1.0), [0.0, 0.0, 0.2])
+    assert ell.support([1.0, 1.0, 0.0]) == pytest.approx(0.035355, abs=1e-6)
+    assert -ell.support([0.0, 0.0, -1.0]) == pytest.approx(0.08, abs=1e-12)
+    # Any shape and pose: the farthest of 200 000 surface samples along the direction, to
+    # 0.05 mm (e1 = 3 is concave, reached as its hull with e = 1.9: to 1 mm).
+    rng = np.random.default_rng(0)
+    for k, eps in enumerate([(0.1, 0.1), (0.1, 1.0), (0.5, 1.5), (1.8, 0.3), (3.0, 0.5)]):
+        sq = Superquadric([0.03, 0.05, 0.08], eps, *_pose(k))
+        pts = sq.sample_surface(200_000, seed=k, resolution=96)
+        for u in rng.normal(size=(3, 3)):
+            u /= np.linalg.norm(u)
+            tol = 1e-3 if eps[0] > 2 else 5e-5
+            assert sq.support(u) == pytest.approx((pts @ u).max(), abs=tol)
+    with pytest.raises(ValueError, match="finite non-zero 3-vector"):
+        ell.support([0.0, 0.0, 0.0])
+
+
+@pytest.mark.parametrize("radial", [False, True])
+def test_support_row_jacobian_matches_finite_differences(radial):
+    # The support row w max(0, c - n . t + h(R^T n)) after the six extent rows: tilted
+    # plane n . p >= c that candidates 0, 1 and 3 reach below and candidate 2 clears.
+    rng = np.random.default_rng(2)
+    pts = rng.uniform(-0.1, 0.1, (40, 3))
+    rots = Rotation.from_euler("ZYX", [[0.4, -0.3, 0.2], [-1.0, 0.5, 2.0], [0.0, 0.0, 0.0],
+                                       [0.3, 0.2, -0.1]]).as_matrix()
+    x = np.array([[0.04, 0.06, 0.07, 0.5, 0.8, 0.01, -0.02, 0.03],
+                  [0.05, 0.03, 0.09, 1.6, 0.2, 0.0, 0.01, 0.0],
+                  [0.02, 0.02, 0.02, 1.0, 1.0, 0.0, 0.0, 0.2],
+                  [0.30, 0.02, 0.25, 0.7, 0.1, 0.01, 0.0, -0.01]])
+    normal = np.array([0.2, -0.3, 0.9]) / np.linalg.norm([0.2, -0.3, 0.9])
+    plane = np.append(normal, -0.02)
+    batch = _Batch(np.ascontiguousarray(pts.T), np.array([0.01, 0.02, 0.03, 0.04]),
+                   extent_weight=2.0, extent_margin=0.1, radial=radial, support=plane,
+                   support_weight=5.0)
+    r, jt, _ = batch.evaluate(x, rots)
+    assert jt.shape == (4, 11, 47)
+    assert (r[[0, 1, 3], -1] > 0).all() and r[2, -1] == 0.0
+    for k in range(4):
+        one = _Batch(batch.points_t, batch.s0[k:k + 1], 2.0, 0.1, radial, support=plane,
+                     support_weight=5.0)
+
+        def res(v, k=k, one=one):
+            rot = rots[k] @ Rotation.from_rotvec(v[8:]).as_matrix()
+            return one.evaluate(v[None, :8], rot[None], jac=False)[0][0]
+
+        num = approx_derivative(res, np.r_[x[k], 0.0, 0.0, 0.0], method="3-point",
+                                rel_step=1e-7, abs_step=1e-7)
+        np.testing.assert_allclose(jt[k].T, num, rtol=1e-5, atol=1e-6 * np.abs(num).max())
+
+
+def test_support_plane_keeps_a_dome_on_the_table():
+    # The upper half of a 5 cm sphere resting on its cut (a dome on the table z = 0): the
+    # whole sphere fits its points exactly and reaches 5 cm into the table. With the
+    # table as support plane the solid stays above it (within a millimetre), still as
+    # tall and as wide as the dome to 1 cm, its surface within 1 cm of the points.
+    pts = Superquadric([0.05] * 3, (1.0, 1.0)).sample_surface(3000, seed=0)
+    pts = pts[pts[:, 2] > 0.0]
+    free = fit_superquadric(pts)
+    assert -free.support([0.0, 0.0, -1.0]) == pytest.approx(-0.05, abs=1e-3)
+    fit = fit_superquadric(pts, support=([0.0, 0.0, 1.0], 0.0))
+    assert -fit.support([0.0, 0.0, -1.0]) >= -1e-3
+    assert fit.support([0.0, 0.0, 1.0]) == pytest.approx(0.05, abs=0.01)
+    assert fit.support([1.0, 0.0, 0.0]) == pytest.approx(0.05, abs=0.01)
+    assert fit.diagnostics["rms"] < 0.01
+    # the normal need not be unit: n . p >= c is scaled with it
+    twice = fit_superquadric(pts, support=([0.0, 0.0, 2.0], 0.0))
+    np.testing.assert_allclose(twice.scale, fit.scale, rtol=1e-9)
+    for bad, match in [(([0.0, 0.0, 0.0], 0.0), "finite non-zero"),
+                       ("table", r"support must be \(normal, offset\)"),
+                       (([0.0, 1.0], 0.0), r"support must be \(normal, offset\)"),
+                       (([0.0, 0.0, 1.0], np.nan), "offset finite")]:
+        with pytest.raises(ValueError, match=match):
+            fit_superquadric(pts, support=bad)
+
+
 @pytest.mark.parametrize("radial", [False, True])
 def test_float32_evaluation_matches_float64(radial):
     # The solver's fast path: the same residuals and Jacobian to float32 rounding (the
@@ -306,15 +384,17 @@ def test_end_slice_is_not_fitted_as_the_shape_it_was_cut_from():
 
 
 @pytest.mark.parametrize("kwargs", [{}, {"refine": None}, {"loss": "soft_l1"},
-                                    {"prior": "cylinder"}])
+                                    {"prior": "cylinder"}, {"support": "under the cylinder"}])
 def test_batched_fit_equals_separate_fits(kwargs):
     # A 2000-point noisy cylinder and a 150-point box in one batch: the box's rows are
     # padded to the cylinder's sample size and masked, and each set keeps its own start
     # dropping and stopping, so each result is the separate fit's up to rounding
     # (same starts, same steps; only the order of sums over padded rows may differ).
     rng = np.random.default_rng(3)
-    cyl = Superquadric([0.03, 0.03, 0.08], (0.1, 1.0), *_pose(1)).sample_surface(2000, seed=1)
-    cyl = cyl + rng.normal(0.0, 5e-4, cyl.shape)
+    true_cyl = Superquadric([0.03, 0.03, 0.08], (0.1, 1.0), *_pose(1))
+    cyl = true_cyl.sample_surface(2000, seed=1) + rng.normal(0.0, 5e-4, (2000, 3))
+    if kwargs.get("support"):  # a plane through the cylinder's lowest point
+        kwargs = {"support": ([0.0, 0.0, 1.0], -true_cyl.support([0.0, 0.0, -1.0]))}
     box = Superquadric([0.05, 0.02, 0.04], (0.1, 0.1), *_pose(2)).sample_surface(150, seed=2)
     batched = fit_superquadrics([cyl, box], **kwargs)
     assert len(batched) == 2
