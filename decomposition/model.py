@@ -121,6 +121,9 @@ class ObjectModel:
         Seconds per stage: ``frame``, ``segmentation``, ``fit``, ``total``.
     segmentation : Segmentation
         The raw segmentation (length, boundaries, Eq. 1 magnitudes).
+    table_z : float or None
+        The table top (world z, m) the parts were kept above (``decompose(table=True)``
+        on a cloud standing on it), or None.
     """
 
     parts: tuple[Part, ...]
@@ -132,6 +135,7 @@ class ObjectModel:
     method: str
     timings: dict[str, float]
     segmentation: Segmentation = field(repr=False)
+    table_z: float | None = None
 
     def part(self, region: str) -> Part:
         """The part of a region; ``ValueError`` listing the regions present."""
@@ -166,6 +170,7 @@ class ObjectModel:
             "n_points": len(self.points),
             "input_T_object": self.input_T_object.tolist(),
             "timings": dict(self.timings),
+            "table_z": self.table_z,
             "parts": [p.to_dict() for p in self.parts],
         }
 
@@ -186,16 +191,13 @@ def _vertical_frame(points_obj: NDArray, input_T_object: NDArray, axis: int,
     return points_obj, input_T_object, bool(up >= np.cos(C.VERTICAL_MAX_ANGLE))
 
 
-def _table_support(pts: NDArray, input_T_object: NDArray) -> tuple[NDArray, float] | None:
-    """The table top z = min(0, lowest z) as a support plane in the object frame (n · p >=
-    c with n = world z in that frame), or None when the cloud does not stand on z = 0."""
+def _table_z(pts: NDArray) -> float | None:
+    """The table top under a world-frame cloud, min(0, lowest z), or None when the cloud
+    does not stand on z = 0 (:func:`~decomposition.io.lowest_point_on_table`)."""
     from .io import lowest_point_on_table
 
     low = float(pts[:, 2].min())
-    if not lowest_point_on_table(low):
-        return None
-    world_t = np.asarray(input_T_object)
-    return world_t[2, :3].copy(), min(0.0, low) - float(world_t[2, 3])
+    return min(0.0, low) if lowest_point_on_table(low) else None
 
 
 def decompose(
@@ -267,6 +269,7 @@ def decompose(
     pts = check_points(points, "points", min_points=4)
     check_degenerate(pts)
 
+    table_z = _table_z(pts) if table else None
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     points_obj, input_T_object = to_object_frame(pts, axes="world" if frame == "axis"
@@ -314,9 +317,13 @@ def decompose(
     if to_fit:
         # All parts in one batched fit: each solver iteration's numpy overhead is paid
         # once for the object instead of once per part.
+        # The table as the parts' support plane, n · p >= c in the object frame: n is the
+        # world z axis there, c the table's height above the object origin.
+        world_t = np.asarray(input_T_object)
+        support = (None if table_z is None
+                   else (world_t[2, :3].copy(), table_z - float(world_t[2, 3])))
         options = {"prior": prior, "concave": concave, "max_points": max_points,
-                   "loss": loss, "random_state": random_state,
-                   "support": _table_support(pts, input_T_object) if table else None}
+                   "loss": loss, "random_state": random_state, "support": support}
         try:
             fits: list[Superquadric | ValueError] = list(fit_superquadrics(
                 [points_obj[idx] for _, _, idx, _ in to_fit], **options))
@@ -343,4 +350,4 @@ def decompose(
     input_T_object = np.array(input_T_object)
     input_T_object.flags.writeable = False
     return ObjectModel(tuple(parts), points_obj, input_T_object, vertical, seg.major_axis,
-                       frame, method, timings, seg)
+                       frame, method, timings, seg, table_z)

@@ -26,6 +26,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="allow exponents up to 4 (arch, butterfly, star spinning-top)")
     p.add_argument("--k", default="3", metavar="K",
                    help="GMM clusters 1..3 or 'bic' (only with --method gmm)")
+    p.add_argument("--no-table", dest="table", action="store_false",
+                   help="fit the parts without the table top z = 0 as their support plane "
+                        "(by default a cloud standing on it has no part reaching below it)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--scale", type=positive_float, default=None,
                    help="multiply coordinates by S first (0.001 for millimetres)")
@@ -73,11 +76,13 @@ def run_decompose(args: argparse.Namespace) -> int:
     points, _ = load_cloud(args.cloud, scale=args.scale)
     check_table_frame(points)  # the standing / lying call reads z as up
     model = decompose(points, method=args.method, frame=args.frame, prior=args.prior,
-                      concave=args.concave, random_state=args.seed, k=k)
+                      concave=args.concave, random_state=args.seed, k=k, table=args.table)
     orientation = "vertical" if model.vertical else "horizontal"
     print(f"{args.cloud}: {len(points)} points, {model.method} in the {model.frame} frame, "
           f"major axis {'xyz'[model.major_axis]} ({orientation}), length "
-          f"{model.segmentation.length:.4f} m, {1e3 * model.timings['total']:.1f} ms")
+          f"{model.segmentation.length:.4f} m, "
+          + ("" if model.table_z is None else f"parts above the table z = {model.table_z:.3f}, ")
+          + f"{1e3 * model.timings['total']:.1f} ms")
     print(format_table(model))
     if args.json:
         data = {"graspkb": "object-model", "version": 1, "cloud": str(args.cloud),

@@ -64,16 +64,19 @@ def test_parts_stay_above_the_table():
     pts = scene("hammer", 0, 0).points
     height = float(pts[:, 2].max())
     free = decompose(pts, table=False)
+    assert free.table_z is None
     middle = free.part("middle")
     assert _lowest(free, middle) < -0.03
     assert _lowest(free, middle, up=1.0) - _lowest(free, middle) > 2.5 * height
     model = decompose(pts)
+    assert model.table_z == 0.0  # the cloud's lowest point is on the table, z >= 0
     for part in model.parts:
         assert _lowest(model, part) >= -1e-3, part.region
         assert _lowest(model, part, up=1.0) - _lowest(model, part) <= 1.1 * height
     # A cloud far above the table (held up, or in another frame) gets no support plane:
     # the same fits as without it, 0.5 m higher.
     raised = decompose(pts + [0.0, 0.0, 0.5])
+    assert raised.table_z is None
     for part, alone in zip(raised.parts, free.parts, strict=True):
         np.testing.assert_allclose(part.superquadric.scale, alone.superquadric.scale,
                                    rtol=1e-6)
@@ -193,7 +196,7 @@ def test_json_plot_and_glb_through_the_cli(tmp_path, capsys):
                    "--export", str(out_glb)])
     assert status == 0
     out = capsys.readouterr().out
-    assert "major axis z (vertical)" in out
+    assert "major axis z (vertical)" in out and "parts above the table z = 0.000" in out
     rows = out.splitlines()[2:]
     assert [r.split()[0] for r in rows] == ["top", "middle", "bottom"]
     assert rows[0].split()[2] == "cylinder"
@@ -203,9 +206,13 @@ def test_json_plot_and_glb_through_the_cli(tmp_path, capsys):
     assert part["region"] == "top" and sq["primitive"] == "cylinder"
     assert {"a1", "e2", "psi", "cx", "volume", "rotation", "margin"} <= set(sq)
     assert np.asarray(sq["rotation"]).shape == (3, 3)
+    assert data["table_z"] == 0.0
     assert out_png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     scene = trimesh.load(out_glb)
     assert len(scene.geometry) == 4  # the points and three superquadric meshes
+    assert main(["decompose", str(cloud), "--no-table", "--json", str(out_json)]) == 0
+    assert "table" not in capsys.readouterr().out
+    assert json.loads(out_json.read_text())["table_z"] is None
 
 
 def test_cli_warns_of_a_cloud_off_the_table_frame(tmp_path, caplog):
