@@ -131,8 +131,10 @@ SQ_REACH_BAND = 0.05
 SQ_EXTENT_ONE_SIDED = 0.05
 # Support plane (decompose: the table top under an object standing on it): weight of the
 # one-sided penalty on the solid's depth below the plane, in units of sqrt(n) / extent like
-# the extent rows', and the exponent at which its support function is taken for concave
-# shapes (superquadric._support).
+# the extent rows' (benchmarks/table_support.py, the deepest of the evaluation's 134 parts:
+# 3.6 mm below the table at weight 3, 1.0 mm at 10, 0.1 mm at 30, 40.8 mm without), and
+# the exponent at which its support function is taken for concave shapes
+# (superquadric._support).
 SQ_SUPPORT_WEIGHT = 30.0
 SQ_SUPPORT_EPS_MAX = 1.9
 # Outlier trimming after the fit: radial distance > median + 3 * max(MAD sigma,
