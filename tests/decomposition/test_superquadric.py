@@ -65,6 +65,21 @@ def test_surface_sampling_is_area_uniform_on_a_sphere():
     assert np.mean(np.abs(pts[:, 2]) < 0.5) == pytest.approx(0.5, abs=0.015)
 
 
+def _assert_jacobian_is_finite_differences(batch, x, rots, jt):
+    """Each candidate's analytic Jacobian jt[k] (11, rows) against 3-point differences of
+    its residuals alone (``batch.take``); columns a, e, t, then the rotation increment ω."""
+    for k in range(len(x)):
+        one = batch.take(np.array([k]))
+
+        def res(v, k=k, one=one):
+            rot = rots[k] @ Rotation.from_rotvec(v[8:]).as_matrix()
+            return one.evaluate(v[None, :8], rot[None], jac=False)[0][0]
+
+        num = approx_derivative(res, np.r_[x[k], 0.0, 0.0, 0.0], method="3-point",
+                                rel_step=1e-7, abs_step=1e-7)
+        np.testing.assert_allclose(jt[k].T, num, rtol=1e-5, atol=1e-6 * np.abs(num).max())
+
+
 @pytest.mark.parametrize("radial", [False, True])
 def test_analytic_jacobian_matches_finite_differences(radial):
     # Columns: a (3), e (2), t (3), then a rotation increment ω with R <- R exp([ω]x).
@@ -80,16 +95,7 @@ def test_analytic_jacobian_matches_finite_differences(radial):
                    extent_weight=2.0, extent_margin=0.1, radial=radial)
     _, jt, _ = batch.evaluate(x, rots)
     assert jt.shape == (4, 11, 46)
-    for k in range(4):
-        one = _Batch(batch.points_t, batch.s0[k:k + 1], 2.0, 0.1, radial)
-
-        def res(v, k=k, one=one):
-            rot = rots[k] @ Rotation.from_rotvec(v[8:]).as_matrix()
-            return one.evaluate(v[None, :8], rot[None], jac=False)[0][0]
-
-        num = approx_derivative(res, np.r_[x[k], 0.0, 0.0, 0.0], method="3-point",
-                                rel_step=1e-7, abs_step=1e-7)
-        np.testing.assert_allclose(jt[k].T, num, rtol=1e-5, atol=1e-6 * np.abs(num).max())
+    _assert_jacobian_is_finite_differences(batch, x, rots, jt)
 
 
 
@@ -133,17 +139,7 @@ def test_support_row_jacobian_matches_finite_differences(radial):
     r, jt, _ = batch.evaluate(x, rots)
     assert jt.shape == (4, 11, 47)
     assert (r[[0, 1, 3], -1] > 0).all() and r[2, -1] == 0.0
-    for k in range(4):
-        one = _Batch(batch.points_t, batch.s0[k:k + 1], 2.0, 0.1, radial, support=plane,
-                     support_weight=5.0)
-
-        def res(v, k=k, one=one):
-            rot = rots[k] @ Rotation.from_rotvec(v[8:]).as_matrix()
-            return one.evaluate(v[None, :8], rot[None], jac=False)[0][0]
-
-        num = approx_derivative(res, np.r_[x[k], 0.0, 0.0, 0.0], method="3-point",
-                                rel_step=1e-7, abs_step=1e-7)
-        np.testing.assert_allclose(jt[k].T, num, rtol=1e-5, atol=1e-6 * np.abs(num).max())
+    _assert_jacobian_is_finite_differences(batch, x, rots, jt)
 
 
 def test_support_plane_keeps_a_dome_on_the_table():
