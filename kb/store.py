@@ -17,8 +17,11 @@ read by :mod:`kb.inference`. The schema (version :data:`SCHEMA_VERSION`):
 ``component_counts``          primitive per object component ``object, region, primitive``
                               (Section 4.6, Fig. 20); every region × primitive of a known
                               object present
-``rank_pool``                 grasp outcomes ``primitive, grasp, approach, task`` ->
-                              ``successes, failures`` (core Section 5.2.1); task ``''`` = any
+``rank_pool``                 grasp outcomes ``primitive, grasp, approach, task, hand`` ->
+                              ``successes, failures`` (core Section 5.2.1); task ``''`` = any;
+                              a version-1 file (no ``hand``: every outcome the right hand's)
+                              is rebuilt with it on a writable open and read as the right
+                              hand's on a read-only one
 ``rank_pool_trials``          one row per executed grasp with its context features
                               (:data:`kb.constants.RANK_POOL_FEATURES`), its ``object`` (``''``
                               when unknown), ``source`` (``practice`` or ``feedback``),
@@ -81,7 +84,8 @@ __all__ = ["KnowledgeBase", "KnowledgeBaseError", "SCHEMA_VERSION", "COUNT_TABLE
 
 logger = logging.getLogger(__name__)
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2: the counted rank pool is kept per hand
+_OLDEST_READABLE = 1  # 1: without it, read as the right hand's, rebuilt on a writable open
 _PRIMITIVE_SET = frozenset(PRIMITIVE_IDS)
 _REGION_SET = frozenset(REGIONS)
 _SQLITE_MAGIC = b"SQLite format 3\x00"
@@ -106,7 +110,7 @@ COUNT_TABLES: dict[str, _CountTable] = {
     "grasp_primitive_counts": _CountTable(("primitive", "grasp"), ("count",)),
     "grasp_task_counts": _CountTable(("task", "grasp"), ("count",)),
     "component_counts": _CountTable(("object", "region", "primitive"), ("count",)),
-    "rank_pool": _CountTable(("primitive", "grasp", "approach", "task"),
+    "rank_pool": _CountTable(("primitive", "grasp", "approach", "task", "hand"),
                              ("successes", "failures")),
     "grasp_feature_counts": _CountTable(("grasp",), ("n", "dv_sum"), integer=False),
     "grasp_feature_sums": _CountTable(("grasp", "feature"), ("value",), integer=False),
@@ -116,17 +120,20 @@ COUNT_TABLES: dict[str, _CountTable] = {
 _KEY_TYPES = {"feature": "INTEGER", "i": "INTEGER", "j": "INTEGER"}
 
 
+def _count_table_sql(name: str, spec: _CountTable) -> str:
+    cols = [f"{k} {_KEY_TYPES.get(k, 'TEXT')} NOT NULL" for k in spec.keys]
+    vtype = "INTEGER" if spec.integer else "REAL"
+    cols += [f"{v} {vtype} NOT NULL DEFAULT 0" for v in spec.values]
+    return f"CREATE TABLE {name} ({', '.join(cols)}, PRIMARY KEY ({', '.join(spec.keys)}))"
+
+
 def _schema_sql() -> str:
     parts = [
         "CREATE TABLE schema_version (version INTEGER NOT NULL);",
         "CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);",
     ]
     for name, spec in COUNT_TABLES.items():
-        cols = [f"{k} {_KEY_TYPES.get(k, 'TEXT')} NOT NULL" for k in spec.keys]
-        vtype = "INTEGER" if spec.integer else "REAL"
-        cols += [f"{v} {vtype} NOT NULL DEFAULT 0" for v in spec.values]
-        parts.append(f"CREATE TABLE {name} ({', '.join(cols)}, "
-                     f"PRIMARY KEY ({', '.join(spec.keys)}));")
+        parts.append(_count_table_sql(name, spec) + ";")
     parts += [
         "CREATE VIEW psi_thresholds AS SELECT grasp, dv_sum / n AS psi, n "
         "FROM grasp_feature_counts WHERE n > 0;",
@@ -179,6 +186,8 @@ def _canonical(column: str) -> Callable[[Any], str] | None:
         return check_region
     if column == "approach":
         return check_approach
+    if column == "hand":
+        return check_hand
     return None
 
 
@@ -278,6 +287,7 @@ class KnowledgeBase:
             kb._check_schema()
             if not readonly:
                 kb._add_trials_table()
+                kb._add_rank_pool_hand()
         except BaseException:
             con.close()
             raise
@@ -318,6 +328,26 @@ class KnowledgeBase:
                 self._con.execute("ALTER TABLE rank_pool_trials ADD COLUMN hand TEXT NOT NULL "
                                   "DEFAULT 'right'")
 
+    def _add_rank_pool_hand(self) -> None:
+        """Rebuild a version-1 file's counted rank pool with the ``hand`` key (every
+        earlier outcome the right hand's) and mark the file version 2, in one transaction.
+        SQLite cannot change a primary key in place: the table is copied."""
+        if not self._has_table("rank_pool") or self._rank_pool_has_hand():
+            return  # (a damaged file without it says so when it is read)
+        spec = COUNT_TABLES["rank_pool"]
+        old = ", ".join(k for k in spec.keys if k != "hand")
+        values = ", ".join(spec.values)
+        with self.transaction():
+            self._con.execute("ALTER TABLE rank_pool RENAME TO rank_pool_v1")
+            self._con.execute(_count_table_sql("rank_pool", spec))
+            self._con.execute(f"INSERT INTO rank_pool ({old}, hand, {values}) "
+                              f"SELECT {old}, 'right', {values} FROM rank_pool_v1")
+            self._con.execute("DROP TABLE rank_pool_v1")
+            self._con.execute("UPDATE schema_version SET version = ?", (SCHEMA_VERSION,))
+
+    def _rank_pool_has_hand(self) -> bool:
+        return any(row[1] == "hand" for row in self._query("PRAGMA table_info(rank_pool)"))
+
     def _trials_have_hand(self) -> bool:
         return any(row[1] == "hand" for row in
                    self._query("PRAGMA table_info(rank_pool_trials)"))
@@ -343,10 +373,10 @@ class KnowledgeBase:
             raise KnowledgeBaseError(
                 f"knowledge base {self.path} has schema version {version}, newer than this "
                 f"graspkb reads ({SCHEMA_VERSION}); upgrade graspkb")
-        if version < SCHEMA_VERSION:
+        if version < _OLDEST_READABLE:
             raise KnowledgeBaseError(
                 f"knowledge base {self.path} has old schema version {version} (this graspkb "
-                f"reads {SCHEMA_VERSION}); rebuild it with `graspkb learn`")
+                f"reads {_OLDEST_READABLE}-{SCHEMA_VERSION}); rebuild it with `graspkb learn`")
 
     def _locked_error(self) -> KnowledgeBaseError:
         return KnowledgeBaseError(
@@ -550,24 +580,31 @@ class KnowledgeBase:
     # ------------------------------------------------------------------ rank pool
 
     def record_outcome(self, primitive: str, grasp: str, approach: str, task: str | None,
-                       success: bool, count: int = 1) -> None:
-        """Add ``count`` successes (or failures) to the rank pool (core Section 5.2.1)."""
+                       success: bool, count: int = 1, hand: str = "right") -> None:
+        """Add ``count`` successes (or failures) of ``hand`` to the rank pool (core
+        Section 5.2.1)."""
         import pandas as pd
 
         if count < 0:
             raise ValueError(f"count must be non-negative, got {count}")
         row = {"primitive": primitive, "grasp": grasp, "approach": approach,
-               "task": "" if task is None else task,
+               "task": "" if task is None else task, "hand": hand,
                "successes": count if success else 0, "failures": 0 if success else count}
         self.add_counts("rank_pool", pd.DataFrame([row]))
 
+    def _rank_pool_hand_sql(self) -> str:
+        """The rank pool's hand column, or the right hand for a read-only version-1 file."""
+        return "hand" if self._rank_pool_has_hand() else "'right'"
+
     def outcome_counts(self, primitive: str, grasp: str, approach: str,
-                       task: str | None = None) -> tuple[int, int]:
-        """``(successes, failures)`` recorded for this context (0, 0 when never tried)."""
+                       task: str | None = None, hand: str = "right") -> tuple[int, int]:
+        """``(successes, failures)`` of ``hand`` in this context (0, 0 when never tried)."""
         key = (_canonical("primitive")(primitive), _canonical("grasp")(grasp),
-               check_approach(approach), "" if task is None else check_task(task))
+               check_approach(approach), "" if task is None else check_task(task),
+               check_hand(hand))
         rows = self._query("SELECT successes, failures FROM rank_pool WHERE primitive = ? "
-                           "AND grasp = ? AND approach = ? AND task = ?", key)
+                           "AND grasp = ? AND approach = ? AND task = ? AND "
+                           f"{self._rank_pool_hand_sql()} = ?", key)
         return (int(rows[0][0]), int(rows[0][1])) if rows else (0, 0)
 
     def record_trials(self, trials: Sequence[Mapping[str, Any]]) -> int:
@@ -613,13 +650,19 @@ class KnowledgeBase:
         self._trials = None
         return len(rows)
 
-    def outcome_table(self, task: str | None = None
+    def outcome_table(self, task: str | None = None, hand: str | None = None
                       ) -> dict[tuple[str, str, str], tuple[int, int]]:
         """Every ``(primitive, grasp, approach) -> (successes, failures)`` of one task's
-        contexts (``None``: the task-free ones), in one read."""
+        contexts (``None``: the task-free ones) and one hand (``None``: both hands'
+        summed), in one read."""
         key = "" if task is None else check_task(task)
-        rows = self._query("SELECT primitive, grasp, approach, successes, failures "
-                           "FROM rank_pool WHERE task = ?", (key,))
+        where, params = "task = ?", [key]
+        if hand is not None:
+            where += f" AND {self._rank_pool_hand_sql()} = ?"
+            params.append(check_hand(hand))
+        rows = self._query("SELECT primitive, grasp, approach, SUM(successes), "
+                           f"SUM(failures) FROM rank_pool WHERE {where} "
+                           "GROUP BY primitive, grasp, approach", params)
         return {(r[0], r[1], r[2]): (int(r[3]), int(r[4])) for r in rows}
 
     def delete_practice(self) -> int:

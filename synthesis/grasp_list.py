@@ -396,7 +396,9 @@ def synthesize_query(
     length = float(model.segmentation.length)
     trials = _rank_pool_trials(kb)
     kernel_cache: dict = {}
-    outcomes = kb.outcome_table(task)  # the counted rank pool, one read
+    # the counted rank pool: this hand's outcomes, the other hand's at RANK_POOL_OTHER_HAND
+    # (as its trials count in the kernel sums)
+    outcomes = _hand_outcomes(kb, task, hand)
     grasp_rows = {r: np.array([float(post[g]) for g in GRASP_IDS])
                   for r, post in grasp_post.items()}
     limits = np.array([feas.aperture_limits(g, hand) for g in GRASP_IDS])
@@ -435,7 +437,7 @@ def synthesize_query(
                         "lever": lever_distance}
             kernel_s, kernel_f = _kernel_counts(trials, features, part.primitive,
                                                 pose.approach, task, kernel_cache, hand)
-            counts = np.array([outcomes.get((part.primitive, g, pose.approach), (0, 0))
+            counts = np.array([outcomes.get((part.primitive, g, pose.approach), (0.0, 0.0))
                                for g in GRASP_IDS], dtype=np.float64).reshape(-1, 2)
             fit = aperture_fit_all(pose.approach, pose.width)
             weight = rank_pool_weights(counts[:, 0] + kernel_s, counts[:, 1] + kernel_f)
@@ -492,6 +494,19 @@ def synthesize_query(
     timings["total"] = t3 - t0
     return GraspQuery(model, ranked, discarded, dict(part_post), grasp_post, objects,
                       identity, task, hand, timings)
+
+
+def _hand_outcomes(kb: Any, task: str | None, hand: str
+                   ) -> dict[tuple[str, str, str], tuple[float, float]]:
+    """The counted rank pool of one task for ``hand``: ``(primitive, grasp, approach) ->
+    (successes, failures)``, the other hand's counts added at ``RANK_POOL_OTHER_HAND``."""
+    other = "left" if hand == "right" else "right"
+    out = {k: (float(s), float(f)) for k, (s, f) in kb.outcome_table(task, hand).items()}
+    w = C.RANK_POOL_OTHER_HAND
+    for k, (s, f) in kb.outcome_table(task, other).items():
+        s0, f0 = out.get(k, (0.0, 0.0))
+        out[k] = (s0 + w * s, f0 + w * f)
+    return out
 
 
 def _rank_pool_trials(kb: Any) -> dict[str, NDArray] | None:

@@ -18,9 +18,9 @@ The score of a candidate is a product of factors, every one kept in the output::
 * ``rank_pool``: the learned re-weighting of Section 5.2.1 ("a high weight is assigned to the
   grasp in case of a success in a specific context, if a failure happens, the grasp will have
   a lower weight"). The paper's rank pool is a partner's Gaussian-process regressor; graspkb
-  keeps, per context (primitive, grasp type, approach, task), the counts of successes s and
-  failures f in the KB, and weights by the Beta(1, 1) posterior mean of the success rate
-  relative to the prior mean 0.5::
+  keeps, per context (primitive, grasp type, approach, task, hand), the counts of successes s
+  and failures f in the KB (the other hand's at ``RANK_POOL_OTHER_HAND``), and weights by
+  the Beta(1, 1) posterior mean of the success rate relative to the prior mean 0.5::
 
       rank_pool = ((s + 1) / (s + f + 2)) / 0.5
 
@@ -243,8 +243,8 @@ def record_feedback(kb: Any, data: Mapping[str, Any]) -> dict[str, int]:
     An attempt that carries its candidate's context ``features`` (every attempt of
     ``graspkb execute`` on a ``graspkb query`` list does) is stored as a trial
     (``rank_pool_trials``, with the result's ``hand``, weighted by its similarity to later
-    candidates); one without
-    them adds to the counts of its (primitive, grasp, approach, task) context.
+    candidates); one without them adds to the counts of its (primitive, grasp, approach,
+    task, hand) context.
 
     Parameters
     ----------
@@ -274,7 +274,7 @@ def record_feedback(kb: Any, data: Mapping[str, Any]) -> dict[str, int]:
                                "object": str(data.get("object") or ""), "hand": hand,
                                **{f: features[f] for f in C.RANK_POOL_FEATURES}})
             else:
-                kb.record_outcome(prim, gid, approach, task, success)
+                kb.record_outcome(prim, gid, approach, task, success, hand=hand)
             counts["successes" if success else "failures"] += 1
         kb.record_trials(trials)
     return counts

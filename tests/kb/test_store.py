@@ -75,6 +75,54 @@ def test_rank_pool_outcomes(kb_path):
         assert kb.outcome_counts("box", "g2", "top", "pick_lift") == (0, 0)
 
 
+def test_rank_pool_outcomes_are_kept_per_hand(kb_path):
+    with KnowledgeBase.open(kb_path) as kb:
+        kb.record_outcome("cylinder", "g1", "top", None, success=True, count=3)
+        kb.record_outcome("cylinder", "g1", "top", None, success=False, hand="left")
+        assert kb.outcome_counts("cylinder", "g1", "top") == (3, 0)
+        assert kb.outcome_counts("cylinder", "g1", "top", hand="left") == (0, 1)
+        assert kb.outcome_table(hand="right") == {("cylinder", "g1", "top"): (3, 0)}
+        assert kb.outcome_table() == {("cylinder", "g1", "top"): (3, 1)}  # both hands
+        with pytest.raises(ValueError, match="hand"):
+            kb.record_outcome("cylinder", "g1", "top", None, success=True, hand="middle")
+
+
+def _as_version_1(path):
+    """Rewrite a KB file as schema 1 wrote it: the counted rank pool without ``hand``."""
+    con = sqlite3.connect(path)
+    con.execute("CREATE TABLE old (primitive TEXT NOT NULL, grasp TEXT NOT NULL, approach "
+                "TEXT NOT NULL, task TEXT NOT NULL, successes INTEGER NOT NULL DEFAULT 0, "
+                "failures INTEGER NOT NULL DEFAULT 0, PRIMARY KEY (primitive, grasp, "
+                "approach, task))")
+    con.execute("INSERT INTO old SELECT primitive, grasp, approach, task, successes, "
+                "failures FROM rank_pool")
+    con.execute("DROP TABLE rank_pool")
+    con.execute("ALTER TABLE old RENAME TO rank_pool")
+    con.execute("UPDATE schema_version SET version = 1")
+    con.commit()
+    con.close()
+
+
+def test_a_version_1_file_reads_as_the_right_hand_and_is_upgraded_on_write(kb_path):
+    with KnowledgeBase.open(kb_path) as kb:
+        kb.record_outcome("box", "g27", "top", "pick_lift", success=True, count=2)
+    _as_version_1(kb_path)
+    before = kb_path.read_bytes()
+    with KnowledgeBase.open(kb_path, readonly=True) as kb:
+        assert kb.outcome_counts("box", "g27", "top", "pick_lift") == (2, 0)
+        assert kb.outcome_counts("box", "g27", "top", "pick_lift", hand="left") == (0, 0)
+        assert kb.outcome_table("pick_lift", "right") == {("box", "g27", "top"): (2, 0)}
+    assert kb_path.read_bytes() == before
+    with KnowledgeBase.open(kb_path) as kb:  # writable: rebuilt with the hand, version 2
+        kb.record_outcome("box", "g27", "top", "pick_lift", success=False, hand="left")
+        assert kb.outcome_counts("box", "g27", "top", "pick_lift") == (2, 0)
+        assert kb.outcome_counts("box", "g27", "top", "pick_lift", hand="left") == (0, 1)
+    con = sqlite3.connect(kb_path)
+    assert con.execute("SELECT version FROM schema_version").fetchone() == (2,)
+    assert "hand" in [r[1] for r in con.execute("PRAGMA table_info(rank_pool)")]
+    con.close()
+
+
 def test_failed_transaction_leaves_file_byte_identical(kb_path):
     with KnowledgeBase.open(kb_path) as kb:
         kb.add_counts("grasp_task_counts", _frame(task=["pick_lift"], grasp=["g3"], count=[1]))

@@ -163,6 +163,23 @@ def test_feedback_changes_the_ranking(small_kb):
     assert g2.factors["rank_pool"] == pytest.approx(11 / 12 / 0.5)
 
 
+def test_the_other_hands_outcomes_count_half(small_kb):
+    # Three failures of the right hand's top g1: for the left hand they count 0.5 each
+    # (RANK_POOL_OTHER_HAND), (0 + 1) / (1.5 + 2) / 0.5 = 0.5714; one left failure of its
+    # own on top: (0 + 1) / (2.5 + 2) / 0.5 = 0.4444.
+    small_kb.record_outcome("cylinder", "g1", "top", None, False, count=3)
+
+    def top_g1(hand):
+        cands = synthesize(two_part_object(), small_kb, hand=hand)
+        return next(c for c in cands if c.grasp == "g1" and c.approach == "top")
+
+    assert top_g1("right").factors["rank_pool"] == pytest.approx(1 / 5 / 0.5)
+    assert top_g1("left").factors["rank_pool"] == pytest.approx(1 / 3.5 / 0.5)
+    small_kb.record_outcome("cylinder", "g1", "top", None, False, hand="left")
+    assert top_g1("left").factors["rank_pool"] == pytest.approx(1 / 4.5 / 0.5)
+    assert top_g1("right").factors["rank_pool"] == pytest.approx(1 / 5.5 / 0.5)
+
+
 def test_json_round_trip_validates(small_kb, tmp_path):
     q = synthesize_query(two_part_object(), small_kb, top_k=5)
     path = write_grasp_list(tmp_path / "g.json", q, cloud="hand-built")

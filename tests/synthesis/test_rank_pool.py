@@ -126,6 +126,10 @@ def test_feedback_stores_trials_with_features_and_counts_without(small_kb):  # n
         record_feedback(small_kb, {**data, "hand": "third"})
     assert row["width"] == pytest.approx(best.features["width"])
     assert small_kb.outcome_counts("cylinder", "g2", "side", "pick_lift") == (0, 1)
+    # an attempt without features counts for the result's hand only
+    record_feedback(small_kb, {**data, "hand": "left", "attempts": data["attempts"][1:]})
+    assert small_kb.outcome_counts("cylinder", "g2", "side", "pick_lift", "left") == (0, 1)
+    assert small_kb.outcome_counts("cylinder", "g2", "side", "pick_lift") == (0, 1)
 
 
 def test_trials_validation_and_all_or_nothing(small_kb):  # noqa: F811
