@@ -8,6 +8,7 @@ from pathlib import Path
 
 from kb import constants as C
 from kb.vocabulary import HANDS
+from synthesis.commands import seed
 
 
 def _resolution(text: str) -> tuple[int, int]:
@@ -44,7 +45,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     mesh.add_argument("name", metavar="NAME",
                       help="object kind (see `graspkb datasets objects`)")
     mesh.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.obj or OUT.urdf")
-    mesh.add_argument("--seed", type=int, default=None,
+    mesh.add_argument("--seed", type=seed, default=None,
                       help="draw a varied instance (default: the nominal one)")
     mesh.add_argument("--scale", type=float, default=1.0, help="uniform scale (1 = real size)")
     mesh.add_argument("--overwrite", action="store_true", help="replace an existing file")
@@ -63,7 +64,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        help="write the points in the world frame (default) or, as a real "
                             "depth sensor does, in the camera's optical frame (z forward, "
                             "x right, y down; graspkb clean --level brings them back)")
-    cloud.add_argument("--seed", type=int, default=None,
+    cloud.add_argument("--seed", type=seed, default=None,
                        help="varied object instance S and noise seed S (default: nominal, 0)")
     cloud.add_argument("--resolution", type=_resolution, default=(320, 240),
                        metavar="WxH", help="image size framing the object (default 320x240)")
@@ -77,7 +78,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     demos.add_argument("--subjects", type=int, default=10)
     demos.add_argument("--trials", type=int, default=None,
                        help="sessions per subject (default 1: the paper's 510 + task trials)")
-    demos.add_argument("--seed", type=int, default=0)
+    demos.add_argument("--seed", type=seed, default=0)
     demos.add_argument("--objects", type=_names, default=None, metavar="A,B,…",
                        help="everyday objects of the task study (default all)")
     demos.add_argument("--format", choices=("parquet", "csv"), default="parquet")
@@ -90,7 +91,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     build.add_argument("-o", "--output", default=None, metavar="PATH",
                        help="output .sqlite (default: the bundled "
                             "datasets/data/default_kb.sqlite)")
-    build.add_argument("--seed", type=int, default=0)
+    build.add_argument("--seed", type=seed, default=0)
     build.add_argument("--samples", action="store_true",
                        help="also rewrite the bundled sample clouds and sample logs")
     build.add_argument("--overwrite", action="store_true", help="replace an existing -o file")
@@ -112,7 +113,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                       help=f"practice instances per object (default {C.PRACTICE_INSTANCES})")
     prac.add_argument("--top", type=int, default=C.PRACTICE_TOP_K, metavar="K",
                       help=f"candidates executed per instance (default {C.PRACTICE_TOP_K})")
-    prac.add_argument("--seed", type=int, default=1, help="master seed (not 0, evaluate's)")
+    prac.add_argument("--seed", type=seed, default=1, help="master seed (not 0, evaluate's)")
     prac.add_argument("--task", default="pick_lift",
                       help="task of the queries and of the stored trials")
     prac.add_argument("--hand", choices=HANDS, default="right",

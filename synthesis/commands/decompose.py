@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from synthesis.commands import positive_float
+from synthesis.commands import positive_float, seed
 
 __all__ = ["register", "run_decompose"]
 
@@ -29,7 +29,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--no-table", dest="table", action="store_false",
                    help="fit the parts without the table top z = 0 as their support plane "
                         "(by default a cloud standing on it has no part reaching below it)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--seed", type=seed, default=0, help="random seed (default 0)")
     p.add_argument("--scale", type=positive_float, default=None,
                    help="multiply coordinates by S first (0.001 for millimetres)")
     p.add_argument("--json", metavar="OUT.json", default=None, help="write the model as JSON")

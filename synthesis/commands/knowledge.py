@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 from kb.vocabulary import TASKS
+from synthesis.commands import seed
 
 
 def _kb_arg(text: str | None) -> str | None:
@@ -30,7 +31,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        help="learn files again even if the KB already holds them")
     learn.add_argument("--strict", action="store_true",
                        help="fail on the first bad trial instead of skipping it")
-    learn.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    learn.add_argument("--seed", type=seed, default=0, help="random seed (default 0)")
     learn.set_defaults(func=run_learn)
 
     kbp = subparsers.add_parser("kb", help="show, plot or export a knowledge base",

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from kb.vocabulary import HANDS, TASKS
-from synthesis.commands import positive_float
+from synthesis.commands import positive_float, seed
 
 EXIT_OK, EXIT_NO_RESULT = 0, 1
 
@@ -39,7 +39,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="also list the discarded candidates with their reasons")
     p.add_argument("--scale", type=positive_float, default=None,
                    help="multiply coordinates by S first (0.001 for millimetres)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the decomposition")
+    p.add_argument("--seed", type=seed, default=0, help="seed of the decomposition")
     p.set_defaults(func=run_query)
 
     f = subparsers.add_parser(

@@ -15,7 +15,7 @@ from typing import Any
 
 from kb.vocabulary import HANDS
 from synthesis.cli import EXIT_NO_RESULT, EXIT_OK
-from synthesis.commands import positive_float
+from synthesis.commands import positive_float, seed
 
 __all__ = ["register", "run_evaluate", "run_execute", "run_replay"]
 
@@ -50,7 +50,7 @@ def register(subparsers: Any) -> None:
     ex.add_argument("--scale", type=positive_float, default=None,
                     help="multiply a cloud's coordinates by S first (0.001 for millimetres; "
                          "without --grasps)")
-    ex.add_argument("--seed", type=int, default=0, help="seed (object instance, noise)")
+    ex.add_argument("--seed", type=seed, default=0, help="seed (object instance, noise)")
     ex.set_defaults(func=run_execute)
 
     ev = subparsers.add_parser(
@@ -65,7 +65,7 @@ def register(subparsers: Any) -> None:
     ev.add_argument("--kb", help="knowledge base (default: the bundled one)")
     ev.add_argument("--task", default="pick_lift", help="task of the queries")
     ev.add_argument("--json", metavar="OUT.json", help="write per-trial results")
-    ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--seed", type=seed, default=0)
     ev.add_argument("--hand", choices=HANDS, default="right",
                     help="the simulated hand (default right)")
     ev.add_argument("--rank-pool", default="all", choices=("all", "other-objects", "none"),

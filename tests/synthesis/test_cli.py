@@ -65,3 +65,15 @@ def test_system_errors_read_as_the_file_and_the_reason(tmp_path, capsys, monkeyp
     cloud = bundled_data_dir() / "samples" / "bottle_partial.ply"
     assert main(["decompose", str(cloud), "--json", str(out)]) == 2
     assert capsys.readouterr().err == f"graspkb: error: {out}: No space left on device\n"
+
+
+def test_a_negative_seed_is_refused_by_every_command(capsys):
+    import pytest
+
+    for argv in (["decompose", "x.ply"], ["query", "x.ply"], ["learn", "x.csv", "--kb", "k"],
+                 ["execute", "mug"], ["evaluate"], ["datasets", "demos", "-o", "d"],
+                 ["datasets", "practice", "--kb", "k"]):
+        with pytest.raises(SystemExit) as exc:
+            main([*argv, "--seed", "-1"])
+        assert exc.value.code == 2
+        assert "argument --seed: expected an integer >= 0, got '-1'" in capsys.readouterr().err
