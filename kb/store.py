@@ -42,8 +42,10 @@ read by :mod:`kb.inference`. The schema (version :data:`SCHEMA_VERSION`):
                               4.7): ``query, evidence, state, probability``; rebuilt on learn
 
 Writes happen in one transaction (``BEGIN IMMEDIATE`` … ``COMMIT``, ``ROLLBACK`` on any
-error), so a failed learn leaves the file byte-identical. The bundled default knowledge base
-opens read-only (``mode=ro``).
+error), so a failed learn leaves the file byte-identical; the first write of a session runs
+``PRAGMA quick_check`` and refuses a damaged file. The bundled default knowledge base, and a
+file the user may not write, open read-only (``mode=ro``). SQLite errors a user can cause (a
+locked, read-only or damaged file) are raised as one-line :class:`KnowledgeBaseError`.
 """
 
 from __future__ import annotations
@@ -53,6 +55,7 @@ import datetime as _dt
 import importlib.resources
 import json
 import logging
+import os
 import sqlite3
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
@@ -80,7 +83,7 @@ if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
 __all__ = ["KnowledgeBase", "KnowledgeBaseError", "SCHEMA_VERSION", "COUNT_TABLES", "trial_arrays",
-           "default_kb_path"]
+           "default_kb_path", "check_success", "check_trial_features"]
 
 logger = logging.getLogger(__name__)
 
@@ -93,6 +96,20 @@ _SQLITE_MAGIC = b"SQLite format 3\x00"
 
 class KnowledgeBaseError(ValueError):
     """A knowledge-base file that cannot be used (not SQLite, newer schema, locked, …)."""
+
+
+def _is_damage(exc: sqlite3.Error) -> bool:
+    """An SQLite error saying the file's content is damaged (SQLITE_CORRUPT, SQLITE_NOTADB):
+    plain ``DatabaseError``, not its subclasses (a constraint, a bad statement, …)."""
+    msg = str(exc)
+    return (type(exc) is sqlite3.DatabaseError or "malformed" in msg
+            or "file is not a database" in msg)
+
+
+def _may_write(path: Path) -> bool:
+    """Whether the user may write ``path`` and its folder (SQLite writes its journal beside
+    the file); False on a read-only mount, even for root."""
+    return os.access(path, os.W_OK) and os.access(path.absolute().parent, os.W_OK)
 
 
 @dataclass(frozen=True)
@@ -151,6 +168,42 @@ def _schema_sql() -> str:
 _TRIAL_KEYS = ("object", "source", "primitive", "grasp", "approach", "task", "hand")
 # the text columns of the array form of the trials (trial_arrays)
 _TRIAL_TEXT = ("grasp", "approach", "primitive", "task", "object", "source", "hand")
+
+
+# Context features that are lengths or distances (>= 0); ``height``, the part centre's
+# height above the table, may be slightly negative in a cloud reaching below the table.
+_NONNEGATIVE_FEATURES = frozenset({"width", "part_height", "length", "lever"})
+
+
+def check_trial_features(features: Mapping[str, Any], what: str = "trial") -> list[float]:
+    """The :data:`kb.constants.RANK_POOL_FEATURES` of a trial as floats (metres), in that
+    order; ``ValueError`` naming ``what`` for a missing, non-numeric or non-finite one, or a
+    negative length."""
+    missing = [f for f in constants.RANK_POOL_FEATURES if features.get(f) is None]
+    if missing:
+        raise ValueError(f"{what}: features lack {', '.join(missing)}; a rank-pool trial "
+                         f"needs {', '.join(constants.RANK_POOL_FEATURES)} (metres)")
+    out = []
+    for f in constants.RANK_POOL_FEATURES:
+        v = features[f]
+        if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.number)):
+            raise ValueError(f"{what}: feature {f} must be a number (metres), got {v!r}")
+        v = float(v)
+        if not np.isfinite(v) or (f in _NONNEGATIVE_FEATURES and v < 0.0):
+            kind = "a finite length >= 0" if f in _NONNEGATIVE_FEATURES else "finite"
+            raise ValueError(f"{what}: feature {f} must be {kind} (metres), got {v}")
+        out.append(v)
+    return out
+
+
+def check_success(value: Any, what: str = "trial") -> bool:
+    """An outcome as a bool: ``true``/``false`` (or 1/0), else ``ValueError`` naming
+    ``what`` (a string ``"false"`` is no outcome: ``bool("false")`` is True)."""
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)) and value in (0, 1):
+        return bool(value)
+    raise ValueError(f"{what}: success must be true or false, got {value!r}")
 
 
 def trial_arrays(trials: Sequence[Mapping[str, Any]]) -> dict[str, np.ndarray]:
@@ -223,6 +276,9 @@ class KnowledgeBase:
         self._depth = 0
         self._derived: _Derived | None = None
         self._trials: dict[str, np.ndarray] | None = None
+        # whether PRAGMA quick_check passed this session (run before the first write)
+        self._checked = False
+        self._unwritable = False  # opened for writing, but the file system refuses it
 
     # ------------------------------------------------------------------ opening
 
@@ -239,14 +295,17 @@ class KnowledgeBase:
         create : bool
             Create the file with an empty schema if it is missing (or empty).
         readonly : bool
-            Open an existing file read-only (``mode=ro``).
+            Open an existing file read-only (``mode=ro``). A file the user may not write
+            (or in a folder they may not write) opens read-only too; its writes raise
+            ``KnowledgeBaseError``.
 
         Raises
         ------
         FileNotFoundError
             The file is missing and ``create`` is false.
         KnowledgeBaseError
-            Not an SQLite file, not a graspkb knowledge base, a newer schema, or locked.
+            Not an SQLite file, not a graspkb knowledge base, a newer schema, locked,
+            damaged, or a new file that cannot be created.
         """
         if path is None or str(path) == "default":
             path = default_kb_path()
@@ -275,12 +334,27 @@ class KnowledgeBase:
                     "a .sqlite written by `graspkb learn`"
                 )
         if not exists:
-            path.parent.mkdir(parents=True, exist_ok=True)
+            try:
+                path.parent.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise KnowledgeBaseError(
+                    f"cannot create knowledge base {path}: cannot make its folder "
+                    f"{path.parent} ({exc.strerror or exc}); pick a writable folder") from None
+        # A file the user may not write, e.g. on a read-only mount: open it read-only; a
+        # write then says why.
+        unwritable = exists and not readonly and not _may_write(path)
+        readonly = readonly or unwritable
         mode = "ro" if readonly else "rwc"
         uri = f"{path.resolve().as_uri()}?mode={mode}"
-        con = sqlite3.connect(uri, uri=True, timeout=constants.KB_BUSY_TIMEOUT,
-                              isolation_level=None, check_same_thread=False)
+        try:
+            con = sqlite3.connect(uri, uri=True, timeout=constants.KB_BUSY_TIMEOUT,
+                                  isolation_level=None, check_same_thread=False)
+        except sqlite3.Error as exc:  # e.g. /proc/kb.sqlite: "unable to open database file"
+            verb = "open" if exists else "create"
+            raise KnowledgeBaseError(f"cannot {verb} knowledge base {path} ({exc}); pick a "
+                                     "file in a writable folder") from None
         kb = cls(con, path, readonly)
+        kb._unwritable = unwritable
         try:
             if not exists:
                 kb._create_schema()
@@ -363,6 +437,8 @@ class KnowledgeBase:
                     "schema_version table); build one with `graspkb learn`") from None
             if "locked" in msg:
                 raise self._locked_error() from None
+            if _is_damage(exc):
+                raise self._damaged_error(exc) from None
             raise KnowledgeBaseError(f"{self.path} is not a usable SQLite file ({msg}); "
                                      "pass a .sqlite written by `graspkb learn`") from None
         if row is None:
@@ -382,6 +458,37 @@ class KnowledgeBase:
         return KnowledgeBaseError(
             f"knowledge base {self.path} is locked by another process (waited "
             f"{constants.KB_BUSY_TIMEOUT:g} s); wait for it to finish and retry")
+
+    def _unwritable_error(self) -> KnowledgeBaseError:
+        return KnowledgeBaseError(
+            f"knowledge base {self.path} cannot be written (read-only file or folder); copy "
+            "it somewhere writable")
+
+    def _damaged_error(self, detail: object) -> KnowledgeBaseError:
+        return KnowledgeBaseError(
+            f"knowledge base {self.path} is damaged ({detail}); rebuild it with `graspkb "
+            "learn` or restore a copy")
+
+    def _sqlite_error(self, exc: sqlite3.Error, writing: bool = False) -> Exception:
+        """The one-line :class:`KnowledgeBaseError` of an SQLite error a user can cause (a
+        locked, read-only or damaged file); ``exc`` itself for anything else (a bug)."""
+        msg = str(exc)
+        if "no such table" in msg:
+            table = msg.split(":")[-1].strip()
+            return KnowledgeBaseError(
+                f"knowledge base {self.path} has no table {table!r} (damaged or not made by "
+                "graspkb); rebuild it with `graspkb learn`")
+        if "locked" in msg or "busy" in msg:
+            return self._locked_error()
+        # a read-only file, or (the journal cannot be made) a read-only folder
+        if "readonly" in msg or (writing and "unable to open database file" in msg):
+            return self._unwritable_error()
+        if _is_damage(exc):
+            return self._damaged_error(msg)
+        if "disk I/O error" in msg or "disk is full" in msg:
+            return KnowledgeBaseError(f"knowledge base {self.path} could not be "
+                                      f"{'written' if writing else 'read'} ({msg})")
+        return exc
 
     def close(self) -> None:
         """Close the connection (idempotent)."""
@@ -405,16 +512,11 @@ class KnowledgeBase:
             raise KnowledgeBaseError("the knowledge base is closed")
         try:
             return self._con.execute(sql, params).fetchall()
-        except sqlite3.OperationalError as exc:
-            msg = str(exc)
-            if "no such table" in msg:
-                table = msg.split(":")[-1].strip()
-                raise KnowledgeBaseError(
-                    f"knowledge base {self.path} has no table {table!r} (damaged or not "
-                    "made by graspkb); rebuild it with `graspkb learn`") from None
-            if "locked" in msg or "busy" in msg:
-                raise self._locked_error() from None
-            raise
+        except sqlite3.DatabaseError as exc:
+            err = self._sqlite_error(exc, writing=self._depth > 0)
+            if err is exc:
+                raise
+            raise err from None
 
     @contextlib.contextmanager
     def transaction(self) -> Iterator[None]:
@@ -422,6 +524,8 @@ class KnowledgeBase:
 
         Any exception rolls the whole transaction back, leaving the file as it was.
         """
+        if self._unwritable:
+            raise self._unwritable_error()
         if self.readonly:
             raise KnowledgeBaseError(
                 f"knowledge base {self.path} is read-only (the bundled default is); copy it "
@@ -437,21 +541,43 @@ class KnowledgeBase:
             return
         try:
             self._con.execute("BEGIN IMMEDIATE")
-        except sqlite3.OperationalError as exc:
-            if "locked" in str(exc) or "busy" in str(exc):
-                raise self._locked_error() from None
-            raise
+            if not self._checked:
+                # Refuse to write into a damaged file (a write could succeed and spread the
+                # damage): PRAGMA quick_check, once a session, costs ~5 ms on the 1 MB
+                # bundled KB; it raises on some damage and reports the rest as rows.
+                rows = self._con.execute("PRAGMA quick_check(1)").fetchall()
+                if rows != [("ok",)]:
+                    logger.debug("%s: PRAGMA quick_check: %s", self.path, rows)
+                    self._con.execute("ROLLBACK")
+                    raise self._damaged_error("database disk image is malformed")
+                self._checked = True
+        except sqlite3.DatabaseError as exc:
+            self._rollback()
+            err = self._sqlite_error(exc, writing=True)
+            if err is exc:
+                raise
+            raise err from None
         self._depth = 1
         try:
             yield
-        except BaseException:
-            self._con.execute("ROLLBACK")
-            raise
-        else:
             self._con.execute("COMMIT")
+        except BaseException as exc:
+            self._rollback()
+            if isinstance(exc, sqlite3.DatabaseError):
+                err = self._sqlite_error(exc, writing=True)
+                if err is not exc:
+                    raise err from None
+            raise
         finally:
             self._depth = 0
             self._derived = None
+            self._trials = None
+
+    def _rollback(self) -> None:
+        """Roll back an open transaction (SQLite may have rolled it back itself)."""
+        if self._con is not None and self._con.in_transaction:
+            with contextlib.suppress(sqlite3.Error):
+                self._con.execute("ROLLBACK")
 
     # ------------------------------------------------------------------ tables
 
@@ -475,9 +601,16 @@ class KnowledgeBase:
         if name not in names:
             raise KnowledgeBaseError(f"no table {name!r} in {self.path}; tables: "
                                      f"{', '.join(names)}")
-        cur = self._con.execute(f'SELECT * FROM "{name}"')
-        columns = [d[0] for d in cur.description]
-        return pd.DataFrame(cur.fetchall(), columns=columns)
+        try:
+            cur = self._con.execute(f'SELECT * FROM "{name}"')
+            columns = [d[0] for d in cur.description]
+            rows = cur.fetchall()
+        except sqlite3.DatabaseError as exc:
+            err = self._sqlite_error(exc)
+            if err is exc:
+                raise
+            raise err from None
+        return pd.DataFrame(rows, columns=columns)
 
     def add_counts(self, table: str, frame: pd.DataFrame) -> None:
         """Add count rows to an additive table (rows with equal keys add up).
@@ -563,13 +696,26 @@ class KnowledgeBase:
 
     # ------------------------------------------------------------------ provenance
 
-    def has_log(self, sha256: str) -> bool:
-        """Whether a file with this SHA-256 was learned already."""
-        return bool(self._query("SELECT 1 FROM provenance WHERE sha256 = ?", (sha256,)))
+    def has_log(self, sha256: str, kind: str | None = None) -> bool:
+        """Whether a file with this SHA-256 was learned (of ``kind``, when given) already."""
+        return self.provenance_of(sha256, kind) is not None
+
+    def provenance_of(self, sha256: str, kind: str | None = None) -> dict[str, Any] | None:
+        """The first provenance row of the file with this SHA-256 (of ``kind``, when given):
+        ``kind, file, sha256, rows, trials, trials_used, learned_at``; None if never
+        learned."""
+        cols = ("kind", "file", "sha256", "rows", "trials", "trials_used", "learned_at")
+        where, params = "sha256 = ?", [sha256]
+        if kind is not None:
+            where, params = where + " AND kind = ?", [*params, kind]
+        rows = self._query(f"SELECT {', '.join(cols)} FROM provenance WHERE {where} "
+                           "ORDER BY id LIMIT 1", params)
+        return dict(zip(cols, rows[0], strict=True)) if rows else None
 
     def add_provenance(self, kind: str, file: str, sha256: str, rows: int, trials: int,
                        trials_used: int) -> None:
-        """Record a learned file (``kind`` ``log`` or ``questionnaire``) with the UTC time."""
+        """Record a learned file (``kind`` ``log``, ``questionnaire``, ``practice`` or
+        ``feedback``) with the UTC time."""
         when = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
         with self.transaction():
             self._con.execute(
@@ -630,16 +776,15 @@ class KnowledgeBase:
             if missing:
                 raise ValueError(f"trial {i} lacks {', '.join(missing)}; a rank-pool trial "
                                  "needs its grasp context, features and outcome")
-            feats = [float(t[f]) for f in constants.RANK_POOL_FEATURES]
-            if not all(np.isfinite(feats)):
-                raise ValueError(f"trial {i} has a non-finite feature: {feats}")
+            feats = check_trial_features(t, f"trial {i}")
+            success = check_success(t["success"], f"trial {i}")
             task = t.get("task")
             hand = check_hand(str(t.get("hand") or "right"), f"trial {i}: hand")
             rows.append((str(t.get("object") or ""), str(t.get("source") or "feedback"),
                          _canonical("primitive")(t["primitive"]),
                          _canonical("grasp")(t["grasp"]), check_approach(t["approach"]),
                          "" if task in (None, "") else check_task(task), hand, *feats,
-                         int(bool(t["success"]))))
+                         int(success)))
         if not rows:
             return 0
         cols = (*_TRIAL_KEYS, *constants.RANK_POOL_FEATURES, "success")
@@ -766,7 +911,11 @@ class KnowledgeBase:
     @staticmethod
     def _primitive_ids(primitives: str | Sequence[str]) -> list[str]:
         if isinstance(primitives, str):
-            primitives = [p for p in primitives.split(",") if p.strip()]
+            primitives = [p.strip() for p in primitives.split(",")]
+            if "" in primitives and any(primitives):  # "cylinder,,box" is not two parts
+                raise ValueError(f"primitives {','.join(primitives)!r} have an empty entry; "
+                                 "give one primitive per part, e.g. cylinder,cylinder,box")
+            primitives = [p for p in primitives if p]
         # Canonical ids pass straight through (the hot path of infer); others are looked up.
         ids = [p if p in _PRIMITIVE_SET else primitive(p).id for p in primitives]
         if not ids:

@@ -63,12 +63,18 @@ def _normalise(name: str) -> str:
     return " ".join(str(name).strip().lower().replace("_", " ").replace("-", " ").split())
 
 
+def _plural(noun: str) -> str:
+    """English plural of a vocabulary noun: task -> tasks, approach -> approaches."""
+    return noun + ("es" if noun.endswith(("s", "x", "z", "ch", "sh")) else "s")
+
+
 def _check_choice(value: str, valid: tuple[str, ...], what: str) -> str:
     if not isinstance(value, str):
         raise ValueError(f"{what} must be a string, got {type(value).__name__}")
     key = _normalise(value).replace(" ", "_")
     if key not in valid:
-        raise ValueError(f"unknown {what} {value!r}; valid {what}s: {', '.join(valid)}")
+        raise ValueError(f"unknown {what} {value!r}; valid {_plural(what)}: "
+                         f"{', '.join(valid)}")
     return key
 
 

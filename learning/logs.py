@@ -262,7 +262,8 @@ def read_questionnaire(path: str | Path, strict: bool = False) -> tuple[pd.DataF
         Valid rows with canonical primitive ids and a column ``other`` (the primitive not
         chosen).
     skipped : int
-        Rows skipped (an unknown primitive, or a choice that is neither a nor b).
+        Rows skipped (an unknown primitive, the same primitive as a and b, or a choice
+        that is neither a nor b).
 
     Raises
     ------
@@ -272,6 +273,8 @@ def read_questionnaire(path: str | Path, strict: bool = False) -> tuple[pd.DataF
     import pandas as pd
 
     path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"questionnaire {path} is a directory; give its CSV file")
     if not path.is_file():
         raise FileNotFoundError(f"questionnaire {path} not found")
     try:
@@ -282,23 +285,30 @@ def read_questionnaire(path: str | Path, strict: bool = False) -> tuple[pd.DataF
     missing = [c for c in required if c not in frame.columns]
     if missing:
         raise ValueError(f"questionnaire {path} lacks columns {', '.join(missing)}")
-    bad = np.zeros(len(frame), dtype=bool)
+    # Each bad row's reason (the first one wins), "" for a good row.
+    reason = np.full(len(frame), "", dtype=object)
     for column in required[1:]:
         mapped, unknown = _canonical_names(frame[column], lambda q: primitive(q).id)
         frame[column] = mapped
-        bad |= unknown | frame[column].isna().to_numpy()
+        unknown |= frame[column].isna().to_numpy()
+        reason[(reason == "") & unknown] = (f"{column} is not one of the primitives "
+                                            f"({', '.join(PRIMITIVE_IDS)})")
+    # A primitive against itself is no preference: it would count on the diagonal of the
+    # pair table (Eq. 21), which compares two different primitives.
+    same = (frame["primitive_a"] == frame["primitive_b"]).to_numpy()
+    reason[(reason == "") & same] = "primitive_a and primitive_b are the same primitive"
     chosen_a = (frame["choice"] == frame["primitive_a"]).to_numpy()
     chosen_b = (frame["choice"] == frame["primitive_b"]).to_numpy()
-    bad |= ~(chosen_a | chosen_b)
+    reason[(reason == "") & ~(chosen_a | chosen_b)] = "choice must be primitive_a or primitive_b"
+    bad = reason != ""
     if bad.any():
         rows = np.flatnonzero(bad) + 2  # file lines: the header is line 1
         if strict:
-            raise ValueError(f"questionnaire {path}: row {rows[0]}: choice must be "
-                             "primitive_a or primitive_b, all valid primitives "
-                             f"({', '.join(PRIMITIVE_IDS)})")
+            raise ValueError(f"questionnaire {path}: row {rows[0]}: {reason[bad][0]} (run "
+                             "without --strict to skip bad rows)")
         logger.warning("questionnaire %s: skipped %d row(s) (line %s%s): each needs two "
-                       "valid primitives and a choice of one of them; --strict stops at the "
-                       "first", path, len(rows), ", ".join(map(str, rows[:5])),
+                       "different valid primitives and a choice of one of them; --strict "
+                       "stops at the first", path, len(rows), ", ".join(map(str, rows[:5])),
                        ", …" if len(rows) > 5 else "")
     frame = frame.loc[~bad].copy()
     frame["other"] = np.where(frame["choice"] == frame["primitive_a"], frame["primitive_b"],

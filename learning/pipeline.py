@@ -81,6 +81,8 @@ class LearnSummary:
     region_agreement : float or None
         Fraction of trials with a logged ``region`` where the contact vote agrees.
     questionnaire_answers, questionnaire_skipped : int
+    questionnaire : str or None
+        The questionnaire file read, if any.
     objects : dict of str to tuple of str
         Each object learned with the primitives of its parts (top → bottom).
     seconds : float
@@ -100,20 +102,32 @@ class LearnSummary:
     questionnaire_skipped: int = 0
     objects: dict[str, tuple[str | None, ...]] = field(default_factory=dict)
     seconds: float = 0.0
+    questionnaire: str | None = None
 
     def format(self) -> str:
         """Human-readable multi-line summary (printed by ``graspkb learn``)."""
-        if self.trials_used or self.questionnaire_answers:
-            head = f"learned {len(self.logs)} log(s) into {self.kb_path}"
+        has_q = self.questionnaire is not None or bool(self.questionnaire_answers
+                                                         or self.questionnaire_skipped)
+        learned = []
+        if self.trials_used:
+            learned.append(f"{len(self.logs)} log(s)")
+        if self.questionnaire_answers:
+            learned.append(f"the questionnaire ({self.questionnaire_answers} answers)")
+        if learned:
+            head = f"learned {' and '.join(learned)} into {self.kb_path}"
         else:
-            head = f"nothing learned (every trial skipped); {self.kb_path} left unchanged"
-        lines = [f"{head} in {self.seconds:.2f} s",
-                 f"  frames {self.rows}, trials {self.trials}, used {self.trials_used}, "
-                 f"skipped {sum(self.skipped.values())}"]
-        for reason, n in sorted(self.skipped.items(), key=lambda kv: -kv[1]):
-            lines.append(f"    {n:6d}  {reason}")
-        lines.append(f"  grasp types: {self.labelled} labelled, {self.detected} detected by "
-                     "the classifier")
+            empty = [w for w, given in (("every trial", bool(self.logs)),
+                                        ("every questionnaire row", has_q)) if given]
+            head = (f"nothing learned ({' and '.join(empty) or 'nothing given'} skipped); "
+                    f"{self.kb_path} left unchanged")
+        lines = [f"{head} in {self.seconds:.2f} s"]
+        if self.logs:
+            lines.append(f"  frames {self.rows}, trials {self.trials}, used "
+                         f"{self.trials_used}, skipped {sum(self.skipped.values())}")
+            for reason, n in sorted(self.skipped.items(), key=lambda kv: -kv[1]):
+                lines.append(f"    {n:6d}  {reason}")
+            lines.append(f"  grasp types: {self.labelled} labelled, {self.detected} detected "
+                         "by the classifier")
         acc = self.accuracy
         if acc is not None and acc.psi is not None:
             lines.append(f"  held-out subjects {', '.join(acc.test_subjects)} "
@@ -124,8 +138,9 @@ class LearnSummary:
         if self.region_agreement is not None:
             lines.append(f"  contact-vote region agrees with the logged region on "
                          f"{self.region_agreement:.3f} of the trials")
-        if self.questionnaire_answers or self.questionnaire_skipped:
-            lines.append(f"  questionnaire: {self.questionnaire_answers} answers, "
+        if has_q:
+            name = f" {Path(self.questionnaire).name}" if self.questionnaire else ""
+            lines.append(f"  questionnaire{name}: {self.questionnaire_answers} answers, "
                          f"{self.questionnaire_skipped} skipped")
         for name, prims in sorted(self.objects.items()):
             lines.append(f"  object {name}: {', '.join(str(p) for p in prims)}")
@@ -183,10 +198,28 @@ def learn(log_paths: Sequence[str | Path], models_dir: str | Path | None,
     log_paths = [Path(p) for p in log_paths]
     if not log_paths and questionnaire is None:
         raise ValueError("nothing to learn: give demonstration logs and/or --questionnaire")
-    for p in [*log_paths, *([Path(questionnaire)] if questionnaire else [])]:
+    for p in log_paths:
+        if p.is_dir():
+            raise ValueError(f"{p} is a folder, not a demonstration log; give the log files "
+                             f"in it (e.g. {p / '*.parquet'})")
         if not p.is_file():
-            raise FileNotFoundError(f"{p} not found")
-    if log_paths and models_dir is None:  # after the check: a missing log has no folder
+            raise FileNotFoundError(f"log {p} not found")
+    if questionnaire is not None:
+        q = Path(questionnaire)
+        if q.is_dir():
+            raise ValueError(f"questionnaire {q} is a folder; give its CSV file")
+        if not q.is_file():
+            raise FileNotFoundError(f"questionnaire {q} not found")
+    if models_dir is not None:
+        models_dir = Path(models_dir)
+        if models_dir.is_file():
+            raise ValueError(f"models folder {models_dir} is a file; pass the folder holding "
+                             f"<object>.obj (or .ply, .stl, …), e.g. --models "
+                             f"{models_dir.parent}")
+        if not models_dir.is_dir():
+            raise FileNotFoundError(f"models folder {models_dir} not found; pass --models "
+                                    "DIR holding <object>.obj (or .ply, .stl, …)")
+    elif log_paths:  # after the check: a missing log has no folder
         models_dir = _models_beside(log_paths[0])
     hashes = [file_sha256(p) for p in log_paths]
     q_hash = file_sha256(questionnaire) if questionnaire else None
@@ -290,9 +323,10 @@ def _learn_tables(kb: KnowledgeBase, log_paths: list[Path], models_dir: str | Pa
                              "skip bad trials)")
         skipped[reason] += len(trial_labels)
 
+    q_name = None if questionnaire is None else str(questionnaire)
     empty = LearnSummary(Path(kb.path), tuple(str(p) for p in log_paths), rows,
                          n_trials_read, 0, dict(skipped), 0, 0, None, None, q_answers,
-                         q_skipped)
+                         q_skipped, questionnaire=q_name)
     if not frames:
         return empty, writes, per_log
     frame = pd.concat(frames, ignore_index=True) if len(frames) > 1 else frames[0]
@@ -434,7 +468,7 @@ def _learn_tables(kb: KnowledgeBase, log_paths: list[Path], models_dir: str | Pa
         trials=n_trials_read, trials_used=int(used.sum()), skipped=dict(skipped),
         labelled=int(labelled.sum()), detected=detected, accuracy=accuracy,
         region_agreement=agreement, questionnaire_answers=q_answers,
-        questionnaire_skipped=q_skipped,
+        questionnaire_skipped=q_skipped, questionnaire=q_name,
         objects={o: p.primitives for o, p in objects.items()})
     return summary, writes, per_log
 

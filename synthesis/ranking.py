@@ -40,10 +40,19 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from kb import constants as C
-from kb.vocabulary import GRASP_IDS, check_approach, check_hand, check_task, grasp, primitive
+from kb.vocabulary import (
+    GRASP_IDS,
+    check_approach,
+    check_hand,
+    check_region,
+    check_task,
+    grasp,
+    primitive,
+)
 
 __all__ = [
     "FACTORS",
+    "ExecutionResult",
     "aperture_fit",
     "aperture_fit_all",
     "approach_term",
@@ -211,40 +220,94 @@ def read_json(path: str | Path) -> Any:
         raise ValueError(f"{path} is not valid JSON ({exc.msg} at line {exc.lineno})") from None
 
 
-def read_execution_result(path: str | Path) -> dict[str, Any]:
-    """Read and validate an execution-result JSON (``graspkb execute --json``)."""
+RESULT_FORMAT = "execution-result"
+RESULT_VERSION = 1  # the version synthesis.execution.result_json writes
+
+
+class ExecutionResult(dict):
+    """A parsed execution result (a plain dict of the file's keys) that remembers its file
+    and the file's SHA-256, so that :func:`record_feedback` counts one file once."""
+
+    path: Path | None = None
+    sha256: str | None = None
+
+
+def read_execution_result(path: str | Path) -> ExecutionResult:
+    """Read and validate an execution-result JSON (``graspkb execute --json``; version
+    :data:`RESULT_VERSION`, or none in a hand-written one).
+
+    The attempts themselves are validated by :func:`record_feedback` (before it writes).
+    """
+    import hashlib
+
     path = Path(path)
     data = read_json(path)
-    if not isinstance(data, dict) or data.get("graspkb") != "execution-result":
+    if not isinstance(data, dict) or data.get("graspkb") != RESULT_FORMAT:
         raise ValueError(f"{path} is not a graspkb execution result "
-                         "(expected \"graspkb\": \"execution-result\")")
+                         f"(expected \"graspkb\": \"{RESULT_FORMAT}\")")
+    # a hand-written result may leave the version out; a newer (or garbled) one is refused
+    version = data.get("version", RESULT_VERSION)
+    if isinstance(version, bool) or version != RESULT_VERSION:
+        raise ValueError(f"{path}: execution-result version {version!r} is not supported "
+                         f"(expected {RESULT_VERSION})")
     attempts = data.get("attempts")
     if not isinstance(attempts, list):
         raise ValueError(f"{path} has no 'attempts' list")
-    return data
+    out = ExecutionResult(data)
+    out.path = path
+    out.sha256 = hashlib.sha256(path.read_bytes()).hexdigest()
+    return out
 
 
-def _outcomes(data: Mapping[str, Any]) -> Iterable[tuple[str, str, str, str | None, bool]]:
+def _outcomes(data: Mapping[str, Any]
+              ) -> Iterable[tuple[str, str, str, str | None, bool, list[float] | None]]:
+    """Each attempt's validated ``(primitive, grasp, approach, task, success, features)``
+    (``features`` in the order of :data:`kb.constants.RANK_POOL_FEATURES`, None when the
+    attempt has none); ``ValueError`` naming the attempt for anything malformed."""
+    from kb.store import check_success, check_trial_features
+
     task_default = data.get("task")
     for i, a in enumerate(data["attempts"]):
+        if not isinstance(a, Mapping):
+            raise ValueError(f"attempt {i} is {type(a).__name__} {a!r}, not an object; each "
+                             "attempt is a JSON object with grasp, primitive, approach and "
+                             "success (graspkb execute --json writes them)")
         missing = [k for k in ("grasp", "primitive", "approach", "success") if a.get(k) is None]
         if missing:
             raise ValueError(f"attempt {i} lacks {', '.join(missing)}; feedback needs grasp, "
                              "primitive, approach and success per attempt")
-        task = a.get("task", task_default)  # None: the task-free context of the pool
-        yield (primitive(a["primitive"]).id, grasp(a["grasp"]).id,
-               check_approach(a["approach"]), None if task is None else check_task(task),
-               bool(a["success"]))
+        where = f"attempt {i}"
+        try:
+            task = a.get("task", task_default)  # None: the task-free context of the pool
+            if a.get("part") is not None:  # not stored, but a wrong one is a wrong file
+                check_region(a["part"])
+            features = a.get("features") or None  # {}: no context, like a missing one
+            if features is not None and not isinstance(features, Mapping):
+                raise ValueError(f"features must be an object of "
+                                 f"{', '.join(C.RANK_POOL_FEATURES)}, got {features!r}")
+            if features is not None:
+                lack = [f for f in C.RANK_POOL_FEATURES if features.get(f) is None]
+                if lack:
+                    raise ValueError(f"features lack {', '.join(lack)}; give all of "
+                                     f"{', '.join(C.RANK_POOL_FEATURES)} (metres) or none")
+            yield (primitive(a["primitive"]).id, grasp(a["grasp"]).id,
+                   check_approach(a["approach"]), None if task is None else check_task(task),
+                   check_success(a["success"], where),
+                   None if features is None else check_trial_features(features, where))
+        except ValueError as exc:
+            msg = str(exc)
+            raise ValueError(msg if msg.startswith(where) else f"{where}: {msg}") from None
 
 
-def record_feedback(kb: Any, data: Mapping[str, Any]) -> dict[str, int]:
+def record_feedback(kb: Any, data: Mapping[str, Any], force: bool = False) -> dict[str, int]:
     """Add the outcomes of an execution result to the KB's rank pool.
 
     An attempt that carries its candidate's context ``features`` (every attempt of
     ``graspkb execute`` on a ``graspkb query`` list does) is stored as a trial
     (``rank_pool_trials``, with the result's ``hand``, weighted by its similarity to later
     candidates); one without them adds to the counts of its (primitive, grasp, approach,
-    task, hand) context.
+    task, hand) context. A result read from a file (:func:`read_execution_result`) is
+    recorded in the provenance (kind ``feedback``, with its SHA-256) and counted once.
 
     Parameters
     ----------
@@ -252,29 +315,46 @@ def record_feedback(kb: Any, data: Mapping[str, Any]) -> dict[str, int]:
         A writable knowledge base.
     data : dict
         A parsed execution result (:func:`read_execution_result`).
+    force : bool
+        Count a result file again although the KB already holds it.
 
     Returns
     -------
     dict
         ``{"successes": n, "failures": m}`` recorded.
+
+    Raises
+    ------
+    ValueError
+        A malformed attempt, or (without ``force``) a result file already fed to this KB;
+        nothing is written.
     """
     outcomes = list(_outcomes(data))  # validate everything before writing anything
     # results from before they recorded it: the right hand
     hand = check_hand(data.get("hand") or "right", "the result's hand")
+    sha256 = getattr(data, "sha256", None)
+    name = Path(getattr(data, "path", None) or "execution result")
+    if sha256 is not None and not force:
+        seen = kb.provenance_of(sha256, "feedback")
+        if seen is not None:
+            raise ValueError(
+                f"{name} was already fed to {kb.path} on {seen['learned_at']} (SHA-256 "
+                f"{sha256[:12]}…): its outcomes are counted once; pass --force to count "
+                "them again")
     counts = {"successes": 0, "failures": 0}
     trials = []
     with kb.transaction():  # all or nothing
-        for (prim, gid, approach, task, success), a in zip(outcomes, data["attempts"],
-                                                          strict=True):
-            features = a.get("features")
-            if isinstance(features, Mapping) and all(f in features
-                                                     for f in C.RANK_POOL_FEATURES):
+        for prim, gid, approach, task, success, features in outcomes:
+            if features is not None:
                 trials.append({"primitive": prim, "grasp": gid, "approach": approach,
                                "task": task, "success": success, "source": "feedback",
                                "object": str(data.get("object") or ""), "hand": hand,
-                               **{f: features[f] for f in C.RANK_POOL_FEATURES}})
+                               **dict(zip(C.RANK_POOL_FEATURES, features, strict=True))})
             else:
                 kb.record_outcome(prim, gid, approach, task, success, hand=hand)
             counts["successes" if success else "failures"] += 1
         kb.record_trials(trials)
+        if sha256 is not None:
+            n = len(outcomes)
+            kb.add_provenance("feedback", name.name, sha256, n, n, n)
     return counts

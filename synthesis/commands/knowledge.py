@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 
 from kb.vocabulary import TASKS
-from synthesis.commands import seed
+from synthesis.commands import count, seed
 
 
 def _kb_arg(text: str | None) -> str | None:
@@ -42,7 +42,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                                       "provenance, or print one table.")
     show.add_argument("kb", metavar="KB", help="knowledge base file, or 'default'")
     show.add_argument("table", nargs="?", metavar="TABLE", help="table to print")
-    show.add_argument("--limit", type=int, default=50, help="rows to print (default 50)")
+    show.add_argument("--limit", type=count, default=50, metavar="N",
+                      help="rows of TABLE to print (default 50; 0 = all)")
     show.set_defaults(func=run_show)
     plot = sub.add_parser("plot", help="heat maps like the paper's Figs. 13, 19, 20",
                           description="Write a PNG of the pair table (Fig. 13), P(G|Q) "
@@ -70,8 +71,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     infer.add_argument("--task", choices=TASKS, help="task context (Eq. 28, P(G|T) prior)")
     infer.add_argument("--vertical", action="store_true",
                        help="the object stands upright (vertical-bottom bias)")
-    infer.add_argument("--object", help="known object name: use its own region table")
-    infer.add_argument("--top", type=int, default=10, help="grasp types to list (default 10)")
+    infer.add_argument("--object", help="known object name: use its own region table "
+                                        "(Eq. 28; needs --task)")
+    infer.add_argument("--top", type=count, default=10, metavar="K",
+                       help="grasp types to list (default 10; 0 = all)")
     infer.add_argument("--json", action="store_true", help="print JSON")
     infer.set_defaults(func=run_infer)
 
@@ -85,26 +88,39 @@ def run_learn(args: argparse.Namespace) -> int:
     return 0 if summary.trials_used or summary.questionnaire_answers else 1
 
 
+def _provenance_counts(row) -> str:
+    """What one provenance row counted, in the words of its kind."""
+    if row.kind == "questionnaire":  # rows read, answers used (trials: none)
+        return f"rows {row.rows}, answers {row.trials_used}"
+    if row.kind == "feedback":
+        return f"attempts {row.rows}"
+    return f"rows {row.rows}, trials {row.trials_used}/{row.trials}"
+
+
 def run_show(args: argparse.Namespace) -> int:
     from kb import KnowledgeBase
 
-    with KnowledgeBase.open(_kb_arg(args.kb)) as kb:
+    # Everything is read before anything is printed: a damaged file gives its one-line
+    # error, not half a listing.
+    with KnowledgeBase.open(_kb_arg(args.kb), readonly=True) as kb:
         if args.table:
             frame = kb.table(args.table)
-            print(frame.head(args.limit).to_string(index=False))
-            if len(frame) > args.limit:
-                print(f"... {len(frame) - args.limit} more rows (--limit)")
-            return 0
-        print(f"knowledge base {kb.path}")
-        for name in kb.tables():
-            frame = kb.table(name)
-            print(f"  {name:24s} {len(frame):7d} rows")
-        prov = kb.table("provenance")
-        if len(prov):
-            print("learned from:")
-            for row in prov.itertuples(index=False):
-                print(f"  {row.learned_at}  {row.kind:13s} {row.file}  {row.sha256[:12]}  "
-                      f"rows {row.rows}, trials {row.trials_used}/{row.trials}")
+            limit = args.limit or len(frame)
+            if not len(frame):
+                lines = [f"table {args.table} is empty (columns: {', '.join(frame.columns)})"]
+            else:
+                lines = [frame.head(limit).to_string(index=False)]
+            if len(frame) > limit:
+                lines.append(f"... {len(frame) - limit} more rows (--limit N, 0 = all)")
+        else:
+            lines = [f"knowledge base {kb.path}"]
+            lines += [f"  {name:24s} {len(kb.table(name)):7d} rows" for name in kb.tables()]
+            prov = kb.table("provenance")
+            if len(prov):
+                lines.append("learned from:")
+                lines += [f"  {row.learned_at}  {row.kind:13s} {row.file}  {row.sha256[:12]}  "
+                          f"{_provenance_counts(row)}" for row in prov.itertuples(index=False)]
+    print("\n".join(lines))
     return 0
 
 
@@ -112,7 +128,7 @@ def run_plot(args: argparse.Namespace) -> int:
     from kb import KnowledgeBase
     from kb.plotting import plot_kb
 
-    with KnowledgeBase.open(_kb_arg(args.kb)) as kb:
+    with KnowledgeBase.open(_kb_arg(args.kb), readonly=True) as kb:
         out = plot_kb(kb, args.output, object_name=args.object)
     print(f"wrote {out}")
     return 0
@@ -123,7 +139,7 @@ def run_export(args: argparse.Namespace) -> int:
 
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
-    with KnowledgeBase.open(_kb_arg(args.kb)) as kb:
+    with KnowledgeBase.open(_kb_arg(args.kb), readonly=True) as kb:
         names = kb.tables()
         for name in names:
             frame = kb.table(name)
@@ -139,12 +155,24 @@ def run_infer(args: argparse.Namespace) -> int:
     from kb import KnowledgeBase
     from kb.vocabulary import grasp
 
-    parts = [p.strip() for p in args.parts.split(",") if p.strip()]
-    if args.top < 1:
-        raise ValueError(f"--top must be at least 1, got {args.top}")
-    with KnowledgeBase.open(_kb_arg(args.kb)) as kb:
+    parts = [p.strip() for p in args.parts.split(",")]
+    if not all(parts):  # "cylinder,,box" is not two parts
+        raise ValueError(f"--parts {args.parts!r} has an empty entry; give one primitive per "
+                         "part, top to bottom, e.g. --parts cylinder,cylinder,box")
+    top = args.top or None  # 0: every grasp type, as `graspkb query --top 0`
+    with KnowledgeBase.open(_kb_arg(args.kb), readonly=True) as kb:
+        if args.object is not None:
+            known = sorted(kb.derived.region_counts)
+            if args.object not in known:
+                raise ValueError(
+                    f"object {args.object!r} is not in the knowledge base; known: "
+                    f"{', '.join(known) or 'none (learn demonstrations of objects)'}; leave "
+                    "out --object for an unknown object (judged by its parts' primitives)")
+            if args.task is None:  # else it would be silently ignored
+                raise ValueError(f"--object {args.object} needs --task: an object's region "
+                                 "table is per task (Eq. 28)")
         result = kb.infer(parts, task=args.task, vertical=args.vertical,
-                          object_name=args.object, top=args.top)
+                          object_name=args.object, top=top)
         winner, _ = kb.dual_combination(parts, vertical=args.vertical)
     if args.json:
         print(json.dumps({"parts": parts, "task": args.task, "vertical": args.vertical,
@@ -155,7 +183,8 @@ def run_infer(args: argparse.Namespace) -> int:
     for region, p in result["part"].items():
         print(f"  {region:8s} {p:.4f}")
     prior = f"P(G | {args.task})" if args.task else "uniform"
-    print(f"grasp types (Eq. 30 over {', '.join(parts)}, prior {prior}), top {args.top}:")
+    shown = f"top {top}" if top else "all"
+    print(f"grasp types (Eq. 30 over {', '.join(parts)}, prior {prior}), {shown}:")
     for g, p in sorted(result["grasp"].items(), key=lambda kv: -kv[1]):
         print(f"  {g:4s} {grasp(g).name:24s} {p:.4f}")
     if result["object"]:

@@ -49,6 +49,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "(core Section 5.2.1); later queries re-weight by it.")
     f.add_argument("result", help="execution-result JSON")
     f.add_argument("--kb", required=True, help="writable knowledge base to update")
+    f.add_argument("--force", action="store_true",
+                   help="count a result file again although the KB already holds it")
     f.set_defaults(func=run_feedback)
 
 
@@ -145,7 +147,7 @@ def run_feedback(args: argparse.Namespace) -> int:
         raise FileNotFoundError(f"knowledge base {args.kb} does not exist; copy the bundled "
                                 "one or build one with `graspkb learn`")
     with KnowledgeBase.open(args.kb) as kb:
-        counts = record_feedback(kb, data)
+        counts = record_feedback(kb, data, force=args.force)
     print(f"rank pool of {args.kb}: +{counts['successes']} successes, "
           f"+{counts['failures']} failures")
     return EXIT_OK

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sqlite3
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -262,3 +263,95 @@ def test_inference_argument_errors(kb_path):
             kb.part_posterior_task(["box"], None, "juggle")
         with pytest.raises(KnowledgeBaseError, match="no object component counts"):
             kb.object_posterior(["box"])
+
+
+def _damage(path, table):
+    """Overwrite the root page of ``table`` with seeded garbage (a disk or copy gone bad)."""
+    import numpy as np
+
+    con = sqlite3.connect(path)
+    root = con.execute("SELECT rootpage FROM sqlite_master WHERE name = ?", (table,)).fetchone()[0]
+    page = con.execute("PRAGMA page_size").fetchone()[0]
+    con.close()
+    with open(path, "r+b") as fh:
+        fh.seek((root - 1) * page)
+        fh.write(np.random.default_rng(0).integers(0, 256, page, dtype=np.uint8).tobytes())
+
+
+def test_a_damaged_kb_is_a_one_line_error_and_is_never_written(kb_path):
+    _damage(kb_path, "grasp_primitive_counts")
+    before = kb_path.read_bytes()
+    damaged = r"kb.sqlite is damaged \(database disk image is malformed\); rebuild it"
+    with KnowledgeBase.open(kb_path) as kb:
+        assert len(kb.table("pair_counts")) == 13 * 13  # the intact tables still read
+        with pytest.raises(KnowledgeBaseError, match=damaged):
+            kb.table("grasp_primitive_counts")
+        with pytest.raises(KnowledgeBaseError, match=damaged):
+            kb.grasp_posterior("box")
+        # the rank pool's pages are intact, so the write itself would succeed: the
+        # quick_check before the session's first write refuses it
+        with pytest.raises(KnowledgeBaseError, match=damaged):
+            kb.record_outcome("box", "g1", "top", None, success=True)
+    assert kb_path.read_bytes() == before
+
+
+def test_a_healthy_kb_is_checked_once_a_session(kb_path):
+    with KnowledgeBase.open(kb_path) as kb:
+        statements = []
+        kb._con.set_trace_callback(statements.append)
+        kb.record_outcome("box", "g1", "top", None, success=True)
+        kb.record_outcome("box", "g1", "top", None, success=False)
+        assert kb.outcome_counts("box", "g1", "top") == (1, 1)
+        assert sum("quick_check" in s for s in statements) == 1  # ~5 ms on the 1 MB KB
+
+
+def test_an_unwritable_kb_says_so_and_is_left_as_it_was(kb_path, monkeypatch):
+    before = kb_path.read_bytes()
+    unwritable = r"kb.sqlite cannot be written \(read-only file or folder\); copy it"
+    # the file system refuses writing (a read-only mount): opened read-only, still readable
+    monkeypatch.setattr(store, "_may_write", lambda path: False)
+    with KnowledgeBase.open(kb_path) as kb:
+        assert kb.readonly and kb.grasp_posterior("box")["g1"] == pytest.approx(1 / 33)
+        with pytest.raises(KnowledgeBaseError, match=unwritable):
+            kb.record_outcome("box", "g1", "top", None, success=True)
+    monkeypatch.undo()
+    # ... and when only SQLite finds out (the file opens, the write fails)
+    connect = sqlite3.connect
+    monkeypatch.setattr(store.sqlite3, "connect",
+                        lambda db, **kw: connect(db.replace("mode=rwc", "mode=ro"), **kw))
+    with KnowledgeBase.open(kb_path) as kb:
+        assert not kb.readonly
+        with pytest.raises(KnowledgeBaseError, match=unwritable):
+            kb.record_outcome("box", "g1", "top", None, success=True)
+        assert kb.outcome_counts("box", "g1", "top") == (0, 0)  # rolled back, still usable
+    assert kb_path.read_bytes() == before
+
+
+def test_a_kb_that_cannot_be_created_names_its_path(tmp_path):
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(KnowledgeBaseError, match=r"cannot create knowledge base .*file/kb."
+                                                 r"sqlite: cannot make its folder"):
+        KnowledgeBase.open(tmp_path / "file" / "kb.sqlite", create=True)
+    if Path("/proc/self").is_dir():  # a folder SQLite cannot create files in
+        with pytest.raises(KnowledgeBaseError,
+                           match=r"cannot create knowledge base /proc/graspkb-kb.sqlite "
+                                 r"\(unable to open database file\); pick a file in a "
+                                 "writable folder"):
+            KnowledgeBase.open("/proc/graspkb-kb.sqlite", create=True)
+
+
+def test_primitives_with_an_empty_entry_are_refused(kb_path):
+    with KnowledgeBase.open(kb_path) as kb:
+        with pytest.raises(ValueError, match="primitives 'cylinder,,box' have an empty "
+                                             "entry; give one primitive per part"):
+            kb.part_posterior("cylinder,,box")
+        assert list(kb.part_posterior("cylinder, box")) == ["top", "bottom"]
+
+
+def test_provenance_of_a_file_by_kind(kb_path):
+    with KnowledgeBase.open(kb_path) as kb:
+        assert kb.provenance_of("ab" * 32) is None and not kb.has_log("ab" * 32)
+        kb.add_provenance("feedback", "result.json", "ab" * 32, 2, 2, 2)
+        row = kb.provenance_of("ab" * 32, "feedback")
+        assert (row["kind"], row["file"], row["rows"]) == ("feedback", "result.json", 2)
+        assert kb.has_log("ab" * 32) and not kb.has_log("ab" * 32, kind="log")

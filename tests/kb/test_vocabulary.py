@@ -56,6 +56,11 @@ def test_tasks_regions_fingers():
     assert len(v.FINGER_PAIRS) == 7
     with pytest.raises(ValueError, match="unknown task 'juggle'; valid tasks: pick_place"):
         v.check_task("juggle")
+    with pytest.raises(ValueError, match="unknown approach 'below'; valid approaches: top, "
+                                         "side$"):
+        v.check_approach("below")
+    with pytest.raises(ValueError, match="valid regions: top, middle, bottom, whole$"):
+        v.check_region("handle")
 
 
 def test_import_kb_is_light():

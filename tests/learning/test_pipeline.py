@@ -157,3 +157,38 @@ def test_models_folder_beside_the_log(tmp_path, models_dir):
         learn([logs / "missing.csv"], None, tmp_path / "kb.sqlite")
     shutil.copytree(models_dir, tmp_path / "set" / "models")  # DESIGN.md layout: ../models
     assert learn([logs / "demo.csv"], None, tmp_path / "kb.sqlite").trials_used == 2
+
+
+def test_a_questionnaire_self_pair_is_skipped_and_counted(tmp_path):
+    # box against box is no preference: it would land on the pair table's diagonal
+    q = tmp_path / "q.csv"
+    q.write_text("subject,primitive_a,primitive_b,choice\n"
+                 "s1,cylinder,box,cylinder\ns1,box,Box,box\n")
+    summary = learn([], None, tmp_path / "kb.sqlite", questionnaire=q)
+    assert (summary.questionnaire_answers, summary.questionnaire_skipped) == (1, 1)
+    assert summary.format().splitlines()[0].startswith(
+        f"learned the questionnaire (1 answers) into {tmp_path / 'kb.sqlite'}")
+    with KnowledgeBase.open(tmp_path / "kb.sqlite") as kb:
+        pairs = kb.table("pair_counts").set_index(["primitive", "other"])["count"]
+        assert pairs[("box", "box")] == 0 and pairs[("cylinder", "box")] == 1
+    with pytest.raises(ValueError, match="row 3: primitive_a and primitive_b are the same "
+                                         "primitive"):
+        learn([], None, tmp_path / "other.sqlite", questionnaire=q, strict=True)
+    assert not (tmp_path / "other.sqlite").exists()
+
+
+def test_learn_names_a_missing_or_wrong_models_folder_and_log(log_path, models_dir, tmp_path):
+    kb_path = tmp_path / "kb.sqlite"
+    with pytest.raises(FileNotFoundError, match="models folder .*nosuchdir not found; pass "
+                                                "--models DIR"):
+        learn([log_path], tmp_path / "nosuchdir", kb_path)
+    model = next(models_dir.iterdir())
+    with pytest.raises(ValueError, match=f"models folder {model} is a file; pass the folder "
+                                         f"holding <object>.obj .*--models {models_dir}"):
+        learn([log_path], model, kb_path)
+    with pytest.raises(ValueError, match=f"{tmp_path} is a folder, not a demonstration log; "
+                                         "give the log files in it"):
+        learn([tmp_path], models_dir, kb_path)
+    with pytest.raises(ValueError, match="questionnaire .* is a folder; give its CSV file"):
+        learn([], None, kb_path, questionnaire=tmp_path)
+    assert not kb_path.exists()

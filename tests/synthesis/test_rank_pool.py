@@ -140,8 +140,25 @@ def test_trials_validation_and_all_or_nothing(small_kb):  # noqa: F811
         small_kb.record_trials([_trial(best, True), bad])
     assert len(small_kb.table("rank_pool_trials")) == 0
     nan = _trial(best, True, width=float("nan"))
-    with pytest.raises(ValueError, match="non-finite feature"):
+    with pytest.raises(ValueError, match="trial 0: feature width must be a finite length "
+                                         ">= 0 \\(metres\\), got nan"):
         small_kb.record_trials([nan])
+    with pytest.raises(ValueError, match="trial 0: feature lever must be a finite length "
+                                         ">= 0 \\(metres\\), got -0.01"):
+        small_kb.record_trials([_trial(best, True, lever=-0.01)])
+    with pytest.raises(ValueError, match="trial 0: feature length must be a number "
+                                         "\\(metres\\), got '0.1'"):
+        small_kb.record_trials([_trial(best, True, length="0.1")])
+    # a part centre below the table (a cloud reaching into it) is a height, not an error
+    assert small_kb.record_trials([_trial(best, True, height=-0.002)]) == 1
+    # "false" is truthy: an outcome is a JSON boolean (or 0 / 1), nothing else
+    with pytest.raises(ValueError, match="trial 0: success must be true or false, got "
+                                         "'false'"):
+        small_kb.record_trials([_trial(best, "false")])
+    with pytest.raises(ValueError, match="success must be true or false, got 2"):
+        small_kb.record_trials([_trial(best, 2)])
+    assert small_kb.record_trials([_trial(best, 0)]) == 1
+    assert small_kb.rank_pool_trials()["success"].tolist() == [True, False]
     with pytest.raises(ValueError, match="unknown grasp"):
         small_kb.record_trials([_trial(best, True, grasp="g99")])
 
@@ -234,3 +251,123 @@ def test_evaluation_pool_views_filter_trials(small_kb):  # noqa: F811
     assert len(_pool_view(small_kb, "none", "mug").rank_pool_trials()["object"]) == 0
     # the view still answers every other KB query
     assert _pool_view(small_kb, "none", "mug").outcome_counts("cylinder", "g1", "top") == (0, 0)
+
+
+_CONTEXT = {"width": 0.06, "height": 0.05, "part_height": 0.1, "length": 0.12, "lever": 0.0}
+
+
+def _result(path, **attempt):
+    """An execution-result file of one attempt (the keys of `graspkb execute --json`)."""
+    doc = {"graspkb": "execution-result", "version": 1, "task": "pick_lift", "object": "mug",
+           "hand": "right", "attempts": [
+               {"rank": 1, "grasp": "g27", "approach": "top", "part": "middle",
+                "primitive": "cylinder", "success": True, "features": dict(_CONTEXT),
+                **attempt}]}
+    path.write_text(json.dumps(doc))
+    return path
+
+
+@pytest.mark.parametrize("change, error", [
+    ({"success": "false"}, "attempt 0: success must be true or false, got 'false'"),
+    ({"success": None}, "attempt 0 lacks success"),
+    ({"part": "handlebar"}, "attempt 0: unknown region 'handlebar'; valid regions: top"),
+    ({"features": {**_CONTEXT, "width": -0.01}},
+     "attempt 0: feature width must be a finite length >= 0 (metres), got -0.01"),
+    ({"features": {**_CONTEXT, "lever": float("inf")}},
+     "attempt 0: feature lever must be a finite length >= 0 (metres), got inf"),
+    ({"features": {"width": 0.06}}, "attempt 0: features lack height, part_height, length, "
+                                    "lever; give all of"),
+    ({"features": [0.06]}, "attempt 0: features must be an object of width"),
+    ({"approach": "below"}, "attempt 0: unknown approach 'below'; valid approaches: top, side"),
+])
+def test_feedback_refuses_a_malformed_attempt_and_writes_nothing(tmp_path, capsys, change,
+                                                                 error):
+    from synthesis.cli import main
+
+    kb_path = tmp_path / "kb.sqlite"
+    KnowledgeBase.open(kb_path, create=True).close()
+    before = kb_path.read_bytes()
+    result = _result(tmp_path / "result.json", **change)
+    assert main(["feedback", str(result), "--kb", str(kb_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("graspkb: error: ") and error in err and err.count("\n") == 1
+    assert kb_path.read_bytes() == before
+
+
+def test_feedback_refuses_attempts_that_are_not_objects_and_unknown_versions(tmp_path,
+                                                                              capsys):
+    from synthesis.cli import main
+
+    kb_path = tmp_path / "kb.sqlite"
+    KnowledgeBase.open(kb_path, create=True).close()
+    before = kb_path.read_bytes()
+    result = _result(tmp_path / "result.json")
+    doc = json.loads(result.read_text())
+    result.write_text(json.dumps({**doc, "attempts": ["x"]}))
+    assert main(["feedback", str(result), "--kb", str(kb_path)]) == 2
+    assert "attempt 0 is str 'x', not an object" in capsys.readouterr().err
+    result.write_text(json.dumps({**doc, "version": 7}))
+    assert main(["feedback", str(result), "--kb", str(kb_path)]) == 2
+    assert "result.json: execution-result version 7 is not supported (expected 1)" in \
+        capsys.readouterr().err
+    assert kb_path.read_bytes() == before
+    # a JSON 0 / 1 is an outcome too (a hand-written result may leave out its version)
+    del doc["version"]
+    result.write_text(json.dumps({**doc, "attempts": [{**doc["attempts"][0], "success": 0}]}))
+    assert main(["feedback", str(result), "--kb", str(kb_path)]) == 0
+    assert "+0 successes, +1 failures" in capsys.readouterr().out
+
+
+def test_the_same_result_is_counted_once_unless_forced(tmp_path, capsys):
+    from synthesis.cli import main
+    from synthesis.ranking import read_execution_result
+
+    kb_path = tmp_path / "kb.sqlite"
+    KnowledgeBase.open(kb_path, create=True).close()
+    result = _result(tmp_path / "result.json")
+    assert main(["feedback", str(result), "--kb", str(kb_path)]) == 0
+    capsys.readouterr()
+    before = kb_path.read_bytes()
+    assert main(["feedback", str(result), "--kb", str(kb_path)]) == 2
+    err = capsys.readouterr().err
+    assert f"result.json was already fed to {kb_path} on " in err
+    assert "its outcomes are counted once; pass --force to count them again" in err
+    assert kb_path.read_bytes() == before
+    # a copy under another name is the same result
+    copy = tmp_path / "copy.json"
+    copy.write_bytes(result.read_bytes())
+    with KnowledgeBase.open(kb_path) as kb:
+        with pytest.raises(ValueError, match="copy.json was already fed"):
+            record_feedback(kb, read_execution_result(copy))
+        assert record_feedback(kb, read_execution_result(copy), force=True) == {
+            "successes": 1, "failures": 0}
+        assert kb.rank_pool_trials()["success"].tolist() == [True, True]
+        assert kb.table("provenance")["file"].tolist() == ["result.json", "copy.json"]
+        # a dict built in Python has no file: nothing to compare, it is counted
+        assert record_feedback(kb, json.loads(result.read_text()))["successes"] == 1
+    assert main(["feedback", str(result), "--kb", str(kb_path), "--force"]) == 0
+    assert "+1 successes, +0 failures" in capsys.readouterr().out
+
+
+def test_feedback_into_a_damaged_or_unwritable_kb_is_a_one_line_error(tmp_path, capsys,
+                                                                      monkeypatch):
+    import kb.store as store
+    from synthesis.cli import main
+    from tests.kb.test_store import _damage
+
+    result = _result(tmp_path / "result.json")
+    kb_path = tmp_path / "kb.sqlite"
+    KnowledgeBase.open(kb_path, create=True).close()
+    monkeypatch.setattr(store, "_may_write", lambda path: False)  # a read-only mount
+    assert main(["feedback", str(result), "--kb", str(kb_path)]) == 2
+    assert capsys.readouterr().err == (f"graspkb: error: knowledge base {kb_path} cannot be "
+                                       "written (read-only file or folder); copy it "
+                                       "somewhere writable\n")
+    monkeypatch.undo()
+    _damage(kb_path, "grasp_primitive_counts")  # not a table feedback writes
+    before = kb_path.read_bytes()
+    assert main(["feedback", str(result), "--kb", str(kb_path)]) == 2
+    assert capsys.readouterr().err == (f"graspkb: error: knowledge base {kb_path} is damaged "
+                                       "(database disk image is malformed); rebuild it with "
+                                       "`graspkb learn` or restore a copy\n")
+    assert kb_path.read_bytes() == before
