@@ -76,6 +76,9 @@ def build_default_kb(path: str | Path | None = None, seed: int = DEFAULT_KB_SEED
     """
     import learning
 
+    if practice_instances is not None and int(practice_instances) < 0:
+        raise ValueError(f"practice_instances must be >= 0 (0 = no practice), got "
+                         f"{practice_instances}")
     path = default_kb_path() if path is None else Path(path)
     if path.exists() and not overwrite:
         raise FileExistsError(f"{path} exists; pass --overwrite to replace it")

@@ -53,7 +53,8 @@ tactile noise ``|N(0, 0.02 N)|``.
 
 Outputs of :func:`generate_demonstrations` in ``out_dir``: ``logs/shape_study.parquet`` and
 ``logs/task_study.parquet`` (the DESIGN.md log columns, with ``grasp`` and ``region``),
-``trials.csv`` (one row per trial: what was drawn), ``questionnaire.csv``, ``models/`` (the
+``trials.csv`` (one row per trial: what was drawn, and ``log``, the log file that holds it,
+relative to ``out_dir``), ``questionnaire.csv``, ``models/`` (the
 everyday objects and the 13 primitives, each in its own frame: origin at the surface
 centroid, upright, z up) and ``ground_truth.json`` (the generating tables).
 """
@@ -63,7 +64,6 @@ from __future__ import annotations
 import json
 import logging
 import math
-import shutil
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
@@ -97,6 +97,7 @@ __all__ = [
     "SHAPE_STUDY_DEMOS",
     "TASK_CLASS_WEIGHT",
     "DemoSet",
+    "demo_set_contents",
     "generate_demonstrations",
     "log_columns",
     "primitive_mesh",
@@ -564,6 +565,76 @@ def _check_count(value: Any, what: str, lo: int, hi: int) -> int:
     return int(value)
 
 
+# What generate_demonstrations writes into its folder: only a folder holding nothing else is
+# replaced by overwrite=True (demo_set_contents).
+_DEMO_FILES = ("questionnaire.csv", "trials.csv", "ground_truth.json")
+_DEMO_LOGS = tuple(f"{study}.{ext}" for study in ("shape_study", "task_study")
+                   for ext in ("parquet", "csv"))
+
+
+def demo_set_contents(out_dir: str | Path) -> list[Path]:
+    """The entries of an existing folder that :func:`generate_demonstrations` wrote, or a
+    one-line error when it holds anything else.
+
+    A demonstration set is ``questionnaire.csv``, ``trials.csv``, ``ground_truth.json``,
+    ``logs/`` (``shape_study`` and ``task_study`` logs, ``.parquet`` or ``.csv``) and
+    ``models/`` (``.obj`` files), or part of them (an interrupted run). Symbolic links
+    count as foreign: replacing a set never deletes anything outside it.
+
+    Parameters
+    ----------
+    out_dir : path
+        An existing folder.
+
+    Returns
+    -------
+    list of Path
+        Its entries (files, and the ``logs`` and ``models`` folders), possibly empty.
+
+    Raises
+    ------
+    NotADirectoryError
+        ``out_dir`` is a file.
+    FileExistsError
+        It holds something :func:`generate_demonstrations` does not write (named).
+    """
+    out = Path(out_dir)
+    if not out.is_dir():
+        raise NotADirectoryError(f"{out} exists and is not a folder; give a folder name")
+    entries = sorted(out.iterdir())
+    foreign = []
+    for entry in entries:
+        if entry.is_symlink():
+            foreign.append(entry.name)
+        elif entry.name in _DEMO_FILES and entry.is_file():
+            continue
+        elif entry.name in ("logs", "models") and entry.is_dir():
+            allowed = (lambda p: p.name in _DEMO_LOGS) if entry.name == "logs" else (
+                lambda p: p.suffix == ".obj")
+            foreign += [f"{entry.name}/{p.name}" for p in sorted(entry.iterdir())
+                        if p.is_symlink() or not p.is_file() or not allowed(p)]
+        else:
+            foreign.append(entry.name + ("/" if entry.is_dir() else ""))
+    if foreign:
+        shown = ", ".join(foreign[:3]) + (f" and {len(foreign) - 3} more"
+                                          if len(foreign) > 3 else "")
+        raise FileExistsError(f"{out} is not a demonstration set written by graspkb datasets "
+                              f"demos (it holds {shown}); nothing was deleted: choose a new "
+                              "or empty folder")
+    return entries
+
+
+def _remove_demo_set(entries: Sequence[Path]) -> None:
+    """Delete what :func:`demo_set_contents` listed: its files, then its two folders."""
+    for entry in entries:
+        if entry.is_dir():
+            for path in entry.iterdir():
+                path.unlink()
+            entry.rmdir()
+        else:
+            entry.unlink()
+
+
 def generate_demonstrations(
     out_dir: str | Path,
     subjects: int = PAPER_SUBJECTS,
@@ -581,7 +652,8 @@ def generate_demonstrations(
     Parameters
     ----------
     out_dir : path
-        Created; an existing folder is refused unless ``overwrite`` (then replaced).
+        Created; an existing folder is refused unless ``overwrite``, and then replaced
+        only if it holds nothing but a demonstration set (:func:`demo_set_contents`).
     subjects : int
         Number of subjects (1-100).
     trials : int, optional
@@ -618,12 +690,11 @@ def generate_demonstrations(
     shapes = list(PRIMITIVE_IDS) if primitives is None else [primitive(q).id for q in primitives]
     out = Path(out_dir)
     if out.exists():
+        entries = demo_set_contents(out)  # refuses a file, or a folder holding anything else
         if not overwrite:
             raise FileExistsError(f"output folder {out} exists; pass overwrite=True "
                                   "(--overwrite) to replace it")
-        if not out.is_dir():
-            raise NotADirectoryError(f"{out} exists and is not a folder")
-        shutil.rmtree(out)
+        _remove_demo_set(entries)
     (out / "logs").mkdir(parents=True)
     (out / "models").mkdir()
 
@@ -713,7 +784,10 @@ def generate_demonstrations(
     questionnaire = out / "questionnaire.csv"
     pd.DataFrame(answers, columns=["subject", "primitive_a", "primitive_b", "choice"]).to_csv(
         questionnaire, index=False)
-    trial_rows = [asdict(t) for study in meta.values() for t in study]
+    # Each trial with the log file that holds it (graspkb replay LOG --trial ID).
+    trial_rows = [{"trial": t.trial, "log": f"logs/{study}.{log_format}",
+                   **{k: v for k, v in asdict(t).items() if k != "trial"}}
+                  for study, trials in meta.items() for t in trials]
     trials_csv = out / "trials.csv"
     pd.DataFrame(trial_rows).to_csv(trials_csv, index=False)
     truth = _ground_truth(everyday, names, people, meta, seed, sessions, rate)

@@ -157,6 +157,8 @@ def practice(kb_path: str | Path, objects: str | Sequence[str] = "all", instance
         raise ValueError(f"instances must be >= 1, got {instances}")
     if int(top_k) < 1:
         raise ValueError(f"top_k must be >= 1, got {top_k}")
+    if int(workers) < 1:
+        raise ValueError(f"workers must be >= 1 (processes), got {workers}")
     if seed == 0:
         raise ValueError("seed 0 is the evaluation's; practise on another seed (default 1)")
     kb_path = Path(kb_path)

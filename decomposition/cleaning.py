@@ -32,6 +32,14 @@ from kb.constants import (
     ROBOT_VIEW_DIRECTION,
     SATURATION_RADIUS,
     SATURATION_THRESHOLD,
+    TABLE_FOOTPRINT_MARGIN,
+    TABLE_FOOTPRINT_QUANTILE,
+    TABLE_MAX_BELOW_FRACTION,
+    TABLE_MAX_TILT,
+    TABLE_MIN_SIDES,
+    TABLE_PLANE_ATTEMPTS,
+    TABLE_SIDE_MIN_FRACTION,
+    VOXEL_MIN_POINTS,
     VOXEL_SIZE,
 )
 
@@ -49,6 +57,7 @@ __all__ = [
     "saturation_filter",
     "segment_plane",
     "table_frame",
+    "table_problem",
     "to_object_frame",
     "voxel_downsample",
 ]
@@ -70,6 +79,9 @@ _RANSAC_BATCH = 16
 # (an even subset: the plane error from 20 000 points of 1 mm noise is ~1e-5 m).
 _PLANE_REFITS = 3
 _PLANE_REFIT_POINTS = 20000
+# The table check's footprint quantiles are taken on an even subset of at most this many of
+# the points above the plane.
+_TABLE_FOOTPRINT_POINTS = 20000
 # Voxel grids up to this many cells per point (plus 2**20) are counted densely.
 _DENSE_VOXEL_FACTOR = 16
 
@@ -575,6 +587,144 @@ def remove_table(
     return height > min_height, plane
 
 
+def table_problem(points: ArrayLike, plane: ArrayLike,
+                  threshold: float = PLANE_DISTANCE_THRESHOLD) -> str:
+    """Why a plane is not the table under the object, or ``""`` when it may be.
+
+    A table top has nothing just under it, and it surrounds what stands on it. Checked
+    (thresholds in :mod:`kb.constants`, with what they were measured on):
+
+    - more of the points off the plane lie above it (on the normal's side) than below it
+      (the rule :func:`remove_table` orients a plane by when it is not told where up is);
+    - of the points below the plane, under the object's footprint (the box, in the plane,
+      of the points above it between the ``TABLE_FOOTPRINT_QUANTILE`` quantiles, grown by
+      ``TABLE_FOOTPRINT_MARGIN``) and within its height, at most
+      ``TABLE_MAX_BELOW_FRACTION`` of the number above (a floor or table legs lie farther
+      down);
+    - its inliers reach beyond that footprint on at least ``TABLE_MIN_SIDES`` of its four
+      sides, each with at least ``TABLE_SIDE_MIN_FRACTION`` of the inliers.
+
+    A face of the object (what RANSAC finds in a cloud whose table is already removed, or
+    cropped too tightly) fails one of them.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 3)
+        Metres, finite.
+    plane : array_like, shape (4,)
+        ``(a, b, c, d)``, unit normal pointing to the object side (as :func:`remove_table`
+        returns it).
+    threshold : float
+        The inlier half-width of the plane, metres.
+
+    Returns
+    -------
+    str
+        A short reason ("its points lie in the object's footprint", …) or ``""``.
+    """
+    pts = _as_points(points, what="the table check")
+    pl = np.asarray(plane, dtype=np.float64)
+    height = _signed_distance(pts, pl)
+    inliers = np.abs(height) <= threshold
+    above = height > threshold
+    n_above = int(np.count_nonzero(above))
+    n_under = int(np.count_nonzero(height < -threshold))
+    if n_under > n_above:
+        return (f"more of the points off it lie below it than above ({n_under} against "
+                f"{n_above}): the object's top, not a table under it")
+    if n_above == 0:
+        return ""  # only a plane: the caller says that nothing stands on it
+    normal = pl[:3] / np.linalg.norm(pl[:3])
+    u = np.cross(normal, np.eye(3)[int(np.argmin(np.abs(normal)))])
+    u /= np.linalg.norm(u)
+    v = np.cross(normal, u)
+    # The footprint: the box (in the plane) of the points above, from quantiles so that the
+    # sensor noise of a large table, a few points past the band anywhere on it, does not
+    # stretch it over the table.
+    step = max(1, n_above // _TABLE_FOOTPRINT_POINTS)
+    reach = float(height[above].max())
+    under = (height < -threshold) & (height >= -reach)
+    n_inliers = int(np.count_nonzero(inliers))
+    need = max(1.0, TABLE_SIDE_MIN_FRACTION * n_inliers)
+    any_under = bool(under.any())
+    below_mask = under.copy()
+    sides = 0
+    for axis in (u, v):
+        coord = _signed_distance(pts, np.append(axis, 0.0))  # column ops, no BLAS threads
+        sample = coord[above][::step]
+        lo = float(np.quantile(sample, TABLE_FOOTPRINT_QUANTILE)) - TABLE_FOOTPRINT_MARGIN
+        hi = float(np.quantile(sample, 1.0 - TABLE_FOOTPRINT_QUANTILE)) + \
+            TABLE_FOOTPRINT_MARGIN
+        if any_under:
+            below_mask &= (coord >= lo) & (coord <= hi)
+        in_coord = coord[inliers]
+        sides += int(np.count_nonzero(in_coord < lo) >= need)
+        sides += int(np.count_nonzero(in_coord > hi) >= need)
+    n_below = int(np.count_nonzero(below_mask)) if any_under else 0
+    if n_below > TABLE_MAX_BELOW_FRACTION * n_above:
+        return (f"points lie on both sides of it under the object ({n_above} above, "
+                f"{n_below} below): it cuts through the object")
+    if sides < TABLE_MIN_SIDES:
+        return (f"its points do not surround the object (they reach beyond its footprint on "
+                f"{sides} of 4 sides, a table on at least {TABLE_MIN_SIDES}): a face of the "
+                "object")
+    return ""
+
+
+def _find_table(pts: Points, threshold: float, level: bool, random_state: int | None
+                ) -> tuple[Mask | None, NDArray[np.float64] | None, str]:
+    """The table plane of :func:`clean_cloud`: ``(keep, plane, "")``, or, when none of the
+    first ``TABLE_PLANE_ATTEMPTS`` planes is a table, ``(None, the first plane or None, why
+    the first is not)``.
+
+    A world-frame cloud (``level`` False; DESIGN.md: z up) has a horizontal table: a plane
+    within ``TABLE_MAX_TILT`` of +z is searched first (oriented up), then, when RANSAC's
+    triples find none (a table that is a small share of the points), the dominant plane,
+    which is then rejected unless horizontal. A sensor-frame cloud may have its table in any
+    direction; its plane is oriented to the side holding more of the points. A rejected
+    plane's inliers are left out of the next search (the object's face or top that
+    outnumbers a tightly cropped table), but :func:`table_problem` runs on all the points.
+    """
+    up = np.array([0.0, 0.0, 1.0])
+    remaining = np.ones(len(pts), dtype=bool)
+    first_plane, first_problem = None, ""
+    for attempt in range(TABLE_PLANE_ATTEMPTS):
+        if np.count_nonzero(remaining) < PLANE_MIN_POINTS:
+            break
+        sub = pts[remaining]
+        plane = None
+        try:
+            if not level:
+                try:
+                    plane, _ = segment_plane(sub, threshold, axis=up, max_angle=TABLE_MAX_TILT,
+                                             random_state=random_state)
+                except ValueError as exc:
+                    if not str(exc).startswith("no plane within max_angle"):
+                        raise
+            if plane is None:
+                plane, _ = segment_plane(sub, threshold, random_state=random_state)
+        except ValueError:
+            if attempt == 0:
+                raise  # too few or collinear points: the caller's error, as before
+            break  # the rest holds no plane: the first one's reason stands
+        height = _signed_distance(pts, plane)
+        tilt = float(np.degrees(np.arccos(min(1.0, abs(float(plane[2]))))))
+        if not level and tilt > np.degrees(TABLE_MAX_TILT):
+            problem = (f"no plane within {np.degrees(TABLE_MAX_TILT):.0f} deg of horizontal: "
+                       f"the dominant one is {tilt:.0f} deg from it")
+        else:
+            if (plane[:3] @ up < 0) if not level else (
+                    np.count_nonzero(height < -threshold) > np.count_nonzero(height > threshold)):
+                plane, height = -plane, -height
+            problem = table_problem(pts, plane, threshold)
+            if not problem:
+                return height > threshold, plane, ""
+        if first_plane is None:
+            first_plane, first_problem = plane, problem
+        remaining &= np.abs(height) > threshold
+    return None, first_plane, first_problem
+
+
 # --------------------------------------------------------------------------- frames
 
 
@@ -804,7 +954,10 @@ def clean_cloud(
     voxel : float, optional
         Voxel edge, metres.
     table : bool
-        Remove the dominant plane and what lies below it.
+        Remove the table plane and what lies below it. Without ``level`` the cloud is in
+        the world frame, so only a plane within ``TABLE_MAX_TILT`` of horizontal is taken;
+        a plane that :func:`table_problem` rejects (no table: already removed) is warned of
+        and the points are kept (``plane`` is None).
     outliers : bool
         Statistical outlier removal with ``options.outlier_k``, ``options.outlier_std_ratio``.
     level : bool
@@ -822,7 +975,9 @@ def clean_cloud(
     Raises
     ------
     ValueError
-        A step leaves no points (the message names the step and what to change).
+        A step leaves no points, the voxel step fewer than ``VOXEL_MIN_POINTS``, or, with
+        ``level``, the dominant plane is not a table under the object (the message names
+        the step and what to change).
     """
     if level and not table:
         raise ValueError("level needs table: the table plane defines the frame (pass "
@@ -852,14 +1007,34 @@ def clean_cloud(
               "check the crop bounds (metres, xmin,xmax,ymin,ymax,zmin,zmax)")
     if voxel is not None:
         n_before = len(pts)
+        across = max(float(np.ptp(pts[:, j])) for j in range(3))
         pts, cols = voxel_downsample(pts, voxel, cols)
         steps.append(CleaningStep("voxel", n_before, len(pts), f"{voxel:g} m"))
+        if len(pts) < min(VOXEL_MIN_POINTS, n_before):
+            raise ValueError(f"clean: the voxel step ({voxel:g} m) left {len(pts)} of "
+                             f"{n_before} points, fewer than {VOXEL_MIN_POINTS}, for a cloud "
+                             f"{across:.3g} m across; use a voxel well below the object's "
+                             f"size (e.g. {VOXEL_SIZE:g} m)")
     if table:
-        keep, plane = remove_table(pts, options.plane_threshold,
-                                   random_state=options.random_state)
-        a, b, c, d = plane
-        apply("table", keep, f"plane {a:.3f}x {b:+.3f}y {c:+.3f}z {d:+.4f} = 0",
-              "nothing lies above the dominant plane (is the cloud only a table?)")
+        keep, plane, problem = _find_table(pts, options.plane_threshold, level,
+                                           options.random_state)
+        if problem and level:
+            a, b, c, d = plane
+            raise ValueError(f"clean --level: no table plane found; the dominant plane "
+                             f"{a:.3f}x {b:+.3f}y {c:+.3f}z {d:+.4f} = 0 is not a table under "
+                             f"the object: {problem}; "
+                             "--level needs a scan that shows the table around the object "
+                             "(crop less tightly); a cloud already in the world frame needs none")
+        if problem:
+            logger.warning("table: no table plane found (%s); the points are kept (a "
+                           "world-frame cloud's table is horizontal, z up; a camera-frame "
+                           "scan needs --level)", problem)
+            steps.append(CleaningStep("table", len(pts), len(pts), "no table plane found"))
+            plane = None
+        else:
+            a, b, c, d = plane
+            apply("table", keep, f"plane {a:.3f}x {b:+.3f}y {c:+.3f}z {d:+.4f} = 0",
+                  "nothing lies above the dominant plane (is the cloud only a table?)")
     if outliers:
         apply("outliers", remove_statistical_outliers(pts, options.outlier_k,
                                                       options.outlier_std_ratio),

@@ -80,6 +80,7 @@ def load_cloud(
     n_points: int = MESH_SAMPLE_POINTS,
     seed: int | None = 0,
     scale: float | None = None,
+    drop_nonfinite: bool = True,
 ) -> tuple[Points, Colors | None]:
     """Read a point cloud (or sample a mesh) from a file.
 
@@ -94,11 +95,16 @@ def load_cloud(
         Seed of the mesh sampling.
     scale : float or None
         Factor applied to the coordinates after reading (``0.001`` for millimetres).
+    drop_nonfinite : bool
+        Drop the rows with a NaN or inf coordinate (default); False keeps them, for a
+        caller that reports them (``graspkb info``, ``graspkb clean``:
+        :func:`decomposition.cleaning.remove_nonfinite`).
 
     Returns
     -------
     points : ndarray, shape (n, 3), float64
-        Finite points, in the file's units times ``scale`` (metres expected).
+        Finite points (every row of the file with ``drop_nonfinite=False``), in the file's
+        units times ``scale`` (metres expected).
     colors : ndarray, shape (n, 3), uint8, or None
         Per-point RGB when the file has colour (None for sampled meshes).
 
@@ -112,7 +118,8 @@ def load_cloud(
 
     Notes
     -----
-    Non-finite points (NaN holes of organised sensor clouds) are dropped. A cloud whose
+    Non-finite points (NaN holes of organised sensor clouds) are dropped unless
+    ``drop_nonfinite`` is False; a file with none finite is refused either way. A cloud whose
     largest extent exceeds ``UNIT_WARNING_EXTENT`` (3 m) is probably in millimetres: a
     warning says how to rescale.
     """
@@ -130,7 +137,7 @@ def load_cloud(
             f"supported: {_SUPPORTED_TEXT}"
         )
     points, colors = reader(path, n_points=n_points, seed=seed)
-    return _finish(path, points, colors, factor)
+    return _finish(path, points, colors, factor, drop_nonfinite=drop_nonfinite)
 
 
 def save_cloud(
@@ -371,7 +378,8 @@ def check_table_frame(pts: Points) -> None:
 
 
 def _finish(
-    path: Path, points: Points, colors: Colors | None, scale: float | None
+    path: Path, points: Points, colors: Colors | None, scale: float | None, *,
+    drop_nonfinite: bool = True,
 ) -> tuple[Points, Colors | None]:
     n = len(points)
     if n == 0:
@@ -384,12 +392,16 @@ def _finish(
         if n_finite == 0:
             raise ValueError(f"{path}: all {n} points are non-finite (NaN or inf); "
                              "the export holds no valid measurement")
-        logger.info("%s: dropped %d non-finite points of %d", path, n - n_finite, n)
-        points = points[finite]
-        colors = None if colors is None else colors[finite]
+        if drop_nonfinite:
+            logger.info("%s: dropped %d non-finite points of %d", path, n - n_finite, n)
+            points = points[finite]
+            colors = None if colors is None else colors[finite]
+            finite = None
+    else:
+        finite = None
     if scale is not None:
         points *= scale  # points is always a fresh array here
-    extent = guess_extent(points)
+    extent = guess_extent(points if finite is None else points[finite])
     if extent > UNIT_WARNING_EXTENT:
         logger.warning(
             "%s: cloud extent %.4g exceeds %g m, so it is probably in millimetres; "

@@ -165,6 +165,33 @@ PLANE_DISTANCE_THRESHOLD = 0.005  # m; Kinect-class depth noise at 1 m is ~2-4 m
 PLANE_RANSAC_ITERATIONS = 256
 PLANE_RANSAC_SCORE_POINTS = 4096
 PLANE_MIN_POINTS = 3  # a plane needs three non-collinear points
+# Table check of `graspkb clean --remove-table / --level` (cleaning.clean_cloud): the plane
+# RANSAC finds is the table under the object only if (1) in a world-frame cloud (no --level)
+# its normal is within TABLE_MAX_TILT of +z (DESIGN.md: the table top is z = 0; 10 deg
+# allows a roughly calibrated sensor-to-world transform); (2) more of the points off the
+# plane lie above it than below it, and of those within the object's height of it at most
+# TABLE_MAX_BELOW_FRACTION below it (nothing stands under a table top; a floor or legs lie
+# farther down; counted under the object's footprint: the box, in the plane, of the points
+# above it between the TABLE_FOOTPRINT_QUANTILE quantiles, so that a big table's sensor
+# noise past the band does not stretch it, grown by TABLE_FOOTPRINT_MARGIN); (3) its inliers
+# reach beyond that footprint on at least TABLE_MIN_SIDES of its four sides, each side with
+# at least TABLE_SIDE_MIN_FRACTION of the inliers (a table surrounds what stands on it; an
+# object at the table's very edge is not recognised: scan or crop the table around it).
+# Measured on the bundled sensor's partial views of the 16 objects (2 instances each): with
+# their table (the whole view, and cropped to 2 or 3 cm around the object; world and camera
+# frame) 0 points below it and 4 sides, each with >= 1.8 % of the inliers; without a table,
+# every plane found (a face, the top, a horizontal slice of a lying object) fails (1), (2)
+# or (3) (with 3 sides enough, one banana's face passed (3)).
+TABLE_MAX_TILT = 0.17453292519943295  # rad (10 deg)
+TABLE_MAX_BELOW_FRACTION = 0.05  # of the points above the plane
+TABLE_FOOTPRINT_MARGIN = 0.01  # m, twice PLANE_DISTANCE_THRESHOLD
+TABLE_FOOTPRINT_QUANTILE = 0.01
+TABLE_MIN_SIDES = 4
+TABLE_SIDE_MIN_FRACTION = 0.01  # of the plane's inliers
+# ... and when the dominant plane fails, the next ones are tried, the earlier planes' inliers
+# left out (a face or the top of the object can outnumber a tightly cropped table: on those
+# views the table came second or third).
+TABLE_PLANE_ATTEMPTS = 3
 # A point set is collinear (no plane) when its 2nd principal spread (sqrt of the covariance
 # eigenvalue) is below this fraction of its 1st: unit-free; 1e-6 is well above the ~1e-8
 # round-off of eigenvalues computed from the covariance (1e-16 relative), and a 1 m line
@@ -172,6 +199,10 @@ PLANE_MIN_POINTS = 3  # a plane needs three non-collinear points
 COLLINEAR_RTOL = 1e-6
 # Voxel down-sampling edge for `graspkb clean` (issue 2 benchmark: 3 mm).
 VOXEL_SIZE = 0.003  # m
+# A voxel step that leaves fewer points than this is refused: a query needs at least 30
+# (synthesis.grasp_list.MIN_POINTS), and a voxel that coarse is near the object's size
+# (a 10 cm mug in 3 cm voxels keeps ~60 surface points).
+VOXEL_MIN_POINTS = 30
 # Handover paper 002, Eq. 6.2 (saturation "hand filter"): neighbourhood radius r and threshold
 # mu on RGB 0-255, the values of its Section 6.2 experiments.
 SATURATION_RADIUS = 0.001  # m

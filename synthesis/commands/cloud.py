@@ -43,7 +43,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     clean.add_argument("--voxel", type=positive_float, default=None, metavar="M",
                        help="voxel edge in metres (e.g. 0.003)")
     clean.add_argument("--remove-table", action="store_true",
-                       help="remove the dominant plane and everything below it")
+                       help="remove the table plane and everything below it (the world "
+                            "frame's table is horizontal; a cloud without one is warned of "
+                            "and kept)")
     clean.add_argument("--outliers", action="store_true",
                        help="statistical outlier removal (k=20, 2 standard deviations)")
     clean.add_argument("--crop", type=_bounds, default=None,
@@ -55,7 +57,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     clean.add_argument("--level", action="store_true",
                        help="express the result in the table frame: z up along the table's "
                             "normal, the table at z = 0, the sensor (the input's origin) "
-                            "above the origin looking along +x; implies --remove-table")
+                            "above the origin looking along +x; implies --remove-table, "
+                            "and refuses a scan without a table around the object")
     clean.add_argument("--transform", metavar="OUT.json", default=None,
                        help="with --level, write world_T_input (4x4: input -> table frame) "
                             "to map grasps back to the sensor frame")
@@ -68,7 +71,12 @@ def run_info(args: argparse.Namespace) -> int:
 
     from decomposition.io import load_cloud, lowest_point_on_table
 
-    points, colors = load_cloud(args.cloud, scale=args.scale)
+    points, colors = load_cloud(args.cloud, scale=args.scale, drop_nonfinite=False)
+    n_file = len(points)
+    finite = np.isfinite(points).all(axis=1)
+    if not finite.all():
+        points = points[finite]
+        colors = None if colors is None else colors[finite]
     lo = np.array([points[:, j].min() for j in range(3)])
     hi = np.array([points[:, j].max() for j in range(3)])
     extent = hi - lo
@@ -84,7 +92,9 @@ def run_info(args: argparse.Namespace) -> int:
         frame = f"table frame, z up (lowest point z = {lo[2]:.3f} m)"
     fmt = "[{:.4f}, {:.4f}, {:.4f}]".format
     print(f"file:     {args.cloud}")
-    print(f"points:   {len(points)}")
+    dropped = n_file - len(points)
+    print(f"points:   {len(points)}" + (f" ({n_file} in the file, {dropped} non-finite "
+                                        "dropped)" if dropped else ""))
     print(f"min:      {fmt(*lo)} m")
     print(f"max:      {fmt(*hi)} m")
     print(f"extents:  {fmt(*extent)} m")
@@ -105,11 +115,12 @@ def run_clean(args: argparse.Namespace) -> int:
         raise ValueError(f"output must be a .ply or .pcd file, got {args.output!r}")
     if args.transform is not None and not args.level:
         raise ValueError("--transform writes the --level transform; add --level")
-    points, colors = load_cloud(args.cloud, scale=args.scale)
+    # Non-finite rows are kept here so that clean's first step counts them.
+    points, colors = load_cloud(args.cloud, scale=args.scale, drop_nonfinite=False)
+    print(f"loaded {len(points)} points from {args.cloud}", flush=True)
     result = clean_cloud(points, colors, crop=args.crop, voxel=args.voxel,
                          table=args.remove_table or args.level, outliers=args.outliers,
                          level=args.level)
-    print(f"loaded {len(points)} points from {args.cloud}")
     for step in result.steps:
         detail = f" ({step.detail})" if step.detail else ""
         print(f"{step.name + ':':<12}removed {step.removed:>8} -> {step.n_after} points{detail}")

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from kb import constants as C
 from kb.vocabulary import HANDS
-from synthesis.commands import seed
+from synthesis.commands import count, positive_int, seed
 
 
 def _resolution(text: str) -> tuple[int, int]:
@@ -82,7 +82,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     demos.add_argument("--objects", type=_names, default=None, metavar="A,B,…",
                        help="everyday objects of the task study (default all)")
     demos.add_argument("--format", choices=("parquet", "csv"), default="parquet")
-    demos.add_argument("--overwrite", action="store_true", help="replace an existing folder")
+    demos.add_argument("--overwrite", action="store_true",
+                       help="replace an existing demonstration set (a folder holding "
+                            "anything else is refused)")
     demos.set_defaults(func=run_demos)
 
     build = sub.add_parser("build-default-kb", help="rebuild the bundled default KB",
@@ -95,7 +97,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     build.add_argument("--samples", action="store_true",
                        help="also rewrite the bundled sample clouds and sample logs")
     build.add_argument("--overwrite", action="store_true", help="replace an existing -o file")
-    build.add_argument("--practice-instances", type=int, default=None, metavar="N",
+    build.add_argument("--practice-instances", type=count, default=None, metavar="N",
                        help="practice instances per object for the rank pool (default "
                             f"{C.PRACTICE_INSTANCES}; 0 = no practice, a minute faster per "
                             "instance)")
@@ -109,9 +111,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "5.2.1), replacing earlier practice.")
     prac.add_argument("--kb", required=True, help="a writable knowledge base")
     prac.add_argument("--objects", default="all", help="'all' or comma-separated names")
-    prac.add_argument("--instances", type=int, default=C.PRACTICE_INSTANCES, metavar="N",
+    prac.add_argument("--instances", type=positive_int, default=C.PRACTICE_INSTANCES,
+                      metavar="N",
                       help=f"practice instances per object (default {C.PRACTICE_INSTANCES})")
-    prac.add_argument("--top", type=int, default=C.PRACTICE_TOP_K, metavar="K",
+    prac.add_argument("--top", type=positive_int, default=C.PRACTICE_TOP_K, metavar="K",
                       help=f"candidates executed per instance (default {C.PRACTICE_TOP_K})")
     prac.add_argument("--seed", type=seed, default=1, help="master seed (not 0, evaluate's)")
     prac.add_argument("--task", default="pick_lift",
@@ -119,7 +122,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     prac.add_argument("--hand", choices=HANDS, default="right",
                       help="the hand that practises (its trials count fully for its own "
                            "queries, half for the other hand's)")
-    prac.add_argument("--workers", type=int, default=2, help="processes")
+    prac.add_argument("--workers", type=positive_int, default=2,
+                      help="processes (default 2)")
     prac.add_argument("--keep", action="store_true",
                       help="add to earlier practice trials (e.g. the other hand's) instead "
                            "of replacing them")
@@ -197,8 +201,12 @@ def run_cloud(args: argparse.Namespace) -> int:
 
 
 def run_demos(args: argparse.Namespace) -> int:
-    from datasets.demos import generate_demonstrations
+    from datasets.demos import demo_set_contents, generate_demonstrations
 
+    out = Path(args.output)
+    if out.exists() and not args.overwrite:
+        demo_set_contents(out)  # a folder that is not a demo set is refused as such
+        raise FileExistsError(f"output folder {out} exists; pass --overwrite to replace it")
     demo = generate_demonstrations(args.output, subjects=args.subjects, trials=args.trials,
                                    seed=args.seed, overwrite=args.overwrite,
                                    objects=args.objects, log_format=args.format)

@@ -24,8 +24,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="shape prior on the exponents of every part (priors paper Eq. 4)")
     p.add_argument("--concave", action="store_true",
                    help="allow exponents up to 4 (arch, butterfly, star spinning-top)")
-    p.add_argument("--k", default="3", metavar="K",
-                   help="GMM clusters 1..3 or 'bic' (only with --method gmm)")
+    p.add_argument("--k", default=None, metavar="K",
+                   help="GMM clusters 1..3 or 'bic' (only with --method gmm; default 3)")
     p.add_argument("--no-table", dest="table", action="store_false",
                    help="fit the parts without the table top z = 0 as their support plane "
                         "(by default a cloud standing on it has no part reaching below it)")
@@ -36,11 +36,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--plot", metavar="OUT.png", default=None,
                    help="picture of the parts and superquadrics")
     p.add_argument("--export", metavar="OUT.glb", default=None,
-                   help="GLB scene with the points and the superquadric meshes")
+                   help="GLB scene with the points and the superquadric meshes (.glb only)")
     p.set_defaults(func=run_decompose)
 
 
-def _parse_k(text: str) -> int | str:
+def _parse_k(text: str | None, method: str) -> int | str:
+    if text is None:
+        return 3
+    if method != "gmm":
+        raise ValueError(f"--k sets the clusters of the Gaussian mixture: it needs --method "
+                         f"gmm (got --method {method})")
     if text == "bic":
         return text
     try:
@@ -68,12 +73,22 @@ def format_table(model) -> str:  # noqa: ANN001 - ObjectModel, imported lazily
 
 def run_decompose(args: argparse.Namespace) -> int:
     import json
+    from pathlib import Path
 
-    from decomposition.io import check_table_frame, load_cloud
+    from decomposition.io import check_table_frame, guess_extent, load_cloud
     from decomposition.model import decompose
+    from kb.constants import UNIT_WARNING_EXTENT
 
-    k = _parse_k(args.k)
+    k = _parse_k(args.k, args.method)
+    if args.export and Path(args.export).suffix.lower() != ".glb":
+        raise ValueError(f"--export writes a GLB scene (the points and the superquadric "
+                         f"meshes); name it .glb, got {args.export!r}")
     points, _ = load_cloud(args.cloud, scale=args.scale)
+    extent = guess_extent(points)  # the unit check of load_cloud and of a query
+    if extent > UNIT_WARNING_EXTENT:
+        raise ValueError(f"the cloud spans {extent:.4g} m, more than {UNIT_WARNING_EXTENT:g} "
+                         "m: in millimetres, scale it by 0.001 (--scale 0.001); a whole "
+                         "scene, crop it to the object (graspkb clean)")
     check_table_frame(points)  # the standing / lying call reads z as up
     model = decompose(points, method=args.method, frame=args.frame, prior=args.prior,
                       concave=args.concave, random_state=args.seed, k=k, table=args.table)

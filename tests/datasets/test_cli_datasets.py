@@ -115,7 +115,7 @@ def test_bad_input_exits_2_with_one_line(tmp_path, capsys):
     assert "must end in .obj or .urdf" in capsys.readouterr().err
     (tmp_path / "exists").mkdir()
     assert main(["datasets", "demos", "--subjects", "1", "-o", str(tmp_path / "exists")]) == 2
-    assert "exists; pass overwrite=True (--overwrite)" in capsys.readouterr().err
+    assert "exists; pass --overwrite to replace it" in capsys.readouterr().err
     assert main(["datasets", "demos", "--subjects", "0", "-o", str(tmp_path / "n")]) == 2
     assert "subjects must be an integer in 1..100" in capsys.readouterr().err
     cloud = tmp_path / "c.ply"
@@ -157,3 +157,52 @@ def test_practice_fills_a_kbs_rank_pool_and_refuses_bad_input(tmp_path, capsys):
     assert "unknown objects ['teapot']" in capsys.readouterr().err
     assert main(["datasets", "practice", "--kb", str(tmp_path / "none.sqlite")]) == 2
     assert "not found" in capsys.readouterr().err
+
+
+def test_demos_overwrite_replaces_only_a_demo_set(tmp_path, capsys):
+    # --overwrite used to rmtree any folder: -o ~ would have wiped the home folder
+    notes = tmp_path / "mine" / "notes.txt"
+    notes.parent.mkdir()
+    notes.write_text("keep me")
+    argv = ["datasets", "demos", "--subjects", "1", "--objects", "can", "-o"]
+    for extra in ([], ["--overwrite"]):
+        assert main([*argv, str(notes.parent), *extra]) == 2
+        err = capsys.readouterr().err
+        assert "is not a demonstration set written by graspkb datasets demos (it holds " \
+               "notes.txt); nothing was deleted" in err and err.count("\n") == 1
+    assert notes.read_text() == "keep me"
+    # a set it wrote is replaced, and one with a file added to it is not
+    out = tmp_path / "set"
+    assert main([*argv, str(out)]) == 0
+    assert main([*argv, str(out), "--overwrite", "--seed", "2"]) == 0
+    assert capsys.readouterr().out.splitlines()[-7].startswith(
+        "wrote 56 trials (")  # 53 shape demonstrations + one per task for the can
+    (out / "logs" / "mine.txt").write_text("x")
+    assert main([*argv, str(out), "--overwrite"]) == 2
+    assert "(it holds logs/mine.txt)" in capsys.readouterr().err
+    assert (out / "logs" / "mine.txt").exists() and (out / "trials.csv").exists()
+
+
+def test_numeric_options_out_of_range_are_usage_errors(capsys):
+    # argparse refuses them (exit 2) before anything runs: no build, no practice
+    import pytest
+
+    for argv in (["datasets", "build-default-kb", "--practice-instances", "-1"],
+                 ["datasets", "practice", "--kb", "x.sqlite", "--workers", "0"],
+                 ["datasets", "practice", "--kb", "x.sqlite", "--workers", "-2"],
+                 ["datasets", "practice", "--kb", "x.sqlite", "--instances", "0"],
+                 ["datasets", "practice", "--kb", "x.sqlite", "--top", "0"]):
+        with pytest.raises(SystemExit) as exc:
+            main(argv)
+        assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "argument --practice-instances: expected an integer >= 0, got '-1'" in err
+    assert "argument --workers: expected an integer >= 1, got '-2'" in err
+    # ... and the Python functions behind them, before any work
+    from datasets.default_kb import build_default_kb
+    from datasets.practice import practice
+
+    with pytest.raises(ValueError, match="workers must be >= 1 .processes., got 0"):
+        practice("x.sqlite", ["can"], 1, workers=0)
+    with pytest.raises(ValueError, match="practice_instances must be >= 0"):
+        build_default_kb("x.sqlite", practice_instances=-1)

@@ -134,6 +134,40 @@ def test_same_seed_same_data_and_existing_folder_refused(tmp_path):
     assert not pd.read_parquet(c.logs[0]).equals(fa)
 
 
+def test_trials_csv_names_the_log_of_each_trial(small_set):
+    trials = pd.read_csv(small_set.trials_csv)
+    assert list(trials.columns[:2]) == ["trial", "log"]
+    assert set(trials["log"]) == {"logs/shape_study.parquet", "logs/task_study.parquet"}
+    # 2 objects x 3 tasks x 2 subjects in the task study; each id is in the log named
+    task = trials[trials["log"] == "logs/task_study.parquet"]
+    assert len(task) == 12 and set(task["object"]) == {"bottle", "mug"}
+    for row in trials.iloc[[0, -1]].itertuples():
+        log = pd.read_parquet(small_set.out_dir / row.log, columns=["trial", "object"])
+        assert set(log.loc[log["trial"] == row.trial, "object"]) == {row.object}
+
+
+def test_overwrite_replaces_only_what_it_wrote(tmp_path):
+    from datasets.demos import demo_set_contents
+
+    a = generate_demonstrations(tmp_path / "a", subjects=1, objects=["can"], primitives=[])
+    assert [p.name for p in demo_set_contents(a.out_dir)] == [
+        "ground_truth.json", "logs", "models", "questionnaire.csv", "trials.csv"]
+    (tmp_path / "a" / "models" / "notes.txt").write_text("mine")
+    (tmp_path / "a" / "photos").mkdir()
+    with pytest.raises(FileExistsError, match=r"a is not a demonstration set written by "
+                                              r"graspkb datasets demos \(it holds "
+                                              r"models/notes.txt, photos/\); nothing was deleted"):
+        generate_demonstrations(tmp_path / "a", subjects=1, objects=["can"], primitives=[],
+                                overwrite=True)
+    assert (tmp_path / "a" / "models" / "notes.txt").exists() and a.trials_csv.exists()
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(NotADirectoryError, match="file exists and is not a folder"):
+        generate_demonstrations(tmp_path / "file", subjects=1, overwrite=True)
+    (tmp_path / "empty").mkdir()  # an empty folder holds nothing to lose
+    assert generate_demonstrations(tmp_path / "empty", subjects=1, objects=["can"],
+                                   primitives=[], overwrite=True).n_trials == 3
+
+
 def test_bad_arguments_are_refused(tmp_path):
     with pytest.raises(ValueError, match="subjects must be an integer in 1..100"):
         generate_demonstrations(tmp_path / "x", subjects=0)

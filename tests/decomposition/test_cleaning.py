@@ -18,6 +18,7 @@ from decomposition.cleaning import (
     saturation_filter,
     segment_plane,
     table_frame,
+    table_problem,
     to_object_frame,
     voxel_downsample,
 )
@@ -381,3 +382,65 @@ def test_too_few_points_errors():
 def test_voxel_too_small_for_the_extent():
     with pytest.raises(ValueError, match="too small for a cloud 1e\\+06 m across"):
         voxel_downsample(np.array([[0.0, 0, 0], [1e6, 0, 0]]), 1e-12)
+
+
+# ------------------------------------------------------------------ is it a table?
+
+
+def test_table_problem_tells_a_table_from_faces_and_slices(rng):
+    table, box = table_scene(rng)
+    pts = np.vstack([table, box])
+    assert table_problem(pts, [0.0, 0.0, 1.0, 0.0], 0.004) == ""
+    # the box alone (its table removed): its front face x = -0.05, the box behind it
+    assert "beyond its footprint on 0 of 4 sides" in table_problem(box, [1.0, 0, 0, 0.05],
+                                                                     0.004)
+    # its top z = 0.08 with the normal up: every point off it lies below
+    assert "more of the points off it lie below it than above (1" in table_problem(
+        box, [0.0, 0.0, 1.0, -0.08], 0.004)
+    # a slice through the middle, x = 0: half the box on each side of it, under one footprint
+    assert "points lie on both sides of it under the object" in table_problem(
+        box, [1.0, 0.0, 0.0, 0.0], 0.004)
+    # the table holding the box at its very edge (the table only on -x of it) is not taken
+    edge = table[table[:, 0] < -0.05]
+    assert "on 3 of 4 sides" in table_problem(np.vstack([edge, box]), [0, 0, 1, 0], 0.004)
+
+
+def test_a_cloud_without_its_table_keeps_its_points(rng, caplog):
+    # The box standing on z = 0 with its table already removed: --remove-table must not take
+    # one of its faces for the table (it used to drop the front face and, with --level, turn
+    # the box by 90 degrees).
+    _, box = table_scene(rng)
+    with caplog.at_level("WARNING", logger="decomposition.cleaning"):
+        result = clean_cloud(box, table=True)
+    assert "no table plane found" in caplog.text and len(caplog.records) == 1
+    assert result.steps[-1].name == "table" and result.steps[-1].removed == 0
+    assert result.plane is None and len(result.points) == len(box)
+    with pytest.raises(ValueError, match="clean --level: no table plane found; the dominant "
+                                         "plane .* is not a table under the object"):
+        clean_cloud(box, table=True, level=True)
+
+
+def test_level_finds_a_tight_table_behind_a_larger_face(rng):
+    # Cropped 2 cm around a 10 x 6 x 8 cm box seen by a camera in front of it (-x) and above:
+    # each face it sees holds more points than the table band, so the dominant plane is a
+    # face; the table is the third.
+    table, _ = table_scene(rng, n_table=20000)
+    table = table[np.all(np.abs(table[:, :2]) <= [0.07, 0.05], axis=1)]  # ~ 780 points
+    box = box_surface(rng, 6000, [-0.05, -0.03, 0.0], [0.05, 0.03, 0.08])
+    box = box[(box[:, 2] > 0.0) & ((box[:, 0] == -0.05) | (box[:, 2] == 0.08))]  # ~ 2 x 1000
+    assert len(table) < 0.5 * len(box)
+    cam = np.array([-0.6, 0.0, 0.45])
+    pts = _camera_view(np.vstack([table, box]), cam, [0.0, 0.0, 0.04])
+    result = clean_cloud(pts, table=True, level=True)
+    T = result.world_T_input
+    np.testing.assert_allclose(T[:3, 3], [0.0, 0.0, 0.45], atol=0.003)  # the camera, 45 cm up
+    assert result.points[:, 2].min() > 0.0 and result.points[:, 2].max() == pytest.approx(
+        0.08, abs=0.003)
+
+
+def test_a_voxel_near_the_cloud_size_is_refused(rng):
+    _, box = table_scene(rng)
+    assert len(clean_cloud(box, voxel=0.02).points) >= 30  # 10 x 6 x 8 cm in 2 cm cells
+    with pytest.raises(ValueError, match=r"the voxel step \(0.1 m\) left \d+ of \d+ points, "
+                                         r"fewer than 30, for a cloud 0.1 m across"):
+        clean_cloud(box, voxel=0.1)

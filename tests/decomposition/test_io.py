@@ -438,6 +438,22 @@ def test_all_points_nonfinite(tmp_path):
     np.save(tmp_path / "nan.npy", np.full((4, 3), np.nan))
     with pytest.raises(ValueError, match="all 4 points are non-finite"):
         load_cloud(tmp_path / "nan.npy")
+    with pytest.raises(ValueError, match="all 4 points are non-finite"):
+        load_cloud(tmp_path / "nan.npy", drop_nonfinite=False)
+
+
+def test_nonfinite_rows_kept_on_request_and_the_unit_check_skips_them(tmp_path, caplog):
+    # 8 rows, every 4th NaN: dropped by default, kept (for the caller to count) on request;
+    # the millimetre warning reads the finite rows only (NaN would silence it).
+    points = np.arange(24, dtype=float).reshape(8, 3) * 100.0  # row k: 100 (3k, 3k+1, 3k+2)
+    points[::4] = np.nan
+    np.save(tmp_path / "holes.npy", points)
+    assert len(load_cloud(tmp_path / "holes.npy")[0]) == 6
+    with caplog.at_level(logging.WARNING, logger="decomposition.io"):
+        kept, _ = load_cloud(tmp_path / "holes.npy", drop_nonfinite=False, scale=10.0)
+    assert kept.shape == (8, 3) and np.isnan(kept[::4]).all()
+    np.testing.assert_allclose(kept[1], [3000.0, 4000.0, 5000.0])
+    assert "cloud extent 1.8e+04 exceeds 3 m" in caplog.text  # rows 1..7: (2100 - 300) x 10
 
 
 def test_bad_arrays_and_text(tmp_path):

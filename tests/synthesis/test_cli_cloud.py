@@ -125,3 +125,70 @@ def test_console_script_info(scene):
     run = subprocess.run(command + ["info", str(scene) + ".nope"], capture_output=True,
                          text=True)
     assert run.returncode == 2 and run.stderr.startswith("graspkb: error:")
+
+
+@pytest.fixture
+def block(tmp_path, rng):
+    """The scene's 10 x 6 x 8 cm block alone, its table removed (500 surface points, 1-8 cm
+    up), in the world frame."""
+    lo, hi = np.array([-0.05, -0.03, 0.01]), np.array([0.05, 0.03, 0.08])
+    pts = rng.uniform(lo, hi, (500, 3))
+    axis = rng.integers(0, 3, 500)
+    pts[np.arange(500), axis] = np.where(rng.integers(0, 2, 500) == 1, hi[axis], lo[axis])
+    return save_cloud(tmp_path / "block.ply", pts)
+
+
+def test_clean_keeps_a_cloud_without_a_table(block, tmp_path, capsys, caplog):
+    out = tmp_path / "out.ply"
+    with caplog.at_level("WARNING"):
+        assert main(["clean", str(block), "-o", str(out), "--remove-table"]) == 0
+    assert "no table plane found" in caplog.text and "the points are kept" in caplog.text
+    text = capsys.readouterr().out
+    assert "table:      removed        0 -> 500 points (no table plane found)" in text
+    assert len(load_cloud(out)[0]) == 500
+    assert main(["clean", str(block), "-o", str(out), "--level"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("graspkb: error: clean --level: no table plane found") and \
+        err.count("\n") == 1
+
+
+def test_info_and_clean_report_nonfinite_points(tmp_path, capsys, rng):
+    # 1000 points, every 4th row NaN (an organised sensor cloud's holes), written by hand:
+    # save_cloud refuses non-finite points
+    pts = rng.uniform(0.0, 0.1, (1000, 3))
+    pts[::4] = np.nan
+    path = tmp_path / "nan.ply"
+    path.write_text("ply\nformat ascii 1.0\nelement vertex 1000\nproperty float x\nproperty "
+                    "float y\nproperty float z\nend_header\n"
+                    + "".join(f"{x:g} {y:g} {z:g}\n" for x, y, z in pts))
+    assert main(["info", str(path)]) == 0
+    assert "points:   750 (1000 in the file, 250 non-finite dropped)" in capsys.readouterr().out
+    assert main(["clean", str(path), "-o", str(tmp_path / "n.ply")]) == 0
+    text = capsys.readouterr().out
+    assert f"loaded 1000 points from {path}" in text
+    assert "non-finite: removed      250 -> 750 points" in text
+
+
+def test_clean_refuses_a_voxel_the_size_of_the_cloud(scene, tmp_path, capsys):
+    # the 0.6 m scene in 10 m voxels would be one point
+    assert main(["clean", str(scene), "-o", str(tmp_path / "v.ply"), "--voxel", "10"]) == 2
+    err = capsys.readouterr().err
+    assert "the voxel step (10 m) left 1 of 2500 points, fewer than 30" in err
+    assert not (tmp_path / "v.ply").exists()
+
+
+def test_decompose_refuses_millimetres_a_lone_k_and_a_non_glb_export(block, tmp_path, capsys):
+    points, _ = load_cloud(block)
+    mm = save_cloud(tmp_path / "mm.ply", points * 1000.0)  # 100 "m" wide
+    assert main(["decompose", str(mm)]) == 2
+    err = capsys.readouterr().err
+    assert "the cloud spans 100 m, more than 3 m: in millimetres, scale it by 0.001 " \
+           "(--scale 0.001)" in err and "below the table" not in err
+    assert main(["decompose", str(mm), "--scale", "0.001"]) == 0
+    capsys.readouterr()
+    assert main(["decompose", str(block), "--k", "2"]) == 2
+    assert "--k sets the clusters of the Gaussian mixture: it needs --method gmm" in \
+        capsys.readouterr().err
+    assert main(["decompose", str(block), "--export", str(tmp_path / "x.ply")]) == 2
+    assert "--export writes a GLB scene" in capsys.readouterr().err
+    assert not (tmp_path / "x.ply").exists()
