@@ -370,6 +370,16 @@ SIM_LIFT_TIME = 0.5  # s
 SIM_HOLD_TIME = 2.0  # s
 SIM_SUCCESS_LIFT = 0.05  # m: the object must rise at least this much with the hand
 SIM_SUCCESS_MIN_FINGERS = 2  # fingers still touching the object at the end
+# How far (m) execution may move a grasp onto its part, and a pre-grasp may lie from its
+# grasp: 3x the largest alignment shift of the evaluation's candidates (0.097 m over the
+# 3 561 feasible candidates of the 16 bundled objects x 3 instances) and 3x the synthesis'
+# PREGRASP_DISTANCE (0.10 m). A pose farther away is of another object or frame.
+SIM_MAX_POSE_OFFSET = 0.30
+# Median distance (m) of a cloud's points to the superquadrics of a grasp list beyond which
+# the cloud is not the one the list was computed on: 5x the largest median of the
+# evaluation's partial clouds to their own fits (2.2 mm, the hammer), below the 1.9 cm of
+# the bundled bottle's sample to the mug's.
+SIM_CLOUD_MISMATCH = 0.01
 # Tactile closing (handover paper Section 6.1.1): a finger stops closing when its normal
 # force passes the contact threshold; a per-finger force controller then holds the grip at
 # its set-point. Grip strength g = 2/3 f_thumb + 1/3 (f_index + f_middle) (Eq. 6.1).

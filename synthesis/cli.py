@@ -18,14 +18,18 @@ import importlib
 import logging
 import pkgutil
 import sys
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 __all__ = ["main", "build_parser", "UsageError"]
 
 # Options naming a file a command writes: their folders are created, as `-o out/x.json`
-# users expect (a store_true `--json` is a flag, not a path, and is left alone).
-_OUTPUT_OPTIONS = ("output", "json", "plot", "export", "record")
+# users expect, and each path is checked to be writable before the command runs, so a bad
+# path fails before the work, not after it (a store_true `--json` is a flag, not a path,
+# and is left alone). An option whose metavar names a DIR may be a folder.
+_OUTPUT_OPTIONS = ("output", "json", "plot", "export", "record", "transform")
 
 EXIT_OK = 0
 EXIT_NO_RESULT = 1
@@ -68,6 +72,49 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _folder_outputs(parser: argparse.ArgumentParser) -> dict[Any, set[str]]:
+    """For each command's ``func``, its output options that may name a folder (metavar
+    ``DIR``, ``OUT.gif|DIR``)."""
+    out: dict[Any, set[str]] = {}
+    stack = [parser]
+    while stack:
+        p = stack.pop()
+        func = p.get_default("func")
+        if func is not None:
+            out[func] = {a.dest for a in p._actions if a.dest in _OUTPUT_OPTIONS
+                         and "DIR" in str(a.metavar or "")}
+        for action in p._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                stack.extend(action.choices.values())
+    return out
+
+
+def _check_output(value: str, folder_ok: bool) -> None:
+    """Make the folder of an output path and check that the path can be written: a file
+    that exists opens for appending, a new one could be created (a probe file in its
+    folder), and it is not a directory unless the option writes one."""
+    path = Path(value)
+    if path.is_dir() and not folder_ok:
+        raise ValueError(f"cannot write {value}: it is a directory; give a file name")
+    folder = path if path.is_dir() else path.parent
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ValueError(f"cannot write {value}: cannot make its folder {folder} "
+                         f"({exc.strerror or exc})") from None
+    try:
+        if path.is_file():
+            with open(path, "ab"):
+                pass
+        else:
+            with tempfile.TemporaryFile(dir=folder):
+                pass
+    except OSError as exc:
+        where = path if path.is_file() else f"its folder {folder}"
+        raise ValueError(f"cannot write {value}: {where} is not writable "
+                         f"({exc.strerror or exc})") from None
+
+
 def _configure_logging(verbose: int, quiet: bool) -> None:
     level = logging.ERROR if quiet else (logging.DEBUG if verbose > 1 else
                                          logging.INFO if verbose == 1 else logging.WARNING)
@@ -87,15 +134,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USER_ERROR
     _configure_logging(args.verbose, args.quiet)
     try:
+        folders = _folder_outputs(parser).get(args.func, set())
         for option in _OUTPUT_OPTIONS:
             value = getattr(args, option, None)
             if isinstance(value, str) and value:
-                folder = Path(value).parent
-                try:
-                    folder.mkdir(parents=True, exist_ok=True)
-                except OSError as exc:
-                    raise ValueError(f"cannot write {value}: cannot make its folder {folder} "
-                                     f"({exc.strerror or exc})") from None
+                _check_output(value, option in folders)
         status = args.func(args)
     except BrokenPipeError:
         # The reader (`graspkb kb show KB | head`) went away: not an error of ours.

@@ -201,6 +201,9 @@ def evaluate(
     from synthesis.grasp_list import synthesize
 
     names = object_names(objects)
+    if not names:  # no trial: every figure would be NaN
+        raise ValueError("objects names no object; give 'all' or bundled names "
+                         "(datasets.OBJECTS)")
     if int(instances) < 1:
         raise ValueError(f"instances must be >= 1, got {instances}")
     bad = [m for m in methods if m not in METHODS]

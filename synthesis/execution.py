@@ -38,10 +38,13 @@ from synthesis.hand import PALM_THICKNESS, HandModel
 __all__ = [
     "Attempt",
     "GraspSpec",
+    "Recorder",
     "SimObject",
+    "check_cloud_matches",
     "execute",
     "load_object",
     "model_from_grasp_list",
+    "model_to_dict",
     "object_from_model",
     "result_json",
 ]
@@ -87,6 +90,9 @@ class Attempt:
         The candidate's rank-pool context features (``graspkb feedback`` stores them).
     lift_contacts : dict of str to float or None
         Normal force per finger when the lift began (N); None when nothing was lifted.
+    spec : GraspSpec or None
+        What was executed: its poses go into :meth:`to_dict` so that ``graspkb replay``
+        runs the very grasp again.
     """
 
     rank: int
@@ -105,10 +111,14 @@ class Attempt:
     reason: str
     features: dict[str, float] | None = None
     lift_contacts: dict[str, float] | None = None
+    spec: GraspSpec | None = field(default=None, repr=False, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict (the ``attempts`` entries of the execution-result file)."""
-        d = asdict(self)
+        """JSON-ready dict (the ``attempts`` entries of the execution-result file), with
+        the executed grasp's ``object_T_pregrasp``, ``object_T_grasp``, ``aperture`` and
+        ``depth`` when :attr:`spec` is known (:meth:`GraspSpec.from_any` reads it back)."""
+        d = asdict(replace(self, spec=None))
+        del d["spec"]
         for k in ("lift_height", "grip_strength", "slip", "wall_time", "sim_time"):
             d[k] = round(float(d[k]), 5)
         d["contacts"] = {f: round(float(v), 4) for f, v in self.contacts.items()}
@@ -117,6 +127,12 @@ class Attempt:
                 del d[k]
         if self.lift_contacts is not None:
             d["lift_contacts"] = {f: round(float(v), 4) for f, v in self.lift_contacts.items()}
+        if self.spec is not None:
+            d["object_T_pregrasp"] = self.spec.object_T_pregrasp.tolist()
+            d["object_T_grasp"] = self.spec.object_T_grasp.tolist()
+            d["aperture"] = float(self.spec.aperture)
+            if self.spec.depth is not None:
+                d["depth"] = float(self.spec.depth)
         return d
 
 
@@ -368,18 +384,17 @@ def model_from_grasp_list(data: Mapping[str, Any]) -> Any:
 
     Returns an object with ``.parts`` (``.region``, ``.superquadric``) and
     ``.input_T_object`` that :func:`object_from_model` and :func:`execute` accept, or
-    None when the document holds no fitted superquadric.
+    None when the document holds no fitted superquadric. A superquadric's ``rotation``
+    matrix, when stored, is used as is (its Euler angles round-trip only to ~1e-16, and
+    the simulation's contacts follow such differences).
     """
-    from decomposition import Superquadric
-
-    keys = ("a1", "a2", "a3", "e1", "e2", "px", "py", "pz", "phi", "theta", "psi")
     parts = []
     for part in (data.get("object") or {}).get("parts", []):
         sq = part.get("superquadric")
         if not sq:
             continue
         try:
-            superquadric = Superquadric.from_params([float(sq[k]) for k in keys])
+            superquadric = _superquadric(sq)
         except (KeyError, TypeError, ValueError) as exc:
             raise ValueError(f"grasp list: part {part.get('region')!r} has a malformed "
                              f"superquadric ({exc})") from None
@@ -387,6 +402,70 @@ def model_from_grasp_list(data: Mapping[str, Any]) -> Any:
     if not parts:
         return None
     return _SQModel(tuple(parts), _check_pose(data["world_T_object"], "world_T_object"))
+
+
+_SQ_KEYS = ("a1", "a2", "a3", "e1", "e2", "px", "py", "pz", "phi", "theta", "psi")
+
+
+def _superquadric(sq: Mapping[str, Any]) -> Any:
+    from decomposition import Superquadric
+
+    params = Superquadric.from_params([float(sq[k]) for k in _SQ_KEYS])
+    if sq.get("rotation") is None:
+        return params
+    return replace(params, rotation=np.asarray(sq["rotation"], dtype=np.float64))
+
+
+def model_to_dict(model: Any) -> dict[str, Any]:
+    """The ``{"parts": [{"region", "superquadric"}]}`` of a decomposition's fitted parts,
+    the form :func:`model_from_grasp_list` reads back exactly (an execution result keeps
+    it)."""
+    parts = []
+    for part in model.parts:
+        if part.superquadric is None:
+            continue
+        sq = part.superquadric.to_dict()
+        entry = {k: sq[k] for k in _SQ_KEYS}
+        entry["rotation"] = np.asarray(part.superquadric.rotation).tolist()
+        parts.append({"region": part.region, "superquadric": entry})
+    return {"parts": parts}
+
+
+def check_cloud_matches(cloud: str | Path, model: Any, listed: str | None = None,
+                        what: str = "the grasp list", n_points: int | None = None) -> None:
+    """Refuse a cloud file that is not the one ``model`` was decomposed from.
+
+    Execution builds a cloud's body from the stored superquadrics, so another cloud would
+    silently simulate the stored object. ``listed`` is the cloud the list names (the same
+    file passes at once); otherwise the cloud must have the ``n_points`` finite points the
+    decomposition's parts hold, when known, and lie within a median ``SIM_CLOUD_MISMATCH`` of
+    the model's surfaces (in ``model.input_T_object``).
+
+    Raises
+    ------
+    ValueError
+        Naming both clouds and what differs.
+    """
+    from decomposition import load_cloud
+
+    path = Path(cloud)
+    if listed and Path(listed).exists() and Path(listed).resolve() == path.resolve():
+        return
+    points, _ = load_cloud(path)
+    points = points[np.isfinite(points).all(axis=1)]
+    computed = f" ({Path(listed).name})" if listed else ""
+    mismatch = f"{path.name} is not the cloud {what} was computed on{computed}"
+    fix = f"pass that cloud, or query {path.name} first"
+    if n_points is not None and len(points) != n_points:
+        raise ValueError(f"{mismatch}: it has {len(points)} points, that one {n_points}; "
+                         f"{fix}")
+    object_T_world = np.linalg.inv(np.asarray(model.input_T_object, dtype=np.float64))
+    local = points @ object_T_world[:3, :3].T + object_T_world[:3, 3]
+    fitted = [p.superquadric for p in model.parts if p.superquadric is not None]
+    distance = float(np.median(np.min([sq.radial_distance(local) for sq in fitted], axis=0)))
+    if distance > C.SIM_CLOUD_MISMATCH:
+        raise ValueError(f"{mismatch}: its points lie {100 * distance:.1f} cm (median) from "
+                         f"that object's parts; {fix}")
 
 
 def _vhacd(mesh_path: Path) -> Path:
@@ -545,8 +624,14 @@ def _connect(gui: bool) -> tuple[Any, int]:
     return p, p.connect(p.GUI if gui else p.DIRECT)
 
 
-class _Recorder:
-    """Frames from pybullet's TinyRenderer, written as a GIF (or PNG sequence) by Pillow."""
+class Recorder:
+    """Frames from pybullet's TinyRenderer, written by Pillow.
+
+    Where they go depends on ``path``: ``OUT.gif`` an animated GIF; a path without a
+    suffix, or an existing folder, a folder of ``frame_0000.png``, ... (created when
+    needed); any other suffix PNG frames beside it (``OUT.png``: ``OUT_0000.png``, ...).
+    :meth:`summary` says what :meth:`write` wrote.
+    """
 
     def __init__(self, path: str | Path | None, every: int = 12,
                  size: tuple[int, int] = (320, 240)):
@@ -554,6 +639,12 @@ class _Recorder:
         self.every, self.size = every, size
         self.frames: list[Any] = []
         self.target = np.zeros(3)
+        self.written: list[Path] = []
+
+    @property
+    def folder(self) -> bool:
+        """Whether the frames go into the folder ``path``."""
+        return self.path is not None and (self.path.is_dir() or not self.path.suffix)
 
     def capture(self, p: Any, client: int, step: int) -> None:
         if self.path is None or step % self.every:
@@ -569,17 +660,45 @@ class _Recorder:
         rgba = np.reshape(np.asarray(img[2], dtype=np.uint8), (h, w, 4))
         self.frames.append(Image.fromarray(rgba[:, :, :3]))
 
+    def _frame_paths(self) -> list[Path]:
+        assert self.path is not None
+        if self.folder:
+            return [self.path / f"frame_{i:04d}.png" for i in range(len(self.frames))]
+        return [self.path.with_name(f"{self.path.stem}_{i:04d}.png")
+                for i in range(len(self.frames))]
+
     def write(self) -> Path | None:
+        """Write the frames; returns ``path`` (None when nothing was recorded)."""
         if self.path is None or not self.frames:
             return None
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        if self.path.suffix.lower() == ".gif":
+        if self.folder:
+            self.path.mkdir(parents=True, exist_ok=True)
+        else:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        if self.path.suffix.lower() == ".gif" and not self.path.is_dir():
             self.frames[0].save(self.path, save_all=True, append_images=self.frames[1:],
                                 duration=int(1000 * self.every * C.SIM_TIME_STEP), loop=0)
-        else:  # a PNG sequence: OUT_0000.png, ...
-            for i, frame in enumerate(self.frames):
-                frame.save(self.path.with_name(f"{self.path.stem}_{i:04d}.png"))
+            self.written = [self.path]
+        else:
+            self.written = self._frame_paths()
+            for frame, out in zip(self.frames, self.written, strict=True):
+                frame.save(out)
         return self.path
+
+    def summary(self) -> str:
+        """What :meth:`write` wrote, for the command line's ``wrote ...`` line."""
+        n = len(self.frames)
+        if not self.written:
+            return "no frames (nothing was recorded)"
+        if self.written == [self.path]:
+            return f"{self.path} ({n} frames)"
+        first, last = self.written[0], self.written[-1]
+        if self.folder:
+            return f"{n} frames to {self.path}{os.sep} ({first.name} ... {last.name})"
+        return f"{n} frames beside {self.path}: {first.name} ... {last.name}"
+
+
+_Recorder = Recorder  # the name replay and older callers use
 
 
 @dataclass
@@ -726,18 +845,9 @@ def grip_strength(forces: Mapping[str, float]) -> float:
         forces.get("index", 0.0) + forces.get("middle", 0.0)) / 3.0  # Eq. 6.1
 
 
-def _aligned(spec: GraspSpec, obj: SimObject, hand: HandModel, world_T_object: NDArray
-             ) -> tuple[NDArray, NDArray]:
-    """World pre-grasp and grasp poses with the grasp type's holding point on the part.
-
-    The synthesis poses put the palm centre on the part's surface (core Eq. 35). Where a
-    grasp type holds the object (its fingertips' meeting point for pad and side opposition,
-    just below the knuckles for palm opposition) depends on the type; the hand is shifted
-    in its own frame so that that point coincides with the part centre — the execution
-    offset the core paper's Section 6.2 found necessary on the real robot.
-    """
-    world_T_grasp = world_T_object @ spec.object_T_grasp
-    world_T_pre = world_T_object @ spec.object_T_pregrasp
+def _alignment_shift(spec: GraspSpec, obj: SimObject, hand: HandModel) -> NDArray:
+    """The translation (3,), hand frame, m, that puts the grasp type's holding point on
+    the part centre (see :func:`_aligned`)."""
     centre_obj = obj.part_centres.get(spec.part or "")
     if spec.depth is not None:  # palm centre on the surface, part centre `depth` in front
         centre = hand.palm_centre + hand.palm_normal * spec.depth
@@ -755,8 +865,40 @@ def _aligned(spec: GraspSpec, obj: SimObject, hand: HandModel, world_T_object: N
         holding[1] = -(depth + PALM_THICKNESS * hand.scale / 2 + margin)
     else:  # fingertips meet at the centre, unless that would push the hand into the part
         holding[1] = min(holding[1], -(depth + hand.palm_clearance + margin))
+    return centre - holding
+
+
+def _check_offsets(spec: GraspSpec, obj: SimObject, hand: HandModel) -> None:
+    """Refuse a grasp whose pose is not of this object: moved more than
+    ``SIM_MAX_POSE_OFFSET`` onto its part, or its pre-grasp that far from it (a grasp 100 m
+    away would otherwise be re-centred on the part, and lift)."""
+    shift = float(np.linalg.norm(_alignment_shift(spec, obj, hand)))
+    if shift > C.SIM_MAX_POSE_OFFSET:
+        raise ValueError(f"grasp {spec.rank} ({spec.grasp}) lies {shift:.3g} m from the centre "
+                         f"of its part {spec.part!r}, more than the {C.SIM_MAX_POSE_OFFSET:g} m "
+                         "execution aligns: its pose is not of this object (query it again)")
+    approach = float(np.linalg.norm(spec.object_T_pregrasp[:3, 3]
+                                    - spec.object_T_grasp[:3, 3]))
+    if approach > C.SIM_MAX_POSE_OFFSET:
+        raise ValueError(f"grasp {spec.rank} ({spec.grasp}): its pre-grasp lies {approach:.3g} "
+                         f"m from the grasp, more than {C.SIM_MAX_POSE_OFFSET:g} m (the synthesis "
+                         f"puts it {C.PREGRASP_DISTANCE:g} m back)")
+
+
+def _aligned(spec: GraspSpec, obj: SimObject, hand: HandModel, world_T_object: NDArray
+             ) -> tuple[NDArray, NDArray]:
+    """World pre-grasp and grasp poses with the grasp type's holding point on the part.
+
+    The synthesis poses put the palm centre on the part's surface (core Eq. 35). Where a
+    grasp type holds the object (its fingertips' meeting point for pad and side opposition,
+    just below the knuckles for palm opposition) depends on the type; the hand is shifted
+    in its own frame so that that point coincides with the part centre — the execution
+    offset the core paper's Section 6.2 found necessary on the real robot.
+    """
+    world_T_grasp = world_T_object @ spec.object_T_grasp
+    world_T_pre = world_T_object @ spec.object_T_pregrasp
     shift = np.eye(4)
-    shift[:3, 3] = centre - holding
+    shift[:3, 3] = _alignment_shift(spec, obj, hand)
     world_T_pre, world_T_grasp = world_T_pre @ shift, world_T_grasp @ shift
     # The shift can undo the synthesis' table offset (core Section 6.2): a side pad grasp's
     # fingertips meet on the thumb side, so centring them lowers the little finger's side
@@ -904,7 +1046,7 @@ def _attempt(sim: _Sim, spec: GraspSpec, obj: SimObject, world_T_object: NDArray
             contacts={f: forces[f] for f in FINGERS}, grip_strength=grip_strength(forces),
             slip=0.0, wall_time=time.perf_counter() - t_start,
             sim_time=(step - frame0) * dt, reason=reason,
-            features=None if spec.features is None else dict(spec.features),
+            features=None if spec.features is None else dict(spec.features), spec=spec,
         ), step
     lift_contacts = sim.finger_forces()
     hand_T_obj0 = np.linalg.inv(sim.hand_pose()) @ sim.object_pose()
@@ -955,7 +1097,7 @@ def _attempt(sim: _Sim, spec: GraspSpec, obj: SimObject, world_T_object: NDArray
         contacts={f: forces[f] for f in FINGERS}, grip_strength=grip_strength(forces),
         slip=slip, wall_time=time.perf_counter() - t_start, sim_time=(step - frame0) * dt,
         reason=reason, features=None if spec.features is None else dict(spec.features),
-        lift_contacts={f: lift_contacts[f] for f in FINGERS},
+        lift_contacts={f: lift_contacts[f] for f in FINGERS}, spec=spec,
     )
     log.info("grasp %d (%s, %s): %s", spec.rank, gid, spec.approach, reason)
     return attempt, step
@@ -1000,8 +1142,10 @@ def execute(
         Seeds the execution noise and a bundled object's instance.
     noise : float
         Standard deviation (m) of a position error added to each attempt's hand poses.
-    record : path, optional
-        Write the attempts as a GIF (``.gif``) or PNG frames (any other suffix).
+    record : path or Recorder, optional
+        Write the attempts as a GIF (``.gif``), a folder of PNG frames (a path without a
+        suffix, or a folder) or PNG frames beside the path (any other suffix); see
+        :class:`Recorder`.
     gui : bool
         Open the pybullet window (falls back to headless with a warning without display).
     stop_on_success : bool
@@ -1032,8 +1176,10 @@ def execute(
         frame[2, 3] += sim_obj.raised  # the body was raised onto the table: follow it
     else:
         frame = sim_obj.world_T_object
+    for spec in specs:
+        _check_offsets(spec, sim_obj, hand_model)
     rng = np.random.default_rng(seed)
-    recorder = _Recorder(record)
+    recorder = record if isinstance(record, Recorder) else Recorder(record)
     sim = _Sim(hand_model, gui=gui)
     results: list[Attempt] = []
     try:
@@ -1051,10 +1197,18 @@ def execute(
 
 def result_json(attempts: Sequence[Attempt], *, task: str | None = None,
                 obj: str | None = None, grasps_file: str | None = None,
-                hand: str | None = None) -> dict[str, Any]:
-    """The execution-result document (input of ``graspkb feedback``; ``hand`` is the hand
-    that executed, which ``graspkb replay`` uses again)."""
-    return {
+                hand: str | None = None, world_T_object: ArrayLike | None = None,
+                model: Any = None, seed: int | None = None,
+                grasps_sha256: str | None = None) -> dict[str, Any]:
+    """The execution-result document (input of ``graspkb feedback`` and ``graspkb replay``).
+
+    ``hand`` is the hand that executed; each attempt carries the poses it executed
+    (:meth:`Attempt.to_dict`), and ``world_T_object`` (the grasps' object frame in the
+    world), ``model`` (the decomposition's superquadrics, :func:`model_to_dict`) and
+    ``seed`` (a bundled object's instance) are what ``graspkb replay`` needs to run them
+    again without the grasp list; ``grasps_sha256`` is the grasp list file's hash.
+    """
+    doc: dict[str, Any] = {
         "graspkb": "execution-result",
         "version": 1,
         "task": task,
@@ -1064,3 +1218,12 @@ def result_json(attempts: Sequence[Attempt], *, task: str | None = None,
         "success": any(a.success for a in attempts),
         "attempts": [a.to_dict() for a in attempts],
     }
+    if grasps_sha256 is not None:
+        doc["grasps_sha256"] = grasps_sha256
+    if seed is not None:
+        doc["seed"] = int(seed)
+    if world_T_object is not None:
+        doc["world_T_object"] = _check_pose(world_T_object, "world_T_object").tolist()
+    if model is not None:
+        doc["model"] = model_to_dict(model)
+    return doc

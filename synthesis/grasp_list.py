@@ -35,7 +35,15 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from kb import constants as C
-from kb.vocabulary import GRASP_IDS, GRASPS, check_hand, check_task, grasp
+from kb.vocabulary import (
+    APPROACHES,
+    GRASP_IDS,
+    GRASPS,
+    REGIONS,
+    check_hand,
+    check_task,
+    grasp,
+)
 from synthesis import feasibility as feas
 from synthesis.poses import check_transform, grasp_poses, quat_xyzw
 from synthesis.ranking import (
@@ -628,7 +636,7 @@ def write_grasp_list(
 
 
 def read_grasp_list(path: str | Path) -> dict[str, Any]:
-    """Read a grasp-list JSON.
+    """Read a grasp-list JSON, or a one-line error naming the file and the field.
 
     Returns
     -------
@@ -644,14 +652,69 @@ def read_grasp_list(path: str | Path) -> dict[str, Any]:
     if data.get("version") != VERSION:
         raise ValueError(f"{path}: grasp-list version {data.get('version')!r} is not "
                          f"supported (expected {VERSION})")
-    data["world_T_object"] = check_transform(data["world_T_object"], "world_T_object")
-    data["grasps"] = [GraspCandidate.from_dict(g) for g in data.get("grasps", [])]
+    for key, what in (("world_T_object", "the object frame's pose in the world, 4 x 4"),
+                      ("grasps", "the ranked grasps, a list")):
+        if key not in data:
+            raise ValueError(f"{path} lacks \"{key}\" ({what}); write the list with "
+                             "graspkb query --json")
+    try:
+        data["world_T_object"] = check_transform(data["world_T_object"], "world_T_object")
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{path}: {exc}") from None
+    for key, check in (("hand", check_hand), ("task", check_task)):
+        if data.get(key) is not None:
+            try:
+                check(data[key])
+            except ValueError as exc:
+                raise ValueError(f"{path}: \"{key}\": {exc}") from None
+    regions = _object_regions(data, path)
+    data["grasps"] = _grasp_entries(data["grasps"], "grasps", regions, path)
     if "discarded" in data:
-        data["discarded"] = [GraspCandidate.from_dict(g) for g in data["discarded"]]
+        data["discarded"] = _grasp_entries(data["discarded"], "discarded", regions, path)
     return data
 
 
+_VARIANTS = (None, "right", "left", "front", "back")
+
+
+def _object_regions(data: Mapping[str, Any], path: Path) -> tuple[str, ...]:
+    """The regions of the list's object parts (every region when it lists none)."""
+    obj = data.get("object") or {}
+    parts = obj.get("parts") if isinstance(obj, Mapping) else None
+    if not isinstance(parts, list) or not parts:
+        return REGIONS
+    if not all(isinstance(p, Mapping) for p in parts):
+        raise ValueError(f"{path}: object.parts must be a list of objects")
+    return tuple(str(p.get("region")) for p in parts)
+
+
+def _grasp_entries(entries: Any, key: str, regions: Sequence[str], path: Path
+                   ) -> list[GraspCandidate]:
+    """:class:`GraspCandidate` of each entry, its approach, variant and part checked."""
+    if not isinstance(entries, list):
+        raise ValueError(f"{path}: \"{key}\" must be a list of grasps, got "
+                         f"{type(entries).__name__}")
+    out = []
+    for i, entry in enumerate(entries):
+        where = f"{path}: {key}[{i}]"
+        if not isinstance(entry, Mapping):
+            raise ValueError(f"{where} must be an object, got {entry!r}")
+        where += f" (rank {entry.get('rank')})" if entry.get("rank") is not None else ""
+        checks = (("approach", APPROACHES), ("variant", _VARIANTS), ("part", regions))
+        for field_name, valid in checks:
+            if entry.get(field_name) not in valid:
+                shown = ", ".join("null" if v is None else v for v in valid)
+                raise ValueError(f"{where}: \"{field_name}\" must be one of {shown}, got "
+                                 f"{entry.get(field_name)!r}")
+        try:
+            out.append(GraspCandidate.from_dict(entry))
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{where}: {exc}") from None
+    return out
+
+
 FRAME_FORMAT = "frame"
+FRAME_VERSION = 1
 
 
 def save_frame(path: str | Path, world_T_input: ArrayLike, plane: ArrayLike | None = None,
@@ -659,7 +722,7 @@ def save_frame(path: str | Path, world_T_input: ArrayLike, plane: ArrayLike | No
     """Write the ``world_T_input`` of ``graspkb clean --level --transform`` as JSON:
     ``{"graspkb": "frame", "version": 1, "cloud", "world_T_input", "plane"}``."""
     T = check_transform(world_T_input, "world_T_input")
-    doc = {"graspkb": FRAME_FORMAT, "version": 1, "cloud": cloud,
+    doc = {"graspkb": FRAME_FORMAT, "version": FRAME_VERSION, "cloud": cloud,
            "world_T_input": T.tolist(),
            "plane": None if plane is None else [float(v) for v in np.ravel(plane)]}
     path = Path(path)
@@ -676,4 +739,7 @@ def load_frame(path: str | Path) -> NDArray[np.float64]:
         raise ValueError(f"{path} is not a graspkb frame file (expected \"graspkb\": "
                          f"\"{FRAME_FORMAT}\"; write one with graspkb clean --level "
                          "--transform)")
+    if doc.get("version") != FRAME_VERSION:
+        raise ValueError(f"{path}: frame-file version {doc.get('version')!r} is not "
+                         f"supported (expected {FRAME_VERSION})")
     return check_transform(doc.get("world_T_input"), f"{path}: world_T_input")

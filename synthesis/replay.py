@@ -1,7 +1,8 @@
 """Replaying executed grasps and human demonstrations on the simulated hand (issue 7).
 
 * :func:`replay_result` re-runs the attempts of an execution result (``graspkb execute
-  --json``) from its grasp list, recording them.
+  --json``) from the poses it recorded (an older result: from its grasp list, if that
+  still holds them), recording them.
 * :func:`replay_log` plays a demonstration trial kinematically: the hand base follows the
   logged wrist pose, the joints follow the fingertips — retargeted by inverse kinematics
   (:func:`retarget`, damped least squares over the joint vector with the forward kinematics
@@ -159,8 +160,9 @@ def replay_log(
     trial : str
         Trial id.
     hand : {"right", "left"}
-    record : path, optional
-        GIF (or PNG frames) of the replay, rendered with pybullet's TinyRenderer.
+    record : path or Recorder, optional
+        GIF (or PNG frames, :class:`~synthesis.execution.Recorder`) of the replay, rendered
+        with pybullet's TinyRenderer.
     gui : bool
         Show the pybullet window (headless with a warning when there is no display).
     every : int
@@ -172,7 +174,7 @@ def replay_log(
         ``frames`` replayed, fingertip ``mean_error`` and ``max_error`` (m), ``q`` the
         retargeted joint trajectory (frames, n).
     """
-    from synthesis.execution import _connect, _pos_quat, _Recorder
+    from synthesis.execution import Recorder, _connect, _pos_quat
     from synthesis.urdf import write_hand_urdf
 
     path = Path(log_path)
@@ -181,7 +183,7 @@ def replay_log(
     rows = _read_frames(path, trial)
     model = HandModel(hand)
     p, client = _connect(gui)
-    recorder = _Recorder(record, every=1)
+    recorder = record if isinstance(record, Recorder) else Recorder(record, every=1)
     errors, qs = [], []
     try:
         uid = p.loadURDF(str(write_hand_urdf(hand)), useFixedBase=True, physicsClientId=client)
@@ -224,42 +226,123 @@ def replay_result(
     result_path: str | Path,
     *,
     obj: Any = None,
-    record: str | Path | None = None,
+    record: Any = None,
     gui: bool = False,
 ) -> list[Any]:
     """Re-execute (and record) the attempts of an execution result.
 
-    The result names its object and grasp list (``graspkb execute --json``); the same
-    grasps, in the same order, are executed again (every attempt, successes included), by
-    the hand that executed them (the result's, else the grasp list's).
+    The same grasps, in the same order, are executed again (every attempt, successes
+    included) on the result's object (or ``obj``), by the hand that executed them, with
+    the result's seed. A result of ``graspkb execute --json`` holds what it executed (each
+    attempt's poses, the object frame and its superquadrics); an older one names its grasp
+    list, which is read instead and refused when it no longer holds the executed grasps.
+
+    Raises
+    ------
+    ValueError
+        A malformed result, a grasp list that changed since, or a cloud ``obj`` other than
+        the one the grasps were computed on.
     """
-    from synthesis.execution import execute, model_from_grasp_list
-    from synthesis.grasp_list import read_grasp_list
+    from synthesis.commands.sim import _is_physical
+    from synthesis.execution import check_cloud_matches, execute
     from synthesis.ranking import read_execution_result
 
     path = Path(result_path)
     doc = read_execution_result(path)
+    attempts = _checked_attempts(doc, path)
+    if all("object_T_grasp" in a for a in attempts):
+        grasps, world_T_object, stored = _recorded_grasps(doc, attempts, path)
+        listed = None
+    else:
+        grasps, world_T_object, stored, listed = _listed_grasps(doc, attempts, path)
+    target = obj if obj is not None else doc.get("object")
+    if target is None:
+        raise ValueError(f"{path} does not name its object; pass --object")
+    source = Path(str(target))
+    model = stored
+    if source.is_file() and not _is_physical(source) and stored is not None:
+        if obj is not None and str(obj) != str(doc.get("object")):
+            check_cloud_matches(source, stored, listed or doc.get("object"), what=path.name)
+        target, model = stored, None  # a cloud: the superquadrics the grasps were run on
+    seed = doc.get("seed", 0)
+    if not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"{path}: \"seed\" must be an integer >= 0, got {seed!r}")
+    return execute(grasps, target, world_T_object=world_T_object, model=model,
+                   hand=doc.get("hand") or "right", seed=seed, record=record, gui=gui,
+                   stop_on_success=False)
+
+
+def _checked_attempts(doc: dict[str, Any], path: Path) -> list[dict[str, Any]]:
+    """The result's attempts, each an object with an integer rank and a grasp."""
+    attempts = doc["attempts"]
+    if not attempts:
+        raise ValueError(f"{path} holds no attempts to replay")
+    for i, a in enumerate(attempts):
+        if not isinstance(a, dict):
+            raise ValueError(f"{path}: attempts[{i}] must be an object with rank and grasp, "
+                             f"got {a!r}")
+        rank = a.get("rank")
+        if isinstance(rank, bool) or not isinstance(rank, int) or rank < 1:
+            raise ValueError(f"{path}: attempts[{i}] has no rank >= 1 (got {rank!r})")
+        if not isinstance(a.get("grasp"), str):
+            raise ValueError(f"{path}: attempts[{i}] (rank {rank}) names no grasp type")
+    return attempts
+
+
+def _recorded_grasps(doc: dict[str, Any], attempts: list[dict[str, Any]], path: Path
+                     ) -> tuple[list[Any], Any, Any]:
+    """The grasps a result holds: each attempt's poses, its frame and superquadrics."""
+    from synthesis.execution import GraspSpec, _check_pose, model_from_grasp_list
+
+    if "world_T_object" not in doc:
+        raise ValueError(f"{path}: its attempts hold poses but it lacks \"world_T_object\" "
+                         "(the grasps' object frame); re-run graspkb execute --json")
+    try:
+        grasps = [GraspSpec.from_any(a, a["rank"]) for a in attempts]
+        stored = model_from_grasp_list({"object": doc.get("model") or {},
+                                        "world_T_object": doc["world_T_object"]})
+        world_T_object = _check_pose(doc["world_T_object"], "world_T_object")
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None
+    return grasps, world_T_object, stored
+
+
+def _listed_grasps(doc: dict[str, Any], attempts: list[dict[str, Any]], path: Path
+                   ) -> tuple[list[Any], Any, Any, str | None]:
+    """An older result's grasps, from the grasp list it names, which must still hold
+    them: the same file (its hash, when recorded) or the same grasp at every rank."""
+    import hashlib
+
+    from synthesis.execution import model_from_grasp_list
+    from synthesis.grasp_list import read_grasp_list
+
     if not doc.get("grasps"):
-        raise ValueError(f"{path} does not name its grasp list; re-run `graspkb execute "
-                         "--grasps GRASPS.json --json RESULT.json`")
+        raise ValueError(f"{path} neither holds its grasps' poses nor names its grasp list; "
+                         "re-run `graspkb execute ... --json RESULT.json`")
     grasps_path = Path(doc["grasps"])
     if not grasps_path.is_absolute() and not grasps_path.exists():
         grasps_path = path.parent / grasps_path
     data = read_grasp_list(grasps_path)
-    ranks = [a["rank"] for a in doc.get("attempts", [])]
+    recorded = doc.get("grasps_sha256")
+    if recorded and hashlib.sha256(grasps_path.read_bytes()).hexdigest() != recorded:
+        raise ValueError(f"{grasps_path} changed since {path.name} was executed (its hash "
+                         "differs): the executed grasps cannot be replayed from it")
     by_rank = {g.rank: g for g in data["grasps"]}
-    grasps = [by_rank[r] for r in ranks if r in by_rank]
-    if not grasps:
-        raise ValueError(f"{path}: none of its attempts' ranks {ranks} is in {grasps_path}")
-    target = obj if obj is not None else doc.get("object")
-    stored = model_from_grasp_list(data)
-    source = Path(str(target))
-    from synthesis.commands.sim import _is_physical
+    grasps = []
+    for a in attempts:
+        g = by_rank.get(a["rank"])
+        now = None if g is None else (g.grasp, g.approach, g.part, g.variant)
+        then = (a["grasp"], a.get("approach"), a.get("part"), a.get("variant"))
+        if now != then:
+            raise ValueError(f"{grasps_path} changed since {path.name} was executed: rank "
+                             f"{a['rank']} was {_describe(then)}, is now "
+                             f"{_describe(now) if now else 'missing'}")
+        grasps.append(g)
+    cloud = data.get("cloud") if isinstance(data.get("cloud"), str) else None
+    return grasps, data["world_T_object"], model_from_grasp_list(data), cloud
 
-    if source.exists() and not _is_physical(source) and stored is not None:
-        target, model = stored, None
-    else:
-        model = stored
-    return execute(grasps, target, world_T_object=data["world_T_object"], model=model,
-                   hand=doc.get("hand") or data.get("hand") or "right", record=record, gui=gui,
-                   stop_on_success=False)
+
+def _describe(key: tuple) -> str:
+    grasp, approach, part, variant = key
+    side = f"/{variant}" if variant else ""
+    return f"{grasp} {approach}{side} on {part}"

@@ -10,16 +10,20 @@ import argparse
 import json
 import logging
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from kb.vocabulary import HANDS
-from synthesis.cli import EXIT_NO_RESULT, EXIT_OK
+from synthesis.cli import EXIT_NO_RESULT, EXIT_OK, UsageError
 from synthesis.commands import positive_float, seed
 
 __all__ = ["register", "run_evaluate", "run_execute", "run_replay"]
 
 log = logging.getLogger(__name__)
+
+_RECORD_HELP = ("write the attempts as a GIF (OUT.gif), as PNG frames in a folder (DIR: "
+                "DIR/frame_0000.png, ...) or beside OUT.png (OUT_0000.png, ...)")
 
 
 def register(subparsers: Any) -> None:
@@ -31,8 +35,11 @@ def register(subparsers: Any) -> None:
                     "ran (lifted or not: the result feeds `graspkb feedback`), 1 when there "
                     "is no grasp to execute, 2 for bad input.")
     ex.add_argument("object", metavar="CLOUD_OR_OBJECT",
-                    help="a point cloud (built from its superquadrics), a mesh, a URDF, or "
-                         "a bundled object name (datasets.OBJECTS)")
+                    help="a point cloud (built from its superquadrics; with --grasps the "
+                         "cloud the list was computed on), a triangle mesh (simulated as "
+                         "is; with --task the virtual sensor's view of it is queried), a "
+                         "URDF (with --grasps only), or a bundled object name "
+                         "(datasets.OBJECTS)")
     src = ex.add_mutually_exclusive_group()
     src.add_argument("--grasps", metavar="GRASPS.json",
                      help="grasp list written by `graspkb query --json`")
@@ -40,12 +47,12 @@ def register(subparsers: Any) -> None:
                                     "the knowledge base for this task")
     ex.add_argument("--kb", help="knowledge base for --task (default: the bundled one)")
     ex.add_argument("--attempts", type=int, default=None, metavar="K",
-                    help="try at most K grasps (default: all)")
+                    help="try at most K grasps (default: every grasp of --grasps; with "
+                         "--task the 5 best)")
     ex.add_argument("--hand", choices=HANDS, default=None,
                     help="hand (default: the grasp list's, else right)")
     ex.add_argument("--gui", action="store_true", help="show the pybullet window")
-    ex.add_argument("--record", metavar="OUT.gif",
-                    help="write the attempts as a GIF (or PNG frames for another suffix)")
+    ex.add_argument("--record", metavar="OUT.gif|DIR", help=_RECORD_HELP)
     ex.add_argument("--json", metavar="RESULT.json", help="write the execution result")
     ex.add_argument("--scale", type=positive_float, default=None,
                     help="multiply a cloud's coordinates by S first (0.001 for millimetres; "
@@ -82,7 +89,7 @@ def register(subparsers: Any) -> None:
                          "log (CSV or Parquet)")
     rp.add_argument("--trial", help="trial id (logs)")
     rp.add_argument("--object", help="object to replay a result on (default: its own)")
-    rp.add_argument("--record", metavar="OUT.gif", help="write a GIF (or PNG frames)")
+    rp.add_argument("--record", metavar="OUT.gif|DIR", help=_RECORD_HELP)
     rp.add_argument("--gui", action="store_true", help="show the pybullet window")
     rp.set_defaults(func=run_replay)
 
@@ -110,65 +117,106 @@ def _print_attempts(attempts: list, out: Any) -> None:
               f"{a.wall_time:>6.2f}  {a.reason}", file=out)
 
 
+@dataclass
+class _Plan:
+    """What ``execute`` runs: the object to simulate, the grasps and their frame."""
+
+    obj: Any                  # what load_object builds the body from
+    grasps: list
+    world_T_object: Any       # (4, 4): the grasps' object frame in the world
+    model: Any                # the decomposition aligning the grasps (None: the body's)
+    stored: Any               # the decomposition the result keeps for replay
+    task: str | None
+    hand: str
+    sha256: str | None = None
+
+
 def run_execute(args: argparse.Namespace) -> int:
-    from synthesis.execution import execute, load_object, model_from_grasp_list, result_json
+    from synthesis.execution import Recorder, execute, load_object, result_json
 
     if args.attempts is not None and args.attempts < 1:
         raise ValueError(f"--attempts must be >= 1, got {args.attempts}")
-    task = args.task
-    model = None
-    world_T_object = None
-    hand = args.hand
-    if args.grasps:
-        if args.scale is not None:
-            raise ValueError("--scale applies to a cloud queried here; with --grasps the "
-                             "grasp list holds the object it was computed on")
-        data = _load_grasps(args.grasps)
-        grasps = data["grasps"]
-        world_T_object = data["world_T_object"]
-        task = data.get("task")
-        listed = data.get("hand")
-        if hand and listed and hand != listed:
-            log.warning("the grasps in %s were computed for the %s hand; the %s hand meets "
-                        "them mirrored (query again with --hand %s)", args.grasps, listed,
-                        hand, hand)
-        hand = hand or listed or "right"
-        stored = model_from_grasp_list(data)
-        source = Path(args.object)
-        is_cloud = source.exists() and not _is_physical(source)
-        # a cloud is built from the very superquadrics the grasps were computed on
-        obj: Any = stored if (is_cloud and stored is not None) else args.object
-        if stored is not None and not is_cloud:
-            model = stored
-        if not grasps:
-            print("graspkb: the grasp list holds no feasible grasp", file=sys.stderr)
-            return EXIT_NO_RESULT
-    else:
-        obj, model, grasps = _query(args)
-        hand = hand or "right"
-        if not grasps:
-            print("graspkb: no feasible grasp for this object", file=sys.stderr)
-            return EXIT_NO_RESULT
-        world_T_object = model.input_T_object
-    load_object(obj, seed=args.seed)  # fail early with a clear message for bad objects
-    attempts = execute(grasps, obj, world_T_object=world_T_object, model=model, hand=hand,
-                       attempts=args.attempts, seed=args.seed, record=args.record,
-                       gui=args.gui)
+    plan = _plan_from_list(args) if args.grasps else _plan_from_query(args)
+    if not plan.grasps:
+        print("graspkb: the grasp list holds no feasible grasp" if args.grasps else
+              "graspkb: no feasible grasp for this object", file=sys.stderr)
+        return EXIT_NO_RESULT
+    load_object(plan.obj, seed=args.seed)  # fail early with a clear message for bad objects
+    recorder = Recorder(args.record)
+    attempts = execute(plan.grasps, plan.obj, world_T_object=plan.world_T_object,
+                       model=plan.model, hand=plan.hand, attempts=args.attempts,
+                       seed=args.seed, record=recorder, gui=args.gui)
     _print_attempts(attempts, sys.stdout)
     ok = any(a.success for a in attempts)
     print(f"{'success' if ok else 'no grasp lifted the object'} after {len(attempts)} "
           f"attempt(s)", file=sys.stdout)
     if args.record:
-        print(f"wrote {args.record}")
+        print(f"wrote {recorder.summary()}")
     if args.json:
-        doc = result_json(attempts, task=task, obj=str(args.object), grasps_file=args.grasps,
-                          hand=hand)
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        doc = result_json(attempts, task=plan.task, obj=str(args.object),
+                          grasps_file=args.grasps, hand=plan.hand,
+                          world_T_object=plan.world_T_object, model=plan.stored,
+                          seed=args.seed, grasps_sha256=plan.sha256)
         Path(args.json).write_text(json.dumps(doc, indent=1))
         print(f"wrote {args.json}")
     # Attempts that ran are a result (they feed `graspkb feedback`), lifted or not; 1 is
     # kept for a grasp list with nothing to execute.
     return EXIT_OK
+
+
+def _plan_from_list(args: argparse.Namespace) -> _Plan:
+    """``--grasps``: the list's grasps, frame and stored decomposition. A cloud is built
+    from the very superquadrics the grasps were computed on, so it must be that cloud."""
+    import hashlib
+
+    from synthesis.execution import check_cloud_matches, model_from_grasp_list
+
+    if args.scale is not None:
+        raise UsageError("--scale applies to a cloud queried here; with --grasps the "
+                         "grasp list holds the object it was computed on")
+    if args.kb is not None:
+        raise UsageError("--kb applies to --task (the knowledge base queried here); with "
+                         "--grasps the grasp list is already ranked")
+    data = _load_grasps(args.grasps)
+    listed = data.get("hand")
+    hand = args.hand or listed or "right"
+    if args.hand and listed and args.hand != listed:
+        log.warning("the grasps in %s were computed for the %s hand; the %s hand meets "
+                    "them mirrored (query again with --hand %s)", args.grasps, listed,
+                    args.hand, args.hand)
+    stored = model_from_grasp_list(data)
+    source = Path(args.object)
+    obj: Any = args.object
+    model = stored
+    if source.exists() and not source.is_dir() and not _is_physical(source) \
+            and stored is not None:
+        check_cloud_matches(source, stored, _listed_cloud(data, Path(args.grasps)),
+                            what=Path(args.grasps).name, n_points=_listed_points(data))
+        obj, model = stored, None
+    sha256 = hashlib.sha256(Path(args.grasps).read_bytes()).hexdigest()
+    return _Plan(obj, data["grasps"], data["world_T_object"], model, stored,
+                 data.get("task"), hand, sha256)
+
+
+def _listed_cloud(data: dict[str, Any], grasps_path: Path) -> str | None:
+    """The cloud a grasp list names, as a path that exists (it may be relative to where
+    the query ran, or to the list's folder), else None."""
+    cloud = data.get("cloud")
+    if not isinstance(cloud, str) or not cloud:
+        return None
+    for candidate in (Path(cloud), grasps_path.parent / cloud):
+        if candidate.is_file():
+            return str(candidate)
+    return None
+
+
+def _listed_points(data: dict[str, Any]) -> int | None:
+    """How many points the list's decomposition holds (its parts' ``points``), or None
+    when a part does not say."""
+    counts = [p.get("points") for p in (data.get("object") or {}).get("parts", [])]
+    if not counts or not all(isinstance(n, int) and n >= 0 for n in counts):
+        return None
+    return sum(counts)
 
 
 def _is_physical(path: Path) -> bool:
@@ -179,33 +227,66 @@ def _is_physical(path: Path) -> bool:
     return suffix == ".urdf" or (suffix in _MESH_SUFFIXES and _has_faces(path))
 
 
-def _query(args: argparse.Namespace) -> tuple[Any, Any, list]:
-    """No grasp list: a cloud (rendered for a bundled object), decomposed and queried."""
+def _plan_from_query(args: argparse.Namespace) -> _Plan:
+    """No grasp list: a cloud (the virtual sensor's view of a mesh or bundled object),
+    decomposed and queried; the ``--attempts`` best (5 by default) are kept."""
+    import numpy as np
+
     from decomposition import decompose, load_cloud
     from kb import KnowledgeBase
     from synthesis.grasp_list import query_points, synthesize
 
     source = Path(args.object)
+    raised = 0.0  # m the simulation lifts a mesh onto the table
     if source.exists() and not _is_physical(source):
         points, _ = load_cloud(source, scale=args.scale)
-        points = query_points(points)
         obj: Any = None
     else:
-        import datasets
-
-        if source.exists() or args.object not in tuple(datasets.OBJECTS):
-            raise ValueError(f"without --grasps the object must be a point cloud or a bundled "
-                             f"object ({', '.join(datasets.OBJECTS)}), got {args.object!r}")
         if args.scale is not None:
-            raise ValueError("--scale applies to a point-cloud file; a bundled object is "
-                             "rendered in metres")
-        obj = datasets.make_object(args.object, seed=args.seed)
-        points, _ = datasets.render_cloud(obj, seed=args.seed)
-    model = decompose(points, random_state=args.seed)
+            raise UsageError("--scale applies to a point-cloud file; a mesh or a bundled "
+                             "object is rendered in metres")
+        obj, points, raised = _rendered_object(args, source)
+    model = decompose(query_points(points), random_state=args.seed)
     with KnowledgeBase.open(args.kb) as kb:
         grasps = synthesize(model, kb, task=args.task, hand=args.hand or "right",
                             top_k=args.attempts or 5, random_state=args.seed)
-    return (model if obj is None else obj), model, grasps
+    world_T_object = np.array(model.input_T_object, dtype=float)
+    world_T_object[2, 3] -= raised  # execute raises the frame with the body
+    return _Plan(model if obj is None else obj, grasps, world_T_object, model, model,
+                 args.task, args.hand or "right")
+
+
+def _rendered_object(args: argparse.Namespace, source: Path) -> tuple[Any, Any, float]:
+    """A mesh or bundled object to simulate, the partial cloud (n, 3) the virtual sensor
+    sees of it (world frame, m) and how far (m) the simulation raises the mesh onto the
+    table (the view is of it there)."""
+    import numpy as np
+
+    import datasets
+    from synthesis.execution import load_object
+
+    if source.exists():
+        if source.suffix.lower() == ".urdf":
+            raise UsageError(f"{source}: a URDF needs --grasps (a grasp list queried on a "
+                             "cloud of it); without --grasps the object is a point cloud, "
+                             "a triangle mesh or a bundled object")
+        import trimesh
+
+        body = load_object(source, seed=args.seed)  # V-HACD, raised onto the table
+        placed = np.eye(4)
+        placed[2, 3] = body.raised
+        points, _ = datasets.render_cloud(trimesh.load(source, force="mesh"),
+                                          world_T_object=placed, seed=args.seed)
+        return body, points, body.raised
+    if args.object not in tuple(datasets.OBJECTS):
+        if any(sep in args.object for sep in "/\\") or source.suffix:
+            raise FileNotFoundError(f"object file not found: {args.object}")
+        raise ValueError(f"unknown object {args.object!r}: without --grasps the object is a "
+                         "point cloud, a triangle mesh or a bundled object "
+                         f"({', '.join(datasets.OBJECTS)})")
+    obj = datasets.make_object(args.object, seed=args.seed)
+    points, _ = datasets.render_cloud(obj, seed=args.seed)
+    return obj, points, 0.0
 
 
 # ----------------------------------------------------------------------------- evaluate
@@ -216,13 +297,15 @@ def run_evaluate(args: argparse.Namespace) -> int:
 
     objects = "all" if args.objects == "all" else [s.strip() for s in args.objects.split(",")
                                                    if s.strip()]
+    if not objects:
+        raise UsageError(f"--objects {args.objects!r} names no object: give 'all' or "
+                         "comma-separated names (graspkb datasets objects lists them)")
     if args.instances < 1:
         raise ValueError(f"--instances must be >= 1, got {args.instances}")
     report = evaluate(objects, instances=args.instances, kb=args.kb, task=args.task,
                       seed=args.seed, hand=args.hand, rank_pool=args.rank_pool)
     print(format_report(report))
     if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(report, indent=1))
         print(f"wrote {args.json}")
     return EXIT_OK
@@ -232,6 +315,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
 
 
 def run_replay(args: argparse.Namespace) -> int:
+    from synthesis.execution import Recorder
     from synthesis.replay import replay_log, replay_result
 
     path = Path(args.source)
@@ -239,8 +323,9 @@ def run_replay(args: argparse.Namespace) -> int:
         raise FileNotFoundError(f"not found: {args.source}")
     if path.suffix.lower() == ".json":
         if args.trial:
-            raise ValueError("--trial applies to demonstration logs, not to a result JSON")
-        attempts = replay_result(path, obj=args.object, record=args.record, gui=args.gui)
+            raise UsageError("--trial applies to demonstration logs, not to a result JSON")
+        recorder = Recorder(args.record)
+        attempts = replay_result(path, obj=args.object, record=recorder, gui=args.gui)
         _print_attempts(attempts, sys.stdout)
     else:
         from learning.logs import LOG_SUFFIXES
@@ -249,11 +334,12 @@ def run_replay(args: argparse.Namespace) -> int:
             raise ValueError(f"{path} is neither an execution result (.json, from `graspkb "
                              "execute --json`) nor a demonstration log (.csv or .parquet)")
         if not args.trial:
-            raise ValueError("replaying a demonstration log needs --trial ID")
-        summary = replay_log(path, args.trial, record=args.record, gui=args.gui)
+            raise UsageError("replaying a demonstration log needs --trial ID")
+        recorder = Recorder(args.record, every=1)
+        summary = replay_log(path, args.trial, record=recorder, gui=args.gui)
         print(f"trial {args.trial}: {summary['frames']} frames, fingertip error "
               f"mean {summary['mean_error'] * 1000:.1f} mm, max "
               f"{summary['max_error'] * 1000:.1f} mm")
     if args.record:
-        print(f"wrote {args.record}")
+        print(f"wrote {recorder.summary()}")
     return EXIT_OK

@@ -42,6 +42,8 @@ def test_evaluate_one_object_reports_consistent_figures():
 def test_evaluate_validates_its_inputs():
     with pytest.raises(ValueError, match=r"unknown objects \['teapot'\]"):
         evaluate(["teapot"])
+    with pytest.raises(ValueError, match="objects names no object; give 'all'"):
+        evaluate([])  # no trial: every figure would be NaN
     with pytest.raises(ValueError, match="instances must be >= 1"):
         evaluate(["can"], instances=0)
     with pytest.raises(ValueError, match="unknown methods"):

@@ -1,4 +1,5 @@
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -238,3 +239,141 @@ def test_cloud_object_is_built_from_superquadrics(rng):
     lowest = min(float((v @ obj.world_T_body[:3, :3].T + obj.world_T_body[:3, 3])[:, 2].min())
                  for v in obj.convex_parts)
     assert lowest == pytest.approx(0.001, abs=1e-6)
+
+
+# ----------------------------------------------------------------------------- poses far away
+
+
+def _box_model():
+    """The 4.5 x 4.5 x 12 cm box as a decomposition: one part 'whole', centred in its frame."""
+    from types import SimpleNamespace
+
+    from decomposition.superquadric import Superquadric
+
+    sq = Superquadric(np.array(BOX) / 2, (0.1, 0.1))
+    return SimpleNamespace(parts=(SimpleNamespace(region="whole", superquadric=sq),),
+                           input_T_object=_standing())
+
+
+def test_a_grasp_far_from_its_part_is_refused_not_recentred(box):
+    # Without `depth`, execution moves the hand onto the part centre; 100 m is not a shift
+    # of this object's grasp, it is another object's (or frame's) pose.
+    grasp = {k: v for k, v in _top_grasp(offset=(100.0, 0.0, 0.0)).items() if k != "depth"}
+    with pytest.raises(ValueError, match=r"grasp 1 \(g3\) lies 100 m from the centre of its "
+                                         r"part 'whole', more than the 0.3 m"):
+        execute([grasp], box, model=_box_model())
+    pre_far = _top_grasp()
+    pre_far["object_T_pregrasp"] = pre_far["object_T_grasp"].copy()
+    pre_far["object_T_pregrasp"][0, 3] += 2.0  # 2 m from the grasp instead of 0.1 m
+    with pytest.raises(ValueError, match=r"grasp 1 \(g3\): its pre-grasp lies 2 m from"):
+        execute([pre_far], box, model=_box_model())
+
+
+def test_the_offset_bound_spares_real_candidates():
+    # The mug of the evaluation (instance 0): every feasible candidate's alignment shift is
+    # at most a third of the bound (0.097 m was the largest over all 16 objects x 3).
+    from decomposition import decompose
+    from kb.constants import SIM_MAX_POSE_OFFSET
+    from synthesis.evaluation import scene
+    from synthesis.execution import _alignment_shift, load_object
+    from synthesis.grasp_list import synthesize
+    from synthesis.hand import HandModel
+
+    sc = scene("mug", 0)
+    model = decompose(sc.points, random_state=0)
+    candidates = synthesize(model, None, task="pick_lift")
+    obj = load_object(model)
+    hand = HandModel("right")
+    shifts = [np.linalg.norm(_alignment_shift(GraspSpec.from_any(c, 1), obj, hand))
+              for c in candidates]
+    assert len(shifts) > 20 and max(shifts) < SIM_MAX_POSE_OFFSET / 3
+
+
+# ----------------------------------------------------------------------------- result, record
+
+
+def _attempt(spec, success=True):
+    return Attempt(rank=spec.rank, grasp=spec.grasp, approach=spec.approach, part=spec.part,
+                   primitive=None, variant=None, success=success, lift_height=0.09,
+                   contacts=dict.fromkeys(("thumb", "index", "middle", "ring", "little"), 1.0),
+                   grip_strength=2.0, slip=0.0, wall_time=1.0, sim_time=3.0, reason="lifted",
+                   spec=spec)
+
+
+def test_the_result_holds_what_was_executed():
+    spec = GraspSpec.from_any(_top_grasp(), 1)
+    doc = result_json([_attempt(spec)], task="pick_lift", obj="box.urdf", hand="right",
+                      world_T_object=_standing(), model=_box_model(), seed=3,
+                      grasps_sha256="ab" * 32)
+    doc = json.loads(json.dumps(doc))  # as the file holds it
+    entry = doc["attempts"][0]
+    again = GraspSpec.from_any(entry, 1)  # replay's spec: the very poses, bit for bit
+    assert np.array_equal(again.object_T_grasp, spec.object_T_grasp)
+    assert np.array_equal(again.object_T_pregrasp, spec.object_T_pregrasp)
+    assert again.aperture == BOX[0] and again.depth == BOX[2] / 2 and again.part == "whole"
+    assert doc["seed"] == 3 and doc["world_T_object"][2][3] == BOX[2] / 2
+    assert doc["grasps_sha256"] == "ab" * 32
+    (part,) = doc["model"]["parts"]
+    assert part["region"] == "whole" and part["superquadric"]["a3"] == BOX[2] / 2
+    # an attempt without its spec (a hand-built Attempt) writes no poses
+    assert "object_T_grasp" not in replace(_attempt(spec), spec=None).to_dict()
+
+
+def test_the_stored_model_reads_back_exactly():
+    from scipy.spatial.transform import Rotation
+
+    from decomposition.superquadric import Superquadric
+    from synthesis.execution import model_from_grasp_list, model_to_dict
+
+    R = Rotation.from_euler("xyz", [0.3, -0.2, 1.1]).as_matrix()
+    model = _box_model()
+    model.parts[0].superquadric = Superquadric(np.array([0.02, 0.03, 0.05]), (0.3, 0.8),
+                                               np.zeros(3), R)
+    doc = json.loads(json.dumps({"object": model_to_dict(model),
+                                 "world_T_object": _standing().tolist()}))
+    back = model_from_grasp_list(doc)
+    # the rotation matrix itself, not its Euler angles (~1e-16 off, and contacts follow)
+    assert np.array_equal(back.parts[0].superquadric.rotation, R)
+    assert back.parts[0].region == "whole"
+
+
+def test_recorder_writes_a_folder_frames_beside_a_png_or_a_gif(tmp_path):
+    from PIL import Image
+
+    from synthesis.execution import Recorder
+
+    def written(path):
+        rec = Recorder(path)
+        rec.frames = [Image.new("RGB", (8, 6), (k, 0, 0)) for k in range(3)]
+        rec.write()
+        return rec
+
+    folder = written(tmp_path / "frames")  # no suffix: a folder, created
+    assert sorted(p.name for p in (tmp_path / "frames").iterdir()) == [
+        "frame_0000.png", "frame_0001.png", "frame_0002.png"]
+    assert folder.summary() == f"3 frames to {tmp_path / 'frames'}/ (frame_0000.png ... " \
+                               "frame_0002.png)"
+    (tmp_path / "there.gif").mkdir()  # an existing folder, whatever its name
+    written(tmp_path / "there.gif")
+    assert len(list((tmp_path / "there.gif").glob("frame_*.png"))) == 3
+    png = written(tmp_path / "x.png")
+    assert (tmp_path / "x_0002.png").is_file() and not (tmp_path / "x.png").exists()
+    assert png.summary() == f"3 frames beside {tmp_path / 'x.png'}: x_0000.png ... x_0002.png"
+    gif = written(tmp_path / "a.gif")
+    assert Image.open(tmp_path / "a.gif").n_frames == 3
+    assert gif.summary() == f"{tmp_path / 'a.gif'} (3 frames)"
+
+
+def test_check_cloud_matches_refuses_another_cloud(tmp_path):
+    from decomposition import save_cloud
+    from synthesis.execution import check_cloud_matches
+
+    model = _box_model()
+    points = model.parts[0].superquadric.sample_surface(500) + [0.0, 0.0, BOX[2] / 2]
+    save_cloud(tmp_path / "same.ply", points)
+    check_cloud_matches(tmp_path / "same.ply", model)  # on the parts: no error
+    save_cloud(tmp_path / "other.ply", points + [0.05, 0.0, 0.0])  # 5 cm aside
+    with pytest.raises(ValueError, match=r"other.ply is not the cloud grasps.json was "
+                                         r"computed on \(same.ply\): its points lie"):
+        check_cloud_matches(tmp_path / "other.ply", model, str(tmp_path / "same.ply"),
+                            what="grasps.json")

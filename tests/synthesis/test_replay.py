@@ -1,3 +1,5 @@
+import json
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -59,3 +61,111 @@ def test_replay_log_retargets_a_trial(hand, tmp_path):
     assert (tmp_path / "replay.gif").stat().st_size > 0
     with pytest.raises(ValueError, match="trial 'nope' is not in demo.csv"):
         replay_log(log, "nope")
+
+
+# ----------------------------------------------------------------------------- results
+
+
+def _standing_box(tmp_path):
+    """The test box as a URDF whose frame is on the table (its centre 6 cm up)."""
+    from tests.synthesis.test_execution import BOX, _box_urdf
+
+    path = _box_urdf(tmp_path / "box.urdf")
+    path.write_text(path.read_text().replace(
+        "<collision>", f'<collision><origin xyz="0 0 {BOX[2] / 2}"/>').replace(
+        "<inertial>", f'<inertial><origin xyz="0 0 {BOX[2] / 2}"/>'))
+    return path
+
+
+@pytest.fixture
+def executed(tmp_path):
+    """A box, its grasp list (one top power grasp g3) and the result of executing it."""
+    from synthesis.cli import main
+    from tests.synthesis.test_execution import _grasp_list, _top_grasp
+
+    box = _standing_box(tmp_path)
+    grasps = _grasp_list(tmp_path / "grasps.json", [_top_grasp()])
+    result = tmp_path / "result.json"
+    assert main(["execute", str(box), "--grasps", str(grasps), "--json", str(result)]) == 0
+    return box, grasps, result
+
+
+def _requery(grasps):
+    """Overwrite the grasp list, as `graspkb query` on another object would: rank 1 is
+    now a lateral pinch (g16) 0.5 m away."""
+    from tests.synthesis.test_execution import _grasp_list, _top_grasp
+
+    _grasp_list(grasps, [_top_grasp("g16", offset=(0.0, 0.5, 0.0))])
+
+
+def test_replay_runs_the_executed_grasps_not_the_list_as_it_is_now(executed, capsys):
+    from synthesis.cli import main
+
+    _, grasps, result = executed
+    capsys.readouterr()
+    _requery(grasps)
+    assert main(["replay", str(result)]) == 0
+    out = capsys.readouterr().out
+    assert "g3 " in out and "g16" not in out and "lifted" in out
+
+
+def _older(result, keep_hash=False):
+    """The result as graspkb wrote it before results held their grasps."""
+    doc = json.loads(result.read_text())
+    for key in ("world_T_object", "model", "seed") + (() if keep_hash else ("grasps_sha256",)):
+        doc.pop(key, None)
+    for a in doc["attempts"]:
+        for key in ("object_T_pregrasp", "object_T_grasp", "aperture", "depth"):
+            a.pop(key, None)
+    path = result.with_name("hashed.json" if keep_hash else "older.json")
+    path.write_text(json.dumps(doc))
+    return path
+
+
+def test_an_older_result_replays_from_its_list_while_the_list_holds_its_grasps(executed,
+                                                                               capsys):
+    from synthesis.cli import main
+
+    _, grasps, result = executed
+    older, hashed = _older(result), _older(result, keep_hash=True)
+    capsys.readouterr()
+    assert main(["replay", str(older)]) == 0
+    assert "lifted" in capsys.readouterr().out
+    _requery(grasps)
+    assert main(["replay", str(older)]) == 2
+    assert ("grasps.json changed since older.json was executed: rank 1 was g3 top on whole, "
+            "is now g16 top on whole") in capsys.readouterr().err
+    assert main(["replay", str(hashed)]) == 2
+    assert "(its hash differs)" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("attempts", "message"), [
+    (["x"], ": attempts[0] must be an object with rank and grasp, got 'x'"),
+    ([], " holds no attempts to replay"),
+    ([{"rank": "1", "grasp": "g3"}], ": attempts[0] has no rank >= 1 (got '1')"),
+    ([{"rank": 1}], ": attempts[0] (rank 1) names no grasp type"),
+])
+def test_a_malformed_result_is_one_line_exit_2(tmp_path, capsys, attempts, message):
+    from synthesis.cli import main
+
+    path = tmp_path / "r.json"
+    path.write_text(json.dumps({"graspkb": "execution-result", "version": 1,
+                                "object": "mug", "attempts": attempts}))
+    assert main(["replay", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err == f"graspkb: error: {path}{message}\n"
+
+
+def test_a_result_of_execute_task_replays(tmp_path, capsys):
+    from synthesis.cli import main
+
+    result = tmp_path / "rmug.json"
+    assert main(["execute", "mug", "--task", "pick_lift", "--attempts", "1", "--seed", "2",
+                 "--json", str(result)]) == 0
+    first = capsys.readouterr().out.splitlines()[1]  # the attempt's row
+    doc = json.loads(result.read_text())
+    assert doc["grasps"] is None and doc["seed"] == 2 and doc["model"]["parts"]
+    assert main(["replay", str(result)]) == 0
+    again = capsys.readouterr().out.splitlines()[1]
+    # the same grasp on the same instance (seed 2), with the same outcome
+    assert again.split()[:7] == first.split()[:7]  # all but the wall time and reason

@@ -1,0 +1,224 @@
+"""graspkb execute / evaluate / replay on the command line: what is simulated, what is
+refused (one line, exit status 2) and what is written."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from decomposition import save_cloud
+from kb import KnowledgeBase
+from synthesis.cli import main
+from tests.synthesis.test_execution import _grasp_list, _top_grasp
+from tests.synthesis.test_grasp_list import box, cylinder
+from tests.synthesis.test_replay import _standing_box
+
+
+@pytest.fixture
+def kb_path(tmp_path):
+    path = tmp_path / "kb.sqlite"
+    with KnowledgeBase.open(path, create=True) as kb:
+        kb.add_counts("grasp_primitive_counts", pd.DataFrame(
+            {"primitive": ["cylinder", "cylinder", "box"], "grasp": ["g1", "g2", "g27"],
+             "count": [8, 2, 5]}))
+    return path
+
+
+def _cloud(path, sq, lift, n=3000):
+    pts = sq.sample_surface(n, seed=0)
+    pts[:, 2] += lift
+    save_cloud(path, pts)
+    return path
+
+
+@pytest.fixture
+def queried(tmp_path, kb_path):
+    """A standing can (r 3.5 cm, 12 cm tall) and its grasp list."""
+    can = _cloud(tmp_path / "can.ply", cylinder(0.035, 0.06, [0, 0, 0]), 0.06)
+    grasps = tmp_path / "grasps.json"
+    assert main(["query", str(can), "--kb", str(kb_path), "--json", str(grasps)]) == 0
+    return can, grasps
+
+
+def _error(capsys) -> str:
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("graspkb: error: "), err
+    return err
+
+
+# ----------------------------------------------------------------------------- --grasps
+
+
+def test_a_cloud_other_than_the_lists_is_refused(queried, tmp_path, capsys):
+    # The body of a cloud is built from the list's superquadrics: a 9 x 6 x 4 cm brick
+    # given with the can's list would be simulated as the can, and recorded as the brick.
+    _, grasps = queried
+    brick = _cloud(tmp_path / "brick.ply", box([0.045, 0.03, 0.02], [0, 0, 0]), 0.02, 2000)
+    capsys.readouterr()
+    assert main(["execute", str(brick), "--grasps", str(grasps), "--attempts", "1"]) == 2
+    assert ("brick.ply is not the cloud grasps.json was computed on (can.ply): it has 2000 "
+            "points, that one 3000; pass that cloud, or query brick.ply first") in _error(capsys)
+    # as many points, but a 14 cm tall box: its points lie centimetres off the can's parts
+    tall = _cloud(tmp_path / "tall.ply", box([0.05, 0.05, 0.07], [0, 0, 0]), 0.07)
+    assert main(["execute", str(tall), "--grasps", str(grasps), "--attempts", "1"]) == 2
+    assert "tall.ply is not the cloud grasps.json was computed on (can.ply): its points " \
+           "lie" in _error(capsys)
+
+
+def _edited(grasps, edit):
+    doc = json.loads(grasps.read_text())
+    edit(doc)
+    grasps.write_text(json.dumps(doc))
+    return grasps
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    (lambda d: d.pop("world_T_object"),
+     ' lacks "world_T_object" (the object frame\'s pose in the world, 4 x 4)'),
+    (lambda d: d.pop("grasps"), ' lacks "grasps"'),
+    (lambda d: d["grasps"][0].update(approach="bottom"),
+     ": grasps[0] (rank 1): \"approach\" must be one of top, side, got 'bottom'"),
+    (lambda d: d["grasps"][0].update(part="handle"),  # the can's parts
+     ": grasps[0] (rank 1): \"part\" must be one of top, middle, bottom, got 'handle'"),
+    (lambda d: d["grasps"][0].update(variant="under"),
+     ": grasps[0] (rank 1): \"variant\" must be one of null, right, left, front, back"),
+    (lambda d: d.update(hand="middle"),
+     ": \"hand\": hand must be 'right' or 'left', got 'middle'"),
+    (lambda d: d["grasps"].__setitem__(0, "x"), ": grasps[0] must be an object, got 'x'"),
+    (lambda d: d["grasps"][0].pop("object_T_grasp"),
+     ": grasps[0] (rank 1): grasp entry lacks 'object_T_grasp'"),
+])
+def test_a_malformed_grasp_list_names_its_file_and_field(queried, capsys, edit, message):
+    can, grasps = queried
+    _edited(grasps, edit)
+    capsys.readouterr()
+    assert main(["execute", str(can), "--grasps", str(grasps)]) == 2
+    assert f"{grasps}{message}" in _error(capsys)
+
+
+def test_kb_applies_to_task_only(queried, capsys):
+    can, grasps = queried
+    capsys.readouterr()
+    assert main(["execute", str(can), "--grasps", str(grasps), "--kb", "nosuch.sqlite"]) == 2
+    assert "--kb applies to --task" in _error(capsys)
+
+
+# ----------------------------------------------------------------------------- --task
+
+
+def test_task_on_a_mesh_queries_the_sensors_view_and_simulates_the_mesh(tmp_path, capsys):
+    import trimesh
+
+    mesh = tmp_path / "brick.obj"
+    trimesh.creation.box(extents=(0.05, 0.05, 0.10)).export(mesh)  # centred: half below z=0
+    result = tmp_path / "r.json"
+    assert main(["execute", str(mesh), "--task", "pick_lift", "--attempts", "1",
+                 "--json", str(result)]) == 0
+    assert "attempt(s)" in capsys.readouterr().out
+    doc = json.loads(result.read_text())
+    assert doc["object"] == str(mesh) and len(doc["attempts"]) == 1
+    # the grasps' frame is in the mesh's own, where the brick's centre is at z = 0: the
+    # view's centroid lies within 2 cm of it (5.1 cm up in the table frame the view was
+    # taken in; the simulation raises the body and the frame by that again)
+    assert abs(doc["world_T_object"][2][3]) < 0.02
+
+
+def test_task_names_what_it_takes(tmp_path, capsys):
+    urdf = _standing_box(tmp_path)
+    assert main(["execute", str(urdf), "--task", "pick_lift"]) == 2
+    assert "box.urdf: a URDF needs --grasps" in _error(capsys)
+    assert main(["execute", str(tmp_path / "nosuch.ply"), "--task", "pick_lift"]) == 2
+    assert f"object file not found: {tmp_path / 'nosuch.ply'}" in _error(capsys)
+    assert main(["execute", "teapot", "--task", "pick_lift"]) == 2
+    assert "unknown object 'teapot': without --grasps the object is a point cloud, a " \
+           "triangle mesh or a bundled object (bottle" in _error(capsys)
+
+
+def test_task_tries_the_5_best_unless_attempts_says_otherwise(monkeypatch, capsys):
+    import synthesis.grasp_list
+
+    asked = []
+    monkeypatch.setattr(synthesis.grasp_list, "synthesize",
+                        lambda *a, top_k=None, **k: asked.append(top_k) or [])
+    assert main(["execute", "can", "--task", "pick_lift"]) == 1  # no grasp: exit 1
+    assert main(["execute", "can", "--task", "pick_lift", "--attempts", "7"]) == 1
+    assert asked == [5, 7]
+    with pytest.raises(SystemExit):
+        main(["execute", "-h"])
+    assert "(default: every grasp of --grasps; with --task the 5 best)" in " ".join(
+        capsys.readouterr().out.split())
+
+
+# ----------------------------------------------------------------------------- evaluate
+
+
+@pytest.mark.parametrize("objects", ["", ","])
+def test_evaluate_without_objects_exits_2(objects, capsys):
+    assert main(["evaluate", "--objects", objects, "--instances", "1"]) == 2
+    assert f"--objects {objects!r} names no object" in _error(capsys)
+
+
+# ----------------------------------------------------------------------------- outputs
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="needs Linux's /proc")
+def test_unwritable_outputs_fail_before_the_work(queried, monkeypatch, capsys):
+    import synthesis.evaluation
+    import synthesis.execution
+
+    def no_work(*args, **kwargs):
+        raise AssertionError("the command ran before its output was checked")
+
+    monkeypatch.setattr(synthesis.evaluation, "evaluate", no_work)
+    monkeypatch.setattr(synthesis.execution, "execute", no_work)
+    can, grasps = queried
+    capsys.readouterr()
+    for argv in (["execute", str(can), "--grasps", str(grasps), "--json", "/proc/x.json"],
+                 ["evaluate", "--objects", "mug", "--instances", "1", "--json", "/proc/e.json"],
+                 ["query", str(can), "--json", "/proc/x.json"],
+                 ["decompose", str(can), "--json", "/proc/x.json"],
+                 ["clean", str(can), "-o", "/proc/c.ply"],
+                 ["clean", str(can), "-o", str(can.with_name("c.ply")), "--level",
+                  "--transform", "/proc/t.json"]):
+        assert main(argv) == 2, argv
+        path = argv[-1]
+        assert f"cannot write {path}: its folder /proc is not writable" in _error(capsys)
+
+
+def test_an_output_file_that_is_a_folder_is_refused(queried, tmp_path, capsys):
+    can, _ = queried
+    (tmp_path / "out").mkdir()
+    capsys.readouterr()
+    assert main(["query", str(can), "--json", str(tmp_path / "out")]) == 2
+    assert f"cannot write {tmp_path / 'out'}: it is a directory" in _error(capsys)
+
+
+def test_record_without_a_suffix_is_a_folder_of_frames(tmp_path, monkeypatch, capsys):
+    box_urdf = _standing_box(tmp_path)
+    grasps = _grasp_list(tmp_path / "grasps.json", [_top_grasp()])
+    monkeypatch.chdir(tmp_path)
+    assert main(["execute", str(box_urdf), "--grasps", str(grasps), "--attempts", "1",
+                 "--record", "DIR"]) == 0
+    frames = sorted(p.name for p in (tmp_path / "DIR").iterdir())
+    out = capsys.readouterr().out
+    assert f"wrote {len(frames)} frames to DIR/ (frame_0000.png ... {frames[-1]})" in out
+    assert len(frames) > 20 and frames[0] == "frame_0000.png"
+    assert not list(tmp_path.glob("DIR_*.png"))  # none beside it
+
+
+# ----------------------------------------------------------------------------- query --frame
+
+
+def test_a_frame_file_of_another_version_is_refused(queried, tmp_path, capsys):
+    can, _ = queried
+    frame = tmp_path / "frame.json"
+    frame.write_text(json.dumps({"graspkb": "frame", "version": 2,
+                                 "world_T_input": np.eye(4).tolist()}))
+    capsys.readouterr()
+    assert main(["query", str(can), "--frame", str(frame), "--json",
+                 str(tmp_path / "g.json")]) == 2
+    assert f"{frame}: frame-file version 2 is not supported (expected 1)" in _error(capsys)
