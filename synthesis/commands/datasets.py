@@ -8,7 +8,7 @@ from pathlib import Path
 
 from kb import constants as C
 from kb.vocabulary import HANDS
-from synthesis.commands import count, positive_int, seed
+from synthesis.commands import count, positive_float, positive_int, seed
 
 
 def _resolution(text: str) -> tuple[int, int]:
@@ -47,7 +47,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     mesh.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.obj or OUT.urdf")
     mesh.add_argument("--seed", type=seed, default=None,
                       help="draw a varied instance (default: the nominal one)")
-    mesh.add_argument("--scale", type=float, default=1.0, help="uniform scale (1 = real size)")
+    mesh.add_argument("--scale", type=positive_float, default=1.0,
+                      help="uniform scale (1 = real size)")
     mesh.add_argument("--overwrite", action="store_true", help="replace an existing file")
     mesh.set_defaults(func=run_mesh)
 
