@@ -163,9 +163,7 @@ def practice(kb_path: str | Path, objects: str | Sequence[str] = "all", instance
         raise ValueError("seed 0 is the evaluation's; practise on another seed (default 1)")
     kb_path = Path(kb_path)
     with KnowledgeBase.open(kb_path) as kb:  # fail early: missing, read-only, not a KB
-        if kb.readonly:
-            raise ValueError(f"{kb.path} is read-only (the bundled default is); practise "
-                             "on a copy of it")
+        kb.check_writable()
     t0 = time.perf_counter()
     kwargs = {"top_k": int(top_k), "seed": int(seed), "task": task, "hand": hand,
               "replace": bool(replace)}

@@ -20,14 +20,14 @@ read by :mod:`kb.inference`. The schema (version :data:`SCHEMA_VERSION`):
 ``rank_pool``                 grasp outcomes ``primitive, grasp, approach, task, hand`` ->
                               ``successes, failures`` (core Section 5.2.1); task ``''`` = any;
                               a version-1 file (no ``hand``: every outcome the right hand's)
-                              is rebuilt with it on a writable open and read as the right
-                              hand's on a read-only one
+                              reads as the right hand's and is rebuilt with it in its first
+                              write transaction (committed or rolled back with that write)
 ``rank_pool_trials``          one row per executed grasp with its context features
                               (:data:`kb.constants.RANK_POOL_FEATURES`), its ``object`` (``''``
                               when unknown), ``source`` (``practice`` or ``feedback``),
                               ``hand`` and ``success``: the rank pool's kernel-weighted
                               outcomes (:func:`kb.inference.kernel_outcomes`); files made
-                              before it existed gain it on a writable open and read as empty,
+                              before it existed gain it in their first write and read as empty,
                               files made before ``hand`` gain it (``right``) likewise and
                               read as the right hand's
 ``grasp_feature_counts``      per grasp type ``n`` labelled stable grasps and ``dv_sum`` of
@@ -88,7 +88,7 @@ __all__ = ["KnowledgeBase", "KnowledgeBaseError", "SCHEMA_VERSION", "COUNT_TABLE
 logger = logging.getLogger(__name__)
 
 SCHEMA_VERSION = 2  # 2: the counted rank pool is kept per hand
-_OLDEST_READABLE = 1  # 1: without it, read as the right hand's, rebuilt on a writable open
+_OLDEST_READABLE = 1  # 1: without it, read as the right hand's, upgraded with the first write
 _PRIMITIVE_SET = frozenset(PRIMITIVE_IDS)
 _REGION_SET = frozenset(REGIONS)
 _SQLITE_MAGIC = b"SQLite format 3\x00"
@@ -278,6 +278,8 @@ class KnowledgeBase:
         self._trials: dict[str, np.ndarray] | None = None
         # whether PRAGMA quick_check passed this session (run before the first write)
         self._checked = False
+        # whether an older file's schema is up to date (done in its first write transaction)
+        self._upgraded = False
         self._unwritable = False  # opened for writing, but the file system refuses it
 
     # ------------------------------------------------------------------ opening
@@ -357,11 +359,9 @@ class KnowledgeBase:
         kb._unwritable = unwritable
         try:
             if not exists:
+                kb._upgraded = True  # a new file has the current schema
                 kb._create_schema()
             kb._check_schema()
-            if not readonly:
-                kb._add_trials_table()
-                kb._add_rank_pool_hand()
         except BaseException:
             con.close()
             raise
@@ -390,34 +390,39 @@ class KnowledgeBase:
     def _has_table(self, name: str) -> bool:
         return bool(self._query("SELECT 1 FROM sqlite_master WHERE name = ?", (name,)))
 
+    def _upgrade_schema(self) -> None:
+        """Bring an older file up to the current schema. Run inside the first write
+        transaction of a session, so the upgrade commits with that write or rolls back with
+        it: a read, or a failed write, leaves an older file byte-identical (its reads already
+        cope with the older layout)."""
+        self._add_trials_table()
+        self._add_rank_pool_hand()
+
     def _add_trials_table(self) -> None:
         """Add ``rank_pool_trials`` to a file written before it existed, and its ``hand``
         column to one written before trials recorded the hand (every earlier trial was the
-        right hand's). Schema 1 stays readable by older graspkb: they ignore the extras."""
+        right hand's)."""
         if not self._has_table("rank_pool_trials"):
-            with self.transaction():
-                self._con.execute(_TRIALS_SQL)
+            self._con.execute(_TRIALS_SQL)
         elif not self._trials_have_hand():
-            with self.transaction():
-                self._con.execute("ALTER TABLE rank_pool_trials ADD COLUMN hand TEXT NOT NULL "
-                                  "DEFAULT 'right'")
+            self._con.execute("ALTER TABLE rank_pool_trials ADD COLUMN hand TEXT NOT NULL "
+                              "DEFAULT 'right'")
 
     def _add_rank_pool_hand(self) -> None:
         """Rebuild a version-1 file's counted rank pool with the ``hand`` key (every
-        earlier outcome the right hand's) and mark the file version 2, in one transaction.
-        SQLite cannot change a primary key in place: the table is copied."""
+        earlier outcome the right hand's) and mark the file version 2. SQLite cannot change
+        a primary key in place: the table is copied."""
         if not self._has_table("rank_pool") or self._rank_pool_has_hand():
             return  # (a damaged file without it says so when it is read)
         spec = COUNT_TABLES["rank_pool"]
         old = ", ".join(k for k in spec.keys if k != "hand")
         values = ", ".join(spec.values)
-        with self.transaction():
-            self._con.execute("ALTER TABLE rank_pool RENAME TO rank_pool_v1")
-            self._con.execute(_count_table_sql("rank_pool", spec))
-            self._con.execute(f"INSERT INTO rank_pool ({old}, hand, {values}) "
-                              f"SELECT {old}, 'right', {values} FROM rank_pool_v1")
-            self._con.execute("DROP TABLE rank_pool_v1")
-            self._con.execute("UPDATE schema_version SET version = ?", (SCHEMA_VERSION,))
+        self._con.execute("ALTER TABLE rank_pool RENAME TO rank_pool_v1")
+        self._con.execute(_count_table_sql("rank_pool", spec))
+        self._con.execute(f"INSERT INTO rank_pool ({old}, hand, {values}) "
+                          f"SELECT {old}, 'right', {values} FROM rank_pool_v1")
+        self._con.execute("DROP TABLE rank_pool_v1")
+        self._con.execute("UPDATE schema_version SET version = ?", (SCHEMA_VERSION,))
 
     def _rank_pool_has_hand(self) -> bool:
         return any(row[1] == "hand" for row in self._query("PRAGMA table_info(rank_pool)"))
@@ -518,18 +523,24 @@ class KnowledgeBase:
                 raise
             raise err from None
 
-    @contextlib.contextmanager
-    def transaction(self) -> Iterator[None]:
-        """One write transaction (``BEGIN IMMEDIATE`` … ``COMMIT``); nested calls join it.
-
-        Any exception rolls the whole transaction back, leaving the file as it was.
-        """
+    def check_writable(self) -> None:
+        """Raise the one-line :class:`KnowledgeBaseError` a write would raise when this
+        knowledge base cannot be written (opened read-only, or a file or folder the user may
+        not write), before long work whose result would then be lost."""
         if self._unwritable:
             raise self._unwritable_error()
         if self.readonly:
             raise KnowledgeBaseError(
                 f"knowledge base {self.path} is read-only (the bundled default is); copy it "
                 "to a file of yours or pass --kb KB.sqlite")
+
+    @contextlib.contextmanager
+    def transaction(self) -> Iterator[None]:
+        """One write transaction (``BEGIN IMMEDIATE`` … ``COMMIT``); nested calls join it.
+
+        Any exception rolls the whole transaction back, leaving the file as it was.
+        """
+        self.check_writable()
         if self._con is None:
             raise KnowledgeBaseError("the knowledge base is closed")
         if self._depth:
@@ -558,9 +569,13 @@ class KnowledgeBase:
                 raise
             raise err from None
         self._depth = 1
+        upgrading = not self._upgraded
         try:
+            if upgrading:
+                self._upgrade_schema()
             yield
             self._con.execute("COMMIT")
+            self._upgraded = self._upgraded or upgrading
         except BaseException as exc:
             self._rollback()
             if isinstance(exc, sqlite3.DatabaseError):

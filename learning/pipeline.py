@@ -234,6 +234,7 @@ def learn(log_paths: Sequence[str | Path], models_dir: str | Path | None,
     created = not (kb_path.is_file() and kb_path.stat().st_size > 0)
     kb = KnowledgeBase.open(kb_path, create=True)
     try:
+        kb.check_writable()  # a read-only file or folder: say so before the work
         if not force:
             for h, p in seen.items():
                 if kb.has_log(h):

@@ -114,7 +114,15 @@ def test_a_version_1_file_reads_as_the_right_hand_and_is_upgraded_on_write(kb_pa
         assert kb.outcome_counts("box", "g27", "top", "pick_lift", hand="left") == (0, 0)
         assert kb.outcome_table("pick_lift", "right") == {("box", "g27", "top"): (2, 0)}
     assert kb_path.read_bytes() == before
-    with KnowledgeBase.open(kb_path) as kb:  # writable: rebuilt with the hand, version 2
+    with KnowledgeBase.open(kb_path) as kb:  # writable, but only read: left as it was
+        assert kb.outcome_counts("box", "g27", "top", "pick_lift") == (2, 0)
+        with pytest.raises(RuntimeError, match="injected"):  # a failed write rolls back
+            with kb.transaction():             # the upgrade with it
+                kb.record_outcome("box", "g27", "top", "pick_lift", success=True)
+                raise RuntimeError("injected")
+        assert kb.outcome_counts("box", "g27", "top", "pick_lift") == (2, 0)
+    assert kb_path.read_bytes() == before
+    with KnowledgeBase.open(kb_path) as kb:  # a write: rebuilt with the hand, version 2
         kb.record_outcome("box", "g27", "top", "pick_lift", success=False, hand="left")
         assert kb.outcome_counts("box", "g27", "top", "pick_lift") == (2, 0)
         assert kb.outcome_counts("box", "g27", "top", "pick_lift", hand="left") == (0, 1)

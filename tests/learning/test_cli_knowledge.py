@@ -116,6 +116,11 @@ def test_learn_into_a_kb_that_cannot_be_made_or_written(learned, models_dir, tmp
     make_log([(("x", "s1"), {"grasp": "g1"})]).to_csv(other, index=False)
     before = kb.read_bytes()
     monkeypatch.setattr(store, "_may_write", lambda path: False)  # a read-only mount
+
+    def no_work(*args, **kwargs):
+        raise AssertionError("learn read the logs before finding the KB unwritable")
+
+    monkeypatch.setattr("learning.pipeline._learn_tables", no_work)
     assert main(["learn", str(other), "--models", str(models_dir), "--kb", str(kb)]) == 2
     assert capsys.readouterr().err == (f"graspkb: error: knowledge base {kb} cannot be "
                                        "written (read-only file or folder); copy it "

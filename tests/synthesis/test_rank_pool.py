@@ -173,8 +173,15 @@ def test_a_file_without_the_trials_table_reads_empty_and_gains_it(tmp_path):
     with KnowledgeBase.open(path, readonly=True) as kb:
         trials = kb.rank_pool_trials()
         assert trials["features"].shape == (0, len(FEATURES)) and len(trials["grasp"]) == 0
-    with KnowledgeBase.open(path) as kb:  # writable: the table is added
+    before = path.read_bytes()
+    with KnowledgeBase.open(path) as kb:  # writable, only read: the file stays as it was
+        assert len(kb.rank_pool_trials()["grasp"]) == 0
+    assert path.read_bytes() == before
+    with KnowledgeBase.open(path) as kb:  # the first write adds the table
+        kb.record_trials([{"primitive": "box", "grasp": "g2", "approach": "side",
+                           "success": True, **dict.fromkeys(FEATURES, 0.04)}])
         assert "rank_pool_trials" in kb.tables()
+        assert kb.rank_pool_trials()["success"].tolist() == [True]
 
 
 def test_a_file_whose_trials_lack_the_hand_reads_them_as_the_right_hands(tmp_path):
@@ -195,7 +202,7 @@ def test_a_file_whose_trials_lack_the_hand_reads_them_as_the_right_hands(tmp_pat
     con.close()
     with KnowledgeBase.open(path, readonly=True) as kb:
         assert kb.rank_pool_trials()["hand"].tolist() == ["right"]
-    with KnowledgeBase.open(path) as kb:  # writable: the column is added, right by default
+    with KnowledgeBase.open(path) as kb:  # a write adds the column, right by default
         kb.record_trials([{"primitive": "box", "grasp": "g2", "approach": "side",
                            "success": False, "hand": "left",
                            **dict.fromkeys(FEATURES, 0.04)}])
