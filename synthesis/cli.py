@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import os
 import pkgutil
 import sys
 import tempfile
@@ -92,10 +93,16 @@ def _folder_outputs(parser: argparse.ArgumentParser) -> dict[Any, set[str]]:
 def _check_output(value: str, folder_ok: bool) -> None:
     """Make the folder of an output path and check that the path can be written: a file
     that exists opens for appending, a new one could be created (a probe file in its
-    folder), and it is not a directory unless the option writes one."""
+    folder), an existing device or pipe (``/dev/stdout``, ``/dev/null``) is writable by
+    this user, and it is not a directory unless the option writes one."""
     path = Path(value)
     if path.is_dir() and not folder_ok:
         raise ValueError(f"cannot write {value}: it is a directory; give a file name")
+    if path.exists() and not path.is_file() and not path.is_dir():
+        # no probe file beside it: its folder (/dev) is the system's, not the user's
+        if not os.access(path, os.W_OK):
+            raise ValueError(f"cannot write {value}: it is not writable by this user")
+        return
     folder = path if path.is_dir() else path.parent
     try:
         folder.mkdir(parents=True, exist_ok=True)
@@ -143,8 +150,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:
         # The reader (`graspkb kb show KB | head`) went away: not an error of ours.
         # Point stdout at devnull so the interpreter's final flush does not raise again.
-        import os
-
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
     except (ValueError, OSError) as exc:  # missing, unreadable or unwritable files too

@@ -157,7 +157,15 @@ class GraspSpec:
 
     @classmethod
     def from_any(cls, item: Any, rank: int) -> GraspSpec:
-        """From a GraspSpec, a GraspCandidate-like object or a grasp-list JSON dict."""
+        """From a GraspSpec, a GraspCandidate-like object or a grasp-list JSON dict.
+
+        Raises
+        ------
+        ValueError
+            Naming the grasp and the field: a missing pose or grasp type, a pose that is
+            not a finite rigid (4, 4), an ``aperture`` or ``depth`` that is not a finite
+            number, a ``rank`` that is not an integer >= 1, a text field that is not text.
+        """
         if isinstance(item, GraspSpec):
             return item
         get = item.get if isinstance(item, Mapping) else (lambda k, d=None: getattr(item, k, d))
@@ -167,24 +175,56 @@ class GraspSpec:
             final = _check_pose(get("object_T_grasp"), "object_T_grasp")
         except (TypeError, KeyError) as exc:
             raise ValueError(f"grasp {rank} lacks grasp/object_T_pregrasp/object_T_grasp: "
-                             f"{exc}") from exc
-        aperture = get("aperture")
-        return cls(
-            rank=int(get("rank") or rank), grasp=gid, object_T_pregrasp=pre,
-            object_T_grasp=final,
-            aperture=float(aperture) if aperture is not None else 0.05,
-            approach=get("approach"), part=get("part"), primitive=get("primitive"),
-            variant=get("variant"),
-            depth=float(get("depth")) if get("depth") is not None else None,
-            features=({str(k): float(v) for k, v in get("features").items()}
-                      if isinstance(get("features"), Mapping) and get("features") else None),
-        )
+                             f"{exc}") from None
+        except ValueError as exc:
+            raise ValueError(f"grasp {rank}: {exc}") from None
+        try:
+            listed = get("rank")
+            if listed is not None and (isinstance(listed, bool)
+                                       or not isinstance(listed, (int, np.integer))
+                                       or listed < 1):
+                raise ValueError(f"\"rank\" must be an integer >= 1, got {listed!r:.40}")
+            aperture = get("aperture")
+            if isinstance(aperture, float) and np.isnan(aperture):
+                aperture = None  # GraspCandidate's "not given"
+            aperture = _number(aperture, "aperture")
+            if aperture is not None and aperture < 0:
+                raise ValueError(f"\"aperture\" must be a width >= 0 (m), got {aperture:g}")
+            text = {k: get(k) for k in ("approach", "part", "primitive", "variant")}
+            for k, v in text.items():
+                if v is not None and not isinstance(v, str):
+                    raise ValueError(f"\"{k}\" must be text, got {v!r:.40}")
+            features = get("features")
+            return cls(
+                rank=int(listed or rank), grasp=gid, object_T_pregrasp=pre,
+                object_T_grasp=final, aperture=0.05 if aperture is None else aperture,
+                depth=_number(get("depth"), "depth"),
+                features=({str(k): _number(v, f"features.{k}") for k, v in features.items()}
+                          if isinstance(features, Mapping) and features else None),
+                **text,
+            )
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"grasp {rank}: {exc}") from None
+
+
+def _number(value: Any, name: str) -> float | None:
+    """A finite float of a JSON number (None stays None), or a ValueError naming it."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"\"{name}\" must be a number (m), got {value!r:.40}")
+    if not np.isfinite(value):
+        raise ValueError(f"\"{name}\" must be finite, got {value!r}")
+    return float(value)
 
 
 def _check_pose(T: ArrayLike, name: str) -> NDArray[np.float64]:
     if T is None:
         raise KeyError(name)
-    A = np.asarray(T, dtype=np.float64)
+    try:
+        A = np.asarray(T, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a (4, 4) pose of numbers, got {T!r:.60}") from None
     if A.shape != (4, 4) or not np.all(np.isfinite(A)):
         raise ValueError(f"{name} must be a finite (4, 4) pose, got shape {A.shape}")
     if not np.allclose(A[:3, :3].T @ A[:3, :3], np.eye(3), atol=1e-4):
@@ -379,26 +419,35 @@ class _SQModel:
     input_T_object: NDArray[np.float64]
 
 
-def model_from_grasp_list(data: Mapping[str, Any]) -> Any:
+def model_from_grasp_list(data: Mapping[str, Any], where: str = '"object"') -> Any:
     """The decomposition stored in a grasp-list document (``object.parts`` superquadrics).
 
     Returns an object with ``.parts`` (``.region``, ``.superquadric``) and
     ``.input_T_object`` that :func:`object_from_model` and :func:`execute` accept, or
     None when the document holds no fitted superquadric. A superquadric's ``rotation``
     matrix, when stored, is used as is (its Euler angles round-trip only to ~1e-16, and
-    the simulation's contacts follow such differences).
+    the simulation's contacts follow such differences). ``object`` is checked by
+    :func:`synthesis.grasp_list.object_parts`; ``where`` names it in the errors (an
+    execution result's ``"model"``).
+
+    Raises
+    ------
+    ValueError
+        A malformed ``object`` or superquadric, naming ``where`` and the part.
     """
+    from synthesis.grasp_list import object_parts
+
     parts = []
-    for part in (data.get("object") or {}).get("parts", []):
+    for part in object_parts(data.get("object"), where):
         sq = part.get("superquadric")
         if not sq:
             continue
         try:
             superquadric = _superquadric(sq)
         except (KeyError, TypeError, ValueError) as exc:
-            raise ValueError(f"grasp list: part {part.get('region')!r} has a malformed "
+            raise ValueError(f"{where}: part {part['region']!r} has a malformed "
                              f"superquadric ({exc})") from None
-        parts.append(_SQPart(str(part.get("region")), superquadric))
+        parts.append(_SQPart(part["region"], superquadric))
     if not parts:
         return None
     return _SQModel(tuple(parts), _check_pose(data["world_T_object"], "world_T_object"))
@@ -432,14 +481,18 @@ def model_to_dict(model: Any) -> dict[str, Any]:
 
 
 def check_cloud_matches(cloud: str | Path, model: Any, listed: str | None = None,
-                        what: str = "the grasp list", n_points: int | None = None) -> None:
+                        what: str = "the grasp list", n_points: int | None = None, *,
+                        sha256: str | None = None, scale: float | None = None) -> None:
     """Refuse a cloud file that is not the one ``model`` was decomposed from.
 
     Execution builds a cloud's body from the stored superquadrics, so another cloud would
-    silently simulate the stored object. ``listed`` is the cloud the list names (the same
-    file passes at once); otherwise the cloud must have the ``n_points`` finite points the
-    decomposition's parts hold, when known, and lie within a median ``SIM_CLOUD_MISMATCH`` of
-    the model's surfaces (in ``model.input_T_object``).
+    silently simulate the stored object. A file whose SHA-256 is ``sha256`` (the list's
+    ``cloud_sha256``) is that cloud, byte for byte, and passes at once; any other file (or
+    any file, without ``sha256``: its name says nothing, it may have been rewritten) is
+    read, its coordinates times ``scale`` (the list's, 0.001 for millimetres), and must
+    have the ``n_points`` finite points the decomposition used, when known, and lie within
+    a median ``SIM_CLOUD_MISMATCH`` of the model's surfaces (in ``model.input_T_object``).
+    ``listed`` is the cloud the list names, for the message.
 
     Raises
     ------
@@ -447,14 +500,19 @@ def check_cloud_matches(cloud: str | Path, model: Any, listed: str | None = None
         Naming both clouds and what differs.
     """
     from decomposition import load_cloud
+    from synthesis.grasp_list import cloud_sha256
 
     path = Path(cloud)
-    if listed and Path(listed).exists() and Path(listed).resolve() == path.resolve():
+    if sha256 is not None and path.is_file() and cloud_sha256(path) == sha256:
         return
-    points, _ = load_cloud(path)
+    points, _ = load_cloud(path, scale=scale)
     points = points[np.isfinite(points).all(axis=1)]
-    computed = f" ({Path(listed).name})" if listed else ""
-    mismatch = f"{path.name} is not the cloud {what} was computed on{computed}"
+    if listed and Path(listed).exists() and Path(listed).resolve() == path.resolve():
+        computed = " (the file changed since)" if sha256 is not None else ""
+    else:
+        computed = f" ({Path(listed).name})" if listed else ""
+    scaled = "" if scale is None or scale == 1 else f" (read at scale {scale:g})"
+    mismatch = f"{path.name}{scaled} is not the cloud {what} was computed on{computed}"
     fix = f"pass that cloud, or query {path.name} first"
     if n_points is not None and len(points) != n_points:
         raise ValueError(f"{mismatch}: it has {len(points)} points, that one {n_points}; "
@@ -464,8 +522,12 @@ def check_cloud_matches(cloud: str | Path, model: Any, listed: str | None = None
     fitted = [p.superquadric for p in model.parts if p.superquadric is not None]
     distance = float(np.median(np.min([sq.radial_distance(local) for sq in fitted], axis=0)))
     if distance > C.SIM_CLOUD_MISMATCH:
+        from decomposition.io import guess_extent
+
+        hint = (" (in millimetres? add --scale 0.001)"
+                if scale is None and guess_extent(points) > C.UNIT_WARNING_EXTENT else "")
         raise ValueError(f"{mismatch}: its points lie {100 * distance:.1f} cm (median) from "
-                         f"that object's parts; {fix}")
+                         f"that object's parts; {fix}{hint}")
 
 
 def _vhacd(mesh_path: Path) -> Path:
@@ -696,9 +758,6 @@ class Recorder:
         if self.folder:
             return f"{n} frames to {self.path}{os.sep} ({first.name} ... {last.name})"
         return f"{n} frames beside {self.path}: {first.name} ... {last.name}"
-
-
-_Recorder = Recorder  # the name replay and older callers use
 
 
 @dataclass
@@ -933,7 +992,7 @@ def _lowest_point(hand: HandModel, world_T_hand: NDArray, q: NDArray) -> float:
 
 
 def _attempt(sim: _Sim, spec: GraspSpec, obj: SimObject, world_T_object: NDArray,
-             rng: np.random.Generator, noise: float, recorder: _Recorder, frame0: int
+             rng: np.random.Generator, noise: float, recorder: Recorder, frame0: int
              ) -> tuple[Attempt, int]:
     t_start = time.perf_counter()
     hand = sim.hand
@@ -1199,14 +1258,19 @@ def result_json(attempts: Sequence[Attempt], *, task: str | None = None,
                 obj: str | None = None, grasps_file: str | None = None,
                 hand: str | None = None, world_T_object: ArrayLike | None = None,
                 model: Any = None, seed: int | None = None,
-                grasps_sha256: str | None = None) -> dict[str, Any]:
+                grasps_sha256: str | None = None, object_sha256: str | None = None,
+                object_points: int | None = None, scale: float | None = None
+                ) -> dict[str, Any]:
     """The execution-result document (input of ``graspkb feedback`` and ``graspkb replay``).
 
     ``hand`` is the hand that executed; each attempt carries the poses it executed
     (:meth:`Attempt.to_dict`), and ``world_T_object`` (the grasps' object frame in the
     world), ``model`` (the decomposition's superquadrics, :func:`model_to_dict`) and
     ``seed`` (a bundled object's instance) are what ``graspkb replay`` needs to run them
-    again without the grasp list; ``grasps_sha256`` is the grasp list file's hash.
+    again without the grasp list; ``grasps_sha256`` is the grasp list file's hash. For a
+    cloud file ``obj``, ``object_sha256`` (its hash), ``object_points`` (its finite points)
+    and ``scale`` (the factor its coordinates were read at) let replay tell that the file
+    is still the cloud ``model`` was decomposed from (:func:`check_cloud_matches`).
     """
     doc: dict[str, Any] = {
         "graspkb": "execution-result",
@@ -1218,8 +1282,10 @@ def result_json(attempts: Sequence[Attempt], *, task: str | None = None,
         "success": any(a.success for a in attempts),
         "attempts": [a.to_dict() for a in attempts],
     }
-    if grasps_sha256 is not None:
-        doc["grasps_sha256"] = grasps_sha256
+    for key, value in (("grasps_sha256", grasps_sha256), ("object_sha256", object_sha256),
+                       ("object_points", object_points), ("scale", scale)):
+        if value is not None:
+            doc[key] = value
     if seed is not None:
         doc["seed"] = int(seed)
     if world_T_object is not None:

@@ -58,7 +58,9 @@ __all__ = [
     "GraspCandidate",
     "GraspQuery",
     "MIN_POINTS",
+    "cloud_sha256",
     "load_frame",
+    "object_parts",
     "query_points",
     "read_grasp_list",
     "save_frame",
@@ -591,9 +593,21 @@ def _object_dict(q: GraspQuery) -> dict[str, Any]:
             "identity": q.identity, "object_posterior": q.object_posterior}
 
 
+def cloud_sha256(path: str | Path) -> str:
+    """The SHA-256 (hex) of a cloud file's bytes: a grasp list's ``cloud_sha256``, which
+    tells that a cloud file is still the one the list was computed on."""
+    import hashlib
+
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
 def write_grasp_list(
     path: str | Path, query: GraspQuery, cloud: str | None = None, explain: bool = False,
-    input_T_world: ArrayLike | None = None,
+    input_T_world: ArrayLike | None = None, *, scale: float | None = None,
 ) -> Path:
     """Write the JSON of a query (common brief, "Grasp candidates").
 
@@ -604,7 +618,10 @@ def write_grasp_list(
     query : GraspQuery
         From :func:`synthesize_query`.
     cloud : str, optional
-        Where the cloud came from.
+        Where the cloud came from. When it names a file, its SHA-256 (``cloud_sha256``)
+        and the number of points the query used (``cloud_points``) are written too:
+        ``graspkb execute --grasps`` accepts that file unchanged without reading it, and
+        checks any other cloud against the list's parts.
     explain : bool
         Also write the discarded candidates (key ``discarded``).
     input_T_world : array_like, shape (4, 4), optional
@@ -612,7 +629,14 @@ def write_grasp_list(
         --level``'s ``world_T_input``): then ``input_T_world`` and each grasp's
         ``input_T_grasp`` and ``input_T_pregrasp`` (hand poses in that frame) are written
         too, for a robot that works in it.
+    scale : float, optional
+        The factor the cloud file's coordinates were multiplied by (``--scale``; 0.001 for
+        millimetres), written as ``scale``: a cloud checked against the list is read at it.
     """
+    if scale is not None and (isinstance(scale, bool) or not isinstance(scale, (int, float))
+                              or not 0 < scale < float("inf")):
+        raise ValueError(f"scale must be a positive number (0.001 for millimetres), got "
+                         f"{scale!r}")
     data: dict[str, Any] = {
         "graspkb": FORMAT, "version": VERSION, "cloud": cloud, "task": query.task,
         "hand": query.hand,
@@ -621,6 +645,11 @@ def write_grasp_list(
         "grasps": [c.to_dict() for c in query.candidates],
         "timings": query.timings,
     }
+    if cloud is not None and Path(cloud).is_file():
+        data["cloud_sha256"] = cloud_sha256(cloud)
+        data["cloud_points"] = len(query.model.points)
+    if scale is not None:
+        data["scale"] = float(scale)
     if explain:
         data["discarded"] = [c.to_dict() for c in query.discarded]
     if input_T_world is not None:
@@ -642,7 +671,9 @@ def read_grasp_list(path: str | Path) -> dict[str, Any]:
     -------
     dict
         The file's keys, with ``world_T_object`` a (4, 4) array and ``grasps`` (and
-        ``discarded`` when present) lists of :class:`GraspCandidate`.
+        ``discarded`` when present) lists of :class:`GraspCandidate`; ``object`` is
+        checked by :func:`object_parts`, and ``cloud_sha256``, ``cloud_points`` and
+        ``scale`` (lists written before them lack them) are checked when present.
     """
     path = Path(path)
     data = read_json(path)
@@ -667,6 +698,7 @@ def read_grasp_list(path: str | Path) -> dict[str, Any]:
                 check(data[key])
             except ValueError as exc:
                 raise ValueError(f"{path}: \"{key}\": {exc}") from None
+    _check_cloud_fields(data, path)
     regions = _object_regions(data, path)
     data["grasps"] = _grasp_entries(data["grasps"], "grasps", regions, path)
     if "discarded" in data:
@@ -677,15 +709,72 @@ def read_grasp_list(path: str | Path) -> dict[str, Any]:
 _VARIANTS = (None, "right", "left", "front", "back")
 
 
+def object_parts(obj: Any, where: str = '"object"') -> list[Mapping[str, Any]]:
+    """The parts of a grasp list's ``object`` (or an execution result's ``model``), or a
+    one-line ValueError naming ``where`` and the field.
+
+    The one check of that document, for every reader: :func:`read_grasp_list` (the
+    regions its grasps may name), ``graspkb execute`` (the point count) and
+    :func:`synthesis.execution.model_from_grasp_list` (the superquadrics). ``obj`` None, or
+    without ``parts``, holds no parts; otherwise ``obj`` is a JSON object whose ``parts``
+    is a list of objects, each with a ``region`` of :data:`kb.vocabulary.REGIONS`,
+    ``points`` (when given) an integer >= 0 and ``superquadric`` (when given) an object.
+    """
+    if obj is None:
+        return []
+    if not isinstance(obj, Mapping):
+        raise ValueError(f"{where} must be an object with a \"parts\" list, got "
+                         f"{type(obj).__name__} {obj!r:.60}")
+    parts = obj.get("parts")
+    if parts is None:
+        return []
+    if not isinstance(parts, list):
+        raise ValueError(f"{where}.parts must be a list of parts, got "
+                         f"{type(parts).__name__} {parts!r:.60}")
+    for i, part in enumerate(parts):
+        at = f"{where}.parts[{i}]"
+        if not isinstance(part, Mapping):
+            raise ValueError(f"{at} must be an object with region and superquadric, got "
+                             f"{part!r:.60}")
+        if part.get("region") not in REGIONS:
+            raise ValueError(f"{at}: \"region\" must be one of {', '.join(REGIONS)}, got "
+                             f"{part.get('region')!r:.60}")
+        n = part.get("points")
+        if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n < 0):
+            raise ValueError(f"{at} ({part['region']}): \"points\" must be an integer >= 0, "
+                             f"got {n!r:.60}")
+        sq = part.get("superquadric")
+        if sq is not None and not isinstance(sq, Mapping):
+            raise ValueError(f"{at} ({part['region']}): \"superquadric\" must be an object "
+                             f"of a1 ... psi, got {sq!r:.60}")
+    return parts
+
+
 def _object_regions(data: Mapping[str, Any], path: Path) -> tuple[str, ...]:
     """The regions of the list's object parts (every region when it lists none)."""
-    obj = data.get("object") or {}
-    parts = obj.get("parts") if isinstance(obj, Mapping) else None
-    if not isinstance(parts, list) or not parts:
-        return REGIONS
-    if not all(isinstance(p, Mapping) for p in parts):
-        raise ValueError(f"{path}: object.parts must be a list of objects")
-    return tuple(str(p.get("region")) for p in parts)
+    parts = object_parts(data.get("object"), f'{path}: "object"')
+    return tuple(p["region"] for p in parts) if parts else REGIONS
+
+
+def _check_cloud_fields(data: Mapping[str, Any], path: Path) -> None:
+    """``cloud`` a string, ``cloud_sha256`` 64 hex digits, ``cloud_points`` an integer >= 0
+    and ``scale`` a positive number, each when present."""
+    cloud = data.get("cloud")
+    if cloud is not None and not isinstance(cloud, str):
+        raise ValueError(f"{path}: \"cloud\" must be the cloud's file name, got {cloud!r:.60}")
+    digest = data.get("cloud_sha256")
+    if digest is not None and not (isinstance(digest, str) and len(digest) == 64
+                                   and all(c in "0123456789abcdef" for c in digest)):
+        raise ValueError(f"{path}: \"cloud_sha256\" must be 64 hex digits (the cloud file's "
+                         f"SHA-256), got {digest!r:.60}; remove it or query again")
+    n = data.get("cloud_points")
+    if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n < 0):
+        raise ValueError(f"{path}: \"cloud_points\" must be an integer >= 0, got {n!r:.60}")
+    scale = data.get("scale")
+    if scale is not None and (isinstance(scale, bool) or not isinstance(scale, (int, float))
+                              or not 0 < scale < float("inf")):
+        raise ValueError(f"{path}: \"scale\" must be a positive number (0.001 for "
+                         f"millimetres), got {scale!r:.60}")
 
 
 def _grasp_entries(entries: Any, key: str, regions: Sequence[str], path: Path

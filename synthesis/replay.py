@@ -232,10 +232,13 @@ def replay_result(
     """Re-execute (and record) the attempts of an execution result.
 
     The same grasps, in the same order, are executed again (every attempt, successes
-    included) on the result's object (or ``obj``), by the hand that executed them, with
-    the result's seed. A result of ``graspkb execute --json`` holds what it executed (each
+    included) on the result's object (or ``obj``), by the hand that executed them (an
+    older result, which does not say: its grasp list's hand, else the right), with the
+    result's seed. A result of ``graspkb execute --json`` holds what it executed (each
     attempt's poses, the object frame and its superquadrics); an older one names its grasp
     list, which is read instead and refused when it no longer holds the executed grasps.
+    A cloud is built from those superquadrics, so the cloud file must still be the one
+    they were fitted to (its recorded hash, or its points on their surfaces).
 
     Raises
     ------
@@ -250,26 +253,64 @@ def replay_result(
     path = Path(result_path)
     doc = read_execution_result(path)
     attempts = _checked_attempts(doc, path)
+    seed = doc.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"{path}: \"seed\" must be an integer >= 0, got {seed!r:.40}")
+    listed_hand = None
     if all("object_T_grasp" in a for a in attempts):
         grasps, world_T_object, stored = _recorded_grasps(doc, attempts, path)
         listed = None
     else:
-        grasps, world_T_object, stored, listed = _listed_grasps(doc, attempts, path)
+        grasps, world_T_object, stored, listed, listed_hand = _listed_grasps(doc, attempts,
+                                                                             path)
+    hand = _result_hand(doc, path, listed_hand)
     target = obj if obj is not None else doc.get("object")
     if target is None:
         raise ValueError(f"{path} does not name its object; pass --object")
     source = Path(str(target))
     model = stored
     if source.is_file() and not _is_physical(source) and stored is not None:
-        if obj is not None and str(obj) != str(doc.get("object")):
-            check_cloud_matches(source, stored, listed or doc.get("object"), what=path.name)
+        other = obj is not None and str(obj) != str(doc.get("object"))
+        if other or doc.get("object_sha256") is not None:
+            check_cloud_matches(source, stored, listed or doc.get("object"), what=path.name,
+                                n_points=_optional(doc, "object_points", int, path),
+                                sha256=_optional(doc, "object_sha256", str, path),
+                                scale=_optional(doc, "scale", float, path))
         target, model = stored, None  # a cloud: the superquadrics the grasps were run on
-    seed = doc.get("seed", 0)
-    if not isinstance(seed, int) or seed < 0:
-        raise ValueError(f"{path}: \"seed\" must be an integer >= 0, got {seed!r}")
     return execute(grasps, target, world_T_object=world_T_object, model=model,
-                   hand=doc.get("hand") or "right", seed=seed, record=record, gui=gui,
-                   stop_on_success=False)
+                   hand=hand, seed=seed, record=record, gui=gui, stop_on_success=False)
+
+
+def _optional(doc: dict[str, Any], key: str, kind: type, path: Path) -> Any:
+    """``doc[key]`` when it is a ``kind`` (an int or float for a float), None when absent."""
+    value = doc.get(key)
+    kinds = (int, float) if kind is float else (kind,)
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, kinds) or (
+            kind is not str and not 0 <= value < float("inf")):
+        raise ValueError(f"{path}: \"{key}\" must be {'text' if kind is str else 'a number >= 0'}"
+                         f", got {value!r:.40}; remove it or re-run graspkb execute --json")
+    return value
+
+
+def _result_hand(doc: dict[str, Any], path: Path, listed: str | None) -> str:
+    """The hand that executed: the result's, else (a result written before it recorded
+    the hand) its grasp list's (``listed``, or read from the list it names), else right."""
+    from kb.vocabulary import check_hand
+
+    hand = doc.get("hand")
+    if hand is None and listed is None and doc.get("grasps"):
+        try:
+            listed = _grasp_list_of(doc, path)[1].get("hand")
+        except (OSError, ValueError) as exc:  # gone or changed: the default hand
+            log.warning("%s records no hand and its grasp list cannot say (%s): replaying "
+                        "with the right hand", path.name, exc)
+    hand = hand if hand is not None else listed or "right"
+    try:
+        return check_hand(hand)
+    except ValueError as exc:
+        raise ValueError(f"{path}: \"hand\": {exc}") from None
 
 
 def _checked_attempts(doc: dict[str, Any], path: Path) -> list[dict[str, Any]]:
@@ -299,32 +340,39 @@ def _recorded_grasps(doc: dict[str, Any], attempts: list[dict[str, Any]], path: 
                          "(the grasps' object frame); re-run graspkb execute --json")
     try:
         grasps = [GraspSpec.from_any(a, a["rank"]) for a in attempts]
-        stored = model_from_grasp_list({"object": doc.get("model") or {},
-                                        "world_T_object": doc["world_T_object"]})
+        stored = model_from_grasp_list({"object": doc.get("model"),
+                                        "world_T_object": doc["world_T_object"]}, '"model"')
         world_T_object = _check_pose(doc["world_T_object"], "world_T_object")
     except ValueError as exc:
         raise ValueError(f"{path}: {exc}") from None
     return grasps, world_T_object, stored
 
 
-def _listed_grasps(doc: dict[str, Any], attempts: list[dict[str, Any]], path: Path
-                   ) -> tuple[list[Any], Any, Any, str | None]:
-    """An older result's grasps, from the grasp list it names, which must still hold
-    them: the same file (its hash, when recorded) or the same grasp at every rank."""
-    import hashlib
-
-    from synthesis.execution import model_from_grasp_list
+def _grasp_list_of(doc: dict[str, Any], path: Path) -> tuple[Path, dict[str, Any]]:
+    """The grasp list an execution result names (relative to the result's folder when it
+    is not where the execution ran), read."""
     from synthesis.grasp_list import read_grasp_list
+
+    grasps_path = Path(doc["grasps"])
+    if not grasps_path.is_absolute() and not grasps_path.exists():
+        grasps_path = path.parent / grasps_path
+    return grasps_path, read_grasp_list(grasps_path)
+
+
+def _listed_grasps(doc: dict[str, Any], attempts: list[dict[str, Any]], path: Path
+                   ) -> tuple[list[Any], Any, Any, str | None, str | None]:
+    """An older result's grasps, from the grasp list it names, which must still hold
+    them: the same file (its hash, when recorded) or the same grasp at every rank. Also
+    the cloud and the hand the list names."""
+    from synthesis.execution import model_from_grasp_list
+    from synthesis.grasp_list import cloud_sha256
 
     if not doc.get("grasps"):
         raise ValueError(f"{path} neither holds its grasps' poses nor names its grasp list; "
                          "re-run `graspkb execute ... --json RESULT.json`")
-    grasps_path = Path(doc["grasps"])
-    if not grasps_path.is_absolute() and not grasps_path.exists():
-        grasps_path = path.parent / grasps_path
-    data = read_grasp_list(grasps_path)
+    grasps_path, data = _grasp_list_of(doc, path)
     recorded = doc.get("grasps_sha256")
-    if recorded and hashlib.sha256(grasps_path.read_bytes()).hexdigest() != recorded:
+    if recorded and cloud_sha256(grasps_path) != recorded:
         raise ValueError(f"{grasps_path} changed since {path.name} was executed (its hash "
                          "differs): the executed grasps cannot be replayed from it")
     by_rank = {g.rank: g for g in data["grasps"]}
@@ -339,7 +387,8 @@ def _listed_grasps(doc: dict[str, Any], attempts: list[dict[str, Any]], path: Pa
                              f"{_describe(now) if now else 'missing'}")
         grasps.append(g)
     cloud = data.get("cloud") if isinstance(data.get("cloud"), str) else None
-    return grasps, data["world_T_object"], model_from_grasp_list(data), cloud
+    stored = model_from_grasp_list(data, f'{grasps_path}: "object"')
+    return grasps, data["world_T_object"], stored, cloud, data.get("hand")
 
 
 def _describe(key: tuple) -> str:

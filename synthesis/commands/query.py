@@ -106,7 +106,7 @@ def run_query(args: argparse.Namespace) -> int:
         _print_discarded(q.discarded, out)
     if args.json:
         write_grasp_list(args.json, q, cloud=str(args.cloud), explain=args.explain,
-                         input_T_world=input_T_world)
+                         input_T_world=input_T_world, scale=args.scale)
         print(f"wrote {args.json}", file=out)
     if args.plot:
         from synthesis.plotting import plot_query

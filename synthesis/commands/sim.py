@@ -16,7 +16,7 @@ from typing import Any
 
 from kb.vocabulary import HANDS
 from synthesis.cli import EXIT_NO_RESULT, EXIT_OK, UsageError
-from synthesis.commands import positive_float, seed
+from synthesis.commands import positive_float, positive_int, seed
 
 __all__ = ["register", "run_evaluate", "run_execute", "run_replay"]
 
@@ -46,7 +46,7 @@ def register(subparsers: Any) -> None:
     src.add_argument("--task", help="no grasp list: render/decompose the object and query "
                                     "the knowledge base for this task")
     ex.add_argument("--kb", help="knowledge base for --task (default: the bundled one)")
-    ex.add_argument("--attempts", type=int, default=None, metavar="K",
+    ex.add_argument("--attempts", type=positive_int, default=None, metavar="K",
                     help="try at most K grasps (default: every grasp of --grasps; with "
                          "--task the 5 best)")
     ex.add_argument("--hand", choices=HANDS, default=None,
@@ -56,7 +56,7 @@ def register(subparsers: Any) -> None:
     ex.add_argument("--json", metavar="RESULT.json", help="write the execution result")
     ex.add_argument("--scale", type=positive_float, default=None,
                     help="multiply a cloud's coordinates by S first (0.001 for millimetres; "
-                         "without --grasps)")
+                         "with --grasps the list's own scale is used, and S must equal it)")
     ex.add_argument("--seed", type=seed, default=0, help="seed (object instance, noise)")
     ex.set_defaults(func=run_execute)
 
@@ -67,7 +67,7 @@ def register(subparsers: Any) -> None:
                     "success within the top 5 and mean attempts, with two baselines "
                     "(a random feasible grasp; a side power grasp at the centroid).")
     ev.add_argument("--objects", default="all", help="'all' or comma-separated names")
-    ev.add_argument("--instances", type=int, default=3, metavar="N",
+    ev.add_argument("--instances", type=positive_int, default=3, metavar="N",
                     help="instances (seed, pose, camera) per object (default 3)")
     ev.add_argument("--kb", help="knowledge base (default: the bundled one)")
     ev.add_argument("--task", default="pick_lift", help="task of the queries")
@@ -128,14 +128,15 @@ class _Plan:
     stored: Any               # the decomposition the result keeps for replay
     task: str | None
     hand: str
-    sha256: str | None = None
+    sha256: str | None = None         # the grasp list's
+    cloud_sha256: str | None = None   # a cloud file simulated from `stored`: its hash,
+    cloud_points: int | None = None   # its finite points
+    scale: float | None = None        # and the factor its coordinates were read at
 
 
 def run_execute(args: argparse.Namespace) -> int:
     from synthesis.execution import Recorder, execute, load_object, result_json
 
-    if args.attempts is not None and args.attempts < 1:
-        raise ValueError(f"--attempts must be >= 1, got {args.attempts}")
     plan = _plan_from_list(args) if args.grasps else _plan_from_query(args)
     if not plan.grasps:
         print("graspkb: the grasp list holds no feasible grasp" if args.grasps else
@@ -156,7 +157,9 @@ def run_execute(args: argparse.Namespace) -> int:
         doc = result_json(attempts, task=plan.task, obj=str(args.object),
                           grasps_file=args.grasps, hand=plan.hand,
                           world_T_object=plan.world_T_object, model=plan.stored,
-                          seed=args.seed, grasps_sha256=plan.sha256)
+                          seed=args.seed, grasps_sha256=plan.sha256,
+                          object_sha256=plan.cloud_sha256, object_points=plan.cloud_points,
+                          scale=plan.scale)
         Path(args.json).write_text(json.dumps(doc, indent=1))
         print(f"wrote {args.json}")
     # Attempts that ran are a result (they feed `graspkb feedback`), lifted or not; 1 is
@@ -166,36 +169,55 @@ def run_execute(args: argparse.Namespace) -> int:
 
 def _plan_from_list(args: argparse.Namespace) -> _Plan:
     """``--grasps``: the list's grasps, frame and stored decomposition. A cloud is built
-    from the very superquadrics the grasps were computed on, so it must be that cloud."""
-    import hashlib
+    from the very superquadrics the grasps were computed on, so it must be that cloud (the
+    list's file unchanged, or a cloud on its parts, read at the list's ``--scale``)."""
+    import math
 
     from synthesis.execution import check_cloud_matches, model_from_grasp_list
+    from synthesis.grasp_list import cloud_sha256
 
-    if args.scale is not None:
-        raise UsageError("--scale applies to a cloud queried here; with --grasps the "
-                         "grasp list holds the object it was computed on")
     if args.kb is not None:
         raise UsageError("--kb applies to --task (the knowledge base queried here); with "
                          "--grasps the grasp list is already ranked")
     data = _load_grasps(args.grasps)
+    grasps_name = Path(args.grasps).name
+    scale = data.get("scale")
+    if args.scale is not None:
+        if scale is not None and not math.isclose(args.scale, scale, rel_tol=1e-9):
+            raise UsageError(f"--scale {args.scale:g} differs from the scale {scale:g} "
+                             f"{grasps_name} was queried at; leave --scale out (the list's "
+                             "is used)")
+        scale = args.scale
+    elif scale is not None and scale != 1:
+        log.info("reading %s at the scale %g %s was queried at", args.object, scale,
+                 grasps_name)
     listed = data.get("hand")
     hand = args.hand or listed or "right"
     if args.hand and listed and args.hand != listed:
         log.warning("the grasps in %s were computed for the %s hand; the %s hand meets "
                     "them mirrored (query again with --hand %s)", args.grasps, listed,
                     args.hand, args.hand)
-    stored = model_from_grasp_list(data)
+    stored = model_from_grasp_list(data, f'{args.grasps}: "object"')
     source = Path(args.object)
     obj: Any = args.object
     model = stored
-    if source.exists() and not source.is_dir() and not _is_physical(source) \
-            and stored is not None:
+    cloud: tuple[str | None, int | None, float | None] = (None, None, None)
+    is_cloud = source.exists() and not source.is_dir() and not _is_physical(source)
+    if is_cloud and stored is not None:
+        n_points = _listed_points(data)
         check_cloud_matches(source, stored, _listed_cloud(data, Path(args.grasps)),
-                            what=Path(args.grasps).name, n_points=_listed_points(data))
+                            what=grasps_name, n_points=n_points,
+                            sha256=data.get("cloud_sha256"), scale=scale)
         obj, model = stored, None
-    sha256 = hashlib.sha256(Path(args.grasps).read_bytes()).hexdigest()
+        cloud = (cloud_sha256(source), n_points, scale)
+    elif args.scale is not None:
+        raise UsageError("--scale applies to a point-cloud file; a mesh, a URDF or a "
+                         "bundled object is simulated in metres" if not is_cloud else
+                         f"--scale applies to a cloud checked against the list's parts, and "
+                         f"{grasps_name} holds no superquadric; leave --scale out")
+    sha256 = cloud_sha256(args.grasps)
     return _Plan(obj, data["grasps"], data["world_T_object"], model, stored,
-                 data.get("task"), hand, sha256)
+                 data.get("task"), hand, sha256, *cloud)
 
 
 def _listed_cloud(data: dict[str, Any], grasps_path: Path) -> str | None:
@@ -211,10 +233,14 @@ def _listed_cloud(data: dict[str, Any], grasps_path: Path) -> str | None:
 
 
 def _listed_points(data: dict[str, Any]) -> int | None:
-    """How many points the list's decomposition holds (its parts' ``points``), or None
-    when a part does not say."""
-    counts = [p.get("points") for p in (data.get("object") or {}).get("parts", [])]
-    if not counts or not all(isinstance(n, int) and n >= 0 for n in counts):
+    """How many points the list's query used (``cloud_points``; an older list: the sum of
+    its parts' ``points``), or None when it does not say."""
+    if data.get("cloud_points") is not None:
+        return int(data["cloud_points"])
+    from synthesis.grasp_list import object_parts
+
+    counts = [p.get("points") for p in object_parts(data.get("object"))]
+    if not counts or any(n is None for n in counts):
         return None
     return sum(counts)
 
@@ -252,8 +278,13 @@ def _plan_from_query(args: argparse.Namespace) -> _Plan:
                             top_k=args.attempts or 5, random_state=args.seed)
     world_T_object = np.array(model.input_T_object, dtype=float)
     world_T_object[2, 3] -= raised  # execute raises the frame with the body
+    cloud: tuple[str | None, int | None, float | None] = (None, None, None)
+    if obj is None:  # a cloud file, simulated from its decomposition
+        from synthesis.grasp_list import cloud_sha256
+
+        cloud = (cloud_sha256(source), len(model.points), args.scale)
     return _Plan(model if obj is None else obj, grasps, world_T_object, model, model,
-                 args.task, args.hand or "right")
+                 args.task, args.hand or "right", None, *cloud)
 
 
 def _rendered_object(args: argparse.Namespace, source: Path) -> tuple[Any, Any, float]:
@@ -300,8 +331,6 @@ def run_evaluate(args: argparse.Namespace) -> int:
     if not objects:
         raise UsageError(f"--objects {args.objects!r} names no object: give 'all' or "
                          "comma-separated names (graspkb datasets objects lists them)")
-    if args.instances < 1:
-        raise ValueError(f"--instances must be >= 1, got {args.instances}")
     report = evaluate(objects, instances=args.instances, kb=args.kb, task=args.task,
                       seed=args.seed, hand=args.hand, rank_pool=args.rank_pool)
     print(format_report(report))

@@ -77,3 +77,23 @@ def test_a_negative_seed_is_refused_by_every_command(capsys):
             main([*argv, "--seed", "-1"])
         assert exc.value.code == 2
         assert "argument --seed: expected an integer >= 0, got '-1'" in capsys.readouterr().err
+
+
+def test_an_output_device_is_written_not_probed(tmp_path, capsys, monkeypatch):
+    # /dev/null (or /dev/stdout) is no regular file: no probe file in /dev, which a user
+    # cannot write; the device itself must be writable.
+    import os
+
+    import pytest
+
+    from datasets.default_kb import bundled_data_dir
+
+    if not os.path.exists(os.devnull) or os.devnull != "/dev/null":
+        pytest.skip("needs /dev/null")
+    cloud = bundled_data_dir() / "samples" / "bottle_partial.ply"
+    assert main(["decompose", str(cloud), "--json", "/dev/null"]) == 0
+    capsys.readouterr()
+    monkeypatch.setattr(os, "access", lambda path, mode: False)  # as a user without rights
+    assert main(["decompose", str(cloud), "--json", "/dev/null"]) == 2
+    assert capsys.readouterr().err == ("graspkb: error: cannot write /dev/null: it is not "
+                                       "writable by this user\n")

@@ -69,6 +69,99 @@ def test_a_cloud_other_than_the_lists_is_refused(queried, tmp_path, capsys):
            "lie" in _error(capsys)
 
 
+def _no_simulation(monkeypatch):
+    """execute records what it was given instead of simulating (the checks come first)."""
+    import synthesis.execution
+
+    calls = []
+    monkeypatch.setattr(synthesis.execution, "execute",
+                        lambda grasps, obj, **kw: calls.append((obj, kw)) or [])
+    return calls
+
+
+def test_the_lists_cloud_rewritten_under_its_name_is_refused(queried, tmp_path, monkeypatch,
+                                                             capsys):
+    # c.ply queried, then another cloud saved over c.ply: the name matches, the bytes do
+    # not, so the cloud is checked, and it is not the can's (the review's mug and bottle)
+    can, grasps = queried
+    calls = _no_simulation(monkeypatch)
+    copy = tmp_path / "copy.ply"
+    copy.write_bytes(can.read_bytes())
+    assert main(["execute", str(copy), "--grasps", str(grasps)]) == 0  # the same bytes
+    assert len(calls) == 1
+    _cloud(can, box([0.05, 0.05, 0.07], [0, 0, 0]), 0.07)  # 3000 points, 14 cm tall
+    capsys.readouterr()
+    assert main(["execute", str(can), "--grasps", str(grasps)]) == 2
+    assert ("can.ply is not the cloud grasps.json was computed on (the file changed since): "
+            "its points lie") in _error(capsys)
+    assert len(calls) == 1
+
+
+def test_a_cloud_queried_in_millimetres_executes_at_its_scale(tmp_path, kb_path, monkeypatch,
+                                                              capsys):
+    pts = cylinder(0.035, 0.06, [0, 0, 0]).sample_surface(3000, seed=0) + [0.0, 0.0, 0.06]
+    mm = save_cloud(tmp_path / "can_mm.ply", pts * 1000.0)
+    grasps = tmp_path / "g.json"
+    assert main(["query", str(mm), "--scale", "0.001", "--kb", str(kb_path), "--json",
+                 str(grasps)]) == 0
+    calls = _no_simulation(monkeypatch)
+    assert main(["execute", str(mm), "--grasps", str(grasps)]) == 0  # its hash
+    assert main(["execute", str(mm), "--grasps", str(grasps), "--scale", "0.001"]) == 0
+    # the same points in another file: checked against the parts, at the scale given
+    pcd = save_cloud(tmp_path / "can_mm.pcd", pts * 1000.0)
+    capsys.readouterr()
+    assert main(["execute", str(pcd), "--grasps", str(grasps), "--scale", "0.001"]) == 0
+    assert len(calls) == 3
+    doc = json.loads(grasps.read_text())
+    if doc.get("scale") is None:  # graspkb query does not pass its --scale to the list yet
+        assert main(["execute", str(pcd), "--grasps", str(grasps)]) == 2
+        assert "(in millimetres? add --scale 0.001)" in _error(capsys)
+        _edited(grasps, lambda d: d.update(scale=0.001))
+    # a list that holds its scale: the cloud is read at it, and --scale must agree
+    assert main(["execute", str(pcd), "--grasps", str(grasps)]) == 0
+    assert main(["execute", str(pcd), "--grasps", str(grasps), "--scale", "0.01"]) == 2
+    assert ("--scale 0.01 differs from the scale 0.001 g.json was queried at; leave --scale "
+            "out") in _error(capsys)
+    assert len(calls) == 4
+
+
+def test_replay_refuses_the_cloud_rewritten_since_it_was_executed(queried, tmp_path,
+                                                                  monkeypatch, capsys):
+    can, grasps = queried
+    result = tmp_path / "r.json"
+    assert main(["execute", str(can), "--grasps", str(grasps), "--attempts", "1", "--json",
+                 str(result)]) == 0
+    doc = json.loads(result.read_text())
+    assert doc["object_points"] == 3000 and len(doc["object_sha256"]) == 64
+    calls = _no_simulation(monkeypatch)
+    assert main(["replay", str(result)]) == 0 and len(calls) == 1
+    _cloud(can, box([0.05, 0.05, 0.07], [0, 0, 0]), 0.07)
+    capsys.readouterr()
+    assert main(["replay", str(result)]) == 2
+    assert "can.ply is not the cloud r.json was computed on" in _error(capsys)
+    doc["object_sha256"] = 5
+    result.write_text(json.dumps(doc))
+    assert main(["replay", str(result)]) == 2
+    assert f'{result}: "object_sha256" must be text, got 5' in _error(capsys)
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    (lambda d: d.update(object=[1]), ': "object" must be an object with a "parts" list'),
+    (lambda d: d["object"].update(parts="abc"),
+     ": \"object\".parts must be a list of parts, got str 'abc'"),
+    (lambda d: d["object"]["parts"].__setitem__(0, [1]),
+     '.parts[0] must be an object with region and superquadric, got [1]'),
+    (lambda d: d["object"]["parts"][0].update(points="many"),
+     ' "points" must be an integer >= 0'),
+])
+def test_a_malformed_object_in_the_list_is_one_line(queried, capsys, edit, message):
+    can, grasps = queried
+    _edited(grasps, edit)
+    capsys.readouterr()
+    assert main(["execute", str(can), "--grasps", str(grasps)]) == 2
+    assert message in _error(capsys)
+
+
 def _edited(grasps, edit):
     doc = json.loads(grasps.read_text())
     edit(doc)

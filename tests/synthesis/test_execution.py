@@ -189,13 +189,19 @@ def test_cli_execute_bad_input_exits_2(box, tmp_path, capsys):
     grasps = _grasp_list(tmp_path / "grasps.json", [_top_grasp()])
     assert main(["execute", str(tmp_path / "nothing.ply"), "--grasps", str(grasps)]) == 2
     assert "not found" in capsys.readouterr().err
-    assert main(["execute", str(box), "--grasps", str(grasps), "--attempts", "0"]) == 2
-    assert "--attempts must be >= 1" in capsys.readouterr().err
+    for argv in (["execute", str(box), "--grasps", str(grasps), "--attempts", "0"],
+                 ["evaluate", "--instances", "0"]):
+        with pytest.raises(SystemExit) as exc:  # argparse's usage error, exit 2
+            main(argv)
+        assert exc.value.code == 2
+        assert f"argument {argv[-2]}: expected an integer >= 1, got '0'" in \
+            capsys.readouterr().err
     assert main(["replay", str(tmp_path / "missing.json")]) == 2
     capsys.readouterr()
-    # --scale rescales a cloud that is queried here, nothing else
+    # --scale rescales a cloud's coordinates, nothing else
     assert main(["execute", str(box), "--grasps", str(grasps), "--scale", "0.001"]) == 2
-    assert "with --grasps the grasp list holds the object" in capsys.readouterr().err
+    assert "--scale applies to a point-cloud file; a mesh, a URDF or a bundled object is " \
+           "simulated in metres" in capsys.readouterr().err
     assert main(["execute", "mug", "--task", "pick_lift", "--scale", "0.001"]) == 2
     assert "--scale applies to a point-cloud file" in capsys.readouterr().err
 
@@ -377,3 +383,68 @@ def test_check_cloud_matches_refuses_another_cloud(tmp_path):
                                          r"computed on \(same.ply\): its points lie"):
         check_cloud_matches(tmp_path / "other.ply", model, str(tmp_path / "same.ply"),
                             what="grasps.json")
+
+
+def test_check_cloud_matches_takes_the_hash_and_the_scale(tmp_path):
+    import hashlib
+
+    from decomposition import save_cloud
+    from synthesis.execution import check_cloud_matches
+
+    model = _box_model()
+    points = model.parts[0].superquadric.sample_surface(500) + [0.0, 0.0, BOX[2] / 2]
+    cloud = save_cloud(tmp_path / "c.ply", points)
+    digest = hashlib.sha256(cloud.read_bytes()).hexdigest()
+    check_cloud_matches(cloud, model, str(cloud), n_points=500, sha256=digest)
+    # the same name, rewritten with another cloud (5 cm aside): the hash tells
+    save_cloud(cloud, points + [0.05, 0.0, 0.0])
+    with pytest.raises(ValueError, match=r"c.ply is not the cloud grasps.json was computed "
+                                         r"on \(the file changed since\): its points lie"):
+        check_cloud_matches(cloud, model, str(cloud), what="grasps.json", sha256=digest)
+    # a byte-identical file passes on its hash alone, unread (here: on no parts at all)
+    save_cloud(cloud, points)
+    check_cloud_matches(cloud, None, sha256=digest)
+    # another file of the cloud, in millimetres: read at the list's scale it is on the parts
+    mm = save_cloud(tmp_path / "mm.pcd", points * 1000.0)
+    check_cloud_matches(mm, model, n_points=500, sha256=digest, scale=0.001)
+    with pytest.raises(ValueError, match=r"mm.pcd is not the cloud .* its points lie .* "
+                                         r"\(in millimetres\? add --scale 0.001\)$"):
+        check_cloud_matches(mm, model, n_points=500, sha256=digest)
+    with pytest.raises(ValueError, match=r"mm.pcd \(read at scale 0.01\) is not the cloud"):
+        check_cloud_matches(mm, model, sha256=digest, scale=0.01)
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    ({"aperture": [1]}, 'grasp 1: "aperture" must be a number (m), got [1]'),
+    ({"aperture": -0.01}, 'grasp 1: "aperture" must be a width >= 0 (m), got -0.01'),
+    ({"depth": {}}, 'grasp 1: "depth" must be a number (m), got {}'),
+    ({"depth": float("nan")}, 'grasp 1: "depth" must be finite, got nan'),
+    ({"rank": "2"}, "grasp 1: \"rank\" must be an integer >= 1, got '2'"),
+    ({"rank": True}, 'grasp 1: "rank" must be an integer >= 1, got True'),
+    ({"part": ["whole"]}, "grasp 1: \"part\" must be text, got ['whole']"),
+    ({"features": {"width": "wide"}}, "grasp 1: \"features.width\" must be a number (m), got "
+                                      "'wide'"),
+    ({"object_T_grasp": {}}, "grasp 1: object_T_grasp must be a (4, 4) pose of numbers, got {}"),
+    ({"object_T_grasp": [[1, 2]]}, "grasp 1: object_T_grasp must be a finite (4, 4) pose, got "
+                                   "shape (1, 2)"),
+])
+def test_a_malformed_grasp_spec_is_one_line(edit, message):
+    with pytest.raises(ValueError) as exc:
+        GraspSpec.from_any({**_top_grasp(), **edit}, 1)
+    assert str(exc.value) == message
+
+
+@pytest.mark.parametrize(("obj", "message"), [
+    ([1], '"object" must be an object with a "parts" list, got list [1]'),
+    ({"parts": "abc"}, "\"object\".parts must be a list of parts, got str 'abc'"),
+    ({"parts": [1]}, '"object".parts[0] must be an object with region and superquadric'),
+    ({"parts": [{"region": "whole", "superquadric": {"a1": 0.1}}]},
+     "\"object\": part 'whole' has a malformed superquadric ('a2')"),
+])
+def test_a_malformed_stored_model_is_one_line(obj, message):
+    from synthesis.execution import model_from_grasp_list
+
+    with pytest.raises(ValueError) as exc:
+        model_from_grasp_list({"object": obj, "world_T_object": _standing().tolist()})
+    assert str(exc.value).startswith(message)
+    assert model_from_grasp_list({"object": None, "world_T_object": _standing()}) is None

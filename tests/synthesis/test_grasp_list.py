@@ -200,6 +200,56 @@ def test_json_round_trip_validates(small_kb, tmp_path):
     assert np.allclose(back["world_T_object"], q.model.input_T_object)
 
 
+def test_the_list_records_its_cloud_files_hash_points_and_scale(small_kb, tmp_path):
+    import hashlib
+
+    q = synthesize_query(two_part_object(), small_kb, top_k=2)
+    cloud = tmp_path / "c.ply"
+    cloud.write_bytes(b"any bytes: the hash is of the file")
+    raw = json.loads(write_grasp_list(tmp_path / "g.json", q, cloud=str(cloud),
+                                      scale=0.001).read_text())
+    assert raw["cloud_sha256"] == hashlib.sha256(cloud.read_bytes()).hexdigest()
+    assert raw["cloud_points"] == 400  # two parts of 200 points
+    assert raw["scale"] == 0.001
+    back = read_grasp_list(tmp_path / "g.json")
+    assert back["cloud_points"] == 400 and back["scale"] == 0.001
+    # a cloud that is no file (an array queried in Python): nothing to hash, no scale
+    raw = json.loads(write_grasp_list(tmp_path / "h.json", q, cloud="hand-built").read_text())
+    assert not {"cloud_sha256", "cloud_points", "scale"} & set(raw)
+    for bad in (0, -1.0, True, "0.001"):
+        with pytest.raises(ValueError, match="scale must be a positive number"):
+            write_grasp_list(tmp_path / "h.json", q, scale=bad)
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    ({"object": [1]}, '"object" must be an object with a "parts" list, got list [1]'),
+    ({"object": {"parts": "abc"}}, "\"object\".parts must be a list of parts, got str 'abc'"),
+    ({"object": {"parts": [1]}}, '"object".parts[0] must be an object with region and '
+                                 "superquadric, got 1"),
+    ({"object": {"parts": [{"region": "lid"}]}},
+     "\"object\".parts[0]: \"region\" must be one of top, middle, bottom, whole, got 'lid'"),
+    ({"object": {"parts": [{"region": "top", "points": "12"}]}},
+     "\"object\".parts[0] (top): \"points\" must be an integer >= 0, got '12'"),
+    ({"object": {"parts": [{"region": "top", "superquadric": [1, 2]}]}},
+     '"object".parts[0] (top): "superquadric" must be an object of a1 ... psi, got [1, 2]'),
+    ({"cloud_sha256": "abc"}, '"cloud_sha256" must be 64 hex digits'),
+    ({"cloud_points": True}, '"cloud_points" must be an integer >= 0, got True'),
+    ({"scale": "0.001"}, "\"scale\" must be a positive number (0.001 for millimetres), got "
+                         "'0.001'"),
+    ({"cloud": 3}, '"cloud" must be the cloud\'s file name, got 3'),
+])
+def test_a_malformed_object_or_cloud_field_is_one_line(small_kb, tmp_path, edit, message):
+    q = synthesize_query(two_part_object(), small_kb, top_k=2)
+    path = write_grasp_list(tmp_path / "g.json", q)
+    doc = json.loads(path.read_text())
+    doc.update(edit)
+    path.write_text(json.dumps(doc))
+    with pytest.raises(ValueError) as exc:
+        read_grasp_list(path)
+    assert str(exc.value).startswith(f"{path}: ") and message in str(exc.value)
+    assert "\n" not in str(exc.value)
+
+
 def test_validators(small_kb, tmp_path):
     with pytest.raises(ValueError, match=r"points must have shape \(n, 3\)"):
         synthesize(np.zeros((10, 2)), small_kb)

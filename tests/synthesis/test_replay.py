@@ -169,3 +169,59 @@ def test_a_result_of_execute_task_replays(tmp_path, capsys):
     again = capsys.readouterr().out.splitlines()[1]
     # the same grasp on the same instance (seed 2), with the same outcome
     assert again.split()[:7] == first.split()[:7]  # all but the wall time and reason
+
+
+def _replayed_hand(monkeypatch):
+    import synthesis.execution
+
+    hands = []
+    monkeypatch.setattr(synthesis.execution, "execute",
+                        lambda grasps, obj, **kw: hands.append(kw["hand"]) or [])
+    return hands
+
+
+def test_an_older_result_replays_with_its_lists_hand(executed, monkeypatch):
+    # Results written before they recorded the hand: the grasp list's (as replay did then)
+    from synthesis.replay import replay_result
+
+    _, grasps, result = executed
+    older = _older(result)
+    doc = json.loads(older.read_text())
+    del doc["hand"]
+    older.write_text(json.dumps(doc))
+    listed = json.loads(grasps.read_text())
+    listed["hand"] = "left"
+    grasps.write_text(json.dumps(listed))
+    hands = _replayed_hand(monkeypatch)
+    replay_result(older)
+    replay_result(result)  # it records the right hand: that one, whatever the list says
+    listed["hand"] = None
+    grasps.write_text(json.dumps(listed))
+    replay_result(older)  # neither says: the right hand
+    assert hands == ["left", "right", "right"]
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    ({"seed": True}, ': "seed" must be an integer >= 0, got True'),
+    ({"seed": 1.5}, ': "seed" must be an integer >= 0, got 1.5'),
+    ({"hand": "both"}, ": \"hand\": hand must be 'right' or 'left', got 'both'"),
+    ({"model": [1]}, ': "model" must be an object with a "parts" list, got list [1]'),
+    ({"model": {"parts": [1]}}, ': "model".parts[0] must be an object with region and '
+                                "superquadric, got 1"),
+    ({"attempts.aperture": [1]}, ': grasp 1: "aperture" must be a number (m), got [1]'),
+    ({"attempts.depth": {}}, ': grasp 1: "depth" must be a number (m), got {}'),
+])
+def test_a_malformed_result_field_is_one_line_exit_2(executed, capsys, edit, message):
+    from synthesis.cli import main
+
+    _, _, result = executed
+    doc = json.loads(result.read_text())
+    for key, value in edit.items():
+        if key.startswith("attempts."):
+            doc["attempts"][0][key.split(".")[1]] = value
+        else:
+            doc[key] = value
+    result.write_text(json.dumps(doc))
+    capsys.readouterr()
+    assert main(["replay", str(result)]) == 2
+    assert capsys.readouterr().err == f"graspkb: error: {result}{message}\n"
