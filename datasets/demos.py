@@ -56,7 +56,9 @@ Outputs of :func:`generate_demonstrations` in ``out_dir``: ``logs/shape_study.pa
 ``trials.csv`` (one row per trial: what was drawn, and ``log``, the log file that holds it,
 relative to ``out_dir``), ``questionnaire.csv``, ``models/`` (the
 everyday objects and the 13 primitives, each in its own frame: origin at the surface
-centroid, upright, z up) and ``ground_truth.json`` (the generating tables).
+centroid, upright, z up), ``ground_truth.json`` (the generating tables) and
+``graspkb_demo_set.json`` (written first: the files of the set, what ``overwrite`` may
+delete).
 """
 
 from __future__ import annotations
@@ -96,6 +98,7 @@ __all__ = [
     "SHAPE_GRASPS",
     "SHAPE_STUDY_DEMOS",
     "TASK_CLASS_WEIGHT",
+    "DEMO_MANIFEST",
     "DemoSet",
     "demo_set_contents",
     "generate_demonstrations",
@@ -565,21 +568,58 @@ def _check_count(value: Any, what: str, lo: int, hi: int) -> int:
     return int(value)
 
 
-# What generate_demonstrations writes into its folder: only a folder holding nothing else is
-# replaced by overwrite=True (demo_set_contents).
+# What generate_demonstrations writes into its folder. It first writes DEMO_MANIFEST, which
+# marks the folder as its own and lists every file it is about to write; overwrite=True
+# deletes only a folder holding that manifest and nothing but the files it lists
+# (demo_set_contents), and of it only those files.
+DEMO_MANIFEST = "graspkb_demo_set.json"
+_MANIFEST_MARK = "demo-set"
 _DEMO_FILES = ("questionnaire.csv", "trials.csv", "ground_truth.json")
 _DEMO_LOGS = tuple(f"{study}.{ext}" for study in ("shape_study", "task_study")
                    for ext in ("parquet", "csv"))
 
 
-def demo_set_contents(out_dir: str | Path) -> list[Path]:
-    """The entries of an existing folder that :func:`generate_demonstrations` wrote, or a
-    one-line error when it holds anything else.
+def _is_demo_file(rel: str) -> bool:
+    """Whether ``rel`` (a '/'-separated path inside a set) is a name the writer uses."""
+    parts = rel.split("/")
+    if len(parts) == 1:
+        return parts[0] in _DEMO_FILES
+    if len(parts) != 2 or parts[1] in ("", ".", ".."):
+        return False
+    if parts[0] == "logs":
+        return parts[1] in _DEMO_LOGS
+    return parts[0] == "models" and parts[1].endswith(".obj") and "\\" not in parts[1]
 
-    A demonstration set is ``questionnaire.csv``, ``trials.csv``, ``ground_truth.json``,
-    ``logs/`` (``shape_study`` and ``task_study`` logs, ``.parquet`` or ``.csv``) and
-    ``models/`` (``.obj`` files), or part of them (an interrupted run). Symbolic links
-    count as foreign: replacing a set never deletes anything outside it.
+
+def _read_manifest(out: Path) -> list[str]:
+    """The files :data:`DEMO_MANIFEST` lists, or a one-line error when it is not graspkb's."""
+    path = out / DEMO_MANIFEST
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise FileExistsError(f"{path} cannot be read ({exc}); nothing was deleted: choose a "
+                              "new or empty folder") from None
+    files = data.get("files") if isinstance(data, dict) else None
+    if not (isinstance(data, dict) and data.get("graspkb") == _MANIFEST_MARK
+            and isinstance(files, list) and all(isinstance(f, str) and _is_demo_file(f)
+                                                for f in files)):
+        raise FileExistsError(f"{path} is not a graspkb demonstration-set manifest; nothing "
+                              "was deleted: choose a new or empty folder")
+    return files
+
+
+def demo_set_contents(out_dir: str | Path) -> list[Path]:
+    """What replacing an existing folder by a new demonstration set deletes, or a one-line
+    error when the folder is not a set :func:`generate_demonstrations` wrote.
+
+    A set is a folder holding :data:`DEMO_MANIFEST` (``"graspkb": "demo-set"`` and the
+    files the writer was about to write, each one of ``questionnaire.csv``, ``trials.csv``,
+    ``ground_truth.json``, ``logs/`` ``shape_study`` or ``task_study`` ``.parquet`` or
+    ``.csv``, ``models/*.obj``) and nothing but those files (some may be missing: an
+    interrupted run) and its ``logs`` and ``models`` folders. Names alone prove nothing (a
+    folder of one's own ``models/cup.obj`` and ``questionnaire.csv``), so a folder without
+    the manifest is refused, sets written before it existed too (delete those by hand).
+    Symbolic links count as foreign: replacing a set never deletes anything outside it.
 
     Parameters
     ----------
@@ -589,47 +629,64 @@ def demo_set_contents(out_dir: str | Path) -> list[Path]:
     Returns
     -------
     list of Path
-        Its entries (files, and the ``logs`` and ``models`` folders), possibly empty.
+        In deletion order: the listed files present, the manifest, then the ``logs`` and
+        ``models`` folders present; empty for an empty folder.
 
     Raises
     ------
     NotADirectoryError
         ``out_dir`` is a file.
     FileExistsError
-        It holds something :func:`generate_demonstrations` does not write (named).
+        It has no (valid) manifest, or holds something the manifest does not list (named).
     """
     out = Path(out_dir)
     if not out.is_dir():
         raise NotADirectoryError(f"{out} exists and is not a folder; give a folder name")
     entries = sorted(out.iterdir())
-    foreign = []
+    if not entries:
+        return []
+    manifest = out / DEMO_MANIFEST
+    listed = set(_read_manifest(out)) if manifest.is_file() and not manifest.is_symlink() \
+        else None
+    foreign, files = [], []
     for entry in entries:
-        if entry.is_symlink():
-            foreign.append(entry.name)
-        elif entry.name in _DEMO_FILES and entry.is_file():
+        if entry.name == DEMO_MANIFEST and listed is not None:
             continue
-        elif entry.name in ("logs", "models") and entry.is_dir():
-            allowed = (lambda p: p.name in _DEMO_LOGS) if entry.name == "logs" else (
-                lambda p: p.suffix == ".obj")
-            foreign += [f"{entry.name}/{p.name}" for p in sorted(entry.iterdir())
-                        if p.is_symlink() or not p.is_file() or not allowed(p)]
+        if entry.name in ("logs", "models") and entry.is_dir() and not entry.is_symlink():
+            for p in sorted(entry.iterdir()):
+                rel = f"{entry.name}/{p.name}"
+                if p.is_symlink() or not p.is_file() or listed is None or rel not in listed:
+                    foreign.append(rel + ("/" if p.is_dir() else ""))
+                else:
+                    files.append(p)
+        elif not entry.is_symlink() and entry.is_file() and listed is not None and \
+                entry.name in listed:
+            files.append(entry)
         else:
             foreign.append(entry.name + ("/" if entry.is_dir() else ""))
+    if listed is None:
+        shown = ", ".join(foreign[:3]) + (f" and {len(foreign) - 3} more"
+                                          if len(foreign) > 3 else "")
+        raise FileExistsError(f"{out} is not a demonstration set written by graspkb datasets "
+                              f"demos (it holds {shown}, and no {DEMO_MANIFEST}); nothing was "
+                              "deleted: choose a new or empty folder (a set written before "
+                              f"graspkb wrote {DEMO_MANIFEST}: delete it by hand)")
     if foreign:
         shown = ", ".join(foreign[:3]) + (f" and {len(foreign) - 3} more"
                                           if len(foreign) > 3 else "")
         raise FileExistsError(f"{out} is not a demonstration set written by graspkb datasets "
-                              f"demos (it holds {shown}); nothing was deleted: choose a new "
-                              "or empty folder")
-    return entries
+                              f"demos (it holds {shown}, which its {DEMO_MANIFEST} does not "
+                              "list); nothing was deleted: choose a new or empty folder")
+    folders = [out / d for d in ("logs", "models") if (out / d).is_dir()]
+    return [*files, manifest, *folders]
 
 
 def _remove_demo_set(entries: Sequence[Path]) -> None:
-    """Delete what :func:`demo_set_contents` listed: its files, then its two folders."""
+    """Delete what :func:`demo_set_contents` listed: the files (the manifest last, so that an
+    interrupted deletion can be retried), then the emptied folders (``rmdir`` deletes no
+    folder that still holds anything)."""
     for entry in entries:
         if entry.is_dir():
-            for path in entry.iterdir():
-                path.unlink()
             entry.rmdir()
         else:
             entry.unlink()
@@ -653,7 +710,8 @@ def generate_demonstrations(
     ----------
     out_dir : path
         Created; an existing folder is refused unless ``overwrite``, and then replaced
-        only if it holds nothing but a demonstration set (:func:`demo_set_contents`).
+        only if it holds nothing but a demonstration set that this function wrote (its
+        :data:`DEMO_MANIFEST` lists the files; :func:`demo_set_contents`).
     subjects : int
         Number of subjects (1-100).
     trials : int, optional
@@ -690,12 +748,21 @@ def generate_demonstrations(
     shapes = list(PRIMITIVE_IDS) if primitives is None else [primitive(q).id for q in primitives]
     out = Path(out_dir)
     if out.exists():
-        entries = demo_set_contents(out)  # refuses a file, or a folder holding anything else
+        entries = demo_set_contents(out)  # refuses a file, or a folder not a set of ours
         if not overwrite:
-            raise FileExistsError(f"output folder {out} exists; pass overwrite=True "
-                                  "(--overwrite) to replace it")
+            raise FileExistsError(f"output folder {out} exists; pass --overwrite "
+                                  "(overwrite=True) to replace it")
         _remove_demo_set(entries)
-    (out / "logs").mkdir(parents=True)
+    out.mkdir(parents=True, exist_ok=True)
+    # The manifest first: every file this run may write, so that an interrupted run's folder
+    # is still recognised (and replaced) as a set.
+    planned = [f"models/{name}.obj" for name in [*names, *shapes]]
+    planned += [f"logs/{study}.{log_format}" for study, todo in
+                (("shape_study", shapes), ("task_study", names)) if todo]
+    planned += list(_DEMO_FILES)
+    (out / DEMO_MANIFEST).write_text(json.dumps(
+        {"graspkb": _MANIFEST_MARK, "version": 1, "files": planned}, indent=1))
+    (out / "logs").mkdir()
     (out / "models").mkdir()
 
     rng = np.random.default_rng(seed)

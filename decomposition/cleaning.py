@@ -13,6 +13,7 @@ section) and gathered in :class:`CleaningOptions`.
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -32,11 +33,14 @@ from kb.constants import (
     ROBOT_VIEW_DIRECTION,
     SATURATION_RADIUS,
     SATURATION_THRESHOLD,
+    TABLE_CLEAR_MIN_FRACTION,
     TABLE_FOOTPRINT_MARGIN,
     TABLE_FOOTPRINT_QUANTILE,
     TABLE_MAX_BELOW_FRACTION,
+    TABLE_MAX_NOISE,
     TABLE_MAX_TILT,
     TABLE_MIN_SIDES,
+    TABLE_NOISE_SIGMAS,
     TABLE_PLANE_ATTEMPTS,
     TABLE_SIDE_MIN_FRACTION,
     VOXEL_MIN_POINTS,
@@ -587,15 +591,64 @@ def remove_table(
     return height > min_height, plane
 
 
+def _noise_margin(height: NDArray[np.float64], threshold: float) -> float:
+    """How far off a plane a point must be to be clearly off it, metres: ``threshold``, or
+    ``TABLE_NOISE_SIGMAS`` sigma of the plane's Gaussian noise when that is wider.
+
+    A table has nothing under it, so its points below the plane are its noise alone: sigma
+    is the one whose normal distribution puts as many points between ``-threshold`` and
+    ``-W`` (``W = TABLE_NOISE_SIGMAS * TABLE_MAX_NOISE``) as observed for each point
+    between ``-threshold`` and the plane (inverted on a grid). Below the plane, more than
+    noise of ``TABLE_MAX_NOISE`` puts there is material (a cut through the object), not
+    noise; and the margin must leave above it at least ``TABLE_CLEAR_MIN_FRACTION`` of the
+    points above the band that are not noise (the noise above is as much as below): else
+    the object lies within it (a slice near the top of a lying object) and the band is the
+    margin.
+
+    Parameters
+    ----------
+    height : ndarray, shape (n,)
+        Signed distances to the plane, metres, positive on the object side.
+    threshold : float
+        The inlier half-width, metres.
+    """
+    window = TABLE_NOISE_SIGMAS * TABLE_MAX_NOISE
+    if window <= threshold:
+        return threshold
+    n_band = int(np.count_nonzero((height >= -threshold) & (height < 0.0)))
+    n_tail = int(np.count_nonzero((height >= -window) & (height < -threshold)))
+    if n_tail == 0 or n_band == 0:
+        return threshold
+    sigma = np.linspace(TABLE_MAX_NOISE, threshold / 8.0, 256)  # decreasing: ratio falls
+    cdf = np.vectorize(math.erf)
+    band = cdf(threshold / sigma / math.sqrt(2.0))  # 2 Phi - 1 at the band edge
+    tail = cdf(window / sigma / math.sqrt(2.0)) - band
+    ratio = n_tail / n_band
+    if ratio > tail[0] / band[0]:
+        return threshold  # wider than sensor noise: material below the plane
+    sig = float(np.interp(ratio, (tail / band)[::-1], sigma[::-1]))
+    margin = max(threshold, TABLE_NOISE_SIGMAS * sig)
+    n_object = int(np.count_nonzero(height > threshold)) - n_tail
+    if np.count_nonzero(height > margin) < TABLE_CLEAR_MIN_FRACTION * n_object:
+        return threshold
+    return margin
+
+
 def table_problem(points: ArrayLike, plane: ArrayLike,
                   threshold: float = PLANE_DISTANCE_THRESHOLD) -> str:
     """Why a plane is not the table under the object, or ``""`` when it may be.
 
-    A table top has nothing just under it, and it surrounds what stands on it. Checked
-    (thresholds in :mod:`kb.constants`, with what they were measured on):
+    A table top has nothing just under it, and it surrounds what stands on it. "Above" and
+    "below" mean clearly off the plane: beyond ``threshold``, or, when the points below the
+    plane are Gaussian noise of at most ``TABLE_MAX_NOISE``, beyond ``TABLE_NOISE_SIGMAS``
+    times it (:func:`_noise_margin`), so that a noisy table's points just outside the band,
+    on both sides of it and all over it, count as neither. Checked (thresholds in
+    :mod:`kb.constants`, with what they were measured on):
 
-    - more of the points off the plane lie above it (on the normal's side) than below it
-      (the rule :func:`remove_table` orients a plane by when it is not told where up is);
+    - of the points within the object's height of the plane (the highest point above it),
+      more lie above it (on the normal's side) than below it (the rule :func:`remove_table`
+      orients a plane by when it is not told where up is; a floor farther down does not
+      count);
     - of the points below the plane, under the object's footprint (the box, in the plane,
       of the points above it between the ``TABLE_FOOTPRINT_QUANTILE`` quantiles, grown by
       ``TABLE_FOOTPRINT_MARGIN``) and within its height, at most
@@ -626,9 +679,14 @@ def table_problem(points: ArrayLike, plane: ArrayLike,
     pl = np.asarray(plane, dtype=np.float64)
     height = _signed_distance(pts, pl)
     inliers = np.abs(height) <= threshold
-    above = height > threshold
+    clear = _noise_margin(height, threshold)
+    above = height > clear
     n_above = int(np.count_nonzero(above))
-    n_under = int(np.count_nonzero(height < -threshold))
+    # Below counts within the object's height only (a floor lies farther down); with nothing
+    # above, every point below (the plane is the object's top).
+    reach = float(height[above].max()) if n_above else np.inf
+    under = (height < -clear) & (height >= -reach)
+    n_under = int(np.count_nonzero(under))
     if n_under > n_above:
         return (f"more of the points off it lie below it than above ({n_under} against "
                 f"{n_above}): the object's top, not a table under it")
@@ -639,14 +697,11 @@ def table_problem(points: ArrayLike, plane: ArrayLike,
     u /= np.linalg.norm(u)
     v = np.cross(normal, u)
     # The footprint: the box (in the plane) of the points above, from quantiles so that the
-    # sensor noise of a large table, a few points past the band anywhere on it, does not
-    # stretch it over the table.
+    # few points of a large table's noise beyond the margin do not stretch it over the table.
     step = max(1, n_above // _TABLE_FOOTPRINT_POINTS)
-    reach = float(height[above].max())
-    under = (height < -threshold) & (height >= -reach)
     n_inliers = int(np.count_nonzero(inliers))
     need = max(1.0, TABLE_SIDE_MIN_FRACTION * n_inliers)
-    any_under = bool(under.any())
+    any_under = n_under > 0
     below_mask = under.copy()
     sides = 0
     for axis in (u, v):
@@ -683,7 +738,9 @@ def _find_table(pts: Points, threshold: float, level: bool, random_state: int | 
     which is then rejected unless horizontal. A sensor-frame cloud may have its table in any
     direction; its plane is oriented to the side holding more of the points. A rejected
     plane's inliers are left out of the next search (the object's face or top that
-    outnumbers a tightly cropped table), but :func:`table_problem` runs on all the points.
+    outnumbers a tightly cropped table), with their noise margin (that of
+    :func:`table_problem`: a noisy face's points off the band would make the next planes),
+    but :func:`table_problem` runs on all the points.
     """
     up = np.array([0.0, 0.0, 1.0])
     remaining = np.ones(len(pts), dtype=bool)
@@ -721,7 +778,7 @@ def _find_table(pts: Points, threshold: float, level: bool, random_state: int | 
                 return height > threshold, plane, ""
         if first_plane is None:
             first_plane, first_problem = plane, problem
-        remaining &= np.abs(height) > threshold
+        remaining &= np.abs(height) > _noise_margin(height, threshold)
     return None, first_plane, first_problem
 
 

@@ -39,6 +39,7 @@ __all__ = [
     "sample_mesh",
     "lzf_decompress",
     "guess_extent",
+    "check_metres",
     "check_table_frame",
     "lowest_point_on_table",
     "CLOUD_EXTENSIONS",
@@ -348,6 +349,41 @@ def guess_extent(points: Points) -> float:
     """
     subset = points[::max(1, len(points) // _UNIT_CHECK_POINTS)]
     return max(float(subset[:, j].max() - subset[:, j].min()) for j in range(3))
+
+
+def check_metres(points: ArrayLike) -> float:
+    """Refuse a cloud too large to be an object in metres; return its extent (m).
+
+    The unit check of a decomposition and of a query (``load_cloud`` only warns): a cloud
+    spanning more than ``UNIT_WARNING_EXTENT`` is in millimetres, or a whole scene.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 3)
+        Metres; rows with a non-finite coordinate are ignored.
+
+    Returns
+    -------
+    float
+        The largest axis-aligned extent, from :func:`guess_extent`.
+
+    Raises
+    ------
+    ValueError
+        The extent is above ``UNIT_WARNING_EXTENT``, with the two fixes.
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise ValueError(f"points must have shape (n, 3), got {pts.shape}")
+    extent = guess_extent(pts) if len(pts) else 0.0
+    if not np.isfinite(extent):  # a NaN or inf row in the subset: measure the finite ones
+        finite = pts[np.isfinite(pts).all(axis=1)]
+        extent = guess_extent(finite) if len(finite) else 0.0
+    if extent > UNIT_WARNING_EXTENT:
+        raise ValueError(f"the cloud spans {extent:.4g} m, more than {UNIT_WARNING_EXTENT:g} "
+                         "m: in millimetres, scale it by 0.001 (--scale 0.001); a whole "
+                         "scene, crop it to the object (graspkb clean)")
+    return extent
 
 
 def lowest_point_on_table(low: float) -> bool:

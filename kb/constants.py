@@ -168,29 +168,51 @@ PLANE_MIN_POINTS = 3  # a plane needs three non-collinear points
 # Table check of `graspkb clean --remove-table / --level` (cleaning.clean_cloud): the plane
 # RANSAC finds is the table under the object only if (1) in a world-frame cloud (no --level)
 # its normal is within TABLE_MAX_TILT of +z (DESIGN.md: the table top is z = 0; 10 deg
-# allows a roughly calibrated sensor-to-world transform); (2) more of the points off the
-# plane lie above it than below it, and of those within the object's height of it at most
-# TABLE_MAX_BELOW_FRACTION below it (nothing stands under a table top; a floor or legs lie
-# farther down; counted under the object's footprint: the box, in the plane, of the points
-# above it between the TABLE_FOOTPRINT_QUANTILE quantiles, so that a big table's sensor
-# noise past the band does not stretch it, grown by TABLE_FOOTPRINT_MARGIN); (3) its inliers
-# reach beyond that footprint on at least TABLE_MIN_SIDES of its four sides, each side with
-# at least TABLE_SIDE_MIN_FRACTION of the inliers (a table surrounds what stands on it; an
-# object at the table's very edge is not recognised: scan or crop the table around it).
+# allows a roughly calibrated sensor-to-world transform); (2) of the points off the plane
+# within the object's height of it (the highest point above it; a floor or legs lie farther
+# down) more lie above it than below it, and at most TABLE_MAX_BELOW_FRACTION below it
+# (nothing stands under a table top; counted under the object's footprint: the box, in the
+# plane, of the points above it between the TABLE_FOOTPRINT_QUANTILE quantiles, so that a
+# big table's sensor noise past the band does not stretch it, grown by
+# TABLE_FOOTPRINT_MARGIN); (3) its inliers reach beyond that footprint on at least
+# TABLE_MIN_SIDES of its four sides, each side with at least TABLE_SIDE_MIN_FRACTION of the
+# inliers (a table surrounds what stands on it; an object at the table's very edge is not
+# recognised: scan or crop the table around it).
+# "Above" and "below" in (2) and the footprint mean clearly off the plane: farther than
+# TABLE_NOISE_SIGMAS sigma of the plane's own Gaussian noise when that is wider than the band
+# (cleaning._noise_margin). A 3 or 4 mm noise table puts 10 or 21 % of its points just outside
+# the +-5 mm band, on both sides and all over the table, which counted as "below, under the
+# object" and stretched the footprint over the table; 4 sigma leaves 3e-5 of them per side
+# (about 1 of 40 000 table points). sigma comes from the points below the plane (a table's
+# are its noise only): how many lie between the band and TABLE_NOISE_SIGMAS * TABLE_MAX_NOISE
+# below it, per point in the band's lower half. More than noise of TABLE_MAX_NOISE (the top of
+# the Kinect-class 2-4 mm above, plus room for the estimate's spread and the sensor's own
+# noise) puts there is material under the plane, not noise; and a margin that leaves less
+# than TABLE_CLEAR_MIN_FRACTION of the points above the band (less the noise, as much above
+# as below) above it holds the object (a slice near the top of a lying one, a curved face):
+# both keep the band. A plane rejected with a margin leaves its margin out of the next search
+# (the noise of a large face would make the next planes).
 # Measured on the bundled sensor's partial views of the 16 objects (2 instances each): with
 # their table (the whole view, and cropped to 2 or 3 cm around the object; world and camera
 # frame) 0 points below it and 4 sides, each with >= 1.8 % of the inliers; without a table,
 # every plane found (a face, the top, a horizontal slice of a lying object) fails (1), (2)
-# or (3) (with 3 sides enough, one banana's face passed (3)).
+# or (3) (with 3 sides enough, one banana's face passed (3)). With 3 mm of Gaussian noise
+# added to those views, all 192 tables are found, with 4 mm 190 (the other two: RANSAC's plane
+# tilted by the noise); no plane of a view without a table passes at 0, 2, 3, 4 or 5 mm.
+# Without the fraction rule 6 of those planes passed, each with at most 37 % of its points
+# above the margin; the tables have at least 44 %.
 TABLE_MAX_TILT = 0.17453292519943295  # rad (10 deg)
 TABLE_MAX_BELOW_FRACTION = 0.05  # of the points above the plane
 TABLE_FOOTPRINT_MARGIN = 0.01  # m, twice PLANE_DISTANCE_THRESHOLD
 TABLE_FOOTPRINT_QUANTILE = 0.01
 TABLE_MIN_SIDES = 4
 TABLE_SIDE_MIN_FRACTION = 0.01  # of the plane's inliers
+TABLE_NOISE_SIGMAS = 4.0
+TABLE_MAX_NOISE = 0.005  # m (sigma)
+TABLE_CLEAR_MIN_FRACTION = 0.5
 # ... and when the dominant plane fails, the next ones are tried, the earlier planes' inliers
-# left out (a face or the top of the object can outnumber a tightly cropped table: on those
-# views the table came second or third).
+# (and noise margin) left out (a face or the top of the object can outnumber a tightly
+# cropped table: on those views the table came second or third).
 TABLE_PLANE_ATTEMPTS = 3
 # A point set is collinear (no plane) when its 2nd principal spread (sqrt of the covariance
 # eigenvalue) is below this fraction of its 1st: unit-free; 1e-6 is well above the ~1e-8

@@ -84,8 +84,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        help="everyday objects of the task study (default all)")
     demos.add_argument("--format", choices=("parquet", "csv"), default="parquet")
     demos.add_argument("--overwrite", action="store_true",
-                       help="replace an existing demonstration set (a folder holding "
-                            "anything else is refused)")
+                       help="replace an existing demonstration set that graspkb wrote "
+                            "(a folder holding anything else is refused)")
     demos.set_defaults(func=run_demos)
 
     build = sub.add_parser("build-default-kb", help="rebuild the bundled default KB",
@@ -202,12 +202,9 @@ def run_cloud(args: argparse.Namespace) -> int:
 
 
 def run_demos(args: argparse.Namespace) -> int:
-    from datasets.demos import demo_set_contents, generate_demonstrations
+    from datasets.demos import generate_demonstrations
 
-    out = Path(args.output)
-    if out.exists() and not args.overwrite:
-        demo_set_contents(out)  # a folder that is not a demo set is refused as such
-        raise FileExistsError(f"output folder {out} exists; pass --overwrite to replace it")
+    # An existing folder is refused there, before anything is drawn or deleted.
     demo = generate_demonstrations(args.output, subjects=args.subjects, trials=args.trials,
                                    seed=args.seed, overwrite=args.overwrite,
                                    objects=args.objects, log_format=args.format)

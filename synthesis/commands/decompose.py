@@ -75,20 +75,15 @@ def run_decompose(args: argparse.Namespace) -> int:
     import json
     from pathlib import Path
 
-    from decomposition.io import check_table_frame, guess_extent, load_cloud
+    from decomposition.io import check_metres, check_table_frame, load_cloud
     from decomposition.model import decompose
-    from kb.constants import UNIT_WARNING_EXTENT
 
     k = _parse_k(args.k, args.method)
     if args.export and Path(args.export).suffix.lower() != ".glb":
         raise ValueError(f"--export writes a GLB scene (the points and the superquadric "
                          f"meshes); name it .glb, got {args.export!r}")
     points, _ = load_cloud(args.cloud, scale=args.scale)
-    extent = guess_extent(points)  # the unit check of load_cloud and of a query
-    if extent > UNIT_WARNING_EXTENT:
-        raise ValueError(f"the cloud spans {extent:.4g} m, more than {UNIT_WARNING_EXTENT:g} "
-                         "m: in millimetres, scale it by 0.001 (--scale 0.001); a whole "
-                         "scene, crop it to the object (graspkb clean)")
+    check_metres(points)  # the unit check of a query too
     check_table_frame(points)  # the standing / lying call reads z as up
     model = decompose(points, method=args.method, frame=args.frame, prior=args.prior,
                       concave=args.concave, random_state=args.seed, k=k, table=args.table)

@@ -115,7 +115,7 @@ def test_bad_input_exits_2_with_one_line(tmp_path, capsys):
     assert "must end in .obj or .urdf" in capsys.readouterr().err
     (tmp_path / "exists").mkdir()
     assert main(["datasets", "demos", "--subjects", "1", "-o", str(tmp_path / "exists")]) == 2
-    assert "exists; pass --overwrite to replace it" in capsys.readouterr().err
+    assert "exists; pass --overwrite (overwrite=True) to replace it" in capsys.readouterr().err
     assert main(["datasets", "demos", "--subjects", "0", "-o", str(tmp_path / "n")]) == 2
     assert "subjects must be an integer in 1..100" in capsys.readouterr().err
     cloud = tmp_path / "c.ply"
@@ -169,7 +169,8 @@ def test_demos_overwrite_replaces_only_a_demo_set(tmp_path, capsys):
         assert main([*argv, str(notes.parent), *extra]) == 2
         err = capsys.readouterr().err
         assert "is not a demonstration set written by graspkb datasets demos (it holds " \
-               "notes.txt); nothing was deleted" in err and err.count("\n") == 1
+               "notes.txt, and no graspkb_demo_set.json); nothing was deleted" in err and \
+            err.count("\n") == 1
     assert notes.read_text() == "keep me"
     # a set it wrote is replaced, and one with a file added to it is not
     out = tmp_path / "set"
@@ -179,8 +180,24 @@ def test_demos_overwrite_replaces_only_a_demo_set(tmp_path, capsys):
         "wrote 56 trials (")  # 53 shape demonstrations + one per task for the can
     (out / "logs" / "mine.txt").write_text("x")
     assert main([*argv, str(out), "--overwrite"]) == 2
-    assert "(it holds logs/mine.txt)" in capsys.readouterr().err
+    assert "(it holds logs/mine.txt, which its graspkb_demo_set.json does not list)" in \
+        capsys.readouterr().err
     assert (out / "logs" / "mine.txt").exists() and (out / "trials.csv").exists()
+
+
+def test_demos_overwrite_keeps_ones_own_files_under_a_sets_names(tmp_path, capsys):
+    # the review's repro: this folder was deleted by --overwrite
+    mine = tmp_path / "DIR"
+    (mine / "models").mkdir(parents=True)
+    (mine / "models" / "my_scanned_cup.obj").write_text("v 0 0 0\n")
+    (mine / "questionnaire.csv").write_text("subject\n")
+    assert main(["datasets", "demos", "-o", str(mine), "--overwrite", "--subjects", "1",
+                 "--objects", "mug"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "(it holds models/my_scanned_cup.obj, questionnaire.csv, " \
+        "and no graspkb_demo_set.json); nothing was deleted" in err
+    assert (mine / "models" / "my_scanned_cup.obj").exists()
+    assert (mine / "questionnaire.csv").read_text() == "subject\n"
 
 
 def test_numeric_options_out_of_range_are_usage_errors(capsys):

@@ -127,7 +127,7 @@ def test_same_seed_same_data_and_existing_folder_refused(tmp_path):
     fa, fb = pd.read_parquet(a.logs[0]), pd.read_parquet(b.logs[0])
     pd.testing.assert_frame_equal(fa, fb)
     assert a.n_trials == 3  # one per task
-    with pytest.raises(FileExistsError, match="exists; pass overwrite=True"):
+    with pytest.raises(FileExistsError, match=r"exists; pass --overwrite \(overwrite=True\)"):
         generate_demonstrations(tmp_path / "a", subjects=1, objects=["can"], primitives=[])
     c = generate_demonstrations(tmp_path / "a", subjects=1, objects=["can"], primitives=[],
                                 seed=6, overwrite=True)
@@ -147,16 +147,23 @@ def test_trials_csv_names_the_log_of_each_trial(small_set):
 
 
 def test_overwrite_replaces_only_what_it_wrote(tmp_path):
-    from datasets.demos import demo_set_contents
+    from datasets.demos import DEMO_MANIFEST, demo_set_contents
 
     a = generate_demonstrations(tmp_path / "a", subjects=1, objects=["can"], primitives=[])
-    assert [p.name for p in demo_set_contents(a.out_dir)] == [
-        "ground_truth.json", "logs", "models", "questionnaire.csv", "trials.csv"]
+    manifest = json.loads((a.out_dir / DEMO_MANIFEST).read_text())
+    assert manifest["graspkb"] == "demo-set" and manifest["files"] == [
+        "models/can.obj", "logs/task_study.parquet", "questionnaire.csv", "trials.csv",
+        "ground_truth.json"]
+    assert [p.relative_to(a.out_dir).as_posix() for p in demo_set_contents(a.out_dir)] == [
+        "ground_truth.json", "logs/task_study.parquet", "models/can.obj",
+        "questionnaire.csv", "trials.csv", DEMO_MANIFEST, "logs", "models"]
     (tmp_path / "a" / "models" / "notes.txt").write_text("mine")
     (tmp_path / "a" / "photos").mkdir()
     with pytest.raises(FileExistsError, match=r"a is not a demonstration set written by "
                                               r"graspkb datasets demos \(it holds "
-                                              r"models/notes.txt, photos/\); nothing was deleted"):
+                                              r"models/notes.txt, photos/, which its "
+                                              r"graspkb_demo_set.json does not list\); "
+                                              r"nothing was deleted"):
         generate_demonstrations(tmp_path / "a", subjects=1, objects=["can"], primitives=[],
                                 overwrite=True)
     assert (tmp_path / "a" / "models" / "notes.txt").exists() and a.trials_csv.exists()
@@ -166,6 +173,38 @@ def test_overwrite_replaces_only_what_it_wrote(tmp_path):
     (tmp_path / "empty").mkdir()  # an empty folder holds nothing to lose
     assert generate_demonstrations(tmp_path / "empty", subjects=1, objects=["can"],
                                    primitives=[], overwrite=True).n_trials == 3
+
+
+def test_overwrite_needs_the_manifest_not_just_the_names(tmp_path):
+    # One's own scans under the names a set uses: they used to be deleted by --overwrite
+    mine = tmp_path / "mine"
+    (mine / "models").mkdir(parents=True)
+    (mine / "models" / "my_scanned_cup.obj").write_text("v 0 0 0\n")
+    (mine / "questionnaire.csv").write_text("subject,answer\n")
+    with pytest.raises(FileExistsError, match=r"mine is not a demonstration set written by "
+                                              r"graspkb datasets demos \(it holds "
+                                              r"models/my_scanned_cup.obj, questionnaire.csv, "
+                                              r"and no graspkb_demo_set.json\); nothing was "
+                                              r"deleted: .*delete it by hand"):
+        generate_demonstrations(mine, subjects=1, objects=["mug"], overwrite=True)
+    assert (mine / "models" / "my_scanned_cup.obj").read_text() == "v 0 0 0\n"
+    assert sorted(p.name for p in mine.rglob("*")) == [
+        "models", "my_scanned_cup.obj", "questionnaire.csv"]
+    # a manifest that is not graspkb's, or lists a path outside the set, is refused
+    for text in ('{"files": ["questionnaire.csv"]}',
+                 '{"graspkb": "demo-set", "files": ["../questionnaire.csv"]}', "{"):
+        (mine / "graspkb_demo_set.json").write_text(text)
+        with pytest.raises(FileExistsError, match="nothing was deleted"):
+            generate_demonstrations(mine, subjects=1, objects=["mug"], overwrite=True)
+    assert (mine / "questionnaire.csv").exists()
+    # a set whose run stopped half-way (its manifest lists files never written) is replaced
+    (mine / "models" / "my_scanned_cup.obj").unlink()
+    (mine / "graspkb_demo_set.json").write_text(
+        '{"graspkb": "demo-set", "version": 1, "files": ["questionnaire.csv", '
+        '"models/mug.obj", "logs/task_study.parquet"]}')
+    demo = generate_demonstrations(mine, subjects=1, objects=["mug"], primitives=[],
+                                   overwrite=True)
+    assert demo.n_trials == 3 and (mine / "models" / "mug.obj").exists()
 
 
 def test_bad_arguments_are_refused(tmp_path):

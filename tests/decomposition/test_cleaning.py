@@ -405,6 +405,55 @@ def test_table_problem_tells_a_table_from_faces_and_slices(rng):
     assert "on 3 of 4 sides" in table_problem(np.vstack([edge, box]), [0, 0, 1, 0], 0.004)
 
 
+def _can_on_table(rng, n_table, half, sigma):
+    """A 4 cm-radius, 10 cm-tall can wall (5000 points) on a square table of ``half`` m
+    half-width with Gaussian z-noise ``sigma`` (the table at z = 0)."""
+    t = rng.uniform(0.0, 2 * np.pi, 5000)
+    can = np.column_stack([0.04 * np.cos(t), 0.04 * np.sin(t), rng.uniform(0.0, 0.1, 5000)])
+    table = np.column_stack([rng.uniform(-half, half, (n_table, 2)),
+                             rng.normal(0.0, sigma, n_table)])
+    return can, table
+
+
+@pytest.mark.parametrize("sigma", [0.003, 0.004])
+def test_a_table_with_kinect_class_noise_is_found(rng, sigma, caplog):
+    # 3 and 4 mm of noise put 10 and 21 % of the 40 000 table points outside the +-5 mm band,
+    # half of them below it and all over the table; they are noise, not the object cut
+    # through (the check used to keep this table with a warning, and refuse --level).
+    can, table = _can_on_table(rng, 40000, 0.5, sigma)
+    pts = np.vstack([can, table])
+    with caplog.at_level("WARNING", logger="decomposition.cleaning"):
+        result = clean_cloud(pts, table=True)
+    assert not caplog.records
+    assert result.plane is not None and result.plane[2] > 0.9999
+    assert abs(result.plane[3]) < 0.001
+    # what is kept: the can above the band, and the table's noise above it (5 and 10.6 %)
+    n_noise = {0.003: 0.048, 0.004: 0.106}[sigma] * len(table)
+    assert len(result.points) == pytest.approx(0.95 * len(can) + n_noise, rel=0.05)
+    # --level takes the same plane: the sensor 0.6 m in front of the can, 0.45 m up (its
+    # view, towards the kept points' centroid, turned by the noise kept: 6 mm at 0.6 m)
+    level = clean_cloud(pts, table=True, level=True, sensor=[-0.6, 0.0, 0.45])
+    np.testing.assert_allclose(level.world_T_input[:3, 3], [0.6, 0.0, 0.0], atol=0.01)
+    assert "sensor 0.450 m above the table" in level.steps[-1].detail
+
+
+def test_a_floor_below_the_table_is_not_taken_for_it(rng, caplog):
+    # 20 000 floor points 0.75 m under a 30 000-point table: below the table, but farther
+    # than the can's 10 cm, so they do not make the table "the object's top" (which they
+    # did, and the floor then passed as the table, keeping the table without a warning).
+    can, table = _can_on_table(rng, 30000, 0.3, 0.001)
+    floor = np.column_stack([rng.uniform(-1.0, 1.0, (20000, 2)),
+                             -0.75 + rng.normal(0.0, 0.001, 20000)])
+    pts = np.vstack([can, table, floor])
+    assert table_problem(pts, [0.0, 0.0, 1.0, 0.0]) == ""
+    with caplog.at_level("WARNING", logger="decomposition.cleaning"):
+        result = clean_cloud(pts, table=True)
+    assert not caplog.records
+    assert abs(result.plane[3]) < 0.001  # z = 0, not the floor's z = -0.75
+    assert result.points[:, 2].min() > 0.005
+    assert len(result.points) == pytest.approx(0.95 * len(can), rel=0.02)
+
+
 def test_a_cloud_without_its_table_keeps_its_points(rng, caplog):
     # The box standing on z = 0 with its table already removed: --remove-table must not take
     # one of its faces for the table (it used to drop the front face and, with --level, turn

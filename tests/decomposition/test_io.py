@@ -11,7 +11,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from decomposition.io import load_cloud, lzf_decompress, sample_mesh, save_cloud
+from decomposition.io import (
+    check_metres,
+    load_cloud,
+    lzf_decompress,
+    sample_mesh,
+    save_cloud,
+)
 
 F32 = 1e-6  # float32 storage: ~1e-7 relative on coordinates below 1 m
 
@@ -339,6 +345,24 @@ def test_metre_cloud_does_not_warn(tmp_path, cloud, caplog):
     with caplog.at_level(logging.WARNING, logger="decomposition.io"):
         load_cloud(path)
     assert caplog.text == ""
+
+
+def test_check_metres_refuses_millimetres_and_whole_scenes(cloud):
+    points, _ = cloud
+    span = float(np.ptp(points, axis=0).max())
+    assert check_metres(points) == pytest.approx(span, rel=0.05)
+    # 0.4 m in millimetres is 400 "m"; a NaN row does not hide it
+    mm = np.vstack([points * 1000.0, [np.nan, 0.0, 0.0]])
+    with pytest.raises(ValueError, match=r"^the cloud spans 3\d\d(\.\d+)? m, more than 3 m: in "
+                                         r"millimetres, scale it by 0.001 \(--scale 0.001\); a "
+                                         r"whole scene, crop it to the object \(graspkb "
+                                         r"clean\)$"):
+        check_metres(mm[::-1])
+    assert check_metres(np.array([[0.0, 0, 0], [3.0, 0, 0]])) == 3.0  # 3 m itself passes
+    with pytest.raises(ValueError, match="spans 3.001 m"):
+        check_metres(np.array([[0.0, 0, 0], [3.001, 0, 0]]))
+    with pytest.raises(ValueError, match=r"points must have shape \(n, 3\), got \(4, 2\)"):
+        check_metres(np.zeros((4, 2)))
 
 
 # ------------------------------------------------------------------ errors
