@@ -268,14 +268,10 @@ def query_points(points: ArrayLike) -> NDArray[np.float64]:
     if int(finite.sum()) < MIN_POINTS:
         raise ValueError(f"cloud has {int(finite.sum())} finite points; a query needs at "
                          f"least {MIN_POINTS} (is the file empty or the crop too tight?)")
-    from decomposition.io import check_table_frame, guess_extent
+    from decomposition.io import check_metres, check_table_frame
 
     pts = pts[finite]
-    extent = guess_extent(pts)  # load_cloud's unit check
-    if extent > C.UNIT_WARNING_EXTENT:
-        raise ValueError(f"the cloud spans {extent:.4g} m, more than {C.UNIT_WARNING_EXTENT:g} "
-                         "m: in millimetres, scale it by 0.001 (--scale 0.001); a whole "
-                         "scene, crop it to the object (graspkb clean)")
+    check_metres(pts)  # load_cloud only warns
     check_table_frame(pts)
     return pts
 
