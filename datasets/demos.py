@@ -66,6 +66,7 @@ from __future__ import annotations
 import json
 import logging
 import math
+import os
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
@@ -667,6 +668,10 @@ def demo_set_contents(out_dir: str | Path) -> list[Path]:
     if listed is None:
         shown = ", ".join(foreign[:3]) + (f" and {len(foreign) - 3} more"
                                           if len(foreign) > 3 else "")
+        if not foreign:  # only empty logs/ or models/ folders
+            empty = [f"{d}/" for d in ("logs", "models") if (out / d).is_dir()]
+            shown = (f"an empty {empty[0]} folder" if len(empty) == 1
+                     else f"empty {' and '.join(empty)} folders")
         raise FileExistsError(f"{out} is not a demonstration set written by graspkb datasets "
                               f"demos (it holds {shown}, and no {DEMO_MANIFEST}); nothing was "
                               "deleted: choose a new or empty folder (a set written before "
@@ -760,8 +765,11 @@ def generate_demonstrations(
     planned += [f"logs/{study}.{log_format}" for study, todo in
                 (("shape_study", shapes), ("task_study", names)) if todo]
     planned += list(_DEMO_FILES)
-    (out / DEMO_MANIFEST).write_text(json.dumps(
+    # written whole or not at all (a run killed mid-write leaves no truncated manifest)
+    partial = out / (DEMO_MANIFEST + ".part")
+    partial.write_text(json.dumps(
         {"graspkb": _MANIFEST_MARK, "version": 1, "files": planned}, indent=1))
+    os.replace(partial, out / DEMO_MANIFEST)
     (out / "logs").mkdir()
     (out / "models").mkdir()
 

@@ -43,6 +43,7 @@ from kb.constants import (
     TABLE_NOISE_SIGMAS,
     TABLE_PLANE_ATTEMPTS,
     TABLE_SIDE_MIN_FRACTION,
+    TABLE_STRAY_FACTOR,
     VOXEL_MIN_POINTS,
     VOXEL_SIZE,
 )
@@ -634,6 +635,46 @@ def _noise_margin(height: NDArray[np.float64], threshold: float) -> float:
     return margin
 
 
+def _footprint(pts: Points, plane: NDArray[np.float64], above: Mask
+               ) -> list[tuple[NDArray[np.float64], float, float]]:
+    """The object's footprint on a plane: per in-plane axis, every point's coordinate and
+    the ``(lo, hi)`` range of the points ``above`` it, between the
+    ``TABLE_FOOTPRINT_QUANTILE`` quantiles (so that the few points of a large table's noise
+    beyond the margin do not stretch it over the table), grown by
+    ``TABLE_FOOTPRINT_MARGIN``."""
+    normal = plane[:3] / np.linalg.norm(plane[:3])
+    u = np.cross(normal, np.eye(3)[int(np.argmin(np.abs(normal)))])
+    u /= np.linalg.norm(u)
+    v = np.cross(normal, u)
+    step = max(1, int(np.count_nonzero(above)) // _TABLE_FOOTPRINT_POINTS)
+    out = []
+    for axis in (u, v):
+        coord = _signed_distance(pts, np.append(axis, 0.0))  # column ops, no BLAS threads
+        sample = coord[above][::step]
+        lo = float(np.quantile(sample, TABLE_FOOTPRINT_QUANTILE)) - TABLE_FOOTPRINT_MARGIN
+        hi = float(np.quantile(sample, 1.0 - TABLE_FOOTPRINT_QUANTILE)) + \
+            TABLE_FOOTPRINT_MARGIN
+        out.append((coord, lo, hi))
+    return out
+
+
+def _object_side(pts: Points, plane: NDArray[np.float64], threshold: float) -> Mask:
+    """The points a table removal keeps: beyond ``threshold`` above the plane, and, when the
+    table's noise is wider than that (:func:`_noise_margin`), outside the object's
+    footprint only those beyond ``TABLE_STRAY_FACTOR`` times the noise margin (the noise
+    all over the table is not the object; the object's own points near the table, inside
+    the footprint, are kept)."""
+    height = _signed_distance(pts, plane)
+    keep = height > threshold
+    margin = _noise_margin(height, threshold)
+    if margin > threshold:
+        inside = np.ones(len(pts), dtype=bool)
+        for coord, lo, hi in _footprint(pts, plane, height > margin):
+            inside &= (coord >= lo) & (coord <= hi)
+        keep &= inside | (height > TABLE_STRAY_FACTOR * margin)
+    return keep
+
+
 def table_problem(points: ArrayLike, plane: ArrayLike,
                   threshold: float = PLANE_DISTANCE_THRESHOLD) -> str:
     """Why a plane is not the table under the object, or ``""`` when it may be.
@@ -692,24 +733,12 @@ def table_problem(points: ArrayLike, plane: ArrayLike,
                 f"{n_above}): the object's top, not a table under it")
     if n_above == 0:
         return ""  # only a plane: the caller says that nothing stands on it
-    normal = pl[:3] / np.linalg.norm(pl[:3])
-    u = np.cross(normal, np.eye(3)[int(np.argmin(np.abs(normal)))])
-    u /= np.linalg.norm(u)
-    v = np.cross(normal, u)
-    # The footprint: the box (in the plane) of the points above, from quantiles so that the
-    # few points of a large table's noise beyond the margin do not stretch it over the table.
-    step = max(1, n_above // _TABLE_FOOTPRINT_POINTS)
     n_inliers = int(np.count_nonzero(inliers))
     need = max(1.0, TABLE_SIDE_MIN_FRACTION * n_inliers)
     any_under = n_under > 0
     below_mask = under.copy()
     sides = 0
-    for axis in (u, v):
-        coord = _signed_distance(pts, np.append(axis, 0.0))  # column ops, no BLAS threads
-        sample = coord[above][::step]
-        lo = float(np.quantile(sample, TABLE_FOOTPRINT_QUANTILE)) - TABLE_FOOTPRINT_MARGIN
-        hi = float(np.quantile(sample, 1.0 - TABLE_FOOTPRINT_QUANTILE)) + \
-            TABLE_FOOTPRINT_MARGIN
+    for coord, lo, hi in _footprint(pts, pl, above):
         if any_under:
             below_mask &= (coord >= lo) & (coord <= hi)
         in_coord = coord[inliers]
@@ -775,7 +804,7 @@ def _find_table(pts: Points, threshold: float, level: bool, random_state: int | 
                 plane, height = -plane, -height
             problem = table_problem(pts, plane, threshold)
             if not problem:
-                return height > threshold, plane, ""
+                return _object_side(pts, plane, threshold), plane, ""
         if first_plane is None:
             first_plane, first_problem = plane, problem
         remaining &= np.abs(height) > _noise_margin(height, threshold)

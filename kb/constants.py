@@ -210,6 +210,10 @@ TABLE_SIDE_MIN_FRACTION = 0.01  # of the plane's inliers
 TABLE_NOISE_SIGMAS = 4.0
 TABLE_MAX_NOISE = 0.005  # m (sigma)
 TABLE_CLEAR_MIN_FRACTION = 0.5
+# A noisy table's removal keeps, outside the object's footprint, only points beyond this
+# multiple of its noise margin (8 sigma: a Gaussian puts 6e-16 of the table's points there,
+# where 4 sigma still leaves 3e-5, a few strays metres apart on a 100 000-point table).
+TABLE_STRAY_FACTOR = 2.0
 # ... and when the dominant plane fails, the next ones are tried, the earlier planes' inliers
 # (and noise margin) left out (a face or the top of the object can outnumber a tightly
 # cropped table: on those views the table came second or third).

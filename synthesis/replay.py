@@ -268,6 +268,13 @@ def replay_result(
     if target is None:
         raise ValueError(f"{path} does not name its object; pass --object")
     source = Path(str(target))
+    if obj is None and not source.is_absolute() and not source.exists() \
+            and (path.parent / source).exists():
+        source = path.parent / source  # a result written elsewhere names its cloud from there
+        target = str(source)
+    if obj is None and not _is_bundled_name(str(target)) and not source.exists():
+        raise FileNotFoundError(f"{path} was executed on {target}, which is not found from "
+                                "here nor beside the result; pass --object CLOUD_OR_OBJECT")
     model = stored
     if source.is_file() and not _is_physical(source) and stored is not None:
         other = obj is not None and str(obj) != str(doc.get("object"))
@@ -275,22 +282,26 @@ def replay_result(
             check_cloud_matches(source, stored, listed or doc.get("object"), what=path.name,
                                 n_points=_optional(doc, "object_points", int, path),
                                 sha256=_optional(doc, "object_sha256", str, path),
-                                scale=_optional(doc, "scale", float, path))
+                                scale=_optional(doc, "scale", float, path, positive=True))
         target, model = stored, None  # a cloud: the superquadrics the grasps were run on
     return execute(grasps, target, world_T_object=world_T_object, model=model,
                    hand=hand, seed=seed, record=record, gui=gui, stop_on_success=False)
 
 
-def _optional(doc: dict[str, Any], key: str, kind: type, path: Path) -> Any:
-    """``doc[key]`` when it is a ``kind`` (an int or float for a float), None when absent."""
+def _optional(doc: dict[str, Any], key: str, kind: type, path: Path,
+              positive: bool = False) -> Any:
+    """``doc[key]`` when it is a ``kind`` (an int or float for a float; a number >= 0, or
+    > 0 when ``positive``), None when absent."""
     value = doc.get(key)
     kinds = (int, float) if kind is float else (kind,)
     if value is None:
         return None
+    low_ok = (lambda v: v > 0) if positive else (lambda v: v >= 0)
     if isinstance(value, bool) or not isinstance(value, kinds) or (
-            kind is not str and not 0 <= value < float("inf")):
-        raise ValueError(f"{path}: \"{key}\" must be {'text' if kind is str else 'a number >= 0'}"
-                         f", got {value!r:.40}; remove it or re-run graspkb execute --json")
+            kind is not str and not (low_ok(value) and value < float("inf"))):
+        what = "text" if kind is str else ("a number > 0" if positive else "a number >= 0")
+        raise ValueError(f"{path}: \"{key}\" must be {what}, got {value!r:.40}; remove it or "
+                         "re-run graspkb execute --json")
     return value
 
 
@@ -395,3 +406,10 @@ def _describe(key: tuple) -> str:
     grasp, approach, part, variant = key
     side = f"/{variant}" if variant else ""
     return f"{grasp} {approach}{side} on {part}"
+
+
+def _is_bundled_name(name: str) -> bool:
+    """Whether ``name`` is a bundled object's name (``datasets.OBJECTS``), not a file."""
+    from datasets import OBJECTS
+
+    return name in OBJECTS

@@ -175,6 +175,13 @@ def test_overwrite_replaces_only_what_it_wrote(tmp_path):
                                    primitives=[], overwrite=True).n_trials == 3
 
 
+def test_a_folder_of_empty_set_folders_is_named_so(tmp_path):
+    (tmp_path / "d" / "logs").mkdir(parents=True)
+    with pytest.raises(FileExistsError, match=r"it holds an empty logs/ folder, and no "):
+        generate_demonstrations(tmp_path / "d", subjects=1, objects=["mug"], overwrite=True)
+    assert not (tmp_path / "d" / "graspkb_demo_set.json.part").exists()
+
+
 def test_overwrite_needs_the_manifest_not_just_the_names(tmp_path):
     # One's own scans under the names a set uses: they used to be deleted by --overwrite
     mine = tmp_path / "mine"

@@ -427,9 +427,15 @@ def test_a_table_with_kinect_class_noise_is_found(rng, sigma, caplog):
     assert not caplog.records
     assert result.plane is not None and result.plane[2] > 0.9999
     assert abs(result.plane[3]) < 0.001
-    # what is kept: the can above the band, and the table's noise above it (5 and 10.6 %)
-    n_noise = {0.003: 0.048, 0.004: 0.106}[sigma] * len(table)
-    assert len(result.points) == pytest.approx(0.95 * len(can) + n_noise, rel=0.05)
+    # What is kept: the can above the band (95 %), and of the table's noise above it (4.8 and
+    # 10.6 % of its points) only that inside the can's footprint, the 8 cm can grown by
+    # 1 cm a side: 0.01 of the 1 m^2 table, 400 points (the noise elsewhere, beyond the
+    # band but within 4 sigma of the table, is the table's, not the object's).
+    n_noise = {0.003: 0.048, 0.004: 0.106}[sigma] * 400
+    assert len(result.points) == pytest.approx(0.95 * len(can) + n_noise, rel=0.02)
+    # outside the footprint nothing: the table's noise beyond 8 sigma is 40 000 x 6e-16
+    outside = np.abs(result.points[:, :2]).max(axis=1) > 0.05
+    assert np.count_nonzero(outside) == 0
     # --level takes the same plane: the sensor 0.6 m in front of the can, 0.45 m up (its
     # view, towards the kept points' centroid, turned by the noise kept: 6 mm at 0.6 m)
     level = clean_cloud(pts, table=True, level=True, sensor=[-0.6, 0.0, 0.45])

@@ -112,16 +112,17 @@ def test_a_cloud_queried_in_millimetres_executes_at_its_scale(tmp_path, kb_path,
     capsys.readouterr()
     assert main(["execute", str(pcd), "--grasps", str(grasps), "--scale", "0.001"]) == 0
     assert len(calls) == 3
-    doc = json.loads(grasps.read_text())
-    if doc.get("scale") is None:  # graspkb query does not pass its --scale to the list yet
-        assert main(["execute", str(pcd), "--grasps", str(grasps)]) == 2
-        assert "(in millimetres? add --scale 0.001)" in _error(capsys)
-        _edited(grasps, lambda d: d.update(scale=0.001))
+    assert json.loads(grasps.read_text())["scale"] == 0.001  # query keeps its --scale
     # a list that holds its scale: the cloud is read at it, and --scale must agree
     assert main(["execute", str(pcd), "--grasps", str(grasps)]) == 0
     assert main(["execute", str(pcd), "--grasps", str(grasps), "--scale", "0.01"]) == 2
     assert ("--scale 0.01 differs from the scale 0.001 g.json was queried at; leave --scale "
             "out") in _error(capsys)
+    assert len(calls) == 4
+    # a list written without its scale (by Python, or an older graspkb): a hint
+    _edited(grasps, lambda d: d.pop("scale"))
+    assert main(["execute", str(pcd), "--grasps", str(grasps)]) == 2
+    assert "(in millimetres? add --scale 0.001)" in _error(capsys)
     assert len(calls) == 4
 
 

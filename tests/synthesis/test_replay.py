@@ -225,3 +225,34 @@ def test_a_malformed_result_field_is_one_line_exit_2(executed, capsys, edit, mes
     capsys.readouterr()
     assert main(["replay", str(result)]) == 2
     assert capsys.readouterr().err == f"graspkb: error: {result}{message}\n"
+
+
+def test_a_cloud_result_replays_from_another_folder_and_says_when_its_cloud_is_gone(
+        tmp_path, monkeypatch, capsys):
+    # The result names its cloud as execute was given it (object.ply, relative): replay
+    # looks beside the result too; a cloud found nowhere says --object; a scale of 0 in
+    # the result is refused (the list's must be > 0 too).
+    import shutil
+
+    from datasets.default_kb import bundled_data_dir
+    from synthesis.cli import main
+
+    shutil.copy(bundled_data_dir() / "samples" / "mug_partial.ply", tmp_path / "object.ply")
+    monkeypatch.chdir(tmp_path)
+    assert main(["query", "object.ply", "--json", "grasps.json"]) == 0
+    assert main(["execute", "object.ply", "--grasps", "grasps.json", "--attempts", "1",
+                 "--json", "result.json"]) == 0
+    (tmp_path / "other").mkdir()
+    monkeypatch.chdir(tmp_path / "other")
+    capsys.readouterr()
+    assert main(["replay", "../result.json"]) == 0
+    assert "lifted" in capsys.readouterr().out
+    doc = json.loads((tmp_path / "result.json").read_text())
+    (tmp_path / "zero.json").write_text(json.dumps({**doc, "scale": 0}))
+    assert main(["replay", "../zero.json"]) == 2
+    assert '"scale" must be a number > 0, got 0' in capsys.readouterr().err
+    (tmp_path / "object.ply").rename(tmp_path / "moved.ply")
+    assert main(["replay", "../result.json"]) == 2
+    assert capsys.readouterr().err == (
+        "graspkb: error: ../result.json was executed on object.ply, which is not found from "
+        "here nor beside the result; pass --object CLOUD_OR_OBJECT\n")
