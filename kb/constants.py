@@ -200,7 +200,8 @@ PLANE_MIN_POINTS = 3  # a plane needs three non-collinear points
 # added to those views, all 192 tables are found, with 4 mm 190 (the other two: RANSAC's plane
 # tilted by the noise); no plane of a view without a table passes at 0, 2, 3, 4 or 5 mm.
 # Without the fraction rule 6 of those planes passed, each with at most 37 % of its points
-# above the margin; the tables have at least 44 %.
+# above the margin; the tables have at least 44 % (the rule does not refuse a plane: below
+# the fraction, the plain band is the margin, and a table with less noise passes on it).
 TABLE_MAX_TILT = 0.17453292519943295  # rad (10 deg)
 TABLE_MAX_BELOW_FRACTION = 0.05  # of the points above the plane
 TABLE_FOOTPRINT_MARGIN = 0.01  # m, twice PLANE_DISTANCE_THRESHOLD
