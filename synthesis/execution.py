@@ -482,8 +482,10 @@ def model_to_dict(model: Any) -> dict[str, Any]:
 
 def check_cloud_matches(cloud: str | Path, model: Any, listed: str | None = None,
                         what: str = "the grasp list", n_points: int | None = None, *,
-                        sha256: str | None = None, scale: float | None = None) -> None:
-    """Refuse a cloud file that is not the one ``model`` was decomposed from.
+                        sha256: str | None = None, scale: float | None = None
+                        ) -> str | None:
+    """Refuse a cloud file that is not the one ``model`` was decomposed from; return the
+    file's SHA-256 (what a result records of it).
 
     Execution builds a cloud's body from the stored superquadrics, so another cloud would
     silently simulate the stored object. A file whose SHA-256 is ``sha256`` (the list's
@@ -500,11 +502,12 @@ def check_cloud_matches(cloud: str | Path, model: Any, listed: str | None = None
         Naming both clouds and what differs.
     """
     from decomposition import load_cloud
-    from synthesis.grasp_list import cloud_sha256
+    from learning.logs import file_sha256
 
     path = Path(cloud)
-    if sha256 is not None and path.is_file() and cloud_sha256(path) == sha256:
-        return
+    digest = file_sha256(path) if path.is_file() else None  # else load_cloud says why
+    if sha256 is not None and digest == sha256:
+        return digest
     points, _ = load_cloud(path, scale=scale)
     points = points[np.isfinite(points).all(axis=1)]
     if listed and Path(listed).exists() and Path(listed).resolve() == path.resolve():
@@ -528,6 +531,7 @@ def check_cloud_matches(cloud: str | Path, model: Any, listed: str | None = None
                 if scale is None and guess_extent(points) > C.UNIT_WARNING_EXTENT else "")
         raise ValueError(f"{mismatch}: its points lie {100 * distance:.1f} cm (median) from "
                          f"that object's parts; {fix}{hint}")
+    return digest
 
 
 def _vhacd(mesh_path: Path) -> Path:

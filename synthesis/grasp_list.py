@@ -58,7 +58,6 @@ __all__ = [
     "GraspCandidate",
     "GraspQuery",
     "MIN_POINTS",
-    "cloud_sha256",
     "load_frame",
     "object_parts",
     "query_points",
@@ -589,18 +588,6 @@ def _object_dict(q: GraspQuery) -> dict[str, Any]:
             "identity": q.identity, "object_posterior": q.object_posterior}
 
 
-def cloud_sha256(path: str | Path) -> str:
-    """The SHA-256 (hex) of a cloud file's bytes: a grasp list's ``cloud_sha256``, which
-    tells that a cloud file is still the one the list was computed on."""
-    import hashlib
-
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
 def write_grasp_list(
     path: str | Path, query: GraspQuery, cloud: str | None = None, explain: bool = False,
     input_T_world: ArrayLike | None = None, *, scale: float | None = None,
@@ -642,7 +629,9 @@ def write_grasp_list(
         "timings": query.timings,
     }
     if cloud is not None and Path(cloud).is_file():
-        data["cloud_sha256"] = cloud_sha256(cloud)
+        from learning.logs import file_sha256
+
+        data["cloud_sha256"] = file_sha256(cloud)
         data["cloud_points"] = len(query.model.points)
     if scale is not None:
         data["scale"] = float(scale)

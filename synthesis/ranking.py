@@ -238,7 +238,7 @@ def read_execution_result(path: str | Path) -> ExecutionResult:
 
     The attempts themselves are validated by :func:`record_feedback` (before it writes).
     """
-    import hashlib
+    from learning.logs import file_sha256
 
     path = Path(path)
     data = read_json(path)
@@ -255,7 +255,7 @@ def read_execution_result(path: str | Path) -> ExecutionResult:
         raise ValueError(f"{path} has no 'attempts' list")
     out = ExecutionResult(data)
     out.path = path
-    out.sha256 = hashlib.sha256(path.read_bytes()).hexdigest()
+    out.sha256 = file_sha256(path)
     return out
 
 

@@ -375,15 +375,15 @@ def _listed_grasps(doc: dict[str, Any], attempts: list[dict[str, Any]], path: Pa
     """An older result's grasps, from the grasp list it names, which must still hold
     them: the same file (its hash, when recorded) or the same grasp at every rank. Also
     the cloud and the hand the list names."""
+    from learning.logs import file_sha256
     from synthesis.execution import model_from_grasp_list
-    from synthesis.grasp_list import cloud_sha256
 
     if not doc.get("grasps"):
         raise ValueError(f"{path} neither holds its grasps' poses nor names its grasp list; "
                          "re-run `graspkb execute ... --json RESULT.json`")
     grasps_path, data = _grasp_list_of(doc, path)
     recorded = doc.get("grasps_sha256")
-    if recorded and cloud_sha256(grasps_path) != recorded:
+    if recorded and file_sha256(grasps_path) != recorded:
         raise ValueError(f"{grasps_path} changed since {path.name} was executed (its hash "
                          "differs): the executed grasps cannot be replayed from it")
     by_rank = {g.rank: g for g in data["grasps"]}

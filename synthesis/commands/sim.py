@@ -173,8 +173,8 @@ def _plan_from_list(args: argparse.Namespace) -> _Plan:
     list's file unchanged, or a cloud on its parts, read at the list's ``--scale``)."""
     import math
 
+    from learning.logs import file_sha256
     from synthesis.execution import check_cloud_matches, model_from_grasp_list
-    from synthesis.grasp_list import cloud_sha256
 
     if args.kb is not None:
         raise UsageError("--kb applies to --task (the knowledge base queried here); with "
@@ -205,17 +205,17 @@ def _plan_from_list(args: argparse.Namespace) -> _Plan:
     is_cloud = source.exists() and not source.is_dir() and not _is_physical(source)
     if is_cloud and stored is not None:
         n_points = _listed_points(data)
-        check_cloud_matches(source, stored, _listed_cloud(data, Path(args.grasps)),
-                            what=grasps_name, n_points=n_points,
-                            sha256=data.get("cloud_sha256"), scale=scale)
+        digest = check_cloud_matches(source, stored, _listed_cloud(data, Path(args.grasps)),
+                                     what=grasps_name, n_points=n_points,
+                                     sha256=data.get("cloud_sha256"), scale=scale)
         obj, model = stored, None
-        cloud = (cloud_sha256(source), n_points, scale)
+        cloud = (digest, n_points, scale)
     elif args.scale is not None:
         raise UsageError("--scale applies to a point-cloud file; a mesh, a URDF or a "
                          "bundled object is simulated in metres" if not is_cloud else
                          f"--scale applies to a cloud checked against the list's parts, and "
                          f"{grasps_name} holds no superquadric; leave --scale out")
-    sha256 = cloud_sha256(args.grasps)
+    sha256 = file_sha256(args.grasps)
     return _Plan(obj, data["grasps"], data["world_T_object"], model, stored,
                  data.get("task"), hand, sha256, *cloud)
 
@@ -280,9 +280,9 @@ def _plan_from_query(args: argparse.Namespace) -> _Plan:
     world_T_object[2, 3] -= raised  # execute raises the frame with the body
     cloud: tuple[str | None, int | None, float | None] = (None, None, None)
     if obj is None:  # a cloud file, simulated from its decomposition
-        from synthesis.grasp_list import cloud_sha256
+        from learning.logs import file_sha256
 
-        cloud = (cloud_sha256(source), len(model.points), args.scale)
+        cloud = (file_sha256(source), len(model.points), args.scale)
     return _Plan(model if obj is None else obj, grasps, world_T_object, model, model,
                  args.task, args.hand or "right", None, *cloud)
 
