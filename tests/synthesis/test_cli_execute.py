@@ -7,25 +7,14 @@ import json
 import os
 
 import numpy as np
-import pandas as pd
 import pytest
 
 from decomposition import save_cloud
-from kb import KnowledgeBase
 from synthesis.cli import main
+from tests.synthesis.test_cli_query import kb_path  # noqa: F401 (the fixture)
 from tests.synthesis.test_execution import _grasp_list, _top_grasp
 from tests.synthesis.test_grasp_list import box, cylinder
 from tests.synthesis.test_replay import _standing_box
-
-
-@pytest.fixture
-def kb_path(tmp_path):
-    path = tmp_path / "kb.sqlite"
-    with KnowledgeBase.open(path, create=True) as kb:
-        kb.add_counts("grasp_primitive_counts", pd.DataFrame(
-            {"primitive": ["cylinder", "cylinder", "box"], "grasp": ["g1", "g2", "g27"],
-             "count": [8, 2, 5]}))
-    return path
 
 
 def _cloud(path, sq, lift, n=3000):
@@ -36,7 +25,7 @@ def _cloud(path, sq, lift, n=3000):
 
 
 @pytest.fixture
-def queried(tmp_path, kb_path):
+def queried(tmp_path, kb_path):  # noqa: F811
     """A standing can (r 3.5 cm, 12 cm tall) and its grasp list."""
     can = _cloud(tmp_path / "can.ply", cylinder(0.035, 0.06, [0, 0, 0]), 0.06)
     grasps = tmp_path / "grasps.json"
@@ -97,8 +86,8 @@ def test_the_lists_cloud_rewritten_under_its_name_is_refused(queried, tmp_path, 
     assert len(calls) == 1
 
 
-def test_a_cloud_queried_in_millimetres_executes_at_its_scale(tmp_path, kb_path, monkeypatch,
-                                                              capsys):
+def test_a_cloud_queried_in_millimetres_executes_at_its_scale(
+        tmp_path, kb_path, monkeypatch, capsys):  # noqa: F811 (the fixture)
     pts = cylinder(0.035, 0.06, [0, 0, 0]).sample_surface(3000, seed=0) + [0.0, 0.0, 0.06]
     mm = save_cloud(tmp_path / "can_mm.ply", pts * 1000.0)
     grasps = tmp_path / "g.json"
@@ -156,11 +145,16 @@ def test_replay_refuses_the_cloud_rewritten_since_it_was_executed(queried, tmp_p
      ' "points" must be an integer >= 0'),
 ])
 def test_a_malformed_object_in_the_list_is_one_line(queried, capsys, edit, message):
+    assert message in _execute_edited(queried, capsys, edit)
+
+
+def _execute_edited(queried, capsys, edit):
+    """Edit the queried can's grasp list, execute it: exit status 2; the one-line error."""
     can, grasps = queried
     _edited(grasps, edit)
     capsys.readouterr()
     assert main(["execute", str(can), "--grasps", str(grasps)]) == 2
-    assert message in _error(capsys)
+    return _error(capsys)
 
 
 def _edited(grasps, edit):
@@ -187,11 +181,8 @@ def _edited(grasps, edit):
      ": grasps[0] (rank 1): grasp entry lacks 'object_T_grasp'"),
 ])
 def test_a_malformed_grasp_list_names_its_file_and_field(queried, capsys, edit, message):
-    can, grasps = queried
-    _edited(grasps, edit)
-    capsys.readouterr()
-    assert main(["execute", str(can), "--grasps", str(grasps)]) == 2
-    assert f"{grasps}{message}" in _error(capsys)
+    _, grasps = queried
+    assert f"{grasps}{message}" in _execute_edited(queried, capsys, edit)
 
 
 def test_kb_applies_to_task_only(queried, capsys):
