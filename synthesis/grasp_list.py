@@ -616,8 +616,7 @@ def write_grasp_list(
         The factor the cloud file's coordinates were multiplied by (``--scale``; 0.001 for
         millimetres), written as ``scale``: a cloud checked against the list is read at it.
     """
-    if scale is not None and (isinstance(scale, bool) or not isinstance(scale, (int, float))
-                              or not 0 < scale < float("inf")):
+    if scale is not None and not _is_positive(scale):
         raise ValueError(f"scale must be a positive number (0.001 for millimetres), got "
                          f"{scale!r}")
     data: dict[str, Any] = {
@@ -694,6 +693,17 @@ def read_grasp_list(path: str | Path) -> dict[str, Any]:
 _VARIANTS = (None, "right", "left", "front", "back")
 
 
+def _is_count(value: Any) -> bool:
+    """A JSON integer >= 0 (``true`` is no count, though Python's bool is an int)."""
+    return isinstance(value, int) and not isinstance(value, bool) and value >= 0
+
+
+def _is_positive(value: Any) -> bool:
+    """A finite JSON number > 0 (not a bool)."""
+    return (isinstance(value, (int, float)) and not isinstance(value, bool)
+            and 0 < value < float("inf"))
+
+
 def object_parts(obj: Any, where: str = '"object"') -> list[Mapping[str, Any]]:
     """The parts of a grasp list's ``object`` (or an execution result's ``model``), or a
     one-line ValueError naming ``where`` and the field.
@@ -725,7 +735,7 @@ def object_parts(obj: Any, where: str = '"object"') -> list[Mapping[str, Any]]:
             raise ValueError(f"{at}: \"region\" must be one of {', '.join(REGIONS)}, got "
                              f"{part.get('region')!r:.60}")
         n = part.get("points")
-        if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n < 0):
+        if n is not None and not _is_count(n):
             raise ValueError(f"{at} ({part['region']}): \"points\" must be an integer >= 0, "
                              f"got {n!r:.60}")
         sq = part.get("superquadric")
@@ -753,11 +763,10 @@ def _check_cloud_fields(data: Mapping[str, Any], path: Path) -> None:
         raise ValueError(f"{path}: \"cloud_sha256\" must be 64 hex digits (the cloud file's "
                          f"SHA-256), got {digest!r:.60}; remove it or query again")
     n = data.get("cloud_points")
-    if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n < 0):
+    if n is not None and not _is_count(n):
         raise ValueError(f"{path}: \"cloud_points\" must be an integer >= 0, got {n!r:.60}")
     scale = data.get("scale")
-    if scale is not None and (isinstance(scale, bool) or not isinstance(scale, (int, float))
-                              or not 0 < scale < float("inf")):
+    if scale is not None and not _is_positive(scale):
         raise ValueError(f"{path}: \"scale\" must be a positive number (0.001 for "
                          f"millimetres), got {scale!r:.60}")
 

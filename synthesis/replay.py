@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from kb.vocabulary import FINGERS
+from synthesis.grasp_list import _is_count, _is_positive
 from synthesis.hand import HandModel
 
 __all__ = ["replay_log", "replay_result", "retarget"]
@@ -254,7 +255,7 @@ def replay_result(
     doc = read_execution_result(path)
     attempts = _checked_attempts(doc, path)
     seed = doc.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+    if not _is_count(seed):
         raise ValueError(f"{path}: \"seed\" must be an integer >= 0, got {seed!r:.40}")
     listed_hand = None
     if all("object_T_grasp" in a for a in attempts):
@@ -282,24 +283,25 @@ def replay_result(
             check_cloud_matches(source, stored, listed or doc.get("object"), what=path.name,
                                 n_points=_optional(doc, "object_points", int, path),
                                 sha256=_optional(doc, "object_sha256", str, path),
-                                scale=_optional(doc, "scale", float, path, positive=True))
+                                scale=_optional(doc, "scale", float, path))
         target, model = stored, None  # a cloud: the superquadrics the grasps were run on
     return execute(grasps, target, world_T_object=world_T_object, model=model,
                    hand=hand, seed=seed, record=record, gui=gui, stop_on_success=False)
 
 
-def _optional(doc: dict[str, Any], key: str, kind: type, path: Path,
-              positive: bool = False) -> Any:
-    """``doc[key]`` when it is a ``kind`` (an int or float for a float; a number >= 0, or
-    > 0 when ``positive``), None when absent."""
+_OPTIONAL_KINDS = {str: (lambda v: isinstance(v, str), "text"),
+                   int: (_is_count, "a number >= 0"),
+                   float: (_is_positive, "a number > 0")}
+
+
+def _optional(doc: dict[str, Any], key: str, kind: type, path: Path) -> Any:
+    """``doc[key]`` when it is a ``kind`` (text, an integer >= 0, a positive number), None
+    when absent."""
     value = doc.get(key)
-    kinds = (int, float) if kind is float else (kind,)
     if value is None:
         return None
-    low_ok = (lambda v: v > 0) if positive else (lambda v: v >= 0)
-    if isinstance(value, bool) or not isinstance(value, kinds) or (
-            kind is not str and not (low_ok(value) and value < float("inf"))):
-        what = "text" if kind is str else ("a number > 0" if positive else "a number >= 0")
+    valid, what = _OPTIONAL_KINDS[kind]
+    if not valid(value):
         raise ValueError(f"{path}: \"{key}\" must be {what}, got {value!r:.40}; remove it or "
                          "re-run graspkb execute --json")
     return value
@@ -334,7 +336,7 @@ def _checked_attempts(doc: dict[str, Any], path: Path) -> list[dict[str, Any]]:
             raise ValueError(f"{path}: attempts[{i}] must be an object with rank and grasp, "
                              f"got {a!r}")
         rank = a.get("rank")
-        if isinstance(rank, bool) or not isinstance(rank, int) or rank < 1:
+        if not _is_count(rank) or rank < 1:
             raise ValueError(f"{path}: attempts[{i}] has no rank >= 1 (got {rank!r})")
         if not isinstance(a.get("grasp"), str):
             raise ValueError(f"{path}: attempts[{i}] (rank {rank}) names no grasp type")
