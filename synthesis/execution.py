@@ -473,10 +473,9 @@ def model_to_dict(model: Any) -> dict[str, Any]:
     for part in model.parts:
         if part.superquadric is None:
             continue
-        sq = part.superquadric.to_dict()
-        entry = {k: sq[k] for k in _SQ_KEYS}
-        entry["rotation"] = np.asarray(part.superquadric.rotation).tolist()
-        parts.append({"region": part.region, "superquadric": entry})
+        sq = part.superquadric.to_dict()  # its rotation matrix too, read back as is
+        parts.append({"region": part.region,
+                      "superquadric": {k: sq[k] for k in (*_SQ_KEYS, "rotation")}})
     return {"parts": parts}
 
 
@@ -1276,9 +1275,11 @@ def result_json(attempts: Sequence[Attempt], *, task: str | None = None,
     and ``scale`` (the factor its coordinates were read at) let replay tell that the file
     is still the cloud ``model`` was decomposed from (:func:`check_cloud_matches`).
     """
+    from synthesis.ranking import RESULT_FORMAT, RESULT_VERSION
+
     doc: dict[str, Any] = {
-        "graspkb": "execution-result",
-        "version": 1,
+        "graspkb": RESULT_FORMAT,
+        "version": RESULT_VERSION,
         "task": task,
         "object": obj,
         "grasps": grasps_file,

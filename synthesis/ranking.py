@@ -221,7 +221,7 @@ def read_json(path: str | Path) -> Any:
 
 
 RESULT_FORMAT = "execution-result"
-RESULT_VERSION = 1  # the version synthesis.execution.result_json writes
+RESULT_VERSION = 1  # what synthesis.execution.result_json writes and this reads
 
 
 class ExecutionResult(dict):
