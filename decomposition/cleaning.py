@@ -658,20 +658,18 @@ def _footprint(pts: Points, plane: NDArray[np.float64], above: Mask
     return out
 
 
-def _object_side(pts: Points, plane: NDArray[np.float64], threshold: float) -> Mask:
-    """The points a table removal keeps: beyond ``threshold`` above the plane, and, when the
-    table's noise is wider than that (:func:`_noise_margin`), outside the object's
-    footprint only those beyond ``TABLE_STRAY_FACTOR`` times the noise margin (the noise
-    all over the table is not the object; the object's own points near the table, inside
-    the footprint, are kept)."""
-    height = _signed_distance(pts, plane)
+def _object_side(height: NDArray[np.float64], threshold: float, margin: float,
+                 inside: Mask | None) -> Mask:
+    """The points a table removal keeps, from :func:`_table_check`'s heights, noise margin
+    and footprint: beyond ``threshold`` above the plane, and, when the table's noise is
+    wider than that (:func:`_noise_margin`), outside the object's footprint only those
+    beyond ``TABLE_STRAY_FACTOR`` times the noise margin (the noise all over the table is
+    not the object; the object's own points near the table, inside the footprint, are
+    kept)."""
     keep = height > threshold
-    margin = _noise_margin(height, threshold)
     if margin > threshold:
-        inside = np.ones(len(pts), dtype=bool)
-        for coord, lo, hi in _footprint(pts, plane, height > margin):
-            inside &= (coord >= lo) & (coord <= hi)
-        keep &= inside | (height > TABLE_STRAY_FACTOR * margin)
+        beyond = height > TABLE_STRAY_FACTOR * margin
+        keep &= beyond if inside is None else (inside | beyond)
     return keep
 
 
@@ -717,8 +715,18 @@ def table_problem(points: ArrayLike, plane: ArrayLike,
         A short reason ("its points lie in the object's footprint", …) or ``""``.
     """
     pts = _as_points(points, what="the table check")
-    pl = np.asarray(plane, dtype=np.float64)
-    height = _signed_distance(pts, pl)
+    return _table_check(pts, np.asarray(plane, dtype=np.float64), threshold)[0]
+
+
+def _table_check(pts: Points, pl: NDArray[np.float64], threshold: float,
+                 height: NDArray[np.float64] | None = None
+                 ) -> tuple[str, NDArray[np.float64], float, Mask | None]:
+    """:func:`table_problem`'s reason, with what the table's removal then uses: the points'
+    heights above the plane (``height`` when the caller has them), the noise margin and the
+    object's footprint (a mask of the points inside it; None when nothing stands on the
+    plane)."""
+    if height is None:
+        height = _signed_distance(pts, pl)
     inliers = np.abs(height) <= threshold
     clear = _noise_margin(height, threshold)
     above = height > clear
@@ -730,29 +738,27 @@ def table_problem(points: ArrayLike, plane: ArrayLike,
     n_under = int(np.count_nonzero(under))
     if n_under > n_above:
         return (f"more of the points off it lie below it than above ({n_under} against "
-                f"{n_above}): the object's top, not a table under it")
+                f"{n_above}): the object's top, not a table under it", height, clear, None)
     if n_above == 0:
-        return ""  # only a plane: the caller says that nothing stands on it
+        return "", height, clear, None  # only a plane: the caller says nothing stands on it
     n_inliers = int(np.count_nonzero(inliers))
     need = max(1.0, TABLE_SIDE_MIN_FRACTION * n_inliers)
-    any_under = n_under > 0
-    below_mask = under.copy()
+    inside = np.ones(len(pts), dtype=bool)
     sides = 0
     for coord, lo, hi in _footprint(pts, pl, above):
-        if any_under:
-            below_mask &= (coord >= lo) & (coord <= hi)
+        inside &= (coord >= lo) & (coord <= hi)
         in_coord = coord[inliers]
         sides += int(np.count_nonzero(in_coord < lo) >= need)
         sides += int(np.count_nonzero(in_coord > hi) >= need)
-    n_below = int(np.count_nonzero(below_mask)) if any_under else 0
+    n_below = int(np.count_nonzero(under & inside))
     if n_below > TABLE_MAX_BELOW_FRACTION * n_above:
         return (f"points lie on both sides of it under the object ({n_above} above, "
-                f"{n_below} below): it cuts through the object")
+                f"{n_below} below): it cuts through the object", height, clear, inside)
     if sides < TABLE_MIN_SIDES:
         return (f"its points do not surround the object (they reach beyond its footprint on "
                 f"{sides} of 4 sides, a table on at least {TABLE_MIN_SIDES}): a face of the "
-                "object")
-    return ""
+                "object", height, clear, inside)
+    return "", height, clear, inside
 
 
 def _find_table(pts: Points, threshold: float, level: bool, random_state: int | None
@@ -798,16 +804,17 @@ def _find_table(pts: Points, threshold: float, level: bool, random_state: int | 
         if not level and tilt > np.degrees(TABLE_MAX_TILT):
             problem = (f"no plane within {np.degrees(TABLE_MAX_TILT):.0f} deg of horizontal: "
                        f"the dominant one is {tilt:.0f} deg from it")
+            margin = _noise_margin(height, threshold)
         else:
             if (plane[:3] @ up < 0) if not level else (
                     np.count_nonzero(height < -threshold) > np.count_nonzero(height > threshold)):
                 plane, height = -plane, -height
-            problem = table_problem(pts, plane, threshold)
+            problem, height, margin, inside = _table_check(pts, plane, threshold, height)
             if not problem:
-                return _object_side(pts, plane, threshold), plane, ""
+                return _object_side(height, threshold, margin, inside), plane, ""
         if first_plane is None:
             first_plane, first_problem = plane, problem
-        remaining &= np.abs(height) > _noise_margin(height, threshold)
+        remaining &= np.abs(height) > margin
     return None, first_plane, first_problem
 
 
