@@ -6,13 +6,17 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.graspkb-installed
 DEMO_CLOUD := datasets/data/samples/mug_partial.ply
 OUT := out
+# The locked versions every install uses (`make test LOCK=` installs unlocked, with the
+# newest versions setup.cfg admits); `make lock` rewrites the file.
+LOCK ?= constraints.txt
+PIP_LOCK := $(if $(LOCK),-c $(LOCK),)
 
-.PHONY: demo test lint install clean
+.PHONY: demo test lint install lock clean
 
-$(STAMP): setup.cfg pyproject.toml
+$(STAMP): setup.cfg pyproject.toml $(LOCK)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test,dev]'
+	$(BIN)/python -m pip install --quiet $(PIP_LOCK) -e '.[test,dev]'
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -27,6 +31,16 @@ test: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
+
+# A fresh venv with the newest versions setup.cfg admits, frozen into constraints.txt.
+lock:
+	rm -rf build/lock-venv
+	$(PYTHON) -m venv build/lock-venv
+	build/lock-venv/bin/python -m pip install --quiet --upgrade pip
+	build/lock-venv/bin/python -m pip install --quiet -e '.[test,dev]'
+	{ sed -n '/^#/p' constraints.txt; build/lock-venv/bin/python -m pip freeze --exclude-editable; } > constraints.txt.new
+	mv constraints.txt.new constraints.txt
+	rm -rf build/lock-venv
 
 clean:
 	rm -rf $(VENV) $(OUT) build *.egg-info
