@@ -11,7 +11,7 @@ OUT := out
 LOCK ?= constraints.txt
 PIP_LOCK := $(if $(LOCK),-c $(LOCK),)
 
-.PHONY: demo test lint install lock clean
+.PHONY: demo test lint typecheck install lock clean
 
 $(STAMP): setup.cfg pyproject.toml $(LOCK)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -31,6 +31,14 @@ test: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
+
+# mypy on the modules listed in typecheck.txt (a list that only grows). The folders install
+# as graspkb.<folder>, which mypy cannot see through the editable finder: build/typecheck
+# holds a graspkb/ of links to them.
+typecheck: $(STAMP)
+	mkdir -p build/typecheck/graspkb
+	for f in kb learning decomposition synthesis datasets; do ln -sfn ../../../$$f build/typecheck/graspkb/$$f; done
+	cd build/typecheck && ../../$(BIN)/mypy $$(sed -e 's/#.*//' -e '/^ *$$/d' -e 's/^/-m /' ../../typecheck.txt)
 
 # A fresh venv with the newest versions setup.cfg admits, frozen into constraints.txt.
 lock:
