@@ -16,13 +16,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from graspkb.kb.rotations import matrix_from_euler_zyx
 from graspkb.kb.vocabulary import FINGERS
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
 __all__ = [
-    "euler_to_matrix",
     "poses_from_columns",
     "poses_from_array",
     "invert_poses",
@@ -31,31 +31,6 @@ __all__ = [
     "eq24_translation_only",
     "points_in_frame",
 ]
-
-
-def euler_to_matrix(roll: ArrayLike, pitch: ArrayLike, yaw: ArrayLike) -> NDArray[np.float64]:
-    """Rotation matrices from intrinsic Z-Y-X Euler angles (yaw, pitch, roll), radians.
-
-    Returns
-    -------
-    ndarray, shape (n, 3, 3)
-        ``Rotation.from_euler("ZYX", [yaw, pitch, roll])`` (the log convention).
-    """
-    # R = Rz(yaw) · Ry(pitch) · Rx(roll), written out: scipy's from_euler costs ~4 us per
-    # rotation, this a few ns (a test checks both agree).
-    r, p, y = (np.ravel(np.asarray(a, dtype=np.float64)) for a in (roll, pitch, yaw))
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    out = np.empty((r.size, 3, 3))
-    out[:, 0, 0] = cy * cp
-    out[:, 0, 1] = cy * sp * sr - sy * cr
-    out[:, 0, 2] = cy * sp * cr + sy * sr
-    out[:, 1, 0] = sy * cp
-    out[:, 1, 1] = sy * sp * sr + cy * cr
-    out[:, 1, 2] = sy * sp * cr - cy * sr
-    out[:, 2, 0] = -sp
-    out[:, 2, 1] = cp * sr
-    out[:, 2, 2] = cp * cr
-    return out
 
 
 def poses_from_columns(frame: pd.DataFrame, prefix: str) -> NDArray[np.float64]:
@@ -75,7 +50,7 @@ def poses_from_array(values: ArrayLike) -> NDArray[np.float64]:
     if values.ndim != 2 or values.shape[1] != 6:
         raise ValueError(f"pose rows must have shape (n, 6), got {values.shape}")
     poses = np.zeros((len(values), 4, 4))
-    poses[:, :3, :3] = euler_to_matrix(values[:, 3], values[:, 4], values[:, 5])
+    poses[:, :3, :3] = matrix_from_euler_zyx(values[:, 5], values[:, 4], values[:, 3])
     poses[:, :3, 3] = values[:, :3]
     poses[:, 3, 3] = 1.0
     return poses
@@ -144,7 +119,7 @@ def fingertips_in_wrist(frame: pd.DataFrame) -> NDArray[np.float64]:
     tips = np.stack([frame.loc[:, [f"{f}_x", f"{f}_y", f"{f}_z"]].to_numpy(dtype=np.float64)
                      for f in FINGERS], axis=1)
     poses = np.zeros((len(wrist), 4, 4))
-    poses[:, :3, :3] = euler_to_matrix(wrist[:, 3], wrist[:, 4], wrist[:, 5])
+    poses[:, :3, :3] = matrix_from_euler_zyx(wrist[:, 5], wrist[:, 4], wrist[:, 3])
     poses[:, :3, 3] = wrist[:, :3]
     return points_in_frame(poses, tips)
 

@@ -105,6 +105,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from graspkb.kb import constants as C
 from graspkb.kb.constants import HAND_WRIST_TO_PALM, PREGRASP_DISTANCE, SCALE_ALIKE_RATIO
+from graspkb.kb.rotations import check_rotation, check_transform
+from graspkb.kb.rotations import quat_xyzw_from_matrix as quat_xyzw
 from graspkb.kb.vocabulary import check_hand
 
 __all__ = [
@@ -130,38 +132,6 @@ _APPROACHES = ("top", "side")
 
 
 # ----------------------------------------------------------------------------- validation
-
-
-_EYE3 = np.eye(3)
-_LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
-
-
-def check_rotation(rotation: ArrayLike, name: str = "rotation") -> NDArray[np.float64]:
-    """Return ``rotation`` as a (3, 3) float64 array, or raise if it is not a rotation."""
-    R = np.asarray(rotation, dtype=np.float64)
-    if R.shape != (3, 3):
-        raise ValueError(f"{name} must have shape (3, 3), got {R.shape}")
-    if not np.all(np.isfinite(R)):
-        raise ValueError(f"{name} must be finite")
-    # |R^T R - I| <= 1e-6 elementwise (np.allclose's test with rtol 0, at a tenth of
-    # its cost: this runs for every pose of every query); det from the rows' triple product
-    if not (float(np.abs(R.T @ R - _EYE3).max()) <= 1e-6
-            and float(np.dot(np.cross(R[0], R[1]), R[2])) >= 0.0):
-        raise ValueError(f"{name} must be a proper rotation matrix (orthonormal, det +1)")
-    return R
-
-
-def check_transform(transform: ArrayLike, name: str = "transform") -> NDArray[np.float64]:
-    """Return ``transform`` as a (4, 4) float64 homogeneous rigid transform, or raise."""
-    T = np.asarray(transform, dtype=np.float64)
-    if T.shape != (4, 4):
-        raise ValueError(f"{name} must have shape (4, 4), got {T.shape}")
-    if not float(np.abs(T[3] - _LAST_ROW).max()) <= 1e-8:  # NaN fails too
-        raise ValueError(f"{name} must have last row (0, 0, 0, 1), got {T[3].tolist()}")
-    check_rotation(T[:3, :3], f"{name}[:3, :3]")
-    if not np.all(np.isfinite(T[:3, 3])):
-        raise ValueError(f"{name} translation must be finite")
-    return T
 
 
 def _check_vector(value: ArrayLike, name: str) -> NDArray[np.float64]:
@@ -485,22 +455,3 @@ def _variant(w: NDArray, side_dir: NDArray, fwd: NDArray, hand: str) -> str:
     return "front" if w @ fwd < 0.0 else "back"
 
 
-def quat_xyzw(rotation: ArrayLike) -> NDArray[np.float64]:
-    """Unit quaternion (x, y, z, w) of a rotation matrix, w >= 0 (Shepperd's method)."""
-    R = check_rotation(rotation)
-    tr = np.trace(R)
-    if tr > 0.0:
-        s = 2.0 * np.sqrt(tr + 1.0)
-        q = np.array([(R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s,
-                      (R[1, 0] - R[0, 1]) / s, 0.25 * s])
-    else:
-        i = int(np.argmax(np.diag(R)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2.0 * np.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
-        q = np.empty(4)
-        q[i] = 0.25 * s
-        q[j] = (R[j, i] + R[i, j]) / s
-        q[k] = (R[k, i] + R[i, k]) / s
-        q[3] = (R[k, j] - R[j, k]) / s
-    q /= np.linalg.norm(q)
-    return -q if q[3] < 0.0 else q

@@ -8,9 +8,9 @@ from scipy.spatial.transform import Rotation
 
 from graspkb.learning.wrist import (
     eq24_translation_only,
-    euler_to_matrix,
     fingertips_in_wrist,
     invert_poses,
+    poses_from_array,
     poses_from_columns,
     wrist_T_fingertips,
 )
@@ -18,12 +18,13 @@ from graspkb.learning.wrist import (
 from .conftest import pose
 
 
-def test_euler_convention_is_intrinsic_zyx():
-    r = euler_to_matrix([0.1], [0.2], [0.3])[0]
-    np.testing.assert_allclose(r, Rotation.from_euler("ZYX", [0.3, 0.2, 0.1]).as_matrix())
+def test_log_rows_are_x_y_z_roll_pitch_yaw_intrinsic_zyx():
+    T = poses_from_array([[1.0, 2.0, 3.0, 0.1, 0.2, 0.3]])[0]
+    np.testing.assert_allclose(T[:3, :3], Rotation.from_euler("ZYX", [0.3, 0.2, 0.1]).as_matrix())
+    assert T[:3, 3].tolist() == [1.0, 2.0, 3.0]
     # yaw 90 deg maps x onto y.
-    np.testing.assert_allclose(euler_to_matrix([0], [0], [np.pi / 2])[0] @ [1, 0, 0],
-                               [0, 1, 0], atol=1e-12)
+    turned = poses_from_array([[0, 0, 0, 0, 0, np.pi / 2]])[0, :3, :3]
+    np.testing.assert_allclose(turned @ [1, 0, 0], [0, 1, 0], atol=1e-12)
 
 
 def test_full_rotation_versus_the_papers_subtraction():
@@ -61,8 +62,3 @@ def test_poses_from_columns():
                                pose([0.5, 0, 0.1], yaw=0.3), atol=1e-12)
 
 
-def test_closed_form_euler_matches_scipy(rng):
-    angles = rng.uniform(-np.pi, np.pi, (50, 3))  # roll, pitch, yaw
-    ours = euler_to_matrix(angles[:, 0], angles[:, 1], angles[:, 2])
-    ref = Rotation.from_euler("ZYX", angles[:, ::-1]).as_matrix()
-    np.testing.assert_allclose(ours, ref, atol=1e-12)
