@@ -14,7 +14,6 @@ within a trial, …) skip the trial and count it by reason, or raise at the firs
 
 from __future__ import annotations
 
-import hashlib
 import logging
 from collections import Counter
 from dataclasses import dataclass, field
@@ -24,6 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from graspkb.kb.constants import UNIT_WARNING_EXTENT
+from graspkb.kb.files import file_sha256  # noqa: F401 (re-exported: learning.logs.file_sha256)
 from graspkb.kb.vocabulary import FINGERS, PRIMITIVE_IDS, check_region, check_task, grasp, primitive
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -89,15 +89,6 @@ class DemoLog:
     trials: int
     skipped: dict[str, int] = field(default_factory=dict)
     skipped_trials: tuple[tuple[object, str], ...] = ()
-
-
-def file_sha256(path: str | Path) -> str:
-    """SHA-256 hex digest of a file's bytes."""
-    digest = hashlib.sha256()
-    with Path(path).open("rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def _read_table(path: Path) -> pd.DataFrame:

@@ -238,7 +238,7 @@ def read_execution_result(path: str | Path) -> ExecutionResult:
 
     The attempts themselves are validated by :func:`record_feedback` (before it writes).
     """
-    from graspkb.learning.logs import file_sha256
+    from graspkb.kb.files import file_sha256
 
     path = Path(path)
     data = read_json(path)
