@@ -32,6 +32,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     learn.add_argument("--strict", action="store_true",
                        help="fail on the first bad trial instead of skipping it")
     learn.add_argument("--seed", type=seed, default=0, help="random seed (default 0)")
+    learn.add_argument("--records", action="append", metavar="FILE.csv",
+                       help="recorded human grasps, one per row (repeatable; instead of "
+                            "logs; README: 'Grasp records')")
+    learn.add_argument("--records-format", choices=("graspkb", "yale"), default=None,
+                       help="layout of --records: graspkb (metres, the default) or yale "
+                            "(the Yale Human Grasping Dataset's columns, cm and g)")
     learn.set_defaults(func=run_learn)
 
     kbp = subparsers.add_parser("kb", help="show, plot or export a knowledge base",
@@ -80,12 +86,31 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_learn(args: argparse.Namespace) -> int:
+    if args.records or args.records_format:
+        return run_learn_records(args)
     from learning import learn
 
     summary = learn(args.logs, args.models, args.kb, questionnaire=args.questionnaire,
                     force=args.force, strict=args.strict, random_state=args.seed)
     print(summary.format())
     return 0 if summary.trials_used or summary.questionnaire_answers else 1
+
+
+def run_learn_records(args: argparse.Namespace) -> int:
+    """``graspkb learn --records FILE.csv``: recorded grasps, learned on their own."""
+    from learning.records import learn_records
+
+    if not args.records:
+        raise ValueError("--records-format needs --records FILE.csv")
+    given = [o for o, v in (("demonstration logs", args.logs), ("--models", args.models),
+                            ("--questionnaire", args.questionnaire)) if v]
+    if given:
+        raise ValueError(f"--records is learned on its own; learn {' and '.join(given)} in "
+                         "a separate `graspkb learn` run")
+    summary = learn_records(args.records, args.kb, format=args.records_format or "graspkb",
+                            force=args.force, strict=args.strict)
+    print(summary.format())
+    return 0
 
 
 def _provenance_counts(row) -> str:

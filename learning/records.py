@@ -1,0 +1,743 @@
+"""Learning the knowledge-base tables from recorded human grasps (one grasp per row).
+
+Public human grasping data come in a simpler form than the core paper's fingertip logs:
+"this object (size, shape, mass), this task, this grasp type" (the Yale Human Grasping
+Dataset, Bullock, Feix & Dollar, IJRR 2015, and the data sets revised from it).
+:func:`read_records` reads such a file, :func:`learn_records` counts it into the same
+tables as a demonstration log (:func:`learning.pipeline.learn`), in one transaction, with
+provenance of kind ``records``.
+
+Two layouts (``format``):
+
+``graspkb``
+    ``object, dim_a, dim_b, dim_c`` (metres, longest first), ``grasp`` (Feix number 1-33,
+    ``g1``-``g33`` or the name of ``shared/TAXONOMY.md``); optional ``task`` (one of
+    :data:`kb.vocabulary.TASKS`, ``other`` or empty), ``shape``, ``mass`` (kg),
+    ``grasped_dimension`` (``a``, ``b/c``, …) and ``subject``.
+``yale``
+    The Yale layout as published: ``Object, A, B, C`` in cm, ``Mass`` in g, ``Type``
+    (cylinder, short prism, …) and ``Shape`` (prolate, oblate, equant, bladed), ``Grasp``
+    by its Yale/Feix name ("thumb-2 finger" is Feix's prismatic 2 finger, …; ``platform``
+    and ``no grasp`` are skipped with a count), ``Task`` (free text) and ``Task_group`` (a
+    verb group), ``GraspedDimension``; every other column is ignored.
+
+What each record adds (the loose readings, each also in the README):
+
+* **grasp type given primitive** (Section 4.5): every record, under its primitive. The
+  primitive is named by the rules that name a fitted superquadric
+  (:func:`decomposition.primitives.classify_primitive`): the stated shape gives the
+  prototype exponents (a primitive id or name gives its own; the shape classes
+  ``cylinder``/``disk`` the cylinder's, ``sphere`` the sphere's, ``cubic``/``prism`` the
+  box's), the dimensions as scales split box / cuboid / cube and ellipsoid / sphere. A
+  record without a shape is read as its bounding box (the box's exponents), the one solid
+  its three dimensions define.
+* **grasp type given task** (Eq. 27): records whose task is one of the three.
+* **graspable part** (Eqs. 27-28, Section 4.6): records whose ``grasped_dimension`` names
+  one part of the object as the major-axis segmentation would cut it
+  (:mod:`decomposition.segmentation`: one part ``whole`` below 5 cm of length, two halves
+  from 5 cm, top / middle / bottom slabs from 7 cm). The grasped dimension is the one the
+  hand spans (thumb against fingers). An object shorter than 5 cm is one part: ``whole``.
+  A grasp spanning only b and/or c closes around the major axis; a record does not say
+  where along it, and the middle slab, half the length (each end slab is a quarter), is the
+  most probable part for a position unknown along the length: ``middle``. A grasp spanning
+  the length (a, a/b, …) holds no one slab, and one across b or c of a two-halves object
+  could be either half: neither counts a part (the summary says how many). Such records add
+  the region chosen (task × object × region), the primitive chosen per task, and one
+  observation of the object's components, each part with the record's primitive (a record
+  gives one shape for the whole object). As for a demonstration, an object named by a
+  primitive id teaches grasp types only.
+"""
+
+from __future__ import annotations
+
+import re
+import time
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from kb import constants as C
+from kb.files import file_sha256
+from kb.vocabulary import GRASP_IDS, PRIMITIVE_IDS, TASKS, grasp, primitive
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
+
+    from kb.store import KnowledgeBase
+
+__all__ = [
+    "RECORD_FORMATS",
+    "Records",
+    "RecordsSummary",
+    "grasp_from_name",
+    "learn_records",
+    "read_records",
+    "record_counts",
+    "task_from_text",
+]
+
+RECORD_FORMATS: tuple[str, ...] = ("graspkb", "yale")
+
+# A records file whose median longest dimension exceeds this is in centimetres (or mm):
+# the objects people grasp with one hand are centimetres to decimetres long; a broom is
+# about 1.4 m, so a single long record is only refused above C.UNIT_WARNING_EXTENT (3 m).
+MEDIAN_LENGTH_MAX = 1.0  # m
+# One-handed grasps of the recorded kind lift a few kilograms at most; 50 kg is grams.
+MASS_MAX = 50.0  # kg
+
+# Yale/Feix grasp names that are not the TAXONOMY.md names (Feix et al. 2016, Fig. 4; the
+# Yale data set labels Feix's prismatic grasps 6-8 by the fingers opposing the thumb).
+_YALE_GRASP_NAMES = {
+    "thumb 4 finger": "g6", "thumb 3 finger": "g7", "thumb 2 finger": "g8",
+    "thumb index finger": "g9", "lateral pinch": "g16", "adduction": "g23",
+    "sphere 4 finger": "g26", "sphere 3 finger": "g28",
+    "medium diameter": "g3",
+}
+# Rows of a Yale file that are no Feix grasp: skipped, with a count.
+_YALE_NON_GRASPS = {"platform": "platform (not a Feix grasp type)",
+                    "no grasp": "no grasp"}
+
+# Shape classes (Yale ``Type`` words and plain words) -> the primitive whose prototype
+# exponents they give; the dimensions then split box/cuboid/cube and ellipsoid/sphere.
+_SHAPE_CLASSES = {
+    "cylinder": "cylinder", "cylindrical": "cylinder", "disk": "cylinder", "disc": "cylinder",
+    "sphere": "sphere", "spherical": "sphere", "ellipsoid": "ellipsoid",
+    "spheroid": "ellipsoid",
+    "cubic": "cube", "cube": "cube", "prism": "box", "short prism": "box",
+    "long prism": "box", "rectangular prism": "box", "box": "box",
+}
+_NO_VALUE = {"", "na", "n/a", "nan", "none", "-"}
+
+# The core paper's tasks are all "pick up and X": X decides (pour, place); pick alone lifts.
+_TASK_WORDS = (
+    ("pick_pour", re.compile(r"\bpour")),
+    ("pick_place", re.compile(r"\b(plac|put\b|putting\b|set down|sets down|setting down)")),
+    ("pick_lift", re.compile(r"\b(pick|lift|raise|raising)")),
+)
+
+_GENERIC = {"object": "object", "dim_a": "dim_a", "dim_b": "dim_b", "dim_c": "dim_c",
+            "grasp": "grasp", "task": "task", "shape": "shape", "mass": "mass",
+            "grasped_dimension": "grasped_dimension", "subject": "subject"}
+_YALE = {"object": "object", "a": "dim_a", "b": "dim_b", "c": "dim_c", "grasp": "grasp",
+         "task": "task", "task_group": "task_group", "type": "shape", "mass": "mass",
+         "graspeddimension": "grasped_dimension", "subject": "subject",
+         "shape": "zingg_shape"}
+_REQUIRED = ("object", "dim_a", "dim_b", "dim_c", "grasp")
+
+
+def _norm(text: object) -> str:
+    return " ".join(str(text).strip().lower().replace("_", " ").replace("-", " ").split())
+
+
+def grasp_from_name(value: object, yale: bool = False) -> str:
+    """The grasp id (``"g8"``) of a Feix number (8 or ``"8"``), id or TAXONOMY.md name; with
+    ``yale`` also the Yale names (``"thumb-2 finger"``).
+
+    Raises
+    ------
+    ValueError
+        An unknown name or a number outside 1..33.
+    """
+    text = str(value).strip()
+    if re.fullmatch(r"\d+(\.0*)?", text):
+        return grasp(int(float(text))).id
+    if yale and _norm(text) in _YALE_GRASP_NAMES:
+        return _YALE_GRASP_NAMES[_norm(text)]
+    try:
+        return grasp(text).id
+    except ValueError:
+        extra = " or a Yale name such as 'thumb-2 finger'" if yale else ""
+        raise ValueError(f"unknown grasp type {text!r}; give a Feix number 1-33, g1-g33, "
+                         f"a name of shared/TAXONOMY.md (e.g. 'medium wrap'){extra}") from None
+
+
+def task_from_text(task: object, group: object = "") -> str | None:
+    """One of :data:`~kb.vocabulary.TASKS` for a free-text task and its verb group, or None.
+
+    The verb group is read first, then the task. Pouring wins over placing, placing over
+    picking up or lifting ("pick up and pour" is ``pick_pour``): the core paper's tasks all
+    pick up, what follows decides.
+    """
+    for text in (group, task):
+        words = _norm(text)
+        if words in _NO_VALUE:
+            continue
+        for task_id, pattern in _TASK_WORDS:
+            if pattern.search(words):
+                return task_id
+    return None
+
+
+@dataclass(frozen=True)
+class Records:
+    """One records file, read and validated.
+
+    Attributes
+    ----------
+    path : Path
+    sha256 : str
+    format : str
+    rows : int
+        Data rows in the file.
+    frame : DataFrame
+        One row per record used: ``line`` (of the file), ``object``, ``dim_a, dim_b,
+        dim_c`` (m), ``mass`` (kg, NaN when not given), ``subject``, ``grasp`` (id),
+        ``task`` (a task id or None), ``primitive``, ``shape_source`` (``shape``,
+        ``renamed`` when the dimensions renamed a stated primitive, ``dimensions``),
+        ``parts`` (1, 2 or 3: the object's segmentation), ``region`` (or None) and
+        ``part_note`` (why no region, else "").
+    skipped : dict of str to int
+        Rows that are no grasp, by reason.
+    other_tasks : int
+        Records whose task is none of the three (``other``).
+    """
+
+    path: Path
+    sha256: str
+    format: str
+    rows: int
+    frame: pd.DataFrame
+    skipped: dict[str, int] = field(default_factory=dict)
+    other_tasks: int = 0
+
+    def __len__(self) -> int:
+        return len(self.frame)
+
+
+def _read_table(path: Path, fmt: str) -> pd.DataFrame:
+    import pandas as pd
+
+    if path.is_dir():
+        raise ValueError(f"records {path} is a folder; give its CSV file")
+    if not path.is_file():
+        raise FileNotFoundError(f"records file {path} not found")
+    try:
+        frame = pd.read_csv(path, dtype=str, keep_default_na=False, encoding="utf-8-sig",
+                            skipinitialspace=True)
+    except pd.errors.EmptyDataError:
+        raise ValueError(f"records {path} is empty; it needs a header and one grasp per "
+                         "row") from None
+    except (ValueError, OSError, UnicodeDecodeError) as exc:
+        detail = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
+        raise ValueError(f"cannot read records {path} as CSV: {detail}") from None
+    names = _YALE if fmt == "yale" else _GENERIC
+    key = [_norm(c).replace(" ", "_") for c in frame.columns]
+    rename: dict[str, str] = {}
+    seen: dict[str, str] = {}
+    for original, k in zip(frame.columns, key, strict=True):
+        target = names.get(k)
+        if target is None:
+            continue
+        if target in seen:
+            raise ValueError(f"records {path} has two columns for {target}: "
+                             f"{seen[target]!r} and {original!r}")
+        seen[target] = original
+        rename[original] = target
+    frame = frame.loc[:, list(rename)].rename(columns=rename)
+    missing = [c for c in _REQUIRED if c not in frame.columns]
+    if missing:
+        if fmt == "yale":
+            want = ", ".join({"dim_a": "A", "dim_b": "B", "dim_c": "C"}.get(c, c.capitalize())
+                             for c in missing)
+            raise ValueError(f"records {path} lacks the Yale columns {want}")
+        yale_like = {"a", "b", "c"} <= {k.lower() for k in key}
+        hint = ("; it looks like the Yale layout: pass --records-format yale" if yale_like
+                else "; the columns are object, dim_a, dim_b, dim_c (metres), grasp")
+        raise ValueError(f"records {path} lacks columns {', '.join(missing)}{hint}")
+    if not len(frame):
+        raise ValueError(f"records {path} holds no records (only a header)")
+    return frame
+
+
+def _numbers(path: Path, frame: pd.DataFrame, column: str, label: str,
+             scale: float) -> np.ndarray:
+    """A column as floats in SI units; a missing, non-numeric or non-positive value is an
+    error naming its line."""
+    import pandas as pd
+
+    text = frame[column].str.strip()
+    values = pd.to_numeric(text, errors="coerce").to_numpy(dtype=np.float64)
+    missing = text.str.lower().isin(_NO_VALUE).to_numpy()
+    bad = ~np.isfinite(values) | missing
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        what = "is missing" if missing[i] else f"is not a number ({text.iloc[i]!r})"
+        raise ValueError(f"records {path}: line {i + 2}: {label} {what}; every record needs "
+                         "its three dimensions")
+    if (values <= 0).any():
+        i = int(np.flatnonzero(values <= 0)[0])
+        raise ValueError(f"records {path}: line {i + 2}: {label} must be positive, got "
+                         f"{text.iloc[i]}")
+    return values * scale
+
+
+def _shape_prototype(word: str) -> tuple[str | None, bool]:
+    """The primitive whose exponents a shape word gives, and whether it names a primitive
+    itself (then a different name from the dimensions is noted as a renaming)."""
+    key = _norm(word)
+    if key in _SHAPE_CLASSES:
+        return _SHAPE_CLASSES[key], False
+    try:
+        return primitive(key).id, True
+    except ValueError:
+        return None, False
+
+
+def _primitives(path: Path, frame: pd.DataFrame, dims: np.ndarray, yale: bool,
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Each record's primitive and where it came from (``shape``, ``renamed``,
+    ``dimensions``); each distinct (shape, dimensions) is named once."""
+    from decomposition.primitives import classify_primitive
+
+    shapes = (frame["shape"].fillna("").astype(str).str.strip().to_numpy(dtype=object)
+              if "shape" in frame.columns else np.full(len(frame), "", dtype=object))
+    prims = np.empty(len(frame), dtype=object)
+    source = np.empty(len(frame), dtype=object)
+    cache: dict[tuple, tuple[str, str]] = {}
+    box_eps = primitive("box").eps
+    for i, (word, a, b, c) in enumerate(zip(shapes, dims[:, 0], dims[:, 1], dims[:, 2],
+                                            strict=True)):
+        key = (word, a, b, c)
+        hit = cache.get(key)
+        if hit is None:
+            proto, names_one = (None, False) if _norm(word) in _NO_VALUE else \
+                _shape_prototype(word)
+            if proto is None and _norm(word) not in _NO_VALUE and not yale:
+                raise ValueError(
+                    f"records {path}: line {i + 2}: unknown shape {word!r}; give a primitive "
+                    f"({', '.join(PRIMITIVE_IDS)}), a shape class (cylinder, disk, sphere, "
+                    "cubic, short prism, long prism) or leave it empty")
+            eps = primitive(proto).eps if proto is not None else box_eps
+            name, _ = classify_primitive((a / 2, b / 2, c / 2), eps)
+            if proto is None:
+                src = "dimensions"
+            elif names_one and name != proto:
+                src = "renamed"
+            else:
+                src = "shape"
+            hit = cache[key] = (name, src)
+        prims[i], source[i] = hit
+    return prims, source
+
+
+def _grasped(path: Path, frame: pd.DataFrame) -> list[frozenset[str] | None]:
+    """Each record's grasped dimensions as a set of letters (None when not given)."""
+    if "grasped_dimension" not in frame.columns:
+        return [None] * len(frame)
+    out: list[frozenset[str] | None] = []
+    cache: dict[str, frozenset[str] | None] = {}
+    for i, text in enumerate(frame["grasped_dimension"].astype(str)):
+        if text not in cache:
+            key = text.strip().lower()
+            if key in _NO_VALUE:
+                cache[text] = None
+            else:
+                letters = [s.strip() for s in re.split(r"[/,;+ ]+", key) if s.strip()]
+                if not letters or any(s not in ("a", "b", "c") for s in letters):
+                    raise ValueError(
+                        f"records {path}: line {i + 2}: grasped dimension {text!r} is not "
+                        "a, b, c or a combination such as b/c")
+                cache[text] = frozenset(letters)
+        out.append(cache[text])
+    return out
+
+
+def _part_of(length: float, grasped: frozenset[str] | None) -> tuple[int, str | None, str]:
+    """``(number of parts, region or None, why no region)`` of one record (module
+    docstring, "graspable part")."""
+    if length >= C.SEGMENT_THREE_PARTS_MIN_LENGTH:
+        parts = 3
+    elif length >= C.SEGMENT_TWO_PARTS_MIN_LENGTH:
+        parts = 2
+    else:
+        parts = 1
+    if grasped is None:
+        return parts, None, "no grasped dimension"
+    if parts == 1:
+        return parts, "whole", ""
+    if "a" in grasped:
+        return parts, None, "spans the length a: no one part"
+    if parts == 2:
+        return parts, None, "across b/c of a two-halves object: either half"
+    return parts, "middle", ""
+
+
+def read_records(path: str | Path, format: str = "graspkb", strict: bool = False) -> Records:
+    """Read and validate a records file (module docstring for the layouts).
+
+    Parameters
+    ----------
+    path : path
+        CSV file, one grasp per row.
+    format : {"graspkb", "yale"}
+    strict : bool
+        Fail on a row that is no grasp (``platform``, ``no grasp``) instead of skipping it.
+
+    Returns
+    -------
+    Records
+
+    Raises
+    ------
+    ValueError
+        A missing column, an unknown grasp type, task or shape, a missing, non-positive or
+        unsorted dimension, dimensions in centimetres where metres are expected, a mass in
+        grams, a bad grasped dimension. The message names the file and line.
+    """
+    import pandas as pd
+
+    if format not in RECORD_FORMATS:
+        raise ValueError(f"unknown records format {format!r}; formats: "
+                         f"{', '.join(RECORD_FORMATS)}")
+    path = Path(path)
+    yale = format == "yale"
+    raw = _read_table(path, format)
+    rows = len(raw)
+    raw = raw.reset_index(drop=True)
+    line = np.arange(rows) + 2  # the header is line 1
+
+    # grasp types first: rows that are no grasp leave before any other check
+    skipped: Counter[str] = Counter()
+    keep = np.ones(rows, dtype=bool)
+    grasp_ids = np.empty(rows, dtype=object)
+    codes, uniques = pd.factorize(raw["grasp"].astype(str).str.strip())
+    lookup: list[str | None] = []
+    for value in uniques:
+        if yale and _norm(value) in _YALE_NON_GRASPS:
+            lookup.append(None)
+            continue
+        if _norm(value) in _NO_VALUE:
+            i = int(np.flatnonzero(uniques[codes] == value)[0])
+            raise ValueError(f"records {path}: line {i + 2}: the grasp type is missing")
+        try:
+            lookup.append(grasp_from_name(value, yale=yale))
+        except ValueError as exc:
+            i = int(np.flatnonzero(uniques[codes] == value)[0])
+            raise ValueError(f"records {path}: line {i + 2}: {exc}") from None
+    for j, value in enumerate(uniques):
+        if lookup[j] is None:
+            hit = codes == j
+            reason = _YALE_NON_GRASPS[_norm(value)]
+            if strict:
+                i = int(np.flatnonzero(hit)[0])
+                raise ValueError(f"records {path}: line {i + 2}: {reason} (run without "
+                                 "--strict to skip such rows)")
+            skipped[reason] += int(hit.sum())
+            keep &= ~hit
+    grasp_ids[:] = np.array(lookup, dtype=object)[codes]
+    frame = raw.loc[keep].reset_index(drop=True)
+    grasp_ids, line = grasp_ids[keep], line[keep]
+    if not len(frame):
+        raise ValueError(f"records {path}: none of its {rows} rows is a grasp "
+                         f"({', '.join(skipped)})")
+
+    def fail(k: int, message: str) -> ValueError:
+        return ValueError(f"records {path}: line {line[k]}: {message}")
+
+    objects = frame["object"].astype(str).str.strip().to_numpy(dtype=object)
+    empty = np.flatnonzero([o == "" for o in objects])
+    if empty.size:
+        raise fail(int(empty[0]), "the object name is missing")
+
+    scale = 0.01 if yale else 1.0
+    unit = "cm" if yale else "m"
+    try:
+        dims = np.column_stack([
+            _numbers(path, frame, c, f"{c if not yale else c[-1].upper()} ({unit})", scale)
+            for c in ("dim_a", "dim_b", "dim_c")])
+    except ValueError as exc:  # the line numbers of _numbers count kept rows only
+        raise ValueError(_relined(str(exc), line)) from None
+    unsorted = np.flatnonzero((dims[:, 0] < dims[:, 1]) | (dims[:, 1] < dims[:, 2]))
+    if unsorted.size:
+        k = int(unsorted[0])
+        raise fail(k, f"dimensions {', '.join(f'{d:g}' for d in dims[k] / scale)} are not "
+                      "longest first; give a >= b >= c (the grasped dimension names them)")
+    too_long = np.flatnonzero(dims[:, 0] > C.UNIT_WARNING_EXTENT)
+    cm_hint = ("dimensions are metres: in centimetres? divide by 100 (a 15 cm pen is "
+               "0.15), or read a file of the Yale layout (cm) with --records-format yale"
+               if not yale else "the Yale layout gives centimetres: in millimetres? "
+               "divide by 10")
+    if too_long.size:
+        k = int(too_long[0])
+        raise fail(k, f"object {objects[k]!r} is {dims[k, 0]:g} m long; {cm_hint}")
+    median = float(np.median(dims[:, 0]))
+    if median > MEDIAN_LENGTH_MAX:
+        raise ValueError(f"records {path}: the median object is {median:g} m long; "
+                         f"{cm_hint}")
+
+    mass = np.full(len(frame), np.nan)
+    if "mass" in frame.columns:
+        text = frame["mass"].astype(str).str.strip()
+        given = ~text.str.lower().isin(_NO_VALUE).to_numpy()
+        values = pd.to_numeric(text, errors="coerce").to_numpy(dtype=np.float64)
+        bad = given & (~np.isfinite(values) | (values <= 0))
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            raise fail(k, f"mass must be a positive number ({'g' if yale else 'kg'}), got "
+                          f"{text.iloc[k]!r}")
+        mass[given] = values[given] * (0.001 if yale else 1.0)
+        heavy = np.flatnonzero(mass > MASS_MAX)
+        if heavy.size:
+            k = int(heavy[0])
+            raise fail(k, f"object {objects[k]!r} weighs {mass[k]:g} kg; records give kg: "
+                          "in grams? divide by 1000")
+
+    # tasks
+    other = 0
+    tasks = np.full(len(frame), None, dtype=object)
+    if yale:
+        group = (frame["task_group"].astype(str) if "task_group" in frame.columns
+                 else pd.Series([""] * len(frame)))
+        text = frame["task"].astype(str) if "task" in frame.columns else group.map(
+            lambda _: "")
+        cache: dict[tuple[str, str], str | None] = {}
+        for k, pair in enumerate(zip(text, group, strict=True)):
+            if pair not in cache:
+                cache[pair] = task_from_text(*pair)
+            tasks[k] = cache[pair]
+        other = int(sum(t is None for t in tasks))
+    elif "task" in frame.columns:
+        for k, value in enumerate(frame["task"].astype(str)):
+            key = _norm(value)
+            if key in _NO_VALUE:
+                continue
+            if key == "other":
+                other += 1
+                continue
+            task_id = key.replace(" ", "_")
+            if task_id not in TASKS:
+                raise fail(k, f"unknown task {value!r}; tasks: {', '.join(TASKS)}, other or "
+                              "empty (free-text tasks: --records-format yale maps them)")
+            tasks[k] = task_id
+
+    try:
+        prims, source = _primitives(path, frame, dims, yale)
+        grasped = _grasped(path, frame)
+    except ValueError as exc:
+        raise ValueError(_relined(str(exc), line)) from None
+    parts = np.empty(len(frame), dtype=np.int64)
+    region = np.full(len(frame), None, dtype=object)
+    note = np.full(len(frame), "", dtype=object)
+    part_cache: dict[tuple, tuple[int, str | None, str]] = {}
+    for k, (a, g) in enumerate(zip(dims[:, 0], grasped, strict=True)):
+        key = (a, g)
+        if key not in part_cache:
+            part_cache[key] = _part_of(a, g)
+        parts[k], region[k], note[k] = part_cache[key]
+    subject = (frame["subject"].astype(str).str.strip().to_numpy(dtype=object)
+               if "subject" in frame.columns else np.full(len(frame), "", dtype=object))
+    out = pd.DataFrame({
+        "line": line, "object": objects, "dim_a": dims[:, 0], "dim_b": dims[:, 1],
+        "dim_c": dims[:, 2], "mass": mass, "subject": subject, "grasp": grasp_ids,
+        "task": tasks, "primitive": prims, "shape_source": source, "parts": parts,
+        "region": region, "part_note": note})
+    return Records(path=path, sha256=file_sha256(path), format=format, rows=rows,
+                   frame=out, skipped=dict(skipped), other_tasks=other)
+
+
+def _relined(message: str, line: np.ndarray) -> str:
+    """A message of a helper that numbered kept rows from 2 renumbered as file lines."""
+    m = re.search(r": line (\d+):", message)
+    if not m:
+        return message
+    k = int(m.group(1)) - 2
+    return message[:m.start(1)] + str(int(line[k])) + message[m.end(1):]
+
+
+def record_counts(frame: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
+    """The ``(table, rows)`` writes of records (a :attr:`Records.frame`, or several
+    concatenated), for :meth:`kb.store.KnowledgeBase.add_counts`."""
+    import pandas as pd
+
+    from .histograms import count_table
+
+    writes: list[tuple[str, pd.DataFrame]] = []
+    if not len(frame):
+        return writes
+    writes.append(("grasp_primitive_counts",
+                   count_table(frame, {"primitive": PRIMITIVE_IDS, "grasp": GRASP_IDS})))
+    tasked = frame.loc[frame["task"].notna()]
+    if len(tasked):
+        writes.append(("grasp_task_counts",
+                       count_table(tasked, {"task": TASKS, "grasp": GRASP_IDS})))
+    # The part tables: as in learning.pipeline, an object named by a primitive id (a shape
+    # study) offers no choice of part and is no everyday object.
+    parted = frame.loc[frame["region"].notna() & ~frame["object"].isin(PRIMITIVE_IDS)]
+    chosen = parted.loc[parted["task"].notna()]
+    if len(chosen):
+        writes.append(("region_counts", chosen.groupby(["task", "object", "region"])
+                       .size().rename("count").reset_index()))
+        writes.append(("task_primitive_counts",
+                       count_table(chosen, {"task": TASKS, "primitive": PRIMITIVE_IDS})))
+    if len(parted):
+        seen = parted.groupby(["object", "primitive", "parts"]).size()
+        names = {1: ("whole",), 2: ("top", "bottom"), 3: ("top", "middle", "bottom")}
+        comp = [(o, r, q, int(n)) for (o, q, p), n in seen.items() for r in names[int(p)]]
+        writes.append(("component_counts", pd.DataFrame(
+            comp, columns=["object", "region", "primitive", "count"])))
+    return writes
+
+
+@dataclass(frozen=True)
+class RecordsSummary:
+    """What one :func:`learn_records` did.
+
+    Attributes
+    ----------
+    kb_path : Path
+    files : tuple of str
+    rows : int
+        Data rows read.
+    records : int
+        Rows that are grasps: each one counted under its primitive.
+    skipped : dict of str to int
+        Rows that are no grasp, by reason.
+    with_task, other_tasks : int
+        Records with one of the three tasks, and with another (``other``).
+    parts : dict of str to int
+        Records that counted a graspable part, by region.
+    no_part : dict of str to int
+        Records that counted none, by reason.
+    shape_sources : dict of str to int
+        ``shape`` (from the stated shape), ``renamed`` (a stated primitive renamed by its
+        dimensions), ``dimensions`` (no shape, or a Yale ``Type`` that is no shape class).
+    primitives : dict of str to int
+    objects : int
+    seconds : float
+    """
+
+    kb_path: Path
+    files: tuple[str, ...]
+    rows: int
+    records: int
+    skipped: dict[str, int]
+    with_task: int
+    other_tasks: int
+    parts: dict[str, int]
+    no_part: dict[str, int]
+    shape_sources: dict[str, int]
+    primitives: dict[str, int]
+    objects: int
+    seconds: float = 0.0
+
+    def format(self) -> str:
+        """Human-readable multi-line summary (printed by ``graspkb learn --records``)."""
+        lines = [f"learned {len(self.files)} records file(s) into {self.kb_path} in "
+                 f"{self.seconds:.2f} s",
+                 f"  rows {self.rows}, records {self.records} of {self.objects} objects, "
+                 f"skipped {sum(self.skipped.values())}"]
+        for reason, n in sorted(self.skipped.items(), key=lambda kv: -kv[1]):
+            lines.append(f"    {n:6d}  {reason}")
+        lines.append(f"  grasp type given primitive: {self.records} records; given task: "
+                     f"{self.with_task} ({self.other_tasks} with task other, not counted)")
+        got = ", ".join(f"{r} {n}" for r, n in sorted(self.parts.items()))
+        lines.append(f"  graspable part: {sum(self.parts.values())} records"
+                     + (f" ({got})" if got else ""))
+        for reason, n in sorted(self.no_part.items(), key=lambda kv: -kv[1]):
+            lines.append(f"    {n:6d}  no part: {reason}")
+        src = self.shape_sources
+        lines.append(f"  primitive from the stated shape {src.get('shape', 0)}, renamed by "
+                     f"the dimensions {src.get('renamed', 0)}, from the dimensions "
+                     f"{src.get('dimensions', 0)}: "
+                     + ", ".join(f"{q} {n}" for q, n in sorted(self.primitives.items(),
+                                                              key=lambda kv: -kv[1])))
+        return "\n".join(lines)
+
+
+def learn_records(paths: str | Path | Sequence[str | Path], kb_path: str | Path,
+                  format: str = "graspkb", force: bool = False,
+                  strict: bool = False) -> RecordsSummary:
+    """Count records files into the knowledge base ``kb_path``, in one transaction.
+
+    Parameters
+    ----------
+    paths : path or sequence of paths
+        Records files (CSV).
+    kb_path : path
+        The knowledge base; created when missing. Counts add to what it holds.
+    format : {"graspkb", "yale"}
+    force : bool
+        Learn a file again even though its SHA-256 is in the provenance.
+    strict : bool
+        Fail on a row that is no grasp instead of skipping it.
+
+    Returns
+    -------
+    RecordsSummary
+
+    Raises
+    ------
+    ValueError
+        A malformed file (:func:`read_records`), a file learned before (without
+        ``force``), the same content given twice. The knowledge base is left as it was
+        (and not created).
+    """
+    import pandas as pd
+
+    from kb.store import KnowledgeBase
+
+    start = time.perf_counter()
+    paths = [Path(paths)] if isinstance(paths, (str, Path)) else [Path(p) for p in paths]
+    if not paths:
+        raise ValueError("nothing to learn: give one or more records files")
+    read = [read_records(p, format, strict=strict) for p in paths]
+    seen: dict[str, Path] = {}
+    for r in read:
+        if r.sha256 in seen:
+            raise ValueError(f"{r.path} has the same content as {seen[r.sha256]}; give each "
+                             "file once")
+        seen[r.sha256] = r.path
+    frame = pd.concat([r.frame for r in read], ignore_index=True) if len(read) > 1 \
+        else read[0].frame
+    writes = record_counts(frame)
+
+    kb_path = Path(kb_path)
+    created = not (kb_path.is_file() and kb_path.stat().st_size > 0)
+    kb = KnowledgeBase.open(kb_path, create=True)
+    try:
+        kb.check_writable()
+        _write(kb, read, writes, force)
+    except BaseException:
+        kb.close()
+        if created:
+            kb_path.unlink(missing_ok=True)
+        raise
+    kb.close()
+
+    skipped: Counter[str] = Counter()
+    for r in read:
+        skipped.update(r.skipped)
+    regions = frame["region"].dropna().value_counts()
+    no_part = frame.loc[frame["region"].isna(), "part_note"].value_counts()
+    return RecordsSummary(
+        kb_path=kb_path, files=tuple(str(p) for p in paths),
+        rows=sum(r.rows for r in read), records=len(frame), skipped=dict(skipped),
+        with_task=int(frame["task"].notna().sum()),
+        other_tasks=sum(r.other_tasks for r in read),
+        parts={str(k): int(v) for k, v in regions.items()},
+        no_part={str(k): int(v) for k, v in no_part.items()},
+        shape_sources={str(k): int(v) for k, v in frame["shape_source"].value_counts().items()},
+        primitives={str(k): int(v) for k, v in frame["primitive"].value_counts().items()},
+        objects=int(frame["object"].nunique()), seconds=time.perf_counter() - start)
+
+
+def _write(kb: KnowledgeBase, read: list[Records],
+           writes: list[tuple[str, pd.DataFrame]], force: bool) -> None:
+    """The provenance check and every write, in one transaction (as learning.pipeline)."""
+    with kb.transaction():
+        if not force:
+            for r in read:
+                if kb.has_log(r.sha256):
+                    raise ValueError(f"{r.path} was already learned into {kb.path} (SHA-256 "
+                                     f"{r.sha256[:12]}…); pass --force to learn it again")
+        for table, rows in writes:
+            kb.add_counts(table, rows)
+        for r in read:
+            kb.add_provenance("records", r.path.name, r.sha256, r.rows,
+                              r.rows - sum(r.skipped.values()), len(r))
+        kb.rebuild_inference()
+
