@@ -104,12 +104,11 @@ _YALE_NON_GRASPS = {"platform": "platform (not a Feix grasp type)",
 # Shape classes (Yale ``Type`` words and plain words) -> the primitive whose prototype
 # exponents they give; the dimensions then split box/cuboid/cube and ellipsoid/sphere.
 _SHAPE_CLASSES = {
-    "cylinder": "cylinder", "cylindrical": "cylinder", "disk": "cylinder", "disc": "cylinder",
-    "sphere": "sphere", "spherical": "sphere", "ellipsoid": "ellipsoid",
-    "spheroid": "ellipsoid",
-    "cubic": "cube", "cube": "cube", "prism": "box", "short prism": "box",
-    "long prism": "box", "rectangular prism": "box", "box": "box",
-}
+    "cylindrical": "cylinder", "disk": "cylinder", "disc": "cylinder",
+    "spherical": "sphere", "spheroid": "ellipsoid",
+    "cubic": "cube", "prism": "box", "short prism": "box", "long prism": "box",
+    "rectangular prism": "box",
+}  # a primitive's own id or name (cylinder, sphere, cube, box, ...) gives its exponents
 _NO_VALUE = {"", "na", "n/a", "nan", "none", "-"}
 
 # The core paper's tasks are all "pick up and X": X decides (pour, place); pick alone lifts.
@@ -362,7 +361,7 @@ def _part_of(length: float, grasped: frozenset[str] | None) -> tuple[int, str | 
     if "a" in grasped:
         return parts, None, "spans the length a: no one part"
     if parts == 2:
-        return parts, None, "across b/c of a two-halves object: either half"
+        return parts, None, "across b or c of an object of two halves: either half"
     return parts, "middle", ""
 
 
@@ -528,6 +527,11 @@ def read_records(path: str | Path, format: str = "graspkb", strict: bool = False
         if key not in part_cache:
             part_cache[key] = _part_of(a, g)
         parts[k], region[k], note[k] = part_cache[key]
+    # as in learning.pipeline: an object named by a primitive id (the shape study) offers
+    # no choice of part and is no everyday object; it teaches grasp types only
+    study = np.isin(objects.astype(str), PRIMITIVE_IDS) & pd.notna(region)
+    region[study] = None
+    note[study] = "object named by a primitive (a shape study): grasp types only"
     subject = (frame["subject"].astype(str).str.strip().to_numpy(dtype=object)
                if "subject" in frame.columns else np.full(len(frame), "", dtype=object))
     out = pd.DataFrame({
