@@ -139,6 +139,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--kb", default=None, help="knowledge base (default: the bundled one)")
     parser.add_argument("--folds", type=int, default=5)
     parser.add_argument("--seed", type=int, default=0, help="seed of the object folds")
+    parser.add_argument("--matrix", type=Path, metavar="M.csv",
+                        help="an object x 33 set to score too: columns object, dim_a, dim_b, "
+                             "dim_c (m), optional shape, g1..g33 (0/1)")
     args = parser.parse_args(argv)
 
     raw_head = pd.read_csv(args.records, nrows=1, dtype=str)
@@ -192,6 +195,10 @@ def main(argv: list[str] | None = None) -> int:
                 rec_scores[m][test] = _record_scores(table, frame.loc[test])
                 obj_scores[m][o_test] = _object_scores(table, prim[o_test], matrix[o_test])
         insample = _learned_table(frame, folder, "all")
+        if args.matrix is not None:
+            matrix_scores = _matrix(args.matrix, folder, {
+                "given KB": given, "frequency (FILE)": _frequency_table(frame),
+                "records KB (FILE)": insample})
         models.append("records KB (in sample)")
         rec_scores[models[-1]] = _record_scores(insample, frame)
         obj_scores[models[-1]] = _object_scores(insample, prim, matrix)
@@ -217,7 +224,34 @@ def main(argv: list[str] | None = None) -> int:
     for m in models:
         p, r, h = obj_scores[m].mean(axis=0)
         print(f"  {m:26s} {100 * p:8.1f}% {100 * r:6.1f}% {100 * h:7.1f}%")
+    if args.matrix is not None:
+        n_m, scores = matrix_scores
+        print(f"\nper object of {args.matrix} ({n_m} objects; the records KB and the "
+              "frequencies learned from every record of FILE: an object of both is in "
+              "sample)")
+        print(f"  {'model':26s} {'precision':>9s} {'recall':>7s} {'any hit':>8s}")
+        for m, sc in scores.items():
+            p, r, h = sc.mean(axis=0)
+            print(f"  {m:26s} {100 * p:8.1f}% {100 * r:6.1f}% {100 * h:7.1f}%")
     return 0
+
+
+def _matrix(path: Path, folder: Path, tables: dict[str, np.ndarray],
+            ) -> tuple[int, dict[str, np.ndarray]]:
+    """Object-level scores of a given object x 33 matrix: each 1 becomes a record (so the
+    objects' primitives are named and checked as records are), then as above."""
+    m = pd.read_csv(path, dtype=str, keep_default_na=False)
+    cols = [g for g in GRASP_IDS if g in m.columns]
+    if not cols:
+        raise SystemExit(f"{path}: no grasp columns g1..g33")
+    base = [c for c in ("object", "dim_a", "dim_b", "dim_c", "shape") if c in m.columns]
+    long = m.melt(id_vars=base, value_vars=cols, var_name="grasp", value_name="used")
+    long = long.loc[long["used"].str.strip().isin(("1", "1.0", "true", "True"))]
+    tmp = folder / "matrix_records.csv"
+    long.drop(columns="used").to_csv(tmp, index=False)
+    frame = read_records(tmp).frame
+    names, prim, matrix = _objects(frame)
+    return len(names), {k: _object_scores(t, prim, matrix) for k, t in tables.items()}
 
 
 if __name__ == "__main__":

@@ -119,6 +119,8 @@ def _provenance_counts(row) -> str:
         return f"rows {row.rows}, answers {row.trials_used}"
     if row.kind == "feedback":
         return f"attempts {row.rows}"
+    if row.kind == "records":  # rows read, grasp records among them, records counted
+        return f"rows {row.rows}, records {row.trials_used}/{row.trials}"
     return f"rows {row.rows}, trials {row.trials_used}/{row.trials}"
 
 

@@ -331,7 +331,9 @@ def test_cli_learn_records(tmp_path, capsys):
     assert main(["learn", "--records", str(SMALL), "--kb", str(kb)]) == 0
     capsys.readouterr()
     assert main(["kb", "show", str(kb)]) == 0
-    assert capsys.readouterr().out.count(" records ") == 2
+    out = capsys.readouterr().out
+    assert "records_yale.csv" in out and "rows 6, records 5/5" in out
+    assert "records_small.csv" in out and "rows 7, records 7/7" in out
 
 
 def test_cli_records_user_errors_exit_2(tmp_path, capsys):
