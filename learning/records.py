@@ -26,11 +26,12 @@ What each record adds (the loose readings, each also in the README):
 * **grasp type given primitive** (Section 4.5): every record, under its primitive. The
   primitive is named by the rules that name a fitted superquadric
   (:func:`decomposition.primitives.classify_primitive`): the stated shape gives the
-  prototype exponents (a primitive id or name gives its own; the shape classes
-  ``cylinder``/``disk`` the cylinder's, ``sphere`` the sphere's, ``cubic``/``prism`` the
-  box's), the dimensions as scales split box / cuboid / cube and ellipsoid / sphere. A
-  record without a shape is read as its bounding box (the box's exponents), the one solid
-  its three dimensions define.
+  prototype exponents (a primitive id or name gives its own, ``cylinder``, ``sphere``, …;
+  the shape classes ``disk`` the cylinder's, ``cubic`` and the prisms the box's), the
+  dimensions as scales split box / cuboid / cube and ellipsoid / sphere (a stated primitive
+  they rename is counted as ``renamed``). A record without a shape, or with a Yale
+  ``Type`` that is no shape class (``irregular``), is read as its bounding box (the box's
+  exponents), the one solid its three dimensions define.
 * **grasp type given task** (Eq. 27): records whose task is one of the three.
 * **graspable part** (Eqs. 27-28, Section 4.6): records whose ``grasped_dimension`` names
   one part of the object as the major-axis segmentation would cut it
@@ -252,7 +253,18 @@ def _read_table(path: Path, fmt: str) -> pd.DataFrame:
     return frame
 
 
-def _numbers(path: Path, frame: pd.DataFrame, column: str, label: str,
+class _Where:
+    """Names a record by its file and line (the header is line 1; skipped rows keep their
+    lines)."""
+
+    def __init__(self, path: Path, line: np.ndarray) -> None:
+        self.path, self.line = path, line
+
+    def error(self, k: int, message: str) -> ValueError:
+        return ValueError(f"records {self.path}: line {int(self.line[k])}: {message}")
+
+
+def _numbers(where: _Where, frame: pd.DataFrame, column: str, label: str,
              scale: float) -> np.ndarray:
     """A column as floats in SI units; a missing, non-numeric or non-positive value is an
     error naming its line."""
@@ -263,14 +275,12 @@ def _numbers(path: Path, frame: pd.DataFrame, column: str, label: str,
     missing = text.str.lower().isin(_NO_VALUE).to_numpy()
     bad = ~np.isfinite(values) | missing
     if bad.any():
-        i = int(np.flatnonzero(bad)[0])
-        what = "is missing" if missing[i] else f"is not a number ({text.iloc[i]!r})"
-        raise ValueError(f"records {path}: line {i + 2}: {label} {what}; every record needs "
-                         "its three dimensions")
+        k = int(np.flatnonzero(bad)[0])
+        what = "is missing" if missing[k] else f"is not a number ({text.iloc[k]!r})"
+        raise where.error(k, f"{label} {what}; every record needs its three dimensions")
     if (values <= 0).any():
-        i = int(np.flatnonzero(values <= 0)[0])
-        raise ValueError(f"records {path}: line {i + 2}: {label} must be positive, got "
-                         f"{text.iloc[i]}")
+        k = int(np.flatnonzero(values <= 0)[0])
+        raise where.error(k, f"{label} must be positive, got {text.iloc[k]}")
     return values * scale
 
 
@@ -286,30 +296,30 @@ def _shape_prototype(word: str) -> tuple[str | None, bool]:
         return None, False
 
 
-def _primitives(path: Path, frame: pd.DataFrame, dims: np.ndarray, yale: bool,
+def _primitives(where: _Where, frame: pd.DataFrame, dims: np.ndarray, yale: bool,
                 ) -> tuple[np.ndarray, np.ndarray]:
     """Each record's primitive and where it came from (``shape``, ``renamed``,
     ``dimensions``); each distinct (shape, dimensions) is named once."""
     from decomposition.primitives import classify_primitive
 
-    shapes = (frame["shape"].fillna("").astype(str).str.strip().to_numpy(dtype=object)
+    shapes = (frame["shape"].astype(str).str.strip().to_numpy(dtype=object)
               if "shape" in frame.columns else np.full(len(frame), "", dtype=object))
     prims = np.empty(len(frame), dtype=object)
     source = np.empty(len(frame), dtype=object)
     cache: dict[tuple, tuple[str, str]] = {}
     box_eps = primitive("box").eps
-    for i, (word, a, b, c) in enumerate(zip(shapes, dims[:, 0], dims[:, 1], dims[:, 2],
+    for k, (word, a, b, c) in enumerate(zip(shapes, dims[:, 0], dims[:, 1], dims[:, 2],
                                             strict=True)):
         key = (word, a, b, c)
         hit = cache.get(key)
         if hit is None:
-            proto, names_one = (None, False) if _norm(word) in _NO_VALUE else \
-                _shape_prototype(word)
-            if proto is None and _norm(word) not in _NO_VALUE and not yale:
-                raise ValueError(
-                    f"records {path}: line {i + 2}: unknown shape {word!r}; give a primitive "
-                    f"({', '.join(PRIMITIVE_IDS)}), a shape class (cylinder, disk, sphere, "
-                    "cubic, short prism, long prism) or leave it empty")
+            given = _norm(word) not in _NO_VALUE
+            proto, names_one = _shape_prototype(word) if given else (None, False)
+            if proto is None and given and not yale:
+                raise where.error(
+                    k, f"unknown shape {word!r}; give a primitive ({', '.join(PRIMITIVE_IDS)}"
+                       "), a shape class (disk, cubic, prism, short prism, long prism) or "
+                       "leave it empty")
             eps = primitive(proto).eps if proto is not None else box_eps
             name, _ = classify_primitive((a / 2, b / 2, c / 2), eps)
             if proto is None:
@@ -319,17 +329,17 @@ def _primitives(path: Path, frame: pd.DataFrame, dims: np.ndarray, yale: bool,
             else:
                 src = "shape"
             hit = cache[key] = (name, src)
-        prims[i], source[i] = hit
+        prims[k], source[k] = hit
     return prims, source
 
 
-def _grasped(path: Path, frame: pd.DataFrame) -> list[frozenset[str] | None]:
+def _grasped(where: _Where, frame: pd.DataFrame) -> list[frozenset[str] | None]:
     """Each record's grasped dimensions as a set of letters (None when not given)."""
     if "grasped_dimension" not in frame.columns:
         return [None] * len(frame)
     out: list[frozenset[str] | None] = []
     cache: dict[str, frozenset[str] | None] = {}
-    for i, text in enumerate(frame["grasped_dimension"].astype(str)):
+    for k, text in enumerate(frame["grasped_dimension"].astype(str)):
         if text not in cache:
             key = text.strip().lower()
             if key in _NO_VALUE:
@@ -337,9 +347,8 @@ def _grasped(path: Path, frame: pd.DataFrame) -> list[frozenset[str] | None]:
             else:
                 letters = [s.strip() for s in re.split(r"[/,;+ ]+", key) if s.strip()]
                 if not letters or any(s not in ("a", "b", "c") for s in letters):
-                    raise ValueError(
-                        f"records {path}: line {i + 2}: grasped dimension {text!r} is not "
-                        "a, b, c or a combination such as b/c")
+                    raise where.error(k, f"grasped dimension {text!r} is not a, b, c or a "
+                                         "combination such as b/c")
                 cache[text] = frozenset(letters)
         out.append(cache[text])
     return out
@@ -363,6 +372,122 @@ def _part_of(length: float, grasped: frozenset[str] | None) -> tuple[int, str | 
     if parts == 2:
         return parts, None, "across b or c of an object of two halves: either half"
     return parts, "middle", ""
+
+
+def _grasp_ids(path: Path, raw: pd.DataFrame, yale: bool, strict: bool,
+               ) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
+    """Each row's grasp id, which rows are grasps, and the others counted by reason; each
+    distinct name is looked up once."""
+    import pandas as pd
+
+    codes, uniques = pd.factorize(raw["grasp"].astype(str).str.strip())
+    where = _Where(path, np.arange(len(raw)) + 2)
+    lookup: list[str | None] = []
+    skipped: dict[str, int] = {}
+    keep = np.ones(len(raw), dtype=bool)
+    for j, value in enumerate(uniques):
+        first = int(np.argmax(codes == j))
+        if yale and _norm(value) in _YALE_NON_GRASPS:
+            reason = _YALE_NON_GRASPS[_norm(value)]
+            if strict:
+                raise where.error(first, f"{reason} (run without --strict to skip such rows)")
+            skipped[reason] = int(np.sum(codes == j))
+            keep &= codes != j
+            lookup.append(None)
+        elif _norm(value) in _NO_VALUE:
+            raise where.error(first, "the grasp type is missing")
+        else:
+            try:
+                lookup.append(grasp_from_name(value, yale=yale))
+            except ValueError as exc:
+                raise where.error(first, str(exc)) from None
+    return np.array(lookup, dtype=object)[codes], keep, skipped
+
+
+def _dimensions(where: _Where, frame: pd.DataFrame, objects: np.ndarray,
+                yale: bool) -> np.ndarray:
+    """(n, 3) dimensions in metres, longest first, checked for their unit."""
+    scale, unit = (0.01, "cm") if yale else (1.0, "m")
+    dims = np.column_stack([
+        _numbers(where, frame, c, f"{c[-1].upper() if yale else c} ({unit})", scale)
+        for c in ("dim_a", "dim_b", "dim_c")])
+    unsorted = np.flatnonzero((dims[:, 0] < dims[:, 1]) | (dims[:, 1] < dims[:, 2]))
+    if unsorted.size:
+        k = int(unsorted[0])
+        raise where.error(k, f"dimensions {', '.join(f'{d:g}' for d in dims[k] / scale)} "
+                             "are not longest first; give a >= b >= c (the grasped dimension "
+                             "names them)")
+    hint = ("the Yale layout gives centimetres: in millimetres? divide by 10" if yale else
+            "dimensions are metres: in centimetres? divide by 100 (a 15 cm pen is 0.15), or "
+            "read a file of the Yale layout (cm) with --records-format yale")
+    too_long = np.flatnonzero(dims[:, 0] > C.UNIT_WARNING_EXTENT)
+    if too_long.size:
+        k = int(too_long[0])
+        raise where.error(k, f"object {objects[k]!r} is {dims[k, 0]:g} m long; {hint}")
+    median = float(np.median(dims[:, 0]))
+    if median > MEDIAN_LENGTH_MAX:
+        raise ValueError(f"records {where.path}: the median object is {median:g} m long; "
+                         f"{hint}")
+    return dims
+
+
+def _masses(where: _Where, frame: pd.DataFrame, objects: np.ndarray,
+            yale: bool) -> np.ndarray:
+    """Masses in kg (NaN when not given)."""
+    import pandas as pd
+
+    mass = np.full(len(frame), np.nan)
+    if "mass" not in frame.columns:
+        return mass
+    text = frame["mass"].astype(str).str.strip()
+    given = ~text.str.lower().isin(_NO_VALUE).to_numpy()
+    values = pd.to_numeric(text, errors="coerce").to_numpy(dtype=np.float64)
+    bad = given & (~np.isfinite(values) | (values <= 0))
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        raise where.error(k, f"mass must be a positive number ({'g' if yale else 'kg'}), "
+                             f"got {text.iloc[k]!r}")
+    mass[given] = values[given] * (0.001 if yale else 1.0)
+    heavy = np.flatnonzero(mass > MASS_MAX)
+    if heavy.size:
+        k = int(heavy[0])
+        raise where.error(k, f"object {objects[k]!r} weighs {mass[k]:g} kg; records give "
+                             "kg: in grams? divide by 1000")
+    return mass
+
+
+def _tasks(where: _Where, frame: pd.DataFrame, yale: bool) -> tuple[np.ndarray, int]:
+    """Each record's task id (None: none of the three) and how many said another task."""
+    import pandas as pd
+
+    n = len(frame)
+    empty = pd.Series([""] * n, index=frame.index)
+    if yale:
+        pairs = pd.MultiIndex.from_arrays([frame["task"].astype(str) if "task" in frame
+                                           else empty,
+                                           frame["task_group"].astype(str)
+                                           if "task_group" in frame else empty])
+        codes, uniques = pd.factorize(pairs)
+        mapped = np.array([task_from_text(t, g) for t, g in uniques] + [None], dtype=object)
+        tasks = mapped[codes]
+        return tasks, int(np.sum(pd.isna(tasks)))
+    if "task" not in frame.columns:
+        return np.full(n, None, dtype=object), 0
+    codes, uniques = pd.factorize(frame["task"].astype(str))
+    mapped = []
+    other = np.zeros(len(uniques), dtype=bool)
+    for j, value in enumerate(uniques):
+        key = _norm(value)
+        if key in _NO_VALUE or key == "other":
+            other[j] = key == "other"
+            mapped.append(None)
+        elif key.replace(" ", "_") in TASKS:
+            mapped.append(key.replace(" ", "_"))
+        else:
+            raise where.error(int(np.argmax(codes == j)),
+                              f"unknown task {value!r}; tasks: {', '.join(TASKS)}, other or "
+                              "empty (free-text tasks: --records-format yale maps them)")
+    return np.array(mapped, dtype=object)[codes], int(np.sum(other[codes]))
 
 
 def read_records(path: str | Path, format: str = "graspkb", strict: bool = False) -> Records:
@@ -394,139 +519,31 @@ def read_records(path: str | Path, format: str = "graspkb", strict: bool = False
                          f"{', '.join(RECORD_FORMATS)}")
     path = Path(path)
     yale = format == "yale"
-    raw = _read_table(path, format)
-    rows = len(raw)
-    raw = raw.reset_index(drop=True)
-    line = np.arange(rows) + 2  # the header is line 1
-
+    raw = _read_table(path, format).reset_index(drop=True)
     # grasp types first: rows that are no grasp leave before any other check
-    skipped: Counter[str] = Counter()
-    keep = np.ones(rows, dtype=bool)
-    grasp_ids = np.empty(rows, dtype=object)
-    codes, uniques = pd.factorize(raw["grasp"].astype(str).str.strip())
-    lookup: list[str | None] = []
-    for value in uniques:
-        if yale and _norm(value) in _YALE_NON_GRASPS:
-            lookup.append(None)
-            continue
-        if _norm(value) in _NO_VALUE:
-            i = int(np.flatnonzero(uniques[codes] == value)[0])
-            raise ValueError(f"records {path}: line {i + 2}: the grasp type is missing")
-        try:
-            lookup.append(grasp_from_name(value, yale=yale))
-        except ValueError as exc:
-            i = int(np.flatnonzero(uniques[codes] == value)[0])
-            raise ValueError(f"records {path}: line {i + 2}: {exc}") from None
-    for j, value in enumerate(uniques):
-        if lookup[j] is None:
-            hit = codes == j
-            reason = _YALE_NON_GRASPS[_norm(value)]
-            if strict:
-                i = int(np.flatnonzero(hit)[0])
-                raise ValueError(f"records {path}: line {i + 2}: {reason} (run without "
-                                 "--strict to skip such rows)")
-            skipped[reason] += int(hit.sum())
-            keep &= ~hit
-    grasp_ids[:] = np.array(lookup, dtype=object)[codes]
-    frame = raw.loc[keep].reset_index(drop=True)
-    grasp_ids, line = grasp_ids[keep], line[keep]
-    if not len(frame):
-        raise ValueError(f"records {path}: none of its {rows} rows is a grasp "
+    grasp_ids, keep, skipped = _grasp_ids(path, raw, yale, strict)
+    if not keep.any():
+        raise ValueError(f"records {path}: none of its {len(raw)} rows is a grasp "
                          f"({', '.join(skipped)})")
-
-    def fail(k: int, message: str) -> ValueError:
-        return ValueError(f"records {path}: line {line[k]}: {message}")
-
+    frame = raw.loc[keep].reset_index(drop=True)
+    where = _Where(path, (np.arange(len(raw)) + 2)[keep])
     objects = frame["object"].astype(str).str.strip().to_numpy(dtype=object)
-    empty = np.flatnonzero([o == "" for o in objects])
+    empty = np.flatnonzero(objects == "")
     if empty.size:
-        raise fail(int(empty[0]), "the object name is missing")
-
-    scale = 0.01 if yale else 1.0
-    unit = "cm" if yale else "m"
-    try:
-        dims = np.column_stack([
-            _numbers(path, frame, c, f"{c if not yale else c[-1].upper()} ({unit})", scale)
-            for c in ("dim_a", "dim_b", "dim_c")])
-    except ValueError as exc:  # the line numbers of _numbers count kept rows only
-        raise ValueError(_relined(str(exc), line)) from None
-    unsorted = np.flatnonzero((dims[:, 0] < dims[:, 1]) | (dims[:, 1] < dims[:, 2]))
-    if unsorted.size:
-        k = int(unsorted[0])
-        raise fail(k, f"dimensions {', '.join(f'{d:g}' for d in dims[k] / scale)} are not "
-                      "longest first; give a >= b >= c (the grasped dimension names them)")
-    too_long = np.flatnonzero(dims[:, 0] > C.UNIT_WARNING_EXTENT)
-    cm_hint = ("dimensions are metres: in centimetres? divide by 100 (a 15 cm pen is "
-               "0.15), or read a file of the Yale layout (cm) with --records-format yale"
-               if not yale else "the Yale layout gives centimetres: in millimetres? "
-               "divide by 10")
-    if too_long.size:
-        k = int(too_long[0])
-        raise fail(k, f"object {objects[k]!r} is {dims[k, 0]:g} m long; {cm_hint}")
-    median = float(np.median(dims[:, 0]))
-    if median > MEDIAN_LENGTH_MAX:
-        raise ValueError(f"records {path}: the median object is {median:g} m long; "
-                         f"{cm_hint}")
-
-    mass = np.full(len(frame), np.nan)
-    if "mass" in frame.columns:
-        text = frame["mass"].astype(str).str.strip()
-        given = ~text.str.lower().isin(_NO_VALUE).to_numpy()
-        values = pd.to_numeric(text, errors="coerce").to_numpy(dtype=np.float64)
-        bad = given & (~np.isfinite(values) | (values <= 0))
-        if bad.any():
-            k = int(np.flatnonzero(bad)[0])
-            raise fail(k, f"mass must be a positive number ({'g' if yale else 'kg'}), got "
-                          f"{text.iloc[k]!r}")
-        mass[given] = values[given] * (0.001 if yale else 1.0)
-        heavy = np.flatnonzero(mass > MASS_MAX)
-        if heavy.size:
-            k = int(heavy[0])
-            raise fail(k, f"object {objects[k]!r} weighs {mass[k]:g} kg; records give kg: "
-                          "in grams? divide by 1000")
-
-    # tasks
-    other = 0
-    tasks = np.full(len(frame), None, dtype=object)
-    if yale:
-        group = (frame["task_group"].astype(str) if "task_group" in frame.columns
-                 else pd.Series([""] * len(frame)))
-        text = frame["task"].astype(str) if "task" in frame.columns else group.map(
-            lambda _: "")
-        cache: dict[tuple[str, str], str | None] = {}
-        for k, pair in enumerate(zip(text, group, strict=True)):
-            if pair not in cache:
-                cache[pair] = task_from_text(*pair)
-            tasks[k] = cache[pair]
-        other = int(sum(t is None for t in tasks))
-    elif "task" in frame.columns:
-        for k, value in enumerate(frame["task"].astype(str)):
-            key = _norm(value)
-            if key in _NO_VALUE:
-                continue
-            if key == "other":
-                other += 1
-                continue
-            task_id = key.replace(" ", "_")
-            if task_id not in TASKS:
-                raise fail(k, f"unknown task {value!r}; tasks: {', '.join(TASKS)}, other or "
-                              "empty (free-text tasks: --records-format yale maps them)")
-            tasks[k] = task_id
-
-    try:
-        prims, source = _primitives(path, frame, dims, yale)
-        grasped = _grasped(path, frame)
-    except ValueError as exc:
-        raise ValueError(_relined(str(exc), line)) from None
+        raise where.error(int(empty[0]), "the object name is missing")
+    dims = _dimensions(where, frame, objects, yale)
+    mass = _masses(where, frame, objects, yale)
+    tasks, other = _tasks(where, frame, yale)
+    prims, source = _primitives(where, frame, dims, yale)
+    grasped = _grasped(where, frame)
     parts = np.empty(len(frame), dtype=np.int64)
     region = np.full(len(frame), None, dtype=object)
     note = np.full(len(frame), "", dtype=object)
-    part_cache: dict[tuple, tuple[int, str | None, str]] = {}
-    for k, (a, g) in enumerate(zip(dims[:, 0], grasped, strict=True)):
-        key = (a, g)
-        if key not in part_cache:
-            part_cache[key] = _part_of(a, g)
-        parts[k], region[k], note[k] = part_cache[key]
+    cache: dict[tuple, tuple[int, str | None, str]] = {}
+    for k, key in enumerate(zip(dims[:, 0], grasped, strict=True)):
+        if key not in cache:
+            cache[key] = _part_of(*key)
+        parts[k], region[k], note[k] = cache[key]
     # as in learning.pipeline: an object named by a primitive id (the shape study) offers
     # no choice of part and is no everyday object; it teaches grasp types only
     study = np.isin(objects.astype(str), PRIMITIVE_IDS) & pd.notna(region)
@@ -535,21 +552,12 @@ def read_records(path: str | Path, format: str = "graspkb", strict: bool = False
     subject = (frame["subject"].astype(str).str.strip().to_numpy(dtype=object)
                if "subject" in frame.columns else np.full(len(frame), "", dtype=object))
     out = pd.DataFrame({
-        "line": line, "object": objects, "dim_a": dims[:, 0], "dim_b": dims[:, 1],
-        "dim_c": dims[:, 2], "mass": mass, "subject": subject, "grasp": grasp_ids,
+        "line": where.line, "object": objects, "dim_a": dims[:, 0], "dim_b": dims[:, 1],
+        "dim_c": dims[:, 2], "mass": mass, "subject": subject, "grasp": grasp_ids[keep],
         "task": tasks, "primitive": prims, "shape_source": source, "parts": parts,
         "region": region, "part_note": note})
-    return Records(path=path, sha256=file_sha256(path), format=format, rows=rows,
-                   frame=out, skipped=dict(skipped), other_tasks=other)
-
-
-def _relined(message: str, line: np.ndarray) -> str:
-    """A message of a helper that numbered kept rows from 2 renumbered as file lines."""
-    m = re.search(r": line (\d+):", message)
-    if not m:
-        return message
-    k = int(m.group(1)) - 2
-    return message[:m.start(1)] + str(int(line[k])) + message[m.end(1):]
+    return Records(path=path, sha256=file_sha256(path), format=format, rows=len(raw),
+                   frame=out, skipped=skipped, other_tasks=other)
 
 
 def record_counts(frame: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
