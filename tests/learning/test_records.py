@@ -348,3 +348,21 @@ def test_cli_records_user_errors_exit_2(tmp_path, capsys):
     assert err.startswith("graspkb: error: records") and "--records-format yale" in err
     assert err.count("\n") == 1
     assert not Path(kb).exists()
+
+
+def test_a_failed_write_rolls_everything_back(tmp_path, monkeypatch):
+    path = tmp_path / "kb.sqlite"
+    learn_records(YALE, path, format="yale")
+    before = path.read_bytes()
+
+    def broken(self):  # the last step of the transaction, after every count was added
+        raise RuntimeError("disk gone")
+
+    monkeypatch.setattr(KnowledgeBase, "rebuild_inference", broken)
+    with pytest.raises(RuntimeError, match="disk gone"):
+        learn_records(SMALL, path)
+    assert path.read_bytes() == before
+    fresh = tmp_path / "new.sqlite"
+    with pytest.raises(RuntimeError, match="disk gone"):
+        learn_records(SMALL, fresh)
+    assert not fresh.exists()
