@@ -46,11 +46,11 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__)
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from kb import constants as C  # noqa: E402
-from kb import inference as inf  # noqa: E402
-from kb.store import KnowledgeBase, default_kb_path  # noqa: E402
-from kb.vocabulary import GRASP_IDS, PRIMITIVE_IDS, TASKS  # noqa: E402
-from learning.records import learn_records, read_records, record_counts  # noqa: E402
+from graspkb.kb import constants as C  # noqa: E402
+from graspkb.kb import inference as inf  # noqa: E402
+from graspkb.kb.store import KnowledgeBase, default_kb_path  # noqa: E402
+from graspkb.kb.vocabulary import GRASP_IDS, PRIMITIVE_IDS, TASKS  # noqa: E402
+from graspkb.learning.records import learn_records, read_records, record_counts  # noqa: E402
 
 _G = {g: i for i, g in enumerate(GRASP_IDS)}
 

@@ -61,14 +61,14 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from kb import constants as C
-from kb.files import file_sha256
-from kb.vocabulary import GRASP_IDS, PRIMITIVE_IDS, TASKS, grasp, primitive
+from graspkb.kb import constants as C
+from graspkb.kb.files import file_sha256
+from graspkb.kb.vocabulary import GRASP_IDS, PRIMITIVE_IDS, TASKS, grasp, primitive
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
-    from kb.store import KnowledgeBase
+    from graspkb.kb.store import KnowledgeBase
 
 __all__ = [
     "RECORD_FORMATS",
@@ -300,7 +300,7 @@ def _primitives(where: _Where, frame: pd.DataFrame, dims: np.ndarray, yale: bool
                 ) -> tuple[np.ndarray, np.ndarray]:
     """Each record's primitive and where it came from (``shape``, ``renamed``,
     ``dimensions``); each distinct (shape, dimensions) is named once."""
-    from decomposition.primitives import classify_primitive
+    from graspkb.decomposition.primitives import classify_primitive
 
     shapes = (frame["shape"].astype(str).str.strip().to_numpy(dtype=object)
               if "shape" in frame.columns else np.full(len(frame), "", dtype=object))
@@ -690,7 +690,7 @@ def learn_records(paths: str | Path | Sequence[str | Path], kb_path: str | Path,
     """
     import pandas as pd
 
-    from kb.store import KnowledgeBase
+    from graspkb.kb.store import KnowledgeBase
 
     start = time.perf_counter()
     paths = [Path(paths)] if isinstance(paths, (str, Path)) else [Path(p) for p in paths]

@@ -28,10 +28,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from kb.store import KnowledgeBase
-from learning import learn_records, read_records
-from learning.records import grasp_from_name, task_from_text
-from synthesis.cli import main
+from graspkb.kb.store import KnowledgeBase
+from graspkb.learning import learn_records, read_records
+from graspkb.learning.records import grasp_from_name, task_from_text
+from graspkb.synthesis.cli import main
 
 DATA = Path(__file__).parent / "data"
 SMALL = DATA / "records_small.csv"
