@@ -85,8 +85,14 @@ def plot_model(model: ObjectModel, path: str | os.PathLike[str] | None = None, *
     names = ", ".join(f"{p.region}: {p.primitive or 'not fitted'}" for p in model.parts)
     ax.set_title(title or f"{model.method} ({model.frame} frame)\n{names}", fontsize=9)
     if path is not None:
-        fig.savefig(path, dpi=150, bbox_inches="tight")
-        plt.close(fig)
+        from kb.files import atomic_write
+
+        try:
+            with atomic_write(path, "wb") as fh:  # the old picture stays if this fails
+                fig.savefig(fh, format=os.path.splitext(path)[1][1:].lower() or None,
+                            dpi=150, bbox_inches="tight")
+        finally:
+            plt.close(fig)
     return fig
 
 
@@ -121,4 +127,8 @@ def export_glb(model: ObjectModel, path: str | os.PathLike[str], *, frame: str =
         mesh.visual.face_colors = (*REGION_COLORS[part.region], 140)
         name = f"{part.region}_{part.primitive}"
         scene.add_geometry(mesh, node_name=name, geom_name=name, transform=transform)
-    scene.export(os.fspath(path), file_type="glb")
+    from kb.files import atomic_write
+
+    data = scene.export(file_type="glb")
+    with atomic_write(path, "wb") as fh:
+        fh.write(data)

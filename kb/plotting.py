@@ -75,6 +75,9 @@ def plot_kb(kb: KnowledgeBase, path: str | Path, object_name: str | None = None,
                  "task", fig)
     fig.suptitle(f"knowledge base {Path(kb.path).name}")
     fig.tight_layout()
+    from kb.files import atomic_write
+
     path = Path(path)
-    fig.savefig(path, dpi=dpi)
+    with atomic_write(path, "wb") as fh:  # the old picture stays if this fails
+        fig.savefig(fh, format=path.suffix[1:].lower() or None, dpi=dpi)
     return path

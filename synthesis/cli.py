@@ -8,7 +8,12 @@ so that ``graspkb --help`` is fast.
 
 Exit status: 0 success; 1 a valid request with no result (e.g. every grasp
 infeasible); 2 a user error (bad file, bad option, bad knowledge base), printed as one
-line on stderr without a traceback.
+line on stderr without a traceback; 3 an internal error (a bug of graspkb), printed as
+one line naming the exception (``-v`` adds the traceback); 130 interrupted.
+
+Before a command runs, :func:`main` refuses an output path that is one of the command's
+input files (the same path, or the same file through a hard or symbolic link), so no
+command writes over what it reads.
 """
 
 from __future__ import annotations
@@ -20,11 +25,12 @@ import os
 import pkgutil
 import sys
 import tempfile
-from collections.abc import Sequence
+import traceback
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
-__all__ = ["main", "build_parser", "UsageError"]
+__all__ = ["main", "build_parser", "Parser", "UsageError"]
 
 # Options naming a file a command writes: their folders are created, as `-o out/x.json`
 # users expect, and each path is checked to be writable before the command runs, so a bad
@@ -35,6 +41,7 @@ _OUTPUT_OPTIONS = ("output", "json", "plot", "export", "record", "transform")
 EXIT_OK = 0
 EXIT_NO_RESULT = 1
 EXIT_USER_ERROR = 2
+EXIT_INTERNAL_ERROR = 3
 
 
 class UsageError(ValueError):
@@ -50,8 +57,49 @@ def _version() -> str:
         return "0+unknown"
 
 
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose every error is one line naming the command, and exit 2.
+
+    ``graspkb query: error: --task juggle is not one of pick_place, pick_lift, pick_pour
+    (graspkb query -h for help)``: argparse's usage block is left out (``-h`` shows it),
+    and subparsers (``add_subparsers`` makes them of this class too) report their own
+    unknown options under their own name.
+    """
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        line = " ".join(str(message).split())  # one line, whatever argparse built
+        self.exit(EXIT_USER_ERROR, f"{self.prog}: error: {line} ({self.prog} -h for help)\n")
+
+    def _check_value(self, action: argparse.Action, value: Any) -> None:
+        if action.choices is not None and value not in action.choices:
+            if action.option_strings:
+                name = max(action.option_strings, key=len)
+            else:
+                name = action.metavar or action.dest
+            choices = ", ".join(map(str, action.choices))
+            if isinstance(action, argparse._SubParsersAction):
+                raise argparse.ArgumentError(None, f"{value} is not a command; the commands "
+                                                   f"are {choices}")
+            raise argparse.ArgumentError(None, f"{name} {value} is not one of {choices}")
+
+    def parse_known_args(self, args: Any = None, namespace: Any = None) -> Any:
+        parsed, extras = super().parse_known_args(args, namespace)
+        if extras and getattr(self, "_graspkb_subcommand", False):
+            # a subcommand's unknown option, reported by the subcommand, not the top
+            self.error(f"unrecognized arguments: {' '.join(extras)}")
+        return parsed, extras
+
+
+def _mark_subcommands(parser: argparse.ArgumentParser) -> None:
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                sub._graspkb_subcommand = True  # type: ignore[attr-defined]
+                _mark_subcommands(sub)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="graspkb",
         description="Knowledge-based robot grasp synthesis from human demonstrations.",
     )
@@ -70,24 +118,80 @@ def build_parser() -> argparse.ArgumentParser:
         register = getattr(module, "register", None)
         if register is not None:
             register(subparsers)
+    _mark_subcommands(parser)
     return parser
 
 
-def _folder_outputs(parser: argparse.ArgumentParser) -> dict[Any, set[str]]:
-    """For each command's ``func``, its output options that may name a folder (metavar
-    ``DIR``, ``OUT.gif|DIR``)."""
-    out: dict[Any, set[str]] = {}
+def _command_parsers(parser: argparse.ArgumentParser) -> dict[Any, argparse.ArgumentParser]:
+    """Each command's ``func`` and the (sub)parser that sets it."""
+    out: dict[Any, argparse.ArgumentParser] = {}
     stack = [parser]
     while stack:
         p = stack.pop()
         func = p.get_default("func")
         if func is not None:
-            out[func] = {a.dest for a in p._actions if a.dest in _OUTPUT_OPTIONS
-                         and "DIR" in str(a.metavar or "")}
+            out[func] = p
         for action in p._actions:
             if isinstance(action, argparse._SubParsersAction):
                 stack.extend(action.choices.values())
     return out
+
+
+def _folder_outputs(command: argparse.ArgumentParser | None) -> set[str]:
+    """A command's output options that may name a folder (metavar ``DIR``,
+    ``OUT.gif|DIR``)."""
+    if command is None:
+        return set()
+    return {a.dest for a in command._actions if a.dest in _OUTPUT_OPTIONS
+            and "DIR" in str(a.metavar or "")}
+
+
+def _option_name(command: argparse.ArgumentParser | None, dest: str) -> str:
+    """``--json``, ``-o/--output`` as ``--output``, a positional by its metavar."""
+    for action in [] if command is None else command._actions:
+        if action.dest == dest:
+            if action.option_strings:
+                return max(action.option_strings, key=len)
+            return str(action.metavar or action.dest).upper()
+    return dest
+
+
+def _input_files(args: argparse.Namespace) -> Iterator[tuple[str, str]]:
+    """``(dest, path)`` of every value of ``args`` that names an existing file and is not
+    an output option: the files a command reads (positional files, ``--grasps``,
+    ``--frame``, ``--kb``, ...), found from the values, whatever the command."""
+    for dest, value in vars(args).items():
+        if dest in _OUTPUT_OPTIONS or dest == "command" or dest.endswith("_command"):
+            continue
+        for item in value if isinstance(value, (list, tuple)) else (value,):
+            if isinstance(item, (str, os.PathLike)) and str(item) and os.path.isfile(item):
+                yield dest, str(item)
+
+
+def _check_outputs_are_not_inputs(args: argparse.Namespace,
+                                  command: argparse.ArgumentParser | None) -> None:
+    """Refuse an output that is an input file of the command (the same path, or the
+    same file through a hard or symbolic link), or two outputs that are one file."""
+    from kb.files import same_file
+
+    outputs = [(o, str(getattr(args, o))) for o in _OUTPUT_OPTIONS
+               if isinstance(getattr(args, o, None), str) and getattr(args, o)]
+    inputs = list(_input_files(args))
+    for option, out in outputs:
+        for dest, path in inputs:
+            if same_file(out, path):
+                via = "" if os.path.abspath(out) == os.path.abspath(path) else \
+                    " (the same file through a link)"
+                raise UsageError(f"{_option_name(command, option)} {out} is the input "
+                                 f"{_option_name(command, dest)} {path}{via}: writing it "
+                                 "would destroy what the command reads; name another "
+                                 "output file")
+    for i, (first, a) in enumerate(outputs):
+        for second, b in outputs[i + 1:]:
+            if os.path.realpath(a) == os.path.realpath(b) or same_file(a, b):
+                raise UsageError(f"{_option_name(command, first)} {a} and "
+                                 f"{_option_name(command, second)} {b} are the same file; "
+                                 "give each output its own name")
 
 
 def _check_output(value: str, folder_ok: bool) -> None:
@@ -140,8 +244,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return EXIT_USER_ERROR
     _configure_logging(args.verbose, args.quiet)
+    command = _command_parsers(parser).get(args.func)
     try:
-        folders = _folder_outputs(parser).get(args.func, set())
+        _check_outputs_are_not_inputs(args, command)
+        folders = _folder_outputs(command)
         for option in _OUTPUT_OPTIONS:
             value = getattr(args, option, None)
             if isinstance(value, str) and value:
@@ -162,6 +268,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("graspkb: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:  # a bug of ours: one line, the traceback with -v
+        if args.verbose:
+            traceback.print_exc()
+        first = (str(exc).splitlines() or [""])[0][:200]
+        detail = f"{exc.__class__.__name__}: {first}" if first else exc.__class__.__name__
+        hint = "" if args.verbose else "; rerun with -v for the traceback"
+        print(f"graspkb: error: internal error ({detail}){hint}", file=sys.stderr)
+        return EXIT_INTERNAL_ERROR
     return EXIT_OK if status is None else int(status)
 
 

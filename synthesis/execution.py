@@ -740,14 +740,20 @@ class Recorder:
             self.path.mkdir(parents=True, exist_ok=True)
         else:
             self.path.parent.mkdir(parents=True, exist_ok=True)
+        from kb.files import atomic_write
+
         if self.path.suffix.lower() == ".gif" and not self.path.is_dir():
-            self.frames[0].save(self.path, save_all=True, append_images=self.frames[1:],
-                                duration=int(1000 * self.every * C.SIM_TIME_STEP), loop=0)
+            with atomic_write(self.path, "wb") as fh:  # the old GIF stays if this fails
+                self.frames[0].save(fh, format="GIF", save_all=True,
+                                    append_images=self.frames[1:],
+                                    duration=int(1000 * self.every * C.SIM_TIME_STEP), loop=0)
             self.written = [self.path]
         else:
-            self.written = self._frame_paths()
-            for frame, out in zip(self.frames, self.written, strict=True):
-                frame.save(out)
+            paths = self._frame_paths()
+            for frame, out in zip(self.frames, paths, strict=True):
+                with atomic_write(out, "wb") as fh:  # each frame whole or not at all
+                    frame.save(fh, format="PNG")
+            self.written = paths
         return self.path
 
     def summary(self) -> str:

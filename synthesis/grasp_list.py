@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from kb import constants as C
+from kb.files import atomic_write
 from kb.vocabulary import (
     APPROACHES,
     GRASP_IDS,
@@ -644,7 +645,8 @@ def write_grasp_list(
             entry["input_T_grasp"] = (in_T_obj @ c.object_T_grasp).tolist()
             entry["input_T_pregrasp"] = (in_T_obj @ c.object_T_pregrasp).tolist()
     path = Path(path)
-    path.write_text(json.dumps(data, indent=1))
+    with atomic_write(path, "w", encoding="utf-8") as fh:  # the old list stays on an error
+        json.dump(data, fh, indent=1)
     return path
 
 
@@ -809,7 +811,8 @@ def save_frame(path: str | Path, world_T_input: ArrayLike, plane: ArrayLike | No
            "world_T_input": T.tolist(),
            "plane": None if plane is None else [float(v) for v in np.ravel(plane)]}
     path = Path(path)
-    path.write_text(json.dumps(doc, indent=2) + "\n")
+    with atomic_write(path, "w", encoding="utf-8") as fh:
+        fh.write(json.dumps(doc, indent=2) + "\n")
     return path
 
 

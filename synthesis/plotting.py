@@ -88,9 +88,15 @@ def plot_query(q: Any, path: str | Path, top_k: int = 5, axis_length: float = 0.
     ax.set_zlabel("z (m)")
     title = "graspable part in red" + (f"; identified as {q.identity}" if q.identity else "")
     ax.set_title(title + (f"; task {q.task}" if q.task else ""), fontsize=9)
+    from kb.files import atomic_write
+
     path = Path(path)
-    fig.savefig(path, dpi=120, bbox_inches="tight")
-    plt.close(fig)
+    try:
+        with atomic_write(path, "wb") as fh:  # the old picture stays if this fails
+            fig.savefig(fh, format=path.suffix[1:].lower() or None, dpi=120,
+                        bbox_inches="tight")
+    finally:
+        plt.close(fig)
     return path
 
 
@@ -149,6 +155,10 @@ def export_query(q: Any, path: str | Path, top_k: int = 5) -> Path:
         colour = (0.1, 0.8 * (1 - t) + 0.2 * t, 0.2 + 0.7 * t)
         scene.add_geometry(_hand_marker(T @ c.object_T_grasp, colour, q.hand),
                            node_name=f"grasp_{c.rank}_{c.grasp}_{c.approach}")
+    from kb.files import atomic_write
+
     path = Path(path)
-    path.write_bytes(scene.export(file_type="glb"))
+    data = scene.export(file_type="glb")
+    with atomic_write(path, "wb") as fh:
+        fh.write(data)
     return path

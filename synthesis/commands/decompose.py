@@ -97,7 +97,9 @@ def run_decompose(args: argparse.Namespace) -> int:
     if args.json:
         data = {"graspkb": "object-model", "version": 1, "cloud": str(args.cloud),
                 **model.to_dict()}
-        with open(args.json, "w", encoding="utf-8") as fh:
+        from kb.files import atomic_write
+
+        with atomic_write(args.json, "w", encoding="utf-8") as fh:
             json.dump(data, fh, indent=2)
     if args.plot:
         from decomposition.plotting import plot_model

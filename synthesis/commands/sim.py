@@ -94,6 +94,14 @@ def register(subparsers: Any) -> None:
     rp.set_defaults(func=run_replay)
 
 
+def write_json(path: str | Path, doc: Any) -> None:
+    """Write ``doc`` as JSON, whole or not at all (the old file stays on any error)."""
+    from kb.files import atomic_write
+
+    with atomic_write(path, "w", encoding="utf-8") as fh:
+        json.dump(doc, fh, indent=1)
+
+
 # ----------------------------------------------------------------------------- execute
 
 
@@ -160,7 +168,7 @@ def run_execute(args: argparse.Namespace) -> int:
                           seed=args.seed, grasps_sha256=plan.sha256,
                           object_sha256=plan.cloud_sha256, object_points=plan.cloud_points,
                           scale=plan.scale)
-        Path(args.json).write_text(json.dumps(doc, indent=1))
+        write_json(args.json, doc)
         print(f"wrote {args.json}")
     # Attempts that ran are a result (they feed `graspkb feedback`), lifted or not; 1 is
     # kept for a grasp list with nothing to execute.
@@ -335,7 +343,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
                       seed=args.seed, hand=args.hand, rank_pool=args.rank_pool)
     print(format_report(report))
     if args.json:
-        Path(args.json).write_text(json.dumps(report, indent=1))
+        write_json(args.json, report)
         print(f"wrote {args.json}")
     return EXIT_OK
 

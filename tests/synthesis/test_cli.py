@@ -1,6 +1,8 @@
 import subprocess
 import sys
 
+import pytest
+
 from synthesis.cli import main
 
 
@@ -97,3 +99,44 @@ def test_an_output_device_is_written_not_probed(tmp_path, capsys, monkeypatch):
     assert main(["decompose", str(cloud), "--json", "/dev/null"]) == 2
     assert capsys.readouterr().err == ("graspkb: error: cannot write /dev/null: it is not "
                                        "writable by this user\n")
+
+
+@pytest.mark.parametrize("argv, line", [
+    (["query", "x.ply", "--task", "juggle"],
+     "graspkb query: error: --task juggle is not one of pick_place, pick_lift, pick_pour "
+     "(graspkb query -h for help)"),
+    (["query", "x.ply", "--hand", "both"],
+     "graspkb query: error: --hand both is not one of right, left (graspkb query -h for help)"),
+    (["query", "x.ply", "--bogus", "1"],
+     "graspkb query: error: unrecognized arguments: --bogus 1 (graspkb query -h for help)"),
+    (["query"],
+     "graspkb query: error: the following arguments are required: cloud "
+     "(graspkb query -h for help)"),
+    (["clean", "x.ply"],
+     "graspkb clean: error: the following arguments are required: -o/--output "
+     "(graspkb clean -h for help)"),
+    (["query", "x.ply", "--top", "many"],
+     "graspkb query: error: argument --top: invalid int value: 'many' "
+     "(graspkb query -h for help)"),
+    (["query", "x.ply", "--json"],
+     "graspkb query: error: argument --json: expected one argument "
+     "(graspkb query -h for help)"),
+    (["datasets", "cloud", "mug", "-o", "m.ply", "--view", "side"],
+     "graspkb datasets cloud: error: --view side is not one of partial, full "
+     "(graspkb datasets cloud -h for help)"),
+    (["datasets", "clouds"],
+     "graspkb datasets: error: clouds is not a command; the commands are objects, mesh, "
+     "cloud, demos, build-default-kb, practice (graspkb datasets -h for help)"),
+    (["frobnicate"],
+     "graspkb: error: frobnicate is not a command; the commands are info, clean, datasets, "
+     "decompose, learn, kb, infer, query, feedback, execute, evaluate, replay "
+     "(graspkb -h for help)"),
+    (["--bogus", "info", "x.ply"],
+     "graspkb: error: unrecognized arguments: --bogus (graspkb -h for help)"),
+])
+def test_every_option_error_is_one_line_naming_the_command(capsys, argv, line):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    captured = capsys.readouterr()
+    assert captured.err == line + "\n" and captured.out == ""
