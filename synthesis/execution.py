@@ -444,7 +444,7 @@ def model_from_grasp_list(data: Mapping[str, Any], where: str = '"object"') -> A
             continue
         try:
             superquadric = _superquadric(sq)
-        except (KeyError, TypeError, ValueError) as exc:
+        except (KeyError, TypeError, ValueError, OverflowError) as exc:
             raise ValueError(f"{where}: part {part['region']!r} has a malformed "
                              f"superquadric ({exc})") from None
         parts.append(_SQPart(part["region"], superquadric))
@@ -459,7 +459,12 @@ _SQ_KEYS = ("a1", "a2", "a3", "e1", "e2", "px", "py", "pz", "phi", "theta", "psi
 def _superquadric(sq: Mapping[str, Any]) -> Any:
     from decomposition import Superquadric
 
-    params = Superquadric.from_params([float(sq[k]) for k in _SQ_KEYS])
+    values = [sq[k] for k in _SQ_KEYS]
+    bad = [k for k, v in zip(_SQ_KEYS, values, strict=True)
+           if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v)]
+    if bad:  # a NaN size or centre would pass as a body nobody can grasp
+        raise ValueError(f"{', '.join(bad)} must be finite numbers")
+    params = Superquadric.from_params([float(v) for v in values])
     if sq.get("rotation") is None:
         return params
     return replace(params, rotation=np.asarray(sq["rotation"], dtype=np.float64))

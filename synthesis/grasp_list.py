@@ -22,11 +22,12 @@ maps them to the world.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import os
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -35,7 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from kb import constants as C
-from kb.files import atomic_write
+from kb.files import atomic_write, file_sha256
 from kb.vocabulary import (
     APPROACHES,
     GRASP_IDS,
@@ -58,10 +59,16 @@ from synthesis.ranking import (
 __all__ = [
     "GraspCandidate",
     "GraspQuery",
+    "MAX_DOCUMENT_DEPTH",
     "MIN_POINTS",
+    "check_depth",
+    "document_errors",
+    "document_name",
+    "document_path",
     "load_frame",
     "object_parts",
     "query_points",
+    "read_document",
     "read_grasp_list",
     "save_frame",
     "synthesize",
@@ -75,6 +82,9 @@ FORMAT = "grasp-list"
 VERSION = 1
 # Fewer points than this cannot be split into parts and fitted (11 superquadric parameters).
 MIN_POINTS = 30
+# graspkb's documents nest at most 5 levels (a result's attempt pose rows); a document
+# nested deeper than this is none of them, and is refused before a recursive check meets it.
+MAX_DOCUMENT_DEPTH = 32
 
 
 @dataclass(frozen=True)
@@ -620,6 +630,7 @@ def write_grasp_list(
     if scale is not None and not _is_positive(scale):
         raise ValueError(f"scale must be a positive number (0.001 for millimetres), got "
                          f"{scale!r}")
+    path = Path(path)
     data: dict[str, Any] = {
         "graspkb": FORMAT, "version": VERSION, "cloud": cloud, "task": query.task,
         "hand": query.hand,
@@ -629,8 +640,7 @@ def write_grasp_list(
         "timings": query.timings,
     }
     if cloud is not None and Path(cloud).is_file():
-        from learning.logs import file_sha256
-
+        data["cloud"] = document_name(cloud, path)  # found from the list's folder
         data["cloud_sha256"] = file_sha256(cloud)
         data["cloud_points"] = len(query.model.points)
     if scale is not None:
@@ -644,10 +654,110 @@ def write_grasp_list(
         for entry, c in zip(data["grasps"], query.candidates, strict=True):
             entry["input_T_grasp"] = (in_T_obj @ c.object_T_grasp).tolist()
             entry["input_T_pregrasp"] = (in_T_obj @ c.object_T_pregrasp).tolist()
-    path = Path(path)
     with atomic_write(path, "w", encoding="utf-8") as fh:  # the old list stays on an error
         json.dump(data, fh, indent=1)
     return path
+
+
+# What an exception of a malformed document's check means, in fixed words: its message
+# (a key or a value of the file) is not repeated.
+_MALFORMED = ((KeyError, "a required key is missing"),
+              (IndexError, "a list is shorter than it must be"),
+              (OverflowError, "a number is too large"),
+              ((TypeError, AttributeError), "a value has the wrong type"))
+
+
+@contextlib.contextmanager
+def document_errors(path: str | Path, what: str) -> Iterator[None]:
+    """Whatever goes wrong while reading and checking the document ``path`` becomes one
+    line naming the file: a ``ValueError`` (an ``OSError`` stays one).
+
+    Readers validate what they know; this catches what they did not foresee (a list where
+    a number goes, a number beyond float range, nesting deeper than Python's recursion
+    limit) at the document's boundary, so no document makes graspkb raise anything but
+    ``ValueError`` or ``OSError``.
+    """
+    try:
+        yield
+    except RecursionError:
+        raise ValueError(f"{path} is nested too deeply to be a graspkb {what}") from None
+    except ValueError as exc:
+        lines = str(exc).splitlines() or [""]
+        if len(lines) == 1 and str(path) in lines[0]:
+            raise
+        raise ValueError(f"{path} is not a well-formed graspkb {what}: {lines[0][:200]}"
+                         ) from None
+    except OSError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - the boundary: anything a document causes
+        why = next((text for kinds, text in _MALFORMED if isinstance(exc, kinds)),
+                   f"{type(exc).__name__}")
+        raise ValueError(f"{path} is not a well-formed graspkb {what} ({why}); write it "
+                         "with graspkb") from None
+
+
+def check_depth(data: Any, path: str | Path, what: str,
+                limit: int = MAX_DOCUMENT_DEPTH) -> None:
+    """Refuse a parsed document whose lists and objects nest deeper than ``limit``
+    (iteratively, so the check itself meets no recursion limit)."""
+    stack = [(data, 1)]
+    while stack:
+        value, depth = stack.pop()
+        if isinstance(value, (dict, list)):
+            if depth > limit:
+                raise ValueError(f"{path} nests lists or objects more than {limit} deep: not "
+                                 f"a graspkb {what}")
+            children = value.values() if isinstance(value, dict) else value
+            stack.extend((child, depth + 1) for child in children)
+
+
+def read_document(path: str | Path, what: str) -> Any:
+    """A JSON document's content (:func:`synthesis.ranking.read_json`), at most
+    :data:`MAX_DOCUMENT_DEPTH` deep; any failure one line naming the file."""
+    with document_errors(path, what):
+        data = read_json(path)
+        check_depth(data, path, what)
+    return data
+
+
+def document_name(file: str | Path, document: str | Path) -> str:
+    """How a document names ``file``: relative to the document's own folder (where
+    :func:`document_path` looks), so it resolves wherever the document is read from. A
+    name that is no file (a bundled object's name) stays as it is."""
+    if not Path(file).exists():
+        return str(file)
+    folder = os.path.dirname(os.path.abspath(document))
+    try:
+        return os.path.relpath(os.path.abspath(file), folder)
+    except ValueError:  # another drive (Windows): no relative path
+        return os.path.abspath(file)
+
+
+def document_path(name: str, document: str | Path, *, allow_outside: bool = False,
+                  what: str = "file") -> Path:
+    """The file a document names (``what``: "cloud", "grasp list"), found only inside the
+    document's own folder: ``name`` relative to that folder, and neither ``..`` nor an
+    absolute path nor a link leading out of it, unless ``allow_outside`` (the user's
+    ``--allow-outside``). A document from elsewhere cannot make graspkb read any file.
+
+    Raises
+    ------
+    ValueError
+        A path outside the folder, naming the document and ``--allow-outside``.
+    """
+    if not isinstance(name, str) or not name or "\0" in name:
+        raise ValueError(f"{document}: the {what} it names is no file name")
+    folder = Path(os.path.abspath(document)).parent
+    candidate = Path(name) if Path(name).is_absolute() else folder / name
+    if allow_outside:
+        return candidate
+    inside = folder.resolve()
+    resolved = candidate.resolve()
+    if resolved != inside and inside not in resolved.parents:
+        raise ValueError(f"{document} names its {what} outside its own folder; graspkb "
+                         f"follows such paths only with --allow-outside (or name the {what} "
+                         "on the command line)")
+    return candidate
 
 
 def read_grasp_list(path: str | Path) -> dict[str, Any]:
@@ -662,7 +772,12 @@ def read_grasp_list(path: str | Path) -> dict[str, Any]:
         ``scale`` (lists written before them lack them) are checked when present.
     """
     path = Path(path)
-    data = read_json(path)
+    data = read_document(path, "grasp list")
+    with document_errors(path, "grasp list"):
+        return _checked_grasp_list(data, path)
+
+
+def _checked_grasp_list(data: Any, path: Path) -> dict[str, Any]:
     if not isinstance(data, dict) or data.get("graspkb") != FORMAT:
         raise ValueError(f"{path} is not a graspkb grasp list (expected \"graspkb\": "
                          f"\"{FORMAT}\")")
@@ -783,17 +898,17 @@ def _grasp_entries(entries: Any, key: str, regions: Sequence[str], path: Path
     for i, entry in enumerate(entries):
         where = f"{path}: {key}[{i}]"
         if not isinstance(entry, Mapping):
-            raise ValueError(f"{where} must be an object, got {entry!r}")
+            raise ValueError(f"{where} must be an object, got {type(entry).__name__}")
         where += f" (rank {entry.get('rank')})" if entry.get("rank") is not None else ""
         checks = (("approach", APPROACHES), ("variant", _VARIANTS), ("part", regions))
         for field_name, valid in checks:
             if entry.get(field_name) not in valid:
                 shown = ", ".join("null" if v is None else v for v in valid)
                 raise ValueError(f"{where}: \"{field_name}\" must be one of {shown}, got "
-                                 f"{entry.get(field_name)!r}")
+                                 f"{entry.get(field_name)!r:.60}")
         try:
             out.append(GraspCandidate.from_dict(entry))
-        except (TypeError, ValueError) as exc:
+        except (TypeError, ValueError, OverflowError) as exc:  # 1e400 as an int: overflow
             raise ValueError(f"{where}: {exc}") from None
     return out
 
@@ -807,6 +922,7 @@ def save_frame(path: str | Path, world_T_input: ArrayLike, plane: ArrayLike | No
     """Write the ``world_T_input`` of ``graspkb clean --level --transform`` as JSON:
     ``{"graspkb": "frame", "version": 1, "cloud", "world_T_input", "plane"}``."""
     T = check_transform(world_T_input, "world_T_input")
+    cloud = None if cloud is None else document_name(cloud, path)
     doc = {"graspkb": FRAME_FORMAT, "version": FRAME_VERSION, "cloud": cloud,
            "world_T_input": T.tolist(),
            "plane": None if plane is None else [float(v) for v in np.ravel(plane)]}
@@ -820,7 +936,12 @@ def load_frame(path: str | Path) -> NDArray[np.float64]:
     """The ``world_T_input`` (4, 4) of a frame file of :func:`save_frame`, or a one-line
     error naming what is wrong."""
     path = Path(path)
-    doc = read_json(path)
+    doc = read_document(path, "frame file")
+    with document_errors(path, "frame file"):
+        return _checked_frame(doc, path)
+
+
+def _checked_frame(doc: Any, path: Path) -> NDArray[np.float64]:
     if not isinstance(doc, dict) or doc.get("graspkb") != FRAME_FORMAT:
         raise ValueError(f"{path} is not a graspkb frame file (expected \"graspkb\": "
                          f"\"{FRAME_FORMAT}\"; write one with graspkb clean --level "

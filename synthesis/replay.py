@@ -19,10 +19,16 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from kb.vocabulary import FINGERS
-from synthesis.grasp_list import _is_count, _is_positive
+from synthesis.grasp_list import (
+    _is_count,
+    _is_positive,
+    check_depth,
+    document_errors,
+    document_path,
+)
 from synthesis.hand import HandModel
 
-__all__ = ["replay_log", "replay_result", "retarget"]
+__all__ = ["read_result", "replay_log", "replay_result", "retarget"]
 
 log = logging.getLogger(__name__)
 
@@ -223,12 +229,25 @@ def replay_log(
             "max_error": float(np.nanmax(e)), "q": np.asarray(qs)}
 
 
+def read_result(path: str | Path) -> Any:
+    """An execution result (:func:`synthesis.ranking.read_execution_result`), at most
+    :data:`~synthesis.grasp_list.MAX_DOCUMENT_DEPTH` deep; whatever is wrong with it, one
+    line naming the file (``ValueError`` or ``OSError``)."""
+    from synthesis.ranking import read_execution_result
+
+    with document_errors(path, "execution result"):
+        doc = read_execution_result(path)
+        check_depth(doc, path, "execution result")
+    return doc
+
+
 def replay_result(
     result_path: str | Path,
     *,
     obj: Any = None,
     record: Any = None,
     gui: bool = False,
+    allow_outside: bool = False,
 ) -> list[Any]:
     """Re-execute (and record) the attempts of an execution result.
 
@@ -241,18 +260,52 @@ def replay_result(
     A cloud is built from those superquadrics, so the cloud file must still be the one
     they were fitted to (its recorded hash, or its points on their surfaces).
 
+    The files the result names (its object, its grasp list) are looked for in the
+    result's folder only, and a name leading out of it is refused, unless
+    ``allow_outside`` (:func:`synthesis.grasp_list.document_path`).
+
     Raises
     ------
     ValueError
-        A malformed result, a grasp list that changed since, or a cloud ``obj`` other than
-        the one the grasps were computed on.
+        A malformed result, a grasp list that changed since, a file named outside the
+        result's folder, or a cloud ``obj`` other than the one the grasps were computed on.
     """
     from synthesis.commands.sim import _is_physical
     from synthesis.execution import check_cloud_matches, execute
-    from synthesis.ranking import read_execution_result
 
     path = Path(result_path)
-    doc = read_execution_result(path)
+    doc = read_result(path)
+    with document_errors(path, "execution result"):
+        plan = _replay_plan(doc, path, obj, allow_outside)
+    grasps, world_T_object, stored, listed, hand, seed, target = plan
+    source = Path(str(target))
+    model = stored
+    if source.is_file() and not _is_physical(source) and stored is not None:
+        other = obj is not None and str(obj) != str(doc.get("object"))
+        if other or doc.get("object_sha256") is not None:
+            with document_errors(path, "execution result"):
+                known = (_optional(doc, "object_points", int, path),
+                         _optional(doc, "object_sha256", str, path),
+                         _optional(doc, "scale", float, path))
+            try:
+                check_cloud_matches(source, stored, listed or str(source), what=path.name,
+                                    n_points=known[0], sha256=known[1], scale=known[2])
+            except ValueError as exc:
+                if obj is not None or " is not the cloud " in str(exc):
+                    raise
+                # a cloud the result named: the reader's words may quote that file
+                raise ValueError(f"{path}: the cloud it names cannot be read as a point "
+                                 "cloud; pass --object CLOUD") from None
+        target, model = stored, None  # a cloud: the superquadrics the grasps were run on
+    return execute(grasps, target, world_T_object=world_T_object, model=model,
+                   hand=hand, seed=seed, record=record, gui=gui, stop_on_success=False)
+
+
+def _replay_plan(doc: dict[str, Any], path: Path, obj: Any, allow_outside: bool
+                 ) -> tuple[list[Any], Any, Any, str | None, str, int, Any]:
+    """What the result asks to replay: its grasps, their object frame, the stored
+    decomposition, the cloud its grasp list names, the hand, the seed and the object (a
+    path found by :func:`_named_object`, ``obj``, or a bundled name)."""
     attempts = _checked_attempts(doc, path)
     seed = doc.get("seed", 0)
     if not _is_count(seed):
@@ -262,31 +315,30 @@ def replay_result(
         grasps, world_T_object, stored = _recorded_grasps(doc, attempts, path)
         listed = None
     else:
-        grasps, world_T_object, stored, listed, listed_hand = _listed_grasps(doc, attempts,
-                                                                             path)
-    hand = _result_hand(doc, path, listed_hand)
-    target = obj if obj is not None else doc.get("object")
+        grasps, world_T_object, stored, listed, listed_hand = _listed_grasps(
+            doc, attempts, path, allow_outside)
+    hand = _result_hand(doc, path, listed_hand, allow_outside)
+    target = obj if obj is not None else _named_object(doc, path, allow_outside)
+    return grasps, world_T_object, stored, listed, hand, seed, target
+
+
+def _named_object(doc: dict[str, Any], path: Path, allow_outside: bool) -> str:
+    """The object a result was executed on: a bundled object's name, or a file in the
+    result's folder (anywhere with ``allow_outside``)."""
+    target = doc.get("object")
     if target is None:
         raise ValueError(f"{path} does not name its object; pass --object")
-    source = Path(str(target))
-    if obj is None and not source.is_absolute() and not source.exists() \
-            and (path.parent / source).exists():
-        source = path.parent / source  # a result written elsewhere names its cloud from there
-        target = str(source)
-    if obj is None and not _is_bundled_name(str(target)) and not source.exists():
-        raise FileNotFoundError(f"{path} was executed on {target}, which is not found from "
-                                "here nor beside the result; pass --object CLOUD_OR_OBJECT")
-    model = stored
-    if source.is_file() and not _is_physical(source) and stored is not None:
-        other = obj is not None and str(obj) != str(doc.get("object"))
-        if other or doc.get("object_sha256") is not None:
-            check_cloud_matches(source, stored, listed or doc.get("object"), what=path.name,
-                                n_points=_optional(doc, "object_points", int, path),
-                                sha256=_optional(doc, "object_sha256", str, path),
-                                scale=_optional(doc, "scale", float, path))
-        target, model = stored, None  # a cloud: the superquadrics the grasps were run on
-    return execute(grasps, target, world_T_object=world_T_object, model=model,
-                   hand=hand, seed=seed, record=record, gui=gui, stop_on_success=False)
+    if not isinstance(target, str) or not target:
+        raise ValueError(f"{path}: \"object\" must be the object's file or bundled name; "
+                         "pass --object")
+    beside = path.parent / target
+    if _is_bundled_name(target) and not beside.exists():
+        return target
+    source = document_path(target, path, allow_outside=allow_outside, what="object")
+    if not source.exists():
+        raise FileNotFoundError(f"{path} was executed on an object file that is not in its "
+                                "folder; pass --object CLOUD_OR_OBJECT")
+    return str(source)
 
 
 _OPTIONAL_KINDS = {str: (lambda v: isinstance(v, str), "text"),
@@ -307,7 +359,8 @@ def _optional(doc: dict[str, Any], key: str, kind: type, path: Path) -> Any:
     return value
 
 
-def _result_hand(doc: dict[str, Any], path: Path, listed: str | None) -> str:
+def _result_hand(doc: dict[str, Any], path: Path, listed: str | None,
+                 allow_outside: bool = False) -> str:
     """The hand that executed: the result's, else (a result written before it recorded
     the hand) its grasp list's (``listed``, or read from the list it names), else right."""
     from kb.vocabulary import check_hand
@@ -315,7 +368,7 @@ def _result_hand(doc: dict[str, Any], path: Path, listed: str | None) -> str:
     hand = doc.get("hand")
     if hand is None and listed is None and doc.get("grasps"):
         try:
-            listed = _grasp_list_of(doc, path)[1].get("hand")
+            listed = _grasp_list_of(doc, path, allow_outside)[1].get("hand")
         except (OSError, ValueError) as exc:  # gone or changed: the default hand
             log.warning("%s records no hand and its grasp list cannot say (%s): replaying "
                         "with the right hand", path.name, exc)
@@ -334,10 +387,10 @@ def _checked_attempts(doc: dict[str, Any], path: Path) -> list[dict[str, Any]]:
     for i, a in enumerate(attempts):
         if not isinstance(a, dict):
             raise ValueError(f"{path}: attempts[{i}] must be an object with rank and grasp, "
-                             f"got {a!r}")
+                             f"got {type(a).__name__}")
         rank = a.get("rank")
         if not _is_count(rank) or rank < 1:
-            raise ValueError(f"{path}: attempts[{i}] has no rank >= 1 (got {rank!r})")
+            raise ValueError(f"{path}: attempts[{i}] has no rank >= 1 (got {rank!r:.40})")
         if not isinstance(a.get("grasp"), str):
             raise ValueError(f"{path}: attempts[{i}] (rank {rank}) names no grasp type")
     return attempts
@@ -361,18 +414,19 @@ def _recorded_grasps(doc: dict[str, Any], attempts: list[dict[str, Any]], path: 
     return grasps, world_T_object, stored
 
 
-def _grasp_list_of(doc: dict[str, Any], path: Path) -> tuple[Path, dict[str, Any]]:
-    """The grasp list an execution result names (relative to the result's folder when it
-    is not where the execution ran), read."""
+def _grasp_list_of(doc: dict[str, Any], path: Path, allow_outside: bool = False
+                   ) -> tuple[Path, dict[str, Any]]:
+    """The grasp list an execution result names (in the result's folder, anywhere with
+    ``allow_outside``), read."""
     from synthesis.grasp_list import read_grasp_list
 
-    grasps_path = Path(doc["grasps"])
-    if not grasps_path.is_absolute() and not grasps_path.exists():
-        grasps_path = path.parent / grasps_path
+    grasps_path = document_path(doc["grasps"], path, allow_outside=allow_outside,
+                                what="grasp list")
     return grasps_path, read_grasp_list(grasps_path)
 
 
-def _listed_grasps(doc: dict[str, Any], attempts: list[dict[str, Any]], path: Path
+def _listed_grasps(doc: dict[str, Any], attempts: list[dict[str, Any]], path: Path,
+                   allow_outside: bool = False
                    ) -> tuple[list[Any], Any, Any, str | None, str | None]:
     """An older result's grasps, from the grasp list it names, which must still hold
     them: the same file (its hash, when recorded) or the same grasp at every rank. Also
@@ -383,7 +437,7 @@ def _listed_grasps(doc: dict[str, Any], attempts: list[dict[str, Any]], path: Pa
     if not doc.get("grasps"):
         raise ValueError(f"{path} neither holds its grasps' poses nor names its grasp list; "
                          "re-run `graspkb execute ... --json RESULT.json`")
-    grasps_path, data = _grasp_list_of(doc, path)
+    grasps_path, data = _grasp_list_of(doc, path, allow_outside)
     recorded = doc.get("grasps_sha256")
     if recorded and file_sha256(grasps_path) != recorded:
         raise ValueError(f"{grasps_path} changed since {path.name} was executed (its hash "
@@ -399,7 +453,12 @@ def _listed_grasps(doc: dict[str, Any], attempts: list[dict[str, Any]], path: Pa
                              f"{a['rank']} was {_describe(then)}, is now "
                              f"{_describe(now) if now else 'missing'}")
         grasps.append(g)
-    cloud = data.get("cloud") if isinstance(data.get("cloud"), str) else None
+    cloud = None
+    if isinstance(data.get("cloud"), str):  # for the messages only: where the list says
+        try:
+            cloud = str(document_path(data["cloud"], grasps_path, what="cloud"))
+        except ValueError:
+            cloud = None
     stored = model_from_grasp_list(data, f'{grasps_path}: "object"')
     return grasps, data["world_T_object"], stored, cloud, data.get("hand")
 

@@ -140,9 +140,10 @@ def _print_discarded(discarded, out) -> None:
 
 def run_feedback(args: argparse.Namespace) -> int:
     from kb import KnowledgeBase
-    from synthesis.ranking import read_execution_result, record_feedback
+    from synthesis.ranking import record_feedback
+    from synthesis.replay import read_result
 
-    data = read_execution_result(args.result)
+    data = read_result(args.result)  # any malformed or too deep result: one line
     if not Path(args.kb).exists():
         raise FileNotFoundError(f"knowledge base {args.kb} does not exist; copy the bundled "
                                 "one or build one with `graspkb learn`")

@@ -91,6 +91,10 @@ def register(subparsers: Any) -> None:
     rp.add_argument("--object", help="object to replay a result on (default: its own)")
     rp.add_argument("--record", metavar="OUT.gif|DIR", help=_RECORD_HELP)
     rp.add_argument("--gui", action="store_true", help="show the pybullet window")
+    rp.add_argument("--allow-outside", action="store_true",
+                    help="follow the files a result names (its object, its grasp list) "
+                         "even outside the result's folder (by default only files in that "
+                         "folder are read)")
     rp.set_defaults(func=run_replay)
 
 
@@ -162,8 +166,14 @@ def run_execute(args: argparse.Namespace) -> int:
     if args.record:
         print(f"wrote {recorder.summary()}")
     if args.json:
-        doc = result_json(attempts, task=plan.task, obj=str(args.object),
-                          grasps_file=args.grasps, hand=plan.hand,
+        from synthesis.grasp_list import document_name
+
+        # the files it names, from its own folder (where replay looks for them)
+        doc = result_json(attempts, task=plan.task,
+                          obj=document_name(args.object, args.json),
+                          grasps_file=(None if args.grasps is None else
+                                       document_name(args.grasps, args.json)),
+                          hand=plan.hand,
                           world_T_object=plan.world_T_object, model=plan.stored,
                           seed=args.seed, grasps_sha256=plan.sha256,
                           object_sha256=plan.cloud_sha256, object_points=plan.cloud_points,
@@ -183,6 +193,7 @@ def _plan_from_list(args: argparse.Namespace) -> _Plan:
 
     from learning.logs import file_sha256
     from synthesis.execution import check_cloud_matches, model_from_grasp_list
+    from synthesis.grasp_list import document_errors
 
     if args.kb is not None:
         raise UsageError("--kb applies to --task (the knowledge base queried here); with "
@@ -205,14 +216,15 @@ def _plan_from_list(args: argparse.Namespace) -> _Plan:
         log.warning("the grasps in %s were computed for the %s hand; the %s hand meets "
                     "them mirrored (query again with --hand %s)", args.grasps, listed,
                     args.hand, args.hand)
-    stored = model_from_grasp_list(data, f'{args.grasps}: "object"')
+    with document_errors(args.grasps, "grasp list"):
+        stored = model_from_grasp_list(data, f'{args.grasps}: "object"')
+        n_points = _listed_points(data)
     source = Path(args.object)
     obj: Any = args.object
     model = stored
     cloud: tuple[str | None, int | None, float | None] = (None, None, None)
     is_cloud = source.exists() and not source.is_dir() and not _is_physical(source)
     if is_cloud and stored is not None:
-        n_points = _listed_points(data)
         digest = check_cloud_matches(source, stored, _listed_cloud(data, Path(args.grasps)),
                                      what=grasps_name, n_points=n_points,
                                      sha256=data.get("cloud_sha256"), scale=scale)
@@ -229,15 +241,19 @@ def _plan_from_list(args: argparse.Namespace) -> _Plan:
 
 
 def _listed_cloud(data: dict[str, Any], grasps_path: Path) -> str | None:
-    """The cloud a grasp list names, as a path that exists (it may be relative to where
-    the query ran, or to the list's folder), else None."""
+    """The cloud a grasp list names, found in the list's folder (only to say, when the
+    cloud given is refused, whether it is that one), else None: a name leading out of that
+    folder is not followed (:func:`synthesis.grasp_list.document_path`)."""
+    from synthesis.grasp_list import document_path
+
     cloud = data.get("cloud")
     if not isinstance(cloud, str) or not cloud:
         return None
-    for candidate in (Path(cloud), grasps_path.parent / cloud):
-        if candidate.is_file():
-            return str(candidate)
-    return None
+    try:
+        candidate = document_path(cloud, grasps_path, what="cloud")
+    except ValueError:
+        return None
+    return str(candidate) if candidate.is_file() else None
 
 
 def _listed_points(data: dict[str, Any]) -> int | None:
@@ -358,11 +374,15 @@ def run_replay(args: argparse.Namespace) -> int:
     path = Path(args.source)
     if not path.exists():
         raise FileNotFoundError(f"not found: {args.source}")
+    if path.suffix.lower() != ".json" and args.allow_outside:
+        raise UsageError("--allow-outside applies to an execution result (the files it "
+                         "names), not to a demonstration log")
     if path.suffix.lower() == ".json":
         if args.trial:
             raise UsageError("--trial applies to demonstration logs, not to a result JSON")
         recorder = Recorder(args.record)
-        attempts = replay_result(path, obj=args.object, record=recorder, gui=args.gui)
+        attempts = replay_result(path, obj=args.object, record=recorder, gui=args.gui,
+                                 allow_outside=args.allow_outside)
         _print_attempts(attempts, sys.stdout)
     else:
         from learning.logs import LOG_SUFFIXES

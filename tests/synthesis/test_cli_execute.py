@@ -176,7 +176,7 @@ def _edited(grasps, edit):
      ": grasps[0] (rank 1): \"variant\" must be one of null, right, left, front, back"),
     (lambda d: d.update(hand="middle"),
      ": \"hand\": hand must be 'right' or 'left', got 'middle'"),
-    (lambda d: d["grasps"].__setitem__(0, "x"), ": grasps[0] must be an object, got 'x'"),
+    (lambda d: d["grasps"].__setitem__(0, "x"), ": grasps[0] must be an object, got str"),
     (lambda d: d["grasps"][0].pop("object_T_grasp"),
      ": grasps[0] (rank 1): grasp entry lacks 'object_T_grasp'"),
 ])
@@ -205,7 +205,7 @@ def test_task_on_a_mesh_queries_the_sensors_view_and_simulates_the_mesh(tmp_path
                  "--json", str(result)]) == 0
     assert "attempt(s)" in capsys.readouterr().out
     doc = json.loads(result.read_text())
-    assert doc["object"] == str(mesh) and len(doc["attempts"]) == 1
+    assert doc["object"] == "brick.obj" and len(doc["attempts"]) == 1
     # the grasps' frame is in the mesh's own, where the brick's centre is at z = 0: the
     # view's centroid lies within 2 cm of it (5.1 cm up in the table frame the view was
     # taken in; the simulation raises the body and the frame by that again)

@@ -396,3 +396,44 @@ def test_rendered_bottle_middle_gets_no_top_grasp(small_kb):
     for c in cands:
         if c.feasible and c.approach == "top":
             assert c.part == "top" and np.allclose(c.object_T_grasp[:3, 1], [0, 0, 1])
+
+
+def test_a_document_names_files_from_its_folder_and_is_followed_only_inside_it(tmp_path):
+    import os
+
+    from synthesis.grasp_list import document_name, document_path
+
+    doc = tmp_path / "out" / "grasps.json"
+    doc.parent.mkdir()
+    (tmp_path / "out" / "c.ply").write_text("")
+    (tmp_path / "top.ply").write_text("")
+    (tmp_path / "out" / "away.ply").symlink_to(tmp_path / "top.ply")
+    assert document_name(tmp_path / "out" / "c.ply", doc) == "c.ply"
+    assert document_name(tmp_path / "top.ply", doc) == os.path.join("..", "top.ply")
+    assert document_name("mug", doc) == "mug"  # a bundled name, no file
+    assert document_path("c.ply", doc) == tmp_path / "out" / "c.ply"
+    assert document_path(str(tmp_path / "out" / "c.ply"), doc) == tmp_path / "out" / "c.ply"
+    for outside in ("../top.ply", str(tmp_path / "top.ply"), "away.ply", "/etc/passwd"):
+        with pytest.raises(ValueError, match=r"grasps.json names its cloud outside its own "
+                                             r"folder; graspkb follows such paths only with "
+                                             r"--allow-outside"):
+            document_path(outside, doc, what="cloud")
+    assert document_path("../top.ply", doc, allow_outside=True) == \
+        tmp_path / "out" / ".." / "top.ply"
+    with pytest.raises(ValueError, match="the cloud it names is no file name"):
+        document_path("", doc, what="cloud")
+
+
+def test_a_grasp_list_names_its_cloud_from_its_own_folder(tmp_path, monkeypatch):
+    import json
+    import shutil
+
+    from datasets.default_kb import bundled_data_dir
+    from synthesis.cli import main
+
+    shutil.copy(bundled_data_dir() / "samples" / "bottle_partial.ply", tmp_path / "b.ply")
+    monkeypatch.chdir(tmp_path)
+    assert main(["query", "b.ply", "--top", "1", "--json", "out/g.json"]) == 0
+    assert json.loads((tmp_path / "out" / "g.json").read_text())["cloud"] == "../b.ply"
+    assert main(["query", "b.ply", "--top", "1", "--json", "g.json"]) == 0
+    assert json.loads((tmp_path / "g.json").read_text())["cloud"] == "b.ply"

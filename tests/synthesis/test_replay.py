@@ -140,7 +140,7 @@ def test_an_older_result_replays_from_its_list_while_the_list_holds_its_grasps(e
 
 
 @pytest.mark.parametrize(("attempts", "message"), [
-    (["x"], ": attempts[0] must be an object with rank and grasp, got 'x'"),
+    (["x"], ": attempts[0] must be an object with rank and grasp, got str"),
     ([], " holds no attempts to replay"),
     ([{"rank": "1", "grasp": "g3"}], ": attempts[0] has no rank >= 1 (got '1')"),
     ([{"rank": 1}], ": attempts[0] (rank 1) names no grasp type"),
@@ -229,8 +229,8 @@ def test_a_malformed_result_field_is_one_line_exit_2(executed, capsys, edit, mes
 
 def test_a_cloud_result_replays_from_another_folder_and_says_when_its_cloud_is_gone(
         tmp_path, monkeypatch, capsys):
-    # The result names its cloud as execute was given it (object.ply, relative): replay
-    # looks beside the result too; a cloud found nowhere says --object; a scale of 0 in
+    # The result names its cloud from its own folder (object.ply): replay finds it there
+    # from any folder; a cloud found nowhere says --object; a scale of 0 in
     # the result is refused (the list's must be > 0 too).
     import shutil
 
@@ -254,5 +254,59 @@ def test_a_cloud_result_replays_from_another_folder_and_says_when_its_cloud_is_g
     (tmp_path / "object.ply").rename(tmp_path / "moved.ply")
     assert main(["replay", "../result.json"]) == 2
     assert capsys.readouterr().err == (
-        "graspkb: error: ../result.json was executed on object.ply, which is not found from "
-        "here nor beside the result; pass --object CLOUD_OR_OBJECT\n")
+        "graspkb: error: ../result.json was executed on an object file that is not in its "
+        "folder; pass --object CLOUD_OR_OBJECT\n")
+
+
+def test_the_files_a_result_names_are_read_only_in_its_folder(executed, tmp_path, capsys):
+    # A result names its object and grasp list from its own folder. Moved into sub/ and
+    # naming ../box.urdf (or an absolute path, or a link out of sub/), it is refused with
+    # one line naming the option; --allow-outside follows the name.
+    from synthesis.cli import main
+
+    box, grasps, result = executed
+    doc = json.loads(result.read_text())
+    assert (doc["object"], doc["grasps"]) == ("box.urdf", "grasps.json")
+    sub = tmp_path / "sub"
+    sub.mkdir()
+    (sub / "link.urdf").symlink_to(box)
+    moved = sub / "r.json"
+    refused = (f"graspkb: error: {moved} names its object outside its own folder; graspkb "
+               "follows such paths only with --allow-outside (or name the object on the "
+               "command line)\n")
+    capsys.readouterr()
+    for name in ("../box.urdf", str(box), "link.urdf", "/etc/passwd"):
+        moved.write_text(json.dumps({**doc, "object": name}))
+        assert main(["replay", str(moved)]) == 2
+        assert capsys.readouterr().err == refused
+    moved.write_text(json.dumps({**doc, "object": "../box.urdf"}))
+    assert main(["replay", str(moved), "--allow-outside"]) == 0
+    assert "lifted" in capsys.readouterr().out
+    # an older result (no poses) reads its grasp list: in its folder only, too
+    older = json.loads(_older(result).read_text())
+    moved.write_text(json.dumps({**older, "object": "link.urdf", "grasps": "../grasps.json"}))
+    assert main(["replay", str(moved)]) == 2
+    assert capsys.readouterr().err == (
+        f"graspkb: error: {moved} names its grasp list outside its own folder; graspkb "
+        "follows such paths only with --allow-outside (or name the grasp list on the "
+        "command line)\n")
+
+
+def test_a_cloud_a_result_names_is_not_quoted_when_it_cannot_be_read(executed, tmp_path,
+                                                                       capsys):
+    # The reader's message could quote the file's lines; the error says what it is only.
+    from synthesis.cli import main
+
+    _, _, result = executed
+    doc = json.loads(result.read_text())
+    secret = tmp_path / "secret.ply"
+    secret.write_text("ply\nformat root:x:0:0:SECRET 1.0\nend_header\n")
+    sq = {"a1": 0.03, "a2": 0.03, "a3": 0.06, "e1": 0.1, "e2": 0.1, "px": 0.0, "py": 0.0,
+          "pz": 0.06, "phi": 0.0, "theta": 0.0, "psi": 0.0}
+    result.write_text(json.dumps({**doc, "object": "secret.ply", "object_sha256": "0" * 64,
+                                  "model": {"parts": [{"region": "whole",
+                                                       "superquadric": sq}]}}))
+    capsys.readouterr()
+    assert main(["replay", str(result)]) == 2
+    assert capsys.readouterr().err == (f"graspkb: error: {result}: the cloud it names cannot "
+                                       "be read as a point cloud; pass --object CLOUD\n")
