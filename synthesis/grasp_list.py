@@ -683,7 +683,7 @@ def document_errors(path: str | Path, what: str) -> Iterator[None]:
         raise ValueError(f"{path} is nested too deeply to be a graspkb {what}") from None
     except ValueError as exc:
         lines = str(exc).splitlines() or [""]
-        if len(lines) == 1 and str(path) in lines[0]:
+        if len(lines) == 1 and Path(path).name in lines[0]:  # it names the file already
             raise
         raise ValueError(f"{path} is not a well-formed graspkb {what}: {lines[0][:200]}"
                          ) from None
