@@ -91,7 +91,8 @@ def test_a_camera_frame_scan_levelled_by_clean_is_the_world_cloud(tmp_path, caps
     assert 0.3 < first["input_T_grasp"][2][3] < 0.8
     assert main(["query", str(level), "--frame", str(frame)]) == 2
     assert "--frame adds sensor-frame poses to the --json output" in capsys.readouterr().err
-    assert main(["query", str(level), "--json", str(grasps), "--frame", str(grasps)]) == 2
+    assert main(["query", str(level), "--json", str(grasps.with_name("again.json")),
+                 "--frame", str(grasps)]) == 2
     assert "is not a graspkb frame file" in capsys.readouterr().err
 
 
