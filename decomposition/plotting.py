@@ -85,7 +85,7 @@ def plot_model(model: ObjectModel, path: str | os.PathLike[str] | None = None, *
     names = ", ".join(f"{p.region}: {p.primitive or 'not fitted'}" for p in model.parts)
     ax.set_title(title or f"{model.method} ({model.frame} frame)\n{names}", fontsize=9)
     if path is not None:
-        from kb.files import atomic_write
+        from graspkb.kb.files import atomic_write
 
         try:
             with atomic_write(path, "wb") as fh:  # the old picture stays if this fails
@@ -127,7 +127,7 @@ def export_glb(model: ObjectModel, path: str | os.PathLike[str], *, frame: str =
         mesh.visual.face_colors = (*REGION_COLORS[part.region], 140)
         name = f"{part.region}_{part.primitive}"
         scene.add_geometry(mesh, node_name=name, geom_name=name, transform=transform)
-    from kb.files import atomic_write
+    from graspkb.kb.files import atomic_write
 
     data = scene.export(file_type="glb")
     with atomic_write(path, "wb") as fh:

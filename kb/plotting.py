@@ -75,7 +75,7 @@ def plot_kb(kb: KnowledgeBase, path: str | Path, object_name: str | None = None,
                  "task", fig)
     fig.suptitle(f"knowledge base {Path(kb.path).name}")
     fig.tight_layout()
-    from kb.files import atomic_write
+    from graspkb.kb.files import atomic_write
 
     path = Path(path)
     with atomic_write(path, "wb") as fh:  # the old picture stays if this fails

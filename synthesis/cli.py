@@ -172,7 +172,7 @@ def _check_outputs_are_not_inputs(args: argparse.Namespace,
                                   command: argparse.ArgumentParser | None) -> None:
     """Refuse an output that is an input file of the command (the same path, or the
     same file through a hard or symbolic link), or two outputs that are one file."""
-    from kb.files import same_file
+    from graspkb.kb.files import same_file
 
     outputs = [(o, str(getattr(args, o))) for o in _OUTPUT_OPTIONS
                if isinstance(getattr(args, o, None), str) and getattr(args, o)]

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from kb import constants as C
+from graspkb.kb import constants as C
 
 __all__ = ["export_query", "plot_query"]
 
@@ -88,7 +88,7 @@ def plot_query(q: Any, path: str | Path, top_k: int = 5, axis_length: float = 0.
     ax.set_zlabel("z (m)")
     title = "graspable part in red" + (f"; identified as {q.identity}" if q.identity else "")
     ax.set_title(title + (f"; task {q.task}" if q.task else ""), fontsize=9)
-    from kb.files import atomic_write
+    from graspkb.kb.files import atomic_write
 
     path = Path(path)
     try:
@@ -155,7 +155,7 @@ def export_query(q: Any, path: str | Path, top_k: int = 5) -> Path:
         colour = (0.1, 0.8 * (1 - t) + 0.2 * t, 0.2 + 0.7 * t)
         scene.add_geometry(_hand_marker(T @ c.object_T_grasp, colour, q.hand),
                            node_name=f"grasp_{c.rank}_{c.grasp}_{c.approach}")
-    from kb.files import atomic_write
+    from graspkb.kb.files import atomic_write
 
     path = Path(path)
     data = scene.export(file_type="glb")

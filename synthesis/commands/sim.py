@@ -14,9 +14,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from kb.vocabulary import HANDS
-from synthesis.cli import EXIT_NO_RESULT, EXIT_OK, UsageError
-from synthesis.commands import positive_float, positive_int, seed
+from graspkb.kb.vocabulary import HANDS
+from graspkb.synthesis.cli import EXIT_NO_RESULT, EXIT_OK, UsageError
+from graspkb.synthesis.commands import positive_float, positive_int, seed
 
 __all__ = ["register", "run_evaluate", "run_execute", "run_replay"]
 
@@ -100,7 +100,7 @@ def register(subparsers: Any) -> None:
 
 def write_json(path: str | Path, doc: Any) -> None:
     """Write ``doc`` as JSON, whole or not at all (the old file stays on any error)."""
-    from kb.files import atomic_write
+    from graspkb.kb.files import atomic_write
 
     with atomic_write(path, "w", encoding="utf-8") as fh:
         json.dump(doc, fh, indent=1)
@@ -110,7 +110,7 @@ def write_json(path: str | Path, doc: Any) -> None:
 
 
 def _load_grasps(path: str) -> dict[str, Any]:
-    from synthesis.grasp_list import read_grasp_list
+    from graspkb.synthesis.grasp_list import read_grasp_list
 
     p = Path(path)
     if not p.exists():
@@ -147,7 +147,7 @@ class _Plan:
 
 
 def run_execute(args: argparse.Namespace) -> int:
-    from synthesis.execution import Recorder, execute, load_object, result_json
+    from graspkb.synthesis.execution import Recorder, execute, load_object, result_json
 
     plan = _plan_from_list(args) if args.grasps else _plan_from_query(args)
     if not plan.grasps:
@@ -166,7 +166,7 @@ def run_execute(args: argparse.Namespace) -> int:
     if args.record:
         print(f"wrote {recorder.summary()}")
     if args.json:
-        from synthesis.grasp_list import document_name
+        from graspkb.synthesis.grasp_list import document_name
 
         # the files it names, from its own folder (where replay looks for them)
         doc = result_json(attempts, task=plan.task,
@@ -191,9 +191,9 @@ def _plan_from_list(args: argparse.Namespace) -> _Plan:
     list's file unchanged, or a cloud on its parts, read at the list's ``--scale``)."""
     import math
 
-    from learning.logs import file_sha256
-    from synthesis.execution import check_cloud_matches, model_from_grasp_list
-    from synthesis.grasp_list import document_errors
+    from graspkb.learning.logs import file_sha256
+    from graspkb.synthesis.execution import check_cloud_matches, model_from_grasp_list
+    from graspkb.synthesis.grasp_list import document_errors
 
     if args.kb is not None:
         raise UsageError("--kb applies to --task (the knowledge base queried here); with "
@@ -244,7 +244,7 @@ def _listed_cloud(data: dict[str, Any], grasps_path: Path) -> str | None:
     """The cloud a grasp list names, found in the list's folder (only to say, when the
     cloud given is refused, whether it is that one), else None: a name leading out of that
     folder is not followed (:func:`synthesis.grasp_list.document_path`)."""
-    from synthesis.grasp_list import document_path
+    from graspkb.synthesis.grasp_list import document_path
 
     cloud = data.get("cloud")
     if not isinstance(cloud, str) or not cloud:
@@ -261,7 +261,7 @@ def _listed_points(data: dict[str, Any]) -> int | None:
     its parts' ``points``), or None when it does not say."""
     if data.get("cloud_points") is not None:
         return int(data["cloud_points"])
-    from synthesis.grasp_list import object_parts
+    from graspkb.synthesis.grasp_list import object_parts
 
     counts = [p.get("points") for p in object_parts(data.get("object"))]
     if not counts or any(n is None for n in counts):
@@ -271,7 +271,7 @@ def _listed_points(data: dict[str, Any]) -> int | None:
 
 def _is_physical(path: Path) -> bool:
     """True for a URDF or a triangle mesh (simulated as is), False for a point cloud."""
-    from synthesis.execution import _MESH_SUFFIXES, _has_faces
+    from graspkb.synthesis.execution import _MESH_SUFFIXES, _has_faces
 
     suffix = path.suffix.lower()
     return suffix == ".urdf" or (suffix in _MESH_SUFFIXES and _has_faces(path))
@@ -282,9 +282,9 @@ def _plan_from_query(args: argparse.Namespace) -> _Plan:
     decomposed and queried; the ``--attempts`` best (5 by default) are kept."""
     import numpy as np
 
-    from decomposition import decompose, load_cloud
-    from kb import KnowledgeBase
-    from synthesis.grasp_list import query_points, synthesize
+    from graspkb.decomposition import decompose, load_cloud
+    from graspkb.kb import KnowledgeBase
+    from graspkb.synthesis.grasp_list import query_points, synthesize
 
     source = Path(args.object)
     raised = 0.0  # m the simulation lifts a mesh onto the table
@@ -304,7 +304,7 @@ def _plan_from_query(args: argparse.Namespace) -> _Plan:
     world_T_object[2, 3] -= raised  # execute raises the frame with the body
     cloud: tuple[str | None, int | None, float | None] = (None, None, None)
     if obj is None:  # a cloud file, simulated from its decomposition
-        from learning.logs import file_sha256
+        from graspkb.learning.logs import file_sha256
 
         cloud = (file_sha256(source), len(model.points), args.scale)
     return _Plan(model if obj is None else obj, grasps, world_T_object, model, model,
@@ -317,8 +317,8 @@ def _rendered_object(args: argparse.Namespace, source: Path) -> tuple[Any, Any, 
     table (the view is of it there)."""
     import numpy as np
 
-    import datasets
-    from synthesis.execution import load_object
+    from graspkb import datasets
+    from graspkb.synthesis.execution import load_object
 
     if source.exists():
         if source.suffix.lower() == ".urdf":
@@ -348,7 +348,7 @@ def _rendered_object(args: argparse.Namespace, source: Path) -> tuple[Any, Any, 
 
 
 def run_evaluate(args: argparse.Namespace) -> int:
-    from synthesis.evaluation import evaluate, format_report
+    from graspkb.synthesis.evaluation import evaluate, format_report
 
     objects = "all" if args.objects == "all" else [s.strip() for s in args.objects.split(",")
                                                    if s.strip()]
@@ -368,8 +368,8 @@ def run_evaluate(args: argparse.Namespace) -> int:
 
 
 def run_replay(args: argparse.Namespace) -> int:
-    from synthesis.execution import Recorder
-    from synthesis.replay import replay_log, replay_result
+    from graspkb.synthesis.execution import Recorder
+    from graspkb.synthesis.replay import replay_log, replay_result
 
     path = Path(args.source)
     if not path.exists():
@@ -385,7 +385,7 @@ def run_replay(args: argparse.Namespace) -> int:
                                  allow_outside=args.allow_outside)
         _print_attempts(attempts, sys.stdout)
     else:
-        from learning.logs import LOG_SUFFIXES
+        from graspkb.learning.logs import LOG_SUFFIXES
 
         if path.suffix.lower() not in LOG_SUFFIXES:
             raise ValueError(f"{path} is neither an execution result (.json, from `graspkb "

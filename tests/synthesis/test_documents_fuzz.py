@@ -20,8 +20,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from synthesis.cli import main
-from synthesis.grasp_list import MAX_DOCUMENT_DEPTH, load_frame, read_grasp_list, save_frame
+from graspkb.synthesis.cli import main
+from graspkb.synthesis.grasp_list import MAX_DOCUMENT_DEPTH, load_frame, read_grasp_list, save_frame
 
 FUZZ = settings(derandomize=True, max_examples=60, deadline=None,
                 suppress_health_check=[HealthCheck.function_scoped_fixture,
@@ -33,7 +33,7 @@ def documents(tmp_path_factory):
     """A grasp list queried on a bundled sample cloud, an execution result holding its
     first grasp's poses (as ``execute --json`` writes it, on the bundled mug) and a
     frame file, each as parsed JSON."""
-    from datasets.default_kb import bundled_data_dir
+    from graspkb.datasets.default_kb import bundled_data_dir
 
     folder = tmp_path_factory.mktemp("documents")
     cloud = folder / "bottle.ply"
@@ -65,8 +65,8 @@ def documents(tmp_path_factory):
 
 
 def _read_grasp_list(path):
-    from synthesis.execution import model_from_grasp_list
-    from synthesis.grasp_list import document_errors
+    from graspkb.synthesis.execution import model_from_grasp_list
+    from graspkb.synthesis.grasp_list import document_errors
 
     data = read_grasp_list(path)
     with document_errors(path, "grasp list"):  # as execute --grasps reads it
@@ -86,8 +86,8 @@ def _well_formed(grasps, model):
 
 
 def _read_result(path):
-    from synthesis.grasp_list import document_errors
-    from synthesis.replay import _replay_plan, read_result
+    from graspkb.synthesis.grasp_list import document_errors
+    from graspkb.synthesis.replay import _replay_plan, read_result
 
     doc = read_result(path)
     with document_errors(path, "execution result"):  # as replay checks it

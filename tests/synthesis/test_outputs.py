@@ -9,13 +9,13 @@ import shutil
 
 import pytest
 
-from kb.files import file_sha256
-from synthesis.cli import main
+from graspkb.kb.files import file_sha256
+from graspkb.synthesis.cli import main
 
 
 @pytest.fixture
 def cloud(tmp_path):
-    from datasets.default_kb import bundled_data_dir
+    from graspkb.datasets.default_kb import bundled_data_dir
 
     path = tmp_path / "X.ply"
     shutil.copy(bundled_data_dir() / "samples" / "bottle_partial.ply", path)
@@ -115,7 +115,7 @@ def test_a_write_failing_midway_leaves_the_old_file(cloud, tmp_path, capsys, mon
     # The model's JSON holds an object json cannot encode after its first keys: json.dump
     # has written part of the file when it raises. The old file stays, the half one goes,
     # and the failure (a bug, not the user's) is one line with exit status 3.
-    from decomposition.model import ObjectModel
+    from graspkb.decomposition.model import ObjectModel
 
     out = tmp_path / "model.json"
     out.write_text("old")
@@ -132,7 +132,7 @@ def test_a_write_failing_midway_leaves_the_old_file(cloud, tmp_path, capsys, mon
 def test_grasp_lists_and_frames_are_written_whole_or_not_at_all(tmp_path, monkeypatch):
     import numpy as np
 
-    from synthesis.grasp_list import load_frame, save_frame
+    from graspkb.synthesis.grasp_list import load_frame, save_frame
 
     frame = tmp_path / "frame.json"
     save_frame(frame, np.eye(4))
@@ -150,7 +150,7 @@ def test_grasp_lists_and_frames_are_written_whole_or_not_at_all(tmp_path, monkey
 def test_recorded_gif_and_frames_are_atomic(tmp_path, monkeypatch):
     from PIL import Image
 
-    from synthesis.execution import Recorder
+    from graspkb.synthesis.execution import Recorder
 
     gif = tmp_path / "run.gif"
     rec = Recorder(gif)
@@ -178,7 +178,7 @@ def test_an_internal_error_is_one_line_exit_3_and_v_shows_the_traceback(tmp_path
     def broken(args):
         raise KeyError("parts")
 
-    monkeypatch.setattr("synthesis.commands.cloud.run_info", broken)
+    monkeypatch.setattr("graspkb.synthesis.commands.cloud.run_info", broken)
     assert main(["info", "x.ply"]) == 3
     assert capsys.readouterr().err == ("graspkb: error: internal error (KeyError: 'parts'); "
                                        "rerun with -v for the traceback\n")
