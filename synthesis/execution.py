@@ -444,7 +444,7 @@ def model_from_grasp_list(data: Mapping[str, Any], where: str = '"object"') -> A
             continue
         try:
             superquadric = _superquadric(sq)
-        except (KeyError, TypeError, ValueError) as exc:
+        except (KeyError, TypeError, ValueError, OverflowError) as exc:
             raise ValueError(f"{where}: part {part['region']!r} has a malformed "
                              f"superquadric ({exc})") from None
         parts.append(_SQPart(part["region"], superquadric))
@@ -459,7 +459,12 @@ _SQ_KEYS = ("a1", "a2", "a3", "e1", "e2", "px", "py", "pz", "phi", "theta", "psi
 def _superquadric(sq: Mapping[str, Any]) -> Any:
     from graspkb.decomposition import Superquadric
 
-    params = Superquadric.from_params([float(sq[k]) for k in _SQ_KEYS])
+    values = [sq[k] for k in _SQ_KEYS]
+    bad = [k for k, v in zip(_SQ_KEYS, values, strict=True)
+           if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v)]
+    if bad:  # a NaN size or centre would pass as a body nobody can grasp
+        raise ValueError(f"{', '.join(bad)} must be finite numbers")
+    params = Superquadric.from_params([float(v) for v in values])
     if sq.get("rotation") is None:
         return params
     return replace(params, rotation=np.asarray(sq["rotation"], dtype=np.float64))
@@ -740,14 +745,20 @@ class Recorder:
             self.path.mkdir(parents=True, exist_ok=True)
         else:
             self.path.parent.mkdir(parents=True, exist_ok=True)
+        from graspkb.kb.files import atomic_write
+
         if self.path.suffix.lower() == ".gif" and not self.path.is_dir():
-            self.frames[0].save(self.path, save_all=True, append_images=self.frames[1:],
-                                duration=int(1000 * self.every * C.SIM_TIME_STEP), loop=0)
+            with atomic_write(self.path, "wb") as fh:  # the old GIF stays if this fails
+                self.frames[0].save(fh, format="GIF", save_all=True,
+                                    append_images=self.frames[1:],
+                                    duration=int(1000 * self.every * C.SIM_TIME_STEP), loop=0)
             self.written = [self.path]
         else:
-            self.written = self._frame_paths()
-            for frame, out in zip(self.frames, self.written, strict=True):
-                frame.save(out)
+            paths = self._frame_paths()
+            for frame, out in zip(self.frames, paths, strict=True):
+                with atomic_write(out, "wb") as fh:  # each frame whole or not at all
+                    frame.save(fh, format="PNG")
+            self.written = paths
         return self.path
 
     def summary(self) -> str:

@@ -97,7 +97,11 @@ def run_decompose(args: argparse.Namespace) -> int:
     if args.json:
         data = {"graspkb": "object-model", "version": 1, "cloud": str(args.cloud),
                 **model.to_dict()}
-        with open(args.json, "w", encoding="utf-8") as fh:
+        from graspkb.kb.files import atomic_write
+        from graspkb.synthesis.grasp_list import document_name
+
+        data["cloud"] = document_name(args.cloud, args.json)  # from the JSON's folder
+        with atomic_write(args.json, "w", encoding="utf-8") as fh:
             json.dump(data, fh, indent=2)
     if args.plot:
         from graspkb.decomposition.plotting import plot_model
