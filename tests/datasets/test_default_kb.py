@@ -8,6 +8,7 @@ import pytest
 from graspkb.datasets.default_kb import build_default_kb, bundled_data_dir, default_kb_path
 from graspkb.datasets.demos import SHAPE_STUDY_DEMOS
 from graspkb.datasets.objects import OBJECTS
+from graspkb.kb.store import KnowledgeBase
 
 COUNT_TABLES = ("pair_counts", "region_counts", "task_primitive_counts",
                 "grasp_primitive_counts", "grasp_task_counts", "component_counts",
@@ -15,8 +16,7 @@ COUNT_TABLES = ("pair_counts", "region_counts", "task_primitive_counts",
 
 
 def _open(path=None):
-    store = pytest.importorskip("graspkb.kb.store")
-    return store.KnowledgeBase.open(path)
+    return KnowledgeBase.open(path)
 
 
 def test_bundled_data_is_small():
