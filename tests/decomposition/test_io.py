@@ -488,7 +488,7 @@ def test_bad_arrays_and_text(tmp_path):
     with pytest.raises(ValueError, match="needs at least 3 columns"):
         load_cloud(tmp_path / "two.xyz")
     (tmp_path / "ragged.xyz").write_text("1 2 3\n3 4\n")
-    with pytest.raises(ValueError, match="malformed text cloud"):
+    with pytest.raises(ValueError, match="ragged.xyz: line 2 has 2 values, expected 3$"):
         load_cloud(tmp_path / "ragged.xyz")
 
 
