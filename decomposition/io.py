@@ -1,10 +1,11 @@
 """Point-cloud and mesh file I/O.
 
 :func:`load_cloud` reads any supported file into ``points (n, 3) float64`` (metres) and
-``colors (n, 3) uint8 | None``; :func:`save_cloud` writes PLY and PCD. Point-cloud formats
-(PLY, PCD) are parsed here with ``numpy.frombuffer`` over a structured dtype, which costs
-about as much as reading the bytes; meshes (OBJ, STL, OFF, GLB, PLY with faces) are loaded
-with trimesh and sampled uniformly over their surface (:func:`sample_mesh`).
+``colors (n, 3) uint8 | None``; :func:`save_cloud` writes PLY and PCD, whole or not at
+all (:func:`kb.files.atomic_write`). Point-cloud formats (PLY, PCD) are parsed here with
+``numpy.fromfile`` over a structured dtype, which costs about as much as reading the
+bytes; meshes (OBJ, STL, OFF, PLY with faces; GLB through trimesh) are parsed here too and
+sampled uniformly over their surface (:func:`sample_mesh`).
 
 Supported point-cloud formats:
 
@@ -12,11 +13,19 @@ Supported point-cloud formats:
   with ``x y z`` and optional colour ``red green blue`` (or ``r g b``, ``diffuse_red …``)
   as integers 0-255 or floats 0-1. A PLY with a non-empty ``face`` element is a mesh.
 - PCD (PCL v0.7): ``DATA ascii``, ``binary`` and ``binary_compressed`` (LZF); fields
-  ``x y z`` and optional ``rgb``/``rgba`` packed in a float or unsigned int.
+  ``x y z`` (COUNT 1) and optional ``rgb``/``rgba`` packed in a float or unsigned int;
+  other fields, of any COUNT, are skipped.
 - XYZ / CSV / TXT: whitespace or comma separated, an optional header line naming the
   columns, optional ``r g b`` columns (0-255, or 0-1 floats).
-- NPY / NPZ: an ``(n, 3)`` or ``(n, 6)`` array (the last three columns colour); an NPZ
-  holds ``points`` (and optionally ``colors``) or a single array.
+- NPY / NPZ: an ``(n, 3)`` or ``(n, 6)`` array of floats or integers (the last three
+  columns colour), or a record array with ``x y z`` (and ``red green blue``) fields; an
+  NPZ holds ``points`` (and optionally ``colors``) or a single array. Never a pickle.
+
+Damaged or hostile files: every reader reads its header first and checks what it declares
+against the file's size before allocating anything for it (see "reading limits" below:
+LZF at most 88-fold, an NPZ member at most 64 times the file), and refuses a bad file with
+a one-line ``ValueError`` that names the file and the line or field at fault, without
+repeating the file's own words.
 """
 
 from __future__ import annotations
@@ -142,7 +151,10 @@ def load_cloud(
             f"supported: {_SUPPORTED_TEXT}"
         )
     try:
-        points, colors = reader(path, n_points=n_points, seed=seed)
+        # A damaged float can be a signalling NaN, whose conversion to float64 sets the
+        # "invalid" flag: it is a NaN like any other (dropped by _finish), not a warning.
+        with np.errstate(invalid="ignore"):
+            points, colors = reader(path, n_points=n_points, seed=seed)
     except MemoryError:
         raise ValueError(f"{path}: too large to load into this machine's memory "
                          f"({path.stat().st_size} bytes); crop or subsample it first") from None
@@ -529,6 +541,12 @@ def _read_head(fh: Any, path: Path, find_end: Any, what: str) -> tuple[bytes, in
                              f"{_MAX_HEADER_BYTES} bytes")
 
 
+def _is_count(word: str) -> bool:
+    """A non-negative decimal integer of at most 18 digits (ASCII: str.isdigit also takes
+    superscripts and other scripts' digits, which int() refuses)."""
+    return word.isascii() and word.isdigit() and len(word) <= 18
+
+
 def _split_words(line: str, delimiter: str | None) -> list[str]:
     return [w.strip() for w in line.split(delimiter)] if delimiter else line.split()
 
@@ -604,7 +622,7 @@ def _ply_header(path: Path, head: bytes) -> tuple[str, list[PlyElement]]:
                 problem = ("unknown format (ascii, binary_little_endian or "
                            "binary_big_endian: 'format ascii 1.0')")
         elif key == "element":
-            if len(words) != 3 or not words[2].isdigit() or len(words[2]) > 18:
+            if len(words) != 3 or not _is_count(words[2]):
                 problem = "an element needs a name and a non-negative count"
             else:
                 elements.append((words[1], int(words[2]), []))
@@ -785,6 +803,9 @@ def _ply_mesh(path: Path, fmt: str, elements: list[PlyElement], body: bytes,
             continue
         record, varies = _ply_record_size(props)
         if not varies:
+            if pos + count * record > len(body):
+                raise ValueError(f"{path}: header/body mismatch: the PLY body ends inside "
+                                 "an element; the file is truncated or its header is wrong")
             if name == "vertex":
                 dtype = np.dtype([(p, endian + t) for p, t in props])
                 arr = np.frombuffer(body, dtype=dtype, count=count, offset=pos)
@@ -810,7 +831,7 @@ def _ply_ascii_faces(path: Path, rows: list[str], first: int,
             if not isinstance(kind, tuple):
                 at += 1
                 continue
-            if at >= len(words) or not words[at].isdigit():
+            if at >= len(words) or not _is_count(words[at]):
                 raise ValueError(f"{path}: line {number}: a list must start with its length, "
                                  "a non-negative integer")
             k = int(words[at])
@@ -959,7 +980,7 @@ def _pcd_header(path: Path, head: bytes) -> dict[str, list[str]]:
 
 
 def _pcd_int(path: Path, key: str, word: str, least: int = 0) -> int:
-    if not word.isdigit() or len(word) > 18 or int(word) < least:
+    if not _is_count(word) or int(word) < least:
         kind = "a positive" if least else "a non-negative"
         raise ValueError(f"{path}: malformed PCD header: {key} must be {kind} integer")
     return int(word)
@@ -983,13 +1004,13 @@ def _pcd_layout(path: Path, header: dict[str, list[str]]) -> tuple[
                          f"different lengths ({len(names)}, {len(sizes)}, {len(types)}, "
                          f"{len(counts)})")
     width = _pcd_int(path, "WIDTH", header["WIDTH"][0])
-    height = _pcd_int(path, "HEIGHT", header.get("HEIGHT", ["1"])[0])
+    height = _pcd_int(path, "HEIGHT", (header.get("HEIGHT") or ["1"])[0])
     n = _pcd_int(path, "POINTS", header["POINTS"][0]) if header.get("POINTS") else \
         width * height
     if width * height != n:
         raise ValueError(f"{path}: malformed PCD header: WIDTH*HEIGHT = {width * height} but "
                          f"POINTS = {n}")
-    mode = header.get("DATA", [""])[0].lower()
+    mode = (header.get("DATA") or [""])[0].lower()
     if mode not in _PCD_MODES:
         raise ValueError(f"{path}: unknown PCD DATA type (ascii, binary, binary_compressed)")
     fields: list[PcdField] = []
@@ -1001,7 +1022,7 @@ def _pcd_layout(path: Path, header: dict[str, list[str]]) -> tuple[
                                                                       size < 4):
             raise ValueError(f"{path}: malformed PCD header: field {j + 1} has an unsupported "
                              "TYPE/SIZE (F with 4 or 8, U or I with 1, 2, 4 or 8)")
-        if name != "_" and names.count(name) > 1:
+        if name != "_" and name in names[:j]:
             raise ValueError(f"{path}: malformed PCD header: field {j + 1} repeats a name")
         if name in ("x", "y", "z", "rgb", "rgba"):
             if count != 1:
@@ -1515,7 +1536,7 @@ def _off_mesh(path: Path, data: bytes) -> tuple[Points, NDArray[np.float64] | No
             raise ValueError(f"{path}: truncated OFF file: no vertex and face counts")
         counts = rest[0][1]
         rest = rest[1:]
-    if len(counts) not in (2, 3) or not all(c.isdigit() and len(c) <= 18 for c in counts):
+    if len(counts) not in (2, 3) or not all(map(_is_count, counts)):
         raise ValueError(f"{path}: malformed OFF header: expected the counts 'vertices faces "
                          "edges'")
     n_vertices, n_faces = int(counts[0]), int(counts[1])
@@ -1532,7 +1553,7 @@ def _off_mesh(path: Path, data: bytes) -> tuple[Points, NDArray[np.float64] | No
     vertices = _floats(path, words, lambda k: rest[k // 3][0]).reshape(-1, 3)
     polys = []
     for number, parts in rest[n_vertices:n_vertices + n_faces]:
-        if not parts[0].isdigit() or len(parts) < 1 + int(parts[0]):
+        if not _is_count(parts[0]) or len(parts) < 1 + int(parts[0]):
             raise ValueError(f"{path}: line {number}: a face must give its vertex count and "
                              "that many vertex indices")
         try:
@@ -1620,7 +1641,7 @@ def _read_mesh(path: Path, *, n_points: int, seed: int | None) -> tuple[Points, 
     if tri is None:
         if len(vertices) == 0:
             raise ValueError(f"{path}: the mesh is empty (no vertices): an empty export, or "
-                             f"not a {path.suffix.lower()[1:].upper()} file")
+                             "not a mesh file at all")
         logger.info("%s: no faces; reading the %d vertices as a cloud", path, len(vertices))
         return vertices, None
     return _sample_file_mesh(path, tri, n_points, seed)
