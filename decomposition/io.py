@@ -1436,12 +1436,52 @@ def _floats(path: Path, words: list[str], numbers: Any) -> NDArray[np.float64]:
         raise ValueError(f"{path}: a vertex coordinate is not a number") from None
 
 
+_OBJ_TOKEN = rb"[ \t]+([^ \t\r\n#]+)"
+_OBJ_VERTEX = re.compile(rb"^v" + _OBJ_TOKEN * 3, re.MULTILINE)
+_OBJ_FACE = re.compile(rb"^f[ \t]+([^#\r\n]*)", re.MULTILINE)
+_OBJ_ANY_VERTEX = re.compile(rb"^[ \t]*v[ \t]", re.MULTILINE)
+_OBJ_ANY_FACE = re.compile(rb"^[ \t]*f[ \t]", re.MULTILINE)
+# Line breaks of str.splitlines other than \n and \r (latin-1 decoded): where they occur,
+# only the line-by-line parser splits lines as it should.
+_OTHER_BREAKS = re.compile(rb"[\x0b\x0c\x1c-\x1e\x85]")
+
+
+def _obj_mesh_fast(data: bytes) -> tuple[Points, Any] | None:
+    """The common OBJ (``v x y z`` and ``f`` lines of k positive references each, at line
+    starts) through regular expressions and one numpy conversion each; None whenever the
+    file is anything else, for :func:`_obj_mesh` to read (and diagnose) line by line."""
+    if _OTHER_BREAKS.search(data):
+        return None
+    triples = _OBJ_VERTEX.findall(data)
+    faces = _OBJ_FACE.findall(data)
+    if len(triples) != len(_OBJ_ANY_VERTEX.findall(data)) or len(faces) != len(
+            _OBJ_ANY_FACE.findall(data)) or not triples or b"-" in b"".join(faces):
+        return None
+    try:
+        vertices = np.array(triples).astype(np.float64)
+        if not faces:
+            return vertices, None
+        k = len(faces[0].split())
+        index = np.array(_OBJ_REF_TAIL.sub(b"", b" ".join(faces)).split()).astype(np.int64)
+    except (ValueError, OverflowError):
+        return None
+    if k < 3 or len(index) != len(faces) * k or not (index > 0).all() \
+            or index.max() > len(vertices):
+        return None
+    return vertices, index.reshape(-1, k) - 1
+
+
 def _obj_mesh(path: Path, data: bytes) -> tuple[Points, NDArray[np.float64] | None]:
     """OBJ ``v`` and ``f`` lines: (vertices, triangles (t, 3, 3) or None without faces)."""
+    fast = _obj_mesh_fast(data)
+    if fast is not None:
+        vertices, index = fast
+        if index is None:
+            return vertices, None
+        return vertices, _triangles(path, vertices, index, "face", len(data))
     words: list[str] = []
     word_lines: list[int] = []
-    polys: list[list[int]] = []
-    face_lines: list[int] = []
+    faces: list[tuple[int, list[str], int]] = []  # (line, vertex refs, vertices before it)
     n_vertices = 0
     for number, line in enumerate(data.decode("latin-1").splitlines(), start=1):
         parts = line.split("#", 1)[0].split()
@@ -1458,28 +1498,47 @@ def _obj_mesh(path: Path, data: bytes) -> tuple[Points, NDArray[np.float64] | No
             if len(parts) < 4:
                 raise ValueError(f"{path}: line {number}: a face needs at least 3 vertices, "
                                  f"got {len(parts) - 1}")
-            poly = []
-            for part in parts[1:]:
-                ref = part.split("/", 1)[0]
-                try:
-                    value = int(ref)
-                except ValueError:
-                    raise ValueError(f"{path}: line {number}: a face's vertex index is not "
-                                     "an integer") from None
-                # 1-based; negative counts back from the last vertex so far; 0 is invalid
-                # and marked by -1 (caught below as a missing vertex).
-                poly.append(value - 1 if value > 0 else (n_vertices + value if value < 0
-                                                          else -1))
-            polys.append(poly)
-            face_lines.append(number)
+            faces.append((number, parts[1:], n_vertices))
     vertices = _floats(path, words, lambda k: word_lines[k // 3]).reshape(-1, 3)
-    if not polys:
+    if not faces:
         return vertices, None
-    for poly, number in zip(polys, face_lines, strict=True):
-        if min(poly) < 0 or max(poly) >= n_vertices:
-            raise ValueError(f"{path}: line {number}: a face refers to a vertex the file does "
-                             f"not have (it has {n_vertices} vertices)")
-    return vertices, _triangles(path, vertices, polys, "face", len(data))
+    return vertices, _triangles(path, vertices, _obj_faces(path, faces, n_vertices), "face",
+                                len(data))
+
+
+_OBJ_REF_TAIL = re.compile(rb"/[^ \t]*")  # the /texture/normal part of a face's v/vt/vn
+
+
+def _obj_faces(path: Path, faces: list[tuple[int, list[str], int]], n_vertices: int) -> Any:
+    """OBJ face references as 0-based vertex indices: an (m, k) array when every face has
+    k positive references (one numpy conversion), else index lists, checked line by line."""
+    k = len(faces[0][1])
+    if all(len(refs) == k for _, refs, _ in faces):
+        joined = " ".join(" ".join(refs) for _, refs, _ in faces).encode("latin-1")
+        try:
+            index = np.array(_OBJ_REF_TAIL.sub(b"", joined).split()).astype(np.int64)
+        except (ValueError, OverflowError):
+            index = None  # the slow path finds the line
+        if index is not None and len(index) == len(faces) * k and (index > 0).all() \
+                and index.max() <= n_vertices:
+            return index.reshape(-1, k) - 1
+    polys = []
+    for number, refs, before in faces:
+        poly = []
+        for part in refs:
+            try:
+                value = int(part.split("/", 1)[0])
+            except ValueError:
+                raise ValueError(f"{path}: line {number}: a face's vertex index is not an "
+                                 "integer") from None
+            # 1-based; negative counts back from the last vertex so far; 0 is invalid.
+            value = value - 1 if value > 0 else (before + value if value < 0 else -1)
+            if not 0 <= value < n_vertices:
+                raise ValueError(f"{path}: line {number}: a face refers to a vertex the file "
+                                 f"does not have (it has {n_vertices} vertices)")
+            poly.append(value)
+        polys.append(poly)
+    return polys
 
 
 def _stl_mesh(path: Path, data: bytes) -> tuple[Points, NDArray[np.float64] | None]:
@@ -1522,7 +1581,46 @@ def _stl_mesh(path: Path, data: bytes) -> tuple[Points, NDArray[np.float64] | No
     return np.empty((0, 3)), corners.reshape(-1, 3, 3)
 
 
+def _off_mesh_fast(data: bytes) -> tuple[Points, Any] | None:
+    """The common OFF (no comments, 3 numbers a vertex, faces of one length without
+    colour) with one numpy conversion per block; None for :func:`_off_mesh` otherwise."""
+    if b"#" in data or _OTHER_BREAKS.search(data):
+        return None
+    lines = [ln for ln in data.split(b"\n") if ln.strip()]
+    if len(lines) < 3 or lines[0].strip() != b"OFF":
+        return None
+    counts = lines[1].split()
+    if len(counts) not in (2, 3) or not all(c.isdigit() and len(c) <= 18 for c in counts):
+        return None
+    n_vertices, n_faces = int(counts[0]), int(counts[1])
+    if n_vertices == 0 or len(lines) < 2 + n_vertices + n_faces:
+        return None
+    block = lines[2:2 + n_vertices]
+    faces = lines[2 + n_vertices:2 + n_vertices + n_faces]
+    k = len(faces[0].split()) - 1 if faces else 0
+    if not all(len(ln.split()) == 3 for ln in block) or not all(
+            len(ln.split()) == k + 1 for ln in faces):
+        return None
+    try:
+        vertices = np.array(b" ".join(block).split()).astype(np.float64).reshape(-1, 3)
+        if not faces:
+            return vertices, None
+        index = np.array(b" ".join(faces).split()).astype(np.int64).reshape(-1, k + 1)
+    except (ValueError, OverflowError):
+        return None
+    if k < 3 or not (index[:, 0] == k).all() or not (index[:, 1:] >= 0).all() \
+            or index[:, 1:].max() >= n_vertices:
+        return None
+    return vertices, index[:, 1:]
+
+
 def _off_mesh(path: Path, data: bytes) -> tuple[Points, NDArray[np.float64] | None]:
+    fast = _off_mesh_fast(data)
+    if fast is not None:
+        vertices, index = fast
+        if index is None:
+            return vertices, None
+        return vertices, _triangles(path, vertices, index, "face", len(data))
     numbered = [(k, ln.split("#", 1)[0].split()) for k, ln in
                 enumerate(data.decode("latin-1").splitlines(), start=1)]
     numbered = [(k, words) for k, words in numbered if words]
@@ -1551,8 +1649,19 @@ def _off_mesh(path: Path, data: bytes) -> tuple[Points, NDArray[np.float64] | No
                              "(x y z)")
         words += parts[:3]
     vertices = _floats(path, words, lambda k: rest[k // 3][0]).reshape(-1, 3)
+    face_rows = rest[n_vertices:n_vertices + n_faces]
+    if face_rows and len({len(parts) for _, parts in face_rows}) == 1 and len(
+            {parts[0] for _, parts in face_rows}) == 1 and _is_count(face_rows[0][1][0]):
+        k = int(face_rows[0][1][0])  # every face: the same length, and the same colour width
+        if 3 <= k < len(face_rows[0][1]):
+            try:
+                index = np.array([parts[1:1 + k] for _, parts in face_rows]).astype(np.int64)
+            except (ValueError, OverflowError):
+                index = None  # the slow path finds the line
+            if index is not None and (index >= 0).all() and index.max() < n_vertices:
+                return vertices, _triangles(path, vertices, index, "face", len(data))
     polys = []
-    for number, parts in rest[n_vertices:n_vertices + n_faces]:
+    for number, parts in face_rows:
         if not _is_count(parts[0]) or len(parts) < 1 + int(parts[0]):
             raise ValueError(f"{path}: line {number}: a face must give its vertex count and "
                              "that many vertex indices")

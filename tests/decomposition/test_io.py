@@ -889,3 +889,25 @@ def test_the_cli_prints_one_line_and_exits_2(tmp_path, capsys, command):
     err = capsys.readouterr().err
     assert err.count("\n") == 1
     assert err.startswith(f"graspkb: error: {path}: PCD field x has COUNT 2")
+
+
+def test_obj_and_off_fast_paths_read_what_the_line_parsers_read(tmp_path):
+    import trimesh
+
+    from decomposition import io
+
+    mesh = trimesh.creation.icosphere(subdivisions=2)
+    obj = mesh.export(file_type="obj").encode()
+    off = mesh.export(file_type="off").encode()
+    assert io._obj_mesh_fast(obj) is not None and io._off_mesh_fast(off) is not None
+    # A leading blank on a vertex line / a comment line sends each to the line parser.
+    slow_obj = obj.replace(b"\nv ", b"\n v ", 1)
+    slow_off = off.replace(b"OFF\n", b"OFF\n# slow\n", 1)
+    assert io._obj_mesh_fast(slow_obj) is None and io._off_mesh_fast(slow_off) is None
+    for name, fast, slow in (("m.obj", obj, slow_obj), ("m.off", off, slow_off)):
+        (tmp_path / f"fast_{name}").write_bytes(fast)
+        (tmp_path / f"slow_{name}").write_bytes(slow)
+        a = load_cloud(tmp_path / f"fast_{name}", n_points=500, seed=3)[0]
+        b = load_cloud(tmp_path / f"slow_{name}", n_points=500, seed=3)[0]
+        np.testing.assert_array_equal(a, b)
+        np.testing.assert_allclose(np.linalg.norm(a, axis=1), 1.0, atol=0.05)  # on the sphere
