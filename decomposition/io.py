@@ -150,18 +150,21 @@ def load_cloud(
             f"{path}: unknown point cloud extension {ext or '(none)'!r}; "
             f"supported: {_SUPPORTED_TEXT}"
         )
-    try:
-        # A damaged float can be a signalling NaN, whose conversion to float64 sets the
-        # "invalid" flag: it is a NaN like any other (dropped by _finish), not a warning.
-        with np.errstate(invalid="ignore"):
+    # A damaged float can be a signalling NaN, whose conversion to float64 sets the
+    # "invalid" flag, and coordinates near 1e308 overflow the finiteness sum and the extent:
+    # a NaN like any other (dropped), an infinite extent (warned of), not numpy warnings.
+    with np.errstate(invalid="ignore", over="ignore"):
+        try:
             points, colors = reader(path, n_points=n_points, seed=seed)
-    except MemoryError:
-        raise ValueError(f"{path}: too large to load into this machine's memory "
-                         f"({path.stat().st_size} bytes); crop or subsample it first") from None
-    if points.dtype != np.float64 or points.ndim != 2 or points.shape[1] != 3 or (
-            colors is not None and (colors.dtype != np.uint8 or colors.shape != points.shape)):
-        raise ValueError(f"{path}: read {points.shape} points, expected (n, 3)")  # a bug of ours
-    return _finish(path, points, colors, factor, drop_nonfinite=drop_nonfinite)
+        except MemoryError:
+            raise ValueError(f"{path}: too large to load into this machine's memory "
+                             f"({path.stat().st_size} bytes); crop or subsample it "
+                             "first") from None
+        if points.dtype != np.float64 or points.ndim != 2 or points.shape[1] != 3 or (
+                colors is not None and (colors.dtype != np.uint8
+                                        or colors.shape != points.shape)):
+            raise ValueError(f"{path}: read {points.shape} points, expected (n, 3)")  # a bug
+        return _finish(path, points, colors, factor, drop_nonfinite=drop_nonfinite)
 
 
 def save_cloud(
@@ -232,13 +235,23 @@ def sample_mesh(
     Returns
     -------
     ndarray, shape (n, 3), float64
+
+    Raises
+    ------
+    ValueError
+        A mesh without faces, of zero area or with non-finite vertices; a damaged file
+        (one line naming it, as :func:`load_cloud`).
     """
     n = _check_n_points(n)
     if isinstance(mesh_or_path, (str, os.PathLike)):
         path = Path(mesh_or_path)
         if not path.exists():
             raise FileNotFoundError(f"mesh file not found: {path}")
-        tri = _file_mesh(path)[1]
+        try:
+            tri = _file_mesh(path)[1]
+        except MemoryError:
+            raise ValueError(f"{path}: too large to load into this machine's memory "
+                             f"({path.stat().st_size} bytes)") from None
         return _sample_file_mesh(path, np.empty((0, 3, 3)) if tri is None else tri, n,
                                  seed)[0]
     vertices = np.asarray(mesh_or_path.vertices, dtype=np.float64)
@@ -507,12 +520,14 @@ _MAX_HEADER_BYTES = 1 << 20
 # 264 / 3 = 88 c bytes. A binary_compressed PCD claiming more is corrupt, not large.
 _LZF_MAX_EXPANSION = 264 // 3
 # What a reader may allocate for what a file declares, per byte of the file, plus a
-# constant. Uncompressed formats must hold every declared value (float64 points from
-# 4-byte floats: 2x; from ASCII text: at most 4x; triangle fans of a mesh: about 25x), so
-# only a compressed member can claim more: an NPZ member (deflate can claim 1032x) beyond
-# this is refused. binary_compressed PCD is bounded by the LZF limit above instead (its
-# points: at most 2 x 88 bytes per file byte), as PCL itself writes files that compress
-# ~80-fold (organised clouds that are mostly NaN).
+# constant. An uncompressed format must hold every value it declares, and each header
+# count is checked against the bytes present (float64 points from 4-byte floats: 2x, from
+# 1-byte integers: 8x, from ASCII text: at most 4x), so what can claim more is refused
+# past this budget: an NPZ member (deflate can reach 1032x) and a mesh's triangles (216
+# bytes each with the sampler's edges: a polygon of many vertices fans out). binary_
+# compressed PCD is bounded by the LZF limit above instead (its float64 points: at most
+# 2 x 88 bytes per file byte): a mostly-NaN organised cloud can legitimately compress
+# past 64-fold.
 _MAX_EXPANSION = 64
 _ALLOC_SLACK = 1 << 20
 # A point record larger than this is no point (PCL's largest descriptor, VFH, is 1.3 KiB).
@@ -574,6 +589,8 @@ def _table(path: Path, lines: list[str], numbered: Any, expected: int | None,
            delimiter: str | None = None) -> NDArray[np.float64]:
     """Rows of numbers as a float64 table; ``numbered()`` gives (line number, text) pairs
     for the message when a row is bad."""
+    if not lines:  # loadtxt would warn of no data
+        return np.empty((0, expected or 0))
     try:
         table = np.loadtxt(lines, dtype=np.float64, ndmin=2, delimiter=delimiter)
     except ValueError:
@@ -1282,8 +1299,8 @@ def _npy_array(path: Path, fh: Any, available: int, what: str) -> NDArray[Any]:
         else:
             raise ValueError
         header_size = fh.tell()
-    except _ZIP_DAMAGE:
-        raise  # a damaged .npz member: its reader says so
+    except (zipfile.BadZipFile, zlib.error, EOFError):
+        raise  # a damaged .npz member's stream: _npz_arrays says so
     except Exception:  # numpy's header parser raises many types for a damaged header
         raise ValueError(f"{path}: {what} is not a valid .npy file (its header cannot be "
                          "read); save the cloud with numpy.save") from None
@@ -1297,10 +1314,12 @@ def _npy_array(path: Path, fh: Any, available: int, what: str) -> NDArray[Any]:
                 for c in "xyz"):
             raise ValueError(f"{path}: {what} is a structured array without numeric x, y, z "
                              "fields; save an (n, 3) float array")
-    elif dtype.shape != () or dtype.kind not in "fiu":
-        raise ValueError(f"{path}: {what} holds {dtype.name if dtype.shape == () else 'sub'}"
-                         f"{'' if dtype.shape == () else 'arrays'} values, not numbers; save "
-                         "the coordinates as floats (e.g. points.astype(float))")
+    elif dtype.shape != ():
+        raise ValueError(f"{path}: {what} holds sub-arrays of {dtype.shape}; save an (n, 3) "
+                         "float array")
+    elif dtype.kind not in "fiu":
+        raise ValueError(f"{path}: {what} holds {dtype.name} values, not numbers; save the "
+                         "coordinates as floats (e.g. points.astype(float))")
     elif len(shape) != 2 or shape[1] not in (3, 6):
         raise ValueError(f"{path}: array must have shape (n, 3) or (n, 6), got "
                          f"{shape if len(shape) <= 4 else f'{len(shape)} dimensions'}")

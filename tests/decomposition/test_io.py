@@ -911,3 +911,20 @@ def test_obj_and_off_fast_paths_read_what_the_line_parsers_read(tmp_path):
         b = load_cloud(tmp_path / f"slow_{name}", n_points=500, seed=3)[0]
         np.testing.assert_array_equal(a, b)
         np.testing.assert_allclose(np.linalg.norm(a, axis=1), 1.0, atol=0.05)  # on the sphere
+
+
+@pytest.mark.filterwarnings("error")
+def test_coordinates_near_the_float64_limit_load_without_numpy_warnings(tmp_path, caplog):
+    points = np.array([[1e308, 1e308, 1e308], [-1e308, -1e308, -1e308]])
+    np.save(tmp_path / "big.npy", points)
+    with caplog.at_level(logging.WARNING, logger="decomposition.io"):
+        got, _ = load_cloud(tmp_path / "big.npy")
+    np.testing.assert_array_equal(got, points)
+    assert "cloud extent inf exceeds 3 m" in caplog.text
+    # A damaged PLY vertex holding a signalling NaN: dropped like any NaN, silently.
+    body = np.array([[0.0, 0.0, 0.0], [0.1, 0.2, 0.3]], dtype="<f4")
+    body.view("<u4")[0, 0] = 0x7F800001  # a signalling NaN
+    path = save_cloud(tmp_path / "s.ply", [[0.0, 0.0, 0.0], [0.1, 0.2, 0.3]])
+    data = path.read_bytes()
+    path.write_bytes(data[:len(data) - body.nbytes] + body.tobytes())
+    np.testing.assert_allclose(load_cloud(path)[0], [[0.1, 0.2, 0.3]], atol=F32)

@@ -7,7 +7,8 @@ deleted slice, random bytes) and loads it. A load either returns what ``load_clo
 promises (finite float64 points (n, 3), colours None or uint8 (n, 3)) or raises a
 ValueError/OSError whose message is one line, names the file and does not repeat the
 file's words (every valid file carries the word CANARY where a reader might echo it).
-Nothing a load returns may be larger than the reading budget allows for the file's size.
+Nothing a load returns may be larger than the reading budget allows for the file's size,
+and no load may emit a warning.
 """
 
 from __future__ import annotations
@@ -232,6 +233,7 @@ def test_every_valid_file_loads(valid, workdir, name):
     assert len(points) == expected
 
 
+@pytest.mark.filterwarnings("error")  # numpy's or trimesh's warnings would reach the user
 @pytest.mark.parametrize("name", FORMATS)
 @settings(derandomize=True, max_examples=40, deadline=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
