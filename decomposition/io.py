@@ -543,9 +543,11 @@ def _check_budget(path: Path, nbytes: int, file_size: int, what: str) -> None:
 def _read_head(fh: Any, path: Path, find_end: Any, what: str) -> tuple[bytes, int]:
     """Read the start of an open file until ``find_end(data)`` gives the body offset."""
     data = b""
+    step = 4096  # most headers fit; a long one is read in growing steps
     while True:
-        chunk = fh.read(1 << 16)
+        chunk = fh.read(step)
         data += chunk
+        step = min(2 * step, 1 << 18)
         end = find_end(data)
         if end is not None:
             return data, end
@@ -554,6 +556,20 @@ def _read_head(fh: Any, path: Path, find_end: Any, what: str) -> tuple[bytes, in
         if len(data) >= _MAX_HEADER_BYTES:
             raise ValueError(f"{path}: malformed {what}: no end within the first "
                              f"{_MAX_HEADER_BYTES} bytes")
+
+
+def _read_records(fh: Any, dtype: np.dtype, count: int) -> NDArray[Any] | None:
+    """``count`` records from the file's position, read straight into their array (one
+    copy, no file-descriptor juggling as numpy.fromfile does); None if the file is shorter."""
+    arr = np.empty(count, dtype=dtype)
+    view = memoryview(arr).cast("B")
+    done = 0
+    while done < len(view):
+        got = fh.readinto(view[done:])
+        if not got:
+            return None
+        done += got
+    return arr
 
 
 def _is_count(word: str) -> bool:
@@ -742,8 +758,8 @@ def _read_ply(path: Path, *, n_points: int, seed: int | None) -> tuple[Points, C
                     "truncated or its header is wrong"
                 )
             fh.seek(offset)
-            arr = np.fromfile(fh, dtype=dtype, count=count)
-            if len(arr) != count:
+            arr = _read_records(fh, dtype, count)
+            if arr is None:
                 raise ValueError(f"{path}: truncated PLY body (the file shrank while read)")
     points = _fields_to_points(arr, ("x", "y", "z"))
     colors = None if color_names is None else _fields_to_colors(arr, color_names, path)
@@ -1084,8 +1100,8 @@ def _read_pcd(path: Path, *, n_points: int, seed: int | None) -> tuple[Points, C
                                           for code, count, _ in fields],
                               "offsets": [off for _, _, off in fields],
                               "itemsize": point_size})
-            arr = np.fromfile(fh, dtype=dtype, count=n)
-            if len(arr) != n:
+            arr = _read_records(fh, dtype, n)
+            if arr is None:
                 raise ValueError(f"{path}: truncated PCD body (the file shrank while read)")
             points = _fields_to_points(arr, tuple(f"f{index[c]}" for c in "xyz"))
             rgb = next((arr[f"f{index[c]}"] for c in ("rgb", "rgba") if c in index), None)

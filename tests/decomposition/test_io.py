@@ -724,7 +724,9 @@ def test_memory_error_is_one_line(tmp_path, cloud, monkeypatch):
     def no_memory(*args, **kwargs):
         raise MemoryError
 
-    monkeypatch.setattr(np, "fromfile", no_memory)
+    from decomposition import io
+
+    monkeypatch.setattr(io, "_read_records", no_memory)  # the body's allocation fails
     _refused(path, r"c.ply: too large to load into this machine's memory \(6\d\d\d bytes\); "
                    r"crop or subsample it first$")
 
