@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from kb.vocabulary import FINGERS, GRASP_IDS, PRIMITIVE_IDS, TASKS
+from graspkb.kb.vocabulary import FINGERS, GRASP_IDS, PRIMITIVE_IDS, TASKS
 
 from .contacts import ObjectParts, assign_contacts, load_object_parts, majority_part
 from .grasp_detection import (
@@ -46,7 +46,7 @@ from .wrist import points_in_frame, poses_from_array
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
-    from kb.store import KnowledgeBase
+    from graspkb.kb.store import KnowledgeBase
 
 __all__ = ["LearnSummary", "learn", "clear_model_cache"]
 
@@ -192,7 +192,7 @@ def learn(log_paths: Sequence[str | Path], models_dir: str | Path | None,
         Nothing to learn, a log already learned (without ``force``), a bad file, or
         (``strict``) a bad trial. The knowledge base is left as it was.
     """
-    from kb.store import KnowledgeBase
+    from graspkb.kb.store import KnowledgeBase
 
     start = time.perf_counter()
     log_paths = [Path(p) for p in log_paths]

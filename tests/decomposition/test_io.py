@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from decomposition.io import (
+from graspkb.decomposition.io import (
     check_metres,
     load_cloud,
     lzf_decompress,
@@ -293,11 +293,11 @@ def test_sample_mesh_is_area_weighted():
 def test_millimetre_cloud_warns_with_the_fix(tmp_path, cloud, caplog):
     points, _ = cloud
     path = save_cloud(tmp_path / "mm.ply", points * 1000.0)
-    with caplog.at_level(logging.WARNING, logger="decomposition.io"):
+    with caplog.at_level(logging.WARNING, logger="graspkb.decomposition.io"):
         load_cloud(path)
     assert "millimetres" in caplog.text and "--scale 0.001" in caplog.text
     caplog.clear()
-    with caplog.at_level(logging.WARNING, logger="decomposition.io"):
+    with caplog.at_level(logging.WARNING, logger="graspkb.decomposition.io"):
         got, _ = load_cloud(path, scale=0.001)
     assert caplog.text == ""
     np.testing.assert_allclose(got, points, atol=1e-5)
@@ -305,7 +305,7 @@ def test_millimetre_cloud_warns_with_the_fix(tmp_path, cloud, caplog):
 
 def test_metre_cloud_does_not_warn(tmp_path, cloud, caplog):
     path = save_cloud(tmp_path / "m.ply", cloud[0])
-    with caplog.at_level(logging.WARNING, logger="decomposition.io"):
+    with caplog.at_level(logging.WARNING, logger="graspkb.decomposition.io"):
         load_cloud(path)
     assert caplog.text == ""
 
@@ -436,7 +436,7 @@ def test_nonfinite_rows_kept_on_request_and_the_unit_check_skips_them(tmp_path, 
     points[::4] = np.nan
     np.save(tmp_path / "holes.npy", points)
     assert len(load_cloud(tmp_path / "holes.npy")[0]) == 6
-    with caplog.at_level(logging.WARNING, logger="decomposition.io"):
+    with caplog.at_level(logging.WARNING, logger="graspkb.decomposition.io"):
         kept, _ = load_cloud(tmp_path / "holes.npy", drop_nonfinite=False, scale=10.0)
     assert kept.shape == (8, 3) and np.isnan(kept[::4]).all()
     np.testing.assert_allclose(kept[1], [3000.0, 4000.0, 5000.0])
@@ -724,7 +724,7 @@ def test_memory_error_is_one_line(tmp_path, cloud, monkeypatch):
     def no_memory(*args, **kwargs):
         raise MemoryError
 
-    from decomposition import io
+    from graspkb.decomposition import io
 
     monkeypatch.setattr(io, "_read_records", no_memory)  # the body's allocation fails
     _refused(path, r"c.ply: too large to load into this machine's memory \(6\d\d\d bytes\); "
@@ -880,7 +880,7 @@ def test_save_replaces_a_file_whole(tmp_path, cloud):
 @pytest.mark.parametrize("command", [["info"], ["clean", "-o", "OUT"], ["decompose"],
                                      ["query"]])
 def test_the_cli_prints_one_line_and_exits_2(tmp_path, capsys, command):
-    from synthesis.cli import main
+    from graspkb.synthesis.cli import main
 
     path = tmp_path / "c.pcd"
     header = XYZ_HEADER.format(n=1, mode="binary").replace("COUNT 1 1 1", "COUNT 2 2 2")
@@ -896,7 +896,7 @@ def test_the_cli_prints_one_line_and_exits_2(tmp_path, capsys, command):
 def test_obj_and_off_fast_paths_read_what_the_line_parsers_read(tmp_path):
     import trimesh
 
-    from decomposition import io
+    from graspkb.decomposition import io
 
     mesh = trimesh.creation.icosphere(subdivisions=2)
     obj = mesh.export(file_type="obj").encode()
@@ -919,7 +919,7 @@ def test_obj_and_off_fast_paths_read_what_the_line_parsers_read(tmp_path):
 def test_coordinates_near_the_float64_limit_load_without_numpy_warnings(tmp_path, caplog):
     points = np.array([[1e308, 1e308, 1e308], [-1e308, -1e308, -1e308]])
     np.save(tmp_path / "big.npy", points)
-    with caplog.at_level(logging.WARNING, logger="decomposition.io"):
+    with caplog.at_level(logging.WARNING, logger="graspkb.decomposition.io"):
         got, _ = load_cloud(tmp_path / "big.npy")
     np.testing.assert_array_equal(got, points)
     assert "cloud extent inf exceeds 3 m" in caplog.text

@@ -21,8 +21,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from decomposition import io
-from decomposition.io import load_cloud, save_cloud
+from graspkb.decomposition import io
+from graspkb.decomposition.io import load_cloud, save_cloud
 
 N = 40  # points of each valid cloud
 MESH_SAMPLES = 32  # points sampled from a mesh
