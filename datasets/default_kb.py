@@ -40,7 +40,7 @@ SAMPLE_CLOUDS = {  # object -> sensor resolution giving ~20 000 (mug) object poi
 
 def bundled_data_dir() -> Path:
     """The package's ``datasets/data`` folder."""
-    return Path(str(resources.files("datasets") / "data"))
+    return Path(str(resources.files("graspkb.datasets") / "data"))
 
 
 def default_kb_path() -> Path:

@@ -246,7 +246,7 @@ def _canonical(column: str) -> Callable[[Any], str] | None:
 
 def default_kb_path() -> Path:
     """Path of the bundled default knowledge base (``datasets/data/default_kb.sqlite``)."""
-    return Path(str(importlib.resources.files("datasets") / "data" / "default_kb.sqlite"))
+    return Path(str(importlib.resources.files("graspkb.datasets") / "data" / "default_kb.sqlite"))
 
 
 @dataclass(frozen=True)

@@ -56,11 +56,14 @@ def test_graspkb_and_a_top_level_datasets_import_side_by_side(wheel, tmp_path):
     _pip("install", "--target", str(site), str(wheel))
     _pip("install", "--target", str(site), str(dummy))
     code = ("import datasets, graspkb.datasets as g, graspkb.kb.vocabulary as v; "
-            "print(datasets.WHO); print(g.__file__); print(len(v.GRASP_IDS))")
+            "from graspkb.kb import KnowledgeBase; "
+            "print(datasets.WHO); print(g.__file__); print(len(v.GRASP_IDS)); "
+            "print(KnowledgeBase.open().path.is_file())")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          env={"PYTHONPATH": str(site), "PATH": "/usr/bin:/bin"}, cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-2000:]
-    who, where, grasps = out.stdout.splitlines()
+    who, where, grasps, bundled_kb = out.stdout.splitlines()
     assert who == "the other datasets"
     assert where.startswith(str(site))  # the installed copy, not this source tree
     assert grasps == "33"
+    assert bundled_kb == "True"  # the bundled KB is found inside graspkb.datasets

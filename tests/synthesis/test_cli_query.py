@@ -119,7 +119,7 @@ def test_feedback_updates_the_rank_pool(tmp_path, kb_path, capsys):
 def test_query_bundled_sample_with_the_default_kb(capsys):
     from importlib.resources import files
 
-    sample = files("datasets") / "data" / "samples" / "bottle_partial.ply"
+    sample = files("graspkb.datasets") / "data" / "samples" / "bottle_partial.ply"
     assert main(["query", str(sample), "--top", "3"]) == 0
     out = capsys.readouterr().out
     assert "graspable part:" in out and out.count("\n") >= 6
