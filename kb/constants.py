@@ -292,12 +292,17 @@ MAX_APERTURE_BY_CLASS = {"power": 0.11, "intermediate": 0.07, "precision": 0.09}
 MAX_APERTURE_PINCH = 0.05  # m
 # Hand volume used for the table and obstacle tests (multi paper Section 8.2, Fig. 8.9: points
 # representing the hand and fingers occupancy), Shadow-hand-sized, hand frame of DESIGN.md.
-# Sizes of the Shadow hand E, as synthesis/hand.py (palm 0.095 x 0.088 x 0.022, fingers
-# 0.045 + 0.025 + 0.026).
+# Sizes of the Shadow Dexterous Hand E (Shadow Robot Company, hand E technical
+# specification): the one source of the hand's sizes; synthesis/hand builds its kinematic
+# model and URDF from these entries.
 HAND_PALM_WIDTH = 0.088  # m, across the palm (hand x)
 HAND_PALM_LENGTH = 0.095  # m, along the hand z, centred on the palm centre (0, 0, Delta W_H)
 HAND_THICKNESS = 0.022  # m, from the palm surface (y = 0) to the back of the hand (+y)
-HAND_FINGER_LENGTH = 0.096  # m, open (straight) fingers beyond the palm
+# Phalanx lengths (proximal, middle, distal) of the index, middle, ring and little fingers,
+# knuckle to fingertip, and the radii of their capsules (the distal one: the fingertip pad).
+HAND_PHALANX_LENGTHS = (0.045, 0.025, 0.026)  # m
+HAND_PHALANX_RADII = (0.0100, 0.0095, 0.0090)  # m
+HAND_FINGER_LENGTH = sum(HAND_PHALANX_LENGTHS)  # m, 0.096: straight fingers beyond the palm
 # A hand point collides with another part when it lies inside that part's superquadric shrunk
 # by this radial factor (F^(e1/2) < factor): parts of one object touch along their cut planes,
 # so a palm on one part's surface grazes its neighbours' surfaces.
@@ -361,7 +366,7 @@ FIT_LEVER_LENGTH = 0.2
 # hand frame's +z. Set for the Shadow-hand-sized model of synthesis/hand.py.
 HAND_WRIST_TO_PALM = 0.08  # m
 # Fingertip pad radius (m) of that hand, for feasibility rule 6 when synthesis.hand is absent.
-FINGERTIP_RADIUS = 0.009
+FINGERTIP_RADIUS = HAND_PHALANX_RADII[2]
 # pybullet contact and joint parameters of the hand (synthesis/urdf.py): rubber-like pads.
 SIM_HAND_FRICTION = 1.0
 SIM_SPINNING_FRICTION = 0.002

@@ -126,7 +126,7 @@ def hand_urdf(hand: HandModel, *, friction: float | None = None) -> str:
             f'    <dynamics damping="{constants.SIM_JOINT_DAMPING:.6g}" friction="0"/>',
             "  </joint>",
         ]
-    for finger, (chain, distal_T_tip) in hand._chains.items():
+    for finger, (chain, distal_T_tip) in hand.chains.items():
         out += [
             f'  <joint name="{finger}_tip_joint" type="fixed">',
             f'    <parent link="{chain[-1].child}"/>',
