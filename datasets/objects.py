@@ -47,6 +47,7 @@ from numpy.typing import ArrayLike, NDArray
 from graspkb.datasets import _geometry as geo
 from graspkb.kb import constants
 from graspkb.kb.vocabulary import GRASP_IDS, REGIONS, TASKS
+from graspkb.synthesis.urdf import UrdfShape, add_link, urdf_robot, write_urdf
 
 __all__ = [
     "OBJECTS",
@@ -62,6 +63,7 @@ __all__ = [
 logger = logging.getLogger(__name__)
 
 AXIS_NAMES = ("x", "y", "z")
+URDF_DIGITS = 6  # significant digits of an object URDF's numbers (mass, inertia, centre)
 
 
 # --------------------------------------------------------------------------- Eq. 6 regions
@@ -318,46 +320,24 @@ class EverydayObject:
         path.parent.mkdir(parents=True, exist_ok=True)
         stem = path.stem
         mass, com, inertia = self._mass_properties
-        lines = [
-            '<?xml version="1.0"?>',
-            f'<robot name="{self.name}">',
-            f'  <link name="{self.name}">',
-            "    <inertial>",
-            f'      <origin xyz="{com[0]:.6g} {com[1]:.6g} {com[2]:.6g}" rpy="0 0 0"/>',
-            f'      <mass value="{mass:.6g}"/>',
-            f'      <inertia ixx="{inertia[0, 0]:.6g}" ixy="{inertia[0, 1]:.6g}" '
-            f'ixz="{inertia[0, 2]:.6g}" iyy="{inertia[1, 1]:.6g}" iyz="{inertia[1, 2]:.6g}" '
-            f'izz="{inertia[2, 2]:.6g}"/>',
-            "    </inertial>",
-        ]
+        visuals, collisions = [], []
         for i, part in enumerate(self.parts):
             fname = f"{stem}_visual_{i}_{part.name}.obj"
             part.mesh.export(path.parent / fname, file_type="obj", include_normals=False)
-            r, g, b = (c / 255.0 for c in part.color)
-            lines += [
-                f'    <visual name="{part.name}">',
-                '      <origin xyz="0 0 0" rpy="0 0 0"/>',
-                f'      <geometry><mesh filename="{fname}" scale="1 1 1"/></geometry>',
-                f'      <material name="{self.name}_{part.name}">'
-                f'<color rgba="{r:.3f} {g:.3f} {b:.3f} 1"/></material>',
-                "    </visual>",
-            ]
-        k = 0
-        for part in self.parts:
-            for piece in part.convex_pieces:
-                fname = f"{stem}_collision_{k}.obj"
-                piece.convex_hull.export(path.parent / fname, file_type="obj",
-                                         include_normals=False)
-                lines += [
-                    f'    <collision name="{part.name}_{k}">',
-                    '      <origin xyz="0 0 0" rpy="0 0 0"/>',
-                    f'      <geometry><mesh filename="{fname}" scale="1 1 1"/></geometry>',
-                    "    </collision>",
-                ]
-                k += 1
-        lines += ["  </link>", "</robot>", ""]
-        path.write_text("\n".join(lines))
-        return path
+            rgba = (*(c / 255.0 for c in part.color), 1.0)
+            visuals.append(UrdfShape("mesh", {"filename": fname, "scale": (1, 1, 1)},
+                                     name=part.name, material=(f"{self.name}_{part.name}", rgba)))
+        for k, (part, piece) in enumerate((p, c) for p in self.parts for c in p.convex_pieces):
+            fname = f"{stem}_collision_{k}.obj"
+            piece.convex_hull.export(path.parent / fname, file_type="obj", include_normals=False)
+            collisions.append(UrdfShape("mesh", {"filename": fname, "scale": (1, 1, 1)},
+                                        name=f"{part.name}_{k}"))
+        robot = urdf_robot(self.name)
+        com_T = np.eye(4)
+        com_T[:3, 3] = com
+        add_link(robot, self.name, mass=mass, inertia=inertia, inertial_T=com_T,
+                 visuals=visuals, collisions=collisions, digits=URDF_DIGITS)
+        return write_urdf(path, robot)
 
     def summary(self) -> dict[str, Any]:
         """Name, extents (m), mass (kg), parts with their regions: for tables and JSON."""
