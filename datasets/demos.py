@@ -82,14 +82,8 @@ from scipy.spatial.transform import Rotation, Slerp
 from scipy.stats import norm
 
 from graspkb.datasets import _geometry as geo
-from graspkb.datasets.objects import (
-    OBJECTS,
-    check_object_name,
-    major_axis,
-    make_object,
-    region_bounds,
-    region_labels,
-)
+from graspkb.datasets.objects import OBJECTS, check_object_name, make_object
+from graspkb.datasets.regions import major_axis, region_bounds, region_labels
 from graspkb.kb import constants
 from graspkb.kb.vocabulary import FINGERS, GRASP_IDS, PRIMITIVE_IDS, TASKS, grasp, primitive
 from graspkb.synthesis.hand import HandModel, mean_squared_fingertip_distance

@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -44,76 +44,23 @@ import numpy as np
 import trimesh
 from numpy.typing import ArrayLike, NDArray
 
-from graspkb.datasets import _geometry as geo
-from graspkb.kb import constants
+from graspkb.datasets.catalogue import BUILDERS, OBJECTS, Dimensions, ObjectSpec
+from graspkb.datasets.regions import AXIS_NAMES, major_axis, region_bounds, region_labels
 from graspkb.kb.vocabulary import GRASP_IDS, REGIONS, TASKS
 from graspkb.synthesis.urdf import UrdfShape, add_link, urdf_robot, write_urdf
 
 __all__ = [
     "OBJECTS",
-    "object_names",
     "EverydayObject",
     "ObjectPart",
+    "check_object_name",
     "make_object",
-    "major_axis",
-    "region_bounds",
-    "region_labels",
+    "object_names",
 ]
 
 logger = logging.getLogger(__name__)
 
-AXIS_NAMES = ("x", "y", "z")
 URDF_DIGITS = 6  # significant digits of an object URDF's numbers (mass, inertia, centre)
-
-
-# --------------------------------------------------------------------------- Eq. 6 regions
-
-
-def major_axis(extents: ArrayLike) -> int:
-    """Index of the major axis (core Eq. 2): the largest extent; ties go to z, then x, then y.
-
-    The tie order is that of ``decomposition.segmentation``; the tolerance is 0.1 mm
-    because a faceted sphere's extents differ by a few hundredths of a millimetre. The
-    ground truth here is computed from the exact mesh bounds on purpose, independently of
-    the segmentation code it is used to test.
-    """
-    ext = np.asarray(extents, dtype=float)
-    best = ext.max()
-    for axis in (2, 0, 1):
-        if ext[axis] >= best - 1e-4:
-            return axis
-    raise AssertionError("unreachable")
-
-
-def region_bounds(lo: float, hi: float) -> dict[str, tuple[float, float]]:
-    """The region slabs of core Eq. 6 along the major axis, ``{region: (low, high)}``.
-
-    Parameters
-    ----------
-    lo, hi : float
-        Minimum and maximum coordinate of the object along its major axis, m.
-    """
-    length = hi - lo
-    if length >= constants.SEGMENT_THREE_PARTS_MIN_LENGTH:  # Eq. 6, first case; Eqs. 7-8
-        b = length / 4.0
-        return {"top": (hi - b, hi), "middle": (lo + b, hi - b), "bottom": (lo, lo + b)}
-    if length >= constants.SEGMENT_TWO_PARTS_MIN_LENGTH:  # Eq. 6, second case: two halves
-        b = length / 2.0
-        return {"top": (hi - b, hi), "bottom": (lo, lo + b)}
-    return {"whole": (lo, hi)}  # Eq. 6, third case: one segment
-
-
-def region_labels(coords: ArrayLike, bounds: Mapping[str, tuple[float, float]]) -> NDArray[np.str_]:
-    """Region of each coordinate along the major axis (Eqs. 3-5), as strings."""
-    c = np.asarray(coords, dtype=float)
-    if "whole" in bounds:
-        return np.full(c.shape, "whole", dtype="<U6")
-    top_lo = bounds["top"][0]
-    bottom_hi = bounds["bottom"][1]
-    out = np.full(c.shape, "middle" if "middle" in bounds else "bottom", dtype="<U6")
-    out[c >= top_lo] = "top"  # Eq. 3
-    out[c <= bottom_hi] = "bottom"  # Eq. 4
-    return out
 
 
 # --------------------------------------------------------------------------- data classes
@@ -350,465 +297,6 @@ class EverydayObject:
         }
 
 
-# --------------------------------------------------------------------------- builders
-
-
-class _Dims:
-    """Draws dimensions: the nominal value, or a seeded relative variation around it."""
-
-    def __init__(self, seed: int | None) -> None:
-        self.rng = None if seed is None else np.random.default_rng(seed)
-        self.values: dict[str, float] = {}
-
-    def __call__(self, name: str, nominal: float, rel: float = 0.05) -> float:
-        value = nominal if self.rng is None else nominal * (1.0 + rel * self.rng.uniform(-1, 1))
-        self.values[name] = value
-        return value
-
-
-@dataclass
-class _PartSpec:
-    name: str
-    pieces: list[trimesh.Trimesh]
-    color: tuple[int, int, int]
-    primitive: str
-    density_factor: float = 1.0
-
-
-@dataclass
-class _Spec:
-    parts: list[_PartSpec]
-    mass: float
-    part_preferences: dict[str, dict[str, float]]
-    grasp_preferences: dict[str, dict[str, float]]
-
-
-def _prefs(place: dict[str, float], lift: dict[str, float],
-           pour: dict[str, float]) -> dict[str, dict[str, float]]:
-    return {"pick_place": place, "pick_lift": lift, "pick_pour": pour}
-
-
-_EVEN_HALVES = {"top": 0.5, "bottom": 0.5}
-
-
-def _bottle(d: _Dims) -> _Spec:
-    h = d("height", 0.21, 0.05)
-    r = d("radius", 0.0325, 0.05)
-    r_neck = d("neck_radius", 0.013, 0.05)
-    h_cap = d("cap_height", 0.015, 0.05)
-    h_neck = d("neck_height", 0.025, 0.05)
-    h_sh = d("shoulder_height", 0.025, 0.05)
-    z_body = h - h_cap - h_neck - h_sh
-    blue, white = (120, 170, 230), (235, 235, 240)
-    parts = [
-        _PartSpec("body", [geo.frustum(r, r, 0.0, z_body)], blue, "cylinder"),
-        _PartSpec("shoulder", [geo.frustum(r, r_neck, z_body, z_body + h_sh)], blue,
-                  "rounded_spinning_top"),
-        _PartSpec("neck", [geo.frustum(r_neck, r_neck, z_body + h_sh, h - h_cap)], blue,
-                  "cylinder"),
-        _PartSpec("cap", [geo.frustum(r_neck * 1.15, r_neck * 1.15, h - h_cap, h)], white,
-                  "cylinder"),
-    ]
-    return _Spec(
-        parts, 0.53,
-        _prefs({"top": 0.25, "middle": 0.70, "bottom": 0.05},
-               {"top": 0.15, "middle": 0.80, "bottom": 0.05},
-               {"top": 0.10, "middle": 0.85, "bottom": 0.05}),
-        {"top": {"g2": 0.25, "g14": 0.2, "g27": 0.2, "g9": 0.15, "g13": 0.1, "g31": 0.1},
-         "middle": {"g3": 0.35, "g1": 0.25, "g13": 0.1, "g27": 0.1, "g6": 0.1, "g4": 0.1},
-         "bottom": {"g3": 0.3, "g1": 0.3, "g12": 0.2, "g10": 0.2}},
-    )
-
-
-def _ladle(d: _Dims) -> _Spec:
-    rim = d("bowl_radius", 0.045, 0.06)
-    depth = d("bowl_depth", 0.038, 0.06)
-    length = d("handle_length", 0.29, 0.05)
-    r_shaft = d("shaft_radius", 0.005, 0.05)
-    r_grip = d("grip_radius", 0.0075, 0.05)
-    steel, black = (190, 190, 200), (40, 40, 40)
-    bowl = geo.sphere_cap(rim, depth)
-    # The handle leaves the rim and slopes down so its end rests on the table.
-    start = np.array([0.0, rim * 0.9, depth])
-    end = np.array([0.0, rim + length, r_grip])
-    split = 0.45
-    mid = start + split * (end - start)
-    shaft = geo.tube([start, mid], [r_shaft, r_shaft])
-    grip_path = np.linspace(mid, end, 3)
-    grip = geo.tube(grip_path, [r_shaft, r_grip, r_grip])
-    parts = [
-        _PartSpec("bowl", [bowl], steel, "ellipsoid"),
-        _PartSpec("shaft", shaft, steel, "cylinder"),
-        _PartSpec("grip", grip, black, "cylinder"),
-    ]
-    return _Spec(
-        parts, 0.15,
-        _prefs({"top": 0.70, "middle": 0.25, "bottom": 0.05},
-               {"top": 0.75, "middle": 0.20, "bottom": 0.05},
-               {"top": 0.85, "middle": 0.13, "bottom": 0.02}),
-        {"top": {"g5": 0.25, "g3": 0.2, "g2": 0.2, "g16": 0.15, "g20": 0.1, "g17": 0.1},
-         "middle": {"g2": 0.35, "g16": 0.25, "g14": 0.2, "g9": 0.2},
-         "bottom": {"g12": 0.3, "g13": 0.3, "g11": 0.2, "g26": 0.2}},
-    )
-
-
-def _mug(d: _Dims) -> _Spec:
-    r = d("radius", 0.041, 0.04)
-    h = d("height", 0.095, 0.04)
-    reach = d("handle_reach", 0.027, 0.06)
-    r_tube = d("handle_radius", 0.006, 0.05)
-    white, red = (230, 225, 215), (200, 60, 50)
-    # C-shaped handle on +y: a half ellipse in the y-z plane, as seven tapered capsules.
-    theta = np.linspace(-np.pi / 2, np.pi / 2, 8)
-    zc, hz = 0.5 * h, 0.34 * h
-    path = np.column_stack([np.zeros_like(theta), (r - r_tube) + reach * np.cos(theta),
-                            zc + hz * np.sin(theta)])
-    parts = [
-        _PartSpec("body", [geo.frustum(r, r, 0.0, h)], white, "cylinder"),
-        _PartSpec("handle", geo.tube(path, r_tube), red, "spherical_arch"),
-    ]
-    # With the handle the mug is longer across (y) than tall, so Eq. 2 picks y (core
-    # Fig. 5, the laser-scanned mug): the handle is the top region, the far wall the bottom.
-    return _Spec(
-        parts, 0.33,
-        _prefs({"top": 0.35, "middle": 0.55, "bottom": 0.10},
-               {"top": 0.50, "middle": 0.45, "bottom": 0.05},
-               {"top": 0.55, "middle": 0.40, "bottom": 0.05}),
-        {"top": {"g31": 0.25, "g15": 0.2, "g4": 0.2, "g9": 0.15, "g33": 0.2},
-         "middle": {"g3": 0.3, "g1": 0.25, "g13": 0.15, "g27": 0.15, "g6": 0.15},
-         "bottom": {"g1": 0.4, "g3": 0.3, "g13": 0.3}},
-    )
-
-
-def _rubik_cube(d: _Dims) -> _Spec:
-    s = d("side", 0.057, 0.02)
-    parts = [_PartSpec("cube", [geo.rounded_box([s, s, s], 0.004, [0, 0, s / 2])],
-                       (220, 40, 40), "cube")]
-    grasps = {"g27": 0.25, "g13": 0.2, "g14": 0.15, "g7": 0.15, "g26": 0.1, "g9": 0.15}
-    # A cube's three extents tie in Eq. 2, so its two Eq. 6 halves lie along whichever axis
-    # a segmentation picks: only an even split is a well-defined preference.
-    return _Spec(
-        parts, 0.10,
-        _prefs(_EVEN_HALVES, _EVEN_HALVES, _EVEN_HALVES),
-        {"top": grasps, "bottom": grasps},
-    )
-
-
-def _sponge(d: _Dims) -> _Spec:
-    length = d("length", 0.11, 0.05)
-    width = d("width", 0.07, 0.05)
-    t_foam = d("foam_thickness", 0.033, 0.06)
-    t_pad = d("pad_thickness", 0.012, 0.08)
-    parts = [
-        _PartSpec("foam", [geo.rounded_box([width, length, t_foam], 0.004, [0, 0, t_foam / 2])],
-                  (240, 210, 60), "box"),
-        _PartSpec("scour_pad", [geo.box([width, length, t_pad], [0, 0, t_foam + t_pad / 2])],
-                  (50, 140, 60), "box"),
-    ]
-    ends = {"g9": 0.3, "g24": 0.2, "g8": 0.25, "g16": 0.25}
-    return _Spec(
-        parts, 0.015,
-        _prefs({"top": 0.1, "middle": 0.8, "bottom": 0.1},
-               {"top": 0.075, "middle": 0.85, "bottom": 0.075},
-               {"top": 0.15, "middle": 0.7, "bottom": 0.15}),
-        {"middle": {"g6": 0.25, "g22": 0.2, "g30": 0.15, "g3": 0.15, "g27": 0.15, "g8": 0.1},
-         "top": ends, "bottom": ends},
-    )
-
-
-def _spray_bottle(d: _Dims) -> _Spec:
-    h_body = d("body_height", 0.16, 0.05)
-    w = d("body_width", 0.09, 0.05)
-    dep = d("body_depth", 0.055, 0.05)
-    h_neck = d("neck_height", 0.025, 0.05)
-    h_head = d("head_height", 0.05, 0.05)
-    r_neck = 0.014 * (w / 0.09)
-    z_head = h_body + h_neck
-    parts = [
-        _PartSpec("body", [geo.rounded_box([dep, w, h_body], 0.012, [0, 0, h_body / 2])],
-                  (90, 170, 220), "rounded_box"),
-        _PartSpec("neck", [geo.frustum(r_neck, r_neck, h_body - 0.002, z_head + 0.002)],
-                  (250, 250, 250), "cylinder"),
-        # Trigger head with the nozzle pointing forward (-x, towards the default camera).
-        _PartSpec("head", [geo.rounded_box([0.07, 0.032, h_head], 0.006,
-                                           [-0.012, 0, z_head + h_head / 2])],
-                  (250, 250, 250), "box"),
-        _PartSpec("trigger", [geo.rounded_box([0.012, 0.02, 0.045], 0.003,
-                                              [-0.035, 0, z_head - 0.012])],
-                  (230, 80, 40), "cuboid"),
-    ]
-    return _Spec(
-        parts, 0.45,
-        _prefs({"top": 0.35, "middle": 0.60, "bottom": 0.05},
-               {"top": 0.40, "middle": 0.55, "bottom": 0.05},
-               {"top": 0.75, "middle": 0.22, "bottom": 0.03}),
-        {"top": {"g17": 0.35, "g3": 0.2, "g4": 0.15, "g5": 0.1, "g2": 0.2},
-         "middle": {"g3": 0.3, "g1": 0.3, "g4": 0.15, "g22": 0.1, "g6": 0.15},
-         "bottom": {"g1": 0.4, "g3": 0.3, "g30": 0.3}},
-    )
-
-
-def _wiimote(d: _Dims) -> _Spec:
-    length = d("length", 0.148, 0.02)
-    width = d("width", 0.036, 0.03)
-    thick = d("thickness", 0.031, 0.03)
-    parts = [
-        _PartSpec("body", [geo.rounded_box([width, length, thick], 0.007, [0, 0, thick / 2])],
-                  (245, 245, 245), "cuboid"),
-        # D-pad and A button raised on the top face near the +y end.
-        _PartSpec("buttons", [geo.box([0.018, 0.03, 0.003],
-                                      [0, 0.5 * length - 0.035, thick + 0.0012])],
-                  (120, 120, 130), "box"),
-    ]
-    return _Spec(
-        parts, 0.11,
-        _prefs({"top": 0.10, "middle": 0.60, "bottom": 0.30},
-               {"top": 0.10, "middle": 0.55, "bottom": 0.35},
-               {"top": 0.10, "middle": 0.40, "bottom": 0.50}),
-        {"middle": {"g3": 0.3, "g6": 0.2, "g22": 0.15, "g27": 0.15, "g2": 0.2},
-         "bottom": {"g3": 0.35, "g2": 0.3, "g17": 0.2, "g6": 0.15},
-         "top": {"g9": 0.35, "g24": 0.2, "g8": 0.25, "g16": 0.2}},
-    )
-
-
-def _nunchuck(d: _Dims) -> _Spec:
-    head_r = np.array([d("head_width", 0.036, 0.04) / 2, d("head_length", 0.048, 0.04) / 2,
-                       d("head_height", 0.032, 0.04) / 2])
-    grip_len = d("grip_length", 0.07, 0.05)
-    r0, r1 = d("grip_radius", 0.016, 0.05), 0.011
-    y_head = 0.03
-    head = geo.ellipsoid(head_r, [0, y_head, head_r[2]])
-    start = np.array([0.0, y_head - 0.018, head_r[2]])
-    end = np.array([0.0, start[1] - grip_len, r1])
-    grip = geo.tube(np.linspace(start, end, 3), [r0, 0.5 * (r0 + r1), r1])
-    parts = [
-        _PartSpec("head", [head], (235, 235, 235), "ellipsoid"),
-        _PartSpec("grip", grip, (235, 235, 235), "cylinder"),
-    ]
-    return _Spec(
-        parts, 0.045,
-        _prefs({"top": 0.25, "middle": 0.70, "bottom": 0.05},
-               {"top": 0.20, "middle": 0.75, "bottom": 0.05},
-               {"top": 0.30, "middle": 0.60, "bottom": 0.10}),
-        {"middle": {"g3": 0.35, "g2": 0.25, "g4": 0.2, "g27": 0.2},
-         "top": {"g13": 0.3, "g27": 0.3, "g14": 0.2, "g11": 0.2},
-         "bottom": {"g2": 0.4, "g9": 0.3, "g14": 0.3}},
-    )
-
-
-def _flat_based_ellipsoid(radii: NDArray[np.float64], cut: float) -> trimesh.Trimesh:
-    """Ellipsoid sliced flat ``cut * radii[2]`` below its centre, resting on z = 0."""
-    e = geo.ellipsoid(radii)
-    v = e.vertices.copy()
-    v[:, 2] = np.maximum(v[:, 2], -cut * radii[2])
-    hull = trimesh.convex.convex_hull(v)
-    hull.apply_translation([0.0, 0.0, cut * radii[2]])
-    return hull
-
-
-def _wooden_cat(d: _Dims) -> _Spec:
-    body_r = np.array([d("body_depth", 0.052, 0.05) / 2, d("body_width", 0.042, 0.05) / 2,
-                       d("body_height", 0.064, 0.05) / 2])
-    head_r = d("head_radius", 0.019, 0.05)
-    wood, dark = (190, 140, 90), (150, 105, 65)
-    z_head = 1.8 * body_r[2] + 0.6 * head_r  # the body is cut flat 0.2 r_z up: it sits
-    ears = [geo.frustum(0.007, 0.0, 0.0, 0.013) for _ in range(2)]
-    for ear, side in zip(ears, (-1, 1), strict=True):
-        ear.apply_translation([0.004, side * 0.009, z_head + 0.7 * head_r])
-    tail_path = [[-body_r[0] * 0.9, 0.0, 0.006], [-0.6 * body_r[0], body_r[1] * 1.1, 0.006],
-                 [0.3 * body_r[0], body_r[1] * 1.25, 0.005], [0.8 * body_r[0], body_r[1], 0.005]]
-    parts = [
-        _PartSpec("body", [_flat_based_ellipsoid(body_r, 0.8)], wood, "ellipsoid"),
-        _PartSpec("head", [geo.ellipsoid([head_r] * 3, [0.006, 0, z_head])] + ears, wood,
-                  "sphere"),
-        _PartSpec("tail", geo.tube(tail_path, 0.005), dark, "cylinder"),
-    ]
-    return _Spec(
-        parts, 0.06,
-        _prefs({"top": 0.35, "middle": 0.60, "bottom": 0.05},
-               {"top": 0.45, "middle": 0.50, "bottom": 0.05},
-               {"top": 0.25, "middle": 0.70, "bottom": 0.05}),
-        {"middle": {"g13": 0.3, "g27": 0.3, "g11": 0.2, "g26": 0.2},
-         "top": {"g14": 0.3, "g27": 0.3, "g9": 0.2, "g13": 0.2},
-         "bottom": {"g13": 0.5, "g27": 0.5}},
-    )
-
-
-def _can(d: _Dims) -> _Spec:
-    r = d("radius", 0.033, 0.03)
-    h = d("height", 0.115, 0.03)
-    lid_h = 0.006
-    parts = [
-        _PartSpec("body", [geo.frustum(r, r, 0.0, h - lid_h)], (200, 30, 40), "cylinder"),
-        _PartSpec("lid", [geo.frustum(r, 0.88 * r, h - lid_h, h)], (200, 200, 205), "cylinder"),
-    ]
-    return _Spec(
-        parts, 0.35,
-        _prefs({"top": 0.10, "middle": 0.85, "bottom": 0.05},
-               {"top": 0.15, "middle": 0.80, "bottom": 0.05},
-               {"top": 0.07, "middle": 0.90, "bottom": 0.03}),
-        {"middle": {"g3": 0.35, "g1": 0.2, "g13": 0.15, "g27": 0.15, "g6": 0.15},
-         "top": {"g12": 0.35, "g10": 0.25, "g13": 0.2, "g27": 0.2},
-         "bottom": {"g1": 0.5, "g3": 0.5}},
-    )
-
-
-def _cereal_box(d: _Dims) -> _Spec:
-    ext = [d("depth", 0.07, 0.05), d("width", 0.19, 0.05), d("height", 0.27, 0.05)]
-    parts = [_PartSpec("box", [geo.box(ext, [0, 0, ext[2] / 2])], (230, 180, 40), "box")]
-    return _Spec(
-        parts, 0.5,
-        _prefs({"top": 0.20, "middle": 0.75, "bottom": 0.05},
-               {"top": 0.25, "middle": 0.70, "bottom": 0.05},
-               {"top": 0.40, "middle": 0.55, "bottom": 0.05}),
-        {"middle": {"g3": 0.2, "g22": 0.25, "g6": 0.2, "g30": 0.15, "g1": 0.2},
-         "top": {"g22": 0.3, "g6": 0.3, "g8": 0.2, "g24": 0.2},
-         "bottom": {"g1": 0.5, "g30": 0.5}},
-    )
-
-
-def _hammer(d: _Dims) -> _Spec:
-    length = d("handle_length", 0.27, 0.04)
-    hw, ht = d("handle_width", 0.03, 0.05), d("handle_thickness", 0.022, 0.05)
-    head_len = d("head_length", 0.10, 0.05)
-    head_s = d("head_size", 0.025, 0.05)
-    y0, y1 = -0.5 * length, 0.5 * length
-    # The head, the wider end, at -y: the bottom, as decomposition names a lying object's
-    # wider end (segmentation.wider_end); the grip is the top. (Turned by pi about z from
-    # the earlier +y head, so the same hammer: the head's offset is along -x too.)
-    split = y1 - 0.45 * length
-    zc = head_s / 2  # the head lies on its side; the handle hovers 1-2 mm above the table
-    parts = [
-        _PartSpec("grip", [geo.rounded_box([hw, y1 - split, ht], 0.006,
-                                           [0, 0.5 * (split + y1), zc])],
-                  (30, 30, 30), "cuboid"),
-        _PartSpec("shaft", [geo.rounded_box([0.85 * hw, split - y0, 0.85 * ht], 0.005,
-                                            [0, 0.5 * (y0 + split), zc])],
-                  (170, 120, 70), "cuboid"),
-        _PartSpec("head", [geo.box([head_len, head_s, head_s], [-0.15 * head_len, y0, zc])],
-                  (120, 120, 130), "cuboid", density_factor=12.0),
-    ]
-    return _Spec(
-        parts, 0.6,
-        _prefs({"top": 0.55, "middle": 0.35, "bottom": 0.10},
-               {"top": 0.50, "middle": 0.40, "bottom": 0.10},
-               {"top": 0.60, "middle": 0.30, "bottom": 0.10}),
-        {"top": {"g3": 0.3, "g1": 0.2, "g17": 0.2, "g5": 0.15, "g4": 0.15},
-         "middle": {"g2": 0.3, "g3": 0.3, "g4": 0.2, "g16": 0.2},
-         "bottom": {"g8": 0.3, "g14": 0.3, "g9": 0.2, "g3": 0.2}},
-    )
-
-
-def _tennis_ball(d: _Dims) -> _Spec:
-    r = d("radius", 0.0335, 0.02)
-    parts = [_PartSpec("ball", [geo.ellipsoid([r, r, r], [0, 0, r])], (200, 230, 50), "sphere")]
-    grasps = {"g11": 0.2, "g13": 0.25, "g27": 0.2, "g26": 0.15, "g28": 0.1, "g14": 0.1}
-    return _Spec(  # a ball's extents tie too (see the Rubik cube)
-        parts, 0.058,
-        _prefs(_EVEN_HALVES, _EVEN_HALVES, _EVEN_HALVES),
-        {"top": grasps, "bottom": grasps},
-    )
-
-
-def _cup(d: _Dims) -> _Spec:
-    r0, r1 = d("bottom_radius", 0.028, 0.05), d("top_radius", 0.04, 0.05)
-    h = d("height", 0.10, 0.05)
-    parts = [
-        _PartSpec("base", [geo.frustum(r0, r0 + 0.1 * (r1 - r0), 0.0, 0.1 * h)],
-                  (60, 120, 200), "cylinder"),
-        _PartSpec("body", [geo.frustum(r0 + 0.1 * (r1 - r0), r1, 0.1 * h, h)],
-                  (90, 150, 230), "cylinder"),
-    ]
-    return _Spec(
-        parts, 0.08,
-        _prefs({"top": 0.25, "middle": 0.70, "bottom": 0.05},
-               {"top": 0.30, "middle": 0.65, "bottom": 0.05},
-               {"top": 0.15, "middle": 0.80, "bottom": 0.05}),
-        {"middle": {"g3": 0.3, "g1": 0.2, "g13": 0.2, "g27": 0.15, "g6": 0.15},
-         "top": {"g12": 0.3, "g13": 0.3, "g27": 0.2, "g10": 0.2},
-         "bottom": {"g3": 0.4, "g12": 0.3, "g1": 0.3}},
-    )
-
-
-def _banana(d: _Dims) -> _Spec:
-    chord = d("length", 0.18, 0.05)
-    sag = d("curvature", 0.035, 0.1)
-    r_max = d("radius", 0.018, 0.05)
-    t = np.linspace(0.0, 1.0, 9)
-    y = chord * (t - 0.5)
-    x = sag * (1.0 - (2.0 * t - 1.0) ** 2)  # curved sideways, lying on the table
-    radii = 0.005 + (r_max - 0.005) * np.sin(np.pi * t) ** 0.6
-    path = np.column_stack([x - 0.5 * sag, y, radii])  # each section touches z = 0
-    pieces = geo.tube(path, radii)
-    stalk_end = path[-1] + np.array([-0.003, 0.018, 0.004])
-    stalk = geo.tube([path[-1], stalk_end], [0.0045, 0.004])
-    yellow, brown = (240, 215, 60), (110, 85, 40)
-    parts = [
-        _PartSpec("tip", pieces[:2], yellow, "rounded_spinning_top"),
-        _PartSpec("body", pieces[2:6], yellow, "ellipsoid"),
-        _PartSpec("stem_end", pieces[6:] + stalk, brown, "cylinder"),
-    ]
-    return _Spec(
-        parts, 0.12,
-        _prefs({"top": 0.15, "middle": 0.80, "bottom": 0.05},
-               {"top": 0.20, "middle": 0.75, "bottom": 0.05},
-               {"top": 0.35, "middle": 0.60, "bottom": 0.05}),
-        {"middle": {"g3": 0.3, "g2": 0.2, "g27": 0.2, "g6": 0.15, "g4": 0.15},
-         "top": {"g9": 0.35, "g24": 0.25, "g14": 0.2, "g2": 0.2},
-         "bottom": {"g9": 0.4, "g14": 0.3, "g24": 0.3}},
-    )
-
-
-def _screwdriver(d: _Dims) -> _Spec:
-    l_handle = d("handle_length", 0.095, 0.04)
-    r_handle = d("handle_radius", 0.015, 0.05)
-    l_shaft = d("shaft_length", 0.11, 0.05)
-    r_shaft = d("shaft_radius", 0.0035, 0.05)
-    y0 = -0.5 * (l_handle + l_shaft + 0.01)
-    handle = geo.frustum(r_handle, r_handle, 0.0, l_handle)
-    shaft = geo.frustum(r_shaft, r_shaft, l_handle, l_handle + l_shaft)
-    tip = geo.box([0.007, 0.0015, 0.01], [0, 0, l_handle + l_shaft + 0.005])
-    # Built along z, then laid down along +y, resting on the handle.
-    lay = trimesh.transformations.rotation_matrix(-np.pi / 2, [1, 0, 0])
-    lay[:3, 3] = [0.0, y0, r_handle]
-    for m in (handle, shaft, tip):
-        m.apply_transform(lay)
-    parts = [
-        _PartSpec("handle", [handle], (200, 40, 40), "cylinder"),
-        _PartSpec("shaft", [shaft], (180, 180, 190), "cylinder"),
-        _PartSpec("tip", [tip], (180, 180, 190), "box"),
-    ]
-    return _Spec(
-        parts, 0.10,
-        _prefs({"top": 0.05, "middle": 0.20, "bottom": 0.75},
-               {"top": 0.05, "middle": 0.15, "bottom": 0.80},
-               {"top": 0.03, "middle": 0.12, "bottom": 0.85}),
-        {"bottom": {"g3": 0.3, "g2": 0.25, "g21": 0.15, "g20": 0.1, "g5": 0.2},
-         "middle": {"g20": 0.3, "g14": 0.3, "g9": 0.2, "g24": 0.2},
-         "top": {"g24": 0.5, "g9": 0.5}},
-    )
-
-
-_BUILDERS: dict[str, Callable[[_Dims], _Spec]] = {
-    "bottle": _bottle,
-    "ladle": _ladle,
-    "mug": _mug,
-    "rubik_cube": _rubik_cube,
-    "sponge": _sponge,
-    "spray_bottle": _spray_bottle,
-    "wiimote": _wiimote,
-    "nunchuck": _nunchuck,
-    "wooden_cat": _wooden_cat,
-    "can": _can,
-    "cereal_box": _cereal_box,
-    "hammer": _hammer,
-    "tennis_ball": _tennis_ball,
-    "cup": _cup,
-    "banana": _banana,
-    "screwdriver": _screwdriver,
-}
-
-OBJECTS: tuple[str, ...] = tuple(_BUILDERS)
 
 # Impossible sizes: below this an object is not graspable by a human hand, above it
 # not a tabletop object (and probably a unit error).
@@ -824,7 +312,7 @@ def check_object_name(name: str) -> str:
     aliases = {"wii_mote": "wiimote", "wii_nunchuck": "nunchuck", "cat": "wooden_cat",
                "spray": "spray_bottle", "rubik": "rubik_cube", "rubiks_cube": "rubik_cube"}
     key = aliases.get(key, key)
-    if key not in _BUILDERS:
+    if key not in BUILDERS:
         raise ValueError(f"unknown object {name!r}; valid objects: {', '.join(OBJECTS)}")
     return key
 
@@ -879,10 +367,32 @@ def make_object(name: str, seed: int | None = None, scale: float = 1.0) -> Every
         raise ValueError(f"seed must be a non-negative integer or None, got {seed!r}")
     if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale > 0):
         raise ValueError(f"scale must be a positive finite number, got {scale!r}")
-    dims = _Dims(None if seed is None else int(seed))  # `scale` is applied below
-    spec = _BUILDERS[key](dims)
+    dims = Dimensions(None if seed is None else int(seed))  # `scale` is applied below
+    spec = BUILDERS[key](dims)
+    volume = sum(c.volume for p in spec.parts for c in p.pieces)  # before scaling
+    extents = _place_pieces(spec, key, scale)
+    axis = major_axis(extents)
     pieces = [c for p in spec.parts for c in p.pieces]
-    volume = sum(c.volume for c in pieces)  # before scaling
+    all_lo = np.min([c.bounds[0] for c in pieces], axis=0)
+    all_hi = np.max([c.bounds[1] for c in pieces], axis=0)
+    bounds = region_bounds(float(all_lo[axis]), float(all_hi[axis]))
+    prefs, grasps = _preference_tables(spec, key, bounds)
+    mass = spec.mass * scale**3 * (1.0 if seed is None else volume / _nominal_volume(key))
+    return EverydayObject(
+        name=key,
+        parts=_labelled_parts(spec, axis, bounds, extents),
+        mass=float(mass),
+        part_preferences=MappingProxyType(prefs),
+        grasp_preferences=MappingProxyType(grasps),
+        dimensions=MappingProxyType({k: v * scale for k, v in dims.values.items()}),
+        seed=None if seed is None else int(seed),
+    )
+
+
+def _place_pieces(spec: ObjectSpec, key: str, scale: float) -> NDArray[np.float64]:
+    """Scale the pieces in place and move them onto the table (z = 0), centred at x = y = 0;
+    their extents (3,), m, or a one-line error for an impossible size."""
+    pieces = [c for p in spec.parts for c in p.pieces]
     lo = np.min([c.bounds[0] for c in pieces], axis=0)
     hi = np.max([c.bounds[1] for c in pieces], axis=0)
     shift = np.array([-(lo[0] + hi[0]) / 2, -(lo[1] + hi[1]) / 2, -lo[2]])
@@ -898,10 +408,12 @@ def make_object(name: str, seed: int | None = None, scale: float = 1.0) -> Every
         )
     for c in pieces:
         c.apply_transform(transform)
-    axis = major_axis(extents)
-    all_lo = np.min([c.bounds[0] for c in pieces], axis=0)
-    all_hi = np.max([c.bounds[1] for c in pieces], axis=0)
-    bounds = region_bounds(float(all_lo[axis]), float(all_hi[axis]))
+    return extents
+
+
+def _labelled_parts(spec: ObjectSpec, axis: int, bounds: Mapping[str, tuple[float, float]],
+                    extents: NDArray[np.float64]) -> tuple[ObjectPart, ...]:
+    """The parts with their region shares and ground-truth region (module docstring)."""
     parts = []
     for p in spec.parts:
         mesh = trimesh.util.concatenate(p.pieces) if len(p.pieces) > 1 else p.pieces[0].copy()
@@ -911,10 +423,18 @@ def make_object(name: str, seed: int | None = None, scale: float = 1.0) -> Every
         region = "whole" if span >= WHOLE_SPAN else max(shares, key=shares.__getitem__)
         parts.append(ObjectPart(p.name, region, mesh, tuple(p.pieces), p.color, p.primitive,
                                 MappingProxyType(shares), p.density_factor))
+    return tuple(parts)
+
+
+def _preference_tables(spec: ObjectSpec, key: str, bounds: Mapping[str, tuple[float, float]]
+                       ) -> tuple[dict[str, Mapping[str, float]], dict[str, Mapping[str, float]]]:
+    """The spec's task -> region and region -> grasp tables over the regions present,
+    normalised (regions in ``bounds`` order)."""
     present = set(bounds)
+    assert set(REGIONS) >= present
     prefs = {t: MappingProxyType(_normalise(spec.part_preferences[t], present)) for t in TASKS}
     grasps = {}
-    for region in present:
+    for region in bounds:
         table = spec.grasp_preferences.get(region)
         if table is None:
             raise AssertionError(f"{key}: no grasp preferences for region {region}")
@@ -922,17 +442,7 @@ def make_object(name: str, seed: int | None = None, scale: float = 1.0) -> Every
         if unknown:
             raise AssertionError(f"{key}: unknown grasp ids {sorted(unknown)}")
         grasps[region] = MappingProxyType(_normalise(table))
-    mass = spec.mass * scale**3 * (1.0 if seed is None else volume / _nominal_volume(key))
-    assert set(REGIONS) >= present
-    return EverydayObject(
-        name=key,
-        parts=tuple(parts),
-        mass=float(mass),
-        part_preferences=MappingProxyType(prefs),
-        grasp_preferences=MappingProxyType(grasps),
-        dimensions=MappingProxyType({k: v * scale for k, v in dims.values.items()}),
-        seed=None if seed is None else int(seed),
-    )
+    return prefs, grasps
 
 
 _NOMINAL_VOLUME: dict[str, float] = {}
@@ -941,6 +451,6 @@ _NOMINAL_VOLUME: dict[str, float] = {}
 def _nominal_volume(key: str) -> float:
     """Volume of the nominal instance (m^3): a varied instance's mass scales with it."""
     if key not in _NOMINAL_VOLUME:
-        spec = _BUILDERS[key](_Dims(None))
+        spec = BUILDERS[key](Dimensions(None))
         _NOMINAL_VOLUME[key] = sum(c.volume for p in spec.parts for c in p.pieces)
     return _NOMINAL_VOLUME[key]

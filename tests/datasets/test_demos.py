@@ -96,7 +96,7 @@ def test_touching_fingertips_lie_on_the_chosen_region(small_set):
     frame = pd.read_parquet(small_set.logs[1])
     trials = pd.read_csv(small_set.trials_csv).set_index("trial")
     mesh = trimesh.load(small_set.models_dir / "mug.obj", force="mesh")
-    from graspkb.datasets.objects import region_bounds, region_labels
+    from graspkb.datasets.regions import region_bounds, region_labels
 
     axis = int(np.argmax(mesh.extents))
     bounds = region_bounds(mesh.bounds[0, axis], mesh.bounds[1, axis])

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from graspkb.datasets.objects import OBJECTS, make_object, region_bounds, region_labels
+from graspkb.datasets.objects import OBJECTS, make_object
+from graspkb.datasets.regions import region_bounds, region_labels
 
 
 def test_catalogue_has_the_papers_objects_and_six_more():
