@@ -34,22 +34,10 @@ subject) and each answer adds ``N(0, sigma_a)`` per shape, so that
 ``P(a chosen over b) = Phi((s_a - s_b) / sqrt(2 sigma_s^2 + 2 sigma_a^2))`` pooled over
 subjects — the ground-truth pair table.
 
-**Trials as tracker frames.** Each trial is sampled at ``rate`` Hz (a Polhemus Liberty runs
-at 240 Hz with up to 8 sensors, 120 Hz with 16): reach (wrist on a minimum-jerk path from a
-rest pose to a pre-grasp 6 cm back along the approach, fingers opening from the flat hand to
-the grasp's pre-shape), closing (fingers along the hand model's closing synergy to
-``grasp_posture(grasp, aperture)``, touching fingertips blending onto the surface), stable
-grasp (tactile forces on, the object moving rigidly with the hand through the task's motion:
-lift, transfer, tilt-and-pour, always put back down) and release (forces off, fingers back to
-the pre-shape, wrist retreating). The hand frame is placed so that the hand model's grasp
-centre sits on the chosen region's centre, the palm facing along the approach (side:
-horizontal from the subject, who sits on −x, thumb up; top: downwards, fingers pointing
-away from the subject). The fingers that touch (the grasp's active fingers; the thumb too,
-resting against the object in the thumb-adducted palm grasps) are projected onto the
-object's surface within the chosen region, so a learner that overlays the contacts on the
-model finds the touched region. Tracker noise: ``N(0, 0.8 mm)`` per position coordinate and
-``N(0, 0.15 deg)`` per angle (Polhemus Liberty static accuracy, 0.76 mm / 0.15 deg RMS);
-tactile noise ``|N(0, 0.02 N)|``.
+**Trials** are tracker frames and tactile forces simulated by :mod:`datasets.demo_trial`
+(reach, closing along the hand model's synergy, the task's motion, release; tracker and
+tactile noise); the output folder's manifest and what ``overwrite`` may replace are
+:mod:`datasets.demo_set`'s.
 
 Outputs of :func:`generate_demonstrations` in ``out_dir``: ``logs/shape_study.parquet`` and
 ``logs/task_study.parquet`` (the DESIGN.md log columns, with ``grasp`` and ``region``),
@@ -66,7 +54,6 @@ from __future__ import annotations
 import json
 import logging
 import math
-import os
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
@@ -77,16 +64,28 @@ from typing import Any
 import numpy as np
 import trimesh
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
-from scipy.spatial.transform import Rotation, Slerp
 from scipy.stats import norm
 
 from graspkb.datasets import _geometry as geo
-from graspkb.datasets.objects import OBJECTS, check_object_name, make_object
-from graspkb.datasets.regions import major_axis, region_bounds, region_labels
+from graspkb.datasets.demo_set import (
+    DEMO_MANIFEST,
+    demo_set_contents,
+    planned_files,
+    prepare_demo_folder,
+)
+from graspkb.datasets.demo_trial import (
+    TRACKER_ANGLE_SIGMA,
+    TRACKER_POSITION_SIGMA,
+    DemoModel,
+    Draw,
+    Subject,
+    demo_model,
+    simulate_trial,
+)
+from graspkb.datasets.objects import OBJECTS, EverydayObject, check_object_name, make_object
 from graspkb.kb import constants
 from graspkb.kb.vocabulary import FINGERS, GRASP_IDS, PRIMITIVE_IDS, TASKS, grasp, primitive
-from graspkb.synthesis.hand import HandModel, mean_squared_fingertip_distance
+from graspkb.synthesis.hand import HandModel
 
 __all__ = [
     "GRASPABILITY",
@@ -99,6 +98,7 @@ __all__ = [
     "generate_demonstrations",
     "log_columns",
     "primitive_mesh",
+    "task_grasp_table",
 ]
 
 logger = logging.getLogger(__name__)
@@ -170,21 +170,6 @@ TASK_CLASS_WEIGHT: dict[str, dict[str, float]] = {
 SUBJECT_CONCENTRATION = 40.0  # Dirichlet concentration of a subject's tables
 HAND_SCALE_SIGMA = 0.05
 HAND_SCALE_RANGE = (0.88, 1.12)
-TRACKER_POSITION_SIGMA = 0.0008  # m
-TRACKER_ANGLE_SIGMA = math.radians(0.15)  # rad
-TACTILE_NOISE_SIGMA = 0.02  # N
-GRIP_FORCE = (3.0, 0.8)  # N: mean and sd of a touching fingertip's force in the hold
-THUMB_REST_FORCE = 0.9  # N: an adducted thumb resting against the object (g15)
-PREGRASP_BACKOFF = 0.06  # m along the approach
-SURFACE_SAMPLES = 6000  # per model, for region centres, widths and projection fallback
-CONTACT_MARGIN = 0.006  # m: contacts stay this far inside their region's slab (< 20 %)
-
-# Phase durations (s) and task motions.
-REACH_TIME = 0.8
-CLOSE_TIME = 0.25
-RELEASE_TIME = 0.3
-HOLD_TIME = {"pick_place": 1.2, "pick_lift": 1.0, "pick_pour": 1.5}
-FORCE_RAMP = 0.06  # s
 
 
 def log_columns() -> list[str]:
@@ -204,94 +189,20 @@ def primitive_mesh(primitive_id: str) -> trimesh.Trimesh:
     return geo.superquadric_mesh(PRIMITIVE_SCALES[p.id], p.eps)
 
 
-# --------------------------------------------------------------------------- geometry
-
-
-@dataclass(frozen=True, eq=False)
-class _Model:
-    """A demonstration object in its model frame (origin at the surface centroid)."""
-
-    name: str
-    mesh: trimesh.Trimesh
-    axis: int
-    bounds: dict[str, tuple[float, float]]
-    samples: NDArray[np.float64]
-    labels: NDArray[np.str_]
-    trees: dict[str, cKDTree]
-    region_meshes: dict[str, trimesh.Trimesh]  # faces reaching into each region's slab
-    lying: bool
-    rest_height: float  # z of the model origin above the table
-
-
-def _model(name: str, mesh: trimesh.Trimesh) -> _Model:
-    centroid = np.asarray(mesh.centroid, dtype=float)
-    mesh = mesh.copy()
-    rest = float(centroid[2] - mesh.bounds[0, 2])
-    mesh.apply_translation(-centroid)
-    axis = major_axis(mesh.extents)
-    bounds = region_bounds(float(mesh.bounds[0, axis]), float(mesh.bounds[1, axis]))
-    samples, _ = trimesh.sample.sample_surface(mesh, SURFACE_SAMPLES, seed=0)
-    labels = region_labels(samples[:, axis], bounds)
-    trees = {}
-    for r, slab in bounds.items():
-        lo, hi = _inner_slab(slab)
-        inner = samples[(samples[:, axis] >= lo) & (samples[:, axis] <= hi)]
-        trees[r] = cKDTree(inner)
-    ext = mesh.extents
-    lying = bool(ext[2] < 0.5 * ext.max())
-    tri_axis = mesh.triangles[:, :, axis]
-    region_meshes = {}
-    for r, (lo, hi) in bounds.items():
-        faces = np.flatnonzero((tri_axis.max(1) >= lo) & (tri_axis.min(1) <= hi))
-        region_meshes[r] = mesh.submesh([faces], append=True)
-    return _Model(name, mesh, axis, bounds, samples, labels, trees, region_meshes, lying, rest)
-
-
-def _inner_slab(bounds: tuple[float, float]) -> tuple[float, float]:
-    """A region's slab less a margin at each end, so tracker noise keeps contacts inside."""
-    lo, hi = bounds
-    margin = min(CONTACT_MARGIN, 0.2 * (hi - lo))
-    return lo + margin, hi - margin
-
-
-def _project_to_region(model: _Model, points: NDArray[np.float64],
-                       region: str) -> NDArray[np.float64]:
-    """Closest surface points to ``points`` inside ``region`` (model frame, m)."""
-    lo, hi = _inner_slab(model.bounds[region])
-    q = points.copy()
-    q[:, model.axis] = np.clip(q[:, model.axis], lo, hi)
-    closest, _, _ = geo.closest_point(model.region_meshes[region], q)
-    c = closest[:, model.axis]
-    outside = (c < lo) | (c > hi)
-    if outside.any():  # a cap or a corner pulled it out: nearest surface sample inside
-        _, idx = model.trees[region].query(points[outside])
-        closest[outside] = model.trees[region].data[idx]
-    return closest
-
-
-def _min_jerk(s: NDArray[np.float64]) -> NDArray[np.float64]:
-    s = np.clip(s, 0.0, 1.0)
-    return np.clip(s**3 * (10 - 15 * s + 6 * s**2), 0.0, 1.0)
-
-
-def _pose(rotation: NDArray[np.float64], translation: NDArray[np.float64]) -> NDArray:
-    out = np.zeros(rotation.shape[:-2] + (4, 4))
-    out[..., :3, :3] = rotation
-    out[..., :3, 3] = translation
-    out[..., 3, 3] = 1.0
-    return out
-
-
 @dataclass(frozen=True)
-class _Subject:
-    id: str
-    hand_scale: float
-    hand: HandModel
-    rng_seed: int
+class Trial:
+    """What was drawn for one trial (a row of ``trials.csv``).
 
+    Attributes
+    ----------
+    trial : int
+    subject, object, task, grasp, region, approach : str
+    aperture : float
+        Width grasped across, m.
+    d_v : float
+        Eq. 25 of the noise-free stable grasp, m².
+    """
 
-@dataclass(frozen=True)
-class _Trial:
     trial: int
     subject: str
     object: str
@@ -300,192 +211,7 @@ class _Trial:
     region: str
     approach: str
     aperture: float
-    d_v: float  # Eq. 25 of the noise-free stable grasp, m^2
-
-
-# --------------------------------------------------------------------------- one trial
-
-
-def _approach_frame(model: _Model, region: str, approach: str, rng: np.random.Generator
-                    ) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
-    """Hand rotation (object frame), the region centre and the width to grasp across."""
-    pts = model.samples[model.labels == region]
-    centre = pts.mean(0)
-    phi = rng.normal(0.0, 0.35)  # the subject sits on -x and reaches along +x
-    if approach == "side":
-        a = np.array([np.cos(phi), np.sin(phi), 0.0])
-        x_h = np.array([0.0, 0.0, 1.0])  # thumb up
-        y_h = -a
-        z_h = np.cross(x_h, y_h)
-        width = float(np.ptp(pts @ a))
-    else:
-        a = np.array([0.0, 0.0, -1.0])
-        if model.lying and model.axis != 2:  # fingers across the long axis
-            long = np.eye(3)[model.axis]
-            across = np.cross([0.0, 0.0, 1.0], long)
-            across *= np.sign(across[0]) if abs(across[0]) > 1e-9 else 1.0
-            z_h = across
-        else:
-            z_h = np.array([np.cos(phi), np.sin(phi), 0.0])
-        y_h = -a
-        x_h = np.cross(y_h, z_h)
-        width = float(np.ptp(pts @ z_h))
-    rotation = np.column_stack([x_h, y_h, z_h])
-    roll = Rotation.from_rotvec(a * rng.normal(0.0, math.radians(8.0))).as_matrix()
-    return roll @ rotation, centre, width
-
-
-def _trial_frames(model: _Model, subject: _Subject, task: str, grasp_id: str,
-                  region: str, approach: str, rate: float, rng: np.random.Generator,
-                  cache: dict) -> tuple[dict[str, NDArray], float, float]:
-    """Frames of one trial: poses (tracker frame) and forces; aperture; D_v."""
-    hand = subject.hand
-    rotation, centre, width = _approach_frame(model, region, approach, rng)
-    lo_ap, hi_ap = hand.min_aperture(grasp_id), hand.max_aperture(grasp_id)
-    aperture = float(np.clip(width, lo_ap + 1e-3, max(hi_ap - 1e-3, lo_ap + 1e-3)))
-    key = (subject.id, grasp_id, round(aperture * 500))  # 2 mm bins
-    if key not in cache:
-        cache[key] = _finger_path(hand, grasp_id, aperture)
-    g_centre, tips_grasp, knots_u, knot_tips = cache[key]
-    object_T_hand = _pose(rotation, centre - rotation @ g_centre)
-
-    touching = set(hand.active_fingers(grasp_id)) | {"thumb"}
-    touch = np.array([f in touching for f in FINGERS])
-    tips_obj = tips_grasp @ rotation.T + object_T_hand[:3, 3]
-    contacts = tips_obj.copy()
-    contacts[touch] = _project_to_region(model, tips_obj[touch], region)
-    contacts_hand = (contacts - object_T_hand[:3, 3]) @ rotation  # back in the hand frame
-    d_v = float(mean_squared_fingertip_distance(dict(zip(FINGERS, contacts_hand,
-                                                         strict=True))))  # Eq. 25
-
-    # Time line.
-    speed = rng.uniform(0.85, 1.15)
-    t_reach, t_close = REACH_TIME * speed, CLOSE_TIME * speed
-    t_hold, t_release = HOLD_TIME[task] * rng.uniform(0.9, 1.1), RELEASE_TIME * speed
-    t_end = t_reach + t_close + t_hold + t_release
-    t = np.arange(0.0, t_end, 1.0 / rate)
-    n = len(t)
-    s_reach = _min_jerk(t / t_reach)
-    s_close = _min_jerk((t - t_reach) / t_close)
-    t_hold0 = t_reach + t_close
-    s_hold = np.clip((t - t_hold0) / t_hold, 0.0, 1.0)
-    s_rel = _min_jerk((t - t_hold0 - t_hold) / t_release)
-
-    # Hand in the object frame (before the task motion): rest -> pre-grasp -> grasp -> back.
-    a = -rotation[:, 1]  # approach direction: the palm normal
-    pre = object_T_hand[:3, 3] - a * PREGRASP_BACKOFF
-    rest = pre + np.array([-0.25, -0.1, 0.12])
-    pos = (rest + (pre - rest) * s_reach[:, None]) + (object_T_hand[:3, 3] - pre) * \
-        s_close[:, None] - (object_T_hand[:3, 3] - pre) * s_rel[:, None]
-    start_rot = Rotation.from_matrix(rotation) * Rotation.from_rotvec([0.0, 0.0, 0.6])
-    key_rots = Rotation.concatenate([start_rot, Rotation.from_matrix(rotation)])
-    rot = Slerp([0.0, 1.0], key_rots)(s_reach).as_matrix()
-    obj_T_hand_t = _pose(rot, pos)
-
-    # Fingers: flat -> pre-shape (reach) -> grasp (close) -> pre-shape (release), a path
-    # u in [0, 2] through joint space; forward kinematics at its knots, interpolated.
-    u = s_reach + s_close - s_rel
-    hand_T_tips = _interpolate_poses(knots_u, knot_tips, u)  # (n, 5, 4, 4)
-    obj_T_tips = obj_T_hand_t[:, None] @ hand_T_tips
-    # Touching fingertips blend onto their surface contacts while closing, stay there.
-    blend = (s_close - s_rel)[:, None, None] * touch[None, :, None]
-    correction = contacts - tips_obj  # (5, 3) object frame
-    obj_T_tips[..., :3, 3] += blend * correction[None]
-
-    # Task motion of the object (and the hand holding it), about the grasp point.
-    tracker_T_obj0 = np.eye(4)
-    yaw0 = rng.uniform(-0.3, 0.3)
-    tracker_T_obj0[:3, :3] = Rotation.from_euler("z", yaw0).as_matrix()
-    tracker_T_obj0[:3, 3] = [0.45 + rng.uniform(-0.03, 0.03), rng.uniform(-0.05, 0.05),
-                             model.rest_height]
-    motion = _task_motion(task, s_hold, tracker_T_obj0 @ np.append(centre, 1.0))
-    tracker_T_obj = motion @ tracker_T_obj0
-    tracker_T_hand = tracker_T_obj @ obj_T_hand_t
-    tracker_T_tips = tracker_T_obj[:, None] @ obj_T_tips
-
-    # Forces: on through the hold (ramping), off otherwise.
-    ramp = np.clip((t - t_hold0 + FORCE_RAMP) / FORCE_RAMP, 0, 1) * \
-        np.clip((t_hold0 + t_hold - t) / FORCE_RAMP, 0, 1)
-    level = np.where(touch, np.clip(rng.normal(*GRIP_FORCE, size=5), 1.0, None), 0.0)
-    if "thumb" not in hand.active_fingers(grasp_id):
-        level[0] = THUMB_REST_FORCE
-    # A slow 5 % tremor of the grip, and the sensors' noise floor everywhere.
-    force = ramp[:, None] * level[None, :] * (1 + 0.05 * np.sin(7.0 * t)[:, None])
-    force += np.abs(rng.normal(0.0, TACTILE_NOISE_SIGMA, size=force.shape))
-
-    out = {"t": t}
-    sensors = ("wrist", "object", *FINGERS)
-    poses = np.concatenate([tracker_T_hand[:, None], tracker_T_obj[:, None], tracker_T_tips],
-                           axis=1)  # (n, 7, 4, 4)
-    xyz = poses[..., :3, 3] + rng.normal(0.0, TRACKER_POSITION_SIGMA, size=(n, 7, 3))
-    ypr = _euler_zyx(poses[..., :3, :3]) + rng.normal(0.0, TRACKER_ANGLE_SIGMA, size=(n, 7, 3))
-    for i, name in enumerate(sensors):
-        out[f"{name}_x"], out[f"{name}_y"], out[f"{name}_z"] = xyz[:, i].T
-        out[f"{name}_yaw"], out[f"{name}_pitch"], out[f"{name}_roll"] = ypr[:, i].T
-    for i, f in enumerate(FINGERS):
-        out[f"{f}_force"] = force[:, i]
-    return out, aperture, d_v
-
-
-FK_KNOTS = 16  # forward-kinematics samples per finger motion (pre-shaping, closing)
-
-
-def _finger_path(hand, grasp_id: str, aperture: float):
-    """Grasp centre, closed fingertips (5, 3) and FK knots of the finger path u in [0, 2].
-
-    u in [0, 1] opens the flat hand into the pre-shape, u in [1, 2] closes it along the
-    synergy into ``grasp_posture(grasp_id, aperture)``.
-    """
-    q_flat = hand.neutral_posture()
-    q_pre = hand.pregrasp_posture(grasp_id)
-    q_grasp = hand.grasp_posture(grasp_id, aperture)
-    knots = np.linspace(0.0, 2.0, 2 * FK_KNOTS + 1)
-    a, b = np.clip(knots, 0, 1), np.clip(knots - 1, 0, 1)
-    q = q_flat + (q_pre - q_flat) * a[:, None] + (q_grasp - q_pre) * b[:, None]
-    tips = hand.fingertip_poses(q)
-    knot_tips = np.stack([tips[f] for f in FINGERS], axis=1)  # (k, 5, 4, 4)
-    return (hand.grasp_centre(grasp_id, aperture), knot_tips[-1, :, :3, 3].copy(), knots,
-            knot_tips)
-
-
-def _interpolate_poses(knots: NDArray, poses: NDArray, u: NDArray) -> NDArray:
-    """Piecewise-linear interpolation of poses (k, m, 4, 4) at u; rotations re-orthonormalised
-    by scipy when they are converted (knots are a few degrees apart)."""
-    i = np.clip(np.searchsorted(knots, u, side="right") - 1, 0, len(knots) - 2)
-    w = ((u - knots[i]) / (knots[i + 1] - knots[i]))[:, None, None, None]
-    return poses[i] * (1 - w) + poses[i + 1] * w
-
-
-def _euler_zyx(rotation: NDArray[np.float64]) -> NDArray[np.float64]:
-    """(yaw, pitch, roll) of ``Rotation.from_euler("ZYX", [yaw, pitch, roll])`` (..., 3).
-
-    Closed form of R = Rz(yaw) Ry(pitch) Rx(roll), vectorised; it tolerates the slightly
-    non-orthonormal matrices of interpolated fingertip poses.
-    """
-    yaw = np.arctan2(rotation[..., 1, 0], rotation[..., 0, 0])
-    pitch = -np.arcsin(np.clip(rotation[..., 2, 0], -1.0, 1.0))
-    roll = np.arctan2(rotation[..., 2, 1], rotation[..., 2, 2])
-    return np.stack([yaw, pitch, roll], axis=-1)
-
-
-def _task_motion(task: str, s: NDArray[np.float64], pivot: NDArray) -> NDArray:
-    """Rigid motions (n, 4, 4) of the held object in the tracker frame, s in [0, 1]."""
-    n = len(s)
-    bump = np.sin(np.pi * s)  # up and back down
-    lift = np.zeros((n, 3))
-    angle = np.zeros(n)
-    if task == "pick_lift":
-        lift[:, 2] = 0.15 * bump
-    elif task == "pick_place":
-        lift[:, 2] = 0.06 * bump
-        lift[:, 1] = 0.2 * _min_jerk(s)
-    elif task == "pick_pour":
-        lift[:, 2] = 0.12 * bump
-        angle = math.radians(100.0) * np.sin(np.pi * s) ** 2  # tilt about +x and back
-    rot = Rotation.from_rotvec(np.column_stack([angle, np.zeros(n), np.zeros(n)])).as_matrix()
-    p = pivot[:3]
-    out = _pose(rot, p - rot @ p + lift)
-    return out
+    d_v: float
 
 
 # --------------------------------------------------------------------------- studies
@@ -563,134 +289,6 @@ def _check_count(value: Any, what: str, lo: int, hi: int) -> int:
     return int(value)
 
 
-# What generate_demonstrations writes into its folder. It first writes DEMO_MANIFEST, which
-# marks the folder as its own and lists every file it is about to write; overwrite=True
-# deletes only a folder holding that manifest and nothing but the files it lists
-# (demo_set_contents), and of it only those files.
-DEMO_MANIFEST = "graspkb_demo_set.json"
-_MANIFEST_MARK = "demo-set"
-_DEMO_FILES = ("questionnaire.csv", "trials.csv", "ground_truth.json")
-_DEMO_LOGS = tuple(f"{study}.{ext}" for study in ("shape_study", "task_study")
-                   for ext in ("parquet", "csv"))
-
-
-def _is_demo_file(rel: str) -> bool:
-    """Whether ``rel`` (a '/'-separated path inside a set) is a name the writer uses."""
-    parts = rel.split("/")
-    if len(parts) == 1:
-        return parts[0] in _DEMO_FILES
-    if len(parts) != 2 or parts[1] in ("", ".", ".."):
-        return False
-    if parts[0] == "logs":
-        return parts[1] in _DEMO_LOGS
-    return parts[0] == "models" and parts[1].endswith(".obj") and "\\" not in parts[1]
-
-
-def _read_manifest(out: Path) -> list[str]:
-    """The files :data:`DEMO_MANIFEST` lists, or a one-line error when it is not graspkb's."""
-    path = out / DEMO_MANIFEST
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise FileExistsError(f"{path} cannot be read ({exc}); nothing was deleted: choose a "
-                              "new or empty folder") from None
-    files = data.get("files") if isinstance(data, dict) else None
-    if not (isinstance(data, dict) and data.get("graspkb") == _MANIFEST_MARK
-            and isinstance(files, list) and all(isinstance(f, str) and _is_demo_file(f)
-                                                for f in files)):
-        raise FileExistsError(f"{path} is not a graspkb demonstration-set manifest; nothing "
-                              "was deleted: choose a new or empty folder")
-    return files
-
-
-def demo_set_contents(out_dir: str | Path) -> list[Path]:
-    """What replacing an existing folder by a new demonstration set deletes, or a one-line
-    error when the folder is not a set :func:`generate_demonstrations` wrote.
-
-    A set is a folder holding :data:`DEMO_MANIFEST` (``"graspkb": "demo-set"`` and the
-    files the writer was about to write, each one of ``questionnaire.csv``, ``trials.csv``,
-    ``ground_truth.json``, ``logs/`` ``shape_study`` or ``task_study`` ``.parquet`` or
-    ``.csv``, ``models/*.obj``) and nothing but those files (some may be missing: an
-    interrupted run) and its ``logs`` and ``models`` folders. Names alone prove nothing (a
-    folder of one's own ``models/cup.obj`` and ``questionnaire.csv``), so a folder without
-    the manifest is refused, sets written before it existed too (delete those by hand).
-    Symbolic links count as foreign: replacing a set never deletes anything outside it.
-
-    Parameters
-    ----------
-    out_dir : path
-        An existing folder.
-
-    Returns
-    -------
-    list of Path
-        In deletion order: the listed files present, the manifest, then the ``logs`` and
-        ``models`` folders present; empty for an empty folder.
-
-    Raises
-    ------
-    NotADirectoryError
-        ``out_dir`` is a file.
-    FileExistsError
-        It has no (valid) manifest, or holds something the manifest does not list (named).
-    """
-    out = Path(out_dir)
-    if not out.is_dir():
-        raise NotADirectoryError(f"{out} exists and is not a folder; give a folder name")
-    entries = sorted(out.iterdir())
-    if not entries:
-        return []
-    manifest = out / DEMO_MANIFEST
-    listed = set(_read_manifest(out)) if manifest.is_file() and not manifest.is_symlink() \
-        else None
-    foreign, files = [], []
-    for entry in entries:
-        if entry.name == DEMO_MANIFEST and listed is not None:
-            continue
-        if entry.name in ("logs", "models") and entry.is_dir() and not entry.is_symlink():
-            for p in sorted(entry.iterdir()):
-                rel = f"{entry.name}/{p.name}"
-                if p.is_symlink() or not p.is_file() or listed is None or rel not in listed:
-                    foreign.append(rel + ("/" if p.is_dir() else ""))
-                else:
-                    files.append(p)
-        elif not entry.is_symlink() and entry.is_file() and listed is not None and \
-                entry.name in listed:
-            files.append(entry)
-        else:
-            foreign.append(entry.name + ("/" if entry.is_dir() else ""))
-    if listed is None:
-        shown = ", ".join(foreign[:3]) + (f" and {len(foreign) - 3} more"
-                                          if len(foreign) > 3 else "")
-        if not foreign:  # only empty logs/ or models/ folders
-            empty = [f"{d}/" for d in ("logs", "models") if (out / d).is_dir()]
-            shown = (f"an empty {empty[0]} folder" if len(empty) == 1
-                     else f"empty {' and '.join(empty)} folders")
-        raise FileExistsError(f"{out} is not a demonstration set written by graspkb datasets "
-                              f"demos (it holds {shown}, and no {DEMO_MANIFEST}); nothing was "
-                              "deleted: choose a new or empty folder (a set written before "
-                              f"graspkb wrote {DEMO_MANIFEST}: delete it by hand)")
-    if foreign:
-        shown = ", ".join(foreign[:3]) + (f" and {len(foreign) - 3} more"
-                                          if len(foreign) > 3 else "")
-        raise FileExistsError(f"{out} is not a demonstration set written by graspkb datasets "
-                              f"demos (it holds {shown}, which its {DEMO_MANIFEST} does not "
-                              "list); nothing was deleted: choose a new or empty folder")
-    folders = [out / d for d in ("logs", "models") if (out / d).is_dir()]
-    return [*files, manifest, *folders]
-
-
-def _remove_demo_set(entries: Sequence[Path]) -> None:
-    """Delete what :func:`demo_set_contents` listed: the files (the manifest last, so that an
-    interrupted deletion can be retried), then the emptied folders (``rmdir`` deletes no
-    folder that still holds anything)."""
-    for entry in entries:
-        if entry.is_dir():
-            entry.rmdir()
-        else:
-            entry.unlink()
-
-
 def generate_demonstrations(
     out_dir: str | Path,
     subjects: int = PAPER_SUBJECTS,
@@ -733,8 +331,6 @@ def generate_demonstrations(
     -------
     DemoSet
     """
-    import pandas as pd
-
     start = time.perf_counter()
     subjects = _check_count(subjects, "subjects", 1, 100)
     sessions = 1 if trials is None else _check_count(trials, "trials", 1, 50)
@@ -745,96 +341,139 @@ def generate_demonstrations(
         raise ValueError(f"log_format must be 'parquet' or 'csv', got {log_format!r}")
     names = list(OBJECTS) if objects is None else [check_object_name(o) for o in objects]
     shapes = list(PRIMITIVE_IDS) if primitives is None else [primitive(q).id for q in primitives]
-    out = Path(out_dir)
-    if out.exists():
-        entries = demo_set_contents(out)  # refuses a file, or a folder not a set of ours
-        if not overwrite:
-            raise FileExistsError(f"output folder {out} exists; pass --overwrite "
-                                  "(overwrite=True) to replace it")
-        _remove_demo_set(entries)
-    out.mkdir(parents=True, exist_ok=True)
-    # The manifest first: every file this run may write, so that an interrupted run's folder
-    # is still recognised (and replaced) as a set.
-    planned = [f"models/{name}.obj" for name in [*names, *shapes]]
-    planned += [f"logs/{study}.{log_format}" for study, todo in
-                (("shape_study", shapes), ("task_study", names)) if todo]
-    planned += list(_DEMO_FILES)
-    # written whole or not at all (a run killed mid-write leaves no truncated manifest)
-    partial = out / (DEMO_MANIFEST + ".part")
-    partial.write_text(json.dumps(
-        {"graspkb": _MANIFEST_MARK, "version": 1, "files": planned}, indent=1))
-    os.replace(partial, out / DEMO_MANIFEST)
-    (out / "logs").mkdir()
-    (out / "models").mkdir()
+    out = prepare_demo_folder(out_dir, overwrite, planned_files(names, shapes, log_format))
 
     rng = np.random.default_rng(seed)
-    # Models (written in their own frame) and the everyday objects' tables.
+    everyday, models = _write_models(out, names, shapes)
+    people = _draw_subjects(subjects, rng)
+    allocations = [_shape_allocation(subjects, rng) for _ in range(sessions)]
+    rows, meta, answers = _run_studies(people, everyday, models, names, shapes, allocations,
+                                       float(rate))
+    logs, n_frames = _write_logs(out, rows, meta, log_format)
+    questionnaire, trials_csv = _write_tables(out, answers, meta, log_format)
+    truth = _ground_truth(everyday, names, people, meta, seed, sessions, rate)
+    gt_path = out / "ground_truth.json"
+    gt_path.write_text(json.dumps(truth, indent=1, sort_keys=False))
+    n_trials = sum(len(m) for m in meta.values())
+    seconds = time.perf_counter() - start
+    logger.info("generated %d trials (%d frames) in %.1f s", n_trials, n_frames, seconds)
+    return DemoSet(out, tuple(logs), questionnaire, out / "models", gt_path, trials_csv,
+                   n_trials, n_frames, seconds)
+
+
+def _write_models(out: Path, names: list[str], shapes: list[str]
+                  ) -> tuple[dict[str, EverydayObject], dict[str, DemoModel]]:
+    """Write ``models/`` (each model in its own frame) and build the demonstration models
+    of the everyday objects and the primitives."""
     everyday = {name: make_object(name) for name in names}
-    models: dict[str, _Model] = {}
+    models: dict[str, DemoModel] = {}
     for name, obj in everyday.items():
         obj.to_obj(out / "models" / f"{name}.obj", centered=True)
-        models[name] = _model(name, obj.mesh)
+        models[name] = demo_model(name, obj.mesh)
     for pid in shapes:
         mesh = primitive_mesh(pid)
         mesh.export(out / "models" / f"{pid}.obj", file_type="obj", include_normals=False)
         lifted = mesh.copy()
         lifted.apply_translation([0.0, 0.0, -mesh.bounds[0, 2]])
-        models[pid] = _model(pid, lifted)
+        models[pid] = demo_model(pid, lifted)
+    return everyday, models
 
+
+def _draw_subjects(subjects: int, rng: np.random.Generator) -> list[Subject]:
+    """The subjects: a hand scale N(1, HAND_SCALE_SIGMA), clipped, and a seed each."""
     people = []
     for i in range(subjects):
         scale = float(np.clip(rng.normal(1.0, HAND_SCALE_SIGMA), *HAND_SCALE_RANGE))
-        people.append(_Subject(f"s{i + 1:02d}", scale, HandModel("right", scale),
-                               int(rng.integers(2**31))))
+        people.append(Subject(f"s{i + 1:02d}", scale, HandModel("right", scale),
+                              int(rng.integers(2**31))))
+    return people
 
+
+def _questionnaire(person: Subject) -> list[tuple[str, str, str, str]]:
+    """A subject's 78 answers (subject, shown first, shown second, chosen), drawn from its
+    own stream: the same answers whatever the trials."""
+    qrng = np.random.default_rng([person.rng_seed, 1])
+    perceived = {q: s + qrng.normal(0.0, GRASPABILITY_SUBJECT_SIGMA)
+                 for q, s in GRASPABILITY.items()}
+    answers = []
+    for a, b in combinations(PRIMITIVE_IDS, 2):  # 78 pairs, each once
+        ua = perceived[a] + qrng.normal(0.0, GRASPABILITY_ANSWER_SIGMA)
+        ub = perceived[b] + qrng.normal(0.0, GRASPABILITY_ANSWER_SIGMA)
+        first, second = (a, b) if qrng.random() < 0.5 else (b, a)  # shown in random order
+        answers.append((person.id, first, second, a if ua >= ub else b))
+    return answers
+
+
+@dataclass(frozen=True)
+class _Tables:
+    """One subject's own preference tables (Dirichlet draws around the ground truth)."""
+
+    shape: dict[str, dict[str, float]]  # primitive -> P(G | Q)
+    region: dict[tuple[str, str], dict[str, float]]  # (object, task) -> P(region)
+    grasp: dict[tuple[str, str, str], dict[str, float]]  # (object, task, region) -> P(G)
+
+
+def _subject_tables(everyday: dict[str, EverydayObject], names: list[str],
+                    prng: np.random.Generator) -> _Tables:
+    """Draw a subject's tables, in a fixed order (shapes, regions, grasps) from its stream."""
+    shape = {q: _subject_table(t, prng) for q, t in SHAPE_GRASPS.items()}
+    region = {(o, t): _subject_table(dict(everyday[o].part_preferences[t]), prng)
+              for o in names for t in TASKS}
+    grasps = {(o, t, r): _subject_table(task_grasp_table(everyday[o], t, r), prng)
+              for o in names for t in TASKS for r in everyday[o].regions}
+    return _Tables(shape, region, grasps)
+
+
+def _draw_trial(model: DemoModel, task: str, tables: _Tables, prng: np.random.Generator
+                ) -> tuple[str, Draw]:
+    """The study of a trial on ``model``, and its grasp type, region and approach."""
+    if model.name in SHAPE_GRASPS:
+        g = _choice(tables.shape[model.name], prng)
+        region = "middle" if "middle" in model.bounds else next(iter(model.bounds))
+        top_p = 0.3
+        study = "shape_study"
+    else:
+        region = _choice(tables.region[(model.name, task)], prng)
+        g = _choice(tables.grasp[(model.name, task, region)], prng)
+        top_p = 0.85 if model.lying else (0.5 if region == "top" and model.axis == 2 else 0.15)
+        study = "task_study"
+    approach = "top" if prng.random() < top_p else "side"
+    return study, Draw(task, g, region, approach)
+
+
+def _run_studies(people: list[Subject], everyday: dict[str, EverydayObject],
+                 models: dict[str, DemoModel], names: list[str], shapes: list[str],
+                 allocations: list[dict[str, NDArray]], rate: float
+                 ) -> tuple[dict[str, list[dict[str, NDArray]]], dict[str, list[Trial]],
+                            list[tuple[str, str, str, str]]]:
+    """Every subject's questionnaire and sessions: the trials' frames and draws per study."""
     rows: dict[str, list[dict[str, NDArray]]] = {"shape_study": [], "task_study": []}
-    meta: dict[str, list[_Trial]] = {"shape_study": [], "task_study": []}
+    meta: dict[str, list[Trial]] = {"shape_study": [], "task_study": []}
     answers = []
     trial_id = 0
-    allocations = [_shape_allocation(subjects, rng) for _ in range(sessions)]
     for k, person in enumerate(people):
         prng = np.random.default_rng(person.rng_seed)
         cache: dict = {}
-        # The subject's own tables.
-        shape_tables = {q: _subject_table(t, prng) for q, t in SHAPE_GRASPS.items()}
-        region_tables = {(o, t): _subject_table(dict(everyday[o].part_preferences[t]), prng)
-                         for o in names for t in TASKS}
-        grasp_tables = {(o, t, r): _subject_table(task_grasp_table(everyday[o], t, r), prng)
-                        for o in names for t in TASKS for r in everyday[o].regions}
-        # The questionnaire draws from its own stream: the same answers whatever the trials.
-        qrng = np.random.default_rng([person.rng_seed, 1])
-        perceived = {q: s + qrng.normal(0.0, GRASPABILITY_SUBJECT_SIGMA)
-                     for q, s in GRASPABILITY.items()}
-        for a, b in combinations(PRIMITIVE_IDS, 2):  # 78 pairs, each once
-            ua = perceived[a] + qrng.normal(0.0, GRASPABILITY_ANSWER_SIGMA)
-            ub = perceived[b] + qrng.normal(0.0, GRASPABILITY_ANSWER_SIGMA)
-            first, second = (a, b) if qrng.random() < 0.5 else (b, a)  # shown in random order
-            answers.append((person.id, first, second, a if ua >= ub else b))
+        tables = _subject_tables(everyday, names, prng)
+        answers += _questionnaire(person)
         for alloc in allocations:
             plan = [(q, SHAPE_STUDY_TASK) for q in shapes for _ in range(alloc[q][k])]
             plan += [(o, t) for o in names for t in TASKS]
             for obj_name, task in plan:
                 model = models[obj_name]
-                if obj_name in SHAPE_GRASPS:
-                    g = _choice(shape_tables[obj_name], prng)
-                    region = "middle" if "middle" in model.bounds else next(iter(model.bounds))
-                    top_p = 0.3
-                    study = "shape_study"
-                else:
-                    region = _choice(region_tables[(obj_name, task)], prng)
-                    g = _choice(grasp_tables[(obj_name, task, region)], prng)
-                    top_p = 0.85 if model.lying else (0.5 if region == "top" and
-                                                      model.axis == 2 else 0.15)
-                    study = "task_study"
-                approach = "top" if prng.random() < top_p else "side"
-                frames, aperture, d_v = _trial_frames(model, person, task, g, region, approach,
-                                                      float(rate), prng, cache)
+                study, draw = _draw_trial(model, task, tables, prng)
+                frames, aperture, d_v = simulate_trial(model, person, draw, rate, prng, cache)
                 frames["trial"] = np.full(len(frames["t"]), trial_id)
                 rows[study].append(frames)
-                meta[study].append(_Trial(trial_id, person.id, obj_name, task, g, region,
-                                          approach, aperture, d_v))
+                meta[study].append(Trial(trial_id, person.id, obj_name, task, draw.grasp,
+                                         draw.region, draw.approach, aperture, d_v))
                 trial_id += 1
+    return rows, meta, answers
 
+
+def _write_logs(out: Path, rows: dict[str, list[dict[str, NDArray]]],
+                meta: dict[str, list[Trial]], log_format: str) -> tuple[list[Path], int]:
+    """``logs/<study>.<format>`` of the studies that ran; their paths and frame count."""
     logs = []
     n_frames = 0
     for study in ("shape_study", "task_study"):
@@ -850,28 +489,30 @@ def generate_demonstrations(
         else:
             frame.to_csv(path, index=False, float_format="%.6g")
         logs.append(path)
+    return logs, n_frames
+
+
+def _write_tables(out: Path, answers: list[tuple[str, str, str, str]],
+                  meta: dict[str, list[Trial]], log_format: str) -> tuple[Path, Path]:
+    """``questionnaire.csv`` and ``trials.csv`` (each trial with the log that holds it,
+    for ``graspkb replay LOG --trial ID``)."""
+    import pandas as pd
+
     questionnaire = out / "questionnaire.csv"
     pd.DataFrame(answers, columns=["subject", "primitive_a", "primitive_b", "choice"]).to_csv(
         questionnaire, index=False)
-    # Each trial with the log file that holds it (graspkb replay LOG --trial ID).
     trial_rows = [{"trial": t.trial, "log": f"logs/{study}.{log_format}",
                    **{k: v for k, v in asdict(t).items() if k != "trial"}}
                   for study, trials in meta.items() for t in trials]
     trials_csv = out / "trials.csv"
     pd.DataFrame(trial_rows).to_csv(trials_csv, index=False)
-    truth = _ground_truth(everyday, names, people, meta, seed, sessions, rate)
-    gt_path = out / "ground_truth.json"
-    gt_path.write_text(json.dumps(truth, indent=1, sort_keys=False))
-    seconds = time.perf_counter() - start
-    logger.info("generated %d trials (%d frames) in %.1f s", len(trial_rows), n_frames, seconds)
-    return DemoSet(out, tuple(logs), questionnaire, out / "models", gt_path, trials_csv,
-                   len(trial_rows), n_frames, seconds)
+    return questionnaire, trials_csv
 
 
 _LABEL_COLUMNS = ("subject", "object", "task", "grasp", "region")
 
 
-def _frames_table(rows: list[dict[str, NDArray]], meta: list[_Trial]):
+def _frames_table(rows: list[dict[str, NDArray]], meta: list[Trial]):
     import pandas as pd
 
     lengths = [len(r["t"]) for r in rows]
@@ -890,17 +531,11 @@ def _frames_table(rows: list[dict[str, NDArray]], meta: list[_Trial]):
     return frame
 
 
-def _ground_truth(everyday, names, people, meta, seed, sessions, rate) -> dict[str, Any]:
-    shape_counts: dict[str, int] = {}
-    for t in meta["shape_study"]:
-        shape_counts[t.object] = shape_counts.get(t.object, 0) + 1
-    psi: dict[str, list[float]] = {}
-    for study in meta.values():
-        for t in study:
-            psi.setdefault(t.grasp, []).append(t.d_v)
-    # Over the task study: the shape study's pick_lift trials follow P(G | Q) instead.
+def _grasp_given_task(everyday: dict[str, EverydayObject], names: list[str]
+                      ) -> dict[str, dict[str, float]]:
+    """``P(G | T)`` of the task study, objects equally likely, most likely grasp first."""
     n_obj = len(names)
-    grasp_given_task = {}
+    out = {}
     for task in TASKS:
         acc: dict[str, float] = {}
         for o in names:
@@ -908,9 +543,15 @@ def _ground_truth(everyday, names, people, meta, seed, sessions, rate) -> dict[s
             for r, pr in obj.part_preferences[task].items():
                 for g, pg in task_grasp_table(obj, task, r).items():
                     acc[g] = acc.get(g, 0.0) + pr * pg / n_obj
-        grasp_given_task[task] = dict(sorted(acc.items(), key=lambda kv: -kv[1]))
-    # What a learner counting every logged trial by its task recovers: the task study's
-    # P(G | T) mixed, for SHAPE_STUDY_TASK, with the shape study's P(G | Q) by trial counts.
+        out[task] = dict(sorted(acc.items(), key=lambda kv: -kv[1]))
+    return out
+
+
+def _grasp_given_task_logged(meta: dict[str, list[Trial]], shape_counts: dict[str, int],
+                             grasp_given_task: dict[str, dict[str, float]]
+                             ) -> dict[str, dict[str, float]]:
+    """What a learner counting every logged trial by its task recovers: the task study's
+    P(G | T) mixed, for SHAPE_STUDY_TASK, with the shape study's P(G | Q) by trial counts."""
     n_task = {t: sum(1 for m in meta["task_study"] if m.task == t) for t in TASKS}
     logged = {}
     for task in TASKS:
@@ -923,6 +564,23 @@ def _ground_truth(everyday, names, people, meta, seed, sessions, rate) -> dict[s
         if total > 0:
             logged[task] = dict(sorted(((g, v / total) for g, v in acc.items()),
                                        key=lambda kv: -kv[1]))
+    return logged
+
+
+def _ground_truth(everyday: dict[str, EverydayObject], names: list[str],
+                  people: list[Subject], meta: dict[str, list[Trial]], seed: int,
+                  sessions: int, rate: float) -> dict[str, Any]:
+    """The content of ``ground_truth.json``: the generating tables and what was drawn."""
+    shape_counts: dict[str, int] = {}
+    for t in meta["shape_study"]:
+        shape_counts[t.object] = shape_counts.get(t.object, 0) + 1
+    psi: dict[str, list[float]] = {}
+    for study in meta.values():
+        for t in study:
+            psi.setdefault(t.grasp, []).append(t.d_v)
+    # Over the task study: the shape study's pick_lift trials follow P(G | Q) instead.
+    grasp_given_task = _grasp_given_task(everyday, names)
+    logged = _grasp_given_task_logged(meta, shape_counts, grasp_given_task)
     return {
         "graspkb": "demonstration-ground-truth",
         "version": 1,

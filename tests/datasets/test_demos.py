@@ -147,7 +147,7 @@ def test_trials_csv_names_the_log_of_each_trial(small_set):
 
 
 def test_overwrite_replaces_only_what_it_wrote(tmp_path):
-    from graspkb.datasets.demos import DEMO_MANIFEST, demo_set_contents
+    from graspkb.datasets.demo_set import DEMO_MANIFEST, demo_set_contents
 
     a = generate_demonstrations(tmp_path / "a", subjects=1, objects=["can"], primitives=[])
     manifest = json.loads((a.out_dir / DEMO_MANIFEST).read_text())

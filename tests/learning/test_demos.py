@@ -1,4 +1,4 @@
-"""learning.learn on a small seeded set of engineer D's simulated demonstrations."""
+"""learning.learn on a small seeded set of the simulated demonstrations (datasets.demos)."""
 
 from __future__ import annotations
 
@@ -6,17 +6,16 @@ import json
 
 import pytest
 
+from graspkb.datasets.demos import generate_demonstrations
 from graspkb.kb import KnowledgeBase
 from graspkb.learning import learn
-
-demos = pytest.importorskip("graspkb.datasets.demos")
 
 
 @pytest.fixture(scope="module")
 def demo_set(tmp_path_factory):
     out = tmp_path_factory.mktemp("demos") / "set"
-    return demos.generate_demonstrations(out, subjects=2, seed=3, objects=["mug"],
-                                         primitives=["cylinder", "box"])
+    return generate_demonstrations(out, subjects=2, seed=3, objects=["mug"],
+                                   primitives=["cylinder", "box"])
 
 
 def test_learner_recovers_the_generating_tables(demo_set, tmp_path):
