@@ -276,7 +276,22 @@ def render(
     world_T_object: ArrayLike | None = None,
     seed: int = 0,
 ) -> RenderedCloud:
-    """Render a cloud with the part each point came from; see :func:`render_cloud`."""
+    """Render a cloud with the part each point came from.
+
+    The ten options are :func:`render_cloud`'s, keyword-only, each with its default: one
+    call renders one scene, so an options object would only rename them.
+
+    Parameters
+    ----------
+    obj, camera, camera_T_world, view, noise, table, resolution, fov_y, world_T_object, seed
+        As :func:`render_cloud`.
+
+    Returns
+    -------
+    RenderedCloud
+        Points (n, 3) in the world frame (m), their colours, normals, the part hit and the
+        cameras.
+    """
     _check_choice(view, ("partial", "full"), "view")
     _check_choice(noise, ("none", "kinect"), "noise")
     res = tuple(int(r) for r in np.ravel(resolution))
@@ -293,27 +308,9 @@ def render(
     if view == "full" and (camera_T_world is not None or isinstance(camera, Camera)):
         raise ValueError("view='full' orbits the object from a camera position; give camera "
                          "as a position (3,) or None, not a pose")
-    if camera_T_world is not None:
-        pose = np.asarray(camera_T_world, dtype=float)
-        if pose.shape != (4, 4):
-            raise ValueError(f"camera_T_world must have shape (4, 4), got {pose.shape}")
-        poses = [np.linalg.inv(pose)]
-    elif isinstance(camera, Camera):
-        poses = [camera.world_T_camera]
+    if isinstance(camera, Camera) and camera_T_world is None:
         res, fov_y = camera.resolution, camera.fov_y
-    else:
-        if camera is None:
-            # 0.6 m in front of the object (on -x, the robot's side) and 0.4 m above the table.
-            position = np.array([target[0], target[1], 0.0]) + np.array(
-                constants.SENSOR_DEFAULT_OFFSET)
-        else:
-            position = np.asarray(camera, dtype=float)
-            if position.shape != (3,):
-                raise ValueError(f"camera position must have shape (3,), got {position.shape}")
-        if view == "full":
-            poses = [look_at(p, target) for p in _orbit(position, target)]
-        else:
-            poses = [look_at(position, target)]
+    poses = _camera_poses(camera, camera_T_world, view, target)
     rng = np.random.default_rng(seed)
     outputs, cameras = [], []
     for pose in poses:
@@ -324,6 +321,30 @@ def render(
     points, colors, parts, normals = (np.concatenate(x) for x in zip(*outputs, strict=True))
     logger.debug("rendered %d points from %d view(s)", len(points), len(poses))
     return RenderedCloud(points, colors.astype(np.uint8), parts, normals, tuple(cameras))
+
+
+def _camera_poses(camera: ArrayLike | Camera | None, camera_T_world: ArrayLike | None,
+                  view: str, target: NDArray[np.float64]) -> list[NDArray[np.float64]]:
+    """``world_T_camera`` of each view: the given pose or camera, else looking at ``target``
+    from the given or default position (or orbiting it for ``view="full"``)."""
+    if camera_T_world is not None:
+        pose = np.asarray(camera_T_world, dtype=float)
+        if pose.shape != (4, 4):
+            raise ValueError(f"camera_T_world must have shape (4, 4), got {pose.shape}")
+        return [np.linalg.inv(pose)]
+    if isinstance(camera, Camera):
+        return [camera.world_T_camera]
+    if camera is None:
+        # 0.6 m in front of the object (on -x, the robot's side) and 0.4 m above the table.
+        position = np.array([target[0], target[1], 0.0]) + np.array(
+            constants.SENSOR_DEFAULT_OFFSET)
+    else:
+        position = np.asarray(camera, dtype=float)
+        if position.shape != (3,):
+            raise ValueError(f"camera position must have shape (3,), got {position.shape}")
+    if view == "full":
+        return [look_at(p, target) for p in _orbit(position, target)]
+    return [look_at(position, target)]
 
 
 def _orbit(position: NDArray[np.float64], target: NDArray[np.float64]) -> list[NDArray]:
