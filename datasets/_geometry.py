@@ -9,10 +9,15 @@ the few thousand triangles the generators deal with.
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import Any
+
 import numpy as np
 import trimesh
 from numpy.typing import ArrayLike, NDArray
 from scipy.special import beta
+
+from graspkb.kb.files import atomic_write
 
 __all__ = [
     "box",
@@ -24,6 +29,7 @@ __all__ = [
     "superquadric_mesh",
     "superquadric_volume",
     "tube",
+    "write_obj",
 ]
 
 SECTIONS = 48  # facets around a solid of revolution: < 0.2 % radius error
@@ -36,6 +42,20 @@ def frustum(r0: float, r1: float, z0: float, z1: float,
     """Closed truncated cone about the z axis, radius ``r0`` at ``z0`` and ``r1`` at ``z1``.
 
     A cylinder is ``r0 == r1``; a cone has ``r1 == 0``.
+
+    Parameters
+    ----------
+    r0, r1 : float
+        Radii at the two ends, m.
+    z0, z1 : float
+        Heights of the two ends, m.
+    sections : int
+        Facets around the axis.
+
+    Returns
+    -------
+    trimesh.Trimesh
+        Closed, outward-wound, metres.
     """
     profile = [[0.0, z0], [r0, z0], [r1, z1], [0.0, z1]]
     if r1 == 0.0:
@@ -45,7 +65,26 @@ def frustum(r0: float, r1: float, z0: float, z1: float,
 
 def sphere_cap(rim_radius: float, depth: float, z0: float = 0.0, n: int = 12,
                sections: int = SECTIONS) -> trimesh.Trimesh:
-    """Solid spherical cap (a filled bowl) resting on ``z0``, flat face up at ``z0 + depth``."""
+    """Solid spherical cap (a filled bowl) resting on ``z0``, flat face up at ``z0 + depth``.
+
+    Parameters
+    ----------
+    rim_radius : float
+        Radius of the flat face, m.
+    depth : float
+        Height of the cap, m.
+    z0 : float
+        Height of its lowest point, m.
+    n : int
+        Profile points from the pole to the rim.
+    sections : int
+        Facets around the axis.
+
+    Returns
+    -------
+    trimesh.Trimesh
+        Closed, outward-wound, metres.
+    """
     rho = (rim_radius**2 + depth**2) / (2.0 * depth)  # radius of the sphere
     # Angle from the bottom pole up to the rim.
     alpha = np.arcsin(np.clip(rim_radius / rho, 0.0, 1.0))
@@ -58,7 +97,20 @@ def sphere_cap(rim_radius: float, depth: float, z0: float = 0.0, n: int = 12,
 
 
 def box(extents: ArrayLike, center: ArrayLike = (0.0, 0.0, 0.0)) -> trimesh.Trimesh:
-    """Axis-aligned box with full side lengths ``extents`` (m) centred on ``center``."""
+    """Axis-aligned box.
+
+    Parameters
+    ----------
+    extents : array_like, shape (3,)
+        Full side lengths, m.
+    center : array_like, shape (3,)
+        m.
+
+    Returns
+    -------
+    trimesh.Trimesh
+        Closed, outward-wound, metres.
+    """
     m = trimesh.creation.box(extents=np.asarray(extents, dtype=float))
     m.apply_translation(np.asarray(center, dtype=float))
     return m
@@ -66,7 +118,22 @@ def box(extents: ArrayLike, center: ArrayLike = (0.0, 0.0, 0.0)) -> trimesh.Trim
 
 def rounded_box(extents: ArrayLike, radius: float,
                 center: ArrayLike = (0.0, 0.0, 0.0)) -> trimesh.Trimesh:
-    """Box with edges rounded by ``radius``: the convex hull of eight corner spheres."""
+    """Box with edges rounded by ``radius``: the convex hull of eight corner spheres.
+
+    Parameters
+    ----------
+    extents : array_like, shape (3,)
+        Full side lengths, m.
+    radius : float
+        Edge radius, m (at most 0.49 of the shortest side).
+    center : array_like, shape (3,)
+        m.
+
+    Returns
+    -------
+    trimesh.Trimesh
+        Closed, outward-wound, metres.
+    """
     ext = np.asarray(extents, dtype=float)
     radius = float(min(radius, 0.49 * ext.min()))
     half = ext / 2.0 - radius
@@ -79,7 +146,20 @@ def rounded_box(extents: ArrayLike, radius: float,
 
 
 def ellipsoid(radii: ArrayLike, center: ArrayLike = (0.0, 0.0, 0.0)) -> trimesh.Trimesh:
-    """Ellipsoid with semi-axes ``radii`` (m) centred on ``center``."""
+    """Ellipsoid (a scaled icosphere).
+
+    Parameters
+    ----------
+    radii : array_like, shape (3,)
+        Semi-axes, m.
+    center : array_like, shape (3,)
+        m.
+
+    Returns
+    -------
+    trimesh.Trimesh
+        Closed, outward-wound, metres.
+    """
     m = trimesh.creation.icosphere(subdivisions=SPHERE_SUBDIVISIONS)
     m.apply_scale(np.asarray(radii, dtype=float))
     m.apply_translation(np.asarray(center, dtype=float))
@@ -118,11 +198,25 @@ def _signed_power(x: NDArray[np.float64], p: float) -> NDArray[np.float64]:
 
 def superquadric_mesh(scale: ArrayLike, eps: tuple[float, float], n_eta: int = 48,
                       n_omega: int = 64) -> trimesh.Trimesh:
-    """Closed mesh of the superquadric with semi-axes ``scale`` and exponents ``eps``.
+    """Closed mesh of a superquadric, centred on the origin.
 
     Uses the explicit parametrisation (the standard form, DESIGN.md)
     ``x = a1 cos(eta)^e1 cos(omega)^e2``, ``y = a2 cos(eta)^e1 sin(omega)^e2``,
-    ``z = a3 sin(eta)^e1`` with signed powers, centred on the origin.
+    ``z = a3 sin(eta)^e1`` with signed powers.
+
+    Parameters
+    ----------
+    scale : array_like, shape (3,)
+        Semi-axes (a1, a2, a3), m.
+    eps : tuple of float
+        Shape exponents (e1, e2).
+    n_eta, n_omega : int
+        Samples of latitude (poles included) and longitude.
+
+    Returns
+    -------
+    trimesh.Trimesh
+        Closed, outward-wound, metres.
     """
     a1, a2, a3 = np.asarray(scale, dtype=float)
     e1, e2 = float(eps[0]), float(eps[1])
@@ -153,7 +247,20 @@ def superquadric_mesh(scale: ArrayLike, eps: tuple[float, float], n_eta: int = 4
 
 
 def superquadric_volume(scale: ArrayLike, eps: tuple[float, float]) -> float:
-    """Volume ``2 a1 a2 a3 e1 e2 B(e1/2 + 1, e1) B(e2/2, e2/2)`` (DESIGN.md), m^3."""
+    """Volume ``2 a1 a2 a3 e1 e2 B(e1/2 + 1, e1) B(e2/2, e2/2)`` of a superquadric (DESIGN.md).
+
+    Parameters
+    ----------
+    scale : array_like, shape (3,)
+        Semi-axes, m.
+    eps : tuple of float
+        Shape exponents (e1, e2).
+
+    Returns
+    -------
+    float
+        m^3.
+    """
     a1, a2, a3 = np.asarray(scale, dtype=float)
     e1, e2 = eps
     return float(2 * a1 * a2 * a3 * e1 * e2 * beta(e1 / 2 + 1, e1) * beta(e2 / 2, e2 / 2))
@@ -167,10 +274,20 @@ def closest_point(mesh: trimesh.Trimesh, points: ArrayLike,
     The same result as ``trimesh.proximity.closest_point`` without its ``rtree``
     dependency (absent here).
 
+    Parameters
+    ----------
+    mesh : trimesh.Trimesh
+    points : array_like, shape (n, 3)
+        Same frame as the mesh, m.
+    chunk : int
+        (point, triangle) pairs per batch: bounds the memory.
+
     Returns
     -------
     closest : ndarray, shape (n, 3)
+        m.
     distance : ndarray, shape (n,)
+        m.
     triangle : ndarray, shape (n,)
         Index of the face holding each closest point.
     """
@@ -193,3 +310,25 @@ def closest_point(mesh: trimesh.Trimesh, points: ArrayLike,
         dist[lo:lo + k] = np.sqrt(d2[np.arange(k), best])
         face[lo:lo + k] = best
     return closest, dist, face
+
+
+def write_obj(mesh: trimesh.Trimesh, path: str | Path, **options: Any) -> Path:
+    """Write ``mesh`` as Wavefront OBJ, atomically (a reader never sees half a file).
+
+    Parameters
+    ----------
+    mesh : trimesh.Trimesh
+    path : path
+        Destination; its folder must exist.
+    **options
+        trimesh's OBJ options (``include_normals``, ``include_color``).
+
+    Returns
+    -------
+    Path
+    """
+    path = Path(path)
+    text = mesh.export(file_type="obj", **options)
+    with atomic_write(path, "wb") as fh:
+        fh.write(text.encode("utf-8"))
+    return path

@@ -60,6 +60,18 @@ def _read_manifest(out: Path) -> list[str]:
     return files
 
 
+def _listed(rel: str, listed: set[str]) -> bool:
+    """Whether ``rel`` is a listed file, or the temporary file ``kb.files.atomic_write``
+    was writing it to (``.<name>.<random>.part`` beside it) when the run was killed."""
+    if rel in listed:
+        return True
+    folder, _, name = rel.rpartition("/")
+    if not (name.startswith(".") and name.endswith(".part")):
+        return False
+    target = name[1:-len(".part")].rpartition(".")[0]
+    return (f"{folder}/{target}" if folder else target) in listed
+
+
 def _sort_entries(out: Path, listed: set[str] | None) -> tuple[list[Path], list[str]]:
     """The folder's files the manifest lists (``listed``; None: no manifest), and the
     others ('/'-separated names, a folder with a trailing '/'). Links count as foreign."""
@@ -70,12 +82,13 @@ def _sort_entries(out: Path, listed: set[str] | None) -> tuple[list[Path], list[
         if entry.name in _SUBFOLDERS and entry.is_dir() and not entry.is_symlink():
             for p in sorted(entry.iterdir()):
                 rel = f"{entry.name}/{p.name}"
-                if p.is_symlink() or not p.is_file() or listed is None or rel not in listed:
+                if p.is_symlink() or not p.is_file() or listed is None or \
+                        not _listed(rel, listed):
                     foreign.append(rel + ("/" if p.is_dir() else ""))
                 else:
                     files.append(p)
         elif not entry.is_symlink() and entry.is_file() and listed is not None and \
-                entry.name in listed:
+                _listed(entry.name, listed):
             files.append(entry)
         else:
             foreign.append(entry.name + ("/" if entry.is_dir() else ""))
@@ -107,7 +120,8 @@ def demo_set_contents(out_dir: str | Path) -> list[Path]:
     A set is a folder holding :data:`DEMO_MANIFEST` (``"graspkb": "demo-set"`` and the
     files the writer was about to write, each one of ``questionnaire.csv``, ``trials.csv``,
     ``ground_truth.json``, ``logs/`` ``shape_study`` or ``task_study`` ``.parquet`` or
-    ``.csv``, ``models/*.obj``) and nothing but those files (some may be missing: an
+    ``.csv``, ``models/*.obj``) and nothing but those files (some may be missing, and one
+    may be left as the ``.<name>.<random>.part`` temporary it was being written to: an
     interrupted run) and its ``logs`` and ``models`` folders. Names alone prove nothing (a
     folder of one's own ``models/cup.obj`` and ``questionnaire.csv``), so a folder without
     the manifest is refused, sets written before it existed too (delete those by hand).

@@ -84,6 +84,7 @@ from graspkb.datasets.demo_trial import (
 )
 from graspkb.datasets.objects import OBJECTS, EverydayObject, check_object_name, make_object
 from graspkb.kb import constants
+from graspkb.kb.files import atomic_write
 from graspkb.kb.vocabulary import FINGERS, GRASP_IDS, PRIMITIVE_IDS, TASKS, grasp, primitive
 from graspkb.synthesis.hand import HandModel
 
@@ -173,7 +174,15 @@ HAND_SCALE_RANGE = (0.88, 1.12)
 
 
 def log_columns() -> list[str]:
-    """The log columns of DESIGN.md, in order (``grasp`` and ``region`` last)."""
+    """The log columns of DESIGN.md, in order (``grasp`` and ``region`` last).
+
+    Returns
+    -------
+    list of str
+        ``trial, subject, object, task, t``, then per sensor (wrist, the five fingers)
+        ``x, y, z`` (m), ``roll, pitch, yaw`` (rad) and for the fingers ``force`` (N),
+        then the object's pose, ``grasp`` and ``region``.
+    """
     cols = ["trial", "subject", "object", "task", "t"]
     for prefix in ("wrist", *FINGERS):
         cols += [f"{prefix}_{s}" for s in ("x", "y", "z", "roll", "pitch", "yaw")]
@@ -184,7 +193,18 @@ def log_columns() -> list[str]:
 
 
 def primitive_mesh(primitive_id: str) -> trimesh.Trimesh:
-    """The shape shown to the subjects for a primitive: its prototype superquadric, centred."""
+    """The shape shown to the subjects for a primitive: its prototype superquadric, centred.
+
+    Parameters
+    ----------
+    primitive_id : str
+        One of the 13 primitives (``"cylinder"`` …).
+
+    Returns
+    -------
+    trimesh.Trimesh
+        Semi-axes :data:`PRIMITIVE_SCALES`, m.
+    """
     p = primitive(primitive_id)
     return geo.superquadric_mesh(PRIMITIVE_SCALES[p.id], p.eps)
 
@@ -247,8 +267,22 @@ def _shape_allocation(subjects: int, rng: np.random.Generator) -> dict[str, NDAr
     return out
 
 
-def task_grasp_table(obj, task: str, region: str) -> dict[str, float]:
-    """``P(G | task, object, region)``: the region's grasp table reweighted for the task."""
+def task_grasp_table(obj: EverydayObject, task: str, region: str) -> dict[str, float]:
+    """``P(G | task, object, region)``: the region's grasp table reweighted for the task.
+
+    Parameters
+    ----------
+    obj : EverydayObject
+    task : str
+        A task of :data:`kb.vocabulary.TASKS`.
+    region : str
+        One of ``obj.regions``.
+
+    Returns
+    -------
+    dict of str to float
+        Grasp id -> probability (summing to 1), weighted by :data:`TASK_CLASS_WEIGHT`.
+    """
     weights = {g: p * TASK_CLASS_WEIGHT[task][grasp(g).grasp_class]
                for g, p in obj.grasp_preferences[region].items()}
     total = sum(weights.values())
@@ -353,7 +387,8 @@ def generate_demonstrations(
     questionnaire, trials_csv = _write_tables(out, answers, meta, log_format)
     truth = _ground_truth(everyday, names, people, meta, seed, sessions, rate)
     gt_path = out / "ground_truth.json"
-    gt_path.write_text(json.dumps(truth, indent=1, sort_keys=False))
+    with atomic_write(gt_path, "w") as fh:
+        fh.write(json.dumps(truth, indent=1, sort_keys=False))
     n_trials = sum(len(m) for m in meta.values())
     seconds = time.perf_counter() - start
     logger.info("generated %d trials (%d frames) in %.1f s", n_trials, n_frames, seconds)
@@ -372,7 +407,7 @@ def _write_models(out: Path, names: list[str], shapes: list[str]
         models[name] = demo_model(name, obj.mesh)
     for pid in shapes:
         mesh = primitive_mesh(pid)
-        mesh.export(out / "models" / f"{pid}.obj", file_type="obj", include_normals=False)
+        geo.write_obj(mesh, out / "models" / f"{pid}.obj", include_normals=False)
         lifted = mesh.copy()
         lifted.apply_translation([0.0, 0.0, -mesh.bounds[0, 2]])
         models[pid] = demo_model(pid, lifted)
@@ -485,9 +520,11 @@ def _write_logs(out: Path, rows: dict[str, list[dict[str, NDArray]]],
         if log_format == "parquet":
             # Dictionary-encode the label columns only: pyarrow's attempt on the noisy
             # float columns (all values distinct) takes 85 % of the write time for nothing.
-            frame.to_parquet(path, index=False, use_dictionary=list(_LABEL_COLUMNS))
+            with atomic_write(path, "wb") as fh:
+                frame.to_parquet(fh, index=False, use_dictionary=list(_LABEL_COLUMNS))
         else:
-            frame.to_csv(path, index=False, float_format="%.6g")
+            with atomic_write(path, "w", newline="") as fh:
+                frame.to_csv(fh, index=False, float_format="%.6g")
         logs.append(path)
     return logs, n_frames
 
@@ -499,13 +536,15 @@ def _write_tables(out: Path, answers: list[tuple[str, str, str, str]],
     import pandas as pd
 
     questionnaire = out / "questionnaire.csv"
-    pd.DataFrame(answers, columns=["subject", "primitive_a", "primitive_b", "choice"]).to_csv(
-        questionnaire, index=False)
+    with atomic_write(questionnaire, "w", newline="") as fh:
+        pd.DataFrame(answers, columns=["subject", "primitive_a", "primitive_b", "choice"]
+                     ).to_csv(fh, index=False)
     trial_rows = [{"trial": t.trial, "log": f"logs/{study}.{log_format}",
                    **{k: v for k, v in asdict(t).items() if k != "trial"}}
                   for study, trials in meta.items() for t in trials]
     trials_csv = out / "trials.csv"
-    pd.DataFrame(trial_rows).to_csv(trials_csv, index=False)
+    with atomic_write(trials_csv, "w", newline="") as fh:
+        pd.DataFrame(trial_rows).to_csv(fh, index=False)
     return questionnaire, trials_csv
 
 

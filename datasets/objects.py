@@ -44,6 +44,7 @@ import numpy as np
 import trimesh
 from numpy.typing import ArrayLike, NDArray
 
+from graspkb.datasets._geometry import write_obj
 from graspkb.datasets.catalogue import BUILDERS, OBJECTS, Dimensions, ObjectSpec
 from graspkb.datasets.regions import AXIS_NAMES, major_axis, region_bounds, region_labels
 from graspkb.kb.vocabulary import GRASP_IDS, REGIONS, TASKS
@@ -75,7 +76,7 @@ class ObjectPart:
     name : str
         E.g. ``"neck"``, ``"handle"``.
     region : str
-            Region label (``top``/``middle``/``bottom``/``whole``) as Eq. 6 segments the
+        Region label (``top``/``middle``/``bottom``/``whole``) as Eq. 6 segments the
         object standing (module docstring).
     mesh : trimesh.Trimesh
         Visual mesh of the part in the object's frame (table z = 0), m.
@@ -175,12 +176,33 @@ class EverydayObject:
         return region_bounds(float(self.bounds[0, a]), float(self.bounds[1, a]))
 
     def region_of(self, points: ArrayLike) -> NDArray[np.str_]:
-        """Region label of each point (object frame, m), shape (n,)."""
+        """Region label of each point.
+
+        Parameters
+        ----------
+        points : array_like, shape (n, 3)
+            Object frame, m.
+
+        Returns
+        -------
+        ndarray of str, shape (n,)
+            ``top``, ``middle``, ``bottom`` or ``whole``.
+        """
         pts = np.asarray(points, dtype=float).reshape(-1, 3)
         return region_labels(pts[:, self.major_axis], self.regions)
 
     def part(self, name: str) -> ObjectPart:
-        """The part called ``name``."""
+        """The part called ``name``.
+
+        Parameters
+        ----------
+        name : str
+            E.g. ``"handle"``; an unknown name raises ``ValueError`` listing the parts.
+
+        Returns
+        -------
+        ObjectPart
+        """
         for p in self.parts:
             if p.name == name:
                 return p
@@ -238,10 +260,16 @@ class EverydayObject:
 
         Parameters
         ----------
+        path : path
+            Destination; its folder is created.
         centered : bool
             False (default): the object's own frame (table z = 0). True: shifted so the
             origin is the surface centroid, the frame of a demonstration ``models/``
             file (DESIGN.md).
+
+        Returns
+        -------
+        Path
         """
         path = Path(path)
         mesh = self.mesh.copy()
@@ -250,8 +278,7 @@ class EverydayObject:
         # OBJ carries colour per vertex: give each vertex its part's colour.
         mesh.visual.vertex_colors = mesh.visual.vertex_colors
         path.parent.mkdir(parents=True, exist_ok=True)
-        mesh.export(path, file_type="obj", include_color=True, include_normals=False)
-        return path
+        return write_obj(mesh, path, include_color=True, include_normals=False)
 
     def to_urdf(self, path: str | Path) -> Path:
         """Write a pybullet-loadable URDF with its mesh files beside it.
@@ -259,7 +286,18 @@ class EverydayObject:
         One link whose frame is the object frame (table z = 0, centred at x = y = 0);
         a ``<visual>`` per part with its colour; a ``<collision>`` per convex piece (each
         written as its convex hull, so pybullet's convex-hull loading is exact); mass and
-        inertia about the centre of mass from the part densities.
+        inertia about the centre of mass from the part densities. Written with
+        :mod:`synthesis.urdf`'s writer, numbers to :data:`URDF_DIGITS` digits.
+
+        Parameters
+        ----------
+        path : path
+            Destination, ``*.urdf``; the mesh files ``<stem>_visual_<i>_<part>.obj`` and
+            ``<stem>_collision_<k>.obj`` go beside it.
+
+        Returns
+        -------
+        Path
         """
         path = Path(path)
         if path.suffix.lower() != ".urdf":
@@ -270,13 +308,13 @@ class EverydayObject:
         visuals, collisions = [], []
         for i, part in enumerate(self.parts):
             fname = f"{stem}_visual_{i}_{part.name}.obj"
-            part.mesh.export(path.parent / fname, file_type="obj", include_normals=False)
+            write_obj(part.mesh, path.parent / fname, include_normals=False)
             rgba = (*(c / 255.0 for c in part.color), 1.0)
             visuals.append(UrdfShape("mesh", {"filename": fname, "scale": (1, 1, 1)},
                                      name=part.name, material=(f"{self.name}_{part.name}", rgba)))
         for k, (part, piece) in enumerate((p, c) for p in self.parts for c in p.convex_pieces):
             fname = f"{stem}_collision_{k}.obj"
-            piece.convex_hull.export(path.parent / fname, file_type="obj", include_normals=False)
+            write_obj(piece.convex_hull, path.parent / fname, include_normals=False)
             collisions.append(UrdfShape("mesh", {"filename": fname, "scale": (1, 1, 1)},
                                         name=f"{part.name}_{k}"))
         robot = urdf_robot(self.name)
@@ -287,7 +325,14 @@ class EverydayObject:
         return write_urdf(path, robot)
 
     def summary(self) -> dict[str, Any]:
-        """Name, extents (m), mass (kg), parts with their regions: for tables and JSON."""
+        """The object in a few JSON-ready numbers, for tables.
+
+        Returns
+        -------
+        dict
+            ``name``, ``extents`` (m, 3 numbers), ``mass`` (kg), ``major_axis`` (``"x"``,
+            ``"y"`` or ``"z"``) and ``parts`` (part -> region).
+        """
         return {
             "name": self.name,
             "extents": [round(float(e), 4) for e in self.extents],
@@ -307,7 +352,19 @@ WHOLE_SPAN = 0.85  # a part this long (fraction of the major axis) is labelled `
 
 
 def check_object_name(name: str) -> str:
-    """Canonical object name, or ``ValueError`` listing the valid ones."""
+    """Canonical object name, or ``ValueError`` listing the valid ones.
+
+    Parameters
+    ----------
+    name : str
+        A kind of :data:`OBJECTS`, any case, ``-`` or space for ``_``, or an alias
+        (``"wii-mote"``, ``"cat"``, ``"rubiks cube"`` …).
+
+    Returns
+    -------
+    str
+        The name in :data:`OBJECTS`.
+    """
     key = str(name).strip().lower().replace("-", "_").replace(" ", "_")
     aliases = {"wii_mote": "wiimote", "wii_nunchuck": "nunchuck", "cat": "wooden_cat",
                "spray": "spray_bottle", "rubik": "rubik_cube", "rubiks_cube": "rubik_cube"}
@@ -335,8 +392,18 @@ def _normalise(table: Mapping[str, float], keep: set[str] | None = None) -> dict
 
 
 def object_names(objects: str | Sequence[str] = "all") -> list[str]:
-    """``"all"`` (every bundled kind, in :data:`OBJECTS` order) or the given names,
-    checked: an unknown name raises ``ValueError`` listing the bundled ones."""
+    """The object names a command works on, checked.
+
+    Parameters
+    ----------
+    objects : "all" or sequence of str
+        ``"all"``: every bundled kind, in :data:`OBJECTS` order; else exact names (an
+        unknown one raises ``ValueError`` listing the bundled ones).
+
+    Returns
+    -------
+    list of str
+    """
     names = list(OBJECTS) if objects == "all" else list(objects)
     unknown = [n for n in names if n not in OBJECTS]
     if unknown:

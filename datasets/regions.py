@@ -25,6 +25,16 @@ def major_axis(extents: ArrayLike) -> int:
     because a faceted sphere's extents differ by a few hundredths of a millimetre. The
     ground truth here is computed from the exact mesh bounds on purpose, independently of
     the segmentation code it is used to test.
+
+    Parameters
+    ----------
+    extents : array_like, shape (3,)
+        Extents along x, y, z, m.
+
+    Returns
+    -------
+    int
+        0, 1 or 2.
     """
     ext = np.asarray(extents, dtype=float)
     best = ext.max()
@@ -41,6 +51,12 @@ def region_bounds(lo: float, hi: float) -> dict[str, tuple[float, float]]:
     ----------
     lo, hi : float
         Minimum and maximum coordinate of the object along its major axis, m.
+
+    Returns
+    -------
+    dict of str to tuple of float
+        ``top``, ``middle`` and ``bottom`` (7 cm or longer: quarters and the middle half),
+        ``top`` and ``bottom`` halves (5 to 7 cm) or ``whole``; (low, high) in m.
     """
     length = hi - lo
     if length >= constants.SEGMENT_THREE_PARTS_MIN_LENGTH:  # Eq. 6, first case; Eqs. 7-8
@@ -53,7 +69,20 @@ def region_bounds(lo: float, hi: float) -> dict[str, tuple[float, float]]:
 
 
 def region_labels(coords: ArrayLike, bounds: Mapping[str, tuple[float, float]]) -> NDArray[np.str_]:
-    """Region of each coordinate along the major axis (Eqs. 3-5), as strings."""
+    """Region of each coordinate along the major axis (Eqs. 3-5).
+
+    Parameters
+    ----------
+    coords : array_like, shape (...)
+        Coordinates along the major axis, m.
+    bounds : mapping of str to tuple of float
+        From :func:`region_bounds`.
+
+    Returns
+    -------
+    ndarray of str, shape (...)
+        A coordinate on a boundary belongs to the end region (``top`` or ``bottom``).
+    """
     c = np.asarray(coords, dtype=float)
     if "whole" in bounds:
         return np.full(c.shape, "whole", dtype="<U6")

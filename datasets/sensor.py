@@ -44,7 +44,19 @@ NEAR = 0.05  # m: nearest depth the rasteriser keeps
 
 
 def look_at(position: ArrayLike, target: ArrayLike) -> NDArray[np.float64]:
-    """``world_T_camera`` of an optical-frame camera at ``position`` looking at ``target``."""
+    """Pose of an optical-frame camera at ``position`` looking at ``target``.
+
+    Parameters
+    ----------
+    position, target : array_like, shape (3,)
+        World frame, m; they must differ.
+
+    Returns
+    -------
+    ndarray, shape (4, 4)
+        ``world_T_camera`` (z forward, x right, y down; image "up" is +z of the world, or
+        +x when looking straight down or up).
+    """
     pos = np.asarray(position, dtype=float).reshape(3)
     tgt = np.asarray(target, dtype=float).reshape(3)
     forward = tgt - pos
@@ -89,6 +101,7 @@ class Camera:
 
     @property
     def position(self) -> NDArray[np.float64]:
+        """Optical centre (3,) in the world frame, m."""
         return self.world_T_camera[:3, 3]
 
 

@@ -137,12 +137,12 @@ class HandModel:
 
     @cached_property
     def lower(self) -> NDArray[np.float64]:
-        """Lower limits (n,) in joint_names order."""
+        """Lower limits (n,) in joint_names order, rad."""
         return np.array([j.lower for j in self.joints])
 
     @cached_property
     def upper(self) -> NDArray[np.float64]:
-        """Upper limits (n,) in joint_names order."""
+        """Upper limits (n,) in joint_names order, rad."""
         return np.array([j.upper for j in self.joints])
 
     @cached_property
@@ -168,7 +168,18 @@ class HandModel:
 
     # ------------------------------------------------------------------ kinematics
     def as_vector(self, q: Mapping[str, float] | ArrayLike) -> NDArray[np.float64]:
-        """Joint vector(s) (..., n) from a dict (missing joints = 0) or an array."""
+        """Joint vector(s) from a dict (missing joints = 0) or an array, checked.
+
+        Parameters
+        ----------
+        q : dict or ndarray, shape (n,) or (..., n)
+            Joint angles (rad) in :attr:`joint_names` order, or ``{joint name: angle}``.
+
+        Returns
+        -------
+        ndarray, shape (n,) or (..., n)
+            rad, :attr:`joint_names` order.
+        """
         if isinstance(q, Mapping):
             unknown = set(q) - set(self.joint_names)
             if unknown:
@@ -182,12 +193,34 @@ class HandModel:
         return arr
 
     def as_dict(self, q: ArrayLike) -> dict[str, float]:
-        """Joint vector (n,) -> {joint name: angle}."""
+        """Joint vector -> ``{joint name: angle}``.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            rad, :attr:`joint_names` order.
+
+        Returns
+        -------
+        dict of str to float
+            rad.
+        """
         arr = self.as_vector(q)
         return {n: float(v) for n, v in zip(self.joint_names, arr, strict=True)}
 
     def clip(self, q: ArrayLike) -> NDArray[np.float64]:
-        """Joint vector(s) clipped to the limits."""
+        """Joint vector(s) clipped to the limits.
+
+        Parameters
+        ----------
+        q : dict or ndarray, shape (n,) or (..., n)
+            Joint angles (rad) in :attr:`joint_names` order, or ``{joint name: angle}``.
+
+        Returns
+        -------
+        ndarray, shape (n,) or (..., n)
+            rad, within [:attr:`lower`, :attr:`upper`].
+        """
         return np.clip(self.as_vector(q), self.lower, self.upper)
 
     def link_poses(self, q: Mapping[str, float] | ArrayLike) -> dict[str, NDArray]:
@@ -223,44 +256,118 @@ class HandModel:
         return {f: poses[f"{f}_tip"] for f in FINGERS}
 
     def fingertip_positions(self, q: Mapping[str, float] | ArrayLike) -> NDArray:
-        """Fingertip positions (..., 5, 3) in FINGERS order, hand frame, metres."""
+        """Fingertip pad centres in FINGERS order.
+
+        Parameters
+        ----------
+        q : dict or ndarray, shape (n,) or (..., n)
+            Joint angles (rad) in :attr:`joint_names` order, or ``{joint name: angle}``.
+
+        Returns
+        -------
+        ndarray, shape (..., 5, 3)
+            Hand frame, metres.
+        """
         tips = self.fingertip_poses(q)
         return np.stack([tips[f][..., :3, 3] for f in FINGERS], axis=-2)
 
     # ------------------------------------------------------------------ postures
     def neutral_posture(self) -> NDArray[np.float64]:
-        """The flat open hand (all zeros, the thumb adducted in the palm plane)."""
+        """The flat open hand (all zeros, the thumb adducted in the palm plane).
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            rad.
+        """
         return np.zeros(len(self.joint_names))
 
     def pregrasp_posture(self, grasp_id: str) -> NDArray[np.float64]:
-        """Open pre-shape (n,) of a grasp type: the posture the hand approaches with."""
+        """Open pre-shape of a grasp type: the posture the hand approaches with.
+
+        Parameters
+        ----------
+        grasp_id : str
+            Grasp type, ``"g1"`` … ``"g33"`` (or its number).
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            rad, :attr:`joint_names` order.
+        """
         return self._posture(grasp_id).open.copy()
 
     def closing_synergy(self, grasp_id: str) -> NDArray[np.float64]:
-        """Joint direction (n,) that closes the pre-shape into the grasp (rad per unit).
+        """Joint direction that closes the pre-shape into the grasp.
 
         ``pregrasp_posture + s * closing_synergy`` for s in [0, 1] runs from the open
         pre-shape to the fully closed grasp; fingers outside the grasp have zero entries.
+
+        Parameters
+        ----------
+        grasp_id : str
+            Grasp type, ``"g1"`` … ``"g33"`` (or its number).
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            rad per unit of closure fraction.
         """
         p = self._posture(grasp_id)
         return p.closed - p.open
 
     def active_fingers(self, grasp_id: str) -> tuple[str, ...]:
-        """Fingers that close onto the object in this grasp type (VF1 thumb, VF2, VF3)."""
+        """Fingers that close onto the object in this grasp type (VF1 thumb, VF2, VF3).
+
+        Parameters
+        ----------
+        grasp_id : str
+            Grasp type, ``"g1"`` … ``"g33"`` (or its number).
+
+        Returns
+        -------
+        tuple of str
+            In FINGERS order.
+        """
         return self._posture(grasp_id).active
 
     def synergy_postures(self, grasp_id: str, s: ArrayLike) -> NDArray[np.float64]:
-        """Postures (..., n) at closure fractions s (...) along the synergy, clipped."""
+        """Postures at closure fractions along the synergy, clipped to the limits.
+
+        Parameters
+        ----------
+        grasp_id : str
+            Grasp type, ``"g1"`` … ``"g33"`` (or its number).
+        s : array_like, shape (...)
+            Closure fractions, 0 = pre-shape, 1 = fully closed.
+
+        Returns
+        -------
+        ndarray, shape (..., n)
+            rad.
+        """
         p = self._posture(grasp_id)
         s = np.asarray(s, dtype=np.float64)[..., None]
         return self.clip(p.open + s * (p.closed - p.open))
 
     def aperture(self, grasp_id: str, q: Mapping[str, float] | ArrayLike) -> NDArray:
-        """Opening (...) of posture(s) q for a grasp type, metres.
+        """Opening of posture(s) ``q`` for a grasp type.
 
         Measured between the pad surfaces: pad opposition, thumb pad to the VF2 pads
         (mean); side opposition, thumb pad to the side of the VF2 middle phalanges; palm
         opposition, the VF2 pads to the palm surface at the palm centre.
+
+        Parameters
+        ----------
+        grasp_id : str
+            Grasp type, ``"g1"`` … ``"g33"`` (or its number).
+        q : dict or ndarray, shape (n,) or (..., n)
+            Joint angles (rad) in :attr:`joint_names` order, or ``{joint name: angle}``.
+
+        Returns
+        -------
+        ndarray, shape (...)
+            Metres, >= 0.
         """
         p = self._posture(grasp_id)
         poses = self.link_poses(q)
@@ -304,8 +411,19 @@ class HandModel:
         return (knuckle - thumb) * self.scale
 
     def max_aperture(self, grasp_id: str) -> float:
-        """Widest object (m) the grasp type can hold: the aperture of its pre-shape, and for
-        the wraps (palm opposition, abducted thumb) at most :attr:`wrap_max_aperture`."""
+        """Widest object the grasp type can hold: the aperture of its pre-shape, and for
+        the wraps (palm opposition, abducted thumb) at most :attr:`wrap_max_aperture`.
+
+        Parameters
+        ----------
+        grasp_id : str
+            Grasp type, ``"g1"`` … ``"g33"`` (or its number).
+
+        Returns
+        -------
+        float
+            Metres.
+        """
         s, a = self._aperture_curve(grasp_id)
         g = grasp(grasp_id)
         if g.opposition == "palm" and g.thumb == "abducted":
@@ -313,16 +431,39 @@ class HandModel:
         return float(a.max())
 
     def min_aperture(self, grasp_id: str) -> float:
-        """Thinnest object (m) the grasp type holds: the aperture at full closure."""
+        """Thinnest object the grasp type holds: the aperture at full closure.
+
+        Parameters
+        ----------
+        grasp_id : str
+            Grasp type, ``"g1"`` … ``"g33"`` (or its number).
+
+        Returns
+        -------
+        float
+            Metres.
+        """
         s, a = self._aperture_curve(grasp_id)
         return float(a.min())
 
     def closure_for_aperture(self, grasp_id: str, aperture: float) -> float:
-        """Closure fraction s in [0, 1] whose posture has the given aperture (m).
+        """Closure fraction whose posture has the given aperture.
 
         A 1-D search along the synergy (the aperture falls monotonically with s over the
         sampled curve; the first crossing is interpolated). Apertures outside
         [min_aperture, max_aperture] give s = 1 or s = 0.
+
+        Parameters
+        ----------
+        grasp_id : str
+            Grasp type, ``"g1"`` … ``"g33"`` (or its number).
+        aperture : float
+            Width of the object, metres, >= 0.
+
+        Returns
+        -------
+        float
+            s in [0, 1].
         """
         aperture = float(aperture)
         if not np.isfinite(aperture) or aperture < 0:
@@ -339,18 +480,43 @@ class HandModel:
         return float(s[k - 1] + t * (s[k] - s[k - 1]))
 
     def grasp_posture(self, grasp_id: str, aperture: float) -> NDArray[np.float64]:
-        """Closed posture (n,) of a grasp type around an object ``aperture`` metres wide."""
+        """Closed posture of a grasp type around an object ``aperture`` wide.
+
+        Parameters
+        ----------
+        grasp_id : str
+            Grasp type, ``"g1"`` … ``"g33"`` (or its number).
+        aperture : float
+            Width of the object, metres.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            rad, :attr:`joint_names` order.
+        """
         s = self.closure_for_aperture(grasp_id, aperture)
         return self.synergy_postures(grasp_id, s)
 
     def grasp_centre(self, grasp_id: str, aperture: float) -> NDArray[np.float64]:
-        """Where the held object's centre sits in the hand frame (3,), metres.
+        """Where the held object's centre sits in the hand frame.
 
         Pad and side opposition: midway between the thumb pad and the VF2 contacts of
         ``grasp_posture(grasp_id, aperture)``. Palm opposition: against the palm surface,
         ``aperture / 2`` in front of it, midway between the thumb's base and the VF2
         knuckles, so that the fingers wrap its far side and the thumb its near side.
         The executor aligns this point with the part centre.
+
+        Parameters
+        ----------
+        grasp_id : str
+            Grasp type, ``"g1"`` … ``"g33"`` (or its number).
+        aperture : float
+            Width of the object, metres.
+
+        Returns
+        -------
+        ndarray, shape (3,)
+            Hand frame, metres.
         """
         p = self._posture(grasp_id)
         q = self.grasp_posture(grasp_id, aperture)
@@ -381,7 +547,13 @@ class HandModel:
         return self._cache[key]
 
     def postures(self) -> dict[str, Posture]:
-        """Every grasp type's posture (for inspection and tests)."""
+        """Every grasp type's posture (for inspection and tests).
+
+        Returns
+        -------
+        dict of str to Posture
+            Grasp id -> its open and closed postures, active fingers and aperture measure.
+        """
         return {gid: self._posture(gid) for gid in GRASP_IDS}
 
 

@@ -122,3 +122,32 @@ def test_wraps_are_limited_by_the_thumb_base_and_the_knuckles(hand):
     assert hand.wrap_max_aperture == pytest.approx(0.063)
     assert hand.max_aperture("g3") == pytest.approx(0.063)
     assert hand.max_aperture("g27") > 0.1  # pad grasps are not wraps
+
+
+def test_hand_sizes_come_from_the_constants():
+    # kb.constants is the one source of the hand's sizes: the palm box and the fingers of
+    # the model are the feasibility volume's (palm 8.8 x 2.2 x 9.5 cm, fingers 9.6 cm).
+    for scale in (1.0, 1.1):
+        hand = HandModel("right", scale)
+        palm = next(link for link in hand.links if link.name == "palm")
+        np.testing.assert_allclose(palm.size, np.array([constants.HAND_PALM_WIDTH,
+                                                        constants.HAND_THICKNESS,
+                                                        constants.HAND_PALM_LENGTH]) * scale)
+        assert palm.link_T_shape[2, 3] == pytest.approx(hand.wrist_to_palm)  # centred there
+        assert hand.tip_radius == pytest.approx(constants.FINGERTIP_RADIUS * scale)
+    assert constants.HAND_FINGER_LENGTH == pytest.approx(0.096)
+    hand = HandModel("right")
+    tips = hand.link_poses(hand.neutral_posture())
+    # straight index: knuckle to the fingertip pad's far end = the finger length
+    knuckle = tips["index_knuckle"][2, 3]
+    assert tips["index_tip"][2, 3] + hand.tip_radius - knuckle == pytest.approx(
+        constants.HAND_FINGER_LENGTH)
+
+
+def test_chains_name_the_links_they_join(hand):
+    # each chain runs from the palm to the distal link, and distal_T_tip places the pad
+    # 0.026 - 0.009 = 0.017 m along the index's distal phalanx
+    chain = hand.chains["index"]
+    assert chain.joints[0].parent == "palm" and chain.joints[-1].child == "index_distal"
+    np.testing.assert_allclose(chain.distal_T_tip[:3, 3], [0.0, 0.0, 0.017], atol=1e-12)
+    assert [j.name for c in hand.chains.values() for j in c.joints] == list(hand.joint_names)

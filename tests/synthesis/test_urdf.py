@@ -3,7 +3,17 @@ import pybullet as p
 import pytest
 
 from graspkb.synthesis.hand import HandModel
-from graspkb.synthesis.urdf import hand_urdf, matrix_to_rpy, write_hand_urdf
+from graspkb.synthesis.urdf import (
+    UrdfShape,
+    add_joint,
+    add_link,
+    hand_urdf,
+    matrix_to_rpy,
+    urdf_robot,
+    urdf_text,
+    write_hand_urdf,
+    write_urdf,
+)
 
 
 @pytest.fixture
@@ -65,3 +75,45 @@ def test_matrix_to_rpy_round_trip(rng):
 def test_friction_validator():
     with pytest.raises(ValueError, match="friction must be"):
         hand_urdf(HandModel(), friction=-1.0)
+
+
+def test_writer_escapes_names_and_formats_numbers_to_the_documents_digits(tmp_path):
+    import xml.etree.ElementTree as ET
+
+    robot = urdf_robot('a<b & "c"')
+    T = np.eye(4)
+    T[:3, 3] = [1 / 3, -0.0, 2.0]
+    add_link(robot, "l&1", mass=0.5, inertia=[1e-3, 2e-3, 3e-3], inertial_T=T,
+             visuals=[UrdfShape("box", {"size": (0.1, 0.2, 0.3)}, T,
+                                material=("grey", (0.5, 0.5, 120 / 255, 1.0)))],
+             contact={"lateral_friction": 0.8}, digits=4)
+    add_joint(robot, "j", "revolute", "l&1", "l2", np.eye(4), axis=(0, 0, 1),
+              limit={"lower": -1.0, "upper": 1.0, "effort": 2.0, "velocity": 3.0}, digits=4)
+    text = urdf_text(robot)
+    assert text.startswith('<?xml version="1.0"?>\n<robot name="a&lt;b &amp; &quot;c&quot;">')
+    root = ET.fromstring(text.split("\n", 1)[1])
+    assert root.get("name") == 'a<b & "c"' and root.find("link").get("name") == "l&1"
+    origin = root.find("link/inertial/origin")
+    assert origin.get("xyz") == "0.3333 0 2" and origin.get("rpy") == "0 0 0"  # never -0
+    assert root.find("link/inertial/inertia").attrib == {
+        "ixx": "0.001", "ixy": "0", "ixz": "0", "iyy": "0.002", "iyz": "0", "izz": "0.003"}
+    assert root.find("link/visual/geometry/box").get("size") == "0.1 0.2 0.3"
+    assert root.find("link/visual/material/color").get("rgba") == "0.5 0.5 0.471 1"
+    assert root.find("link/contact/lateral_friction").get("value") == "0.8"
+    assert root.find("joint/limit").attrib == {"lower": "-1", "upper": "1", "effort": "2",
+                                               "velocity": "3"}
+    path = write_urdf(tmp_path / "r.urdf", robot)
+    assert path.read_text() == text and list(tmp_path.iterdir()) == [path]
+
+
+def test_hand_urdf_has_the_models_numbers(tmp_path):
+    import xml.etree.ElementTree as ET
+
+    hand = HandModel("left", 1.1)
+    root = ET.fromstring(hand_urdf(hand).split("\n", 1)[1])
+    joints = {j.get("name"): j for j in root.iter("joint")}
+    assert len(joints) == 22 + 5  # revolute + fixed fingertip joints
+    pip = next(j for j in hand.joints if j.name == "index_pip")
+    xyz = [float(v) for v in joints["index_pip"].find("origin").get("xyz").split()]
+    np.testing.assert_allclose(xyz, pip.parent_T_joint[:3, 3], atol=1e-9)  # 9 digits
+    assert joints["index_pip"].find("limit").get("upper") == "1.571"
