@@ -337,6 +337,9 @@ def generate_demonstrations(
 ) -> DemoSet:
     """Draw a demonstration data set (module docstring) into ``out_dir``.
 
+    The nine options are those of ``graspkb datasets demos``, one to one, each with its
+    default but ``out_dir``: an options object would only rename them.
+
     Parameters
     ----------
     out_dir : path

@@ -391,6 +391,9 @@ def render_cloud(
 ) -> tuple[NDArray[np.float64], NDArray[np.uint8]]:
     """Point cloud of an object on the table as a depth camera sees it.
 
+    The options are keyword-only, each with its default, and one call renders one scene:
+    an options object would only rename them (:func:`render` takes the same).
+
     Parameters
     ----------
     obj : EverydayObject or trimesh.Trimesh

@@ -363,7 +363,7 @@ FIT_LEVER_LENGTH = 0.2
 
 # ----------------------------------------------------------------- hand and simulation
 # Core Eq. 35: Delta W_H, the distance from the wrist to the centre of the palm, along the
-# hand frame's +z. Set for the Shadow-hand-sized model of synthesis/hand.py.
+# hand frame's +z. Set for the Shadow-hand-sized model of synthesis/hand/.
 HAND_WRIST_TO_PALM = 0.08  # m
 # Fingertip pad radius (m) of that hand, for feasibility rule 6 when synthesis.hand is absent.
 FINGERTIP_RADIUS = HAND_PHALANX_RADII[2]

@@ -153,6 +153,9 @@ def add_link(robot: ET.Element, name: str, *, mass: float, inertia: ArrayLike,
              digits: int = 6) -> ET.Element:
     """Add a ``<link>`` with its inertial, visuals, collisions and pybullet contact.
 
+    The keyword options are the link element's children, each optional but the mass and
+    inertia, so that a call reads as the URDF it writes.
+
     Parameters
     ----------
     robot : Element
@@ -205,6 +208,9 @@ def add_joint(robot: ET.Element, name: str, kind: str, parent: str, child: str,
               limit: Mapping[str, float] | None = None,
               dynamics: Mapping[str, float] | None = None, digits: int = 6) -> ET.Element:
     """Add a ``<joint>``.
+
+    The five positional arguments are what every URDF joint needs; the keyword options
+    are its optional children (``axis``, ``limit``, ``dynamics``), as in the file.
 
     Parameters
     ----------
