@@ -126,7 +126,7 @@ def thumb_base_clearance_z(scale: float = 1.0) -> float:
     return (WRIST_TO_PALM_BASE + THUMB_BASE[2] + RADII[0] + THUMB_CLEARANCE) * scale
 
 
-def rotation_about(axis: ArrayLike, angle: float) -> NDArray[np.float64]:
+def _rotation_about(axis: ArrayLike, angle: float) -> NDArray[np.float64]:
     """Rotation matrix about an axis (Rodrigues).
 
     Parameters
@@ -146,7 +146,7 @@ def rotation_about(axis: ArrayLike, angle: float) -> NDArray[np.float64]:
     return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
 
 
-def batched_rotation_about(axis: NDArray[np.float64], angle: NDArray[np.float64]) -> NDArray:
+def _batched_rotation_about(axis: NDArray[np.float64], angle: NDArray[np.float64]) -> NDArray:
     """Rotations about one unit axis by many angles (Rodrigues, vectorised).
 
     Parameters
@@ -351,7 +351,7 @@ def _thumb(s: float, links: list[LinkSpec]) -> FingerChain:
     rot = _thumb_joint("thumb_rot", "palm", "thumb_base", base, (0.0, 0.0, -1.0))
     links.append(LinkSpec("thumb_base", "thumb", "none", (), np.eye(4), SMALL_MASS * s**3))
     abd = _thumb_joint("thumb_abd", "thumb_base", "thumb_proximal",
-                       _pose(rotation=rotation_about((0.0, 1.0, 0.0), THUMB_REST_ANGLE)),
+                       _pose(rotation=_rotation_about((0.0, 1.0, 0.0), THUMB_REST_ANGLE)),
                        (0.0, 1.0, 0.0))
     r0 = RADII[0] * s * THUMB_RADIUS_FACTOR
     L = [v * s for v in THUMB_LENGTHS]
@@ -456,7 +456,7 @@ def forward_kinematics(chains: Mapping[str, FingerChain], qv: NDArray[np.float64
         for joint in chain:
             parent = out[joint.parent]
             joint_T_child = np.broadcast_to(np.eye(4), (*batch, 4, 4)).copy()
-            joint_T_child[..., :3, :3] = batched_rotation_about(joint.axis,
+            joint_T_child[..., :3, :3] = _batched_rotation_about(joint.axis,
                                                                 qv[..., index[joint.name]])
             out[joint.child] = parent @ joint.parent_T_joint @ joint_T_child
         out[f"{finger}_tip"] = out[chain[-1].child] @ distal_T_tip
