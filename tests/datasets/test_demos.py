@@ -18,6 +18,7 @@ from graspkb.datasets.demos import (
     log_columns,
 )
 from graspkb.kb.vocabulary import FINGERS, PRIMITIVE_IDS
+from graspkb.learning.logs import read_log
 
 
 @pytest.fixture(scope="module")
@@ -58,9 +59,8 @@ def test_logs_follow_the_design_schema(small_set):
         dt = frame.groupby("trial")["t"].diff().dropna()
         assert np.allclose(dt, 1 / 120)
         assert (frame.groupby("trial")["t"].min() == 0).all()
-    learning_logs = pytest.importorskip("graspkb.learning.logs")
     for path in small_set.logs:
-        log = learning_logs.read_log(path, strict=True)
+        log = read_log(path, strict=True)
         assert log.skipped == {}
 
 
@@ -232,7 +232,7 @@ def _tv(p: dict[str, float], q: dict[str, float]) -> float:
 
 
 def test_learning_recovers_the_generating_tables_better_with_more_trials(tmp_path):
-    learning = pytest.importorskip("learning")
+    from graspkb import learning
     from graspkb.kb.store import KnowledgeBase
 
     results = {}
