@@ -19,8 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from graspkb.datasets import OBJECTS, generate_demonstrations, make_object
+from graspkb.datasets import OBJECTS, make_object
 from graspkb.datasets.sensor import render
+from graspkb.synthesis.experiments import generate_demonstrations
 
 
 def _best(fn, repeat: int) -> float:

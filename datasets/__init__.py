@@ -1,4 +1,8 @@
-"""Everyday objects with known parts, a virtual depth sensor, simulated demonstrations."""
+"""Everyday objects with known parts, a virtual depth sensor, the bundled data files.
+
+The generators that drive the hand and the simulation (simulated demonstrations, the
+practice, the default KB's build) are experiments: :mod:`graspkb.synthesis.experiments`.
+"""
 
 from graspkb.kb._lazy import attach
 
@@ -7,14 +11,13 @@ _LAZY: dict[str, str] = {
     "OBJECTS": "graspkb.datasets.objects",
     "make_object": "graspkb.datasets.objects",
     "render_cloud": "graspkb.datasets.sensor",
-    "generate_demonstrations": "graspkb.datasets.demos",
     "EverydayObject": "graspkb.datasets.objects",
     "ObjectPart": "graspkb.datasets.objects",
     "Camera": "graspkb.datasets.sensor",
     "render": "graspkb.datasets.sensor",
-    "build_default_kb": "graspkb.datasets.default_kb",
-    "practice": "graspkb.datasets.practice",
     "object_names": "graspkb.datasets.objects",
+    "bundled_data_dir": "graspkb.kb.paths",
+    "default_kb_path": "graspkb.kb.paths",
 }
 
 __getattr__, __dir__, __all__ = attach(__name__, _LAZY)

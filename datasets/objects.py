@@ -47,8 +47,8 @@ from numpy.typing import ArrayLike, NDArray
 from graspkb.datasets._geometry import write_obj
 from graspkb.datasets.catalogue import BUILDERS, OBJECTS, Dimensions, ObjectSpec
 from graspkb.datasets.regions import AXIS_NAMES, major_axis, region_bounds, region_labels
+from graspkb.kb.urdf import UrdfShape, add_link, urdf_robot, write_urdf
 from graspkb.kb.vocabulary import GRASP_IDS, REGIONS, TASKS
-from graspkb.synthesis.urdf import UrdfShape, add_link, urdf_robot, write_urdf
 
 __all__ = [
     "OBJECTS",

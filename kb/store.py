@@ -52,7 +52,6 @@ from __future__ import annotations
 
 import contextlib
 import datetime as _dt
-import importlib.resources
 import json
 import logging
 import os
@@ -66,6 +65,7 @@ import numpy as np
 
 from . import constants
 from . import inference as inf
+from .paths import default_kb_path
 from .vocabulary import (
     GRASP_IDS,
     PRIMITIVE_IDS,
@@ -242,11 +242,6 @@ def _canonical(column: str) -> Callable[[Any], str] | None:
     if column == "hand":
         return check_hand
     return None
-
-
-def default_kb_path() -> Path:
-    """Path of the bundled default knowledge base (``datasets/data/default_kb.sqlite``)."""
-    return Path(str(importlib.resources.files("graspkb.datasets") / "data" / "default_kb.sqlite"))
 
 
 @dataclass(frozen=True)

@@ -202,7 +202,7 @@ def run_cloud(args: argparse.Namespace) -> int:
 
 
 def run_demos(args: argparse.Namespace) -> int:
-    from graspkb.datasets.demos import generate_demonstrations
+    from graspkb.synthesis.experiments.demos import generate_demonstrations
 
     # An existing folder is refused there, before anything is drawn or deleted.
     demo = generate_demonstrations(args.output, subjects=args.subjects, trials=args.trials,
@@ -217,7 +217,11 @@ def run_demos(args: argparse.Namespace) -> int:
 
 
 def run_build_default_kb(args: argparse.Namespace) -> int:
-    from graspkb.datasets.default_kb import build_default_kb, build_samples, default_kb_path
+    from graspkb.synthesis.experiments.default_kb import (
+        build_default_kb,
+        build_samples,
+        default_kb_path,
+    )
 
     path = default_kb_path() if args.output is None else Path(args.output)
     if args.output is not None:
@@ -231,8 +235,8 @@ def run_build_default_kb(args: argparse.Namespace) -> int:
 
 
 def run_practice(args: argparse.Namespace) -> int:
-    from graspkb.datasets.practice import practice
     from graspkb.kb.vocabulary import check_task
+    from graspkb.synthesis.experiments.practice import practice
 
     objects = "all" if args.objects == "all" else [s.strip() for s in args.objects.split(",")
                                                    if s.strip()]

@@ -217,8 +217,8 @@ def test_numeric_options_out_of_range_are_usage_errors(capsys):
     assert "argument --practice-instances: expected an integer >= 0, got '-1'" in err
     assert "argument --workers: expected an integer >= 1, got '-2'" in err
     # ... and the Python functions behind them, before any work
-    from graspkb.datasets.default_kb import build_default_kb
-    from graspkb.datasets.practice import practice
+    from graspkb.synthesis.experiments.default_kb import build_default_kb
+    from graspkb.synthesis.experiments.practice import practice
 
     with pytest.raises(ValueError, match="workers must be >= 1 .processes., got 0"):
         practice("x.sqlite", ["can"], 1, workers=0)

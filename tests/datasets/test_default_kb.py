@@ -5,10 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from graspkb.datasets.default_kb import build_default_kb, bundled_data_dir, default_kb_path
-from graspkb.datasets.demos import SHAPE_STUDY_DEMOS
 from graspkb.datasets.objects import OBJECTS
 from graspkb.kb.store import KnowledgeBase
+from graspkb.synthesis.experiments.default_kb import (
+    build_default_kb,
+    bundled_data_dir,
+    default_kb_path,
+)
+from graspkb.synthesis.experiments.demos import SHAPE_STUDY_DEMOS
 
 COUNT_TABLES = ("pair_counts", "region_counts", "task_primitive_counts",
                 "grasp_primitive_counts", "grasp_task_counts", "component_counts",
@@ -164,8 +168,8 @@ def test_bundled_rank_pool_practised_on_the_bundled_tables():
     import hashlib
     import json
 
-    from graspkb.datasets.practice import PRACTICE_SEED, tables_digest
     from graspkb.kb import constants as C
+    from graspkb.synthesis.experiments.practice import PRACTICE_SEED, tables_digest
 
     with _open() as kb:
         prov = kb.table("provenance")

@@ -11,14 +11,14 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 from graspkb.datasets._geometry import closest_point
-from graspkb.datasets.demos import (
+from graspkb.kb.vocabulary import FINGERS, PRIMITIVE_IDS
+from graspkb.learning.logs import read_log
+from graspkb.synthesis.experiments.demos import (
     SHAPE_GRASPS,
     SHAPE_STUDY_DEMOS,
     generate_demonstrations,
     log_columns,
 )
-from graspkb.kb.vocabulary import FINGERS, PRIMITIVE_IDS
-from graspkb.learning.logs import read_log
 
 
 @pytest.fixture(scope="module")

@@ -6,9 +6,9 @@ import json
 
 import pytest
 
-from graspkb.datasets.demos import generate_demonstrations
 from graspkb.kb import KnowledgeBase
 from graspkb.learning import learn
+from graspkb.synthesis.experiments.demos import generate_demonstrations
 
 
 @pytest.fixture(scope="module")

@@ -35,7 +35,7 @@ def test_closed_pipe_is_not_a_traceback():
 
 
 def test_output_folders_are_created(tmp_path, capsys):
-    from graspkb.datasets.default_kb import bundled_data_dir
+    from graspkb.synthesis.experiments.default_kb import bundled_data_dir
 
     cloud = bundled_data_dir() / "samples" / "bottle_partial.ply"
     out = tmp_path / "new" / "deeper" / "model.json"
@@ -56,7 +56,7 @@ def test_system_errors_read_as_the_file_and_the_reason(tmp_path, capsys, monkeyp
     import errno
     import os
 
-    from graspkb.datasets.default_kb import bundled_data_dir
+    from graspkb.synthesis.experiments.default_kb import bundled_data_dir
 
     out = tmp_path / "model.json"
 
@@ -88,7 +88,7 @@ def test_an_output_device_is_written_not_probed(tmp_path, capsys, monkeypatch):
 
     import pytest
 
-    from graspkb.datasets.default_kb import bundled_data_dir
+    from graspkb.synthesis.experiments.default_kb import bundled_data_dir
 
     if not os.path.exists(os.devnull) or os.devnull != "/dev/null":
         pytest.skip("needs /dev/null")

@@ -33,7 +33,7 @@ def documents(tmp_path_factory):
     """A grasp list queried on a bundled sample cloud, an execution result holding its
     first grasp's poses (as ``execute --json`` writes it, on the bundled mug) and a
     frame file, each as parsed JSON."""
-    from graspkb.datasets.default_kb import bundled_data_dir
+    from graspkb.synthesis.experiments.default_kb import bundled_data_dir
 
     folder = tmp_path_factory.mktemp("documents")
     cloud = folder / "bottle.ply"

@@ -428,8 +428,8 @@ def test_a_grasp_list_names_its_cloud_from_its_own_folder(tmp_path, monkeypatch)
     import json
     import shutil
 
-    from graspkb.datasets.default_kb import bundled_data_dir
     from graspkb.synthesis.cli import main
+    from graspkb.synthesis.experiments.default_kb import bundled_data_dir
 
     shutil.copy(bundled_data_dir() / "samples" / "bottle_partial.ply", tmp_path / "b.ply")
     monkeypatch.chdir(tmp_path)

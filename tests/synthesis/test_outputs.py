@@ -15,7 +15,7 @@ from graspkb.synthesis.cli import main
 
 @pytest.fixture
 def cloud(tmp_path):
-    from graspkb.datasets.default_kb import bundled_data_dir
+    from graspkb.synthesis.experiments.default_kb import bundled_data_dir
 
     path = tmp_path / "X.ply"
     shutil.copy(bundled_data_dir() / "samples" / "bottle_partial.ply", path)

@@ -210,7 +210,7 @@ def test_a_file_whose_trials_lack_the_hand_reads_them_as_the_right_hands(tmp_pat
 
 
 def test_practice_runs_executes_and_stores_its_trials(tmp_path):
-    from graspkb.datasets.practice import practice, tables_digest
+    from graspkb.synthesis.experiments.practice import practice, tables_digest
 
     path = tmp_path / "kb.sqlite"
     KnowledgeBase.open(path, create=True).close()

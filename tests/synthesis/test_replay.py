@@ -234,8 +234,8 @@ def test_a_cloud_result_replays_from_another_folder_and_says_when_its_cloud_is_g
     # the result is refused (the list's must be > 0 too).
     import shutil
 
-    from graspkb.datasets.default_kb import bundled_data_dir
     from graspkb.synthesis.cli import main
+    from graspkb.synthesis.experiments.default_kb import bundled_data_dir
 
     shutil.copy(bundled_data_dir() / "samples" / "mug_partial.ply", tmp_path / "object.ply")
     monkeypatch.chdir(tmp_path)

@@ -19,11 +19,11 @@ from __future__ import annotations
 import logging
 import shutil
 import tempfile
-from importlib import resources
 from pathlib import Path
 
-from graspkb.datasets.demos import generate_demonstrations
 from graspkb.kb import constants
+from graspkb.kb.paths import bundled_data_dir, default_kb_path
+from graspkb.synthesis.experiments.demos import generate_demonstrations
 
 __all__ = ["DEFAULT_KB_SEED", "build_default_kb", "build_samples", "bundled_data_dir",
            "default_kb_path"]
@@ -36,16 +36,6 @@ SAMPLE_CLOUDS = {  # object -> sensor resolution giving ~20 000 (mug) object poi
     "bottle": (320, 240),
     "cereal_box": (320, 240),
 }
-
-
-def bundled_data_dir() -> Path:
-    """The package's ``datasets/data`` folder."""
-    return Path(str(resources.files("graspkb.datasets") / "data"))
-
-
-def default_kb_path() -> Path:
-    """Where the bundled default knowledge base lives."""
-    return bundled_data_dir() / "default_kb.sqlite"
 
 
 def build_default_kb(path: str | Path | None = None, seed: int = DEFAULT_KB_SEED,
@@ -93,7 +83,7 @@ def build_default_kb(path: str | Path | None = None, seed: int = DEFAULT_KB_SEED
         n_practice = (constants.PRACTICE_INSTANCES if practice_instances is None
                       else int(practice_instances))
         if n_practice > 0:
-            from graspkb.datasets.practice import practice
+            from graspkb.synthesis.experiments.practice import practice
 
             result = practice(staging, "all", n_practice, workers=workers)
             logger.info("practice: %d trials, %d lifted, %.0f s", result["trials"],

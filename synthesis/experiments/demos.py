@@ -73,7 +73,11 @@ from graspkb.datasets.demo_set import (
     planned_files,
     prepare_demo_folder,
 )
-from graspkb.datasets.demo_trial import (
+from graspkb.datasets.objects import OBJECTS, EverydayObject, check_object_name, make_object
+from graspkb.kb import constants
+from graspkb.kb.files import atomic_write
+from graspkb.kb.vocabulary import FINGERS, GRASP_IDS, PRIMITIVE_IDS, TASKS, grasp, primitive
+from graspkb.synthesis.experiments.demo_trial import (
     TRACKER_ANGLE_SIGMA,
     TRACKER_POSITION_SIGMA,
     DemoModel,
@@ -82,10 +86,6 @@ from graspkb.datasets.demo_trial import (
     demo_model,
     simulate_trial,
 )
-from graspkb.datasets.objects import OBJECTS, EverydayObject, check_object_name, make_object
-from graspkb.kb import constants
-from graspkb.kb.files import atomic_write
-from graspkb.kb.vocabulary import FINGERS, GRASP_IDS, PRIMITIVE_IDS, TASKS, grasp, primitive
 from graspkb.synthesis.hand import HandModel
 
 __all__ = [
