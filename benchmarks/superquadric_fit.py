@@ -28,9 +28,9 @@ from scipy.spatial.transform import Rotation
 
 from graspkb.decomposition.superquadric import (
     Superquadric,
-    _rot_zyx,
     fit_superquadric,
     inside_outside,
+    rotation_zyx,
 )
 from graspkb.kb import constants as C
 
@@ -107,7 +107,7 @@ def baseline_fit(points: np.ndarray) -> Superquadric:
     half = np.maximum((hi - lo) / 2.0, 1e-4)
 
     def residuals(x: np.ndarray) -> np.ndarray:
-        local = (points - x[5:8]) @ _rot_zyx(*x[8:11])[0]
+        local = (points - x[5:8]) @ rotation_zyx(*x[8:11])
         f = inside_outside(local, x[:3], x[3:5])
         return np.sqrt(np.prod(x[:3])) * (f ** x[3] - 1.0)  # Eq. 19
 

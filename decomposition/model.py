@@ -12,10 +12,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from graspkb.kb import constants as C
+from graspkb.kb.validation import check_points
 
 from .segmentation import (
     Segmentation,
-    check_points,
     major_axis,
     segment_gmm,
     segment_major_axis,

@@ -29,10 +29,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from graspkb.kb import constants as C
+from graspkb.kb.validation import check_points
 
 __all__ = [
     "Segmentation",
-    "check_points",
     "major_axis",
     "segment_gmm",
     "segment_major_axis",
@@ -111,19 +111,6 @@ class Segmentation:
         for k, idx in enumerate(self.indices):
             out[idx] = k
         return out
-
-
-def check_points(points: object, name: str = "points", min_points: int = 1) -> NDArray:
-    """Return ``points`` as a float64 (n, 3) array or raise a one-line ``ValueError``."""
-    arr = np.asarray(points, dtype=np.float64)
-    if arr.ndim != 2 or arr.shape[1] != 3:
-        raise ValueError(f"{name} must have shape (n, 3), got {arr.shape}")
-    if arr.shape[0] < min_points:
-        raise ValueError(f"{name} needs at least {min_points} points, got {arr.shape[0]}")
-    if not np.isfinite(arr).all():
-        raise ValueError(f"{name} contains NaN or inf; drop them first "
-                         "(decomposition.cleaning.remove_nonfinite)")
-    return arr
 
 
 def major_axis(points: NDArray[np.float64]) -> tuple[int, NDArray[np.float64],
@@ -250,7 +237,7 @@ def segment_major_axis(
     -------
     Segmentation
     """
-    points = check_points(points_obj, "points_obj")
+    points = check_points(points_obj, "points_obj", min_points=1)
     axis, magnitudes, i_min, i_max = major_axis(points)
     col = points[:, axis]
     a_min = float(col[i_min[axis]])
@@ -329,7 +316,7 @@ def segment_gmm(
     Segmentation
         ``bounds`` holds the cluster means along the major axis, top → bottom.
     """
-    points = check_points(points_obj, "points_obj")
+    points = check_points(points_obj, "points_obj", min_points=1)
     n = len(points)
     if isinstance(k, str):
         if k != "bic":

@@ -5,11 +5,11 @@ from scipy.spatial.transform import Rotation
 
 from graspkb.decomposition.superquadric import (
     Superquadric,
-    _Batch,
     fit_superquadric,
     fit_superquadrics,
     superquadric_volume,
 )
+from graspkb.decomposition.superquadric.residuals import ResidualBatch
 
 
 def _pose(seed):
@@ -91,8 +91,8 @@ def test_analytic_jacobian_matches_finite_differences(radial):
                   [0.05, 0.03, 0.09, 1.6, 0.2, 0.0, 0.01, 0.0],
                   [0.05, 0.05, 0.05, 3.0, 3.5, 0.0, 0.0, 0.0],
                   [0.30, 0.02, 0.25, 0.7, 1.1, 0.01, 0.0, -0.01]])  # extent rows on
-    batch = _Batch(np.ascontiguousarray(pts.T), np.array([0.01, 0.02, 0.03, 0.04]),
-                   extent_weight=2.0, extent_margin=0.1, radial=radial)
+    batch = ResidualBatch(np.ascontiguousarray(pts.T), np.array([0.01, 0.02, 0.03, 0.04]),
+                          extent_weight=2.0, extent_margin=0.1, radial=radial)
     _, jt, _ = batch.evaluate(x, rots)
     assert jt.shape == (4, 11, 46)
     _assert_jacobian_is_finite_differences(batch, x, rots, jt)
@@ -133,9 +133,9 @@ def test_support_row_jacobian_matches_finite_differences(radial):
                   [0.30, 0.02, 0.25, 0.7, 0.1, 0.01, 0.0, -0.01]])
     normal = np.array([0.2, -0.3, 0.9]) / np.linalg.norm([0.2, -0.3, 0.9])
     plane = np.append(normal, -0.02)
-    batch = _Batch(np.ascontiguousarray(pts.T), np.array([0.01, 0.02, 0.03, 0.04]),
-                   extent_weight=2.0, extent_margin=0.1, radial=radial, support=plane,
-                   support_weight=5.0)
+    batch = ResidualBatch(np.ascontiguousarray(pts.T), np.array([0.01, 0.02, 0.03, 0.04]),
+                          extent_weight=2.0, extent_margin=0.1, radial=radial, support=plane,
+                          support_weight=5.0)
     r, jt, _ = batch.evaluate(x, rots)
     assert jt.shape == (4, 11, 47)
     assert (r[[0, 1, 3], -1] > 0).all() and r[2, -1] == 0.0
@@ -178,8 +178,9 @@ def test_float32_evaluation_matches_float64(radial):
                   [0.08, 0.03, 0.09, 0.1, 1.9, 0.0, 0.01, 0.0]])
     out = {}
     for dtype in (np.float64, np.float32):
-        batch = _Batch(np.ascontiguousarray(pts.T), np.array([0.01, 0.02]),
-                       extent_weight=2.0, extent_margin=0.1, radial=radial, dtype=dtype)
+        batch = ResidualBatch(np.ascontiguousarray(pts.T), np.array([0.01, 0.02]),
+                              extent_weight=2.0, extent_margin=0.1, radial=radial,
+                              dtype=dtype)
         out[dtype] = batch.evaluate(x, rots)
     (r64, jt64, h64), (r32, jt32, h32) = out[np.float64], out[np.float32]
     assert r32.dtype == jt32.dtype == np.float64  # what the solver sums stays float64
@@ -356,10 +357,10 @@ def test_slices_of_a_standing_box_are_boxes(seed):
 
 
 def test_rotation_increment_is_the_exponential_map():
-    from graspkb.decomposition.superquadric import _rodrigues
+    from graspkb.decomposition.superquadric.solver import rodrigues
 
     omega = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, np.pi / 2], [0.3, -1.2, 2.0]])
-    rot = _rodrigues(omega)
+    rot = rodrigues(omega)
     np.testing.assert_allclose(rot[0], np.eye(3), atol=1e-15)
     # A quarter turn about z takes x to y.
     np.testing.assert_allclose(rot[1] @ [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], atol=1e-15)
