@@ -1,4 +1,11 @@
-"""Object decomposition: cloud I/O and cleaning, segmentation, superquadrics, primitives."""
+"""Object decomposition: cloud I/O and cleaning, segmentation, superquadrics, primitives.
+
+Modules, lowest first: ``io`` (clouds and meshes from files), ``cleaning`` (filters and the
+``clean_cloud`` pipeline) on ``table`` (RANSAC plane, table check and removal, levelling),
+``frames`` (object frame, mirror completion), ``segmentation``, ``primitives``, the
+``superquadric`` subpackage (shape, residuals, solver, fit stages), ``model``
+(``decompose``) and ``plotting``.
+"""
 
 from graspkb.kb._lazy import attach
 
@@ -12,19 +19,21 @@ _LAZY: dict[str, str] = {
     "voxel_downsample": "graspkb.decomposition.cleaning",
     "remove_statistical_outliers": "graspkb.decomposition.cleaning",
     "remove_radius_outliers": "graspkb.decomposition.cleaning",
-    "segment_plane": "graspkb.decomposition.cleaning",
-    "remove_table": "graspkb.decomposition.cleaning",
+    "segment_plane": "graspkb.decomposition.table",
+    "remove_table": "graspkb.decomposition.table",
+    "table_problem": "graspkb.decomposition.table",
     "crop_box": "graspkb.decomposition.cleaning",
     "saturation_filter": "graspkb.decomposition.cleaning",
-    "to_object_frame": "graspkb.decomposition.cleaning",
-    "table_frame": "graspkb.decomposition.cleaning",
-    "mirror_complete": "graspkb.decomposition.cleaning",
+    "to_object_frame": "graspkb.decomposition.frames",
+    "table_frame": "graspkb.decomposition.table",
+    "mirror_complete": "graspkb.decomposition.frames",
     "clean_cloud": "graspkb.decomposition.cleaning",
     "CleaningOptions": "graspkb.decomposition.cleaning",
     # segmentation, superquadrics, object model
     "Superquadric": "graspkb.decomposition.superquadric",
     "fit_superquadric": "graspkb.decomposition.superquadric",
     "fit_superquadrics": "graspkb.decomposition.superquadric",
+    "FitOptions": "graspkb.decomposition.superquadric",
     "classify_primitive": "graspkb.decomposition.primitives",
     "Part": "graspkb.decomposition.model",
     "ObjectModel": "graspkb.decomposition.model",

@@ -14,6 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 from graspkb.kb import constants as C
 from graspkb.kb.validation import check_points
 
+from .frames import to_object_frame
 from .segmentation import (
     Segmentation,
     major_axis,
@@ -252,8 +253,6 @@ def decompose(
     -------
     ObjectModel
     """
-    from .cleaning import to_object_frame
-
     t_total = time.perf_counter()
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; use one of: {', '.join(METHODS)}")

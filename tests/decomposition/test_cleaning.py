@@ -10,18 +10,14 @@ from graspkb.decomposition.cleaning import (
     CleaningOptions,
     clean_cloud,
     crop_box,
-    mirror_complete,
     remove_nonfinite,
     remove_radius_outliers,
     remove_statistical_outliers,
-    remove_table,
     saturation_filter,
-    segment_plane,
-    table_frame,
-    table_problem,
-    to_object_frame,
     voxel_downsample,
 )
+from graspkb.decomposition.frames import mirror_complete, to_object_frame
+from graspkb.decomposition.table import remove_table, segment_plane, table_frame, table_problem
 
 
 def box_surface(rng, n, lo, hi):
