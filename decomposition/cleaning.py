@@ -298,7 +298,21 @@ def saturation_filter(
 
 @dataclass(frozen=True)
 class CleaningOptions:
-    """Defaults of :func:`clean_cloud` (each from :mod:`kb.constants`)."""
+    """Defaults of :func:`clean_cloud` (each from :mod:`kb.constants`).
+
+    Attributes
+    ----------
+    voxel : float
+        Voxel edge (m), ``VOXEL_SIZE``.
+    plane_threshold : float
+        Table-plane inlier half-width (m), ``PLANE_DISTANCE_THRESHOLD``.
+    outlier_k : int
+        Neighbours of the statistical outlier removal, ``OUTLIER_K``.
+    outlier_std_ratio : float
+        Its standard-deviation multiple, ``OUTLIER_STD_RATIO``.
+    random_state : int or None
+        Seed of the table's RANSAC.
+    """
 
     voxel: float = VOXEL_SIZE  # m
     plane_threshold: float = PLANE_DISTANCE_THRESHOLD  # m
@@ -309,7 +323,17 @@ class CleaningOptions:
 
 @dataclass(frozen=True)
 class CleaningStep:
-    """What one cleaning step did: ``name``, point counts before and after, detail."""
+    """What one cleaning step did.
+
+    Attributes
+    ----------
+    name : str
+        The step ("non-finite", "crop", "voxel", "table", "outliers", "level").
+    n_before, n_after : int
+        Point counts before and after it.
+    detail : str
+        Its setting or finding ("0.003 m", the table plane), for the report.
+    """
 
     name: str
     n_before: int
@@ -318,12 +342,27 @@ class CleaningStep:
 
     @property
     def removed(self) -> int:
+        """How many points the step removed (``n_before - n_after``)."""
         return self.n_before - self.n_after
 
 
 @dataclass(frozen=True)
 class CleanResult:
-    """Output of :func:`clean_cloud`."""
+    """Output of :func:`clean_cloud`.
+
+    Attributes
+    ----------
+    points : ndarray, shape (m, 3)
+        The cleaned points (m): the input frame, or the table frame with ``level``.
+    colors : ndarray of uint8, shape (m, 3), or None
+        Their colours.
+    steps : tuple of CleaningStep
+        What each step did, in order.
+    plane : ndarray, shape (4,), or None
+        The table plane in the input frame (unit normal up, offset m); None without one.
+    world_T_input : ndarray, shape (4, 4), or None
+        The levelling transform (``level`` only).
+    """
 
     points: Points
     colors: Colors | None

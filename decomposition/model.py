@@ -80,9 +80,19 @@ class Part:
 
     @property
     def n_points(self) -> int:
+        """How many of the cloud's points the part holds."""
         return len(self.indices)
 
     def to_dict(self) -> dict[str, Any]:
+        """The part as JSON-ready values.
+
+        Returns
+        -------
+        dict
+            ``region``, ``points``, ``graspable_points``, ``fitted``, ``reason``,
+            ``primitive``, ``margin`` and ``superquadric`` (:meth:`Superquadric.to_dict`
+            or None).
+        """
         out: dict[str, Any] = {
             "region": self.region,
             "points": self.n_points,
@@ -139,7 +149,22 @@ class ObjectModel:
     table_z: float | None = None
 
     def part(self, region: str) -> Part:
-        """The part of a region; ``ValueError`` listing the regions present."""
+        """The part of a region.
+
+        Parameters
+        ----------
+        region : str
+            ``"top"``, ``"middle"``, ``"bottom"`` or ``"whole"``.
+
+        Returns
+        -------
+        Part
+
+        Raises
+        ------
+        ValueError
+            No such part (the message lists the regions present).
+        """
         for p in self.parts:
             if p.region == region:
                 return p
@@ -147,6 +172,7 @@ class ObjectModel:
 
     @property
     def regions(self) -> tuple[str, ...]:
+        """The parts' region names, top → bottom."""
         return tuple(p.region for p in self.parts)
 
     @property
@@ -161,7 +187,16 @@ class ObjectModel:
         return self.points @ r.T + t
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready summary (parts with the 15 numbers, rotation, primitive, margin)."""
+        """The model as JSON-ready values.
+
+        Returns
+        -------
+        dict
+            ``method``, ``frame``, ``vertical``, ``major_axis`` ("x", "y" or "z"),
+            ``length`` (m), ``n_points``, ``input_T_object`` (4 × 4 nested lists),
+            ``timings`` (s), ``table_z`` (m or None) and ``parts`` (:meth:`Part.to_dict`
+            each: the 15 numbers, rotation, primitive, margin).
+        """
         return {
             "method": self.method,
             "frame": self.frame,

@@ -25,15 +25,28 @@ _UNLABELLED = (20, 20, 20)
 
 def wireframe_grid(sq: Superquadric, n_lat: int = 16, n_lon: int = 24
                    ) -> tuple[NDArray, NDArray, NDArray]:
-    """X, Y, Z grids (n_lat+1, n_lon+1) of the surface, for ``plot_wireframe``.
+    """The surface as X, Y, Z grids, for matplotlib's ``plot_wireframe``.
 
-    A latitude-longitude grid of directions projected radially onto the surface."""
+    A latitude-longitude grid of directions projected radially onto the surface.
+
+    Parameters
+    ----------
+    sq : Superquadric
+        The shape, drawn in its outer frame.
+    n_lat, n_lon : int
+        Grid intervals in latitude and longitude.
+
+    Returns
+    -------
+    X, Y, Z : ndarray, shape (n_lat + 1, n_lon + 1)
+        Coordinates of the grid points in the outer frame (m).
+    """
     lat = np.linspace(-np.pi / 2, np.pi / 2, n_lat + 1)
     lon = np.linspace(-np.pi, np.pi, n_lon + 1)
     lat_g, lon_g = np.meshgrid(lat, lon, indexing="ij")
     unit = np.stack([np.cos(lat_g) * np.cos(lon_g), np.cos(lat_g) * np.sin(lon_g),
                      np.sin(lat_g)], axis=-1).reshape(-1, 3) * sq.scale
-    local = sq._project_local(unit)
+    local = sq.project_to_surface(unit)
     world = local @ sq.rotation.T + sq.translation
     shape = lat_g.shape
     return world[:, 0].reshape(shape), world[:, 1].reshape(shape), world[:, 2].reshape(shape)
@@ -50,8 +63,24 @@ def plot_model(model: ObjectModel, path: str | os.PathLike[str] | None = None, *
                max_points: int = 20000, title: str | None = None, seed: int = 0) -> Any:
     """Cloud coloured by part with each fitted superquadric as a wireframe.
 
-    Drawn in the object frame (metres). Returns the matplotlib figure; with ``path`` it is
-    also saved (PNG, 150 dpi) and closed.
+    Drawn in the object frame (metres).
+
+    Parameters
+    ----------
+    model : ObjectModel
+        The decomposition to draw.
+    path : str or os.PathLike, optional
+        Save the figure there (PNG, 150 dpi) and close it.
+    max_points : int
+        Draw at most this many of the cloud's points (a seeded subsample).
+    title : str, optional
+        The figure's title.
+    seed : int
+        Seed of the subsample.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
     import matplotlib
 

@@ -26,6 +26,18 @@ def scale_pattern(scale: ArrayLike, ratio: float = C.SCALE_ALIKE_RATIO) -> str:
     Two scales are alike when the larger over the smaller is at most ``ratio`` (1.2).
     All alike: max/min of the three ≤ ratio. Two alike: not all alike, but at least one
     pair alike (the relation is not transitive: 1.0, 1.15, 1.3 is "two alike").
+
+    Parameters
+    ----------
+    scale : array_like, shape (3,)
+        a1, a2, a3 (m), positive.
+    ratio : float
+        The largest larger/smaller ratio of two alike scales.
+
+    Returns
+    -------
+    str
+        ``"all_alike"``, ``"two_alike"`` or ``"all_differ"``.
     """
     a = np.sort(np.asarray(scale, dtype=np.float64))
     if a.shape != (3,) or not np.all(a > 0) or not np.isfinite(a).all():

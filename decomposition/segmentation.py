@@ -89,7 +89,13 @@ class Segmentation:
     def reverse(self) -> Segmentation:
         """The same parts with ``top`` and ``bottom`` swapped (``reversed`` toggled): for a
         lying object whose wider end is on the major axis' positive side (see
-        :func:`wider_end`). GMM ``bounds`` stay ordered top → bottom."""
+        :func:`wider_end`). GMM ``bounds`` stay ordered top → bottom.
+
+        Returns
+        -------
+        Segmentation
+            A new segmentation (this one for a single ``whole`` region).
+        """
         if len(self.regions) == 1:
             return self
         bounds = self.bounds[::-1] if self.method == "gmm" else self.bounds
@@ -97,14 +103,40 @@ class Segmentation:
                        reversed=not self.reversed)
 
     def region(self, name: str) -> NDArray[np.intp]:
-        """Indices of one region; ``ValueError`` listing the regions present."""
+        """Indices of one region.
+
+        Parameters
+        ----------
+        name : str
+            One of :attr:`regions`.
+
+        Returns
+        -------
+        ndarray of int, shape (k,)
+            Indices into the segmented cloud.
+
+        Raises
+        ------
+        ValueError
+            No such region (the message lists the regions present).
+        """
         if name not in self.regions:
             raise ValueError(f"no region {name!r} in this segmentation; regions: "
                              f"{', '.join(self.regions)}")
         return self.indices[self.regions.index(name)]
 
     def labels(self, n: int | None = None) -> NDArray[np.int8]:
-        """Per-point position in :attr:`regions` (0 = top), -1 for unlabelled points."""
+        """Per-point position in :attr:`regions` (0 = top), -1 for unlabelled points.
+
+        Parameters
+        ----------
+        n : int, optional
+            The cloud's size; default: the number of indexed points.
+
+        Returns
+        -------
+        ndarray of int8, shape (n,)
+        """
         if n is None:
             n = int(sum(len(i) for i in self.indices))
         out = np.full(n, -1, dtype=np.int8)
@@ -170,6 +202,12 @@ def wider_end(points_obj: NDArray[np.float64], axis: int, up: NDArray[np.float64
         The segmentation's major axis (0, 1 or 2).
     up : ndarray, shape (3,)
         The world's up in the object frame (unit).
+
+    Returns
+    -------
+    int
+        +1 or -1: the wider end's side along ``axis``; 0: no clearly wider end, or not
+        lying.
     """
     pts = points_obj[::max(1, len(points_obj) // C.END_WIDTH_MAX_POINTS)]
     up = np.asarray(up, dtype=np.float64)

@@ -80,9 +80,23 @@ def _centroid_scatter(points: Points) -> tuple[NDArray[np.float64], NDArray[np.f
 
 
 def signed_distance(points: Points, plane: NDArray[np.float64]) -> NDArray[np.float64]:
-    """a x + b y + c z + d for each point, (n,). Written out rather than ``points @ n``:
-    OpenBLAS threads an (n, 3) product, and on a shared machine waiting for the second
-    thread costs more than the product."""
+    """Signed distance a x + b y + c z + d of each point to a plane.
+
+    Written out rather than ``points @ n``: OpenBLAS threads an (n, 3) product, and on a
+    shared machine waiting for the second thread costs more than the product.
+
+    Parameters
+    ----------
+    points : ndarray, shape (n, 3)
+        Points (m).
+    plane : ndarray, shape (4,)
+        (a, b, c, d), unit normal (a, b, c), d in m.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        Distances (m), positive on the normal's side.
+    """
     a, b, c, d = plane
     out = points[:, 0] * a
     out += points[:, 1] * b
@@ -479,10 +493,10 @@ def _table_check(pts: Points, pl: NDArray[np.float64], threshold: float,
 
 
 def find_table(pts: Points, threshold: float, level: bool, random_state: int | None
-                ) -> tuple[Mask | None, NDArray[np.float64] | None, str]:
-    """The table plane of :func:`clean_cloud`: ``(keep, plane, "")``, or, when none of the
-    first ``TABLE_PLANE_ATTEMPTS`` planes is a table, ``(None, the first plane or None, why
-    the first is not)``.
+               ) -> tuple[Mask | None, NDArray[np.float64] | None, str]:
+    """The table plane of :func:`~decomposition.cleaning.clean_cloud`: ``(keep, plane,
+    "")``, or, when none of the first ``TABLE_PLANE_ATTEMPTS`` planes is a table, ``(None,
+    the first plane or None, why the first is not)``.
 
     A world-frame cloud (``level`` False; DESIGN.md: z up) has a horizontal table: a plane
     within ``TABLE_MAX_TILT`` of +z is searched first (oriented up), then, when RANSAC's
@@ -493,6 +507,27 @@ def find_table(pts: Points, threshold: float, level: bool, random_state: int | N
     outnumbers a tightly cropped table), with their noise margin (that of
     :func:`table_problem`: a noisy face's points off the band would make the next planes),
     but :func:`table_problem` runs on all the points.
+
+    Parameters
+    ----------
+    pts : ndarray, shape (n, 3)
+        The cloud (m), finite.
+    threshold : float
+        The planes' inlier half-width (m).
+    level : bool
+        The cloud is in a sensor frame (any table direction), not the world frame.
+    random_state : int or None
+        Seed of the RANSAC draws.
+
+    Returns
+    -------
+    keep : ndarray of bool, shape (n,), or None
+        The points above the table (None: no table).
+    plane : ndarray, shape (4,), or None
+        The table plane (unit normal to the object side, offset m), or the first plane
+        found when it is not a table (None: no plane at all).
+    problem : str
+        Why the first plane is not a table; "" when ``plane`` is the table.
     """
     up = np.array([0.0, 0.0, 1.0])
     remaining = np.ones(len(pts), dtype=bool)

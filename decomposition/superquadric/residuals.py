@@ -111,7 +111,18 @@ class ResidualBatch:
                                     dtype=np.float64)[:, 0]
 
     def take(self, sel: NDArray) -> ResidualBatch:
-        """The batch of the candidates ``sel`` (indices)."""
+        """The batch of some of the candidates.
+
+        Parameters
+        ----------
+        sel : ndarray of int, shape (k,)
+            Their indices.
+
+        Returns
+        -------
+        ResidualBatch
+            The same residuals for those k candidates.
+        """
         def per(a: Any) -> Any:
             return a[sel] if isinstance(a, np.ndarray) and a.ndim == 2 else a
 
@@ -123,14 +134,31 @@ class ResidualBatch:
 
     def evaluate(self, x: NDArray, rot: NDArray, jac: bool | str = True,
                  sel: NDArray | None = None) -> tuple[NDArray, Any, NDArray]:
-        """Residuals (s, n + m), Jacobian transposed (s, 11, n + m) and F^e1 (s, n); m
-        = 6 extent rows (if on) + 1 support row (if on).
+        """Residuals, Jacobian and F^e1 of the candidates at a state.
 
-        ``x`` (s, ≥ 8) and ``rot`` (s, 3, 3) are the candidates' states; with ``sel``
-        (indices) they are those of the batch's candidates ``sel`` only (the others are
-        not evaluated). ``jac=False`` skips the Jacobian (None); ``jac="lazy"`` returns a
-        function that computes it from this evaluation's intermediates (for a step that
-        is accepted), of every evaluated candidate or of the positions ``sub`` among them.
+        Parameters
+        ----------
+        x : ndarray, shape (k, ≥ 8)
+            The candidates' (a1, a2, a3 (m), e1, e2, tx, ty, tz (m), …).
+        rot : ndarray, shape (k, 3, 3)
+            Their rotations.
+        jac : bool or "lazy"
+            False skips the Jacobian (None); "lazy" returns a function that computes it
+            from this evaluation's intermediates (for a step that is accepted), of every
+            evaluated candidate or, given ``sub``, of those positions among them.
+        sel : ndarray of int, shape (k,), optional
+            ``x`` and ``rot`` are the states of the batch's candidates ``sel`` only (the
+            others are not evaluated); default: all s candidates (k = s).
+
+        Returns
+        -------
+        r : ndarray, shape (k, n + m)
+            The residuals: n point rows, then m = 6 extent rows (if on) + 1 support row
+            (if on).
+        jt : ndarray, shape (k, 11, n + m), callable or None
+            The Jacobian transposed (columns a, e, t, then the rotation increment ω).
+        h : ndarray, shape (k, n)
+            F^e1 at the points.
         """
         pts = self.points_t if sel is None or len(self.points_t) == 1 else self.points_t[sel]
         inv_s0 = self._inv_s0 if sel is None else self._inv_s0[sel]
@@ -330,8 +358,22 @@ class ResidualBatch:
 
 
 def log_add(ln_u: NDArray, ln_v: NDArray) -> tuple[NDArray, NDArray, NDArray]:
-    """ln(u + v) = max + ln(1 + q), q = exp(−|ln u − ln v|) <= 1, from ln u and ln v;
-    also ``1 + q`` and ``ln u − ln v`` (new arrays, the inputs untouched)."""
+    """ln(u + v) = max + ln(1 + q), q = exp(−|ln u − ln v|) <= 1, from ln u and ln v.
+
+    Parameters
+    ----------
+    ln_u, ln_v : ndarray, same shape
+        The logarithms of two positive arrays (untouched).
+
+    Returns
+    -------
+    total : ndarray
+        ln(u + v).
+    one_q : ndarray
+        1 + q.
+    diff : ndarray
+        ln u − ln v.
+    """
     diff = ln_u - ln_v
     one_q = np.abs(diff)
     np.negative(one_q, out=one_q)

@@ -295,7 +295,19 @@ class Superquadric:
 
     @classmethod
     def from_params(cls, params: ArrayLike, diagnostics: dict | None = None) -> Superquadric:
-        """Build from Λ = (a1, a2, a3, e1, e2, px, py, pz, φ, θ, ψ), Euler intrinsic ZYX."""
+        """Build from the 11 parameters Λ.
+
+        Parameters
+        ----------
+        params : array_like, shape (11,)
+            Λ = (a1, a2, a3 (m), e1, e2, px, py, pz (m), φ, θ, ψ (rad, intrinsic Z-Y-X)).
+        diagnostics : dict, optional
+            Stored as :attr:`diagnostics`.
+
+        Returns
+        -------
+        Superquadric
+        """
         p = np.asarray(params, dtype=np.float64)
         if p.shape != (11,):
             raise ValueError(f"params must have shape (11,), got {p.shape}")
@@ -337,7 +349,13 @@ class Superquadric:
         return np.concatenate([self.scale, self.eps, self.translation, self.euler])
 
     def as_vector(self) -> NDArray[np.float64]:
-        """The 15 numbers of the core paper: Λ, centroid (cx, cy, cz), volume v."""
+        """The 15 numbers of the core paper.
+
+        Returns
+        -------
+        ndarray, shape (15,)
+            Λ (:attr:`params`), the centroid (cx, cy, cz) (m) and the volume v (m³).
+        """
         return np.concatenate([self.params, self.centroid, [self.volume]])
 
     @property
@@ -349,28 +367,82 @@ class Superquadric:
         return out
 
     def to_local(self, points: ArrayLike) -> NDArray[np.float64]:
-        """Outer-frame points (n, 3) → superquadric frame: Rᵀ (p − t)."""
+        """Outer-frame points in the superquadric frame: Rᵀ (p − t).
+
+        Parameters
+        ----------
+        points : array_like, shape (n, 3)
+            Points in the outer frame (m).
+
+        Returns
+        -------
+        ndarray, shape (n, 3)
+            The same points in the local frame (m).
+        """
         return (check_points(points) - self.translation) @ self.rotation
 
     def inside_outside(self, points: ArrayLike) -> NDArray[np.float64]:
-        """F at outer-frame points (n, 3) → (n,): < 1 inside, 1 on, > 1 outside."""
+        """The inside-outside function F at outer-frame points.
+
+        Parameters
+        ----------
+        points : array_like, shape (n, 3)
+            Points in the outer frame (m).
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            F: < 1 inside, 1 on the surface, > 1 outside.
+        """
         return inside_outside(self.to_local(points), self.scale, self.eps)
 
     def contains(self, points: ArrayLike) -> NDArray[np.bool_]:
-        """Boolean mask of points with F <= 1."""
+        """Which points lie in the solid (F <= 1, the surface included).
+
+        Parameters
+        ----------
+        points : array_like, shape (n, 3)
+            Points in the outer frame (m).
+
+        Returns
+        -------
+        ndarray of bool, shape (n,)
+        """
         return self.inside_outside(points) <= 1.0
 
     def radial_distance(self, points: ArrayLike) -> NDArray[np.float64]:
         """|p_local| · |1 − F^(−e1/2)|: distance to the surface along the ray from the
-        centre (m), the usual approximation of the Euclidean distance."""
+        centre, the usual approximation of the Euclidean distance.
+
+        Parameters
+        ----------
+        points : array_like, shape (n, 3)
+            Points in the outer frame (m).
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            The radial distances (m), >= 0.
+        """
         local = self.to_local(points)
         ln_f = _log_terms(local, self.scale, *self.eps)[-1]
         return np.linalg.norm(local, axis=1) * np.abs(1.0 - np.exp(-0.5 * self.eps[0] * ln_f))
 
     def support(self, direction: ArrayLike) -> float:
-        """max over the solid of direction · p (m, outer frame): how far the solid reaches
-        along a unit direction; −support(−u) is its lowest point along u (the closed form of
-        :func:`support_function`)."""
+        """max over the solid of u · p: how far the solid reaches along a direction;
+        −support(−u) is its lowest point along u (the closed form of
+        :func:`support_function`).
+
+        Parameters
+        ----------
+        direction : array_like, shape (3,)
+            The direction u in the outer frame (any non-zero length; normalised).
+
+        Returns
+        -------
+        float
+            The reach along the unit u from the outer frame's origin (m).
+        """
         u = np.asarray(direction, dtype=np.float64).reshape(3)
         norm = float(np.linalg.norm(u))
         if not np.isfinite(norm) or norm == 0.0:
@@ -379,8 +451,20 @@ class Superquadric:
         h = support_function(self.scale[None], np.array([self.eps]), (u @ self.rotation)[None])
         return float(h[0] + u @ self.translation)
 
-    def _project_local(self, unit: NDArray) -> NDArray:
-        """Scale local directions onto the surface: u / F(u)^(e1/2) (F homogeneous)."""
+    def project_to_surface(self, unit: NDArray) -> NDArray:
+        """Move local points radially onto the surface: u / F(u)^(e1/2) (F is homogeneous).
+
+        Parameters
+        ----------
+        unit : ndarray, shape (n, 3)
+            Non-zero points or directions in the local frame (m).
+
+        Returns
+        -------
+        ndarray, shape (n, 3)
+            The points of the surface (F = 1) on the same rays from the centre, local
+            frame (m).
+        """
         ln_f = _log_terms(unit, self.scale, *self.eps)[-1]
         return unit * np.exp(-0.5 * self.eps[0] * ln_f)[:, None]
 
@@ -388,17 +472,31 @@ class Superquadric:
         if resolution < 4:
             raise ValueError(f"resolution must be at least 4, got {resolution}")
         verts, faces = _unit_sphere(resolution, 2 * resolution)
-        return self._project_local(verts * self.scale), faces
+        return self.project_to_surface(verts * self.scale), faces
 
     def sample_surface(self, n: int, seed: int | None = 0,
                        resolution: int = 48) -> NDArray[np.float64]:
-        """n points approximately uniform in area on the surface (outer frame, m).
+        """Points approximately uniform in area on the surface.
 
         A closed mesh is built by projecting a UV sphere radially onto the surface;
         triangles are drawn with probability proportional to their area, a uniform
         barycentric point is drawn in each and projected radially back onto the exact
         surface (F = 1). The density is uniform up to the mesh's approximation of the
         surface, which the fine default grid keeps small even for sharp boxes.
+
+        Parameters
+        ----------
+        n : int
+            How many points, >= 1.
+        seed : int or None
+            Seed of the draw.
+        resolution : int
+            Latitude rings of the mesh (>= 4; twice as many meridians).
+
+        Returns
+        -------
+        ndarray, shape (n, 3)
+            Points on the surface in the outer frame (m).
         """
         if int(n) < 1:
             raise ValueError(f"n must be a positive number of points, got {n}")
@@ -413,11 +511,22 @@ class Superquadric:
         u[flip], v[flip] = 1.0 - u[flip], 1.0 - v[flip]
         t = tri[pick]
         local = t[:, 0] + u[:, None] * (t[:, 1] - t[:, 0]) + v[:, None] * (t[:, 2] - t[:, 0])
-        local = self._project_local(local)
+        local = self.project_to_surface(local)
         return local @ self.rotation.T + self.translation
 
     def to_mesh(self, resolution: int = 32) -> Any:
-        """A closed ``trimesh.Trimesh`` of the surface in the outer frame."""
+        """A closed mesh of the surface in the outer frame.
+
+        Parameters
+        ----------
+        resolution : int
+            Latitude rings (>= 4; twice as many meridians).
+
+        Returns
+        -------
+        trimesh.Trimesh
+            Vertices in metres, faces outward.
+        """
         import trimesh
 
         verts, faces = self._local_mesh(resolution)
@@ -425,7 +534,15 @@ class Superquadric:
                                process=False)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready: the 15 numbers by name, rotation, primitive and margin."""
+        """The superquadric as JSON-ready values.
+
+        Returns
+        -------
+        dict
+            The 15 numbers of :meth:`as_vector` by name (``a1`` … ``volume``; m, rad,
+            m³), ``rotation`` (3 × 3 nested lists), ``primitive``, ``margin`` and
+            ``diagnostics``.
+        """
         names = ("a1", "a2", "a3", "e1", "e2", "px", "py", "pz", "phi", "theta", "psi",
                  "cx", "cy", "cz", "volume")
         out: dict[str, Any] = {k: float(v) for k, v in zip(names, self.as_vector(), strict=True)}

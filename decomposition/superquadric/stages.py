@@ -196,7 +196,15 @@ class PartFit:
     points_in: NDArray | None = None
 
     def update(self, res: LMResult, k: int | np.integer) -> None:
-        """Take candidate ``k`` of a solver result as the current state."""
+        """Take candidate ``k`` of a solver result as the current state.
+
+        Parameters
+        ----------
+        res : LMResult
+            A stage's solver result.
+        k : int
+            The candidate's position in it.
+        """
         self.x, self.rot, self.status = res.x[k], res.rot[k], int(res.status[k])
 
 
@@ -509,8 +517,22 @@ def open_margins(points: NDArray, x: NDArray, rot: NDArray, margin: float) -> ND
 
 
 def subsample(points: NDArray, n: int, rng: np.random.Generator) -> NDArray:
-    """At most ``n`` of the points (n, 3), drawn without replacement by ``rng``; all of
-    them (the same array) when there are no more."""
+    """A subsample without replacement.
+
+    Parameters
+    ----------
+    points : ndarray, shape (m, 3)
+        Points (m).
+    n : int
+        The most to keep.
+    rng : numpy.random.Generator
+        Draws the subsample (not advanced when ``m <= n``).
+
+    Returns
+    -------
+    ndarray, shape (min(m, n), 3)
+        ``points`` itself when ``m <= n``, else ``n`` of them.
+    """
     if len(points) <= n:
         return points
     return points[rng.choice(len(points), size=n, replace=False)]
