@@ -417,3 +417,40 @@ def test_batched_fit_rejects_bad_sets():
         fit_superquadrics([good, good[:5]])
     with pytest.raises(ValueError, match=r"point_sets\[1\]: the points are planar"):
         fit_superquadrics([good, np.c_[good[:, :2], np.zeros(50)]])
+
+
+def test_fit_options_resolve_the_defaults_and_check_once():
+    from graspkb.decomposition.superquadric import FitOptions
+
+    plain = FitOptions()
+    # None stands for a default, replaced at construction: 300 points, 50 with a prior
+    # (priors paper Section VI), the k-NN outlier filter only for robust losses, 10 % margin.
+    assert (plain.max_points, plain.outlier_filter, plain.extent_margin) == (300, False, 0.1)
+    assert plain.plane is None and plain.schedule[0] == (plain.n_probe, plain.n_refine)
+    boxy = FitOptions(prior="box", loss="soft_l1", support=([0.0, 0.0, 2.0], 0.5))
+    assert (boxy.max_points, boxy.outlier_filter) == (50, True)
+    # the plane is normalised: 2 z >= 0.5 is z >= 0.25
+    np.testing.assert_allclose(boxy.plane, [0.0, 0.0, 1.0, 0.25])
+    # the box prior's exponents (0.1, 0.1) minus/plus its deltas, inside [0.1, 1.9]
+    assert boxy.eps_lower.tolist() == [0.1, 0.1]
+    assert (boxy.eps_upper > boxy.eps_lower).all() and (boxy.eps_upper < 1.9).all()
+    with pytest.raises(ValueError, match="max_points must be at least 11"):
+        FitOptions(max_points=10)
+    with pytest.raises(ValueError, match="unknown prior 'cone'; valid priors: none, "):
+        FitOptions(prior="cone")
+
+
+def test_shape_validators_name_the_shape_wanted():
+    with pytest.raises(ValueError, match=r"params must have shape \(11,\), got \(3,\)"):
+        Superquadric.from_params([1.0, 2.0, 3.0])
+    with pytest.raises(ValueError, match="eps must be two positive numbers"):
+        Superquadric([0.1, 0.1, 0.1], (1.0, -1.0))
+    with pytest.raises(ValueError, match=r"translation must be a finite array of shape \(3,\)"):
+        Superquadric([0.1, 0.1, 0.1], (1.0, 1.0), [0.0, 0.0])
+    sq = Superquadric([0.1, 0.1, 0.1], (1.0, 1.0))
+    with pytest.raises(ValueError, match="n must be a positive number of points"):
+        sq.sample_surface(0)
+    with pytest.raises(ValueError, match="resolution must be at least 4"):
+        sq.to_mesh(resolution=3)
+    with pytest.raises(ValueError, match=r"points must have shape \(n, 3\), got \(4, 2\)"):
+        sq.inside_outside(np.zeros((4, 2)))
