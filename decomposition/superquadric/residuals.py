@@ -12,7 +12,7 @@ solver (:mod:`.solver`) only sees residuals and Jacobians.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -37,6 +37,37 @@ _EPS6 = _LEVI_CIVITA[:, _K6, :].transpose(1, 0, 2)  # (6, 3, 3): [m, j, i] = ε[
 _CROSS_I = np.abs(_EPS6).argmax(axis=2)
 _CROSS_S = _EPS6.sum(axis=2)
 _DA6 = np.repeat([1.0, -C.SQ_EXTENT_ONE_SIDED], 3)  # d over_m / d a_{k_m}
+
+
+@dataclass
+class _Terms:
+    """One evaluation's intermediates per candidate (k) and point (n), which the Jacobian
+    of an accepted step reuses: the state in the batch's precision, 1/s0 (k, 1) with the
+    row mask, local points and |local| (k, 3, n), ln(|l|/a) (k, 3, n), A/S, ln S, ln G −
+    ln C, 1 + q of F's sum, ln F and F^e1 (k, n); the radial rows' |l|, F^(−e1/2) and
+    1 − F^(−e1/2), or Eq. 19's sqrt(a1 a2 a3) / s0 (k, 1)."""
+
+    x: NDArray
+    rot: NDArray
+    inv_s0: NDArray
+    local: NDArray
+    abs_l: NDArray
+    lx: NDArray
+    a_s: NDArray
+    ln_s: NDArray
+    diff: NDArray
+    one_qf: NDArray
+    ln_f: NDArray
+    h: NDArray
+    norm: NDArray | None = None
+    inv_sqrt: NDArray | None = None
+    w_dist: NDArray | None = None
+    s: NDArray | None = None
+
+    def take(self, sub: NDArray) -> _Terms:
+        """The intermediates of the candidates at positions ``sub``."""
+        return _Terms(*[None if (v := getattr(self, f.name)) is None else v[sub]
+                        for f in fields(self)])
 
 
 @dataclass
@@ -161,8 +192,35 @@ class ResidualBatch:
             F^e1 at the points.
         """
         pts = self.points_t if sel is None or len(self.points_t) == 1 else self.points_t[sel]
-        inv_s0 = self._inv_s0 if sel is None else self._inv_s0[sel]
-        k = len(x)
+        t = self._terms(x, rot, pts, self._inv_s0 if sel is None else self._inv_s0[sel])
+        k, n = t.h.shape
+        r = np.empty((k, n + self._extra + self._sup))
+        self._point_rows(t, r[:, :n])
+        ext = self._extent_rows(x, t.local, sel, r[:, n:n + 6]) if self._extra else None
+        sup = None
+        if self._sup:
+            sup_w = self._sup_weight if sel is None else self._sup_weight[sel]
+            d_n, depth = self._support_depth(x, rot)
+            np.multiply(sup_w, np.maximum(depth, 0.0), out=r[:, -1])
+            sup = (x, d_n, depth, sup_w)
+        if not jac:
+            return r, None, t.h
+
+        def jacobian(sub: NDArray | None = None) -> NDArray:
+            if sup is not None:  # the support row's, for the candidates asked for only
+                sup_sub = sup if sub is None else [v[sub] for v in sup]
+                sup_jac = self._support_jacobian(*sup_sub)
+            else:
+                sup_jac = None
+            if sub is None:
+                return self._jacobian(t, ext, sup_jac)
+            return self._jacobian(t.take(sub), None if ext is None else [v[sub] for v in ext],
+                                  sup_jac)
+
+        return r, (jacobian if jac == "lazy" else jacobian()), t.h
+
+    def _terms(self, x: NDArray, rot: NDArray, pts: NDArray, inv_s0: NDArray) -> _Terms:
+        """F^e1 at the points and the pieces of it the Jacobian reuses."""
         xf = x[:, :8].astype(self.dtype)
         a = xf[:, :3, None]
         e1, e2 = xf[:, 3, None], xf[:, 4, None]
@@ -189,59 +247,40 @@ class ResidualBatch:
         ln_f, one_qf, diff = log_add(ln_g, ln_c)
         h = e1 * ln_f
         np.exp(h, out=h)                                     # F^e1
-        n = local.shape[2]
-        extra = self._extra
-        r = np.empty((k, n + extra + self._sup))
-        norm = inv_sqrt = w_dist = s = None
+        return _Terms(xf, rot_f, inv_s0, local, abs_l, lx, a_s, ln_s, diff, one_qf, ln_f, h)
+
+    def _point_rows(self, t: _Terms, out: NDArray) -> None:
+        """The point rows (k, n) into ``out``, Eq. 19's or the radial distance; keeps in
+        ``t`` the factors their Jacobian needs."""
         if self.radial:
-            norm = np.sqrt(np.einsum("sjn,sjn->sn", local, local))
-            inv_sqrt = np.maximum(h, 1e-8)
+            t.norm = np.sqrt(np.einsum("sjn,sjn->sn", t.local, t.local))
+            inv_sqrt = np.maximum(t.h, 1e-8)
             np.sqrt(inv_sqrt, out=inv_sqrt)
             np.divide(1.0, inv_sqrt, out=inv_sqrt)
-            w_dist = 1.0 - inv_sqrt
-            np.multiply(norm * w_dist, inv_s0, out=r[:, :n])
+            t.inv_sqrt = inv_sqrt
+            t.w_dist = 1.0 - inv_sqrt
+            np.multiply(t.norm * t.w_dist, t.inv_s0, out=out)
         else:
-            s = np.sqrt(xf[:, 0] * xf[:, 1] * xf[:, 2])[:, None] * inv_s0
-            np.multiply(s, h - 1.0, out=r[:, :n])           # Eq. 19
-        ext = None
-        if extra:
-            grow = self._grow if sel is None else self._grow[sel]
-            weight = self._weight if sel is None else self._weight[sel]
-            # The reach along each local axis and the reach on the other side of the
-            # centre, max_i (−σ_k l_ik) with σ_k the sign of the extreme point: below
-            # −δ a_k the points lie all on one side of the centre (a slice fitted as
-            # part of a longer shape); never for a view of a symmetric shape, whose
-            # silhouette crosses every central plane.
-            l_hi, neg_lo = local.max(axis=2), -local.min(axis=2)          # (s, 3)
-            over = np.empty((k, 6))
-            over[:, :3] = x[:, :3] - grow * np.maximum(l_hi, neg_lo)
-            over[:, 3:] = -np.minimum(l_hi, neg_lo) - C.SQ_EXTENT_ONE_SIDED * x[:, :3]
-            np.multiply(weight, np.maximum(over, 0.0), out=r[:, n:n + 6])
-            ext = (l_hi >= neg_lo, over, grow, weight)
-        sup = None
-        if self._sup:
-            sup_w = self._sup_weight if sel is None else self._sup_weight[sel]
-            d_n, depth = self._support_depth(x, rot)
-            np.multiply(sup_w, np.maximum(depth, 0.0), out=r[:, -1])
-            sup = (x, d_n, depth, sup_w)
-        if not jac:
-            return r, None, h
+            xf = t.x
+            t.s = np.sqrt(xf[:, 0] * xf[:, 1] * xf[:, 2])[:, None] * t.inv_s0
+            np.multiply(t.s, t.h - 1.0, out=out)             # Eq. 19
 
-        parts = (xf, rot_f, inv_s0, local, abs_l, lx, a_s, ln_s, diff, one_qf, ln_f, h,
-                 norm, inv_sqrt, w_dist, s)
-
-        def jacobian(sub: NDArray | None = None) -> NDArray:
-            if sup is not None:  # the support row's, for the candidates asked for only
-                sup_sub = sup if sub is None else [v[sub] for v in sup]
-                sup_jac = self._support_jacobian(*sup_sub)
-            else:
-                sup_jac = None
-            if sub is None:
-                return self._jacobian(*parts, ext, sup_jac)
-            return self._jacobian(*[None if v is None else v[sub] for v in parts],
-                                  None if ext is None else [v[sub] for v in ext], sup_jac)
-
-        return r, (jacobian if jac == "lazy" else jacobian()), h
+    def _extent_rows(self, x: NDArray, local: NDArray, sel: NDArray | None,
+                     out: NDArray) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+        """The six extent rows (k, 6) into ``out``; returns what their Jacobian needs."""
+        grow = self._grow if sel is None else self._grow[sel]
+        weight = self._weight if sel is None else self._weight[sel]
+        # The reach along each local axis and the reach on the other side of the
+        # centre, max_i (−σ_k l_ik) with σ_k the sign of the extreme point: below
+        # −δ a_k the points lie all on one side of the centre (a slice fitted as
+        # part of a longer shape); never for a view of a symmetric shape, whose
+        # silhouette crosses every central plane.
+        l_hi, neg_lo = local.max(axis=2), -local.min(axis=2)          # (s, 3)
+        over = np.empty((len(x), 6))
+        over[:, :3] = x[:, :3] - grow * np.maximum(l_hi, neg_lo)
+        over[:, 3:] = -np.minimum(l_hi, neg_lo) - C.SQ_EXTENT_ONE_SIDED * x[:, :3]
+        np.multiply(weight, np.maximum(over, 0.0), out=out)
+        return l_hi >= neg_lo, over, grow, weight
 
     def _support_depth(self, x: NDArray, rot: NDArray) -> tuple[NDArray, NDArray]:
         """Rᵀ n (s, 3) and the solid's depth below the plane, c − n · t + h(Rᵀ n) (s,)."""
@@ -268,58 +307,15 @@ class ResidualBatch:
         row[below] = sub * weight[below, None]
         return row
 
-    def _jacobian(self, x: NDArray, rot: NDArray, inv_s0: NDArray, local: NDArray,
-                  abs_l: NDArray, lx: NDArray, a_s: NDArray, ln_s: NDArray,
-                  diff: NDArray, one_qf: NDArray, ln_f: NDArray, h: NDArray,
-                  norm: NDArray | None, inv_sqrt: NDArray | None, w_dist: NDArray | None,
-                  s: NDArray | None, ext: Any, sup: NDArray | None = None) -> NDArray:
-        a = x[:, :3, None]
-        e1, e2 = x[:, 3, None], x[:, 4, None]
-        k, n = len(x), local.shape[2]
-        extra = (6 if ext is not None else 0) + self._sup
-        # G/F = 1/(1 + q) if G >= C else q/(1 + q); C/F = 1 − G/F (as A/S above).
-        g_f = np.divide(1.0, one_qf)
-        g_f -= 0.5
-        np.copysign(g_f, diff, out=g_f)
-        g_f += 0.5
-        h2 = 2.0 * h
-        hg2 = h2 * g_f
-        # dH/d ln|l_k| = −dH/d ln a_k per axis: 2 H (G/F)(A/S), 2 H (G/F)(B/S), 2 H (C/F).
-        w = np.empty_like(local)
-        np.multiply(hg2, a_s, out=w[:, 0])
-        np.subtract(hg2, w[:, 0], out=w[:, 1])
-        np.subtract(h2, hg2, out=w[:, 2])
-        grad = np.maximum(abs_l, C.SQ_COORD_FLOOR * a)
-        np.copysign(grad, local, out=grad)
-        np.divide(w, grad, out=grad)                         # dH/d local
-        # dH/de1 = H [ln F − (e2 (G/F) ln S + 2 (C/F) ln Z) / e1]
-        dh_e1 = h * (ln_f - (e2 * g_f * ln_s + 2.0 * (1.0 - g_f) * lx[:, 2]) / e1)
-        # dH/de2 = H (G/F) [ln S − 2 ((A/S) ln X + (B/S) ln Y) / e2]
-        dh_e2 = 0.5 * hg2 * (ln_s - 2.0 * (lx[:, 1] + a_s * (lx[:, 0] - lx[:, 1])) / e2)
-        jt = np.empty((k, 11, n + extra))
-        if self.radial:
-            # d = |l| (1 − H^(−1/2)): dd = (1 − H^(−1/2)) d|l| + |l| H^(−3/2) / 2 dH,
-            # and dH/da_k = −w_k / a_k.
-            u = 0.5 * norm * inv_sqrt * inv_sqrt * inv_sqrt * inv_s0
-            np.multiply(w, -u[:, None] / a, out=jt[:, 0:3, :n])
-            np.multiply(u, dh_e1, out=jt[:, 3, :n])
-            np.multiply(u, dh_e2, out=jt[:, 4, :n])
-            g_pose = grad
-            g_pose *= u[:, None]
-            g_pose += (w_dist * inv_s0 / np.maximum(norm, 1e-12))[:, None] * local
-        else:
-            # plus the derivative of the sqrt(a1 a2 a3) factor of Eq. 19:
-            # s (dH/da_k + (H − 1) / (2 a_k)) = s / a_k ((H − 1) / 2 − w_k).
-            w -= (0.5 * (h - 1.0))[:, None]
-            np.multiply(w, -s[:, None] / a, out=jt[:, 0:3, :n])
-            np.multiply(s, dh_e1, out=jt[:, 3, :n])
-            np.multiply(s, dh_e2, out=jt[:, 4, :n])
-            g_pose = grad
-            g_pose *= s[:, None]
-        np.negative(np.matmul(rot, g_pose), out=jt[:, 5:8, :n])  # local = Rᵀ (p − t)
+    def _jacobian(self, t: _Terms, ext: Any, sup: NDArray | None = None) -> NDArray:
+        """The Jacobian transposed (k, 11, n + m) from an evaluation's intermediates."""
+        k, n = t.h.shape
+        jt = np.empty((k, 11, n + (6 if ext is not None else 0) + self._sup))
+        g_pose = self._point_jacobian(t, jt[:, :, :n])
+        np.negative(np.matmul(t.rot, g_pose), out=jt[:, 5:8, :n])  # local = Rᵀ (p − t)
         # ∇ · (l × ω) = ω · (∇ × l)
         gx, gy, gz = g_pose[:, 0], g_pose[:, 1], g_pose[:, 2]
-        lxx, lyy, lzz = local[:, 0], local[:, 1], local[:, 2]
+        lxx, lyy, lzz = t.local[:, 0], t.local[:, 1], t.local[:, 2]
         np.multiply(gy, lzz, out=jt[:, 8, :n])
         jt[:, 8, :n] -= gz * lyy
         np.multiply(gz, lxx, out=jt[:, 9, :n])
@@ -328,33 +324,87 @@ class ResidualBatch:
         jt[:, 10, :n] -= gy * lxx
         if self._sup:
             jt[:, :, -1] = 0.0 if sup is None else sup
-        if ext is None:
-            return jt
-        pos, over, grow, weight = ext
-        violated = over > 0
-        if not violated.any():  # about half the calls: six zero rows
-            jt[:, :, n:n + 6] = 0.0
-            return jt
-        # The six extent rows at once: row m bounds local axis k = m mod 3 through
-        # the extreme point along it (m < 3) or the farthest on the other side.
-        i_hi, i_lo = local.argmax(axis=2), local.argmin(axis=2)
-        idx = np.concatenate([np.where(pos, i_hi, i_lo), np.where(pos, i_lo, i_hi)],
-                             axis=1)                                  # (s, 6)
-        sign = np.where(pos, 1.0, -1.0)
-        sgn = np.concatenate([sign, -sign], axis=1)
-        wt = weight * np.concatenate([grow, np.ones((k, 3))], axis=1)
-        ext_t = np.zeros((k, 11, 6))
-        # over_m = da_m a_k − g_m reach_m (+ const), da = 1 or −δ.
-        ext_t[:, _K6, _M6] = weight * _DA6
-        # reach_m = sgn_m l_k: −d reach/dt = sgn_m R[:, k]; d reach/dω = sgn_m e_k × l.
-        wsgn = wt * sgn
-        ext_t[:, 5:8, :] = wsgn[:, None, :] * rot[:, :, _K6]
-        # (e_k × l)_j = ε_jki l_i: one component of l per j, gathered with its sign.
-        l_ext = local[np.arange(k)[:, None, None], _CROSS_I, idx[:, :, None]]  # (s, 6, 3)
-        ext_t[:, 8:11, :] = (l_ext * (_CROSS_S * -wsgn[:, :, None])).transpose(0, 2, 1)
-        ext_t *= violated[:, None, :]
-        jt[:, :, n:n + 6] = ext_t
+        if ext is not None:
+            _extent_jacobian(t.local, t.rot, ext, jt[:, :, n:n + 6])
         return jt
+
+    def _point_jacobian(self, t: _Terms, jt: NDArray) -> NDArray:
+        """The point rows' columns a and e into ``jt`` (k, 11, n); returns the residuals'
+        gradient in the local coordinates (k, 3, n), for the pose columns."""
+        a = t.x[:, :3, None]
+        e1, e2 = t.x[:, 3, None], t.x[:, 4, None]
+        h, lx, a_s, ln_s = t.h, t.lx, t.a_s, t.ln_s
+        # G/F = 1/(1 + q) if G >= C else q/(1 + q); C/F = 1 − G/F (as A/S above).
+        g_f = np.divide(1.0, t.one_qf)
+        g_f -= 0.5
+        np.copysign(g_f, t.diff, out=g_f)
+        g_f += 0.5
+        h2 = 2.0 * h
+        hg2 = h2 * g_f
+        # dH/d ln|l_k| = −dH/d ln a_k per axis: 2 H (G/F)(A/S), 2 H (G/F)(B/S), 2 H (C/F).
+        w = np.empty_like(t.local)
+        np.multiply(hg2, a_s, out=w[:, 0])
+        np.subtract(hg2, w[:, 0], out=w[:, 1])
+        np.subtract(h2, hg2, out=w[:, 2])
+        grad = np.maximum(t.abs_l, C.SQ_COORD_FLOOR * a)
+        np.copysign(grad, t.local, out=grad)
+        np.divide(w, grad, out=grad)                         # dH/d local
+        # dH/de1 = H [ln F − (e2 (G/F) ln S + 2 (C/F) ln Z) / e1]
+        dh_e1 = h * (t.ln_f - (e2 * g_f * ln_s + 2.0 * (1.0 - g_f) * lx[:, 2]) / e1)
+        # dH/de2 = H (G/F) [ln S − 2 ((A/S) ln X + (B/S) ln Y) / e2]
+        dh_e2 = 0.5 * hg2 * (ln_s - 2.0 * (lx[:, 1] + a_s * (lx[:, 0] - lx[:, 1])) / e2)
+        if self.radial:
+            # d = |l| (1 − H^(−1/2)): dd = (1 − H^(−1/2)) d|l| + |l| H^(−3/2) / 2 dH,
+            # and dH/da_k = −w_k / a_k.
+            inv_sqrt = t.inv_sqrt
+            u = 0.5 * t.norm * inv_sqrt * inv_sqrt * inv_sqrt * t.inv_s0
+            np.multiply(w, -u[:, None] / a, out=jt[:, 0:3])
+            np.multiply(u, dh_e1, out=jt[:, 3])
+            np.multiply(u, dh_e2, out=jt[:, 4])
+            g_pose = grad
+            g_pose *= u[:, None]
+            g_pose += (t.w_dist * t.inv_s0 / np.maximum(t.norm, 1e-12))[:, None] * t.local
+        else:
+            # plus the derivative of the sqrt(a1 a2 a3) factor of Eq. 19:
+            # s (dH/da_k + (H − 1) / (2 a_k)) = s / a_k ((H − 1) / 2 − w_k).
+            s = t.s
+            w -= (0.5 * (h - 1.0))[:, None]
+            np.multiply(w, -s[:, None] / a, out=jt[:, 0:3])
+            np.multiply(s, dh_e1, out=jt[:, 3])
+            np.multiply(s, dh_e2, out=jt[:, 4])
+            g_pose = grad
+            g_pose *= s[:, None]
+        return g_pose
+
+
+def _extent_jacobian(local: NDArray, rot: NDArray, ext: Any, out: NDArray) -> None:
+    """The six extent rows' Jacobian (k, 11, 6) into ``out``, from the local points
+    (k, 3, n), the rotations and :meth:`ResidualBatch._extent_rows`' record."""
+    k = len(local)
+    pos, over, grow, weight = ext
+    violated = over > 0
+    if not violated.any():  # about half the calls: six zero rows
+        out[...] = 0.0
+        return
+    # The six extent rows at once: row m bounds local axis k = m mod 3 through
+    # the extreme point along it (m < 3) or the farthest on the other side.
+    i_hi, i_lo = local.argmax(axis=2), local.argmin(axis=2)
+    idx = np.concatenate([np.where(pos, i_hi, i_lo), np.where(pos, i_lo, i_hi)],
+                         axis=1)                                  # (s, 6)
+    sign = np.where(pos, 1.0, -1.0)
+    sgn = np.concatenate([sign, -sign], axis=1)
+    wt = weight * np.concatenate([grow, np.ones((k, 3))], axis=1)
+    ext_t = np.zeros((k, 11, 6))
+    # over_m = da_m a_k − g_m reach_m (+ const), da = 1 or −δ.
+    ext_t[:, _K6, _M6] = weight * _DA6
+    # reach_m = sgn_m l_k: −d reach/dt = sgn_m R[:, k]; d reach/dω = sgn_m e_k × l.
+    wsgn = wt * sgn
+    ext_t[:, 5:8, :] = wsgn[:, None, :] * rot[:, :, _K6]
+    # (e_k × l)_j = ε_jki l_i: one component of l per j, gathered with its sign.
+    l_ext = local[np.arange(k)[:, None, None], _CROSS_I, idx[:, :, None]]  # (s, 6, 3)
+    ext_t[:, 8:11, :] = (l_ext * (_CROSS_S * -wsgn[:, :, None])).transpose(0, 2, 1)
+    ext_t *= violated[:, None, :]
+    out[...] = ext_t
 
 
 def log_add(ln_u: NDArray, ln_v: NDArray) -> tuple[NDArray, NDArray, NDArray]:
