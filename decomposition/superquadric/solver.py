@@ -116,6 +116,10 @@ def levenberg_marquardt(
 ) -> LMResult:
     """Batched Levenberg–Marquardt over candidates, in groups fitted to the same points.
 
+    (Eleven parameters: the problem — batch, starts, bounds, budget, groups — and,
+    keyword-only, the four knobs the fit's stages set differently: loss, scale, schedule,
+    exact-fit stop. The state of a solve is :class:`_Race`.)
+
     Marquardt damping (A + λ diag A) δ = −g with A = J̃ᵀJ̃, g = J̃ᵀr̃ (robust losses by
     iteratively reweighted rows, J̃ = sqrt(ρ') J: the exact gradient of the robust cost,
     the Gauss–Newton Hessian of it); λ by Nielsen's gain-ratio rule. Box bounds on
@@ -164,29 +168,85 @@ def levenberg_marquardt(
     -------
     LMResult
     """
-    s = len(x)
-    out_x, out_rot = x.copy(), rot.copy()
-    out_cost = np.zeros(s)
-    out_evals = np.zeros(s, dtype=int)
-    status = np.zeros(s, dtype=int)
-    n = batch.points_t.shape[2]
-    f2 = f_scale**2
-    gid = np.zeros(s, dtype=int) if groups is None else np.asarray(groups, dtype=int)
-    gid_all = gid
-    n_groups = int(gid.max()) + 1
-    budget = np.broadcast_to(np.asarray(max_iter, dtype=int), (n_groups,))
-    caps = {int(b) for b in budget}
+    race = _Race(batch, x, rot, lb, ub, max_iter, groups, loss, f_scale)
+    schedule_at = dict(schedule)
+    caps = {int(b) for b in race.budget}
+    for it in range(int(race.budget.max())):
+        if it in caps:
+            race.running &= race.cap > it  # a group's cap ends its candidates (status 0)
+        if it in schedule_at:
+            race.drop_losers(it, schedule_at[it])
+        if not race.running.any():
+            break
+        if exact_rms > 0:
+            race.stop_exact(exact_rms)
+            if not race.running.any():
+                break
+        race.iterate()
+    return race.result()
 
-    def cost_of(r: NDArray) -> tuple[NDArray, NDArray | None]:
-        if loss == "linear":
+
+class _Race:
+    """The solver's state: the candidates still in the race and their outputs.
+
+    Working arrays hold the candidates still in the race (``ids``); a candidate that has
+    converged stays in them with its step forced to 0 (it still ranks in the schedule and
+    the exact-fit test) until a schedule drop compacts the race; only the running ones are
+    evaluated. Only the normal equations of the current points are kept, not their
+    residuals or Jacobians. ``x11`` carries the 11 unknowns of a step, the last three
+    (the rotation increment) always 0 between steps. The outputs (``out_*``, ``status``)
+    are indexed by the original candidate.
+    """
+
+    def __init__(self, batch: ResidualBatch, x: NDArray, rot: NDArray, lb: NDArray,
+                 ub: NDArray, max_iter: int | ArrayLike, groups: NDArray | None, loss: str,
+                 f_scale: float) -> None:
+        # the arguments of levenberg_marquardt that set up the state
+        s = len(x)
+        self.out_x, self.out_rot = x.copy(), rot.copy()
+        self.out_cost = np.zeros(s)
+        self.out_evals = np.zeros(s, dtype=int)
+        self.status = np.zeros(s, dtype=int)
+        self.n = batch.points_t.shape[2]
+        self.loss, self.f2 = loss, f_scale**2
+        gid = np.zeros(s, dtype=int) if groups is None else np.asarray(groups, dtype=int)
+        self.gid_all = self.gid = gid
+        self.n_groups = int(gid.max()) + 1
+        self.budget = np.broadcast_to(np.asarray(max_iter, dtype=int), (self.n_groups,))
+        self.batch = batch
+        self.ids = np.arange(s)
+        self.x11 = np.zeros((s, 11))
+        self.x11[:, :8] = x
+        self.rot = rot.copy()
+        r, jt, self.h = batch.evaluate(self.x11, self.rot)
+        self.cost, wts = self.cost_of(r)
+        self.a_mat, self.grad = self.normal_equations(jt, r, wts)
+        self.n_evals = np.ones(s, dtype=int)
+        self.lam = np.full(s, C.SQ_LM_LAMBDA0)
+        self.nu = np.full(s, 2.0)
+        self.running = np.ones(s, dtype=bool)
+        inf3 = np.full((s, 3), np.inf)
+        self.lb_full = np.concatenate([np.broadcast_to(lb, (s, 8)), -inf3], axis=1)
+        self.ub_full = np.concatenate([np.broadcast_to(ub, (s, 8)), inf3], axis=1)
+        self.n_rows = (np.full(s, float(self.n)) if batch.mask is None
+                       else batch.mask.sum(axis=1))
+        self.s0sq = batch.s0**2
+        self.cap = self.budget[gid]
+        self.member = gid[None, :] == np.arange(self.n_groups)[:, None]   # (g, s)
+
+    def cost_of(self, r: NDArray) -> tuple[NDArray, NDArray | None]:
+        """½ Σ loss of residuals (k, n + m), and ρ' of the point rows (None: linear)."""
+        n, f2 = self.n, self.f2
+        if self.loss == "linear":
             return 0.5 * np.einsum("ij,ij->i", r, r), None
-        rho, drho = robust_loss(loss, r[:, :n] ** 2 / f2)
+        rho, drho = robust_loss(self.loss, r[:, :n] ** 2 / f2)
         c = 0.5 * (f2 * rho.sum(axis=1) + np.einsum("ij,ij->i", r[:, n:], r[:, n:]))
         return c, drho
 
-    def normal_equations(jt: NDArray, r: NDArray, wts: NDArray | None
+    def normal_equations(self, jt: NDArray, r: NDArray, wts: NDArray | None
                          ) -> tuple[NDArray, NDArray]:
         """A = J̃ᵀJ̃ (k, 11, 11) and g = J̃ᵀr̃ (k, 11); scales a fresh ``jt`` in place."""
+        n = self.n
         if wts is not None:
             sw = np.sqrt(wts)
             jt[:, :, :n] *= sw[:, None, :]
@@ -195,113 +255,98 @@ def levenberg_marquardt(
         return (np.matmul(jt, jt.transpose(0, 2, 1)),
                 np.matmul(jt, r[:, :, None])[:, :, 0])
 
-    # Working arrays hold the candidates still in the race (ids); a candidate that has
-    # converged stays in them with its step forced to 0 (it still ranks in the schedule
-    # and the exact-fit test) until a schedule drop compacts the race; only the running
-    # ones are evaluated. Only the normal equations of the current points are kept, not
-    # their residuals or Jacobians. x carries the 11 unknowns of a step, the last three
-    # (the rotation increment) always 0 between steps.
-    ids = np.arange(s)
-    x11 = np.zeros((s, 11))
-    x11[:, :8] = x
-    rot = rot.copy()
-    r, jt, h = batch.evaluate(x11, rot)
-    cost, wts = cost_of(r)
-    a_mat, grad = normal_equations(jt, r, wts)
-    del jt, r, wts
-    n_evals = np.ones(s, dtype=int)
-    lam = np.full(s, C.SQ_LM_LAMBDA0)
-    nu = np.full(s, 2.0)
-    running = np.ones(s, dtype=bool)
-    inf3 = np.full((s, 3), np.inf)
-    lb_full = np.concatenate([np.broadcast_to(lb, (s, 8)), -inf3], axis=1)
-    ub_full = np.concatenate([np.broadcast_to(ub, (s, 8)), inf3], axis=1)
-    schedule_at = dict(schedule)
-    n_rows = (np.full(s, float(n)) if batch.mask is None else batch.mask.sum(axis=1))
-    s0sq = batch.s0**2
-    cap = budget[gid]
-    member = gid[None, :] == np.arange(n_groups)[:, None]   # (g, s)
+    def keep(self, sel: NDArray) -> None:
+        """Compact the race to the candidates at positions ``sel``."""
+        for name in ("ids", "gid", "x11", "rot", "h", "a_mat", "grad", "n_evals", "cost",
+                     "lam", "nu", "running", "lb_full", "ub_full", "n_rows", "s0sq", "cap"):
+            setattr(self, name, getattr(self, name)[sel])
+        self.member = self.member[:, sel]
+        self.batch = self.batch.take(sel)
 
-    def keep(sel: NDArray) -> None:
-        nonlocal ids, gid, x11, rot, a_mat, grad, h, cost, lam, nu, running, batch
-        nonlocal lb_full, ub_full, n_rows, s0sq, cap, member, n_evals
-        ids, gid, x11, rot, h = ids[sel], gid[sel], x11[sel], rot[sel], h[sel]
-        a_mat, grad, n_evals = a_mat[sel], grad[sel], n_evals[sel]
-        cost, lam, nu, running = cost[sel], lam[sel], nu[sel], running[sel]
-        lb_full, ub_full, n_rows = lb_full[sel], ub_full[sel], n_rows[sel]
-        s0sq, cap, member = s0sq[sel], cap[sel], member[:, sel]
-        batch = batch.take(sel)
+    def write_out(self) -> None:
+        """Copy the race's states into the outputs."""
+        ids = self.ids
+        self.out_x[ids], self.out_rot[ids] = self.x11[:, :8], self.rot
+        self.out_cost[ids], self.out_evals[ids] = self.cost, self.n_evals
 
-    def write_out() -> None:
-        out_x[ids], out_rot[ids], out_cost[ids], out_evals[ids] = x11[:, :8], rot, cost, n_evals
+    def drop_losers(self, it: int, n_keep: int) -> None:
+        """Keep the ``n_keep`` lowest costs · s0² of every group still in its budget."""
+        score = self.cost * self.s0sq
+        sel = np.ones(len(self.ids), dtype=bool)
+        for g in range(self.n_groups):
+            members = np.flatnonzero(self.gid == g)
+            if self.budget[g] > it and n_keep < len(members):
+                sel[members[np.argsort(score[members])[n_keep:]]] = False
+        if not sel.all():
+            self.status[self.ids[~sel]] = -1
+            self.write_out()
+            self.keep(np.flatnonzero(sel))
 
-    for it in range(int(budget.max())):
-        if it in caps:
-            running &= cap > it  # a group's cap ends its candidates (status 0)
-        if it in schedule_at:
-            score = cost * s0sq
-            sel = np.ones(len(ids), dtype=bool)
-            for g in range(n_groups):
-                members = np.flatnonzero(gid == g)
-                if budget[g] > it and schedule_at[it] < len(members):
-                    sel[members[np.argsort(score[members])[schedule_at[it]:]]] = False
-            if not sel.all():
-                status[ids[~sel]] = -1
-                write_out()
-                keep(np.flatnonzero(sel))
-        if not running.any():
-            break
-        if exact_rms > 0:
-            # Every group at once (groups are few): its lowest cost · s0², and whether
-            # that candidate's point residuals F^e1 − 1 have an RMS below exact_rms.
-            best = np.where(member, cost * s0sq, np.inf).argmin(axis=1)   # (g,)
-            res2 = np.square(h[best] - 1.0)
-            if batch.mask is not None:
-                res2 *= batch.mask[best]
-            exact = ((0.5 * np.sqrt(res2.sum(axis=1) / n_rows[best]) < exact_rms)
-                     & (member & running).any(axis=1))
-            if exact.any():
-                status[ids[best[exact]]] = 3
-                running &= ~exact[gid]
-                if not running.any():
-                    break
-        held = ((x11 <= lb_full) & (grad > 0)) | ((x11 >= ub_full) & (grad < 0))
-        held |= ~running[:, None]                                    # converged: δ = 0
+    def stop_exact(self, exact_rms: float) -> None:
+        """Stop every group whose leader passes through its points.
+
+        Every group at once (groups are few): its lowest cost · s0², and whether that
+        candidate's point residuals F^e1 − 1 have an RMS below ``exact_rms``."""
+        member = self.member
+        best = np.where(member, self.cost * self.s0sq, np.inf).argmin(axis=1)   # (g,)
+        res2 = np.square(self.h[best] - 1.0)
+        if self.batch.mask is not None:
+            res2 *= self.batch.mask[best]
+        exact = ((0.5 * np.sqrt(res2.sum(axis=1) / self.n_rows[best]) < exact_rms)
+                 & (member & self.running).any(axis=1))
+        if exact.any():
+            self.status[self.ids[best[exact]]] = 3
+            self.running &= ~exact[self.gid]
+
+    def propose(self) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+        """The damped, projected step of every candidate: step (k, 11), trial state
+        (k, 11), trial rotation (k, 3, 3) and predicted decrease (k,)."""
+        x11, a_mat, grad = self.x11, self.a_mat, self.grad
+        held = ((x11 <= self.lb_full) & (grad > 0)) | ((x11 >= self.ub_full) & (grad < 0))
+        held |= ~self.running[:, None]                              # converged: δ = 0
         free = ~held
         # (A + λ diag A) δ = −g on the free variables, δ = 0 on the held ones.
         diag = np.diagonal(a_mat, axis1=1, axis2=2)
         m = a_mat * (free[:, :, None] & free[:, None, :])
         m[:, _DIAG11, _DIAG11] = np.where(held, 1.0,
-                                          diag + lam[:, None] * np.maximum(diag, 1e-30))
+                                          diag + self.lam[:, None] * np.maximum(diag, 1e-30))
         step = np.linalg.solve(m, (-grad * free)[:, :, None])[:, :, 0]
-        trial = np.minimum(np.maximum(x11 + step, lb_full), ub_full)
+        trial = np.minimum(np.maximum(x11 + step, self.lb_full), self.ub_full)
         step = trial - x11
         predicted = -np.einsum("ij,ij->i", step,
                                grad + 0.5 * np.matmul(a_mat, step[:, :, None])[:, :, 0])
-        rot_trial = np.matmul(rot, rodrigues(step[:, 8:]))
+        return step, trial, np.matmul(self.rot, rodrigues(step[:, 8:])), predicted
+
+    def iterate(self) -> None:
+        """One step: propose, evaluate the running candidates, accept or damp, stop the
+        converged."""
+        step, trial, rot_trial, predicted = self.propose()
+        running, cost = self.running, self.cost
         run = np.flatnonzero(running)
-        all_run = len(run) == len(ids)
+        all_run = len(run) == len(self.ids)
         if all_run:
-            r_t, jt_lazy, h_t = batch.evaluate(trial, rot_trial, jac="lazy")
-            cost_t, wts_t = cost_of(r_t)
+            r_t, jt_lazy, h_t = self.batch.evaluate(trial, rot_trial, jac="lazy")
+            cost_t, wts_t = self.cost_of(r_t)
         else:
             # Converged candidates (step 0) wait for the next compaction: only the
             # running ones are evaluated; the others keep their cost (gain 0).
-            r_t, jt_lazy, h_t = batch.evaluate(trial[run], rot_trial[run], jac="lazy",
-                                               sel=run)
-            cost_run, wts_t = cost_of(r_t)
+            r_t, jt_lazy, h_t = self.batch.evaluate(trial[run], rot_trial[run], jac="lazy",
+                                                    sel=run)
+            cost_run, wts_t = self.cost_of(r_t)
             cost_t = cost.copy()
             cost_t[run] = cost_run
-        n_evals += running
+        self.n_evals += running
+        lam, nu = self.lam, self.nu
         near_gauss_newton = lam <= C.SQ_LM_LAMBDA_CONVERGED
         gain = (cost - cost_t) / np.maximum(predicted, 1e-12 * cost + 1e-300)
         accept = running & (gain > 0) & np.isfinite(cost_t)
         # Nielsen's update of λ.
         gain = np.minimum(np.maximum(gain, 0.0), 1.0)
-        lam = np.where(accept, lam * np.maximum(1.0 / 3.0, 1.0 - (2.0 * gain - 1.0) ** 3),
-                       lam * nu)
-        nu = np.where(accept, 2.0, 2.0 * nu)
-        small_step = (np.abs(step) <= C.SQ_LM_XTOL * (np.abs(x11) + C.SQ_LM_XTOL)).all(axis=1)
+        self.lam = np.where(accept, lam * np.maximum(1.0 / 3.0, 1.0 - (2.0 * gain - 1.0) ** 3),
+                            lam * nu)
+        self.nu = np.where(accept, 2.0, 2.0 * nu)
+        small_step = (np.abs(step) <= C.SQ_LM_XTOL * (np.abs(self.x11) + C.SQ_LM_XTOL)
+                      ).all(axis=1)
         # A small decrease means convergence only for a nearly undamped step: a heavily
         # damped one is short and decreases little anywhere.
         small_change = accept & near_gauss_newton & (cost - cost_t <= C.SQ_LM_FTOL * cost)
@@ -311,18 +356,22 @@ def levenberg_marquardt(
         if len(acc):
             pos = acc if all_run else np.searchsorted(run, acc)
             every = len(pos) == len(r_t)
-            x11[acc, :8] = trial[acc, :8]
-            rot[acc] = rot_trial[acc]
+            self.x11[acc, :8] = trial[acc, :8]
+            self.rot[acc] = rot_trial[acc]
             cost[acc] = cost_t[acc]
-            h[acc] = h_t if every else h_t[pos]
+            self.h[acc] = h_t if every else h_t[pos]
             jt_acc = jt_lazy(None if every else pos)
-            a_mat[acc], grad[acc] = normal_equations(
+            self.a_mat[acc], self.grad[acc] = self.normal_equations(
                 jt_acc, r_t if every else r_t[pos],
                 None if wts_t is None else (wts_t if every else wts_t[pos]))
-        done = running & (small_change | small_step | (lam > C.SQ_LM_LAMBDA_MAX))
+        done = running & (small_change | small_step | (self.lam > C.SQ_LM_LAMBDA_MAX))
         if done.any():
-            status[ids[done]] = np.where(small_change[done], 1, 2)
+            self.status[self.ids[done]] = np.where(small_change[done], 1, 2)
             running &= ~done
-    write_out()
-    evaluations = np.bincount(gid_all, weights=out_evals, minlength=n_groups).astype(int)
-    return LMResult(out_x, out_rot, out_cost, evaluations, status)
+
+    def result(self) -> LMResult:
+        """The outputs, after a last :meth:`write_out`."""
+        self.write_out()
+        evaluations = np.bincount(self.gid_all, weights=self.out_evals,
+                                  minlength=self.n_groups).astype(int)
+        return LMResult(self.out_x, self.out_rot, self.out_cost, evaluations, self.status)
