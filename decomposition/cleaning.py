@@ -386,6 +386,9 @@ def clean_cloud(
     """Apply, in order: non-finite removal, box crop, voxel down-sampling, table removal,
     statistical outlier removal (each optional but the first).
 
+    (Nine parameters: the cloud, one keyword per optional step as the CLI's flags are,
+    and :class:`CleaningOptions` for the steps' settings.)
+
     Parameters
     ----------
     points : array_like, shape (n, 3)
@@ -427,73 +430,102 @@ def clean_cloud(
     cols = None if colors is None else np.asarray(colors)
     if cols is not None and cols.shape != pts.shape:
         raise ValueError(f"colors must have shape {pts.shape} like points, got {cols.shape}")
-    steps: list[CleaningStep] = []
-    plane = None
-
-    def apply(name: str, keep: Mask, detail: str = "", fix: str = "") -> None:
-        nonlocal pts, cols
-        kept = int(np.count_nonzero(keep))
-        steps.append(CleaningStep(name, len(pts), kept, detail))
-        if kept == 0:
-            raise ValueError(f"clean: the {name} step removed every point; {fix}")
-        if kept == len(pts):
-            return
-        index = np.flatnonzero(keep)  # integer take: faster than boolean row indexing
-        pts = pts[index]
-        cols = None if cols is None else cols[index]
-
-    apply("non-finite", remove_nonfinite(pts), fix="the cloud holds no valid measurement")
+    cloud = _Cloud(pts, cols)
+    cloud.apply("non-finite", remove_nonfinite(pts),
+                fix="the cloud holds no valid measurement")
     if crop is not None:
-        apply("crop", crop_box(pts, crop), f"bounds {np.asarray(crop).tolist()}",
-              "check the crop bounds (metres, xmin,xmax,ymin,ymax,zmin,zmax)")
+        cloud.apply("crop", crop_box(cloud.pts, crop), f"bounds {np.asarray(crop).tolist()}",
+                    "check the crop bounds (metres, xmin,xmax,ymin,ymax,zmin,zmax)")
     if voxel is not None:
-        n_before = len(pts)
-        across = max(float(np.ptp(pts[:, j])) for j in range(3))
-        pts, cols = voxel_downsample(pts, voxel, cols)
-        steps.append(CleaningStep("voxel", n_before, len(pts), f"{voxel:g} m"))
-        if len(pts) < min(VOXEL_MIN_POINTS, n_before):
-            raise ValueError(f"clean: the voxel step ({voxel:g} m) left {len(pts)} of "
-                             f"{n_before} points, fewer than {VOXEL_MIN_POINTS}, for a cloud "
-                             f"{across:.3g} m across; use a voxel well below the object's "
-                             f"size (e.g. {VOXEL_SIZE:g} m)")
-    if table:
-        keep, plane, problem = find_table(pts, options.plane_threshold, level,
-                                           options.random_state)
-        if problem and level:
-            a, b, c, d = plane
-            raise ValueError(f"clean --level: no table plane found; the dominant plane "
-                             f"{a:.3f}x {b:+.3f}y {c:+.3f}z {d:+.4f} = 0 is not a table under "
-                             f"the object: {problem}; "
-                             "--level needs a scan that shows the table around the object "
-                             "(crop less tightly); a cloud already in the world frame needs none")
-        if problem:
-            logger.warning("table: no table plane found (%s); the points are kept (a "
-                           "world-frame cloud's table is horizontal, z up; a camera-frame "
-                           "scan needs --level)", problem)
-            steps.append(CleaningStep("table", len(pts), len(pts), "no table plane found"))
-            plane = None
-        else:
-            a, b, c, d = plane
-            apply("table", keep, f"plane {a:.3f}x {b:+.3f}y {c:+.3f}z {d:+.4f} = 0",
-                  "nothing lies above the dominant plane (is the cloud only a table?)")
+        _voxel_step(cloud, voxel)
+    plane = _table_step(cloud, options, level) if table else None
     if outliers:
-        apply("outliers", remove_statistical_outliers(pts, options.outlier_k,
-                                                      options.outlier_std_ratio),
-              f"k={options.outlier_k}, std_ratio={options.outlier_std_ratio:g}")
+        cloud.apply("outliers", remove_statistical_outliers(cloud.pts, options.outlier_k,
+                                                            options.outlier_std_ratio),
+                    f"k={options.outlier_k}, std_ratio={options.outlier_std_ratio:g}")
     world_T_input = None
     if level:
         assert plane is not None
-        world_T_input = table_frame(plane, pts, sensor)
-        pts = pts @ world_T_input[:3, :3].T + world_T_input[:3, 3]
-        tilt = float(np.degrees(np.arccos(np.clip(plane[2], -1.0, 1.0))))
-        height = float(world_T_input[2, :3] @ np.asarray(sensor, dtype=np.float64)
-                       + world_T_input[2, 3])
-        steps.append(CleaningStep("level", len(pts), len(pts),
-                                  f"table normal {tilt:.1f} deg from the input z; sensor "
-                                  f"{height:.3f} m above the table"))
-        if height <= 0.0:  # a sensor sees the table from the object's side
-            logger.warning("level: the sensor lies %.3f m below the plane taken for the "
-                           "table, so that plane is probably a wall or the floor; crop the "
-                           "scan to the table and its objects first", -height)
-    return CleanResult(pts, None if cols is None else np.asarray(cols, dtype=np.uint8),
-                       tuple(steps), plane, world_T_input)
+        world_T_input = _level_step(cloud, plane, sensor)
+    cols = cloud.cols
+    return CleanResult(cloud.pts, None if cols is None else np.asarray(cols, dtype=np.uint8),
+                       tuple(cloud.steps), plane, world_T_input)
+
+
+class _Cloud:
+    """The points and colours between :func:`clean_cloud`'s steps, and what each did."""
+
+    def __init__(self, pts: Points, cols: NDArray[Any] | None) -> None:
+        self.pts, self.cols = pts, cols
+        self.steps: list[CleaningStep] = []
+
+    def apply(self, name: str, keep: Mask, detail: str = "", fix: str = "") -> None:
+        """Keep the points of mask ``keep``; ``fix`` ends the error when none are left."""
+        kept = int(np.count_nonzero(keep))
+        self.steps.append(CleaningStep(name, len(self.pts), kept, detail))
+        if kept == 0:
+            raise ValueError(f"clean: the {name} step removed every point; {fix}")
+        if kept == len(self.pts):
+            return
+        index = np.flatnonzero(keep)  # integer take: faster than boolean row indexing
+        self.pts = self.pts[index]
+        self.cols = None if self.cols is None else self.cols[index]
+
+
+def _voxel_step(cloud: _Cloud, voxel: float) -> None:
+    """Voxel down-sampling; refuses a voxel that leaves too few points for a query."""
+    pts = cloud.pts
+    n_before = len(pts)
+    across = max(float(np.ptp(pts[:, j])) for j in range(3))
+    cloud.pts, cloud.cols = voxel_downsample(pts, voxel, cloud.cols)
+    cloud.steps.append(CleaningStep("voxel", n_before, len(cloud.pts), f"{voxel:g} m"))
+    if len(cloud.pts) < min(VOXEL_MIN_POINTS, n_before):
+        raise ValueError(f"clean: the voxel step ({voxel:g} m) left {len(cloud.pts)} of "
+                         f"{n_before} points, fewer than {VOXEL_MIN_POINTS}, for a cloud "
+                         f"{across:.3g} m across; use a voxel well below the object's "
+                         f"size (e.g. {VOXEL_SIZE:g} m)")
+
+
+def _table_step(cloud: _Cloud, options: CleaningOptions, level: bool
+                ) -> NDArray[np.float64] | None:
+    """Table removal; the plane, or None (warned of) when no plane is a table. With
+    ``level`` the table is required."""
+    keep, plane, problem = find_table(cloud.pts, options.plane_threshold, level,
+                                      options.random_state)
+    if problem and level:
+        a, b, c, d = plane
+        raise ValueError(f"clean --level: no table plane found; the dominant plane "
+                         f"{a:.3f}x {b:+.3f}y {c:+.3f}z {d:+.4f} = 0 is not a table under "
+                         f"the object: {problem}; "
+                         "--level needs a scan that shows the table around the object "
+                         "(crop less tightly); a cloud already in the world frame needs none")
+    if problem:
+        logger.warning("table: no table plane found (%s); the points are kept (a "
+                       "world-frame cloud's table is horizontal, z up; a camera-frame "
+                       "scan needs --level)", problem)
+        n = len(cloud.pts)
+        cloud.steps.append(CleaningStep("table", n, n, "no table plane found"))
+        return None
+    a, b, c, d = plane
+    cloud.apply("table", keep, f"plane {a:.3f}x {b:+.3f}y {c:+.3f}z {d:+.4f} = 0",
+                "nothing lies above the dominant plane (is the cloud only a table?)")
+    return plane
+
+
+def _level_step(cloud: _Cloud, plane: NDArray[np.float64], sensor: ArrayLike
+                ) -> NDArray[np.float64]:
+    """Move the cloud into the table frame; returns world_T_input (4, 4)."""
+    world_T_input = table_frame(plane, cloud.pts, sensor)
+    cloud.pts = cloud.pts @ world_T_input[:3, :3].T + world_T_input[:3, 3]
+    tilt = float(np.degrees(np.arccos(np.clip(plane[2], -1.0, 1.0))))
+    height = float(world_T_input[2, :3] @ np.asarray(sensor, dtype=np.float64)
+                   + world_T_input[2, 3])
+    n = len(cloud.pts)
+    cloud.steps.append(CleaningStep("level", n, n,
+                                    f"table normal {tilt:.1f} deg from the input z; sensor "
+                                    f"{height:.3f} m above the table"))
+    if height <= 0.0:  # a sensor sees the table from the object's side
+        logger.warning("level: the sensor lies %.3f m below the plane taken for the "
+                       "table, so that plane is probably a wall or the floor; crop the "
+                       "scan to the table and its objects first", -height)
+    return world_T_input

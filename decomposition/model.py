@@ -311,6 +311,34 @@ def decompose(
     timings["frame"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
+    points_obj, input_T_object, vertical, seg = _segment(points_obj, input_T_object, method,
+                                                         frame, k, random_state)
+    timings["segmentation"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    # The table as the parts' support plane, n · p >= c in the object frame: n is the
+    # world z axis there, c the table's height above the object origin.
+    world_t = np.asarray(input_T_object)
+    support = (None if table_z is None
+               else (world_t[2, :3].copy(), table_z - float(world_t[2, 3])))
+    options = {"prior": prior, "concave": concave, "max_points": max_points,
+               "loss": loss, "random_state": random_state, "support": support}
+    parts = _fit_parts(points_obj, seg, min_part_points, options)
+    timings["fit"] = time.perf_counter() - t0
+    timings["total"] = time.perf_counter() - t_total
+    points_obj = np.array(points_obj)
+    points_obj.flags.writeable = False
+    input_T_object = np.array(input_T_object)
+    input_T_object.flags.writeable = False
+    return ObjectModel(parts, points_obj, input_T_object, vertical, seg.major_axis,
+                       frame, method, timings, seg, table_z)
+
+
+def _segment(points_obj: NDArray, input_T_object: NDArray, method: str, frame: str,
+             k: int | str, random_state: int | None
+             ) -> tuple[NDArray, NDArray, bool, Segmentation]:
+    """:func:`decompose`'s segmentation: the (re-oriented) cloud and frame, whether the
+    object stands, and the parts, a lying object's named by its wider end."""
     if frame == "pca":
         # Orient first so that the segmentation's top is up (Eq. 1 magnitudes, hence the
         # major axis, do not change under the flip).
@@ -326,9 +354,13 @@ def decompose(
     if not vertical and wider_end(points_obj, seg.major_axis,
                                   np.asarray(input_T_object)[2, :3]) > 0:
         seg = seg.reverse()  # a lying object's wider end is its bottom (wider_end)
-    timings["segmentation"] = time.perf_counter() - t0
+    return points_obj, input_T_object, vertical, seg
 
-    t0 = time.perf_counter()
+
+def _fit_parts(points_obj: NDArray, seg: Segmentation, min_part_points: int,
+               options: dict[str, Any]) -> tuple[Part, ...]:
+    """One :class:`Part` per region, the fittable ones fitted in one batch with the
+    :func:`fit_superquadrics` keywords ``options``."""
     parts: list[Part | None] = []
     to_fit: list[tuple[int, str, NDArray, NDArray]] = []  # (slot, region, idx, graspable)
     for region, idx in zip(seg.regions, seg.indices, strict=True):
@@ -348,40 +380,27 @@ def decompose(
             continue
         to_fit.append((len(parts), region, idx, graspable))
         parts.append(None)
-    if to_fit:
-        # All parts in one batched fit: each solver iteration's numpy overhead is paid
-        # once for the object instead of once per part.
-        # The table as the parts' support plane, n · p >= c in the object frame: n is the
-        # world z axis there, c the table's height above the object origin.
-        world_t = np.asarray(input_T_object)
-        support = (None if table_z is None
-                   else (world_t[2, :3].copy(), table_z - float(world_t[2, 3])))
-        options = {"prior": prior, "concave": concave, "max_points": max_points,
-                   "loss": loss, "random_state": random_state, "support": support}
-        try:
-            fits: list[Superquadric | ValueError] = list(fit_superquadrics(
-                [points_obj[idx] for _, _, idx, _ in to_fit], **options))
-        except ValueError:
-            # A part the robust path's outlier filter left degenerate: find it, fit the
-            # others one by one.
-            fits = []
-            for _, _, idx, _ in to_fit:
-                try:
-                    fits.append(fit_superquadrics([points_obj[idx]], **options)[0])
-                except ValueError as exc:
-                    fits.append(exc)
-        for (slot, region, idx, graspable), sq in zip(to_fit, fits, strict=True):
-            if isinstance(sq, ValueError):
-                parts[slot] = Part(region, idx, reason=str(sq), graspable=graspable)
-                logger.info("%s part not fitted: %s", region, sq)
-                continue
-            parts[slot] = Part(region, idx, sq, sq.primitive, True, None, graspable,
-                               sq.primitive_margin)
-    timings["fit"] = time.perf_counter() - t0
-    timings["total"] = time.perf_counter() - t_total
-    points_obj = np.array(points_obj)
-    points_obj.flags.writeable = False
-    input_T_object = np.array(input_T_object)
-    input_T_object.flags.writeable = False
-    return ObjectModel(tuple(parts), points_obj, input_T_object, vertical, seg.major_axis,
-                       frame, method, timings, seg, table_z)
+    if not to_fit:
+        return tuple(parts)
+    # All parts in one batched fit: each solver iteration's numpy overhead is paid
+    # once for the object instead of once per part.
+    try:
+        fits: list[Superquadric | ValueError] = list(fit_superquadrics(
+            [points_obj[idx] for _, _, idx, _ in to_fit], **options))
+    except ValueError:
+        # A part the robust path's outlier filter left degenerate: find it, fit the
+        # others one by one.
+        fits = []
+        for _, _, idx, _ in to_fit:
+            try:
+                fits.append(fit_superquadrics([points_obj[idx]], **options)[0])
+            except ValueError as exc:
+                fits.append(exc)
+    for (slot, region, idx, graspable), sq in zip(to_fit, fits, strict=True):
+        if isinstance(sq, ValueError):
+            parts[slot] = Part(region, idx, reason=str(sq), graspable=graspable)
+            logger.info("%s part not fitted: %s", region, sq)
+            continue
+        parts[slot] = Part(region, idx, sq, sq.primitive, True, None, graspable,
+                           sq.primitive_margin)
+    return tuple(parts)

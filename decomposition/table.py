@@ -181,6 +181,36 @@ def segment_plane(
     threshold = check_positive(threshold, "threshold", " (inlier distance in metres)")
     max_iterations = check_positive_int(max_iterations, "max_iterations")
     score_points = check_positive_int(score_points, "score_points")
+    direction, cos_limit = _normal_cone(axis, max_angle)
+
+    rng = np.random.default_rng(random_state)
+    n = len(pts)
+    # Scoring subset drawn with replacement (a repeat only weighs a point twice).
+    sample = pts if n <= score_points else pts[rng.integers(0, n, score_points)]
+
+    # Collinear (or coincident) points have no unique plane: the 2nd principal spread is 0.
+    # A subset that spans a plane proves the whole cloud does; only check all otherwise.
+    spread = _spread(sample)
+    if spread[1] <= COLLINEAR_RTOL * spread[2] and len(sample) < n:
+        spread = _spread(pts)
+    if spread[1] <= COLLINEAR_RTOL * spread[2]:
+        raise ValueError(f"the {len(pts)} points are collinear or coincident, so no plane "
+                         "fits them; pass a cloud that spans two directions")
+    degenerate = (spread[2] * 1e-6) ** 2  # |cross| below this: collinear triple
+    best_count, best_plane = _ransac(sample, threshold, max_iterations, direction, cos_limit,
+                                     degenerate, rng)
+    if best_plane is None or best_count < 3:
+        hint = (" within max_angle of axis" if cos_limit > -1.0 else "")
+        raise ValueError(f"no plane{hint} with at least 3 inliers within threshold="
+                         f"{threshold:g} m; increase threshold or max_iterations")
+    plane, inliers = _refine_plane(pts, best_plane, threshold, direction, cos_limit)
+    return _orient(plane, direction), inliers
+
+
+def _normal_cone(axis: ArrayLike | None, max_angle: float | None
+                 ) -> tuple[NDArray[np.float64] | None, float]:
+    """:func:`segment_plane`'s ``axis`` as a unit vector (or None) and the cosine of
+    ``max_angle`` (-1: no limit)."""
     direction = None
     cos_limit = -1.0
     if axis is not None:
@@ -195,22 +225,17 @@ def segment_plane(
             cos_limit = float(np.cos(max_angle))
     elif max_angle is not None:
         raise ValueError("max_angle needs axis (the direction the normal is compared with)")
+    return direction, cos_limit
 
-    rng = np.random.default_rng(random_state)
-    n = len(pts)
-    # Scoring subset drawn with replacement (a repeat only weighs a point twice).
-    sample = pts if n <= score_points else pts[rng.integers(0, n, score_points)]
+
+def _ransac(sample: Points, threshold: float, max_iterations: int,
+            direction: NDArray[np.float64] | None, cos_limit: float, degenerate: float,
+            rng: np.random.Generator) -> tuple[int, NDArray[np.float64] | None]:
+    """Adaptive RANSAC on the scoring sample (m, 3): the best plane through three of its
+    points and its inlier count, hypotheses drawn and scored in batches; triples whose
+    cross product is shorter than ``degenerate`` (collinear) or whose normal is outside
+    the cone of ``direction`` are skipped."""
     m = len(sample)
-
-    # Collinear (or coincident) points have no unique plane: the 2nd principal spread is 0.
-    # A subset that spans a plane proves the whole cloud does; only check all otherwise.
-    spread = _spread(sample)
-    if spread[1] <= COLLINEAR_RTOL * spread[2] and m < n:
-        spread = _spread(pts)
-    if spread[1] <= COLLINEAR_RTOL * spread[2]:
-        raise ValueError(f"the {len(pts)} points are collinear or coincident, so no plane "
-                         "fits them; pass a cloud that spans two directions")
-    degenerate = (spread[2] * 1e-6) ** 2  # |cross| below this: collinear triple
     best_count, best_plane = 0, None
     drawn, needed = 0, max_iterations
     while drawn < min(needed, max_iterations):
@@ -241,12 +266,14 @@ def segment_plane(
             else:
                 needed = int(np.ceil(np.log(1 - _RANSAC_CONFIDENCE)
                                      / np.log(max(1 - w**3, 1e-12))))
-    if best_plane is None or best_count < 3:
-        hint = (" within max_angle of axis" if cos_limit > -1.0 else "")
-        raise ValueError(f"no plane{hint} with at least 3 inliers within threshold="
-                         f"{threshold:g} m; increase threshold or max_iterations")
+    return best_count, best_plane
 
-    plane = best_plane
+
+def _refine_plane(pts: Points, plane: NDArray[np.float64], threshold: float,
+                  direction: NDArray[np.float64] | None, cos_limit: float
+                  ) -> tuple[NDArray[np.float64], Mask]:
+    """Refit a RANSAC plane by least squares on its inliers among all points, at most
+    ``_PLANE_REFITS`` times (kept inside the normal cone); the plane and its inliers."""
     inliers = np.abs(signed_distance(pts, plane)) <= threshold
     for _ in range(_PLANE_REFITS):
         if np.count_nonzero(inliers) < 3:
@@ -264,7 +291,6 @@ def segment_plane(
         if np.array_equal(new_inliers, inliers):
             break
         inliers = new_inliers
-    plane = _orient(plane, direction)
     return plane, inliers
 
 
