@@ -22,7 +22,7 @@ from .segmentation import (
     segment_major_axis,
     wider_end,
 )
-from .superquadric import PRIORS, Superquadric, check_degenerate, fit_superquadrics
+from .superquadric import PRIORS, FitOptions, Superquadric, check_degenerate, fit_point_sets
 
 __all__ = ["METHODS", "FRAMES", "ObjectModel", "Part", "decompose"]
 
@@ -300,6 +300,9 @@ def decompose(
     if min_part_points < 11:
         raise ValueError(f"min_part_points must be at least 11 (a superquadric has 11 "
                          f"parameters), got {min_part_points}")
+    # Checked here, once: a bad fit setting is the caller's error, not every part's.
+    options = FitOptions(prior=prior, concave=concave, max_points=max_points, loss=loss,
+                         random_state=random_state)
     pts = check_points(points, "points", min_points=4)
     check_degenerate(pts)
 
@@ -321,9 +324,7 @@ def decompose(
     world_t = np.asarray(input_T_object)
     support = (None if table_z is None
                else (world_t[2, :3].copy(), table_z - float(world_t[2, 3])))
-    options = {"prior": prior, "concave": concave, "max_points": max_points,
-               "loss": loss, "random_state": random_state, "support": support}
-    parts = _fit_parts(points_obj, seg, min_part_points, options)
+    parts = _fit_parts(points_obj, seg, min_part_points, options.with_support(support))
     timings["fit"] = time.perf_counter() - t0
     timings["total"] = time.perf_counter() - t_total
     points_obj = np.array(points_obj)
@@ -358,9 +359,8 @@ def _segment(points_obj: NDArray, input_T_object: NDArray, method: str, frame: s
 
 
 def _fit_parts(points_obj: NDArray, seg: Segmentation, min_part_points: int,
-               options: dict[str, Any]) -> tuple[Part, ...]:
-    """One :class:`Part` per region, the fittable ones fitted in one batch with the
-    :func:`fit_superquadrics` keywords ``options``."""
+               options: FitOptions) -> tuple[Part, ...]:
+    """One :class:`Part` per region, the fittable ones fitted in one batch."""
     parts: list[Part | None] = []
     to_fit: list[tuple[int, str, NDArray, NDArray]] = []  # (slot, region, idx, graspable)
     for region, idx in zip(seg.regions, seg.indices, strict=True):
@@ -385,15 +385,16 @@ def _fit_parts(points_obj: NDArray, seg: Segmentation, min_part_points: int,
     # All parts in one batched fit: each solver iteration's numpy overhead is paid
     # once for the object instead of once per part.
     try:
-        fits: list[Superquadric | ValueError] = list(fit_superquadrics(
-            [points_obj[idx] for _, _, idx, _ in to_fit], **options))
+        fits: list[Superquadric | ValueError] = list(fit_point_sets(
+            [points_obj[idx] for _, _, idx, _ in to_fit],
+            [f"point_sets[{i}]" for i in range(len(to_fit))], options))
     except ValueError:
         # A part the robust path's outlier filter left degenerate: find it, fit the
         # others one by one.
         fits = []
         for _, _, idx, _ in to_fit:
             try:
-                fits.append(fit_superquadrics([points_obj[idx]], **options)[0])
+                fits.append(fit_point_sets([points_obj[idx]], ["point_sets[0]"], options)[0])
             except ValueError as exc:
                 fits.append(exc)
     for (slot, region, idx, graspable), sq in zip(to_fit, fits, strict=True):

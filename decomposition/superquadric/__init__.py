@@ -14,7 +14,7 @@ One concept per module, imports pointing down the list:
 - :mod:`.fitting` — :func:`fit_superquadric` and :func:`fit_superquadrics`.
 """
 
-from .fitting import fit_superquadric, fit_superquadrics
+from .fitting import fit_point_sets, fit_superquadric, fit_superquadrics
 from .initial import PRIORS, check_degenerate
 from .options import FitOptions
 from .shape import Superquadric, inside_outside, rotation_zyx, superquadric_volume
@@ -24,6 +24,7 @@ __all__ = [
     "FitOptions",
     "Superquadric",
     "check_degenerate",
+    "fit_point_sets",
     "fit_superquadric",
     "fit_superquadrics",
     "inside_outside",

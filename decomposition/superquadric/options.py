@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -111,6 +111,20 @@ class FitOptions:
         lower, upper = eps_bounds(self.prior, self.concave)
         set_(self, "eps_lower", lower)
         set_(self, "eps_upper", upper)
+
+    def with_support(self, support: tuple[ArrayLike, float] | None) -> FitOptions:
+        """The same options with another support plane.
+
+        Parameters
+        ----------
+        support : (array_like (3,), float) or None
+            As the ``support`` field.
+
+        Returns
+        -------
+        FitOptions
+        """
+        return replace(self, support=support)
 
     @property
     def schedule(self) -> tuple[tuple[int, int], ...]:

@@ -179,6 +179,11 @@ def test_decompose_rejects_bad_input():
         decompose(pts, method="gmm", k=5)
     with pytest.raises(ValueError, match="no 'middle' part"):
         decompose(pts, method="gmm", k=2).part("middle")
+    # a fit setting is the caller's error, raised once, not every part's "not fitted" reason
+    with pytest.raises(ValueError, match="max_points must be at least 11"):
+        decompose(pts, max_points=5)
+    with pytest.raises(ValueError, match="unknown loss 'l3'"):
+        decompose(pts, loss="l3")
 
 
 def test_json_plot_and_glb_through_the_cli(tmp_path, capsys):
