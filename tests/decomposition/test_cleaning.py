@@ -1,10 +1,10 @@
-"""Cleaning steps on constructed clouds whose right answer is known."""
+"""Cleaning filters and the clean_cloud pipeline on constructed clouds whose right answer is
+known."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 
 from graspkb.decomposition.cleaning import (
     CleaningOptions,
@@ -17,36 +17,7 @@ from graspkb.decomposition.cleaning import (
     voxel_downsample,
 )
 from graspkb.decomposition.frames import mirror_complete, to_object_frame
-from graspkb.decomposition.table import remove_table, segment_plane, table_frame, table_problem
-
-
-def box_surface(rng, n, lo, hi):
-    """n points uniformly on the faces of the axis-aligned box [lo, hi] (not area-weighted,
-    which does not matter here)."""
-    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-    pts = rng.uniform(lo, hi, size=(n, 3))
-    axis = rng.integers(0, 3, n)
-    side = rng.integers(0, 2, n).astype(bool)
-    pts[np.arange(n), axis] = np.where(side, hi[axis], lo[axis])
-    return pts
-
-
-def table_scene(rng, n_table=6000, n_box=2000, noise=0.001):
-    """A 0.6 m x 0.6 m table z = 0 with 1 mm noise and a 10 x 6 x 8 cm box standing on it
-    (its bottom face hidden on the table, so drawn 5 mm up and dropped)."""
-    table = np.column_stack([rng.uniform(-0.3, 0.3, (n_table, 2)),
-                             rng.normal(0.0, noise, n_table)])
-    box = box_surface(rng, n_box, [-0.05, -0.03, 0.0], [0.05, 0.03, 0.08])
-    box = box[box[:, 2] > 0.0]  # no hidden bottom face
-    return table, box
-
-
-def angle_deg(u, v):
-    return np.degrees(np.arccos(np.clip(abs(u @ v) / np.linalg.norm(u) / np.linalg.norm(v),
-                                        -1, 1)))
-
-
-# ------------------------------------------------------------------ simple filters
+from graspkb.decomposition.table import table_problem
 
 
 def test_remove_nonfinite():
@@ -123,9 +94,6 @@ def test_crop_box_includes_its_boundary():
         crop_box(pts, (0, 1, 0, 1))
 
 
-# ------------------------------------------------------------------ saturation (Eq. 6.2)
-
-
 def test_saturation_filter_drops_a_grey_hand():
     rng = np.random.default_rng(3)
     grey_hand = rng.uniform(0, 0.02, (200, 3))
@@ -154,41 +122,6 @@ def test_saturation_filter_validation():
         saturation_filter(np.zeros((2, 3)), np.zeros((2, 3)), threshold=-1)
 
 
-# ------------------------------------------------------------------ planes and tables
-
-
-def test_segment_plane_finds_the_table_within_1mm_and_1deg(rng):
-    table, box = table_scene(rng)
-    plane, inliers = segment_plane(np.vstack([table, box]), 0.004)
-    assert angle_deg(plane[:3], [0, 0, 1]) < 1.0
-    assert abs(plane[3]) < 0.001
-    assert plane[2] > 0  # deterministic sign: largest component positive
-    assert inliers[:len(table)].mean() > 0.99  # +-4 mm holds 99.9 % of 1 mm noise
-
-
-def test_remove_table_keeps_the_box(rng):
-    table, box = table_scene(rng)
-    keep, plane = remove_table(np.vstack([table, box]), 0.004)
-    assert plane[2] > 0.999  # normal up, towards the object
-    assert keep[:len(table)].mean() < 0.002
-    high = box[:, 2] > 0.006  # clear of the table band
-    assert keep[len(table):][high].all()
-
-
-def test_tilted_table_is_found(rng):
-    table, box = table_scene(rng)
-    world_R_table = Rotation.from_euler("ZYX", [0.4, 0.3, -0.5]).as_matrix()  # ~33 deg tilt
-    offset = np.array([0.2, -0.1, 0.7])
-    pts = np.vstack([table, box]) @ world_R_table.T + offset
-    keep, plane = remove_table(pts, 0.004, random_state=1)
-    normal = world_R_table[:, 2]
-    assert angle_deg(plane[:3], normal) < 1.0
-    assert plane[:3] @ normal > 0  # oriented to the box side
-    assert abs(plane[:3] @ offset + plane[3]) < 0.001  # the offset point lies on the plane
-    assert keep[len(table):][box[:, 2] > 0.006].all()
-    assert keep[:len(table)].mean() < 0.002
-
-
 def _camera_view(points, position, target):
     """World points in the frame of a camera at ``position`` looking at ``target`` (x right,
     y down, z along the view, as depth sensors export)."""
@@ -198,7 +131,7 @@ def _camera_view(points, position, target):
     return (points - world_T_camera[:3, 3]) @ world_T_camera[:3, :3]
 
 
-def test_level_brings_a_camera_frame_scene_back_to_the_table_frame(rng):
+def test_level_brings_a_camera_frame_scene_back_to_the_table_frame(rng, table_scene):
     table, box = table_scene(rng)
     # The camera 0.6 m in front of the box (on -x) and 0.45 m up, looking down at it: its
     # foot on the table is (-0.6, 0, 0) and its view along +x, so the table frame is the
@@ -224,7 +157,7 @@ def test_level_brings_a_camera_frame_scene_back_to_the_table_frame(rng):
         result.steps[-1].detail
 
 
-def test_level_warns_when_the_sensor_is_under_the_plane(rng, caplog):
+def test_level_warns_when_the_sensor_is_under_the_plane(rng, caplog, table_scene):
     # The same scene with the sensor given below the table: the plane cannot be the table
     table, box = table_scene(rng)
     with caplog.at_level("WARNING", logger="graspkb.decomposition.cleaning"):
@@ -236,106 +169,7 @@ def test_level_warns_when_the_sensor_is_under_the_plane(rng, caplog):
     assert "the sensor lies 0.500 m below the plane taken for the table" in caplog.text
 
 
-def test_table_frame_from_above_and_bad_input():
-    # A sensor straight above the points: the view has no horizontal part, the input's x
-    # axis is kept; the plane z = 0.3 with the normal down (object below the sensor).
-    plane = np.array([0.0, 0.0, -1.0, 0.3])  # -z + 0.3 = 0, object side z < 0.3
-    pts = np.array([[0.01, 0.0, 0.25], [-0.01, 0.0, 0.25], [0.0, 0.01, 0.26],
-                    [0.0, -0.01, 0.26]])
-    T = table_frame(plane, pts, sensor=[0.0, 0.0, 0.0])
-    world = pts @ T[:3, :3].T + T[:3, 3]
-    np.testing.assert_allclose(world[:, 2], [0.05, 0.05, 0.04, 0.04], atol=1e-12)
-    np.testing.assert_allclose(T[:3, 0], [1.0, 0.0, 0.0], atol=1e-12)  # input x stays x
-    np.testing.assert_allclose(T[:3, 3] @ [0, 0, 1], 0.3, atol=1e-12)  # the sensor 0.3 m up
-    with pytest.raises(ValueError, match="plane must be 4 finite numbers"):
-        table_frame([0, 0, 0, 1], pts)
-    with pytest.raises(ValueError, match="level needs table"):
-        clean_cloud(pts, level=True)
-
-
-def test_axis_constraint_picks_the_table_over_a_larger_wall(rng):
-    table, _ = table_scene(rng, n_table=3000)
-    wall = np.column_stack([np.full(6000, 0.3), rng.uniform(-0.3, 0.3, (6000, 2))])
-    pts = np.vstack([table, wall])
-    free, _ = segment_plane(pts, 0.004)
-    assert angle_deg(free[:3], [1, 0, 0]) < 1.0  # the wall dominates
-    up, _ = segment_plane(pts, 0.004, axis=[0, 0, 1], max_angle=np.radians(10))
-    assert angle_deg(up[:3], [0, 0, 1]) < 1.0 and up[2] > 0
-
-
-def test_segment_plane_errors():
-    line = np.outer(np.linspace(0, 1, 50), [1.0, 2.0, 3.0])
-    with pytest.raises(ValueError, match="collinear or coincident"):
-        segment_plane(line)
-    with pytest.raises(ValueError, match="needs at least 3 points, got 2"):
-        segment_plane(np.zeros((2, 3)))
-    with pytest.raises(ValueError, match="threshold must be a positive number"):
-        segment_plane(np.eye(3), threshold=0)
-    with pytest.raises(ValueError, match="max_angle needs axis"):
-        segment_plane(np.eye(3), max_angle=0.1)
-    with pytest.raises(ValueError, match="max_tilt needs up"):
-        remove_table(np.eye(3), max_tilt=0.1)
-
-
-# ------------------------------------------------------------------ frames and completion
-
-
-def test_to_object_frame_world_axes(rng):
-    pts = rng.normal([1.0, 2.0, 3.0], 0.01, (100, 3))
-    obj, input_T_object = to_object_frame(pts)
-    np.testing.assert_allclose(obj.mean(axis=0), 0, atol=1e-12)
-    np.testing.assert_allclose(input_T_object[:3, :3], np.eye(3))
-    np.testing.assert_allclose(input_T_object[:3, 3], pts.mean(axis=0))
-
-
-def test_to_object_frame_pca_axes(rng):
-    # A 20 x 6 x 1 cm slab along a known direction.
-    local = rng.uniform([-0.1, -0.03, -0.005], [0.1, 0.03, 0.005], (5000, 3))
-    world_R_slab = Rotation.from_euler("ZYX", [0.7, -0.2, 0.3]).as_matrix()
-    pts = local @ world_R_slab.T + [0.5, 0.0, 0.2]
-    obj, input_T_object = to_object_frame(pts, axes="pca")
-    rotation = input_T_object[:3, :3]
-    assert np.linalg.det(rotation) == pytest.approx(1.0)
-    for j in range(3):  # major, middle, minor axes recovered up to sign
-        assert angle_deg(rotation[:, j], world_R_slab[:, j]) < 2.0
-    for j in range(2):  # deterministic sign: largest component positive
-        assert rotation[np.argmax(np.abs(rotation[:, j])), j] > 0
-    back = obj @ rotation.T + input_T_object[:3, 3]
-    np.testing.assert_allclose(back, pts, atol=1e-12)
-    spread = obj.std(axis=0)
-    assert spread[0] > spread[1] > spread[2]
-    with pytest.raises(ValueError, match="axes must be 'world' or 'pca'"):
-        to_object_frame(pts, axes="obb")
-
-
-def test_mirror_complete_a_half_cylinder():
-    # The visible half (x >= 0) of a cylinder of radius 3 cm, 20 cm tall, seen from +x, on
-    # a symmetric grid so that its principal axes are exactly x, y, z.
-    angle, z = np.meshgrid(np.linspace(-np.pi / 2, np.pi / 2, 60), np.linspace(0, 0.2, 50))
-    angle, z = angle.ravel(), z.ravel()
-    pts = np.column_stack([0.03 * np.cos(angle), 0.03 * np.sin(angle), z])
-    cols = np.tile([10, 20, 30], (3000, 1))
-    full, full_cols = mirror_complete(pts, camera_position=[1.0, 0.0, 0.1], colors=cols)
-    assert full.shape == (6000, 3) and full_cols.shape == (6000, 3)
-    np.testing.assert_array_equal(full[:3000], pts)
-    cx = pts[:, 0].mean()  # about 2R/pi = 1.9 cm: the plane x = cx faces the camera
-    assert cx == pytest.approx(0.06 / np.pi, abs=0.001)
-    np.testing.assert_allclose(full[3000:, 0], 2 * cx - pts[:, 0], atol=1e-9)
-    np.testing.assert_allclose(full[3000:, 1:], pts[:, 1:], atol=1e-9)
-    np.testing.assert_array_equal(full_cols[3000:], cols)
-
-
-def test_mirror_complete_errors():
-    with pytest.raises(ValueError, match="camera_position must be a finite 3-vector"):
-        mirror_complete(np.eye(3), [0, 0])
-    with pytest.raises(ValueError, match="collinear"):
-        mirror_complete(np.outer(np.arange(5.0), [1, 0, 0]), [0, 1, 0])
-
-
-# ------------------------------------------------------------------ pipeline
-
-
-def test_clean_cloud_reports_each_step(rng):
+def test_clean_cloud_reports_each_step(rng, angle_deg, table_scene):
     table, box = table_scene(rng)
     pts = np.vstack([table, box, [[np.nan, 0, 0], [5.0, 5.0, 5.0]]])
     result = clean_cloud(pts, crop=(-1, 1, -1, 1, -1, 1), voxel=0.003, table=True,
@@ -351,21 +185,6 @@ def test_clean_cloud_reports_each_step(rng):
         clean_cloud(pts, crop=(2, 3, 2, 3, 2, 3))
 
 
-def test_remove_table_with_up_and_min_height(rng):
-    table, box = table_scene(rng)
-    below = rng.uniform([-0.3, -0.3, -0.5], [0.3, 0.3, -0.1], (9000, 3))  # a floor, many
-    pts = np.vstack([table, box, below])
-    # Without `up`, the crowded floor side would win; `up` says where the object is.
-    keep, plane = remove_table(pts, 0.004, up=[0, 0, 1], max_tilt=np.radians(10))
-    assert plane[2] > 0.999
-    assert not keep[len(table) + len(box):].any()
-    keep_high, _ = remove_table(pts, 0.004, up=[0, 0, 1], min_height=0.05)
-    box_keep = keep_high[len(table):len(table) + len(box)]
-    # Height above the plane z = 0 (found within 1 mm) is z: 5 cm splits the box.
-    assert box_keep[box[:, 2] > 0.051].all() and not box_keep[box[:, 2] < 0.049].any()
-    assert not keep_high[:len(table)].any()
-
-
 def test_too_few_points_errors():
     with pytest.raises(ValueError, match="voxel_downsample needs at least 1 point, got 0"):
         voxel_downsample(np.zeros((0, 3)), 0.01)
@@ -378,27 +197,6 @@ def test_too_few_points_errors():
 def test_voxel_too_small_for_the_extent():
     with pytest.raises(ValueError, match="too small for a cloud 1e\\+06 m across"):
         voxel_downsample(np.array([[0.0, 0, 0], [1e6, 0, 0]]), 1e-12)
-
-
-# ------------------------------------------------------------------ is it a table?
-
-
-def test_table_problem_tells_a_table_from_faces_and_slices(rng):
-    table, box = table_scene(rng)
-    pts = np.vstack([table, box])
-    assert table_problem(pts, [0.0, 0.0, 1.0, 0.0], 0.004) == ""
-    # the box alone (its table removed): its front face x = -0.05, the box behind it
-    assert "beyond its footprint on 0 of 4 sides" in table_problem(box, [1.0, 0, 0, 0.05],
-                                                                     0.004)
-    # its top z = 0.08 with the normal up: every point off it lies below
-    assert "more of the points off it lie below it than above (1" in table_problem(
-        box, [0.0, 0.0, 1.0, -0.08], 0.004)
-    # a slice through the middle, x = 0: half the box on each side of it, under one footprint
-    assert "points lie on both sides of it under the object" in table_problem(
-        box, [1.0, 0.0, 0.0, 0.0], 0.004)
-    # the table holding the box at its very edge (the table only on -x of it) is not taken
-    edge = table[table[:, 0] < -0.05]
-    assert "on 3 of 4 sides" in table_problem(np.vstack([edge, box]), [0, 0, 1, 0], 0.004)
 
 
 def _can_on_table(rng, n_table, half, sigma):
@@ -456,7 +254,7 @@ def test_a_floor_below_the_table_is_not_taken_for_it(rng, caplog):
     assert len(result.points) == pytest.approx(0.95 * len(can), rel=0.02)
 
 
-def test_a_cloud_without_its_table_keeps_its_points(rng, caplog):
+def test_a_cloud_without_its_table_keeps_its_points(rng, caplog, table_scene):
     # The box standing on z = 0 with its table already removed: --remove-table must not take
     # one of its faces for the table (it used to drop the front face and, with --level, turn
     # the box by 90 degrees).
@@ -471,7 +269,7 @@ def test_a_cloud_without_its_table_keeps_its_points(rng, caplog):
         clean_cloud(box, table=True, level=True)
 
 
-def test_level_finds_a_tight_table_behind_a_larger_face(rng):
+def test_level_finds_a_tight_table_behind_a_larger_face(rng, box_surface, table_scene):
     # Cropped 2 cm around a 10 x 6 x 8 cm box seen by a camera in front of it (-x) and above:
     # each face it sees holds more points than the table band, so the dominant plane is a
     # face; the table is the third.
@@ -489,7 +287,7 @@ def test_level_finds_a_tight_table_behind_a_larger_face(rng):
         0.08, abs=0.003)
 
 
-def test_a_voxel_near_the_cloud_size_is_refused(rng):
+def test_a_voxel_near_the_cloud_size_is_refused(rng, table_scene):
     _, box = table_scene(rng)
     assert len(clean_cloud(box, voxel=0.02).points) >= 30  # 10 x 6 x 8 cm in 2 cm cells
     with pytest.raises(ValueError, match=r"the voxel step \(0.1 m\) left \d+ of \d+ points, "
