@@ -252,6 +252,9 @@ def decompose(
 ) -> ObjectModel:
     """Decompose an object cloud into parts with superquadrics (core Section 3).
 
+    (Eleven parameters: the cloud, the segmentation's choices and the fit settings every
+    part shares, which are checked once as a :class:`~.superquadric.FitOptions`.)
+
     The regions are named top → bottom along the major axis, top up; a lying object with
     one clearly wider end has that end as its bottom, whatever its yaw
     (:func:`~decomposition.segmentation.wider_end`).
