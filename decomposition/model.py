@@ -12,16 +12,17 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from graspkb.kb import constants as C
+from graspkb.kb.validation import check_points
 
+from .frames import to_object_frame
 from .segmentation import (
     Segmentation,
-    check_points,
     major_axis,
     segment_gmm,
     segment_major_axis,
     wider_end,
 )
-from .superquadric import PRIORS, Superquadric, check_degenerate, fit_superquadrics
+from .superquadric import PRIORS, FitOptions, Superquadric, check_degenerate, fit_point_sets
 
 __all__ = ["METHODS", "FRAMES", "ObjectModel", "Part", "decompose"]
 
@@ -79,9 +80,19 @@ class Part:
 
     @property
     def n_points(self) -> int:
+        """How many of the cloud's points the part holds."""
         return len(self.indices)
 
     def to_dict(self) -> dict[str, Any]:
+        """The part as JSON-ready values.
+
+        Returns
+        -------
+        dict
+            ``region``, ``points``, ``graspable_points``, ``fitted``, ``reason``,
+            ``primitive``, ``margin`` and ``superquadric`` (:meth:`Superquadric.to_dict`
+            or None).
+        """
         out: dict[str, Any] = {
             "region": self.region,
             "points": self.n_points,
@@ -138,7 +149,22 @@ class ObjectModel:
     table_z: float | None = None
 
     def part(self, region: str) -> Part:
-        """The part of a region; ``ValueError`` listing the regions present."""
+        """The part of a region.
+
+        Parameters
+        ----------
+        region : str
+            ``"top"``, ``"middle"``, ``"bottom"`` or ``"whole"``.
+
+        Returns
+        -------
+        Part
+
+        Raises
+        ------
+        ValueError
+            No such part (the message lists the regions present).
+        """
         for p in self.parts:
             if p.region == region:
                 return p
@@ -146,6 +172,7 @@ class ObjectModel:
 
     @property
     def regions(self) -> tuple[str, ...]:
+        """The parts' region names, top → bottom."""
         return tuple(p.region for p in self.parts)
 
     @property
@@ -160,7 +187,16 @@ class ObjectModel:
         return self.points @ r.T + t
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready summary (parts with the 15 numbers, rotation, primitive, margin)."""
+        """The model as JSON-ready values.
+
+        Returns
+        -------
+        dict
+            ``method``, ``frame``, ``vertical``, ``major_axis`` ("x", "y" or "z"),
+            ``length`` (m), ``n_points``, ``input_T_object`` (4 × 4 nested lists),
+            ``timings`` (s), ``table_z`` (m or None) and ``parts`` (:meth:`Part.to_dict`
+            each: the 15 numbers, rotation, primitive, margin).
+        """
         return {
             "method": self.method,
             "frame": self.frame,
@@ -216,6 +252,9 @@ def decompose(
 ) -> ObjectModel:
     """Decompose an object cloud into parts with superquadrics (core Section 3).
 
+    (Eleven parameters: the cloud, the segmentation's choices and the fit settings every
+    part shares, which are checked once as a :class:`~.superquadric.FitOptions`.)
+
     The regions are named top → bottom along the major axis, top up; a lying object with
     one clearly wider end has that end as its bottom, whatever its yaw
     (:func:`~decomposition.segmentation.wider_end`).
@@ -252,8 +291,6 @@ def decompose(
     -------
     ObjectModel
     """
-    from .cleaning import to_object_frame
-
     t_total = time.perf_counter()
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; use one of: {', '.join(METHODS)}")
@@ -266,6 +303,9 @@ def decompose(
     if min_part_points < 11:
         raise ValueError(f"min_part_points must be at least 11 (a superquadric has 11 "
                          f"parameters), got {min_part_points}")
+    # Checked here, once: a bad fit setting is the caller's error, not every part's.
+    options = FitOptions(prior=prior, concave=concave, max_points=max_points, loss=loss,
+                         random_state=random_state)
     pts = check_points(points, "points", min_points=4)
     check_degenerate(pts)
 
@@ -277,6 +317,32 @@ def decompose(
     timings["frame"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
+    points_obj, input_T_object, vertical, seg = _segment(points_obj, input_T_object, method,
+                                                         frame, k, random_state)
+    timings["segmentation"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    # The table as the parts' support plane, n · p >= c in the object frame: n is the
+    # world z axis there, c the table's height above the object origin.
+    world_t = np.asarray(input_T_object)
+    support = (None if table_z is None
+               else (world_t[2, :3].copy(), table_z - float(world_t[2, 3])))
+    parts = _fit_parts(points_obj, seg, min_part_points, options.with_support(support))
+    timings["fit"] = time.perf_counter() - t0
+    timings["total"] = time.perf_counter() - t_total
+    points_obj = np.array(points_obj)
+    points_obj.flags.writeable = False
+    input_T_object = np.array(input_T_object)
+    input_T_object.flags.writeable = False
+    return ObjectModel(parts, points_obj, input_T_object, vertical, seg.major_axis,
+                       frame, method, timings, seg, table_z)
+
+
+def _segment(points_obj: NDArray, input_T_object: NDArray, method: str, frame: str,
+             k: int | str, random_state: int | None
+             ) -> tuple[NDArray, NDArray, bool, Segmentation]:
+    """:func:`decompose`'s segmentation: the (re-oriented) cloud and frame, whether the
+    object stands, and the parts, a lying object's named by its wider end."""
     if frame == "pca":
         # Orient first so that the segmentation's top is up (Eq. 1 magnitudes, hence the
         # major axis, do not change under the flip).
@@ -292,9 +358,12 @@ def decompose(
     if not vertical and wider_end(points_obj, seg.major_axis,
                                   np.asarray(input_T_object)[2, :3]) > 0:
         seg = seg.reverse()  # a lying object's wider end is its bottom (wider_end)
-    timings["segmentation"] = time.perf_counter() - t0
+    return points_obj, input_T_object, vertical, seg
 
-    t0 = time.perf_counter()
+
+def _fit_parts(points_obj: NDArray, seg: Segmentation, min_part_points: int,
+               options: FitOptions) -> tuple[Part, ...]:
+    """One :class:`Part` per region, the fittable ones fitted in one batch."""
     parts: list[Part | None] = []
     to_fit: list[tuple[int, str, NDArray, NDArray]] = []  # (slot, region, idx, graspable)
     for region, idx in zip(seg.regions, seg.indices, strict=True):
@@ -314,40 +383,28 @@ def decompose(
             continue
         to_fit.append((len(parts), region, idx, graspable))
         parts.append(None)
-    if to_fit:
-        # All parts in one batched fit: each solver iteration's numpy overhead is paid
-        # once for the object instead of once per part.
-        # The table as the parts' support plane, n · p >= c in the object frame: n is the
-        # world z axis there, c the table's height above the object origin.
-        world_t = np.asarray(input_T_object)
-        support = (None if table_z is None
-                   else (world_t[2, :3].copy(), table_z - float(world_t[2, 3])))
-        options = {"prior": prior, "concave": concave, "max_points": max_points,
-                   "loss": loss, "random_state": random_state, "support": support}
-        try:
-            fits: list[Superquadric | ValueError] = list(fit_superquadrics(
-                [points_obj[idx] for _, _, idx, _ in to_fit], **options))
-        except ValueError:
-            # A part the robust path's outlier filter left degenerate: find it, fit the
-            # others one by one.
-            fits = []
-            for _, _, idx, _ in to_fit:
-                try:
-                    fits.append(fit_superquadrics([points_obj[idx]], **options)[0])
-                except ValueError as exc:
-                    fits.append(exc)
-        for (slot, region, idx, graspable), sq in zip(to_fit, fits, strict=True):
-            if isinstance(sq, ValueError):
-                parts[slot] = Part(region, idx, reason=str(sq), graspable=graspable)
-                logger.info("%s part not fitted: %s", region, sq)
-                continue
-            parts[slot] = Part(region, idx, sq, sq.primitive, True, None, graspable,
-                               sq.primitive_margin)
-    timings["fit"] = time.perf_counter() - t0
-    timings["total"] = time.perf_counter() - t_total
-    points_obj = np.array(points_obj)
-    points_obj.flags.writeable = False
-    input_T_object = np.array(input_T_object)
-    input_T_object.flags.writeable = False
-    return ObjectModel(tuple(parts), points_obj, input_T_object, vertical, seg.major_axis,
-                       frame, method, timings, seg, table_z)
+    if not to_fit:
+        return tuple(parts)
+    # All parts in one batched fit: each solver iteration's numpy overhead is paid
+    # once for the object instead of once per part.
+    try:
+        fits: list[Superquadric | ValueError] = list(fit_point_sets(
+            [points_obj[idx] for _, _, idx, _ in to_fit],
+            [f"point_sets[{i}]" for i in range(len(to_fit))], options))
+    except ValueError:
+        # A part the robust path's outlier filter left degenerate: find it, fit the
+        # others one by one.
+        fits = []
+        for _, _, idx, _ in to_fit:
+            try:
+                fits.append(fit_point_sets([points_obj[idx]], ["point_sets[0]"], options)[0])
+            except ValueError as exc:
+                fits.append(exc)
+    for (slot, region, idx, graspable), sq in zip(to_fit, fits, strict=True):
+        if isinstance(sq, ValueError):
+            parts[slot] = Part(region, idx, reason=str(sq), graspable=graspable)
+            logger.info("%s part not fitted: %s", region, sq)
+            continue
+        parts[slot] = Part(region, idx, sq, sq.primitive, True, None, graspable,
+                           sq.primitive_margin)
+    return tuple(parts)
