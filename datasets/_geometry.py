@@ -15,7 +15,6 @@ from typing import Any
 import numpy as np
 import trimesh
 from numpy.typing import ArrayLike, NDArray
-from scipy.special import beta
 
 from graspkb.kb.files import atomic_write
 
@@ -27,7 +26,6 @@ __all__ = [
     "rounded_box",
     "sphere_cap",
     "superquadric_mesh",
-    "superquadric_volume",
     "tube",
     "write_obj",
 ]
@@ -244,26 +242,6 @@ def superquadric_mesh(scale: ArrayLike, eps: tuple[float, float], n_eta: int = 4
     if mesh.volume < 0:
         mesh.invert()
     return mesh
-
-
-def superquadric_volume(scale: ArrayLike, eps: tuple[float, float]) -> float:
-    """Volume ``2 a1 a2 a3 e1 e2 B(e1/2 + 1, e1) B(e2/2, e2/2)`` of a superquadric (DESIGN.md).
-
-    Parameters
-    ----------
-    scale : array_like, shape (3,)
-        Semi-axes, m.
-    eps : tuple of float
-        Shape exponents (e1, e2).
-
-    Returns
-    -------
-    float
-        m^3.
-    """
-    a1, a2, a3 = np.asarray(scale, dtype=float)
-    e1, e2 = eps
-    return float(2 * a1 * a2 * a3 * e1 * e2 * beta(e1 / 2 + 1, e1) * beta(e2 / 2, e2 / 2))
 
 
 def closest_point(mesh: trimesh.Trimesh, points: ArrayLike,

@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from graspkb.kb import constants
+from graspkb.kb.validation import check_points
 from graspkb.kb.vocabulary import PRIMITIVE_IDS
 
 __all__ = ["MODEL_EXTENSIONS", "OccupancyGrid", "ObjectParts", "find_model",
@@ -73,10 +74,8 @@ def occupancy_grid(points: ArrayLike, labels: ArrayLike,
     """
     from scipy.spatial import cKDTree
 
-    points = np.asarray(points, dtype=np.float64)
+    points = check_points(points, min_points=1, what="an occupancy grid")
     labels = np.asarray(labels, dtype=np.intp)
-    if points.ndim != 2 or points.shape[1] != 3 or len(points) == 0:
-        raise ValueError(f"points must have shape (n, 3) with n > 0, got {points.shape}")
     if labels.shape != (len(points),) or np.any(labels < 0):
         raise ValueError("labels must be one non-negative part index per point")
     if voxel <= 0:
