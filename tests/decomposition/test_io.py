@@ -724,9 +724,9 @@ def test_memory_error_is_one_line(tmp_path, cloud, monkeypatch):
     def no_memory(*args, **kwargs):
         raise MemoryError
 
-    from graspkb.decomposition import io
+    from graspkb.decomposition.io import ply
 
-    monkeypatch.setattr(io, "_read_records", no_memory)  # the body's allocation fails
+    monkeypatch.setattr(ply, "read_records", no_memory)  # the body's allocation fails
     _refused(path, r"c.ply: too large to load into this machine's memory \(6\d\d\d bytes\); "
                    r"crop or subsample it first$")
 
@@ -896,16 +896,16 @@ def test_the_cli_prints_one_line_and_exits_2(tmp_path, capsys, command):
 def test_obj_and_off_fast_paths_read_what_the_line_parsers_read(tmp_path):
     import trimesh
 
-    from graspkb.decomposition import io
+    from graspkb.decomposition.io import meshes
 
     mesh = trimesh.creation.icosphere(subdivisions=2)
     obj = mesh.export(file_type="obj").encode()
     off = mesh.export(file_type="off").encode()
-    assert io._obj_mesh_fast(obj) is not None and io._off_mesh_fast(off) is not None
+    assert meshes._obj_mesh_fast(obj) is not None and meshes._off_mesh_fast(off) is not None
     # A leading blank on a vertex line / a comment line sends each to the line parser.
     slow_obj = obj.replace(b"\nv ", b"\n v ", 1)
     slow_off = off.replace(b"OFF\n", b"OFF\n# slow\n", 1)
-    assert io._obj_mesh_fast(slow_obj) is None and io._off_mesh_fast(slow_off) is None
+    assert meshes._obj_mesh_fast(slow_obj) is None and meshes._off_mesh_fast(slow_off) is None
     for name, fast, slow in (("m.obj", obj, slow_obj), ("m.off", off, slow_off)):
         (tmp_path / f"fast_{name}").write_bytes(fast)
         (tmp_path / f"slow_{name}").write_bytes(slow)

@@ -21,8 +21,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from graspkb.decomposition import io
-from graspkb.decomposition.io import load_cloud, save_cloud
+from graspkb.decomposition.io import limits, load_cloud, save_cloud
 
 N = 40  # points of each valid cloud
 MESH_SAMPLES = 32  # points sampled from a mesh
@@ -197,10 +196,10 @@ def _mutate(data: bytes, change) -> bytes:
 def _limit(name: str, size: int) -> int:
     """The most bytes a load may return for a file of ``size`` bytes."""
     if name.startswith("mesh") or name.startswith("box") or name == "ascii.stl":
-        return MESH_SAMPLES * 24 + io._ALLOC_SLACK  # a sample of the surface
+        return MESH_SAMPLES * 24 + limits.ALLOC_SLACK  # a sample of the surface
     if name == "compressed.pcd":  # float32 to float64 of LZF's largest expansion
-        return 2 * io._LZF_MAX_EXPANSION * size + io._ALLOC_SLACK
-    return io._MAX_EXPANSION * size + io._ALLOC_SLACK
+        return 2 * limits.LZF_MAX_EXPANSION * size + limits.ALLOC_SLACK
+    return limits.MAX_EXPANSION * size + limits.ALLOC_SLACK
 
 
 def _check_load(path, name: str) -> str:
