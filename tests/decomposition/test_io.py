@@ -12,6 +12,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from graspkb.decomposition.io import (
+    CLOUD_EXTENSIONS,
+    MESH_EXTENSIONS,
+    SUPPORTED_EXTENSIONS,
     check_metres,
     load_cloud,
     lzf_decompress,
@@ -342,6 +345,29 @@ def test_unknown_extension(tmp_path):
     with pytest.raises(ValueError, match=r"unknown point cloud extension '\.las'; "
                                          r"supported: \.ply, \.pcd"):
         load_cloud(path)
+
+
+def test_the_suffix_lists_are_the_suffixes_the_readers_read(tmp_path):
+    # One list each (decomposition.io): a .ply is both a cloud and a mesh; .gltf is neither
+    # (a glTF's buffers may live in other files: export a .glb).
+    assert CLOUD_EXTENSIONS == (".ply", ".pcd", ".xyz", ".csv", ".txt", ".npy", ".npz")
+    assert MESH_EXTENSIONS == (".obj", ".stl", ".off", ".glb", ".ply")
+    assert SUPPORTED_EXTENSIONS == CLOUD_EXTENSIONS + (".obj", ".stl", ".off", ".glb")
+    for ext in SUPPORTED_EXTENSIONS:  # each reaches its reader, which refuses the bytes
+        path = tmp_path / f"bad{ext}"
+        path.write_bytes(b"\x00\x01 not a cloud\n")
+        with pytest.raises(ValueError, match=f"bad\\{ext}: ") as info:
+            load_cloud(path)
+        assert "extension" not in str(info.value)
+    gltf = tmp_path / "m.gltf"
+    gltf.write_text("{}")
+    with pytest.raises(ValueError, match=r"m\.gltf: unknown point cloud extension '\.gltf'; "
+                                         r"supported: \.ply, \.pcd, \.xyz, \.csv, \.txt, "
+                                         r"\.npy, \.npz, \.obj, \.stl, \.off, \.glb$"):
+        load_cloud(gltf)
+    with pytest.raises(ValueError, match=r"m\.gltf: unknown mesh extension; supported: "
+                                         r"\.obj, \.stl, \.off, \.glb, \.ply$"):
+        sample_mesh(gltf, 10)
 
 
 @pytest.mark.parametrize("text, match", [
