@@ -38,7 +38,7 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	mkdir -p build/typecheck/graspkb
 	for f in kb learning decomposition synthesis datasets; do ln -sfn ../../../$$f build/typecheck/graspkb/$$f; done
-	cd build/typecheck && ../../$(BIN)/mypy $$(sed -e 's/#.*//' -e '/^ *$$/d' -e 's/^/-m /' ../../typecheck.txt)
+	cd build/typecheck && ../../$(BIN)/mypy $$(sed -e 's/#.*//' -e '/^ *$$/d' -e '/^-/!s/^/-m /' ../../typecheck.txt)
 
 # A fresh venv with the newest versions setup.cfg admits, frozen into constraints.txt.
 lock:
