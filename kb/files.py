@@ -22,7 +22,23 @@ __all__ = ["atomic_write", "file_sha256", "same_file"]
 
 
 def file_sha256(path: str | Path) -> str:
-    """SHA-256 hex digest of a file's bytes."""
+    """SHA-256 hex digest of a file's bytes.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file to hash; read in 1 MiB blocks, so its size does not matter.
+
+    Returns
+    -------
+    str
+        64 lowercase hexadecimal characters.
+
+    Raises
+    ------
+    OSError
+        ``path`` does not exist or cannot be read (``FileNotFoundError``, ...).
+    """
     digest = hashlib.sha256()
     with Path(path).open("rb") as fh:
         for block in iter(lambda: fh.read(1 << 20), b""):
@@ -31,8 +47,19 @@ def file_sha256(path: str | Path) -> str:
 
 
 def same_file(a: str | Path, b: str | Path) -> bool:
-    """True when ``a`` and ``b`` name the same existing file (hard or symbolic links
-    included); False when either does not exist."""
+    """True when ``a`` and ``b`` name the same existing file (hard or symbolic links included).
+
+    Parameters
+    ----------
+    a, b : str or Path
+        The two paths to compare (an output and an input, typically).
+
+    Returns
+    -------
+    bool
+        True when both exist and are one file; False when either does not exist (or
+        cannot be examined), so a new output never counts as one of the inputs.
+    """
     try:
         return os.path.samefile(a, b)
     except OSError:
@@ -45,6 +72,7 @@ def _named(exc: OSError, path: Path) -> OSError:
 
 
 def _umask() -> int:
+    """The process's current umask (read by setting it and putting it back)."""
     mask = os.umask(0)
     os.umask(mask)
     return mask
@@ -56,11 +84,13 @@ def atomic_write(path: str | Path, mode: str = "wb", **kwargs: Any) -> Iterator[
 
     Parameters
     ----------
-    path : path
+    path : str or Path
         Destination. A device or pipe that exists (``/dev/null``, ``/dev/stdout``) is
         written directly: it cannot be renamed over.
     mode : {"wb", "w"}
-        Binary or text; ``kwargs`` go to :func:`open` (``encoding``, ``newline``).
+        Binary or text.
+    **kwargs
+        Passed to :func:`open` (``encoding``, ``newline``).
 
     Yields
     ------
@@ -69,6 +99,13 @@ def atomic_write(path: str | Path, mode: str = "wb", **kwargs: Any) -> Iterator[
         ``fsync``-ed and renamed onto ``path`` (keeping an existing file's permission
         bits). On an exception the temporary file is removed and ``path`` is unchanged;
         an ``OSError`` (a full disk: ``No space left on device``) names ``path``.
+
+    Raises
+    ------
+    ValueError
+        ``mode`` is neither ``"wb"`` nor ``"w"``.
+    OSError
+        The temporary file cannot be created, written or renamed; the error names ``path``.
     """
     if mode not in ("wb", "w"):
         raise ValueError(f"atomic_write mode must be 'wb' or 'w', got {mode!r}")

@@ -133,6 +133,11 @@ def sequential_update(prior: ArrayLike, likelihoods: Iterable[ArrayLike]) -> Flo
     ndarray, shape (k,)
         ``P(G | e_1 … e_t) ∝ prod_t P(e_t | G) · P(G)`` (normalised after every step, so
         long sequences do not underflow).
+
+    Raises
+    ------
+    ValueError
+        As :func:`bayes_update`, at the first observation that fails it.
     """
     posterior = np.asarray(prior, dtype=np.float64)
     posterior = posterior / posterior.sum()
@@ -142,7 +147,25 @@ def sequential_update(prior: ArrayLike, likelihoods: Iterable[ArrayLike]) -> Flo
 
 
 def map_estimate(posterior: ArrayLike, states: Sequence[str]) -> str:
-    """Maximum a posteriori state, ``argmax_g P(G | e)`` (Eq. 20); ties go to the first."""
+    """Maximum a posteriori state, ``argmax_g P(G | e)`` (Eq. 20); ties go to the first.
+
+    Parameters
+    ----------
+    posterior : array_like, shape (k,)
+        ``P(G | e)``, e.g. from :func:`bayes_update`.
+    states : sequence of str, length k
+        The state names, in the order of ``posterior`` (``GRASP_IDS``, ``PRIMITIVE_IDS``).
+
+    Returns
+    -------
+    str
+        The name of the most probable state.
+
+    Raises
+    ------
+    ValueError
+        ``posterior`` is not of shape ``(len(states),)``.
+    """
     posterior = np.asarray(posterior, dtype=np.float64)
     if posterior.shape != (len(states),):
         raise ValueError(f"posterior has shape {posterior.shape}, expected ({len(states)},)")
@@ -153,7 +176,26 @@ def map_estimate(posterior: ArrayLike, states: Sequence[str]) -> str:
 
 
 def normalise_counts(counts: ArrayLike, axis: int = -1) -> FloatArray:
-    """Eq. 22, ``P(c_k) = n_k / N`` along ``axis``; an all-zero slice stays all zero."""
+    """Eq. 22, ``P(c_k) = n_k / N`` along ``axis``; an all-zero slice stays all zero.
+
+    Parameters
+    ----------
+    counts : array_like
+        Non-negative occurrence counts, any shape; ``axis`` runs over the states.
+    axis : int
+        The state axis.
+
+    Returns
+    -------
+    ndarray
+        Same shape as ``counts``, float64; each slice along ``axis`` sums to 1 (or is all
+        zero where it had no counts: no smoothing here, see :func:`rule_of_succession`).
+
+    Raises
+    ------
+    ValueError
+        A count is negative.
+    """
     counts = np.asarray(counts, dtype=np.float64)
     if np.any(counts < 0):
         raise ValueError("counts must be non-negative")
@@ -178,6 +220,11 @@ def rule_of_succession(counts: ArrayLike, axis: int = -1, chi: int | None = None
     -------
     ndarray
         Same shape as ``counts``; an unseen state gets ``1 / (N + chi)`` exactly as Eq. 29.
+
+    Raises
+    ------
+    ValueError
+        A count is negative, NaN or infinite.
     """
     counts = np.asarray(counts, dtype=np.float64)
     if np.any(counts < 0) or not np.all(np.isfinite(counts)):
@@ -204,6 +251,11 @@ def pair_preference(pair_counts: ArrayLike) -> FloatArray:
     ndarray, shape (k, k)
         ``W[i, j] = (n_ij + 1) / (n_ij + n_ji + 2)`` — Eq. 22 over the two outcomes of the
         pair with the rule of succession (Eq. 29, chi = 2), so an unasked pair is 1/2.
+
+    Raises
+    ------
+    ValueError
+        ``pair_counts`` is not square or has a negative count.
     """
     n = np.asarray(pair_counts, dtype=np.float64)
     if n.ndim != 2 or n.shape[0] != n.shape[1]:
@@ -216,7 +268,23 @@ def pair_preference(pair_counts: ArrayLike) -> FloatArray:
 
 
 def default_regions(n_parts: int) -> tuple[str, ...]:
-    """Region names of ``n_parts`` parts ordered top → bottom (core Section 3.1.1)."""
+    """Region names of ``n_parts`` parts ordered top → bottom (core Section 3.1.1).
+
+    Parameters
+    ----------
+    n_parts : int
+        Number of parts of the segmented object, 1 to 3.
+
+    Returns
+    -------
+    tuple of str, length n_parts
+        ``("whole",)``, ``("top", "bottom")`` or ``("top", "middle", "bottom")``.
+
+    Raises
+    ------
+    ValueError
+        ``n_parts`` is not 1, 2 or 3.
+    """
     if n_parts == 1:
         return ("whole",)
     if n_parts == 2:
@@ -233,11 +301,26 @@ def part_prior(
 ) -> FloatArray:
     """Uniform prior over the parts with the vertical-bottom bias of Section 4.3.
 
+    Parameters
+    ----------
+    regions : sequence of str, length n_parts
+        Region of each part (:func:`default_regions`); only ``"bottom"`` is special.
+    vertical : bool
+        The object stands upright; only then is the bottom part down-weighted.
+    factor : float
+        The bottom part's weight relative to the others, in (0, 1]
+        (:data:`kb.constants.VERTICAL_BOTTOM_FACTOR`; the paper gives no value).
+
     Returns
     -------
     ndarray, shape (n_parts,)
         Normalised; the ``bottom`` part weighs ``factor`` times the others when
         ``vertical`` (a horizontal object keeps the bottom as any other part).
+
+    Raises
+    ------
+    ValueError
+        ``factor`` is not in (0, 1].
     """
     if not 0.0 < factor <= 1.0:
         raise ValueError(f"the vertical-bottom factor must be in (0, 1], got {factor}")
@@ -267,6 +350,13 @@ def part_posterior_pairs(
     Returns
     -------
     ndarray, shape (n_parts,)
+        ``P(Q = part_i | all pairs)``, summing to 1.
+
+    Raises
+    ------
+    ValueError
+        ``prior`` does not have one entry per part, or :func:`bayes_update` refuses the
+        product (negative, non-finite or all-zero).
     """
     w = np.asarray(preference, dtype=np.float64)
     idx = np.asarray(primitive_indices, dtype=np.intp)
@@ -280,7 +370,16 @@ def part_posterior_pairs(
 
 @dataclass(frozen=True)
 class DualStage:
-    """One comparison of the dual combination: parts ``first`` vs ``second`` (indices)."""
+    """One comparison of the dual combination: parts ``first`` vs ``second`` (indices).
+
+    Attributes
+    ----------
+    first, second : int
+        Indices of the two parts compared (top → bottom order): the previous winner and
+        the challenger.
+    p_first, p_second : float
+        Their posteriors ``P(part | c_first,second)`` of Eq. 23; they sum to 1.
+    """
 
     first: int
     second: int
@@ -289,12 +388,21 @@ class DualStage:
 
     @property
     def winner(self) -> int:
+        """Index of the part with the larger posterior; ``first`` on a tie."""
         return self.first if self.p_first >= self.p_second else self.second
 
 
 @dataclass(frozen=True)
 class DualResult:
-    """Outcome of :func:`dual_combination`: the winning part index and each stage."""
+    """Outcome of :func:`dual_combination`: the winning part index and each stage.
+
+    Attributes
+    ----------
+    winner : int
+        Index of the winning part (top → bottom order).
+    stages : tuple of DualStage, length n_parts - 1
+        The comparisons in the order made (empty for one part).
+    """
 
     winner: int
     stages: tuple[DualStage, ...]
@@ -307,6 +415,26 @@ def dual_combination(
 
     Part 1 is compared with part 2 (``P(i | c_12) ∝ W[q_i, q_j] P(i)``), then the winner
     with part 3. With one part it wins unopposed.
+
+    Parameters
+    ----------
+    preference : array_like, shape (13, 13)
+        The pair table ``W`` of :func:`pair_preference`.
+    primitive_indices : sequence of int, length n_parts
+        Primitive (row of ``W``) of each part, top → bottom.
+    prior : array_like, shape (n_parts,)
+        E.g. :func:`part_prior`; each stage uses the two parts' entries (renormalised).
+
+    Returns
+    -------
+    DualResult
+        The winner and every stage's two posteriors.
+
+    Raises
+    ------
+    ValueError
+        ``prior`` does not have one entry per part, or a stage's :func:`bayes_update`
+        refuses its numbers.
     """
     w = np.asarray(preference, dtype=np.float64)
     idx = list(primitive_indices)
@@ -343,6 +471,12 @@ def task_likelihood(counts: ArrayLike, task_index: int) -> tuple[FloatArray, Flo
         ``(n(T, q) + 1) / (n(q) + n_tasks)`` (Eq. 29 over the tasks).
     prior : ndarray, shape (n_states,)
         ``(n(q) + 1) / (N + n_states)``, the learned frequency of the state being chosen.
+
+    Raises
+    ------
+    ValueError
+        ``counts`` is not 2-d, ``task_index`` is not one of its rows, or a count is
+        negative or not finite.
     """
     counts = np.asarray(counts, dtype=np.float64)
     if counts.ndim != 2 or not 0 <= task_index < counts.shape[0]:
@@ -353,7 +487,26 @@ def task_likelihood(counts: ArrayLike, task_index: int) -> tuple[FloatArray, Flo
 
 
 def part_posterior_task(likelihood: ArrayLike, prior: ArrayLike) -> FloatArray:
-    """Eq. 28: ``P(Q = q_i | T) = P(T | q_i) P(q_i) / sum_j P(T | q_j) P(q_j)``."""
+    """Eq. 28: ``P(Q = q_i | T) = P(T | q_i) P(q_i) / sum_j P(T | q_j) P(q_j)``.
+
+    Parameters
+    ----------
+    likelihood : array_like, shape (n_states,)
+        ``P(T | q)`` of :func:`task_likelihood`.
+    prior : array_like, shape (n_states,)
+        ``P(q)``: the learned one of :func:`task_likelihood`, or uniform (Section 4.1; see
+        the module notes on why the learned one is the default).
+
+    Returns
+    -------
+    ndarray, shape (n_states,)
+        ``P(Q = q | T)``, summing to 1.
+
+    Raises
+    ------
+    ValueError
+        As :func:`bayes_update`.
+    """
     return bayes_update(prior, likelihood)
 
 
@@ -383,6 +536,12 @@ def grasp_posterior(
     Returns
     -------
     ndarray, shape (33,)
+        ``P(G | q_1 … q_n)``, summing to 1.
+
+    Raises
+    ------
+    ValueError
+        ``primitive_indices`` is empty, or :func:`bayes_update` refuses the numbers.
     """
     table = np.asarray(grasp_given_primitive, dtype=np.float64)
     if prior is None:
@@ -405,9 +564,24 @@ def primitive_posterior(
 
     ``P(Q | g_1 … g_n) ∝ prod_s P(g_s | Q) · P(Q)`` with the columns of the Fig. 19 table.
 
+    Parameters
+    ----------
+    grasp_given_primitive : array_like, shape (13, 33)
+        Row ``q``: ``P(G | Q = q)``, the rule-of-succession table of Eq. 29.
+    grasp_indices : sequence of int
+        The grasp types observed (columns, ``Grasp.index``), in order.
+    prior : array_like, shape (13,), optional
+        ``P(Q)``; uniform when omitted.
+
     Returns
     -------
     ndarray, shape (13,)
+        ``P(Q | g_1 … g_n)``, summing to 1.
+
+    Raises
+    ------
+    ValueError
+        ``grasp_indices`` is empty, or :func:`bayes_update` refuses the numbers.
     """
     table = np.asarray(grasp_given_primitive, dtype=np.float64)
     if prior is None:
@@ -441,6 +615,14 @@ def object_posterior(
     Returns
     -------
     ndarray, shape (n_objects,)
+        ``P(O | Q, s)``, summing to 1.
+
+    Raises
+    ------
+    ValueError
+        ``component_tables`` is not ``(n_objects, 4, n_primitives)``, the index sequences
+        differ in length or are empty, or :func:`bayes_update` refuses the numbers (an
+        observation no known object explains).
     """
     tables = np.asarray(component_tables, dtype=np.float64)
     if tables.ndim != 3 or tables.shape[1] != len(REGIONS):
@@ -503,6 +685,12 @@ def kernel_outcomes(
     S, F : ndarray, shape (m,), or (m, n_groups) with ``groups``
         Weighted successes and failures.
 
+    Raises
+    ------
+    ValueError
+        ``success`` or ``groups`` does not have one entry per trial, or ``length_scales``
+        is not ``d`` positive lengths.
+
     Examples
     --------
     One success at the query's own context and one failure one length scale away:
@@ -536,6 +724,27 @@ def kernel_outcomes(
 def kernel_weights(query: ArrayLike, trials: ArrayLike, length_scales: ArrayLike) -> FloatArray:
     """Squared-exponential kernel ``exp(-1/2 sum_d ((x_id - t_jd) / l_d)^2)``, shape (m, n).
 
+    Parameters
+    ----------
+    query : array_like, shape (m, d) or (d,)
+        Context features of the candidates (one row when 1-d).
+    trials : array_like, shape (n, d)
+        Context features of the executed trials (reshaped to ``d`` columns).
+    length_scales : array_like, shape (d,)
+        Kernel length scale per feature (> 0, units of the features).
+
+    Returns
+    -------
+    ndarray, shape (m, n)
+        ``k[i, j]`` in (0, 1]: 1 where trial ``j`` is at candidate ``i``'s context.
+
+    Raises
+    ------
+    ValueError
+        ``length_scales`` is not ``d`` positive lengths.
+
+    Examples
+    --------
     >>> round(float(kernel_weights([[0.0, 0.0]], [[0.02, 0.0]], [0.01, 1.0])[0, 0]), 4)
     0.1353
     """

@@ -15,12 +15,25 @@ __all__ = ["bundled_data_dir", "cache_dir", "default_kb_path"]
 
 
 def bundled_data_dir() -> Path:
-    """The installed package's ``graspkb/datasets/data`` folder (samples, the default KB)."""
+    """The installed package's ``graspkb/datasets/data`` folder (samples, the default KB).
+
+    Returns
+    -------
+    Path
+        The folder inside the installed ``graspkb.datasets`` package (not the repository
+        checkout unless graspkb is installed editable from it).
+    """
     return Path(str(resources.files("graspkb.datasets") / "data"))
 
 
 def default_kb_path() -> Path:
-    """Where the bundled default knowledge base lives (``data/default_kb.sqlite``)."""
+    """Where the bundled default knowledge base lives (``data/default_kb.sqlite``).
+
+    Returns
+    -------
+    Path
+        ``bundled_data_dir() / "default_kb.sqlite"``; not checked for existence.
+    """
     return bundled_data_dir() / "default_kb.sqlite"
 
 

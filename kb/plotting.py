@@ -20,6 +20,7 @@ __all__ = ["plot_kb"]
 
 
 def _heatmap(ax, values, rows, cols, title, xlabel, ylabel, fig):
+    """Draw ``values`` (shape (len(rows), len(cols)), probabilities) with a colour bar."""
     image = ax.imshow(values, vmin=0.0, vmax=max(float(np.max(values)), 1e-9), cmap="viridis",
                       aspect="auto", interpolation="nearest")
     ax.set_xticks(range(len(cols)), cols, rotation=90, fontsize=6)
@@ -36,10 +37,29 @@ def plot_kb(kb: KnowledgeBase, path: str | Path, object_name: str | None = None,
     component table (Fig. 20; the first known object unless ``object_name``) or, with no
     objects, the task-conditioned primitive table ``P(q | T)`` (Eq. 28).
 
+    Parameters
+    ----------
+    kb : KnowledgeBase
+        The knowledge base whose derived tables (``kb.derived``) are drawn.
+    path : str or Path
+        The picture to write, replaced atomically; its suffix picks the format (``.png``).
+    object_name : str or None
+        The object whose component table fills the lower panel; the first known object
+        when None.
+    dpi : int
+        Resolution in dots per inch (the figure is 16 x 11 inches).
+
     Returns
     -------
     Path
         The file written.
+
+    Raises
+    ------
+    ValueError
+        ``object_name`` is not an object of the knowledge base.
+    OSError
+        ``path`` cannot be written.
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure

@@ -50,7 +50,13 @@ def check_rotation(rotation: ArrayLike, name: str = "rotation") -> NDArray[np.fl
 
     Returns
     -------
-    ndarray, shape (3, 3)
+    ndarray, shape (3, 3), float64
+        ``rotation`` itself when it already is such an array, else a converted copy.
+
+    Raises
+    ------
+    ValueError
+        Not (3, 3), not finite, not orthonormal within 1e-6, or a reflection (det -1).
     """
     R = np.asarray(rotation, dtype=np.float64)
     if R.shape != (3, 3):
@@ -78,7 +84,14 @@ def check_transform(transform: ArrayLike, name: str = "transform") -> NDArray[np
 
     Returns
     -------
-    ndarray, shape (4, 4)
+    ndarray, shape (4, 4), float64
+        ``transform`` itself when it already is such an array, else a converted copy.
+
+    Raises
+    ------
+    ValueError
+        Not (4, 4), last row not (0, 0, 0, 1) within 1e-8, rotation block refused by
+        :func:`check_rotation`, or a translation that is not finite.
     """
     T = np.asarray(transform, dtype=np.float64)
     if T.shape != (4, 4):
@@ -97,12 +110,14 @@ def transform_from(rotation: ArrayLike, translation: ArrayLike) -> NDArray[np.fl
     Parameters
     ----------
     rotation : array_like, shape (..., 3, 3)
+        Rotation matrices; not checked (see :func:`check_rotation`).
     translation : array_like, shape (..., 3)
-        Metres.
+        Metres; its leading shape broadcasts against the rotations'.
 
     Returns
     -------
-    ndarray, shape (..., 4, 4)
+    ndarray, shape (..., 4, 4), float64
+        ``[[R, t], [0, 0, 0, 1]]`` for each broadcast pair.
     """
     R = np.asarray(rotation, dtype=np.float64)
     t = np.asarray(translation, dtype=np.float64)
@@ -118,6 +133,23 @@ def matrix_from_axis_angle(axis: ArrayLike, angle: float) -> NDArray[np.float64]
 
     Rodrigues' formula, R = I + sin(a) K + (1 - cos(a)) K², K the cross-product matrix of
     the unit axis.
+
+    Parameters
+    ----------
+    axis : array_like, shape (3,)
+        Rotation axis, any non-zero length (normalised here).
+    angle : float
+        Radians, right-handed about ``axis``.
+
+    Returns
+    -------
+    ndarray, shape (3, 3), float64
+        The rotation matrix (acts on column vectors).
+
+    Raises
+    ------
+    ValueError
+        ``axis`` is not a 3-vector or has zero (or NaN) length.
     """
     a = np.asarray(axis, dtype=np.float64)
     norm = float(np.linalg.norm(a))
@@ -135,7 +167,7 @@ def matrix_from_euler_zyx(yaw: ArrayLike, pitch: ArrayLike,
     Parameters
     ----------
     yaw, pitch, roll : array_like, shape (n,) or scalars
-        Broadcast against each other and flattened.
+        Radians; broadcast against each other and flattened.
 
     Returns
     -------
@@ -169,9 +201,10 @@ def euler_zyx_from_matrix(rotation: ArrayLike) -> NDArray[np.float64]:
     Returns
     -------
     ndarray, shape (..., 3)
-        yaw and roll in (-π, π], pitch in [-π/2, π/2]. At pitch = ±π/2 (gimbal lock, cos
-        pitch < 1e-9) the whole turn about the vertical goes into roll and yaw is 0 (scipy's
-        ``as_euler`` puts it into yaw; both give the same matrix).
+        (yaw, pitch, roll) in radians along the last axis; yaw and roll in (-π, π],
+        pitch in [-π/2, π/2]. At pitch = ±π/2 (gimbal lock, cos pitch < 1e-9) the whole
+        turn about the vertical goes into roll and yaw is 0 (scipy's ``as_euler`` puts it
+        into yaw; both give the same matrix).
     """
     R = np.asarray(rotation, dtype=np.float64)
     cos_pitch = np.hypot(R[..., 0, 0], R[..., 1, 0])
@@ -184,13 +217,36 @@ def euler_zyx_from_matrix(rotation: ArrayLike) -> NDArray[np.float64]:
 
 
 def rpy_from_matrix(rotation: ArrayLike) -> tuple[float, float, float]:
-    """URDF's ``rpy`` (roll, pitch, yaw about the fixed x, y, z axes) of one rotation."""
+    """URDF's ``rpy`` (roll, pitch, yaw about the fixed x, y, z axes) of one rotation.
+
+    Parameters
+    ----------
+    rotation : array_like, shape (3, 3)
+        One rotation matrix; not checked (see :func:`check_rotation`).
+
+    Returns
+    -------
+    tuple of float
+        (roll, pitch, yaw) in radians, as :func:`euler_zyx_from_matrix` gives them (gimbal
+        lock included), in URDF's order.
+    """
     yaw, pitch, roll = euler_zyx_from_matrix(np.asarray(rotation, dtype=np.float64))
     return float(roll), float(pitch), float(yaw)
 
 
 def quat_xyzw_from_matrix(rotation: ArrayLike) -> NDArray[np.float64]:
-    """Unit quaternions (x, y, z, w), w >= 0, of rotation matrices (..., 3, 3) -> (..., 4)."""
+    """Unit quaternions (x, y, z, w), w >= 0, of rotation matrices.
+
+    Parameters
+    ----------
+    rotation : array_like, shape (..., 3, 3)
+        Rotation matrices; scipy orthonormalises slightly imperfect ones.
+
+    Returns
+    -------
+    ndarray, shape (..., 4), float64
+        Unit quaternions (x, y, z, w) with w >= 0 (scipy's ``canonical``), one per matrix.
+    """
     from scipy.spatial.transform import Rotation
 
     R = np.asarray(rotation, dtype=np.float64)
@@ -199,7 +255,23 @@ def quat_xyzw_from_matrix(rotation: ArrayLike) -> NDArray[np.float64]:
 
 
 def matrix_from_quat_xyzw(quat: ArrayLike) -> NDArray[np.float64]:
-    """Rotation matrices of quaternions (x, y, z, w) (..., 4), normalised first."""
+    """Rotation matrices of quaternions (x, y, z, w), normalised first.
+
+    Parameters
+    ----------
+    quat : array_like, shape (..., 4)
+        Quaternions (x, y, z, w), any non-zero norm.
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3), float64
+        One rotation matrix per quaternion.
+
+    Raises
+    ------
+    ValueError
+        The last axis is not 4 long, a component is NaN or inf, or a quaternion is zero.
+    """
     from scipy.spatial.transform import Rotation
 
     q = np.asarray(quat, dtype=np.float64)
@@ -212,11 +284,43 @@ def matrix_from_quat_xyzw(quat: ArrayLike) -> NDArray[np.float64]:
 
 def pq_from_transform(transform: ArrayLike) -> tuple[list[float], list[float]]:
     """Position (m) and quaternion (x, y, z, w; w >= 0) of one (4, 4) transform, as lists
-    (what pybullet and JSON take)."""
+    (what pybullet and JSON take).
+
+    Parameters
+    ----------
+    transform : array_like, shape (4, 4)
+        A homogeneous rigid transform, translation in metres; not checked (see
+        :func:`check_transform`).
+
+    Returns
+    -------
+    position : list of float, length 3
+        Translation, metres.
+    quat_xyzw : list of float, length 4
+        Rotation as a unit quaternion (x, y, z, w), w >= 0.
+    """
     T = np.asarray(transform, dtype=np.float64)
     return T[:3, 3].tolist(), quat_xyzw_from_matrix(T[:3, :3]).tolist()
 
 
 def transform_from_pq(position: ArrayLike, quat: ArrayLike) -> NDArray[np.float64]:
-    """(4, 4) transform from a position (m) and a quaternion (x, y, z, w)."""
+    """(4, 4) transform from a position (m) and a quaternion (x, y, z, w).
+
+    Parameters
+    ----------
+    position : array_like, shape (3,)
+        Translation, metres.
+    quat : array_like, shape (4,)
+        Rotation as a quaternion (x, y, z, w), any non-zero norm.
+
+    Returns
+    -------
+    ndarray, shape (4, 4), float64
+        The homogeneous transform.
+
+    Raises
+    ------
+    ValueError
+        ``quat`` is not finite with a last axis of 4, or is zero.
+    """
     return transform_from(matrix_from_quat_xyzw(quat), position)

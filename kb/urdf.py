@@ -53,22 +53,26 @@ class UrdfShape:
 
 
 def _number(value: float, digits: int) -> str:
+    """One number to ``digits`` significant digits (``%g``)."""
     return f"{float(value) + 0.0:.{digits}g}"  # + 0.0: "0", never "-0"
 
 
 def _numbers(values: float | Iterable[float], digits: int) -> str:
+    """A number, or numbers separated by spaces (``xyz``, ``size``)."""
     if isinstance(values, (int, float, np.floating, np.integer)):
         return _number(values, digits)
     return " ".join(_number(v, digits) for v in values)
 
 
 def _origin(parent: ET.Element, T: ArrayLike, digits: int) -> ET.Element:
+    """Add ``<origin xyz rpy>`` of the (4, 4) pose ``T`` (metres, radians) to ``parent``."""
     T = np.asarray(T, dtype=np.float64)
     return ET.SubElement(parent, "origin", xyz=_numbers(T[:3, 3], digits),
                          rpy=_numbers(rpy_from_matrix(T[:3, :3]), digits))
 
 
 def _shape(parent: ET.Element, tag: str, shape: UrdfShape, digits: int) -> None:
+    """Add ``shape`` to the link ``parent`` as a ``<visual>`` or ``<collision>`` (``tag``)."""
     element = ET.SubElement(parent, tag)
     if shape.name is not None:
         element.set("name", shape.name)
@@ -94,6 +98,7 @@ def urdf_robot(name: str) -> ET.Element:
     Returns
     -------
     xml.etree.ElementTree.Element
+        ``<robot name="...">`` with no children.
     """
     return ET.Element("robot", name=name)
 
@@ -209,7 +214,7 @@ def urdf_text(robot: ET.Element) -> str:
     Returns
     -------
     str
-        Ending in a newline.
+        Ending in a newline. ``robot`` is indented in place (its text and tails change).
     """
     ET.indent(robot, space="  ")
     return '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding="unicode") + "\n"
@@ -220,7 +225,7 @@ def write_urdf(path: str | Path, robot: ET.Element) -> Path:
 
     Parameters
     ----------
-    path : path
+    path : str or Path
         Destination; its folder must exist.
     robot : Element
         From :func:`urdf_robot`.
@@ -228,6 +233,12 @@ def write_urdf(path: str | Path, robot: ET.Element) -> Path:
     Returns
     -------
     Path
+        ``path``, the file written (UTF-8).
+
+    Raises
+    ------
+    OSError
+        The file cannot be written (missing folder, full disk); the error names ``path``.
     """
     path = Path(path)
     with atomic_write(path, "w", encoding="utf-8") as fh:

@@ -67,6 +67,12 @@ def check_positive(value: float, name: str, hint: str = "") -> float:
     Returns
     -------
     float
+        ``value`` as a float.
+
+    Raises
+    ------
+    ValueError
+        ``value`` is zero, negative, NaN or infinite.
     """
     v = float(value)
     if not np.isfinite(v) or v <= 0:
@@ -87,6 +93,12 @@ def check_positive_int(value: int, name: str) -> int:
     Returns
     -------
     int
+        ``value`` as an int.
+
+    Raises
+    ------
+    ValueError
+        ``value`` is a bool, not integral, or below 1.
     """
     if isinstance(value, (bool, np.bool_)) or int(value) != value or value < 1:
         raise ValueError(f"{name} must be a positive integer, got {value!r}")

@@ -60,6 +60,7 @@ HANDS: tuple[str, ...] = ("right", "left")
 
 
 def _normalise(name: str) -> str:
+    """Lower case, ``_`` and ``-`` as spaces, runs of blanks as one: the lookup key."""
     return " ".join(str(name).strip().lower().replace("_", " ").replace("-", " ").split())
 
 
@@ -69,6 +70,7 @@ def _plural(noun: str) -> str:
 
 
 def _check_choice(value: str, valid: tuple[str, ...], what: str) -> str:
+    """``value`` normalised with underscores if it is in ``valid``, else a ``ValueError``."""
     if not isinstance(value, str):
         raise ValueError(f"{what} must be a string, got {type(value).__name__}")
     key = _normalise(value).replace(" ", "_")
@@ -79,30 +81,119 @@ def _check_choice(value: str, valid: tuple[str, ...], what: str) -> str:
 
 
 def check_task(task: str) -> str:
-    """Return the canonical task id, or raise ``ValueError`` listing the valid ones."""
+    """Return the canonical task id, or raise ``ValueError`` listing the valid ones.
+
+    Parameters
+    ----------
+    task : str
+        Case, surrounding blanks, and ``-`` or a space for ``_`` are forgiven
+        (``"Pick-Lift"`` -> ``"pick_lift"``).
+
+    Returns
+    -------
+    str
+        One of :data:`TASKS` (``pick_place``, ``pick_lift``, ``pick_pour``).
+
+    Raises
+    ------
+    ValueError
+        ``task`` is not a string, or names no known task; the message lists the valid
+        tasks.
+    """
     return _check_choice(task, TASKS, "task")
 
 
 def check_region(region: str) -> str:
-    """Return the canonical region name, or raise ``ValueError`` listing the valid ones."""
+    """Return the canonical region name, or raise ``ValueError`` listing the valid ones.
+
+    Parameters
+    ----------
+    region : str
+        Case, surrounding blanks, and ``-`` or a space for ``_`` are forgiven
+        (``" Top "`` -> ``"top"``).
+
+    Returns
+    -------
+    str
+        One of :data:`REGIONS` (``top``, ``middle``, ``bottom``, ``whole``).
+
+    Raises
+    ------
+    ValueError
+        ``region`` is not a string, or names no known region; the message lists the valid
+        regions.
+    """
     return _check_choice(region, REGIONS, "region")
 
 
 def check_finger(finger: str) -> str:
-    """Return the canonical finger name, or raise ``ValueError`` listing the valid ones."""
+    """Return the canonical finger name, or raise ``ValueError`` listing the valid ones.
+
+    Parameters
+    ----------
+    finger : str
+        Case, surrounding blanks, and ``-`` or a space for ``_`` are forgiven
+        (``"Thumb"`` -> ``"thumb"``).
+
+    Returns
+    -------
+    str
+        One of :data:`FINGERS` (``thumb`` ... ``little``).
+
+    Raises
+    ------
+    ValueError
+        ``finger`` is not a string, or names no known finger; the message lists the valid
+        fingers.
+    """
     return _check_choice(finger, FINGERS, "finger")
 
 
 def check_hand(hand: str, what: str = "hand") -> str:
-    """Return ``hand`` if it is ``"right"`` or ``"left"`` (exactly), else raise ``ValueError``
-    naming ``what``."""
+    """Return ``hand`` if it is ``"right"`` or ``"left"`` (exactly), else raise ``ValueError``.
+
+    Parameters
+    ----------
+    hand : str
+        ``"right"`` or ``"left"``, lower case exactly (not normalised).
+    what : str
+        What the message calls the value (``"trial 3: hand"``).
+
+    Returns
+    -------
+    str
+        ``hand`` unchanged.
+
+    Raises
+    ------
+    ValueError
+        ``hand`` is anything else; the message names ``what``.
+    """
     if hand not in HANDS:
         raise ValueError(f"{what} must be 'right' or 'left', got {hand!r}")
     return hand
 
 
 def check_approach(approach: str) -> str:
-    """Return ``"top"`` or ``"side"``, or raise ``ValueError``."""
+    """Return ``"top"`` or ``"side"``, or raise ``ValueError``.
+
+    Parameters
+    ----------
+    approach : str
+        Case, surrounding blanks, and ``-`` or a space for ``_`` are forgiven
+        (``"SIDE"`` -> ``"side"``).
+
+    Returns
+    -------
+    str
+        One of :data:`APPROACHES` (``top``, ``side``).
+
+    Raises
+    ------
+    ValueError
+        ``approach`` is not a string, or names no known approach; the message lists the valid
+        approaches.
+    """
     return _check_choice(approach, APPROACHES, "approach")
 
 
@@ -181,10 +272,21 @@ _PRIMITIVE_LOOKUP.update(
 def primitive(key: str | int | Primitive) -> Primitive:
     """Look a primitive up by id (``"rounded_box"``), name (``"rounded box"``) or index.
 
+    Parameters
+    ----------
+    key : str, int or Primitive
+        An id or name (case, ``_`` and ``-`` forgiven; aliases such as ``"double cone"``
+        and ``"square prism"`` too), an index 0 … 12 into :data:`PRIMITIVES`, or a
+        :class:`Primitive` (returned as it is).
+
+    Returns
+    -------
+    Primitive
+
     Raises
     ------
     ValueError
-        For an unknown key; the message lists the valid ids.
+        For an unknown key or an index out of range; the message lists the valid ids.
     """
     if isinstance(key, Primitive):
         return key
@@ -331,10 +433,21 @@ for _g in GRASPS:
 def grasp(key: str | int | Grasp) -> Grasp:
     """Look a grasp type up by id (``"g27"``), number (27) or name (``"quadpod"``).
 
+    Parameters
+    ----------
+    key : str, int or Grasp
+        An id ``"g1"`` … ``"g33"``, a name (case, ``_`` and ``-`` forgiven), a number
+        1 … 33 (not an index: ``grasp(1)`` is g1), or a :class:`Grasp` (returned as it is).
+
+    Returns
+    -------
+    Grasp
+
     Raises
     ------
     ValueError
-        For an unknown key; the message lists the valid ids and names.
+        For an unknown key or a number out of range; the message lists the valid ids and
+        names.
     """
     if isinstance(key, Grasp):
         return key
