@@ -45,6 +45,8 @@ class OccupancyGrid:
         Centres of the occupied voxels, object frame of the decomposition (m).
     labels : ndarray of int, shape (m,)
         Index of the part (into ``ObjectModel.parts``) most points of the voxel belong to.
+    _tree : scipy.spatial.cKDTree
+        Private: the search tree over ``centres`` that :func:`occupancy_grid` builds.
     """
 
     voxel: float
@@ -53,7 +55,20 @@ class OccupancyGrid:
     _tree: object = field(default=None, repr=False, compare=False)
 
     def nearest(self, points: ArrayLike) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
-        """Part label of the nearest occupied voxel and the distance to its centre."""
+        """Part label of the nearest occupied voxel and the distance to its centre.
+
+        Parameters
+        ----------
+        points : array_like, shape (k, 3)
+            Query points, metres, in the grid's frame (reshaped to rows of 3).
+
+        Returns
+        -------
+        labels : ndarray of int, shape (k,)
+            Part index of each point's nearest occupied voxel.
+        distance : ndarray, shape (k,)
+            Distance from each point to that voxel's centre, metres.
+        """
         points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         distance, index = self._tree.query(points)  # type: ignore[attr-defined]
         return self.labels[index], distance
@@ -66,11 +81,23 @@ def occupancy_grid(points: ArrayLike, labels: ArrayLike,
     Parameters
     ----------
     points : array_like, shape (n, 3)
-        Metres.
+        Metres, object frame of the decomposition; at least one point, finite.
     labels : array_like of int, shape (n,)
         Part index per point (non-negative).
     voxel : float
-        Edge length (m).
+        Edge length (m); :data:`kb.constants.CONTACT_VOXEL_SIZE` = 5 mm by default.
+
+    Returns
+    -------
+    OccupancyGrid
+        One voxel per occupied cell of the grid anchored at the origin; ties in the vote
+        go to the lower part index.
+
+    Raises
+    ------
+    ValueError
+        ``points`` is not a finite (n, 3) array with n >= 1, ``labels`` is not one
+        non-negative index per point, or ``voxel`` is not positive.
     """
     from scipy.spatial import cKDTree
 
@@ -98,7 +125,9 @@ class ObjectParts:
     Attributes
     ----------
     name : str
+        The object's name (its model file's stem).
     model : decomposition.ObjectModel
+        The decomposition of the model's points.
     grid : OccupancyGrid
         In the decomposition's object frame.
     object_T_model : ndarray, shape (4, 4)
@@ -122,10 +151,24 @@ class ObjectParts:
 def find_model(models_dir: str | Path, name: str) -> Path:
     """The model file of ``name`` in ``models_dir`` (first of :data:`MODEL_EXTENSIONS`).
 
+    Parameters
+    ----------
+    models_dir : str or Path
+        Folder holding ``<object>.<ext>`` model files (the CLI's ``--models``).
+    name : str
+        The object's name, the file's stem.
+
+    Returns
+    -------
+    Path
+        ``models_dir / f"{name}{ext}"`` for the first extension, in the order of
+        :data:`MODEL_EXTENSIONS`, that names a file.
+
     Raises
     ------
     FileNotFoundError
-        No file for that object; the message names the folder and the extensions tried.
+        ``models_dir`` is not a folder, or it holds no file for that object; the message
+        names the folder and the extensions tried.
     """
     models_dir = Path(models_dir)
     if not models_dir.is_dir():
@@ -142,7 +185,34 @@ def find_model(models_dir: str | Path, name: str) -> Path:
 def load_object_parts(models_dir: str | Path, name: str,
                       voxel: float = constants.CONTACT_VOXEL_SIZE,
                       random_state: int | None = 0) -> ObjectParts:
-    """Load, decompose (once) and voxelise the model of object ``name``."""
+    """Load, decompose (once) and voxelise the model of object ``name``.
+
+    Parameters
+    ----------
+    models_dir : str or Path
+        Folder holding the model files (:func:`find_model`).
+    name : str
+        The object's name; when it is a primitive id (``"cylinder"``) every part is
+        labelled with that primitive instead of the fitted one (core Section 4.5).
+    voxel : float
+        Edge length of the occupancy grid, metres.
+    random_state : int or None
+        Seed of the decomposition (fixed by default, so a model always gives the same
+        parts).
+
+    Returns
+    -------
+    ObjectParts
+        The decomposition, its labelled grid and the model-to-object transform.
+
+    Raises
+    ------
+    FileNotFoundError
+        No model file for ``name`` (:func:`find_model`).
+    ValueError
+        The model cannot be read or decomposed (the message of
+        :func:`graspkb.decomposition.load_cloud` or ``decompose``).
+    """
     from graspkb.decomposition import decompose, load_cloud
 
     from .wrist import invert_poses
@@ -173,8 +243,18 @@ def assign_contacts(parts: ObjectParts, points_model: ArrayLike,
 
     Parameters
     ----------
+    parts : ObjectParts
+        From :func:`load_object_parts`.
     points_model : array_like, shape (k, 3)
         Contact points in the model file's frame (the logged object frame), metres.
+    max_distance : float
+        A point farther than this from every occupied voxel centre (m) is off the object;
+        :data:`kb.constants.CONTACT_MAX_DISTANCE` = 3 cm by default.
+
+    Returns
+    -------
+    ndarray of int, shape (k,)
+        Index into ``parts.model.parts`` per point, or -1.
     """
     pts = np.asarray(points_model, dtype=np.float64).reshape(-1, 3)
     t = parts.object_T_model
@@ -188,6 +268,23 @@ def majority_part(groups: ArrayLike, part: ArrayLike, weights: ArrayLike,
     """Per group (trial), the part with the largest total weight; -1 without contacts.
 
     Ties go to the lower part index (the part nearer the top).
+
+    Parameters
+    ----------
+    groups : array_like of int, shape (k,)
+        Group (trial) index of each contact, in 0 … n_groups - 1.
+    part : array_like of int, shape (k,)
+        Part index of each contact, -1 when off the object (:func:`assign_contacts`);
+        those contacts do not vote.
+    weights : array_like, shape (k,)
+        Vote of each contact (its number of contact frames, say).
+    n_groups : int
+        Number of groups, the length of the result.
+
+    Returns
+    -------
+    ndarray of int, shape (n_groups,)
+        The winning part of each group, -1 for a group without a positive vote.
     """
     groups = np.asarray(groups, dtype=np.intp)
     part = np.asarray(part, dtype=np.intp)

@@ -49,6 +49,7 @@ FEATURE_NAMES: tuple[str, ...] = (
 
 
 def _positions(X: ArrayLike) -> NDArray[np.float64]:
+    """``X`` as finite fingertip positions of shape (n, 5, 3), or a ``ValueError``."""
     X = np.asarray(X, dtype=np.float64)
     if X.ndim == 2 and X.shape[1] == 15:
         X = X.reshape(-1, 5, 3)
@@ -63,27 +64,74 @@ def _positions(X: ArrayLike) -> NDArray[np.float64]:
 def pair_distances(X: ArrayLike) -> NDArray[np.float64]:
     """Euclidean distances ``d_pq`` of the seven fingertip pairs (Alg. 3 steps 3-4).
 
+    Parameters
+    ----------
+    X : array_like, shape (n, 15) or (n, 5, 3)
+        Fingertip positions in the wrist frame, metres, fingers in
+        :data:`kb.vocabulary.FINGERS` order; finite.
+
     Returns
     -------
     ndarray, shape (n, 7)
         Metres, in the order t-i, t-m, t-r, t-l, i-m, m-r, r-l.
+
+    Raises
+    ------
+    ValueError
+        ``X`` has another shape or a NaN or inf.
     """
     p = _positions(X)
     return np.linalg.norm(p[:, _PAIR_INDEX[:, 0]] - p[:, _PAIR_INDEX[:, 1]], axis=2)
 
 
 def mean_squared_distance(X: ArrayLike) -> NDArray[np.float64]:
-    """Eq. 25: ``D_v = (1/N) sum_k d_k^2`` over the seven pairs, shape (n,), m^2."""
+    """Eq. 25: ``D_v = (1/N) sum_k d_k^2`` over the seven pairs, shape (n,), m^2.
+
+    Parameters
+    ----------
+    X : array_like, shape (n, 15) or (n, 5, 3)
+        Fingertip positions in the wrist frame, metres, fingers in
+        :data:`kb.vocabulary.FINGERS` order; finite.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        ``D_v`` per example, square metres (N = 7 pairs).
+
+    Raises
+    ------
+    ValueError
+        As :func:`pair_distances`.
+    """
     return np.mean(pair_distances(X) ** 2, axis=1)
 
 
 def grasp_features(X: ArrayLike) -> NDArray[np.float64]:
-    """Feature vector of the stronger classifier: 7 pair distances + 15 positions (n, 22)."""
+    """Feature vector of the stronger classifier: 7 pair distances + 15 positions (n, 22).
+
+    Parameters
+    ----------
+    X : array_like, shape (n, 15) or (n, 5, 3)
+        Fingertip positions in the wrist frame, metres, fingers in
+        :data:`kb.vocabulary.FINGERS` order; finite.
+
+    Returns
+    -------
+    ndarray, shape (n, 22)
+        Metres, columns named by :data:`FEATURE_NAMES`: the seven pair distances of
+        :func:`pair_distances`, then thumb x y z … little x y z.
+
+    Raises
+    ------
+    ValueError
+        As :func:`pair_distances`.
+    """
     p = _positions(X)
     return np.hstack([pair_distances(p), p.reshape(len(p), 15)])
 
 
 def _check_labels(y: ArrayLike, n: int) -> NDArray[np.str_]:
+    """``y`` as ``n`` canonical grasp ids (``"quadpod"`` -> ``"g27"``), or a ``ValueError``."""
     y = np.asarray(y)
     if y.shape != (n,):
         raise ValueError(f"y must have shape ({n},), got {y.shape}")
@@ -93,11 +141,14 @@ def _check_labels(y: ArrayLike, n: int) -> NDArray[np.str_]:
 
 
 def _sorted_classes(labels: Sequence[str]) -> NDArray[np.str_]:
+    """The distinct grasp ids of ``labels`` in taxonomy order (g1, g2, …, g33)."""
     return np.array(sorted(set(labels), key=lambda g: grasp(g).number))
 
 
 class PsiGraspClassifier(ClassifierMixin, BaseEstimator):
     """The ψ-threshold grasp detector of core Eqs. 25-26.
+
+    It has no hyper-parameters (``PsiGraspClassifier()``).
 
     Attributes
     ----------
@@ -110,6 +161,27 @@ class PsiGraspClassifier(ClassifierMixin, BaseEstimator):
     """
 
     def fit(self, X: ArrayLike, y: ArrayLike) -> PsiGraspClassifier:
+        """Learn ψ per grasp type: the mean ``D_v`` (Eq. 25) of its examples.
+
+        Parameters
+        ----------
+        X : array_like, shape (n, 15) or (n, 5, 3)
+            Fingertip positions in the wrist frame, metres, fingers in
+            :data:`kb.vocabulary.FINGERS` order; finite.
+        y : array_like of str, shape (n,)
+            Grasp type of each example, by id (``"g27"``), name or number.
+
+        Returns
+        -------
+        PsiGraspClassifier
+            ``self``, fitted.
+
+        Raises
+        ------
+        ValueError
+            ``X`` is not as above, ``y`` is not one label per example, there are no
+            examples, or a label is not a grasp type.
+        """
         dv = mean_squared_distance(X)
         labels = _check_labels(y, len(dv))
         self.classes_ = _sorted_classes(labels)
@@ -122,7 +194,22 @@ class PsiGraspClassifier(ClassifierMixin, BaseEstimator):
     @classmethod
     def from_moments(cls, classes: Sequence[str], n: ArrayLike,
                      dv_sum: ArrayLike) -> PsiGraspClassifier:
-        """Rebuild from stored counts: ψ = ``dv_sum / n`` per class."""
+        """Rebuild from stored counts: ψ = ``dv_sum / n`` per class.
+
+        Parameters
+        ----------
+        classes : sequence of str, length k
+            Grasp ids, in the order of the other arrays.
+        n : array_like, shape (k,)
+            Examples per class (> 0).
+        dv_sum : array_like, shape (k,)
+            Sum of ``D_v`` over each class's examples, square metres.
+
+        Returns
+        -------
+        PsiGraspClassifier
+            A fitted classifier, as :meth:`fit` on the same examples would give.
+        """
         est = cls()
         est.classes_ = np.asarray(classes)
         est.n_ = np.asarray(n, dtype=np.float64)
@@ -130,7 +217,26 @@ class PsiGraspClassifier(ClassifierMixin, BaseEstimator):
         return est
 
     def predict(self, X: ArrayLike) -> NDArray[np.str_]:
-        """Eq. 26: the grasp whose ψ is nearest ``D_v`` (ties to the lower grasp number)."""
+        """Eq. 26: the grasp whose ψ is nearest ``D_v`` (ties to the lower grasp number).
+
+        Parameters
+        ----------
+        X : array_like, shape (n, 15) or (n, 5, 3)
+            Fingertip positions in the wrist frame, metres, fingers in
+            :data:`kb.vocabulary.FINGERS` order; finite.
+
+        Returns
+        -------
+        ndarray of str, shape (n,)
+            A grasp id of ``classes_`` per example.
+
+        Raises
+        ------
+        sklearn.exceptions.NotFittedError
+            Before :meth:`fit` or :meth:`from_moments`.
+        ValueError
+            ``X`` is not as above.
+        """
         check_is_fitted(self, "psi_")
         dv = mean_squared_distance(X)
         return self.classes_[np.argmin(np.abs(dv[:, None] - self.psi_[None, :]), axis=1)]
@@ -150,10 +256,15 @@ class GaussianGraspClassifier(ClassifierMixin, BaseEstimator):
     ----------
     classes_, psi_, n_ : as :class:`PsiGraspClassifier`
     sum_ : ndarray, shape (k, 22)
-        ``sum x`` per class; ``sumsq_`` shape (k, 22, 22) ``sum x x^T``.
+        ``sum x`` per class (m).
+    sumsq_ : ndarray, shape (k, 22, 22)
+        ``sum x x^T`` per class (m^2).
     means_ : ndarray, shape (k, 22)
+        Mean feature vector per class (m).
     covariances_ : ndarray, shape (k, 22, 22)
+        Shrunk and regularised covariance per class (m^2).
     priors_ : ndarray, shape (k,)
+        Class frequencies ``n_ / n_.sum()``.
     """
 
     def __init__(self, shrinkage: float = constants.GRASP_GAUSSIAN_SHRINKAGE,
@@ -165,7 +276,34 @@ class GaussianGraspClassifier(ClassifierMixin, BaseEstimator):
     def moments(X: ArrayLike, y: ArrayLike) -> tuple[NDArray[np.str_], NDArray[np.float64],
                                                      NDArray[np.float64], NDArray[np.float64],
                                                      NDArray[np.float64]]:
-        """Sufficient statistics ``(classes, n, dv_sum, sum x, sum x x^T)`` of labelled data."""
+        """Sufficient statistics ``(classes, n, dv_sum, sum x, sum x x^T)`` of labelled data.
+
+        Parameters
+        ----------
+        X : array_like, shape (n, 15) or (n, 5, 3)
+            Fingertip positions in the wrist frame, metres, fingers in
+            :data:`kb.vocabulary.FINGERS` order; finite.
+        y : array_like of str, shape (n,)
+            Grasp type of each example, by id (``"g27"``), name or number.
+
+        Returns
+        -------
+        classes : ndarray of str, shape (k,)
+            Grasp ids seen, in taxonomy order.
+        n : ndarray, shape (k,)
+            Examples per class.
+        dv_sum : ndarray, shape (k,)
+            Sum of ``D_v`` (Eq. 25) per class, m^2.
+        sums : ndarray, shape (k, 22)
+            Sum of :func:`grasp_features` per class, m.
+        products : ndarray, shape (k, 22, 22)
+            Sum of ``x x^T`` per class, m^2.
+
+        Raises
+        ------
+        ValueError
+            As :meth:`fit`.
+        """
         feats = grasp_features(X)
         dv = mean_squared_distance(X)
         labels = _check_labels(y, len(feats))
@@ -182,16 +320,66 @@ class GaussianGraspClassifier(ClassifierMixin, BaseEstimator):
         return classes, n, dv_sum, sums, prods
 
     def fit(self, X: ArrayLike, y: ArrayLike) -> GaussianGraspClassifier:
+        """Learn each grasp type's mean and shrunk covariance from labelled examples.
+
+        Parameters
+        ----------
+        X : array_like, shape (n, 15) or (n, 5, 3)
+            Fingertip positions in the wrist frame, metres, fingers in
+            :data:`kb.vocabulary.FINGERS` order; finite.
+        y : array_like of str, shape (n,)
+            Grasp type of each example, by id (``"g27"``), name or number.
+
+        Returns
+        -------
+        GaussianGraspClassifier
+            ``self``, fitted.
+
+        Raises
+        ------
+        ValueError
+            ``X`` or ``y`` is not as above, ``shrinkage`` is outside [0, 1], ``reg_covar``
+            is not positive, or a covariance is not positive definite (increase
+            ``reg_covar``).
+        """
         return self._set_moments(*self.moments(X, y))
 
     @classmethod
     def from_moments(cls, classes: Sequence[str], n: ArrayLike, dv_sum: ArrayLike,
                      sums: ArrayLike, products: ArrayLike, **params: float,
                      ) -> GaussianGraspClassifier:
-        """Rebuild from the sufficient statistics the knowledge base stores."""
+        """Rebuild from the sufficient statistics the knowledge base stores.
+
+        Parameters
+        ----------
+        classes : sequence of str, length k
+            Grasp ids, in the order of the other arrays.
+        n : array_like, shape (k,)
+            Examples per class, each > 0.
+        dv_sum : array_like, shape (k,)
+            Sum of ``D_v`` per class, m^2.
+        sums : array_like, shape (k, 22)
+            Sum of the feature vectors per class, m.
+        products : array_like, shape (k, 22, 22)
+            Sum of ``x x^T`` per class, m^2.
+        **params : float
+            Hyper-parameters (``shrinkage``, ``reg_covar``); the defaults otherwise.
+
+        Returns
+        -------
+        GaussianGraspClassifier
+            Fitted, as :meth:`fit` on the same examples would give.
+
+        Raises
+        ------
+        ValueError
+            A class has no example, a hyper-parameter is out of range, or a covariance is
+            not positive definite.
+        """
         return cls(**params)._set_moments(np.asarray(classes), n, dv_sum, sums, products)
 
     def _set_moments(self, classes, n, dv_sum, sums, products) -> GaussianGraspClassifier:
+        """Derive means, covariances and priors from the sufficient statistics."""
         if not 0.0 <= self.shrinkage <= 1.0:
             raise ValueError(f"shrinkage must be in [0, 1], got {self.shrinkage}")
         if self.reg_covar <= 0:
@@ -221,6 +409,7 @@ class GaussianGraspClassifier(ClassifierMixin, BaseEstimator):
         return self
 
     def _joint_log_likelihood(self, X: ArrayLike) -> NDArray[np.float64]:
+        """``log P(x | class) + log P(class)`` per example and class, shape (n, k)."""
         check_is_fitted(self, "means_")
         feats = grasp_features(X)
         diff = feats[:, None, :] - self.means_[None, :, :]
@@ -228,19 +417,70 @@ class GaussianGraspClassifier(ClassifierMixin, BaseEstimator):
         return self._log_norm[None, :] - 0.5 * maha
 
     def predict_proba(self, X: ArrayLike) -> NDArray[np.float64]:
-        """Posterior over ``classes_`` per example, shape (n, k)."""
+        """Posterior over ``classes_`` per example, shape (n, k).
+
+        Parameters
+        ----------
+        X : array_like, shape (n, 15) or (n, 5, 3)
+            Fingertip positions in the wrist frame, metres, fingers in
+            :data:`kb.vocabulary.FINGERS` order; finite.
+
+        Returns
+        -------
+        ndarray, shape (n, k)
+            ``P(class | x)``, each row summing to 1, columns in the order of ``classes_``.
+
+        Raises
+        ------
+        sklearn.exceptions.NotFittedError
+            Before :meth:`fit` or :meth:`from_moments`.
+        ValueError
+            ``X`` is not as above.
+        """
         jll = self._joint_log_likelihood(X)
         jll -= jll.max(axis=1, keepdims=True)
         p = np.exp(jll)
         return p / p.sum(axis=1, keepdims=True)
 
     def predict(self, X: ArrayLike) -> NDArray[np.str_]:
+        """The most probable grasp type per example (maximum a posteriori).
+
+        Parameters
+        ----------
+        X : array_like, shape (n, 15) or (n, 5, 3)
+            Fingertip positions in the wrist frame, metres, fingers in
+            :data:`kb.vocabulary.FINGERS` order; finite.
+
+        Returns
+        -------
+        ndarray of str, shape (n,)
+            A grasp id of ``classes_`` per example.
+
+        Raises
+        ------
+        sklearn.exceptions.NotFittedError
+            Before :meth:`fit` or :meth:`from_moments`.
+        ValueError
+            ``X`` is not as above.
+        """
         return self.classes_[np.argmax(self._joint_log_likelihood(X), axis=1)]
 
 
 @dataclass(frozen=True)
 class DetectorAccuracy:
-    """Accuracy of both detectors on held-out subjects (``None`` when not measurable)."""
+    """Accuracy of both detectors on held-out subjects (``None`` when not measurable).
+
+    Attributes
+    ----------
+    psi : float or None
+        Fraction of held-out examples :class:`PsiGraspClassifier` labels right, in [0, 1].
+    strong : float or None
+        The same for :class:`GaussianGraspClassifier`.
+    n_train, n_test : int
+        Examples fitted on and scored on (``n_test`` 0 when nothing was held out).
+    test_subjects : tuple of str
+        The held-out subjects, sorted.
+    """
 
     psi: float | None
     strong: float | None
@@ -256,6 +496,31 @@ def evaluate_detectors(X: ArrayLike, y: ArrayLike, subjects: ArrayLike,
 
     A seeded ``test_fraction`` of the subjects (at least one, never all) is held out. With
     fewer than two subjects nothing can be held out and the accuracies are ``None``.
+
+    Parameters
+    ----------
+    X : array_like, shape (n, 15) or (n, 5, 3)
+        Fingertip positions in the wrist frame, metres, fingers in
+        :data:`kb.vocabulary.FINGERS` order; finite.
+    y : array_like of str, shape (n,)
+        Grasp id of each example.
+    subjects : array_like, shape (n,)
+        Subject of each example (compared as strings).
+    test_fraction : float
+        Fraction of the subjects held out, rounded, clipped to 1 … n_subjects - 1
+        (:data:`kb.constants.HELD_OUT_SUBJECT_FRACTION`).
+    random_state : int or None
+        Seed of the choice of held-out subjects.
+
+    Returns
+    -------
+    DetectorAccuracy
+
+    Raises
+    ------
+    ValueError
+        ``X`` is not as above, a training label is not a grasp type, or a class
+        covariance is not positive definite.
     """
     X = _positions(X)
     y = np.asarray(y).astype(str)

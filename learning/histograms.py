@@ -35,6 +35,12 @@ def count_table(frame: pd.DataFrame, states: Mapping[str, Sequence[str]],
     DataFrame
         Columns ``[*states, "count"]``, one row per combination (the Cartesian product),
         zero where nothing was observed.
+
+    Raises
+    ------
+    ValueError
+        A column holds a value outside its states; the message names the column and the
+        values.
     """
     import pandas as pd
 
@@ -61,6 +67,24 @@ def succession_table(counts: pd.DataFrame, over: str,
     ``P = (n + 1) / (N + chi)``, chi defaulting to the number of states of ``over``
     (pass :data:`kb.constants.SUCCESSION_CHI_GRASPS` = 33 for grasp types). The same
     formula as :func:`kb.inference.rule_of_succession`, on a long table.
+
+    Parameters
+    ----------
+    counts : DataFrame
+        A :func:`count_table`: the state columns and ``count``.
+    over : str
+        The state column each distribution runs over; the other state columns are the
+        conditions.
+    chi : int, optional
+        Number of possible states of ``over`` (Eq. 29's chi); by default the number of
+        distinct values of ``over`` in ``counts`` (all of them, as :func:`count_table`
+        keeps every state).
+
+    Returns
+    -------
+    DataFrame
+        A copy of ``counts`` with a column ``probability``; for each combination of the
+        other columns it sums to 1 over ``over`` when ``chi`` is the number of states.
     """
     given = [c for c in counts.columns if c not in (over, "count")]
     if given:
@@ -83,6 +107,17 @@ def pair_counts(answers: pd.DataFrame, primitives: Sequence[str]) -> pd.DataFram
         Columns ``choice`` and ``other`` (from :func:`learning.logs.read_questionnaire`).
     primitives : sequence of str
         All primitive ids (every pair present in the output).
+
+    Returns
+    -------
+    DataFrame
+        Columns ``primitive``, ``other`` and ``count``: one row per ordered pair of
+        ``primitives`` (the diagonal included, zero when never asked).
+
+    Raises
+    ------
+    ValueError
+        A ``choice`` or ``other`` is not in ``primitives``.
     """
     return count_table(answers.rename(columns={"choice": "primitive"}),
                        {"primitive": primitives, "other": primitives})

@@ -52,7 +52,19 @@ _POSE_SUFFIXES = ("x", "y", "z", "roll", "pitch", "yaw")
 
 
 def pose_columns(prefix: str) -> list[str]:
-    """The six pose columns of ``prefix`` (``wrist``, a finger, ``object``)."""
+    """The six pose columns of ``prefix`` (``wrist``, a finger, ``object``).
+
+    Parameters
+    ----------
+    prefix : str
+        ``"wrist"``, a finger of :data:`kb.vocabulary.FINGERS` or ``"object"``; not checked.
+
+    Returns
+    -------
+    list of str
+        ``<prefix>_x, _y, _z`` (metres, tracker frame) then ``_roll, _pitch, _yaw``
+        (radians, intrinsic Z-Y-X), in that order.
+    """
     return [f"{prefix}_{s}" for s in _POSE_SUFFIXES]
 
 
@@ -70,6 +82,7 @@ class DemoLog:
     Attributes
     ----------
     path : Path
+        The file read.
     sha256 : str
         Hex digest of the file bytes (provenance, duplicate refusal).
     frames : DataFrame
@@ -80,6 +93,7 @@ class DemoLog:
     skipped : dict of str to int
         Trials skipped, by reason.
     skipped_trials : tuple of (trial, reason)
+        Each skipped trial's id with the first reason it failed, in the order found.
     """
 
     path: Path
@@ -92,6 +106,7 @@ class DemoLog:
 
 
 def _read_table(path: Path) -> pd.DataFrame:
+    """The raw table of a ``.csv``/``.txt`` or ``.parquet``/``.pq`` log, or a one-line error."""
     import pandas as pd
 
     if not path.is_file():
@@ -119,6 +134,7 @@ def _sorted_by_trial_and_time(frame: pd.DataFrame) -> bool:
 
 
 def _bad_trials(frame: pd.DataFrame, mask: np.ndarray) -> set:
+    """The trial ids of the rows ``mask`` selects."""
     return set(frame.loc[mask, "trial"].unique().tolist()) if mask.any() else set()
 
 
@@ -145,12 +161,18 @@ def read_log(path: str | Path, strict: bool = False) -> DemoLog:
     Parameters
     ----------
     path : str or Path
+        A ``.csv`` (or ``.txt``) or ``.parquet`` (or ``.pq``) file in the long format of
+        the module notes: positions in metres (tracker frame), angles in radians, forces
+        in newtons. A wrist that moves more than :data:`kb.constants.UNIT_WARNING_EXTENT`
+        in one trial, or an angle beyond 2π, is logged as a warning (millimetres,
+        degrees), not refused.
     strict : bool
         Raise at the first bad trial instead of skipping it.
 
     Returns
     -------
     DemoLog
+        The valid trials, sorted, with the skipped ones counted by reason.
 
     Raises
     ------
@@ -247,6 +269,15 @@ def read_log(path: str | Path, strict: bool = False) -> DemoLog:
 def read_questionnaire(path: str | Path, strict: bool = False) -> tuple[pd.DataFrame, int]:
     """Read a pairwise questionnaire ``subject, primitive_a, primitive_b, choice``.
 
+    Parameters
+    ----------
+    path : str or Path
+        A CSV file with those four columns (others are kept); primitives by id or name
+        (:func:`kb.vocabulary.primitive`).
+    strict : bool
+        Raise at the first bad row instead of skipping it (skipped rows are logged as one
+        warning naming their lines).
+
     Returns
     -------
     answers : DataFrame
@@ -258,8 +289,11 @@ def read_questionnaire(path: str | Path, strict: bool = False) -> tuple[pd.DataF
 
     Raises
     ------
+    FileNotFoundError
+        No such file.
     ValueError
-        Missing columns, or (``strict``) the first bad row.
+        ``path`` is a folder, the file cannot be read as CSV, columns are missing, or
+        (``strict``) the first bad row.
     """
     import pandas as pd
 

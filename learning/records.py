@@ -130,12 +130,26 @@ _REQUIRED = ("object", "dim_a", "dim_b", "dim_c", "grasp")
 
 
 def _norm(text: object) -> str:
+    """Lower case, ``_`` and ``-`` as spaces, runs of blanks as one: the lookup key."""
     return " ".join(str(text).strip().lower().replace("_", " ").replace("-", " ").split())
 
 
 def grasp_from_name(value: object, yale: bool = False) -> str:
     """The grasp id (``"g8"``) of a Feix number (8 or ``"8"``), id or TAXONOMY.md name; with
     ``yale`` also the Yale names (``"thumb-2 finger"``).
+
+    Parameters
+    ----------
+    value : object
+        A cell of the ``grasp`` column: a number (``8``, ``"8"``, ``"8.0"``), an id
+        (``"g8"``) or a name (case, ``_`` and ``-`` forgiven).
+    yale : bool
+        Also accept the Yale data set's names (``"thumb-2 finger"`` is g8, …).
+
+    Returns
+    -------
+    str
+        The grasp id, ``"g1"`` … ``"g33"``.
 
     Raises
     ------
@@ -161,6 +175,19 @@ def task_from_text(task: object, group: object = "") -> str | None:
     The verb group is read first, then the task. Pouring wins over placing, placing over
     picking up or lifting ("pick up and pour" is ``pick_pour``): the core paper's tasks all
     pick up, what follows decides.
+
+    Parameters
+    ----------
+    task : object
+        The free-text task (Yale ``Task``: "pour water from the jug", …).
+    group : object
+        Its verb group (Yale ``Task_group``); empty when not given.
+
+    Returns
+    -------
+    str or None
+        ``"pick_pour"``, ``"pick_place"`` or ``"pick_lift"``; None when neither text says
+        pour, place/put/set down, or pick/lift/raise (or both are empty).
     """
     for text in (group, task):
         words = _norm(text)
@@ -179,8 +206,11 @@ class Records:
     Attributes
     ----------
     path : Path
+        The file read.
     sha256 : str
+        Hex digest of the file bytes (provenance, duplicate refusal).
     format : str
+        Its layout, one of :data:`RECORD_FORMATS`.
     rows : int
         Data rows in the file.
     frame : DataFrame
@@ -205,10 +235,12 @@ class Records:
     other_tasks: int = 0
 
     def __len__(self) -> int:
+        """The number of records used (rows of :attr:`frame`)."""
         return len(self.frame)
 
 
 def _read_table(path: Path, fmt: str) -> pd.DataFrame:
+    """The file's columns renamed to the generic names, checked present, as strings."""
     import pandas as pd
 
     if path.is_dir():
@@ -261,6 +293,7 @@ class _Where:
         self.path, self.line = path, line
 
     def error(self, k: int, message: str) -> ValueError:
+        """A ``ValueError`` naming the file and the line of record ``k``."""
         return ValueError(f"records {self.path}: line {int(self.line[k])}: {message}")
 
 
@@ -495,20 +528,27 @@ def read_records(path: str | Path, format: str = "graspkb", strict: bool = False
 
     Parameters
     ----------
-    path : path
+    path : str or Path
         CSV file, one grasp per row.
     format : {"graspkb", "yale"}
+        The layout: dimensions in metres and masses in kg (``graspkb``), or the Yale
+        data set's centimetres and grams (``yale``), converted to metres and kg here.
     strict : bool
         Fail on a row that is no grasp (``platform``, ``no grasp``) instead of skipping it.
 
     Returns
     -------
     Records
+        The records used, dimensions in metres and masses in kg, with their primitive,
+        task and part.
 
     Raises
     ------
+    FileNotFoundError
+        No such file.
     ValueError
-        A missing column, an unknown grasp type, task or shape, a missing, non-positive or
+        An unknown ``format``, a folder or an unreadable or empty file, no row that is a
+        grasp, a missing column, an unknown grasp type, task or shape, a missing, non-positive or
         unsorted dimension, dimensions in centimetres where metres are expected, a mass in
         grams, a bad grasped dimension. The message names the file and line.
     """
@@ -562,7 +602,22 @@ def read_records(path: str | Path, format: str = "graspkb", strict: bool = False
 
 def record_counts(frame: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
     """The ``(table, rows)`` writes of records (a :attr:`Records.frame`, or several
-    concatenated), for :meth:`kb.store.KnowledgeBase.add_counts`."""
+    concatenated), for :meth:`kb.store.KnowledgeBase.add_counts`.
+
+    Parameters
+    ----------
+    frame : DataFrame
+        Records as :attr:`Records.frame` holds them (``object``, ``grasp``, ``task``,
+        ``primitive``, ``parts``, ``region``).
+
+    Returns
+    -------
+    list of (str, DataFrame)
+        Table name and its count rows (``[*states, "count"]``), in write order:
+        ``grasp_primitive_counts`` always (when there are records), then, when any
+        record gives them, ``grasp_task_counts``, ``region_counts``,
+        ``task_primitive_counts`` and ``component_counts``. Empty for no records.
+    """
     import pandas as pd
 
     from .histograms import count_table
@@ -601,7 +656,9 @@ class RecordsSummary:
     Attributes
     ----------
     kb_path : Path
+        The knowledge base written.
     files : tuple of str
+        The records files learned, in the order given.
     rows : int
         Data rows read.
     records : int
@@ -618,8 +675,11 @@ class RecordsSummary:
         ``shape`` (from the stated shape), ``renamed`` (a stated primitive renamed by its
         dimensions), ``dimensions`` (no shape, or a Yale ``Type`` that is no shape class).
     primitives : dict of str to int
+        Records per primitive id.
     objects : int
+        Distinct object names.
     seconds : float
+        Wall-clock time of the learning (s).
     """
 
     kb_path: Path
@@ -637,7 +697,13 @@ class RecordsSummary:
     seconds: float = 0.0
 
     def format(self) -> str:
-        """Human-readable multi-line summary (printed by ``graspkb learn --records``)."""
+        """Human-readable multi-line summary (printed by ``graspkb learn --records``).
+
+        Returns
+        -------
+        str
+            Several lines, no trailing newline.
+        """
         lines = [f"learned {len(self.files)} records file(s) into {self.kb_path} in "
                  f"{self.seconds:.2f} s",
                  f"  rows {self.rows}, records {self.records} of {self.objects} objects, "
@@ -667,11 +733,12 @@ def learn_records(paths: str | Path | Sequence[str | Path], kb_path: str | Path,
 
     Parameters
     ----------
-    paths : path or sequence of paths
+    paths : str, Path or sequence of them
         Records files (CSV).
-    kb_path : path
+    kb_path : str or Path
         The knowledge base; created when missing. Counts add to what it holds.
     format : {"graspkb", "yale"}
+        The layout of every file (:func:`read_records`).
     force : bool
         Learn a file again even though its SHA-256 is in the provenance.
     strict : bool
@@ -683,10 +750,12 @@ def learn_records(paths: str | Path | Sequence[str | Path], kb_path: str | Path,
 
     Raises
     ------
+    FileNotFoundError
+        A records file does not exist.
     ValueError
-        A malformed file (:func:`read_records`), a file learned before (without
-        ``force``), the same content given twice. The knowledge base is left as it was
-        (and not created).
+        No file given, a malformed file (:func:`read_records`), a file learned before
+        (without ``force``), the same content given twice. The knowledge base is left as
+        it was (and not created).
     """
     import pandas as pd
 

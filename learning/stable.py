@@ -63,8 +63,23 @@ def stable_grasp_runs(
         Time (s).
     forces : array_like, shape (n, 5)
         Fingertip forces (N), thumb first (``kb.vocabulary.FINGERS`` order).
-    force_threshold, min_fingers, min_duration
-        See the module docstring.
+    force_threshold : float
+        N; a fingertip pressing harder is in contact (see the module docstring).
+    min_fingers : int
+        Fingers in contact for a frame to be in grasp, the thumb among them; at least 2.
+    min_duration : float
+        s, the shortest run (first to last frame) that counts as a stable grasp.
+
+    Returns
+    -------
+    StableGrasps
+        The frames of each trial's first stable grasp, the contacts, and the trials with
+        and without one.
+
+    Raises
+    ------
+    ValueError
+        The arrays' shapes do not agree ((n,), (n,), (n, 5)), or ``min_fingers`` < 2.
     """
     trial = np.asarray(trial, dtype=np.int64)
     t = np.asarray(t, dtype=np.float64)
@@ -123,6 +138,25 @@ class StableGraspDetector:
         self.min_duration = min_duration
 
     def detect(self, trial: ArrayLike, t: ArrayLike, forces: ArrayLike) -> StableGrasps:
-        """Run the detection; arrays as :func:`stable_grasp_runs`."""
+        """Run the detection; arrays as :func:`stable_grasp_runs`.
+
+        Parameters
+        ----------
+        trial : array_like of int, shape (n,)
+            Trial code per frame; frames of a trial contiguous, in time order.
+        t : array_like, shape (n,)
+            Time (s).
+        forces : array_like, shape (n, 5)
+            Fingertip forces (N), thumb first.
+
+        Returns
+        -------
+        StableGrasps
+
+        Raises
+        ------
+        ValueError
+            As :func:`stable_grasp_runs`.
+        """
         return stable_grasp_runs(trial, t, forces, self.force_threshold, self.min_fingers,
                                  self.min_duration)
