@@ -1,13 +1,14 @@
 """The bundled default knowledge base and sample data, rebuilt deterministically.
 
-``build_default_kb`` draws the paper-sized demonstration set of :mod:`datasets.demos`
-(10 subjects, 510 shape demonstrations, one task trial per subject, everyday object and
-task, the 78-pair questionnaire) into a temporary folder and learns every table from it
-with :func:`learning.learn`, then fills the rank pool by the simulated practice of
-:mod:`datasets.practice` (three instances of each bundled object, about three minutes on
-two cores). Everything is seeded, so the same graspkb gives the same counts; the shipped
-``datasets/data/default_kb.sqlite`` is such a build (a test rebuilds the learned tables and
-compares the counts, another checks the practice ranked with them).
+``build_default_kb`` draws the paper-sized demonstration set of
+:mod:`synthesis.experiments.demos` (10 subjects, 510 shape demonstrations, one task trial
+per subject, everyday object and task, the 78-pair questionnaire) into a temporary folder
+and learns every table from it with :func:`learning.learn`, then fills the rank pool by the
+simulated practice of :mod:`synthesis.experiments.practice` (three instances of each
+bundled object, about three minutes on two cores). Everything is seeded, so the same
+graspkb gives the same counts; the shipped ``datasets/data/default_kb.sqlite`` is such a
+build (a test rebuilds the learned tables and compares the counts, another checks the
+practice ranked with them).
 
 ``build_samples`` writes the small bundled samples: the README demo cloud
 ``samples/mug_partial.ply`` (a Kinect-noise partial view of the standing mug, table
@@ -45,7 +46,7 @@ def build_default_kb(path: str | Path | None = None, seed: int = DEFAULT_KB_SEED
 
     Parameters
     ----------
-    path : path, optional
+    path : str or Path, optional
         Output SQLite file (default: the bundled :func:`default_kb_path`). It is
         written to a temporary file first and moved into place, so a failed build
         leaves an existing file untouched.
@@ -54,15 +55,26 @@ def build_default_kb(path: str | Path | None = None, seed: int = DEFAULT_KB_SEED
     overwrite : bool
         Replace an existing file (default); False refuses it.
     practice_instances : int, optional
-        Practice instances per object for the rank pool (:func:`datasets.practice.practice`;
-        default :data:`kb.constants.PRACTICE_INSTANCES`, about a minute per instance on two
-        cores); 0 learns the demonstrations only.
+        Practice instances per object for the rank pool
+        (:func:`synthesis.experiments.practice.practice`; default
+        :data:`kb.constants.PRACTICE_INSTANCES`, about a minute per instance on two cores);
+        0 learns the demonstrations only.
     workers : int
         Processes of the practice.
 
     Returns
     -------
     learning.LearnSummary
+        What the learning of the demonstrations counted (the practice is logged).
+
+    Raises
+    ------
+    ValueError
+        ``practice_instances`` is negative.
+    FileExistsError
+        ``path`` exists and ``overwrite`` is False.
+    IsADirectoryError
+        ``path`` is a folder.
     """
     from graspkb import learning
 
@@ -96,7 +108,19 @@ def build_default_kb(path: str | Path | None = None, seed: int = DEFAULT_KB_SEED
 def build_samples(out_dir: str | Path | None = None, seed: int = DEFAULT_KB_SEED) -> Path:
     """Write the bundled sample clouds and the small sample log set into ``out_dir``.
 
-    Default: the package's ``datasets/data/samples``. Returns the folder.
+    Parameters
+    ----------
+    out_dir : str or Path, optional
+        Destination folder, created when missing; default the package's
+        ``datasets/data/samples``. Existing samples there are replaced.
+    seed : int
+        Seed of the rendered sensor noise and of the demonstrations.
+
+    Returns
+    -------
+    Path
+        The folder written: ``<object>_partial.ply`` clouds (metres, sensor frame, table
+        removed) of :data:`SAMPLE_CLOUDS` and the log set ``demos/``.
     """
     from graspkb.datasets.objects import make_object
     from graspkb.datasets.sensor import render_cloud

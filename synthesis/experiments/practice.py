@@ -71,9 +71,36 @@ def practice_object(kb_path: str | Path, name: str, instances: int, *,
                     top_k: int = C.PRACTICE_TOP_K, seed: int = PRACTICE_SEED,
                     task: str | None = "pick_lift", hand: str = "right",
                     replace: bool = True) -> list[dict[str, Any]]:
-    """The practice trials of one object kind (see the module docstring); nothing is
-    written (``replace``: earlier practice trials in the KB do not rank the candidates).
-    Returns the ``rank_pool_trials`` rows."""
+    """The practice trials of one object kind (see the module docstring); nothing is written.
+
+    Parameters
+    ----------
+    kb_path : str or Path
+        The knowledge base whose posteriors rank the candidates (opened read-only).
+    name : str
+        The object kind (:data:`datasets.OBJECTS`).
+    instances : int
+        Seeded instances of the kind to practise on (instance ``i`` is ``scene(name, i,
+        seed)``).
+    top_k : int
+        Candidates executed per instance (every one, not only up to the first success).
+    seed : int
+        Master seed of the instances.
+    task : str or None
+        Task of the queries and of the rows.
+    hand : {"right", "left"}
+        The simulated hand.
+    replace : bool
+        Earlier practice trials in the KB do not rank the candidates (they are about to
+        be replaced); the rows of this call's earlier instances always do.
+
+    Returns
+    -------
+    list of dict
+        The ``rank_pool_trials`` rows, one per executed candidate: ``object``, ``source``
+        (``"practice"``), ``primitive``, ``grasp``, ``approach``, ``task``, ``hand``,
+        ``success`` and the context features of :data:`kb.constants.RANK_POOL_FEATURES`.
+    """
     from graspkb.decomposition import decompose
     from graspkb.kb import KnowledgeBase
     from graspkb.synthesis.evaluation import scene
@@ -103,7 +130,19 @@ def practice_object(kb_path: str | Path, name: str, instances: int, *,
 
 
 def tables_digest(kb: Any) -> str:
-    """SHA-256 of the learned count tables (what a practice ranked its candidates with)."""
+    """SHA-256 of the learned count tables (what a practice ranked its candidates with).
+
+    Parameters
+    ----------
+    kb : KnowledgeBase
+        An open knowledge base (anything with ``table(name) -> DataFrame``).
+
+    Returns
+    -------
+    str
+        64 hex characters over the six learned count tables, each sorted by all its
+        columns first, so the row order in the file does not matter.
+    """
     h = hashlib.sha256()
     for table in _LEARNED_TABLES:
         frame = kb.table(table)
@@ -121,7 +160,7 @@ def practice(kb_path: str | Path, objects: str | Sequence[str] = "all", instance
 
     Parameters
     ----------
-    kb_path : path
+    kb_path : str or Path
         A writable knowledge base (its posteriors rank the candidates).
     objects : "all" or sequence of str
         Object kinds (:data:`datasets.OBJECTS`).
@@ -133,6 +172,8 @@ def practice(kb_path: str | Path, objects: str | Sequence[str] = "all", instance
         Master seed of the instances (must not be evaluate's 0).
     task : str or None
         Task of the queries and of the stored trials.
+    hand : {"right", "left"}
+        The simulated hand.
     workers : int
         Processes (object kinds run in parallel; the result does not depend on it).
     replace : bool
@@ -141,7 +182,17 @@ def practice(kb_path: str | Path, objects: str | Sequence[str] = "all", instance
     Returns
     -------
     dict
-        ``trials``, ``successes``, per-object ``{name: (successes, trials)}``, ``seconds``.
+        ``trials``, ``successes``, ``per_object`` ``{name: (successes, trials)}``,
+        ``seconds`` (wall clock), ``settings`` (as stored in ``meta["practice"]``) and
+        ``digest`` (the provenance row's ``sha256``).
+
+    Raises
+    ------
+    ValueError
+        An unknown object kind, ``instances``, ``top_k`` or ``workers`` below 1, seed 0,
+        or a knowledge base that is read-only or not one (``KnowledgeBaseError``).
+    FileNotFoundError
+        No knowledge base at ``kb_path``.
 
     Notes
     -----
