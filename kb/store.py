@@ -26,7 +26,7 @@ read by :mod:`kb.inference`. The schema (version :data:`SCHEMA_VERSION`):
                               (:data:`kb.constants.RANK_POOL_FEATURES`), its ``object`` (``''``
                               when unknown), ``source`` (``practice`` or ``feedback``),
                               ``hand`` and ``success``: the rank pool's kernel-weighted
-                              outcomes (:func:`kb.inference.kernel_outcomes`); files made
+                              outcomes (:func:`kb.rank_pool.kernel_outcomes`); files made
                               before it existed gain it in their first write and read as empty,
                               files made before ``hand`` gain it (``right``) likewise and
                               read as the right hand's

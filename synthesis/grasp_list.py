@@ -539,12 +539,12 @@ def _kernel_counts(trials: dict[str, NDArray] | None, features: Mapping[str, flo
                    primitive: str, approach: str, task: str | None,
                    cache: dict | None = None, hand: str = "right") -> tuple[NDArray, NDArray]:
     """Kernel-weighted successes and failures (33,) per grasp type at one pose's context
-    (rank pool, core Section 5.2.1; :func:`kb.inference.kernel_outcomes`). ``cache`` keeps
+    (rank pool, core Section 5.2.1; :func:`kb.rank_pool.kernel_outcomes`). ``cache`` keeps
     the trial selection and weights of each (primitive, approach) within a query."""
     n = len(GRASP_IDS)
     if trials is None:
         return np.zeros(n), np.zeros(n)
-    from graspkb.kb.inference import kernel_outcomes
+    from graspkb.kb.rank_pool import kernel_outcomes
 
     key = (primitive, approach)
     sel = None if cache is None else cache.get(key)

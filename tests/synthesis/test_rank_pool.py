@@ -10,7 +10,7 @@ import pytest
 
 from graspkb.kb import KnowledgeBase
 from graspkb.kb import constants as C
-from graspkb.kb.inference import kernel_outcomes, kernel_weights
+from graspkb.kb.rank_pool import kernel_outcomes, kernel_weights
 from graspkb.synthesis.grasp_list import synthesize
 from graspkb.synthesis.ranking import record_feedback
 from tests.synthesis.test_grasp_list import small_kb, two_part_object  # noqa: F401
