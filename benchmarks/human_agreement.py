@@ -50,7 +50,8 @@ from graspkb.kb import constants as C  # noqa: E402
 from graspkb.kb import inference as inf  # noqa: E402
 from graspkb.kb.store import KnowledgeBase, default_kb_path  # noqa: E402
 from graspkb.kb.vocabulary import GRASP_IDS, PRIMITIVE_IDS, TASKS  # noqa: E402
-from graspkb.learning.records import learn_records, read_records, record_counts  # noqa: E402
+from graspkb.learning.from_records import learn_records, record_counts  # noqa: E402
+from graspkb.learning.records import read_records  # noqa: E402
 
 _G = {g: i for i, g in enumerate(GRASP_IDS)}
 

@@ -98,7 +98,7 @@ def run_learn(args: argparse.Namespace) -> int:
 
 def run_learn_records(args: argparse.Namespace) -> int:
     """``graspkb learn --records FILE.csv``: recorded grasps, learned on their own."""
-    from graspkb.learning.records import learn_records
+    from graspkb.learning.from_records import learn_records
 
     if not args.records:
         raise ValueError("--records-format needs --records FILE.csv")
