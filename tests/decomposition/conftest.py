@@ -97,3 +97,11 @@ def lzf_compress():
         return bytes(out)
 
     return _compress
+
+
+@pytest.fixture
+def cloud(rng):
+    """500 points in a 40 cm cube with random colours (the I/O tests' cloud)."""
+    points = rng.uniform(-0.2, 0.2, size=(500, 3))
+    colors = rng.integers(0, 256, size=(500, 3)).astype(np.uint8)
+    return points, colors
