@@ -82,6 +82,7 @@ def practice_object(kb_path: str | Path, name: str, instances: int, *,
 
     rows: list[dict[str, Any]] = []
     with KnowledgeBase.open(kb_path, readonly=True) as kb:
+        kb.allow_empty = True  # practice may start from an empty KB's flat posteriors
         view = _WithTrials(kb, rows, replace)
         for i in range(int(instances)):
             sc = scene(name, i, seed)
@@ -162,8 +163,8 @@ def practice(kb_path: str | Path, objects: str | Sequence[str] = "all", instance
     if seed == 0:
         raise ValueError("seed 0 is the evaluation's; practise on another seed (default 1)")
     kb_path = Path(kb_path)
-    with KnowledgeBase.open(kb_path) as kb:  # fail early: missing, read-only, not a KB
-        kb.check_writable()
+    # fail early: missing, read-only, not a KB, `--kb default` (the bundled one)
+    KnowledgeBase.open(kb_path, write=True).close()
     t0 = time.perf_counter()
     kwargs = {"top_k": int(top_k), "seed": int(seed), "task": task, "hand": hand,
               "replace": bool(replace)}
@@ -177,7 +178,7 @@ def practice(kb_path: str | Path, objects: str | Sequence[str] = "all", instance
     rows = [r for block in per_object for r in block]
     settings = {"objects": names, "instances": int(instances),
                 **{k: v for k, v in kwargs.items() if k != "replace"}}
-    with KnowledgeBase.open(kb_path) as kb:
+    with KnowledgeBase.open(kb_path, write=True) as kb:
         with kb.transaction():  # one transaction: a failure leaves the KB as it was
             if replace:
                 kb.delete_practice()
@@ -189,7 +190,8 @@ def practice(kb_path: str | Path, objects: str | Sequence[str] = "all", instance
             kb.add_provenance(
                 "practice", f"simulated practice: {len(names)} objects x {int(instances)} "
                 f"instances, top {int(top_k)}, seed {int(seed)}, {hand} hand", digest,
-                rows=len(rows), trials=n_inst, trials_used=n_inst)
+                rows=len(rows), trials=n_inst, trials_used=n_inst,
+                recount=True)  # --keep of an equal practice: recorded as a re-count
             kb.set_meta("practice", settings)  # what the digest covers, with the tables
     summary = {name: (sum(r["success"] for r in block), len(block))
                for name, block in zip(names, per_object, strict=True)}

@@ -36,8 +36,10 @@ read by :mod:`kb.inference`. The schema (version :data:`SCHEMA_VERSION`):
 ``grasp_feature_sums``        the stronger classifier's sufficient statistics: per grasp
 ``grasp_feature_products``    type ``sum x`` and ``sum x x^T`` of its feature vector, so the
                               per-class Gaussian (means, covariances) is exact across learns
-``provenance``                every log / questionnaire learned: file, SHA-256, rows,
-                              trials, trials used, UTC time
+``provenance``                every log / questionnaire / result learned: kind, file,
+                              SHA-256, rows, trials, trials used, UTC time, ``recount``
+                              (0, then 1, 2, … for each forced re-count); unique per
+                              ``kind, sha256, recount`` (version 3)
 ``inference_results``         precomputed posteriors over the fixed vocabulary (Section
                               4.7): ``query, evidence, state, probability``; rebuilt on learn
 
@@ -46,6 +48,42 @@ error), so a failed learn leaves the file byte-identical; the first write of a s
 ``PRAGMA quick_check`` and refuses a damaged file. The bundled default knowledge base, and a
 file the user may not write, open read-only (``mode=ro``). SQLite errors a user can cause (a
 locked, read-only or damaged file) are raised as one-line :class:`KnowledgeBaseError`.
+
+**Counted exactly once.** :meth:`KnowledgeBase.add_provenance` looks the file's ``(kind,
+sha256)`` up and inserts its row inside the caller's write transaction; ``BEGIN IMMEDIATE``
+takes the write lock first, so two processes feeding the same file are serialised and the
+second finds the first's row and rolls its whole write back (:class:`AlreadyCountedError`).
+A UNIQUE index on ``provenance (kind, sha256, recount)`` backs that up in the file itself.
+A forced re-count (``--force``) is a row of its own with the next ``recount`` number (0 =
+the first count, 1, 2, … each forced one), so the provenance says how often a file was
+counted. A file from before version 3 gains the column and the index in its first write
+transaction; rows it already holds twice (counted twice by the old race, or forced) are
+kept and numbered as re-counts in ``id`` order: their counts are in the tables and cannot
+be told apart any more, so deleting rows would only hide a double count (a warning names
+how many).
+
+**States of a file.** (a) A crash inside a commit leaves a *hot* rollback journal
+(``KB.sqlite-journal``) beside the file. A read-write connection rolls it back when it first
+reads; a read-only one (``mode=ro``) cannot and SQLite refuses it
+(``SQLITE_READONLY_ROLLBACK``). Read-only opens therefore recover it themselves, and only
+then (the healthy path costs nothing): when the user may write the file and its folder, a
+short read-write connection rolls the journal back (what the next writer would do anyway:
+it restores the last committed state and loses nothing committed); when they may not (the
+bundled KB inside an installed package, a read-only mount), the file and its journal are
+copied to a temporary folder, rolled back there and read from memory, leaving the original
+untouched. WAL mode was weighed and not taken: a WAL reader needs to create ``-shm`` and
+``-wal`` files beside the database, which the read-only folder of the bundled KB forbids,
+and ``immutable=1`` would read the half-written pages of the interrupted commit. (b) A new
+knowledge base is learned under a temporary name in its folder and linked into place only
+when complete (:func:`learning.learn`), so a killed learn leaves no file. (c) Inference on
+a file without any learned count (:attr:`KnowledgeBase.derived`) raises a one-line
+:class:`KnowledgeBaseError` saying to run ``graspkb learn``, instead of flat posteriors.
+Values read for inference are checked for type (a count column holding text or NULL names
+its table and the file) while the arrays are built, at no extra query.
+
+**``--kb default``.** :func:`resolve_kb_path` gives every command's ``--kb`` one meaning:
+``default`` (or no path) is the bundled knowledge base, opened read-only; a command that
+writes (``KnowledgeBase.open(..., write=True)``, ``create=True``) is refused with one line.
 """
 
 from __future__ import annotations
@@ -82,20 +120,33 @@ from .vocabulary import (
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
-__all__ = ["KnowledgeBase", "KnowledgeBaseError", "SCHEMA_VERSION", "COUNT_TABLES", "trial_arrays",
-           "default_kb_path", "check_success", "check_trial_features"]
+__all__ = ["KnowledgeBase", "KnowledgeBaseError", "AlreadyCountedError", "SCHEMA_VERSION",
+           "COUNT_TABLES", "trial_arrays", "default_kb_path", "resolve_kb_path",
+           "check_success", "check_trial_features"]
 
 logger = logging.getLogger(__name__)
 
-SCHEMA_VERSION = 2  # 2: the counted rank pool is kept per hand
+# 2: the counted rank pool is kept per hand; 3: provenance has ``recount`` and is unique
+# per (kind, sha256, recount)
+SCHEMA_VERSION = 3
 _OLDEST_READABLE = 1  # 1: without it, read as the right hand's, upgraded with the first write
 _PRIMITIVE_SET = frozenset(PRIMITIVE_IDS)
 _REGION_SET = frozenset(REGIONS)
 _SQLITE_MAGIC = b"SQLite format 3\x00"
+_NUMBERS_OK = object()  # KnowledgeBase._numbers: no value that is not a number
+_SQLITE_READONLY_ROLLBACK = 776  # sqlite3.SQLITE_READONLY_ROLLBACK (Python >= 3.11)
 
 
 class KnowledgeBaseError(ValueError):
     """A knowledge-base file that cannot be used (not SQLite, newer schema, locked, …)."""
+
+
+class _HotJournal(Exception):
+    """A read-only open met a hot journal (recovered by ``KnowledgeBase._recover``)."""
+
+
+class AlreadyCountedError(KnowledgeBaseError):
+    """The file was already counted into this knowledge base (and no re-count was asked)."""
 
 
 def _is_damage(exc: sqlite3.Error) -> bool:
@@ -156,7 +207,9 @@ def _schema_sql() -> str:
         "FROM grasp_feature_counts WHERE n > 0;",
         "CREATE TABLE provenance (id INTEGER PRIMARY KEY AUTOINCREMENT, kind TEXT NOT NULL, "
         "file TEXT NOT NULL, sha256 TEXT NOT NULL, rows INTEGER NOT NULL, "
-        "trials INTEGER NOT NULL, trials_used INTEGER NOT NULL, learned_at TEXT NOT NULL);",
+        "trials INTEGER NOT NULL, trials_used INTEGER NOT NULL, learned_at TEXT NOT NULL, "
+        "recount INTEGER NOT NULL DEFAULT 0);",
+        _PROVENANCE_ONCE_SQL + ";",
         "CREATE TABLE inference_results (query TEXT NOT NULL, evidence TEXT NOT NULL, "
         "state TEXT NOT NULL, probability REAL NOT NULL, "
         "PRIMARY KEY (query, evidence, state));",
@@ -164,6 +217,10 @@ def _schema_sql() -> str:
     ]
     return "\n".join(parts).rstrip(";")
 
+
+# what makes every count exactly-once (see the module docstring)
+_PROVENANCE_ONCE_SQL = ("CREATE UNIQUE INDEX provenance_once ON provenance "
+                        "(kind, sha256, recount)")
 
 _TRIAL_KEYS = ("object", "source", "primitive", "grasp", "approach", "task", "hand")
 # the text columns of the array form of the trials (trial_arrays)
@@ -249,6 +306,66 @@ def default_kb_path() -> Path:
     return Path(str(importlib.resources.files("datasets") / "data" / "default_kb.sqlite"))
 
 
+def resolve_kb_path(path: str | Path | None, *, write: bool = False) -> tuple[Path, bool]:
+    """The file a ``--kb`` value names, and whether it is the bundled default.
+
+    ``None`` and ``"default"`` are the bundled knowledge base (a file of yours called
+    ``default`` is ``./default``). ``write``: the caller will write it, and the bundled one
+    is refused (it ships inside the package and is never written).
+
+    Raises
+    ------
+    KnowledgeBaseError
+        ``write`` and the bundled default.
+    FileNotFoundError
+        The bundled default is missing.
+    """
+    if path is not None and str(path) != "default":
+        return Path(path), False
+    bundled = default_kb_path()
+    if write:
+        raise KnowledgeBaseError(
+            f"--kb default is the bundled knowledge base ({bundled}), read-only: graspkb "
+            f"never writes it; copy it to a file of yours (cp {bundled} my_kb.sqlite) and "
+            "pass --kb my_kb.sqlite")
+    if not bundled.is_file():
+        raise FileNotFoundError(
+            f"the bundled default knowledge base {bundled} is missing; build it with "
+            "`graspkb datasets build-default-kb` or pass --kb KB.sqlite")
+    return bundled, True
+
+
+def _journal(path: Path) -> Path:
+    return path.with_name(path.name + "-journal")
+
+
+def _hot_journal_error(exc: sqlite3.Error) -> bool:
+    """A read-only connection that met a hot journal it may not roll back."""
+    return (getattr(exc, "sqlite_errorcode", None) == _SQLITE_READONLY_ROLLBACK
+            or "attempt to write a readonly database" in str(exc))
+
+
+def _rolled_back_copy(path: Path) -> sqlite3.Connection:
+    """An in-memory copy of ``path`` with its hot journal rolled back, for a file the user
+    may not write: the file and journal are copied to a temporary folder, a read-write
+    connection there rolls the journal back, and the result is copied into memory."""
+    import shutil
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="graspkb-kb-") as tmp:
+        copy = Path(tmp) / path.name
+        shutil.copyfile(path, copy)
+        shutil.copyfile(_journal(path), _journal(copy))
+        disk = sqlite3.connect(copy, isolation_level=None)
+        try:
+            disk.execute("SELECT COUNT(*) FROM sqlite_master").fetchall()  # rolls back
+            mem = sqlite3.connect(":memory:", isolation_level=None, check_same_thread=False)
+            disk.backup(mem)
+        finally:
+            disk.close()
+    return mem
+
+
 @dataclass(frozen=True)
 class _Derived:
     """Probability arrays derived from the counts, cached after open (kb.inference input)."""
@@ -261,6 +378,8 @@ class _Derived:
     objects: tuple[str, ...]
     components: np.ndarray  # (n_objects, 4, 13) P(Q | O, region), Eq. 29 over primitives
     component_counts: np.ndarray  # (n_objects, 4, 13) the raw counts behind it
+    preference_counts: np.ndarray  # (13, 13) the pair counts behind ``preference``
+    grasp_counts: np.ndarray  # (13 + 3, 33) grasp-type counts per primitive and per task
 
 
 class KnowledgeBase:
@@ -281,25 +400,33 @@ class KnowledgeBase:
         # whether an older file's schema is up to date (done in its first write transaction)
         self._upgraded = False
         self._unwritable = False  # opened for writing, but the file system refuses it
+        # Inference on a file without any learned count raises (see ``derived``); the
+        # simulated practice sets this: exploring from flat posteriors is its purpose.
+        self.allow_empty = False
 
     # ------------------------------------------------------------------ opening
 
     @classmethod
     def open(cls, path: str | Path | None = None, *, create: bool = False,
-             readonly: bool = False) -> KnowledgeBase:
+             readonly: bool = False, write: bool = False) -> KnowledgeBase:
         """Open (or with ``create=True`` make) a knowledge base.
 
         Parameters
         ----------
         path : str or Path, optional
             The SQLite file. ``None`` (or ``"default"``) opens the bundled default
-            knowledge base read-only.
+            knowledge base read-only (:func:`resolve_kb_path`).
         create : bool
-            Create the file with an empty schema if it is missing (or empty).
+            Create the file with an empty schema if it is missing (or empty); implies
+            ``write``.
         readonly : bool
             Open an existing file read-only (``mode=ro``). A file the user may not write
             (or in a folder they may not write) opens read-only too; its writes raise
-            ``KnowledgeBaseError``.
+            ``KnowledgeBaseError``. A hot journal left by a crash is rolled back first (in
+            a temporary copy when the file may not be written; see the module docstring).
+        write : bool
+            The caller is going to write: refuse the bundled default and a file that cannot
+            be written now, before any work.
 
         Raises
         ------
@@ -307,17 +434,13 @@ class KnowledgeBase:
             The file is missing and ``create`` is false.
         KnowledgeBaseError
             Not an SQLite file, not a graspkb knowledge base, a newer schema, locked,
-            damaged, or a new file that cannot be created.
+            damaged, the bundled default or an unwritable file for ``write``, or a new
+            file that cannot be created.
         """
-        if path is None or str(path) == "default":
-            path = default_kb_path()
-            if not path.is_file():
-                raise FileNotFoundError(
-                    f"the bundled default knowledge base {path} is missing; build it with "
-                    "`graspkb datasets build-default-kb` or pass --kb KB.sqlite"
-                )
-            readonly, create = True, False
-        path = Path(path)
+        write = write or create
+        path, bundled = resolve_kb_path(path, write=write)
+        if bundled:
+            readonly = True
         if path.is_dir():
             raise KnowledgeBaseError(f"{path} is a directory, not a knowledge-base file")
         exists = path.is_file() and path.stat().st_size > 0
@@ -325,8 +448,10 @@ class KnowledgeBase:
             if path.is_file():
                 raise KnowledgeBaseError(f"{path} is empty, not a graspkb knowledge base; "
                                          "build one with `graspkb learn`")
-            raise FileNotFoundError(f"knowledge base {path} not found; build one with "
-                                    f"`graspkb learn LOG --models DIR --kb {path}`")
+            raise FileNotFoundError(
+                f"knowledge base {path} not found (the file does not exist); build one with "
+                f"`graspkb learn LOG --models DIR --kb {path}`"
+                + ("" if write else " or pass --kb default for the bundled one"))
         if exists:
             with path.open("rb") as fh:
                 magic = fh.read(len(_SQLITE_MAGIC))
@@ -346,26 +471,65 @@ class KnowledgeBase:
         # write then says why.
         unwritable = exists and not readonly and not _may_write(path)
         readonly = readonly or unwritable
-        mode = "ro" if readonly else "rwc"
+        con = cls._connect(path, "ro" if readonly else "rwc", exists)
+        kb = cls(con, path, readonly)
+        kb._unwritable = unwritable
+        try:
+            if write:
+                kb.check_writable()
+            if not exists:
+                kb._upgraded = True  # a new file has the current schema
+                kb._create_schema()
+            try:
+                kb._check_schema()
+            except _HotJournal:
+                kb._con.close()
+                kb._con = cls._recover(path)
+                kb._check_schema()
+        except BaseException:
+            if kb._con is not None:
+                kb._con.close()
+            raise
+        return kb
+
+    @staticmethod
+    def _connect(path: Path, mode: str, exists: bool = True) -> sqlite3.Connection:
         uri = f"{path.resolve().as_uri()}?mode={mode}"
         try:
-            con = sqlite3.connect(uri, uri=True, timeout=constants.KB_BUSY_TIMEOUT,
-                                  isolation_level=None, check_same_thread=False)
+            return sqlite3.connect(uri, uri=True, timeout=constants.KB_BUSY_TIMEOUT,
+                                   isolation_level=None, check_same_thread=False)
         except sqlite3.Error as exc:  # e.g. /proc/kb.sqlite: "unable to open database file"
             verb = "open" if exists else "create"
             raise KnowledgeBaseError(f"cannot {verb} knowledge base {path} ({exc}); pick a "
                                      "file in a writable folder") from None
-        kb = cls(con, path, readonly)
-        kb._unwritable = unwritable
+
+    @classmethod
+    def _recover(cls, path: Path) -> sqlite3.Connection:
+        """A read-only connection to ``path`` after a crash left a hot journal beside it
+        (see the module docstring): rolled back in place when the user may write it, else
+        in an in-memory copy."""
+        if _may_write(path):
+            logger.info("%s: rolling back the journal an interrupted write left", path)
+            fix = cls._connect(path, "rw")
+            try:
+                fix.execute("SELECT COUNT(*) FROM sqlite_master").fetchall()  # rolls back
+            except sqlite3.Error as exc:
+                raise KnowledgeBaseError(
+                    f"knowledge base {path} has the journal of an interrupted write that "
+                    f"cannot be rolled back ({exc}); run a writing command on it, or "
+                    "restore a copy") from None
+            finally:
+                fix.close()
+            return cls._connect(path, "ro")
+        logger.info("%s: reading a rolled-back copy (the journal of an interrupted write "
+                    "is beside it and the folder is read-only)", path)
         try:
-            if not exists:
-                kb._upgraded = True  # a new file has the current schema
-                kb._create_schema()
-            kb._check_schema()
-        except BaseException:
-            con.close()
-            raise
-        return kb
+            return _rolled_back_copy(path)
+        except (OSError, sqlite3.Error) as exc:
+            raise KnowledgeBaseError(
+                f"knowledge base {path} has the journal of an interrupted write and cannot "
+                f"be read read-only ({exc}); copy it with its -journal file somewhere "
+                "writable") from None
 
     def _create_schema(self) -> None:
         with self.transaction():
@@ -397,6 +561,32 @@ class KnowledgeBase:
         cope with the older layout)."""
         self._add_trials_table()
         self._add_rank_pool_hand()
+        self._add_provenance_once()
+        self._con.execute("UPDATE schema_version SET version = ? WHERE version < ?",
+                          (SCHEMA_VERSION, SCHEMA_VERSION))
+
+    def _add_provenance_once(self) -> None:
+        """Give a file from before version 3 the provenance's ``recount`` column and its
+        UNIQUE index on ``(kind, sha256, recount)``. Rows it holds twice (the old race
+        counted a file twice, or ``--force`` did) are kept and numbered 1, 2, … in ``id``
+        order: their counts are in the tables, so they are re-counts the provenance must
+        keep showing, not rows to drop."""
+        if not self._has_table("provenance"):
+            return  # (a damaged file without it says so when it is read)
+        if not any(row[1] == "recount" for row in self._query("PRAGMA table_info(provenance)")):
+            self._con.execute("ALTER TABLE provenance ADD COLUMN recount INTEGER NOT NULL "
+                              "DEFAULT 0")
+            total = self._con.execute(
+                "UPDATE provenance SET recount = (SELECT COUNT(*) FROM provenance AS p "
+                "WHERE p.kind = provenance.kind AND p.sha256 = provenance.sha256 "
+                "AND p.id < provenance.id)").rowcount
+            n = self._con.execute("SELECT COUNT(*) FROM provenance WHERE recount > 0"
+                                  ).fetchone()[0]
+            if n:
+                logger.warning("%s: %d of %d provenance rows count a file again that was "
+                               "already counted; kept as re-counts (see `graspkb kb show %s "
+                               "provenance`)", self.path, n, total, self.path)
+        self._con.execute(_PROVENANCE_ONCE_SQL.replace("INDEX", "INDEX IF NOT EXISTS", 1))
 
     def _add_trials_table(self) -> None:
         """Add ``rank_pool_trials`` to a file written before it existed, and its ``hand``
@@ -410,7 +600,7 @@ class KnowledgeBase:
 
     def _add_rank_pool_hand(self) -> None:
         """Rebuild a version-1 file's counted rank pool with the ``hand`` key (every
-        earlier outcome the right hand's) and mark the file version 2. SQLite cannot change
+        earlier outcome the right hand's). SQLite cannot change
         a primary key in place: the table is copied."""
         if not self._has_table("rank_pool") or self._rank_pool_has_hand():
             return  # (a damaged file without it says so when it is read)
@@ -422,7 +612,6 @@ class KnowledgeBase:
         self._con.execute(f"INSERT INTO rank_pool ({old}, hand, {values}) "
                           f"SELECT {old}, 'right', {values} FROM rank_pool_v1")
         self._con.execute("DROP TABLE rank_pool_v1")
-        self._con.execute("UPDATE schema_version SET version = ?", (SCHEMA_VERSION,))
 
     def _rank_pool_has_hand(self) -> bool:
         return any(row[1] == "hand" for row in self._query("PRAGMA table_info(rank_pool)"))
@@ -436,6 +625,8 @@ class KnowledgeBase:
             row = self._con.execute("SELECT version FROM schema_version").fetchone()
         except sqlite3.DatabaseError as exc:
             msg = str(exc)
+            if self.readonly and _hot_journal_error(exc) and _journal(self.path).exists():
+                raise _HotJournal() from None
             if "no such table" in msg:
                 raise KnowledgeBaseError(
                     f"{self.path} is an SQLite file but not a graspkb knowledge base (no "
@@ -728,15 +919,63 @@ class KnowledgeBase:
         return dict(zip(cols, rows[0], strict=True)) if rows else None
 
     def add_provenance(self, kind: str, file: str, sha256: str, rows: int, trials: int,
-                       trials_used: int) -> None:
+                       trials_used: int, *, recount: bool = False) -> int:
         """Record a learned file (``kind`` ``log``, ``questionnaire``, ``practice`` or
-        ``feedback``) with the UTC time."""
+        ``feedback``) with the UTC time, exactly once.
+
+        Call it inside the write transaction that adds the file's counts: the look-up and
+        the insert then hold the write lock together (``BEGIN IMMEDIATE``), so of several
+        processes counting one file only the first commits; the others raise here and
+        roll their counts back.
+
+        Parameters
+        ----------
+        recount : bool
+            Count the file again although it is already recorded (``--force``): a row of
+            its own with the next ``recount`` number.
+
+        Returns
+        -------
+        int
+            The row's ``recount``: 0 for the first count, 1, 2, … for each forced one.
+
+        Raises
+        ------
+        AlreadyCountedError
+            ``(kind, sha256)`` is recorded already and ``recount`` is false; the
+            enclosing transaction rolls back.
+        """
         when = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
         with self.transaction():
-            self._con.execute(
-                "INSERT INTO provenance (kind, file, sha256, rows, trials, trials_used, "
-                "learned_at) VALUES (?, ?, ?, ?, ?, ?, ?)",
-                (kind, str(file), sha256, int(rows), int(trials), int(trials_used), when))
+            seen = self._con.execute(
+                "SELECT MIN(learned_at), MAX(recount) FROM provenance WHERE kind = ? AND "
+                "sha256 = ?", (kind, sha256)).fetchone()
+            if seen[0] is not None and not recount:
+                raise self._already_counted(kind, file, sha256, seen[0])
+            number = 0 if seen[0] is None else int(seen[1]) + 1
+            try:
+                self._con.execute(
+                    "INSERT INTO provenance (kind, file, sha256, rows, trials, trials_used, "
+                    "learned_at, recount) VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+                    (kind, str(file), sha256, int(rows), int(trials), int(trials_used), when,
+                     number))
+            except sqlite3.IntegrityError:  # the UNIQUE index: cannot happen under the lock
+                raise self._already_counted(kind, file, sha256, when) from None
+        return number
+
+    def _already_counted(self, kind: str, file: str, sha256: str, when: str
+                         ) -> AlreadyCountedError:
+        name, short = Path(str(file)).name, f"SHA-256 {sha256[:12]}…"
+        if kind == "feedback":
+            return AlreadyCountedError(
+                f"{name} was already fed to {self.path} on {when} ({short}): its outcomes "
+                "are counted once; pass --force to count them again")
+        if kind in ("log", "questionnaire"):
+            return AlreadyCountedError(
+                f"{name} was already learned into {self.path} on {when} ({short}); pass "
+                "--force to learn it again")
+        return AlreadyCountedError(f"{kind} {name} is already counted in {self.path} "
+                                   f"(since {when}, {short})")
 
     # ------------------------------------------------------------------ rank pool
 
@@ -766,7 +1005,11 @@ class KnowledgeBase:
         rows = self._query("SELECT successes, failures FROM rank_pool WHERE primitive = ? "
                            "AND grasp = ? AND approach = ? AND task = ? AND "
                            f"{self._rank_pool_hand_sql()} = ?", key)
-        return (int(rows[0][0]), int(rows[0][1])) if rows else (0, 0)
+        if not rows:
+            return (0, 0)
+        s = self._numbers("rank_pool", "successes", [rows[0][0]])
+        f = self._numbers("rank_pool", "failures", [rows[0][1]])
+        return int(s[0]), int(f[0])
 
     def record_trials(self, trials: Sequence[Mapping[str, Any]]) -> int:
         """Store executed grasps with their context features (the rank pool's evidence).
@@ -820,10 +1063,16 @@ class KnowledgeBase:
         if hand is not None:
             where += f" AND {self._rank_pool_hand_sql()} = ?"
             params.append(check_hand(hand))
-        rows = self._query("SELECT primitive, grasp, approach, SUM(successes), "
-                           f"SUM(failures) FROM rank_pool WHERE {where} "
-                           "GROUP BY primitive, grasp, approach", params)
-        return {(r[0], r[1], r[2]): (int(r[3]), int(r[4])) for r in rows}
+        # summed here, not by SQL SUM(), which reads text as 0 and would hide a bad row
+        rows = self._query("SELECT primitive, grasp, approach, successes, failures FROM "
+                           f"rank_pool WHERE {where}", params)
+        wins = self._numbers("rank_pool", "successes", [r[3] for r in rows]).tolist()
+        losses = self._numbers("rank_pool", "failures", [r[4] for r in rows]).tolist()
+        out: dict[tuple[str, str, str], tuple[int, int]] = {}
+        for r, w, f in zip(rows, wins, losses, strict=True):
+            s0, f0 = out.get((r[0], r[1], r[2]), (0, 0))
+            out[(r[0], r[1], r[2])] = (s0 + int(w), f0 + int(f))
+        return out
 
     def delete_practice(self) -> int:
         """Remove the simulated practice's trials and provenance (``datasets.practice``
@@ -855,6 +1104,10 @@ class KnowledgeBase:
                           for c in cols]
                 rows = self._query(f"SELECT {', '.join(select)} FROM rank_pool_trials "
                                    "ORDER BY id")
+            first = len(_TRIAL_TEXT)
+            for j, col in enumerate(cols[first:], start=first):
+                self._numbers("rank_pool_trials", col, [r[j] for r in rows],
+                              count=col == "success")
             self._trials = trial_arrays([dict(zip(cols, r, strict=True)) for r in rows])
         out = self._trials
         keep = np.ones(len(out["success"]), dtype=bool)
@@ -866,23 +1119,73 @@ class KnowledgeBase:
 
     # ------------------------------------------------------------------ derived arrays
 
+    def _numbers(self, table: str, column: str, values: Sequence[Any],
+                 count: bool = True) -> np.ndarray:
+        """``values`` read from ``table.column`` as floats; a one-line
+        :class:`KnowledgeBaseError` naming the table and the file for text, NULL, a
+        non-finite number or (``count``) a negative count. One pass over values already
+        fetched: no query of its own."""
+        if not values:
+            return np.zeros(0)
+        bad = next((v for v in values if type(v) is not int and type(v) is not float),
+                   _NUMBERS_OK)
+        if bad is _NUMBERS_OK:
+            out = np.fromiter(values, dtype=np.float64, count=len(values))
+            wrong = ~np.isfinite(out) | ((out < 0) if count else False)
+            if not wrong.any():
+                return out
+            bad = float(out[np.flatnonzero(wrong)[0]])
+        what = "a count >= 0" if count else "a finite number"
+        raise KnowledgeBaseError(
+            f"knowledge base {self.path}: table {table} column {column} holds {bad!r}, not "
+            f"{what}; rebuild it with `graspkb learn` or restore a copy")
+
+    def _keys(self, table: str, column: str, index: Mapping[str, int], key: Any) -> int:
+        """The index of a key read from ``table.column``, or a one-line error."""
+        try:
+            return index[key]
+        except (KeyError, TypeError):
+            raise KnowledgeBaseError(
+                f"knowledge base {self.path}: table {table} column {column} holds {key!r}, "
+                "not a graspkb name; rebuild it with `graspkb learn` or restore a copy"
+            ) from None
+
     def _counts_array(self, table: str, row_col: str, rows: Sequence[str], col_col: str,
                       cols: Sequence[str], value: str = "count",
                       where: str = "", params: Sequence[Any] = ()) -> np.ndarray:
         out = np.zeros((len(rows), len(cols)))
         ri = {r: i for i, r in enumerate(rows)}
         ci = {c: i for i, c in enumerate(cols)}
-        for r, c, v in self._query(
-                f"SELECT {row_col}, {col_col}, {value} FROM {table} {where}", params):
+        found = self._query(f"SELECT {row_col}, {col_col}, {value} FROM {table} {where}",
+                            params)
+        values = self._numbers(table, value, [f[2] for f in found])
+        for (r, c, _), v in zip(found, values.tolist(), strict=True):
             if r in ri and c in ci:
                 out[ri[r], ci[c]] += v
         return out
 
     @property
     def derived(self) -> _Derived:
-        """The probability arrays inference uses, built once and cached until a write."""
+        """The probability arrays inference uses, built once and cached until a write.
+
+        Raises
+        ------
+        KnowledgeBaseError
+            The file holds no learned count at all (an empty or unfinished knowledge
+            base: its posteriors would be flat; unless :attr:`allow_empty`), or a count
+            that is not a number.
+        """
         if self._derived is None:
-            self._derived = self._build_derived()
+            derived = self._build_derived()
+            learned = (derived.preference_counts.any() or derived.grasp_counts.any()
+                       or derived.task_primitive.any() or derived.component_counts.any()
+                       or any(c.any() for c in derived.region_counts.values()))
+            if not (learned or self.allow_empty):
+                raise KnowledgeBaseError(
+                    f"knowledge base {self.path} holds no learned counts (empty, or a learn "
+                    f"that never finished); run `graspkb learn LOG --models DIR --kb "
+                    f"{self.path}` first")
+            self._derived = derived
         return self._derived
 
     def _build_derived(self) -> _Derived:
@@ -896,18 +1199,22 @@ class KnowledgeBase:
         region_counts: dict[str, np.ndarray] = {}
         t_idx = {t: i for i, t in enumerate(TASKS)}
         r_idx = {r: i for i, r in enumerate(REGIONS)}
-        for task, obj, region, count in self._query(
-                "SELECT task, object, region, count FROM region_counts"):
+        found = self._query("SELECT task, object, region, count FROM region_counts")
+        values = self._numbers("region_counts", "count", [f[3] for f in found])
+        for (task, obj, region, _), count in zip(found, values.tolist(), strict=True):
             arr = region_counts.setdefault(obj, np.zeros((len(TASKS), len(REGIONS))))
-            arr[t_idx[task], r_idx[region]] += count
+            arr[self._keys("region_counts", "task", t_idx, task),
+                self._keys("region_counts", "region", r_idx, region)] += count
         comp_rows = self._query("SELECT object, region, primitive, count FROM "
                                 "component_counts ORDER BY object")
+        values = self._numbers("component_counts", "count", [r[3] for r in comp_rows])
         objects = tuple(dict.fromkeys(r[0] for r in comp_rows))
         o_idx = {o: i for i, o in enumerate(objects)}
         q_idx = {q: i for i, q in enumerate(PRIMITIVE_IDS)}
         comp = np.zeros((len(objects), len(REGIONS), len(PRIMITIVE_IDS)))
-        for obj, region, prim, count in comp_rows:
-            comp[o_idx[obj], r_idx[region], q_idx[prim]] += count
+        for (obj, region, prim, _), count in zip(comp_rows, values.tolist(), strict=True):
+            comp[o_idx[obj], self._keys("component_counts", "region", r_idx, region),
+                 self._keys("component_counts", "primitive", q_idx, prim)] += count
         return _Derived(
             preference=inf.pair_preference(pair),
             grasp_given_primitive=inf.rule_of_succession(
@@ -919,6 +1226,8 @@ class KnowledgeBase:
             objects=objects,
             components=inf.rule_of_succession(comp, axis=2),
             component_counts=comp,
+            preference_counts=pair,
+            grasp_counts=np.vstack([gq, gt]),
         )
 
     # ------------------------------------------------------------------ inference
@@ -1102,7 +1411,9 @@ class KnowledgeBase:
 
     def psi_thresholds(self) -> dict[str, float]:
         """The learned ψ of Eq. 26 per grasp type (mean Eq. 25 ``D_v``, m^2)."""
-        return {g: float(p) for g, p, _ in self._query("SELECT * FROM psi_thresholds")}
+        rows = self._query("SELECT grasp, psi FROM psi_thresholds")
+        psi = self._numbers("grasp_feature_counts", "dv_sum / n", [r[1] for r in rows], False)
+        return {r[0]: p for r, p in zip(rows, psi.tolist(), strict=True)}
 
     def grasp_feature_moments(self) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray,
                                             np.ndarray]:
@@ -1119,23 +1430,38 @@ class KnowledgeBase:
         products : ndarray, shape (k, f, f)
             ``sum x x^T``.
         """
-        rows = self._query("SELECT grasp, n, dv_sum FROM grasp_feature_counts WHERE n > 0")
-        classes = sorted((r[0] for r in rows), key=lambda g: grasp(g).number)
-        by = {r[0]: r for r in rows}
-        n = np.array([by[g][1] for g in classes], dtype=np.float64)
-        dv = np.array([by[g][2] for g in classes], dtype=np.float64)
-        n_feat = int(self._query("SELECT COALESCE(MAX(feature) + 1, 0) FROM "
-                                 "grasp_feature_sums")[0][0])
+        rows = self._query("SELECT grasp, n, dv_sum FROM grasp_feature_counts")
+        n_all = self._numbers("grasp_feature_counts", "n", [r[1] for r in rows])
+        dv_all = self._numbers("grasp_feature_counts", "dv_sum", [r[2] for r in rows], False)
+        by = {r[0]: (nv, dvv) for r, nv, dvv in zip(rows, n_all.tolist(), dv_all.tolist(),
+                                                    strict=True) if nv > 0}
+        gidx = {g: i for i, g in enumerate(GRASP_IDS)}
+        classes = sorted(by, key=lambda g: self._keys("grasp_feature_counts", "grasp",
+                                                      gidx, g))
+        n = np.array([by[g][0] for g in classes], dtype=np.float64)
+        dv = np.array([by[g][1] for g in classes], dtype=np.float64)
+        found = self._query("SELECT grasp, feature, value FROM grasp_feature_sums")
+        feat = self._numbers("grasp_feature_sums", "feature", [r[1] for r in found])
+        vals = self._numbers("grasp_feature_sums", "value", [r[2] for r in found], False)
+        n_feat = int(feat.max()) + 1 if feat.size else 0
         ci = {g: i for i, g in enumerate(classes)}
         sums = np.zeros((len(classes), n_feat))
-        for g, f, v in self._query("SELECT grasp, feature, value FROM grasp_feature_sums"):
-            if g in ci:
-                sums[ci[g], f] = v
+        for r, f, v in zip(found, feat.astype(int).tolist(), vals.tolist(), strict=True):
+            if r[0] in ci:
+                sums[ci[r[0]], f] = v
+        found = self._query("SELECT grasp, i, j, value FROM grasp_feature_products")
+        ii = self._numbers("grasp_feature_products", "i", [r[1] for r in found]).astype(int)
+        jj = self._numbers("grasp_feature_products", "j", [r[2] for r in found]).astype(int)
+        vals = self._numbers("grasp_feature_products", "value", [r[3] for r in found], False)
+        if found and max(ii.max(), jj.max()) >= n_feat:
+            raise KnowledgeBaseError(
+                f"knowledge base {self.path}: table grasp_feature_products has feature "
+                f"index {max(ii.max(), jj.max())} but grasp_feature_sums only {n_feat} "
+                "features; rebuild it with `graspkb learn` or restore a copy")
         prods = np.zeros((len(classes), n_feat, n_feat))
-        for g, i, j, v in self._query("SELECT grasp, i, j, value FROM "
-                                      "grasp_feature_products"):
-            if g in ci:
-                prods[ci[g], i, j] = v
+        for r, i, j, v in zip(found, ii.tolist(), jj.tolist(), vals.tolist(), strict=True):
+            if r[0] in ci:
+                prods[ci[r[0]], i, j] = v
         return classes, n, dv, sums, prods
 
     def infer(self, primitives: str | Sequence[str], task: str | None = None,
@@ -1180,8 +1506,8 @@ class KnowledgeBase:
             Number of rows written.
         """
         with self.transaction():
-            self._derived = None
-            d = self.derived
+            # built directly: an empty knowledge base stores its (flat) results too
+            self._derived = d = self._build_derived()
             rows: list[tuple[str, str, str, float]] = []
             for qi, q in enumerate(PRIMITIVE_IDS):
                 for task in (None, *TASKS):
@@ -1240,5 +1566,6 @@ class KnowledgeBase:
             raise KnowledgeBaseError(
                 f"no precomputed result for {query!r} given {evidence!r} in {self.path}; "
                 "run `graspkb learn` to rebuild them")
-        return {s: float(p) for s, p in rows}
+        probs = self._numbers("inference_results", "probability", [r[1] for r in rows])
+        return {r[0]: p for r, p in zip(rows, probs.tolist(), strict=True)}
 

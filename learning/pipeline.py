@@ -20,6 +20,7 @@ grasp types only: such an object offers no choice of part and is no everyday obj
 from __future__ import annotations
 
 import logging
+import os
 import time
 from collections import Counter
 from collections.abc import Iterator, Sequence
@@ -192,7 +193,6 @@ def learn(log_paths: Sequence[str | Path], models_dir: str | Path | None,
         Nothing to learn, a log already learned (without ``force``), a bad file, or
         (``strict``) a bad trial. The knowledge base is left as it was.
     """
-    from kb.store import KnowledgeBase
 
     start = time.perf_counter()
     log_paths = [Path(p) for p in log_paths]
@@ -230,12 +230,76 @@ def learn(log_paths: Sequence[str | Path], models_dir: str | Path | None,
             raise ValueError(f"{p} has the same content as {seen[h]}; give each file once")
         seen[h] = p
 
-    kb_path = Path(kb_path)
-    created = not (kb_path.is_file() and kb_path.stat().st_size > 0)
-    kb = KnowledgeBase.open(kb_path, create=True)
+    from kb.store import resolve_kb_path
+
+    kb_path, _ = resolve_kb_path(kb_path, write=True)  # `--kb default`: refused at once
+    if kb_path.is_file() and kb_path.stat().st_size > 0:
+        summary = _learn_into(kb_path, kb_path, log_paths, models_dir, questionnaire, seen,
+                              hashes, q_hash, force, strict, random_state)
+    else:
+        summary = _learn_new(kb_path, log_paths, models_dir, questionnaire, seen, hashes,
+                             q_hash, force, strict, random_state)
+    return replace(summary, seconds=time.perf_counter() - start)
+
+
+def _learn_new(kb_path: Path, log_paths: list[Path], models_dir, questionnaire, seen, hashes,
+               q_hash, force: bool, strict: bool, random_state) -> LearnSummary:
+    """Learn into a knowledge base that does not exist yet: under a temporary name in its
+    folder, linked into place only once the learn committed, so a killed learn leaves no
+    (empty, half-learned) knowledge base at ``kb_path``; at worst a hidden
+    ``.NAME.learning-*`` file. The link never replaces a file: when another process made
+    ``kb_path`` meanwhile, this learn is done again into that file (adding to its counts,
+    or refused when it already holds the same logs)."""
+    import tempfile
+
+    from kb.store import KnowledgeBaseError
+
     try:
-        kb.check_writable()  # a read-only file or folder: say so before the work
-        if not force:
+        kb_path.parent.mkdir(parents=True, exist_ok=True)
+        fd, name = tempfile.mkstemp(prefix=f".{kb_path.name}.learning-", suffix=".sqlite",
+                                    dir=kb_path.parent)
+    except OSError as exc:
+        raise KnowledgeBaseError(f"cannot create knowledge base {kb_path} ({exc.strerror or exc}"
+                                 "); pick a file in a writable folder") from None
+    os.close(fd)
+    staging = Path(name)
+    try:
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(staging, 0o666 & ~mask)  # mkstemp makes 0600; a KB is like any new file
+        summary = _learn_into(staging, kb_path, log_paths, models_dir, questionnaire, seen,
+                              hashes, q_hash, force, strict, random_state)
+        if not (summary.trials_used or summary.questionnaire_answers):
+            return summary  # nothing learned: no knowledge base made
+        try:
+            os.link(staging, kb_path)  # fails if kb_path exists: never replaces a KB
+        except FileExistsError:
+            logger.info("%s was created by another process meanwhile; learning into it",
+                        kb_path)
+            return _learn_into(kb_path, kb_path, log_paths, models_dir, questionnaire,
+                               seen, hashes, q_hash, force, strict, random_state)
+        except OSError:  # a file system without hard links: rename, unless it exists now
+            if kb_path.exists():
+                return _learn_into(kb_path, kb_path, log_paths, models_dir, questionnaire,
+                                   seen, hashes, q_hash, force, strict, random_state)
+            os.replace(staging, kb_path)
+        return summary
+    finally:
+        for leftover in (staging, staging.with_name(staging.name + "-journal")):
+            leftover.unlink(missing_ok=True)
+
+
+def _learn_into(path: Path, kb_path: Path, log_paths: list[Path], models_dir, questionnaire,
+                seen: dict[str, Path], hashes: list[str], q_hash: str | None, force: bool,
+                strict: bool, random_state) -> LearnSummary:
+    """Learn into the file ``path`` (``kb_path`` itself, or its staging copy): read,
+    count, and write everything in one transaction whose provenance check makes each
+    file count once."""
+    from kb.store import KnowledgeBase
+
+    with KnowledgeBase.open(path, create=True) as kb:
+        kb.path = kb_path  # messages name the knowledge base, not its staging file
+        if not force:  # early, before the work; checked again under the write lock
             for h, p in seen.items():
                 if kb.has_log(h):
                     raise ValueError(f"{p} was already learned into {kb_path} (SHA-256 "
@@ -245,16 +309,9 @@ def learn(log_paths: Sequence[str | Path], models_dir: str | Path | None,
         # Nothing usable (every trial skipped, no questionnaire answer): leave the KB as it
         # is, so the same logs can be learned again once the problem is fixed.
         if summary.trials_used or summary.questionnaire_answers:
-            _write(kb, summary, writes, per_log, log_paths, hashes, questionnaire, q_hash)
-    except BaseException:
-        kb.close()
-        if created:
-            kb_path.unlink(missing_ok=True)
-        raise
-    kb.close()
-    if created and not (summary.trials_used or summary.questionnaire_answers):
-        kb_path.unlink(missing_ok=True)
-    return replace(summary, seconds=time.perf_counter() - start)
+            _write(kb, summary, writes, per_log, log_paths, hashes, questionnaire, q_hash,
+                   force)
+    return replace(summary, kb_path=kb_path)
 
 
 def _models_beside(log: Path) -> Path:
@@ -271,21 +328,25 @@ def _models_beside(log: Path) -> Path:
 
 def _write(kb: KnowledgeBase, summary: LearnSummary, writes: list[tuple[str, pd.DataFrame]],
            per_log: dict[str, list[int]], log_paths: list[Path], hashes: list[str],
-           questionnaire: str | Path | None, q_hash: str | None) -> None:
-    """Every write of one learn, in one transaction (rolled back on any error)."""
+           questionnaire: str | Path | None, q_hash: str | None, force: bool) -> None:
+    """Every write of one learn, in one transaction (rolled back on any error).
+
+    The provenance goes first: under the transaction's write lock a log another process
+    has learned meanwhile raises here (``AlreadyCountedError``), before any count is added;
+    ``force`` records a re-count instead."""
     with kb.transaction():
+        for p, h in zip(log_paths, hashes, strict=True):
+            rows, trials, used = per_log[str(p)]
+            if used:  # a log that taught nothing is not recorded as learned
+                kb.add_provenance("log", p.name, h, rows, trials, used, recount=force)
+        if questionnaire is not None:
+            kb.add_provenance("questionnaire", Path(questionnaire).name, q_hash,
+                              summary.questionnaire_answers + summary.questionnaire_skipped,
+                              0, summary.questionnaire_answers, recount=force)
         for table, frame in writes:
             kb.add_counts(table, frame)
         if summary.labelled:
             kb.set_meta("grasp_features", list(FEATURE_NAMES))
-        for p, h in zip(log_paths, hashes, strict=True):
-            rows, trials, used = per_log[str(p)]
-            if used:  # a log that taught nothing is not recorded as learned
-                kb.add_provenance("log", p.name, h, rows, trials, used)
-        if questionnaire is not None:
-            kb.add_provenance("questionnaire", Path(questionnaire).name, q_hash,
-                              summary.questionnaire_answers + summary.questionnaire_skipped,
-                              0, summary.questionnaire_answers)
         kb.rebuild_inference()
 
 

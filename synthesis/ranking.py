@@ -356,5 +356,5 @@ def record_feedback(kb: Any, data: Mapping[str, Any], force: bool = False) -> di
         kb.record_trials(trials)
         if sha256 is not None:
             n = len(outcomes)
-            kb.add_provenance("feedback", name.name, sha256, n, n, n)
+            kb.add_provenance("feedback", name.name, sha256, n, n, n, recount=force)
     return counts

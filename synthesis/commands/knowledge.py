@@ -10,10 +10,6 @@ from kb.vocabulary import TASKS
 from synthesis.commands import count, seed
 
 
-def _kb_arg(text: str | None) -> str | None:
-    return None if text in (None, "default") else text
-
-
 def register(subparsers: argparse._SubParsersAction) -> None:
     learn = subparsers.add_parser(
         "learn", help="learn knowledge-base tables from demonstration logs",
@@ -102,7 +98,7 @@ def run_show(args: argparse.Namespace) -> int:
 
     # Everything is read before anything is printed: a damaged file gives its one-line
     # error, not half a listing.
-    with KnowledgeBase.open(_kb_arg(args.kb), readonly=True) as kb:
+    with KnowledgeBase.open(args.kb, readonly=True) as kb:
         if args.table:
             frame = kb.table(args.table)
             limit = args.limit or len(frame)
@@ -128,7 +124,7 @@ def run_plot(args: argparse.Namespace) -> int:
     from kb import KnowledgeBase
     from kb.plotting import plot_kb
 
-    with KnowledgeBase.open(_kb_arg(args.kb), readonly=True) as kb:
+    with KnowledgeBase.open(args.kb, readonly=True) as kb:
         out = plot_kb(kb, args.output, object_name=args.object)
     print(f"wrote {out}")
     return 0
@@ -139,7 +135,7 @@ def run_export(args: argparse.Namespace) -> int:
 
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
-    with KnowledgeBase.open(_kb_arg(args.kb), readonly=True) as kb:
+    with KnowledgeBase.open(args.kb, readonly=True) as kb:
         names = kb.tables()
         for name in names:
             frame = kb.table(name)
@@ -160,7 +156,7 @@ def run_infer(args: argparse.Namespace) -> int:
         raise ValueError(f"--parts {args.parts!r} has an empty entry; give one primitive per "
                          "part, top to bottom, e.g. --parts cylinder,cylinder,box")
     top = args.top or None  # 0: every grasp type, as `graspkb query --top 0`
-    with KnowledgeBase.open(_kb_arg(args.kb), readonly=True) as kb:
+    with KnowledgeBase.open(args.kb, readonly=True) as kb:
         if args.object is not None:
             known = sorted(kb.derived.region_counts)
             if args.object not in known:

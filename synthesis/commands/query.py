@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 from kb.vocabulary import HANDS, TASKS
 from synthesis.commands import positive_float, seed
@@ -57,10 +56,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _open_kb(path: str | None):
     from kb import KnowledgeBase
 
-    if path is not None and not Path(path).exists():
-        raise FileNotFoundError(f"knowledge base {path} does not exist (build one with "
-                                "`graspkb learn` or omit --kb for the bundled one)")
-    return KnowledgeBase.open(path)
+    # `--kb default` (or none) is the bundled KB; a missing file gets open()'s own line
+    return KnowledgeBase.open(path, readonly=True)
 
 
 def run_query(args: argparse.Namespace) -> int:
@@ -143,11 +140,10 @@ def run_feedback(args: argparse.Namespace) -> int:
     from synthesis.ranking import read_execution_result, record_feedback
 
     data = read_execution_result(args.result)
-    if not Path(args.kb).exists():
-        raise FileNotFoundError(f"knowledge base {args.kb} does not exist; copy the bundled "
-                                "one or build one with `graspkb learn`")
-    with KnowledgeBase.open(args.kb) as kb:
-        counts = record_feedback(kb, data, force=args.force)
+    # write=True: `--kb default` (the bundled KB) and an unwritable file are refused here
+    with KnowledgeBase.open(args.kb, write=True) as kb:
+        with kb.transaction():  # BEGIN IMMEDIATE: the provenance check holds the lock
+            counts = record_feedback(kb, data, force=args.force)
     print(f"rank pool of {args.kb}: +{counts['successes']} successes, "
           f"+{counts['failures']} failures")
     return EXIT_OK

@@ -23,6 +23,12 @@ def _frame(**columns):
     return pd.DataFrame(columns)
 
 
+def _one_answer(path):
+    """One questionnaire answer (cylinder over box): inference on an empty KB is refused."""
+    with KnowledgeBase.open(path) as kb:
+        kb.add_counts("pair_counts", _frame(primitive=["cylinder"], other=["box"], count=[1]))
+
+
 def test_create_has_every_table_and_all_states(kb_path):
     with KnowledgeBase.open(kb_path) as kb:
         assert {"schema_version", "pair_counts", "grasp_primitive_counts", "rank_pool",
@@ -122,12 +128,12 @@ def test_a_version_1_file_reads_as_the_right_hand_and_is_upgraded_on_write(kb_pa
                 raise RuntimeError("injected")
         assert kb.outcome_counts("box", "g27", "top", "pick_lift") == (2, 0)
     assert kb_path.read_bytes() == before
-    with KnowledgeBase.open(kb_path) as kb:  # a write: rebuilt with the hand, version 2
+    with KnowledgeBase.open(kb_path) as kb:  # a write: rebuilt with the hand, version 3
         kb.record_outcome("box", "g27", "top", "pick_lift", success=False, hand="left")
         assert kb.outcome_counts("box", "g27", "top", "pick_lift") == (2, 0)
         assert kb.outcome_counts("box", "g27", "top", "pick_lift", hand="left") == (0, 1)
     con = sqlite3.connect(kb_path)
-    assert con.execute("SELECT version FROM schema_version").fetchone() == (2,)
+    assert con.execute("SELECT version FROM schema_version").fetchone() == (3,)
     assert "hand" in [r[1] for r in con.execute("PRAGMA table_info(rank_pool)")]
     con.close()
 
@@ -197,8 +203,11 @@ def test_locked_kb_is_a_clear_error(kb_path, monkeypatch):
 
 
 def test_readonly_refuses_writes(kb_path):
+    with KnowledgeBase.open(kb_path) as kb:
+        kb.add_counts("grasp_primitive_counts", _frame(primitive=["box"], grasp=["g2"],
+                                                       count=[1]))
     with KnowledgeBase.open(kb_path, readonly=True) as kb:
-        assert kb.grasp_posterior("box")["g1"] == pytest.approx(1 / 33)
+        assert kb.grasp_posterior("box")["g1"] == pytest.approx(1 / 34)  # Eq. 29
         with pytest.raises(KnowledgeBaseError, match="read-only.*--kb"):
             kb.record_outcome("box", "g1", "top", None, success=True)
 
@@ -262,6 +271,7 @@ def test_infer_and_precomputed_results(tmp_path):
 
 
 def test_inference_argument_errors(kb_path):
+    _one_answer(kb_path)
     with KnowledgeBase.open(kb_path) as kb:
         with pytest.raises(ValueError, match="unknown primitive 'teapot'"):
             kb.grasp_posterior("teapot")
@@ -314,6 +324,7 @@ def test_a_healthy_kb_is_checked_once_a_session(kb_path):
 
 
 def test_an_unwritable_kb_says_so_and_is_left_as_it_was(kb_path, monkeypatch):
+    _one_answer(kb_path)
     before = kb_path.read_bytes()
     unwritable = r"kb.sqlite cannot be written \(read-only file or folder\); copy it"
     # the file system refuses writing (a read-only mount): opened read-only, still readable
@@ -349,6 +360,7 @@ def test_a_kb_that_cannot_be_created_names_its_path(tmp_path):
 
 
 def test_primitives_with_an_empty_entry_are_refused(kb_path):
+    _one_answer(kb_path)
     with KnowledgeBase.open(kb_path) as kb:
         with pytest.raises(ValueError, match="primitives 'cylinder,,box' have an empty "
                                              "entry; give one primitive per part"):

@@ -110,8 +110,8 @@ def test_learn_into_a_kb_that_cannot_be_made_or_written(learned, models_dir, tmp
         assert main(["learn", str(log), "--models", str(models_dir), "--kb",
                      "/proc/new.sqlite"]) == 2
         assert capsys.readouterr().err == (
-            "graspkb: error: cannot create knowledge base /proc/new.sqlite (unable to open "
-            "database file); pick a file in a writable folder\n")
+            "graspkb: error: cannot create knowledge base /proc/new.sqlite (No such file or "
+            "directory); pick a file in a writable folder\n")
     other = tmp_path / "other.csv"  # a new log: the KB refuses it for being unwritable
     make_log([(("x", "s1"), {"grasp": "g1"})]).to_csv(other, index=False)
     before = kb.read_bytes()
