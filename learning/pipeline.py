@@ -194,7 +194,10 @@ def learn(log_paths: Sequence[str | Path], models_dir: str | Path | None,
         (``strict``) a bad trial. The knowledge base is left as it was.
     """
 
+    from kb.store import resolve_kb_path
+
     start = time.perf_counter()
+    kb_path, _ = resolve_kb_path(kb_path, write=True)  # `--kb default`: refused at once
     log_paths = [Path(p) for p in log_paths]
     if not log_paths and questionnaire is None:
         raise ValueError("nothing to learn: give demonstration logs and/or --questionnaire")
@@ -230,9 +233,6 @@ def learn(log_paths: Sequence[str | Path], models_dir: str | Path | None,
             raise ValueError(f"{p} has the same content as {seen[h]}; give each file once")
         seen[h] = p
 
-    from kb.store import resolve_kb_path
-
-    kb_path, _ = resolve_kb_path(kb_path, write=True)  # `--kb default`: refused at once
     if kb_path.is_file() and kb_path.stat().st_size > 0:
         summary = _learn_into(kb_path, kb_path, log_paths, models_dir, questionnaire, seen,
                               hashes, q_hash, force, strict, random_state)
