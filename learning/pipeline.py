@@ -173,11 +173,15 @@ def learn(log_paths: Sequence[str | Path], models_dir: str | Path | None,
         Folder with ``<object>.<ext>`` models; None looks beside the first log
         (``models/`` in its folder or the folder above).
     kb_path : path
-        The knowledge base; created when missing. Counts add to what it holds.
+        The knowledge base; counts add to what it holds. A missing one is learned under a
+        temporary name in its folder and linked into place only when complete, so an
+        interrupted learn leaves none. ``"default"`` (the bundled one) is refused.
     questionnaire : path, optional
         Pairwise primitive-preference answers (Eqs. 21-22).
     force : bool
-        Learn a file again even though its SHA-256 is in the provenance.
+        Learn a file again even though its SHA-256 is in the provenance (recorded as a
+        re-count, :meth:`kb.KnowledgeBase.add_provenance`). Without it each file counts
+        once, also when several processes learn it at the same time.
     strict : bool
         Fail on the first bad trial instead of skipping it.
     random_state : int or None

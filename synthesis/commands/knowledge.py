@@ -85,12 +85,15 @@ def run_learn(args: argparse.Namespace) -> int:
 
 
 def _provenance_counts(row) -> str:
-    """What one provenance row counted, in the words of its kind."""
+    """What one provenance row counted, in the words of its kind (and which forced re-count
+    of the file it is; files from before schema 3 have no ``recount``)."""
+    again = getattr(row, "recount", 0) or 0
+    tail = f", re-count {again} (--force)" if again else ""
     if row.kind == "questionnaire":  # rows read, answers used (trials: none)
-        return f"rows {row.rows}, answers {row.trials_used}"
+        return f"rows {row.rows}, answers {row.trials_used}{tail}"
     if row.kind == "feedback":
-        return f"attempts {row.rows}"
-    return f"rows {row.rows}, trials {row.trials_used}/{row.trials}"
+        return f"attempts {row.rows}{tail}"
+    return f"rows {row.rows}, trials {row.trials_used}/{row.trials}{tail}"
 
 
 def run_show(args: argparse.Namespace) -> int:

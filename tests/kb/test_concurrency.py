@@ -73,6 +73,19 @@ def test_forced_recounts_are_rows_of_their_own(kb_path, tmp_path, together, writ
     assert _pool(kb_path) == {("cylinder", "g1", "side"): (3, 0)}
 
 
+def test_kb_show_marks_the_recounts(kb_path, tmp_path, write_result, capsys):
+    from synthesis.cli import main
+
+    result = write_result(tmp_path / "result.json", [(True, "g1")])
+    args = ["feedback", str(result), "--kb", str(kb_path)]
+    assert main(args) == 0 and main(args + ["--force"]) == 0
+    capsys.readouterr()
+    assert main(["kb", "show", str(kb_path)]) == 0
+    lines = [ln for ln in capsys.readouterr().out.splitlines() if "result.json" in ln]
+    assert [ln.split("  ")[-1] for ln in lines] == ["attempts 1",
+                                                    "attempts 1, re-count 1 (--force)"]
+
+
 def test_add_provenance_checks_inside_the_transaction_and_rolls_it_back(kb_path):
     sha = "ab" * 32
     with KnowledgeBase.open(kb_path) as kb:
