@@ -207,6 +207,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     rng = np.random.default_rng(args.seed)
+    sys.stdout.reconfigure(line_buffering=True)  # progress shows when piped to a file
 
     from kb.files import file_sha256
     from learning import learn
@@ -216,9 +217,9 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="graspkb-faults-") as tmp:
         tmp = Path(tmp)
         models = tmp / "models"
-        objects = bench.write_models(models)
+        objects = bench.write_models(models)[:1]  # one model: each learn decomposes it
         logs = []
-        for i in range(3):  # small labelled logs (40 trials of 100 frames), seeds 0-2
+        for i in range(3):  # small half-labelled logs (40 trials of 100 frames), seeds 0-2
             logs.append(tmp / f"log{i}.parquet")
             bench.generate(40, 100, objects, seed=args.seed + i).to_parquet(logs[-1])
         results = [_result(tmp / f"result{i}.json", i) for i in range(args.writers)]

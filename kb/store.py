@@ -54,6 +54,8 @@ sha256)`` up and inserts its row inside the caller's write transaction; ``BEGIN 
 takes the write lock first, so two processes feeding the same file are serialised and the
 second finds the first's row and rolls its whole write back (:class:`AlreadyCountedError`).
 A UNIQUE index on ``provenance (kind, sha256, recount)`` backs that up in the file itself.
+Writers queue for the lock up to ``_WRITER_TURNS`` busy timeouts (60 s), so concurrent
+writers on different files all commit rather than time out under load.
 A forced re-count (``--force``) is a row of its own with the next ``recount`` number (0 =
 the first count, 1, 2, … each forced one), so the provenance says how often a file was
 counted. A file from before version 3 gains the column and the index in its first write
@@ -95,6 +97,7 @@ import json
 import logging
 import os
 import sqlite3
+import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -134,7 +137,10 @@ _PRIMITIVE_SET = frozenset(PRIMITIVE_IDS)
 _REGION_SET = frozenset(REGIONS)
 _SQLITE_MAGIC = b"SQLite format 3\x00"
 _NUMBERS_OK = object()  # KnowledgeBase._numbers: no value that is not a number
-_SQLITE_READONLY_ROLLBACK = 776  # sqlite3.SQLITE_READONLY_ROLLBACK (Python >= 3.11)
+_SQLITE_READONLY_ROLLBACK = 776
+# A writer waits for the write lock up to this many busy timeouts (KB_BUSY_TIMEOUT each):
+# writers queue for the one lock, each holding it for one short transaction.
+_WRITER_TURNS = 12  # sqlite3.SQLITE_READONLY_ROLLBACK (Python >= 3.11)
 
 
 class KnowledgeBaseError(ValueError):
@@ -485,7 +491,12 @@ class KnowledgeBase:
             except _HotJournal:
                 kb._con.close()
                 kb._con = cls._recover(path)
-                kb._check_schema()
+                try:
+                    kb._check_schema()
+                except _HotJournal:  # another crash in between: say so, do not loop
+                    raise KnowledgeBaseError(
+                        f"knowledge base {path} keeps a journal of an interrupted write; "
+                        "run a writing command on it, or restore a copy") from None
         except BaseException:
             if kb._con is not None:
                 kb._con.close()
@@ -650,10 +661,27 @@ class KnowledgeBase:
                 f"knowledge base {self.path} has old schema version {version} (this graspkb "
                 f"reads {_OLDEST_READABLE}-{SCHEMA_VERSION}); rebuild it with `graspkb learn`")
 
-    def _locked_error(self) -> KnowledgeBaseError:
+    def _locked_error(self, waited: float | None = None) -> KnowledgeBaseError:
+        waited = constants.KB_BUSY_TIMEOUT if waited is None else waited
         return KnowledgeBaseError(
             f"knowledge base {self.path} is locked by another process (waited "
-            f"{constants.KB_BUSY_TIMEOUT:g} s); wait for it to finish and retry")
+            f"{waited:g} s); wait for it to finish and retry")
+
+    def _begin_write(self) -> None:
+        """``BEGIN IMMEDIATE``, waiting for the writers ahead (up to :data:`_WRITER_TURNS`
+        busy timeouts): concurrent writers queue for the one write lock, and under load
+        six short commits (each fsync-ed) can take longer than one busy timeout."""
+        deadline = time.monotonic() + constants.KB_BUSY_TIMEOUT * (_WRITER_TURNS - 1)
+        while True:
+            try:
+                self._con.execute("BEGIN IMMEDIATE")
+                return
+            except sqlite3.OperationalError as exc:
+                if "locked" not in str(exc) and "busy" not in str(exc):
+                    raise
+                if time.monotonic() >= deadline:
+                    raise self._locked_error(constants.KB_BUSY_TIMEOUT * _WRITER_TURNS
+                                             ) from None
 
     def _unwritable_error(self) -> KnowledgeBaseError:
         return KnowledgeBaseError(
@@ -742,7 +770,7 @@ class KnowledgeBase:
                 self._depth -= 1
             return
         try:
-            self._con.execute("BEGIN IMMEDIATE")
+            self._begin_write()
             if not self._checked:
                 # Refuse to write into a damaged file (a write could succeed and spread the
                 # damage): PRAGMA quick_check, once a session, costs ~5 ms on the 1 MB
