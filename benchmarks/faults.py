@@ -131,9 +131,10 @@ def _timed(argv: list[str], prepare) -> float:
 def kill_scenario(name: str, argv: list[str], kb: Path, prepare, before, after, sha: str,
                   n: int, duration: float, rng: np.random.Generator) -> Tally:
     """``n`` runs of ``argv`` killed (SIGKILL) after a seeded delay: half uniform in
-    [0.2, 1.1] × the measured ``duration``, half in [0.85, 1.05] × it, where the write
+    [0.2, 1.1] × the run time ``duration``, half in [0.85, 1.05] × it, where the write
     transaction is (the end of the run); ``kb`` must then read as ``before`` or
-    ``after``."""
+    ``after``. ``duration`` follows the runs that finish before their kill (the load of a
+    shared machine changes)."""
     tally = Tally(name)
     journal = kb.with_name(kb.name + "-journal")
     for i in range(n):
@@ -141,10 +142,17 @@ def kill_scenario(name: str, argv: list[str], kb: Path, prepare, before, after, 
         proc = subprocess.Popen(GRASPKB + argv, stdout=subprocess.DEVNULL,
                                 stderr=subprocess.DEVNULL)
         lo, hi = (0.2, 1.1) if i % 2 == 0 else (0.85, 1.05)
-        time.sleep(float(rng.uniform(lo, hi)) * duration)
+        factor = float(rng.uniform(lo, hi))
+        t0 = time.perf_counter()
+        while proc.poll() is None and time.perf_counter() - t0 < factor * duration:
+            time.sleep(0.005)
         if proc.poll() is None:
             os.kill(proc.pid, signal.SIGKILL)
             tally.kills += 1
+            if factor >= 1.0:  # still running past the estimate: the machine is slower
+                duration *= 1.05
+        else:  # finished first: follow the run time the machine gives now (its load)
+            duration = 0.8 * duration + 0.2 * (time.perf_counter() - t0)
         proc.wait()
         tally.runs += 1
         tally.hot += journal.exists() and journal.stat().st_size > 0
