@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from datasets import OBJECTS, generate_demonstrations, make_object
-from datasets.sensor import render
+from graspkb.datasets import OBJECTS, generate_demonstrations, make_object
+from graspkb.datasets.sensor import render
 
 
 def _best(fn, repeat: int) -> float:

@@ -26,8 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from kb import constants as C
-from kb.vocabulary import HANDS
+from graspkb.kb import constants as C
+from graspkb.kb.vocabulary import HANDS
 
 
 def _box(path: Path, size=(0.045, 0.045, 0.12), mass=0.2) -> Path:
@@ -43,7 +43,7 @@ def _box(path: Path, size=(0.045, 0.045, 0.12), mass=0.2) -> Path:
 
 
 def attempt_timing(repeats: int) -> None:
-    from synthesis.execution import execute
+    from graspkb.synthesis.execution import execute
 
     h = 0.12
     R = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
@@ -72,7 +72,7 @@ def attempt_timing(repeats: int) -> None:
 
 def evaluation(objects, instances: int, kb: str | None, pools: list[str],
                hand: str = "right") -> None:
-    from synthesis.evaluation import evaluate, format_report
+    from graspkb.synthesis.evaluation import evaluate, format_report
 
     figures = {}
     for k, pool in enumerate(pools):

@@ -44,7 +44,7 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__)
 
 import numpy as np  # noqa: E402
 
-GRASPKB = [sys.executable, "-m", "synthesis.cli"]
+GRASPKB = [sys.executable, "-m", "graspkb.synthesis.cli"]
 COUNT_TABLES = ("pair_counts", "region_counts", "task_primitive_counts",
                 "grasp_primitive_counts", "grasp_task_counts", "component_counts",
                 "grasp_feature_counts")
@@ -62,7 +62,7 @@ def _bench_learning():
 def state(path: Path) -> tuple | None:
     """The counts of the KB at ``path`` (None: no file), read through a read-only
     :class:`kb.KnowledgeBase` open, as a read-only command would."""
-    from kb import KnowledgeBase
+    from graspkb.kb import KnowledgeBase
 
     if not path.exists():
         return None
@@ -217,8 +217,8 @@ def main(argv: list[str] | None = None) -> int:
     rng = np.random.default_rng(args.seed)
     sys.stdout.reconfigure(line_buffering=True)  # progress shows when piped to a file
 
-    from kb.files import file_sha256
-    from learning import learn
+    from graspkb.kb.files import file_sha256
+    from graspkb.learning import learn
 
     bench = _bench_learning()
     t_start = time.perf_counter()

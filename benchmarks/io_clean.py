@@ -27,8 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from decomposition.cleaning import clean_cloud
-from decomposition.io import load_cloud, save_cloud
+from graspkb.decomposition.cleaning import clean_cloud
+from graspkb.decomposition.io import load_cloud, save_cloud
 
 
 def make_scene(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:

@@ -30,7 +30,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from scipy.spatial.transform import Rotation  # noqa: E402
 
-from kb.vocabulary import FINGERS, TASKS  # noqa: E402
+from graspkb.kb.vocabulary import FINGERS, TASKS  # noqa: E402
 
 HALF_WIDTH = 0.03  # m: contact surfaces at x = ±3 cm for every model below
 GRASP_SPREAD = {"g1": 0.010, "g3": 0.02, "g9": 0.035, "g13": 0.05, "g27": 0.065, "g31": 0.08}
@@ -127,8 +127,8 @@ def main() -> None:
     total = 100_000 if args.quick else 1_000_000
     n_trials = total // args.frames
 
-    from kb import KnowledgeBase
-    from learning import learn
+    from graspkb.kb import KnowledgeBase
+    from graspkb.learning import learn
 
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)

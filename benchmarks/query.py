@@ -23,10 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
-from datasets import OBJECTS, make_object, render_cloud
-from decomposition import load_cloud, save_cloud
-from kb import KnowledgeBase
-from synthesis.grasp_list import synthesize_query
+from graspkb.datasets import OBJECTS, make_object, render_cloud
+from graspkb.decomposition import load_cloud, save_cloud
+from graspkb.kb import KnowledgeBase
+from graspkb.synthesis.grasp_list import synthesize_query
 
 STAGES = ("load", "decompose", "inference", "poses", "query")
 

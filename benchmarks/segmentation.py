@@ -18,8 +18,8 @@ import timeit
 
 import numpy as np
 
-from decomposition.segmentation import segment_gmm, segment_major_axis
-from decomposition.superquadric import Superquadric
+from graspkb.decomposition.segmentation import segment_gmm, segment_major_axis
+from graspkb.decomposition.superquadric import Superquadric
 
 
 def make_cloud(n: int, seed: int = 0) -> np.ndarray:

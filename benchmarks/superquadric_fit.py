@@ -26,13 +26,13 @@ from scipy.optimize import least_squares
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
-from decomposition.superquadric import (
+from graspkb.decomposition.superquadric import (
     Superquadric,
     _rot_zyx,
     fit_superquadric,
     inside_outside,
 )
-from kb import constants as C
+from graspkb.kb import constants as C
 
 VARIANTS = ("full", "noisy", "partial", "outliers")
 

@@ -20,9 +20,9 @@ import time
 
 import numpy as np
 
-from datasets import OBJECTS
-from decomposition import decompose
-from synthesis.evaluation import scene
+from graspkb.datasets import OBJECTS
+from graspkb.decomposition import decompose
+from graspkb.synthesis.evaluation import scene
 
 DEPTH = 0.005  # m below z = 0 that counts as "in the table"
 

@@ -1,20 +1,20 @@
 """Everyday objects with known parts, a virtual depth sensor, simulated demonstrations."""
 
-from kb._lazy import attach
+from graspkb.kb._lazy import attach
 
 # Public names -> the module that defines them, imported on first use.
 _LAZY: dict[str, str] = {
-    "OBJECTS": "datasets.objects",
-    "make_object": "datasets.objects",
-    "render_cloud": "datasets.sensor",
-    "generate_demonstrations": "datasets.demos",
-    "EverydayObject": "datasets.objects",
-    "ObjectPart": "datasets.objects",
-    "Camera": "datasets.sensor",
-    "render": "datasets.sensor",
-    "build_default_kb": "datasets.default_kb",
-    "practice": "datasets.practice",
-    "object_names": "datasets.objects",
+    "OBJECTS": "graspkb.datasets.objects",
+    "make_object": "graspkb.datasets.objects",
+    "render_cloud": "graspkb.datasets.sensor",
+    "generate_demonstrations": "graspkb.datasets.demos",
+    "EverydayObject": "graspkb.datasets.objects",
+    "ObjectPart": "graspkb.datasets.objects",
+    "Camera": "graspkb.datasets.sensor",
+    "render": "graspkb.datasets.sensor",
+    "build_default_kb": "graspkb.datasets.default_kb",
+    "practice": "graspkb.datasets.practice",
+    "object_names": "graspkb.datasets.objects",
 }
 
 __getattr__, __dir__, __all__ = attach(__name__, _LAZY)

@@ -22,8 +22,8 @@ import tempfile
 from importlib import resources
 from pathlib import Path
 
-from datasets.demos import generate_demonstrations
-from kb import constants
+from graspkb.datasets.demos import generate_demonstrations
+from graspkb.kb import constants
 
 __all__ = ["DEFAULT_KB_SEED", "build_default_kb", "build_samples", "bundled_data_dir",
            "default_kb_path"]
@@ -74,7 +74,7 @@ def build_default_kb(path: str | Path | None = None, seed: int = DEFAULT_KB_SEED
     -------
     learning.LearnSummary
     """
-    import learning
+    from graspkb import learning
 
     if practice_instances is not None and int(practice_instances) < 0:
         raise ValueError(f"practice_instances must be >= 0 (0 = no practice), got "
@@ -93,7 +93,7 @@ def build_default_kb(path: str | Path | None = None, seed: int = DEFAULT_KB_SEED
         n_practice = (constants.PRACTICE_INSTANCES if practice_instances is None
                       else int(practice_instances))
         if n_practice > 0:
-            from datasets.practice import practice
+            from graspkb.datasets.practice import practice
 
             result = practice(staging, "all", n_practice, workers=workers)
             logger.info("practice: %d trials, %d lifted, %.0f s", result["trials"],
@@ -108,9 +108,9 @@ def build_samples(out_dir: str | Path | None = None, seed: int = DEFAULT_KB_SEED
 
     Default: the package's ``datasets/data/samples``. Returns the folder.
     """
-    from datasets.objects import make_object
-    from datasets.sensor import render_cloud
-    from decomposition import save_cloud
+    from graspkb.datasets.objects import make_object
+    from graspkb.datasets.sensor import render_cloud
+    from graspkb.decomposition import save_cloud
 
     out = bundled_data_dir() / "samples" if out_dir is None else Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

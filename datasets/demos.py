@@ -81,8 +81,8 @@ from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation, Slerp
 from scipy.stats import norm
 
-from datasets import _geometry as geo
-from datasets.objects import (
+from graspkb.datasets import _geometry as geo
+from graspkb.datasets.objects import (
     OBJECTS,
     check_object_name,
     major_axis,
@@ -90,9 +90,9 @@ from datasets.objects import (
     region_bounds,
     region_labels,
 )
-from kb import constants
-from kb.vocabulary import FINGERS, GRASP_IDS, PRIMITIVE_IDS, TASKS, grasp, primitive
-from synthesis.hand import HandModel, mean_squared_fingertip_distance
+from graspkb.kb import constants
+from graspkb.kb.vocabulary import FINGERS, GRASP_IDS, PRIMITIVE_IDS, TASKS, grasp, primitive
+from graspkb.synthesis.hand import HandModel, mean_squared_fingertip_distance
 
 __all__ = [
     "GRASPABILITY",

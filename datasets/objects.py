@@ -44,9 +44,9 @@ import numpy as np
 import trimesh
 from numpy.typing import ArrayLike, NDArray
 
-from datasets import _geometry as geo
-from kb import constants
-from kb.vocabulary import GRASP_IDS, REGIONS, TASKS
+from graspkb.datasets import _geometry as geo
+from graspkb.kb import constants
+from graspkb.kb.vocabulary import GRASP_IDS, REGIONS, TASKS
 
 __all__ = [
     "OBJECTS",

@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from kb import constants as C
+from graspkb.kb import constants as C
 
 __all__ = ["PRACTICE_SEED", "practice", "practice_object", "tables_digest"]
 
@@ -54,7 +54,7 @@ class _WithTrials:
 
     def rank_pool_trials(self, exclude_object: str | None = None,
                          exclude_source: str | None = None) -> dict[str, np.ndarray]:
-        from kb.store import trial_arrays
+        from graspkb.kb.store import trial_arrays
 
         # the practice being replaced does not rank the new one
         base = self._kb.rank_pool_trials(exclude_object,
@@ -74,11 +74,11 @@ def practice_object(kb_path: str | Path, name: str, instances: int, *,
     """The practice trials of one object kind (see the module docstring); nothing is
     written (``replace``: earlier practice trials in the KB do not rank the candidates).
     Returns the ``rank_pool_trials`` rows."""
-    from decomposition import decompose
-    from kb import KnowledgeBase
-    from synthesis.evaluation import scene
-    from synthesis.execution import execute, load_object
-    from synthesis.grasp_list import synthesize
+    from graspkb.decomposition import decompose
+    from graspkb.kb import KnowledgeBase
+    from graspkb.synthesis.evaluation import scene
+    from graspkb.synthesis.execution import execute, load_object
+    from graspkb.synthesis.grasp_list import synthesize
 
     rows: list[dict[str, Any]] = []
     with KnowledgeBase.open(kb_path, readonly=True) as kb:
@@ -150,8 +150,8 @@ def practice(kb_path: str | Path, objects: str | Sequence[str] = "all", instance
     ``rows``, its instances as ``trials``) whose ``sha256`` digests the settings (kept in
     ``meta["practice"]``) with the learned tables it ranked with (:func:`tables_digest`).
     """
-    from datasets.objects import object_names
-    from kb import KnowledgeBase
+    from graspkb.datasets.objects import object_names
+    from graspkb.kb import KnowledgeBase
 
     names = object_names(objects)
     if int(instances) < 1:

@@ -32,7 +32,7 @@ import numpy as np
 import trimesh
 from numpy.typing import ArrayLike, NDArray
 
-from kb import constants
+from graspkb.kb import constants
 
 __all__ = ["Camera", "RenderedCloud", "look_at", "render", "render_cloud"]
 

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from kb.constants import (
+from graspkb.kb.constants import (
     COLLINEAR_RTOL,
     OUTLIER_K,
     OUTLIER_STD_RATIO,

@@ -30,8 +30,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from kb import constants as C
-from kb.constants import MESH_SAMPLE_POINTS, UNIT_WARNING_EXTENT
+from graspkb.kb import constants as C
+from graspkb.kb.constants import MESH_SAMPLE_POINTS, UNIT_WARNING_EXTENT
 
 __all__ = [
     "load_cloud",
@@ -173,7 +173,7 @@ def save_cloud(
     pts = _check_points(points, "points")
     if not np.isfinite(pts).all():
         raise ValueError("points must be finite to be saved; drop them first with "
-                         "decomposition.cleaning.remove_nonfinite")
+                         "graspkb.decomposition.cleaning.remove_nonfinite")
     cols = None if colors is None else _check_colors(colors, len(pts))
     if ext == ".ply":
         _write_ply(path, pts, cols, ascii)

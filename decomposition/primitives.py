@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from kb import constants as C
-from kb.vocabulary import PRIMITIVES, Primitive
+from graspkb.kb import constants as C
+from graspkb.kb.vocabulary import PRIMITIVES, Primitive
 
 __all__ = ["classify_primitive", "scale_pattern"]
 

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from kb import constants as C
+from graspkb.kb import constants as C
 
 __all__ = [
     "Segmentation",

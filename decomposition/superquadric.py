@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from kb import constants as C
+from graspkb.kb import constants as C
 
 from .primitives import classify_primitive
 from .segmentation import check_points

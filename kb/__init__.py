@@ -21,8 +21,8 @@ from .vocabulary import (
 
 # Heavier public names are imported on first use so that `import kb` stays fast.
 _LAZY = {
-    "KnowledgeBase": "kb.store",
-    "KnowledgeBaseError": "kb.store",
+    "KnowledgeBase": "graspkb.kb.store",
+    "KnowledgeBaseError": "graspkb.kb.store",
 }
 
 _getattr, _dir, _lazy_all = attach(__name__, _LAZY)

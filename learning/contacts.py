@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from kb import constants
-from kb.vocabulary import PRIMITIVE_IDS
+from graspkb.kb import constants
+from graspkb.kb.vocabulary import PRIMITIVE_IDS
 
 __all__ = ["MODEL_EXTENSIONS", "OccupancyGrid", "ObjectParts", "find_model",
            "occupancy_grid", "load_object_parts", "assign_contacts", "majority_part"]
@@ -144,7 +144,7 @@ def load_object_parts(models_dir: str | Path, name: str,
                       voxel: float = constants.CONTACT_VOXEL_SIZE,
                       random_state: int | None = 0) -> ObjectParts:
     """Load, decompose (once) and voxelise the model of object ``name``."""
-    from decomposition import decompose, load_cloud
+    from graspkb.decomposition import decompose, load_cloud
 
     from .wrist import invert_poses
 

@@ -27,8 +27,8 @@ from numpy.typing import ArrayLike, NDArray
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.utils.validation import check_is_fitted
 
-from kb import constants
-from kb.vocabulary import FINGER_PAIRS, FINGERS, grasp
+from graspkb.kb import constants
+from graspkb.kb.vocabulary import FINGER_PAIRS, FINGERS, grasp
 
 __all__ = [
     "FEATURE_NAMES",

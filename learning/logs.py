@@ -23,8 +23,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from kb.constants import UNIT_WARNING_EXTENT
-from kb.vocabulary import FINGERS, PRIMITIVE_IDS, check_region, check_task, grasp, primitive
+from graspkb.kb.constants import UNIT_WARNING_EXTENT
+from graspkb.kb.vocabulary import FINGERS, PRIMITIVE_IDS, check_region, check_task, grasp, primitive
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd

@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from kb.vocabulary import FINGERS, GRASP_IDS, PRIMITIVE_IDS, TASKS
+from graspkb.kb.vocabulary import FINGERS, GRASP_IDS, PRIMITIVE_IDS, TASKS
 
 from .contacts import ObjectParts, assign_contacts, load_object_parts, majority_part
 from .grasp_detection import (
@@ -47,7 +47,7 @@ from .wrist import points_in_frame, poses_from_array
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
-    from kb.store import KnowledgeBase
+    from graspkb.kb.store import KnowledgeBase
 
 __all__ = ["LearnSummary", "learn", "clear_model_cache"]
 
@@ -198,7 +198,7 @@ def learn(log_paths: Sequence[str | Path], models_dir: str | Path | None,
         (``strict``) a bad trial. The knowledge base is left as it was.
     """
 
-    from kb.store import resolve_kb_path
+    from graspkb.kb.store import resolve_kb_path
 
     start = time.perf_counter()
     kb_path, _ = resolve_kb_path(kb_path, write=True)  # `--kb default`: refused at once
@@ -256,7 +256,7 @@ def _learn_new(kb_path: Path, log_paths: list[Path], models_dir, questionnaire, 
     or refused when it already holds the same logs)."""
     import tempfile
 
-    from kb.store import KnowledgeBaseError
+    from graspkb.kb.store import KnowledgeBaseError
 
     try:
         kb_path.parent.mkdir(parents=True, exist_ok=True)
@@ -299,7 +299,7 @@ def _learn_into(path: Path, kb_path: Path, log_paths: list[Path], models_dir, qu
     """Learn into the file ``path`` (``kb_path`` itself, or its staging copy): read,
     count, and write everything in one transaction whose provenance check makes each
     file count once."""
-    from kb.store import KnowledgeBase
+    from graspkb.kb.store import KnowledgeBase
 
     with KnowledgeBase.open(path, create=True) as kb:
         kb.path = kb_path  # messages name the knowledge base, not its staging file

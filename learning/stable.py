@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from kb import constants
+from graspkb.kb import constants
 
 __all__ = ["StableGrasps", "StableGraspDetector", "stable_grasp_runs"]
 

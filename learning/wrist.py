@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from kb.vocabulary import FINGERS
+from graspkb.kb.vocabulary import FINGERS
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd

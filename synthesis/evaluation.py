@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from kb import constants as C
+from graspkb.kb import constants as C
 
 __all__ = ["METHODS", "RANK_POOL_MODES", "Scene", "evaluate", "format_report",
            "power_side_grasp", "scene"]
@@ -52,7 +52,7 @@ def power_side_grasp(model: Any, hand: str = "right") -> dict[str, Any]:
     cloud's near side at the centroid's height; fingers horizontal (right hand: up x
     approach direction), thumb up; the pre-grasp is ``PREGRASP_DISTANCE`` back.
     """
-    from synthesis.poses import object_T_hand_from_axes
+    from graspkb.synthesis.poses import object_T_hand_from_axes
 
     world_R_object = np.asarray(model.input_T_object, dtype=np.float64)[:3, :3]
     view = world_R_object.T @ np.asarray(C.ROBOT_VIEW_DIRECTION, dtype=np.float64)
@@ -87,7 +87,7 @@ def scene(name: str, index: int, seed: int = 0) -> Scene:
     seed, a yaw on the table and a camera azimuth (±0.5 rad about the default view), and
     the partial cloud the virtual sensor sees. ``evaluate`` uses seed 0; the rank pool's
     practice (:mod:`datasets.practice`) other seeds, so they never share an instance."""
-    import datasets
+    from graspkb import datasets
 
     rng = np.random.default_rng([seed, zlib.crc32(name.encode()), index])
     inst_seed = int(rng.integers(0, 2**31 - 1))
@@ -115,7 +115,7 @@ class _PoolView:
         """The KB's trials without the evaluated object's (``exclude_object`` is that
         object), or none."""
         if self._mode == "none":
-            from kb.store import trial_arrays
+            from graspkb.kb.store import trial_arrays
 
             return trial_arrays([])
         return self._kb.rank_pool_trials(self._name, exclude_source)
@@ -193,12 +193,12 @@ def evaluate(
     dict
         ``overall`` and ``per_object`` figures per method and the ``trials`` rows.
     """
-    from datasets.objects import object_names
-    from decomposition import decompose
-    from kb import KnowledgeBase
-    from kb.vocabulary import check_hand, check_task
-    from synthesis.execution import execute, load_object
-    from synthesis.grasp_list import synthesize
+    from graspkb.datasets.objects import object_names
+    from graspkb.decomposition import decompose
+    from graspkb.kb import KnowledgeBase
+    from graspkb.kb.vocabulary import check_hand, check_task
+    from graspkb.synthesis.execution import execute, load_object
+    from graspkb.synthesis.grasp_list import synthesize
 
     names = object_names(objects)
     if not names:  # no trial: every figure would be NaN

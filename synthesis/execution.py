@@ -30,10 +30,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from kb import constants as C
-from kb.vocabulary import FINGERS
-from kb.vocabulary import grasp as grasp_type
-from synthesis.hand import PALM_THICKNESS, HandModel
+from graspkb.kb import constants as C
+from graspkb.kb.vocabulary import FINGERS
+from graspkb.kb.vocabulary import grasp as grasp_type
+from graspkb.synthesis.hand import PALM_THICKNESS, HandModel
 
 __all__ = [
     "Attempt",
@@ -435,7 +435,7 @@ def model_from_grasp_list(data: Mapping[str, Any], where: str = '"object"') -> A
     ValueError
         A malformed ``object`` or superquadric, naming ``where`` and the part.
     """
-    from synthesis.grasp_list import object_parts
+    from graspkb.synthesis.grasp_list import object_parts
 
     parts = []
     for part in object_parts(data.get("object"), where):
@@ -457,7 +457,7 @@ _SQ_KEYS = ("a1", "a2", "a3", "e1", "e2", "px", "py", "pz", "phi", "theta", "psi
 
 
 def _superquadric(sq: Mapping[str, Any]) -> Any:
-    from decomposition import Superquadric
+    from graspkb.decomposition import Superquadric
 
     params = Superquadric.from_params([float(sq[k]) for k in _SQ_KEYS])
     if sq.get("rotation") is None:
@@ -500,8 +500,8 @@ def check_cloud_matches(cloud: str | Path, model: Any, listed: str | None = None
     ValueError
         Naming both clouds and what differs.
     """
-    from decomposition import load_cloud
-    from learning.logs import file_sha256
+    from graspkb.decomposition import load_cloud
+    from graspkb.learning.logs import file_sha256
 
     path = Path(cloud)
     digest = file_sha256(path) if path.is_file() else None  # else load_cloud says why
@@ -524,7 +524,7 @@ def check_cloud_matches(cloud: str | Path, model: Any, listed: str | None = None
     fitted = [p.superquadric for p in model.parts if p.superquadric is not None]
     distance = float(np.median(np.min([sq.radial_distance(local) for sq in fitted], axis=0)))
     if distance > C.SIM_CLOUD_MISMATCH:
-        from decomposition.io import guess_extent
+        from graspkb.decomposition.io import guess_extent
 
         hint = (" (in millimetres? add --scale 0.001)"
                 if scale is None and guess_extent(points) > C.UNIT_WARNING_EXTENT else "")
@@ -540,7 +540,7 @@ def _vhacd(mesh_path: Path) -> Path:
     import pybullet as p
     import trimesh
 
-    from synthesis.urdf import cache_dir
+    from graspkb.synthesis.urdf import cache_dir
 
     data = mesh_path.read_bytes()
     digest = hashlib.sha1(data).hexdigest()[:16]
@@ -625,13 +625,13 @@ def load_object(obj: Any, *, world_T_body: ArrayLike | None = None, seed: int = 
                                  np.eye(4) if T is None else T, urdf=path.resolve())
             if suffix in _MESH_SUFFIXES and _has_faces(path):
                 return _mesh_object(path, T)
-            from decomposition import load_cloud
+            from graspkb.decomposition import load_cloud
 
             points, _ = load_cloud(path)
             return _cloud_object(points, path.stem)
         name = str(obj)
         try:
-            import datasets
+            from graspkb import datasets
 
             bundled = tuple(getattr(datasets, "OBJECTS", ()))
         except ImportError:  # pragma: no cover - datasets is part of graspkb
@@ -658,7 +658,7 @@ def _has_faces(path: Path) -> bool:
 
 
 def _cloud_object(points: NDArray, name: str) -> SimObject:
-    from decomposition import decompose
+    from graspkb.decomposition import decompose
 
     pts = np.asarray(points, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < 20:
@@ -667,7 +667,7 @@ def _cloud_object(points: NDArray, name: str) -> SimObject:
 
 
 def _everyday_object(obj: Any, T: NDArray | None) -> SimObject:
-    from synthesis.urdf import cache_dir
+    from graspkb.synthesis.urdf import cache_dir
 
     folder = cache_dir() / f"object_{obj.name}_{id(obj):x}_{os.getpid()}"
     folder.mkdir(parents=True, exist_ok=True)
@@ -779,7 +779,7 @@ class _Sim:
     """One physics client; a fresh world per attempt."""
 
     def __init__(self, hand: HandModel, gui: bool = False):
-        from synthesis.urdf import write_hand_urdf
+        from graspkb.synthesis.urdf import write_hand_urdf
 
         self.p, self.client = _connect(gui)
         self.hand = hand
@@ -1275,7 +1275,7 @@ def result_json(attempts: Sequence[Attempt], *, task: str | None = None,
     and ``scale`` (the factor its coordinates were read at) let replay tell that the file
     is still the cloud ``model`` was decomposed from (:func:`check_cloud_matches`).
     """
-    from synthesis.ranking import RESULT_FORMAT, RESULT_VERSION
+    from graspkb.synthesis.ranking import RESULT_FORMAT, RESULT_VERSION
 
     doc: dict[str, Any] = {
         "graspkb": RESULT_FORMAT,

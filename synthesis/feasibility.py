@@ -41,8 +41,8 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from kb import constants as C
-from kb.vocabulary import grasp as lookup_grasp
+from graspkb.kb import constants as C
+from graspkb.kb.vocabulary import grasp as lookup_grasp
 
 __all__ = [
     "aperture_limits",
@@ -151,7 +151,7 @@ def aperture_limits(grasp_id: str, hand: str = "right") -> tuple[float, float]:
     # holds small things) caps two-digit grasps whatever the hand's pre-shape opens to.
     cap = C.MAX_APERTURE_PINCH if _is_pinch(g.id) else np.inf
     try:
-        from synthesis.hand import HandModel
+        from graspkb.synthesis.hand import HandModel
     except ImportError:  # the hand model is not installed: the constants' limits
         return 0.0, float(min(cap, C.MAX_APERTURE_BY_CLASS[g.grasp_class]))
     model = _hand_model(hand, HandModel)
@@ -192,7 +192,7 @@ def fingertip_radius(hand: str = "right") -> float:
     """Radius (m) of the fingertip pads (``HandModel.tip_radius``, or
     :data:`kb.constants.FINGERTIP_RADIUS` without the hand model)."""
     try:
-        from synthesis.hand import HandModel
+        from graspkb.synthesis.hand import HandModel
     except ImportError:  # the hand model is not installed
         return float(C.FINGERTIP_RADIUS)
     return float(_hand_model(hand, HandModel).tip_radius)

@@ -34,8 +34,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from kb import constants as C
-from kb.vocabulary import (
+from graspkb.kb import constants as C
+from graspkb.kb.vocabulary import (
     APPROACHES,
     GRASP_IDS,
     GRASPS,
@@ -44,9 +44,9 @@ from kb.vocabulary import (
     check_task,
     grasp,
 )
-from synthesis import feasibility as feas
-from synthesis.poses import check_transform, grasp_poses, quat_xyzw
-from synthesis.ranking import (
+from graspkb.synthesis import feasibility as feas
+from graspkb.synthesis.poses import check_transform, grasp_poses, quat_xyzw
+from graspkb.synthesis.ranking import (
     aperture_fit_all,
     approach_term,
     lever_term,
@@ -267,7 +267,7 @@ def query_points(points: ArrayLike) -> NDArray[np.float64]:
     if int(finite.sum()) < MIN_POINTS:
         raise ValueError(f"cloud has {int(finite.sum())} finite points; a query needs at "
                          f"least {MIN_POINTS} (is the file empty or the crop too tight?)")
-    from decomposition.io import check_metres, check_table_frame
+    from graspkb.decomposition.io import check_metres, check_table_frame
 
     pts = pts[finite]
     check_metres(pts)  # load_cloud only warns
@@ -278,13 +278,13 @@ def query_points(points: ArrayLike) -> NDArray[np.float64]:
 def _as_model(points_or_model: Any, method: str, random_state: int) -> Any:
     if hasattr(points_or_model, "parts") and hasattr(points_or_model, "input_T_object"):
         return points_or_model
-    from decomposition import decompose
+    from graspkb.decomposition import decompose
 
     return decompose(query_points(points_or_model), method=method, random_state=random_state)
 
 
 def _identity(kb: Any, primitives: list[str], regions: list[str]) -> tuple[dict, str | None]:
-    from kb.store import KnowledgeBaseError
+    from graspkb.kb.store import KnowledgeBaseError
 
     try:
         post = kb.object_posterior(primitives, regions)
@@ -338,7 +338,7 @@ def synthesize_query(
         A KB path that does not exist.
     """
     if kb is None or isinstance(kb, (str, os.PathLike)):
-        from kb import KnowledgeBase
+        from graspkb.kb import KnowledgeBase
 
         with KnowledgeBase.open(kb) as opened:  # a missing path: its one-line error
             return synthesize_query(points_or_model, opened, task, hand, top_k, method,
@@ -533,7 +533,7 @@ def _kernel_counts(trials: dict[str, NDArray] | None, features: Mapping[str, flo
     n = len(GRASP_IDS)
     if trials is None:
         return np.zeros(n), np.zeros(n)
-    from kb.inference import kernel_outcomes
+    from graspkb.kb.inference import kernel_outcomes
 
     key = (primitive, approach)
     sel = None if cache is None else cache.get(key)
@@ -628,7 +628,7 @@ def write_grasp_list(
         "timings": query.timings,
     }
     if cloud is not None and Path(cloud).is_file():
-        from learning.logs import file_sha256
+        from graspkb.learning.logs import file_sha256
 
         data["cloud_sha256"] = file_sha256(cloud)
         data["cloud_points"] = len(query.model.points)

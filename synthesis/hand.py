@@ -44,8 +44,8 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from kb import constants
-from kb.vocabulary import FINGER_PAIRS, FINGERS, GRASP_IDS, check_hand, grasp
+from graspkb.kb import constants
+from graspkb.kb.vocabulary import FINGER_PAIRS, FINGERS, GRASP_IDS, check_hand, grasp
 
 __all__ = [
     "HandModel",

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from kb import constants as C
+from graspkb.kb import constants as C
 
 __all__ = ["export_query", "plot_query"]
 

@@ -103,9 +103,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from kb import constants as C
-from kb.constants import HAND_WRIST_TO_PALM, PREGRASP_DISTANCE, SCALE_ALIKE_RATIO
-from kb.vocabulary import check_hand
+from graspkb.kb import constants as C
+from graspkb.kb.constants import HAND_WRIST_TO_PALM, PREGRASP_DISTANCE, SCALE_ALIKE_RATIO
+from graspkb.kb.vocabulary import check_hand
 
 __all__ = [
     "H_T_R",
@@ -430,7 +430,7 @@ def grasp_poses(
         """Centre-to-surface distance along a unit direction (object frame)."""
         if not world:
             return float(a[k])  # along the part's own axis k
-        from decomposition.superquadric import inside_outside
+        from graspkb.decomposition.superquadric import inside_outside
 
         F = float(inside_outside((R.T @ direction)[None, :], a, eps)[0])
         return F ** (-float(np.asarray(eps, dtype=np.float64)[0]) / 2.0)  # F homogeneous

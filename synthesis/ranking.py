@@ -39,8 +39,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from kb import constants as C
-from kb.vocabulary import (
+from graspkb.kb import constants as C
+from graspkb.kb.vocabulary import (
     GRASP_IDS,
     check_approach,
     check_hand,
@@ -238,7 +238,7 @@ def read_execution_result(path: str | Path) -> ExecutionResult:
 
     The attempts themselves are validated by :func:`record_feedback` (before it writes).
     """
-    from learning.logs import file_sha256
+    from graspkb.learning.logs import file_sha256
 
     path = Path(path)
     data = read_json(path)
@@ -264,7 +264,7 @@ def _outcomes(data: Mapping[str, Any]
     """Each attempt's validated ``(primitive, grasp, approach, task, success, features)``
     (``features`` in the order of :data:`kb.constants.RANK_POOL_FEATURES`, None when the
     attempt has none); ``ValueError`` naming the attempt for anything malformed."""
-    from kb.store import check_success, check_trial_features
+    from graspkb.kb.store import check_success, check_trial_features
 
     task_default = data.get("task")
     for i, a in enumerate(data["attempts"]):

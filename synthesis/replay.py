@@ -18,9 +18,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from kb.vocabulary import FINGERS
-from synthesis.grasp_list import _is_count, _is_positive
-from synthesis.hand import HandModel
+from graspkb.kb.vocabulary import FINGERS
+from graspkb.synthesis.grasp_list import _is_count, _is_positive
+from graspkb.synthesis.hand import HandModel
 
 __all__ = ["replay_log", "replay_result", "retarget"]
 
@@ -94,7 +94,7 @@ def _pose(x: float, y: float, z: float, roll: float, pitch: float, yaw: float) -
 
 def _read_frames(path: Path, trial: str) -> Any:
     try:
-        from learning import read_log
+        from graspkb.learning import read_log
 
         frames = read_log(path).frames
     except ImportError:  # pragma: no cover - learning is part of graspkb
@@ -132,7 +132,7 @@ def _object_body(p: Any, client: int, model_path: Path | None) -> int | None:
     else:
         from scipy.spatial import ConvexHull
 
-        from decomposition import load_cloud
+        from graspkb.decomposition import load_cloud
 
         vertices, _ = load_cloud(model_path)
         faces = ConvexHull(vertices).simplices
@@ -175,8 +175,8 @@ def replay_log(
         ``frames`` replayed, fingertip ``mean_error`` and ``max_error`` (m), ``q`` the
         retargeted joint trajectory (frames, n).
     """
-    from synthesis.execution import Recorder, _connect, _pos_quat
-    from synthesis.urdf import write_hand_urdf
+    from graspkb.synthesis.execution import Recorder, _connect, _pos_quat
+    from graspkb.synthesis.urdf import write_hand_urdf
 
     path = Path(log_path)
     if not path.exists():
@@ -247,9 +247,9 @@ def replay_result(
         A malformed result, a grasp list that changed since, or a cloud ``obj`` other than
         the one the grasps were computed on.
     """
-    from synthesis.commands.sim import _is_physical
-    from synthesis.execution import check_cloud_matches, execute
-    from synthesis.ranking import read_execution_result
+    from graspkb.synthesis.commands.sim import _is_physical
+    from graspkb.synthesis.execution import check_cloud_matches, execute
+    from graspkb.synthesis.ranking import read_execution_result
 
     path = Path(result_path)
     doc = read_execution_result(path)
@@ -310,7 +310,7 @@ def _optional(doc: dict[str, Any], key: str, kind: type, path: Path) -> Any:
 def _result_hand(doc: dict[str, Any], path: Path, listed: str | None) -> str:
     """The hand that executed: the result's, else (a result written before it recorded
     the hand) its grasp list's (``listed``, or read from the list it names), else right."""
-    from kb.vocabulary import check_hand
+    from graspkb.kb.vocabulary import check_hand
 
     hand = doc.get("hand")
     if hand is None and listed is None and doc.get("grasps"):
@@ -346,7 +346,7 @@ def _checked_attempts(doc: dict[str, Any], path: Path) -> list[dict[str, Any]]:
 def _recorded_grasps(doc: dict[str, Any], attempts: list[dict[str, Any]], path: Path
                      ) -> tuple[list[Any], Any, Any]:
     """The grasps a result holds: each attempt's poses, its frame and superquadrics."""
-    from synthesis.execution import GraspSpec, _check_pose, model_from_grasp_list
+    from graspkb.synthesis.execution import GraspSpec, _check_pose, model_from_grasp_list
 
     if "world_T_object" not in doc:
         raise ValueError(f"{path}: its attempts hold poses but it lacks \"world_T_object\" "
@@ -364,7 +364,7 @@ def _recorded_grasps(doc: dict[str, Any], attempts: list[dict[str, Any]], path: 
 def _grasp_list_of(doc: dict[str, Any], path: Path) -> tuple[Path, dict[str, Any]]:
     """The grasp list an execution result names (relative to the result's folder when it
     is not where the execution ran), read."""
-    from synthesis.grasp_list import read_grasp_list
+    from graspkb.synthesis.grasp_list import read_grasp_list
 
     grasps_path = Path(doc["grasps"])
     if not grasps_path.is_absolute() and not grasps_path.exists():
@@ -377,8 +377,8 @@ def _listed_grasps(doc: dict[str, Any], attempts: list[dict[str, Any]], path: Pa
     """An older result's grasps, from the grasp list it names, which must still hold
     them: the same file (its hash, when recorded) or the same grasp at every rank. Also
     the cloud and the hand the list names."""
-    from learning.logs import file_sha256
-    from synthesis.execution import model_from_grasp_list
+    from graspkb.learning.logs import file_sha256
+    from graspkb.synthesis.execution import model_from_grasp_list
 
     if not doc.get("grasps"):
         raise ValueError(f"{path} neither holds its grasps' poses nor names its grasp list; "
@@ -412,6 +412,6 @@ def _describe(key: tuple) -> str:
 
 def _is_bundled_name(name: str) -> bool:
     """Whether ``name`` is a bundled object's name (``datasets.OBJECTS``), not a file."""
-    from datasets import OBJECTS
+    from graspkb.datasets import OBJECTS
 
     return name in OBJECTS

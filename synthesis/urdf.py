@@ -19,8 +19,8 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 from numpy.typing import NDArray
 
-from kb import constants
-from synthesis.hand import HandModel, LinkSpec
+from graspkb.kb import constants
+from graspkb.synthesis.hand import HandModel, LinkSpec
 
 __all__ = ["hand_urdf", "matrix_to_rpy", "write_hand_urdf", "cache_dir"]
 

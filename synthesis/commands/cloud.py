@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from kb.constants import UNIT_WARNING_EXTENT
-from synthesis.commands import positive_float
+from graspkb.kb.constants import UNIT_WARNING_EXTENT
+from graspkb.synthesis.commands import positive_float
 
 
 def _bounds(text: str) -> tuple[float, ...]:
@@ -69,7 +69,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run_info(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from decomposition.io import load_cloud, lowest_point_on_table
+    from graspkb.decomposition.io import load_cloud, lowest_point_on_table
 
     points, colors = load_cloud(args.cloud, scale=args.scale, drop_nonfinite=False)
     n_file = len(points)
@@ -107,8 +107,8 @@ def run_info(args: argparse.Namespace) -> int:
 def run_clean(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from decomposition.cleaning import clean_cloud
-    from decomposition.io import load_cloud, save_cloud
+    from graspkb.decomposition.cleaning import clean_cloud
+    from graspkb.decomposition.io import load_cloud, save_cloud
 
     out = Path(args.output)
     if out.suffix.lower() not in (".ply", ".pcd"):
@@ -129,7 +129,7 @@ def run_clean(args: argparse.Namespace) -> int:
     if result.world_T_input is not None:
         import numpy as np
 
-        from synthesis.grasp_list import save_frame
+        from graspkb.synthesis.grasp_list import save_frame
 
         rows = np.array2string(result.world_T_input, precision=4, suppress_small=True)
         print("world_T_input (input -> table frame):\n" + rows)

@@ -6,9 +6,9 @@ import argparse
 import json
 from pathlib import Path
 
-from kb import constants as C
-from kb.vocabulary import HANDS
-from synthesis.commands import count, positive_float, positive_int, seed
+from graspkb.kb import constants as C
+from graspkb.kb.vocabulary import HANDS
+from graspkb.synthesis.commands import count, positive_float, positive_int, seed
 
 
 def _resolution(text: str) -> tuple[int, int]:
@@ -137,7 +137,7 @@ def _refuse_existing(path: Path, overwrite: bool) -> None:
 
 
 def run_objects(args: argparse.Namespace) -> int:
-    from datasets.objects import OBJECTS, make_object
+    from graspkb.datasets.objects import OBJECTS, make_object
 
     rows = [make_object(name).summary() for name in OBJECTS]
     if args.json:
@@ -153,7 +153,7 @@ def run_objects(args: argparse.Namespace) -> int:
 
 
 def run_mesh(args: argparse.Namespace) -> int:
-    from datasets.objects import make_object
+    from graspkb.datasets.objects import make_object
 
     out = Path(args.output)
     suffix = out.suffix.lower()
@@ -172,9 +172,9 @@ def run_mesh(args: argparse.Namespace) -> int:
 
 
 def run_cloud(args: argparse.Namespace) -> int:
-    from datasets.objects import make_object
-    from datasets.sensor import render
-    from decomposition import save_cloud
+    from graspkb.datasets.objects import make_object
+    from graspkb.datasets.sensor import render
+    from graspkb.decomposition import save_cloud
 
     out = Path(args.output)
     if out.suffix.lower() not in (".ply", ".pcd"):
@@ -202,7 +202,7 @@ def run_cloud(args: argparse.Namespace) -> int:
 
 
 def run_demos(args: argparse.Namespace) -> int:
-    from datasets.demos import generate_demonstrations
+    from graspkb.datasets.demos import generate_demonstrations
 
     # An existing folder is refused there, before anything is drawn or deleted.
     demo = generate_demonstrations(args.output, subjects=args.subjects, trials=args.trials,
@@ -217,7 +217,7 @@ def run_demos(args: argparse.Namespace) -> int:
 
 
 def run_build_default_kb(args: argparse.Namespace) -> int:
-    from datasets.default_kb import build_default_kb, build_samples, default_kb_path
+    from graspkb.datasets.default_kb import build_default_kb, build_samples, default_kb_path
 
     path = default_kb_path() if args.output is None else Path(args.output)
     if args.output is not None:
@@ -231,8 +231,8 @@ def run_build_default_kb(args: argparse.Namespace) -> int:
 
 
 def run_practice(args: argparse.Namespace) -> int:
-    from datasets.practice import practice
-    from kb.vocabulary import check_task
+    from graspkb.datasets.practice import practice
+    from graspkb.kb.vocabulary import check_task
 
     objects = "all" if args.objects == "all" else [s.strip() for s in args.objects.split(",")
                                                    if s.strip()]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from synthesis.commands import positive_float, seed
+from graspkb.synthesis.commands import positive_float, seed
 
 __all__ = ["register", "run_decompose"]
 
@@ -75,8 +75,8 @@ def run_decompose(args: argparse.Namespace) -> int:
     import json
     from pathlib import Path
 
-    from decomposition.io import check_metres, check_table_frame, load_cloud
-    from decomposition.model import decompose
+    from graspkb.decomposition.io import check_metres, check_table_frame, load_cloud
+    from graspkb.decomposition.model import decompose
 
     k = _parse_k(args.k, args.method)
     if args.export and Path(args.export).suffix.lower() != ".glb":
@@ -100,11 +100,11 @@ def run_decompose(args: argparse.Namespace) -> int:
         with open(args.json, "w", encoding="utf-8") as fh:
             json.dump(data, fh, indent=2)
     if args.plot:
-        from decomposition.plotting import plot_model
+        from graspkb.decomposition.plotting import plot_model
 
         plot_model(model, args.plot)
     if args.export:
-        from decomposition.plotting import export_glb
+        from graspkb.decomposition.plotting import export_glb
 
         export_glb(model, args.export)
     return 0

@@ -6,8 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
-from kb.vocabulary import TASKS
-from synthesis.commands import count, seed
+from graspkb.kb.vocabulary import TASKS
+from graspkb.synthesis.commands import count, seed
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -76,7 +76,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_learn(args: argparse.Namespace) -> int:
-    from learning import learn
+    from graspkb.learning import learn
 
     summary = learn(args.logs, args.models, args.kb, questionnaire=args.questionnaire,
                     force=args.force, strict=args.strict, random_state=args.seed)
@@ -97,7 +97,7 @@ def _provenance_counts(row) -> str:
 
 
 def run_show(args: argparse.Namespace) -> int:
-    from kb import KnowledgeBase
+    from graspkb.kb import KnowledgeBase
 
     # Everything is read before anything is printed: a damaged file gives its one-line
     # error, not half a listing.
@@ -124,8 +124,8 @@ def run_show(args: argparse.Namespace) -> int:
 
 
 def run_plot(args: argparse.Namespace) -> int:
-    from kb import KnowledgeBase
-    from kb.plotting import plot_kb
+    from graspkb.kb import KnowledgeBase
+    from graspkb.kb.plotting import plot_kb
 
     with KnowledgeBase.open(args.kb, readonly=True) as kb:
         out = plot_kb(kb, args.output, object_name=args.object)
@@ -134,7 +134,7 @@ def run_plot(args: argparse.Namespace) -> int:
 
 
 def run_export(args: argparse.Namespace) -> int:
-    from kb import KnowledgeBase
+    from graspkb.kb import KnowledgeBase
 
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
@@ -151,8 +151,8 @@ def run_export(args: argparse.Namespace) -> int:
 
 
 def run_infer(args: argparse.Namespace) -> int:
-    from kb import KnowledgeBase
-    from kb.vocabulary import grasp
+    from graspkb.kb import KnowledgeBase
+    from graspkb.kb.vocabulary import grasp
 
     parts = [p.strip() for p in args.parts.split(",")]
     if not all(parts):  # "cylinder,,box" is not two parts

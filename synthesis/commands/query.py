@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from kb.vocabulary import HANDS, TASKS
-from synthesis.commands import positive_float, seed
+from graspkb.kb.vocabulary import HANDS, TASKS
+from graspkb.synthesis.commands import positive_float, seed
 
 EXIT_OK, EXIT_NO_RESULT = 0, 1
 
@@ -54,7 +54,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _open_kb(path: str | None):
-    from kb import KnowledgeBase
+    from graspkb.kb import KnowledgeBase
 
     # `--kb default` (or none) is the bundled KB; a missing file gets open()'s own line
     return KnowledgeBase.open(path, readonly=True)
@@ -63,14 +63,14 @@ def _open_kb(path: str | None):
 def run_query(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from decomposition import load_cloud
-    from synthesis.grasp_list import synthesize_query, write_grasp_list
+    from graspkb.decomposition import load_cloud
+    from graspkb.synthesis.grasp_list import synthesize_query, write_grasp_list
 
     if args.top < 0:
         raise ValueError(f"--top must be >= 0, got {args.top}")
     input_T_world = None
     if args.frame is not None:
-        from synthesis.grasp_list import load_frame
+        from graspkb.synthesis.grasp_list import load_frame
 
         if not args.json:
             raise ValueError("--frame adds sensor-frame poses to the --json output; add --json")
@@ -106,12 +106,12 @@ def run_query(args: argparse.Namespace) -> int:
                          input_T_world=input_T_world, scale=args.scale)
         print(f"wrote {args.json}", file=out)
     if args.plot:
-        from synthesis.plotting import plot_query
+        from graspkb.synthesis.plotting import plot_query
 
         plot_query(q, args.plot)
         print(f"wrote {args.plot}", file=out)
     if args.export:
-        from synthesis.plotting import export_query
+        from graspkb.synthesis.plotting import export_query
 
         export_query(q, args.export)
         print(f"wrote {args.export}", file=out)
@@ -136,8 +136,8 @@ def _print_discarded(discarded, out) -> None:
 
 
 def run_feedback(args: argparse.Namespace) -> int:
-    from kb import KnowledgeBase
-    from synthesis.ranking import read_execution_result, record_feedback
+    from graspkb.kb import KnowledgeBase
+    from graspkb.synthesis.ranking import read_execution_result, record_feedback
 
     data = read_execution_result(args.result)
     # write=True: `--kb default` (the bundled KB) and an unwritable file are refused here

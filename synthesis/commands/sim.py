@@ -14,9 +14,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from kb.vocabulary import HANDS
-from synthesis.cli import EXIT_NO_RESULT, EXIT_OK, UsageError
-from synthesis.commands import positive_float, positive_int, seed
+from graspkb.kb.vocabulary import HANDS
+from graspkb.synthesis.cli import EXIT_NO_RESULT, EXIT_OK, UsageError
+from graspkb.synthesis.commands import positive_float, positive_int, seed
 
 __all__ = ["register", "run_evaluate", "run_execute", "run_replay"]
 
@@ -98,7 +98,7 @@ def register(subparsers: Any) -> None:
 
 
 def _load_grasps(path: str) -> dict[str, Any]:
-    from synthesis.grasp_list import read_grasp_list
+    from graspkb.synthesis.grasp_list import read_grasp_list
 
     p = Path(path)
     if not p.exists():
@@ -135,7 +135,7 @@ class _Plan:
 
 
 def run_execute(args: argparse.Namespace) -> int:
-    from synthesis.execution import Recorder, execute, load_object, result_json
+    from graspkb.synthesis.execution import Recorder, execute, load_object, result_json
 
     plan = _plan_from_list(args) if args.grasps else _plan_from_query(args)
     if not plan.grasps:
@@ -173,8 +173,8 @@ def _plan_from_list(args: argparse.Namespace) -> _Plan:
     list's file unchanged, or a cloud on its parts, read at the list's ``--scale``)."""
     import math
 
-    from learning.logs import file_sha256
-    from synthesis.execution import check_cloud_matches, model_from_grasp_list
+    from graspkb.learning.logs import file_sha256
+    from graspkb.synthesis.execution import check_cloud_matches, model_from_grasp_list
 
     if args.kb is not None:
         raise UsageError("--kb applies to --task (the knowledge base queried here); with "
@@ -237,7 +237,7 @@ def _listed_points(data: dict[str, Any]) -> int | None:
     its parts' ``points``), or None when it does not say."""
     if data.get("cloud_points") is not None:
         return int(data["cloud_points"])
-    from synthesis.grasp_list import object_parts
+    from graspkb.synthesis.grasp_list import object_parts
 
     counts = [p.get("points") for p in object_parts(data.get("object"))]
     if not counts or any(n is None for n in counts):
@@ -247,7 +247,7 @@ def _listed_points(data: dict[str, Any]) -> int | None:
 
 def _is_physical(path: Path) -> bool:
     """True for a URDF or a triangle mesh (simulated as is), False for a point cloud."""
-    from synthesis.execution import _MESH_SUFFIXES, _has_faces
+    from graspkb.synthesis.execution import _MESH_SUFFIXES, _has_faces
 
     suffix = path.suffix.lower()
     return suffix == ".urdf" or (suffix in _MESH_SUFFIXES and _has_faces(path))
@@ -258,9 +258,9 @@ def _plan_from_query(args: argparse.Namespace) -> _Plan:
     decomposed and queried; the ``--attempts`` best (5 by default) are kept."""
     import numpy as np
 
-    from decomposition import decompose, load_cloud
-    from kb import KnowledgeBase
-    from synthesis.grasp_list import query_points, synthesize
+    from graspkb.decomposition import decompose, load_cloud
+    from graspkb.kb import KnowledgeBase
+    from graspkb.synthesis.grasp_list import query_points, synthesize
 
     source = Path(args.object)
     raised = 0.0  # m the simulation lifts a mesh onto the table
@@ -280,7 +280,7 @@ def _plan_from_query(args: argparse.Namespace) -> _Plan:
     world_T_object[2, 3] -= raised  # execute raises the frame with the body
     cloud: tuple[str | None, int | None, float | None] = (None, None, None)
     if obj is None:  # a cloud file, simulated from its decomposition
-        from learning.logs import file_sha256
+        from graspkb.learning.logs import file_sha256
 
         cloud = (file_sha256(source), len(model.points), args.scale)
     return _Plan(model if obj is None else obj, grasps, world_T_object, model, model,
@@ -293,8 +293,8 @@ def _rendered_object(args: argparse.Namespace, source: Path) -> tuple[Any, Any, 
     table (the view is of it there)."""
     import numpy as np
 
-    import datasets
-    from synthesis.execution import load_object
+    from graspkb import datasets
+    from graspkb.synthesis.execution import load_object
 
     if source.exists():
         if source.suffix.lower() == ".urdf":
@@ -324,7 +324,7 @@ def _rendered_object(args: argparse.Namespace, source: Path) -> tuple[Any, Any, 
 
 
 def run_evaluate(args: argparse.Namespace) -> int:
-    from synthesis.evaluation import evaluate, format_report
+    from graspkb.synthesis.evaluation import evaluate, format_report
 
     objects = "all" if args.objects == "all" else [s.strip() for s in args.objects.split(",")
                                                    if s.strip()]
@@ -344,8 +344,8 @@ def run_evaluate(args: argparse.Namespace) -> int:
 
 
 def run_replay(args: argparse.Namespace) -> int:
-    from synthesis.execution import Recorder
-    from synthesis.replay import replay_log, replay_result
+    from graspkb.synthesis.execution import Recorder
+    from graspkb.synthesis.replay import replay_log, replay_result
 
     path = Path(args.source)
     if not path.exists():
@@ -357,7 +357,7 @@ def run_replay(args: argparse.Namespace) -> int:
         attempts = replay_result(path, obj=args.object, record=recorder, gui=args.gui)
         _print_attempts(attempts, sys.stdout)
     else:
-        from learning.logs import LOG_SUFFIXES
+        from graspkb.learning.logs import LOG_SUFFIXES
 
         if path.suffix.lower() not in LOG_SUFFIXES:
             raise ValueError(f"{path} is neither an execution result (.json, from `graspkb "

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from synthesis.cli import main
+from graspkb.synthesis.cli import main
 
 
 def test_objects_lists_sizes_parts_and_mass(capsys):
@@ -28,7 +28,7 @@ def test_mesh_writes_obj_and_urdf(tmp_path, capsys):
 
 
 def test_cloud_writes_a_ply_that_loads(tmp_path):
-    from decomposition import load_cloud
+    from graspkb.decomposition import load_cloud
 
     out = tmp_path / "bottle.ply"
     assert main(["datasets", "cloud", "bottle", "--resolution", "160x120", "-o", str(out)]) == 0
@@ -43,7 +43,7 @@ def test_a_camera_frame_scan_levelled_by_clean_is_the_world_cloud(tmp_path, caps
     # table, so heights and horizontal distances from the camera's foot are the same.
     import numpy as np
 
-    from decomposition import load_cloud
+    from graspkb.decomposition import load_cloud
 
     args = ["datasets", "cloud", "can", "--resolution", "160x120", "--noise", "none"]
     world, scan, level = (tmp_path / f"{n}.ply" for n in ("world", "scan", "level"))
@@ -133,7 +133,7 @@ def test_console_script_runs():
 
 
 def test_practice_fills_a_kbs_rank_pool_and_refuses_bad_input(tmp_path, capsys):
-    from kb import KnowledgeBase
+    from graspkb.kb import KnowledgeBase
 
     path = tmp_path / "kb.sqlite"
     KnowledgeBase.open(path, create=True).close()
@@ -216,8 +216,8 @@ def test_numeric_options_out_of_range_are_usage_errors(capsys):
     assert "argument --practice-instances: expected an integer >= 0, got '-1'" in err
     assert "argument --workers: expected an integer >= 1, got '-2'" in err
     # ... and the Python functions behind them, before any work
-    from datasets.default_kb import build_default_kb
-    from datasets.practice import practice
+    from graspkb.datasets.default_kb import build_default_kb
+    from graspkb.datasets.practice import practice
 
     with pytest.raises(ValueError, match="workers must be >= 1 .processes., got 0"):
         practice("x.sqlite", ["can"], 1, workers=0)

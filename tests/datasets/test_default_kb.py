@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from datasets.default_kb import build_default_kb, bundled_data_dir, default_kb_path
-from datasets.demos import SHAPE_STUDY_DEMOS
-from datasets.objects import OBJECTS
+from graspkb.datasets.default_kb import build_default_kb, bundled_data_dir, default_kb_path
+from graspkb.datasets.demos import SHAPE_STUDY_DEMOS
+from graspkb.datasets.objects import OBJECTS
 
 COUNT_TABLES = ("pair_counts", "region_counts", "task_primitive_counts",
                 "grasp_primitive_counts", "grasp_task_counts", "component_counts",
@@ -15,7 +15,7 @@ COUNT_TABLES = ("pair_counts", "region_counts", "task_primitive_counts",
 
 
 def _open(path=None):
-    store = pytest.importorskip("kb.store")
+    store = pytest.importorskip("graspkb.kb.store")
     return store.KnowledgeBase.open(path)
 
 
@@ -71,9 +71,9 @@ def test_bundled_kb_matches_a_full_rebuild(tmp_path):
 
 
 def test_demo_cloud_is_a_20k_point_partial_mug_view():
-    from datasets._geometry import closest_point
-    from datasets.objects import make_object
-    from decomposition import load_cloud
+    from graspkb.datasets._geometry import closest_point
+    from graspkb.datasets.objects import make_object
+    from graspkb.decomposition import load_cloud
 
     points, colors = load_cloud(bundled_data_dir() / "samples" / "mug_partial.ply")
     assert 18_000 < len(points) < 24_000 and colors is not None
@@ -85,7 +85,7 @@ def test_demo_cloud_is_a_20k_point_partial_mug_view():
 
 
 def test_sample_logs_validate():
-    from learning.logs import read_log
+    from graspkb.learning.logs import read_log
 
     demos = bundled_data_dir() / "samples" / "demos"
     for path in sorted((demos / "logs").iterdir()):
@@ -101,8 +101,8 @@ def test_bundled_rank_pool_practised_on_the_bundled_tables():
     import hashlib
     import json
 
-    from datasets.practice import PRACTICE_SEED, tables_digest
-    from kb import constants as C
+    from graspkb.datasets.practice import PRACTICE_SEED, tables_digest
+    from graspkb.kb import constants as C
 
     with _open() as kb:
         prov = kb.table("provenance")

@@ -10,14 +10,14 @@ import pytest
 import trimesh
 from scipy.spatial.transform import Rotation
 
-from datasets._geometry import closest_point
-from datasets.demos import (
+from graspkb.datasets._geometry import closest_point
+from graspkb.datasets.demos import (
     SHAPE_GRASPS,
     SHAPE_STUDY_DEMOS,
     generate_demonstrations,
     log_columns,
 )
-from kb.vocabulary import FINGERS, PRIMITIVE_IDS
+from graspkb.kb.vocabulary import FINGERS, PRIMITIVE_IDS
 
 
 @pytest.fixture(scope="module")
@@ -58,7 +58,7 @@ def test_logs_follow_the_design_schema(small_set):
         dt = frame.groupby("trial")["t"].diff().dropna()
         assert np.allclose(dt, 1 / 120)
         assert (frame.groupby("trial")["t"].min() == 0).all()
-    learning_logs = pytest.importorskip("learning.logs")
+    learning_logs = pytest.importorskip("graspkb.learning.logs")
     for path in small_set.logs:
         log = learning_logs.read_log(path, strict=True)
         assert log.skipped == {}
@@ -96,7 +96,7 @@ def test_touching_fingertips_lie_on_the_chosen_region(small_set):
     frame = pd.read_parquet(small_set.logs[1])
     trials = pd.read_csv(small_set.trials_csv).set_index("trial")
     mesh = trimesh.load(small_set.models_dir / "mug.obj", force="mesh")
-    from datasets.objects import region_bounds, region_labels
+    from graspkb.datasets.objects import region_bounds, region_labels
 
     axis = int(np.argmax(mesh.extents))
     bounds = region_bounds(mesh.bounds[0, axis], mesh.bounds[1, axis])
@@ -147,7 +147,7 @@ def test_trials_csv_names_the_log_of_each_trial(small_set):
 
 
 def test_overwrite_replaces_only_what_it_wrote(tmp_path):
-    from datasets.demos import DEMO_MANIFEST, demo_set_contents
+    from graspkb.datasets.demos import DEMO_MANIFEST, demo_set_contents
 
     a = generate_demonstrations(tmp_path / "a", subjects=1, objects=["can"], primitives=[])
     manifest = json.loads((a.out_dir / DEMO_MANIFEST).read_text())
@@ -233,7 +233,7 @@ def _tv(p: dict[str, float], q: dict[str, float]) -> float:
 
 def test_learning_recovers_the_generating_tables_better_with_more_trials(tmp_path):
     learning = pytest.importorskip("learning")
-    from kb.store import KnowledgeBase
+    from graspkb.kb.store import KnowledgeBase
 
     results = {}
     models = None

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from datasets.objects import OBJECTS, make_object, region_bounds, region_labels
+from graspkb.datasets.objects import OBJECTS, make_object, region_bounds, region_labels
 
 
 def test_catalogue_has_the_papers_objects_and_six_more():
@@ -164,7 +164,7 @@ def test_ground_truth_regions_are_named_as_decomposition_names_them(name):
     # logged ground truth, so both must call the same end top; for a lying object with a
     # clearly wider end (the hammer's head, the ladle's bowl, the screwdriver's handle)
     # that end is the bottom in both (decomposition.segmentation.wider_end).
-    from decomposition import decompose
+    from graspkb.decomposition import decompose
 
     obj = make_object(name)
     pts = np.asarray(trimesh.sample.sample_surface(obj.mesh, 6000, seed=5)[0])

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from datasets._geometry import closest_point
-from datasets.objects import make_object
-from datasets.sensor import look_at, render, render_cloud
+from graspkb.datasets._geometry import closest_point
+from graspkb.datasets.objects import make_object
+from graspkb.datasets.sensor import look_at, render, render_cloud
 
 
 def test_noise_free_cloud_lies_on_the_mesh_in_the_world_frame():

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from decomposition.cleaning import (
+from graspkb.decomposition.cleaning import (
     CleaningOptions,
     clean_cloud,
     crop_box,
@@ -196,7 +196,7 @@ def test_tilted_table_is_found(rng):
 def _camera_view(points, position, target):
     """World points in the frame of a camera at ``position`` looking at ``target`` (x right,
     y down, z along the view, as depth sensors export)."""
-    from datasets.sensor import look_at
+    from graspkb.datasets.sensor import look_at
 
     world_T_camera = look_at(position, target)
     return (points - world_T_camera[:3, 3]) @ world_T_camera[:3, :3]
@@ -231,10 +231,10 @@ def test_level_brings_a_camera_frame_scene_back_to_the_table_frame(rng):
 def test_level_warns_when_the_sensor_is_under_the_plane(rng, caplog):
     # The same scene with the sensor given below the table: the plane cannot be the table
     table, box = table_scene(rng)
-    with caplog.at_level("WARNING", logger="decomposition.cleaning"):
+    with caplog.at_level("WARNING", logger="graspkb.decomposition.cleaning"):
         clean_cloud(np.vstack([table, box]), table=True, level=True, sensor=[0.0, 0.0, 0.5])
     assert not caplog.records
-    with caplog.at_level("WARNING", logger="decomposition.cleaning"):
+    with caplog.at_level("WARNING", logger="graspkb.decomposition.cleaning"):
         clean_cloud(np.vstack([table, box]), table=True, level=True,
                     sensor=[0.0, 0.0, -0.5])
     assert "the sensor lies 0.500 m below the plane taken for the table" in caplog.text
@@ -422,7 +422,7 @@ def test_a_table_with_kinect_class_noise_is_found(rng, sigma, caplog):
     # through (the check used to keep this table with a warning, and refuse --level).
     can, table = _can_on_table(rng, 40000, 0.5, sigma)
     pts = np.vstack([can, table])
-    with caplog.at_level("WARNING", logger="decomposition.cleaning"):
+    with caplog.at_level("WARNING", logger="graspkb.decomposition.cleaning"):
         result = clean_cloud(pts, table=True)
     assert not caplog.records
     assert result.plane is not None and result.plane[2] > 0.9999
@@ -452,7 +452,7 @@ def test_a_floor_below_the_table_is_not_taken_for_it(rng, caplog):
                              -0.75 + rng.normal(0.0, 0.001, 20000)])
     pts = np.vstack([can, table, floor])
     assert table_problem(pts, [0.0, 0.0, 1.0, 0.0]) == ""
-    with caplog.at_level("WARNING", logger="decomposition.cleaning"):
+    with caplog.at_level("WARNING", logger="graspkb.decomposition.cleaning"):
         result = clean_cloud(pts, table=True)
     assert not caplog.records
     assert abs(result.plane[3]) < 0.001  # z = 0, not the floor's z = -0.75
@@ -465,7 +465,7 @@ def test_a_cloud_without_its_table_keeps_its_points(rng, caplog):
     # one of its faces for the table (it used to drop the front face and, with --level, turn
     # the box by 90 degrees).
     _, box = table_scene(rng)
-    with caplog.at_level("WARNING", logger="decomposition.cleaning"):
+    with caplog.at_level("WARNING", logger="graspkb.decomposition.cleaning"):
         result = clean_cloud(box, table=True)
     assert "no table plane found" in caplog.text and len(caplog.records) == 1
     assert result.steps[-1].name == "table" and result.steps[-1].removed == 0

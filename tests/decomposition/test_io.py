@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from decomposition.io import (
+from graspkb.decomposition.io import (
     check_metres,
     load_cloud,
     lzf_decompress,
@@ -330,11 +330,11 @@ def test_sample_mesh_is_area_weighted():
 def test_millimetre_cloud_warns_with_the_fix(tmp_path, cloud, caplog):
     points, _ = cloud
     path = save_cloud(tmp_path / "mm.ply", points * 1000.0)
-    with caplog.at_level(logging.WARNING, logger="decomposition.io"):
+    with caplog.at_level(logging.WARNING, logger="graspkb.decomposition.io"):
         load_cloud(path)
     assert "millimetres" in caplog.text and "--scale 0.001" in caplog.text
     caplog.clear()
-    with caplog.at_level(logging.WARNING, logger="decomposition.io"):
+    with caplog.at_level(logging.WARNING, logger="graspkb.decomposition.io"):
         got, _ = load_cloud(path, scale=0.001)
     assert caplog.text == ""
     np.testing.assert_allclose(got, points, atol=1e-5)
@@ -342,7 +342,7 @@ def test_millimetre_cloud_warns_with_the_fix(tmp_path, cloud, caplog):
 
 def test_metre_cloud_does_not_warn(tmp_path, cloud, caplog):
     path = save_cloud(tmp_path / "m.ply", cloud[0])
-    with caplog.at_level(logging.WARNING, logger="decomposition.io"):
+    with caplog.at_level(logging.WARNING, logger="graspkb.decomposition.io"):
         load_cloud(path)
     assert caplog.text == ""
 
@@ -473,7 +473,7 @@ def test_nonfinite_rows_kept_on_request_and_the_unit_check_skips_them(tmp_path, 
     points[::4] = np.nan
     np.save(tmp_path / "holes.npy", points)
     assert len(load_cloud(tmp_path / "holes.npy")[0]) == 6
-    with caplog.at_level(logging.WARNING, logger="decomposition.io"):
+    with caplog.at_level(logging.WARNING, logger="graspkb.decomposition.io"):
         kept, _ = load_cloud(tmp_path / "holes.npy", drop_nonfinite=False, scale=10.0)
     assert kept.shape == (8, 3) and np.isnan(kept[::4]).all()
     np.testing.assert_allclose(kept[1], [3000.0, 4000.0, 5000.0])

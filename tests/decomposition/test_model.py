@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from decomposition import ObjectModel, decompose
-from decomposition.superquadric import Superquadric, fit_superquadric
+from graspkb.decomposition import ObjectModel, decompose
+from graspkb.decomposition.superquadric import Superquadric, fit_superquadric
 
 
 def _bottle():
@@ -59,7 +59,7 @@ def test_parts_stay_above_the_table():
     # and part of the head, seen from above and one side) reaches 4 cm into the table and
     # is 6.7 cm tall; with it, every part stays above z = 0 (to 1 mm) and is at most 10 %
     # taller than the hammer's highest point.
-    from synthesis.evaluation import scene
+    from graspkb.synthesis.evaluation import scene
 
     pts = scene("hammer", 0, 0).points
     height = float(pts[:, 2].max())
@@ -123,7 +123,7 @@ def test_a_lying_object_names_its_wider_end_bottom_whatever_its_yaw(yaw):
 
 
 def test_lying_objects_with_alike_ends_and_standing_ones_keep_the_papers_naming():
-    from decomposition.segmentation import wider_end
+    from graspkb.decomposition.segmentation import wider_end
 
     up = np.array([0.0, 0.0, 1.0])
     bar = Superquadric([0.12, 0.02, 0.015], (0.1, 0.1), [0, 0, 0.015]).sample_surface(3000, 3)
@@ -186,8 +186,8 @@ def test_json_plot_and_glb_through_the_cli(tmp_path, capsys):
 
     import trimesh
 
-    from decomposition.io import save_cloud
-    from synthesis.cli import main
+    from graspkb.decomposition.io import save_cloud
+    from graspkb.synthesis.cli import main
 
     cloud = tmp_path / "bottle.ply"
     save_cloud(cloud, _bottle())
@@ -217,17 +217,17 @@ def test_json_plot_and_glb_through_the_cli(tmp_path, capsys):
 
 def test_cli_warns_of_a_cloud_off_the_table_frame(tmp_path, caplog):
     # the standing / lying call reads z as up: a cloud 0.8 m up (a camera's frame) is warned
-    from decomposition.io import save_cloud
-    from synthesis.cli import main
+    from graspkb.decomposition.io import save_cloud
+    from graspkb.synthesis.cli import main
 
     cloud = save_cloud(tmp_path / "up.ply", _bottle() + [0.0, 0.0, 0.8])
-    with caplog.at_level("WARNING", logger="decomposition.io"):
+    with caplog.at_level("WARNING", logger="graspkb.decomposition.io"):
         assert main(["decompose", str(cloud)]) == 0
     assert "the cloud's lowest point is 0.800 m above the table top" in caplog.text
 
 
 def test_cli_user_errors_exit_2(tmp_path, capsys):
-    from synthesis.cli import main
+    from graspkb.synthesis.cli import main
 
     assert main(["decompose", str(tmp_path / "missing.ply")]) == 2
     cloud = tmp_path / "c.npy"
@@ -241,7 +241,7 @@ def test_decompose_leaves_the_callers_cloud_alone(order):
     """A read-only cloud in either memory order goes through untouched (an in-place centring
     of a Fortran-ordered cloud once moved the caller's points and zeroed the frame's
     origin), and the object frame maps the model's points back onto the input."""
-    from datasets import make_object, render_cloud
+    from graspkb.datasets import make_object, render_cloud
 
     pts, _ = render_cloud(make_object("bottle"), view="partial", resolution=(160, 120),
                           seed=0)

@@ -1,7 +1,7 @@
 import pytest
 
-from decomposition.primitives import classify_primitive, scale_pattern
-from kb.vocabulary import PRIMITIVES
+from graspkb.decomposition.primitives import classify_primitive, scale_pattern
+from graspkb.kb.vocabulary import PRIMITIVES
 
 # Scales that realise each scale rule of DESIGN.md (ratios 1.0 / 1.5 / 2.0).
 _SCALES = {

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from decomposition.segmentation import major_axis, segment_gmm, segment_major_axis
+from graspkb.decomposition.segmentation import major_axis, segment_gmm, segment_major_axis
 
 
 def _box_grid(lx, ly, lz, n=11):

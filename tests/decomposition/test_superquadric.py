@@ -3,7 +3,7 @@ import pytest
 from scipy.optimize._numdiff import approx_derivative
 from scipy.spatial.transform import Rotation
 
-from decomposition.superquadric import (
+from graspkb.decomposition.superquadric import (
     Superquadric,
     _Batch,
     fit_superquadric,
@@ -356,7 +356,7 @@ def test_slices_of_a_standing_box_are_boxes(seed):
 
 
 def test_rotation_increment_is_the_exponential_map():
-    from decomposition.superquadric import _rodrigues
+    from graspkb.decomposition.superquadric import _rodrigues
 
     omega = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, np.pi / 2], [0.3, -1.2, 2.0]])
     rot = _rodrigues(omega)

@@ -26,7 +26,7 @@ def _write_result(path, attempts=((True, "g1"), (False, "g2"))):
 
 
 def _cli_child(barrier, queue, argv):
-    from synthesis.cli import main
+    from graspkb.synthesis.cli import main
 
     err = io.StringIO()
     status = None  # a crash (a traceback) is reported, not waited for

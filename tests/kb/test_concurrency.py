@@ -8,8 +8,8 @@ import sqlite3
 import pandas as pd
 import pytest
 
-from kb import KnowledgeBase
-from kb.store import AlreadyCountedError
+from graspkb.kb import KnowledgeBase
+from graspkb.kb.store import AlreadyCountedError
 
 
 @pytest.fixture
@@ -74,7 +74,7 @@ def test_forced_recounts_are_rows_of_their_own(kb_path, tmp_path, together, writ
 
 
 def test_kb_show_marks_the_recounts(kb_path, tmp_path, write_result, capsys):
-    from synthesis.cli import main
+    from graspkb.synthesis.cli import main
 
     result = write_result(tmp_path / "result.json", [(True, "g1")])
     args = ["feedback", str(result), "--kb", str(kb_path)]

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kb import inference as inf
-from kb.vocabulary import GRASP_IDS, PRIMITIVE_IDS, REGIONS
+from graspkb.kb import inference as inf
+from graspkb.kb.vocabulary import GRASP_IDS, PRIMITIVE_IDS, REGIONS
 
 CYL, BOX, SPH = (PRIMITIVE_IDS.index(q) for q in ("cylinder", "box", "sphere"))
 

@@ -12,9 +12,9 @@ from importlib.resources import files
 import pandas as pd
 import pytest
 
-import kb.store as store
-from kb import KnowledgeBase, KnowledgeBaseError
-from synthesis.cli import main
+import graspkb.kb.store as store
+from graspkb.kb import KnowledgeBase, KnowledgeBaseError
+from graspkb.synthesis.cli import main
 
 CONTEXT = multiprocessing.get_context("fork")  # the child shares this process's imports
 SAMPLE = str(files("datasets") / "data" / "samples" / "bottle_partial.ply")
@@ -204,7 +204,7 @@ def test_every_kb_option_of_the_cli_goes_through_knowledge_base_open():
     it to a function that does), never by testing the path itself."""
     from pathlib import Path
 
-    import synthesis.commands as commands
+    import graspkb.synthesis.commands as commands
 
     folder = Path(commands.__file__).parent
     takers = [p for p in sorted(folder.glob("*.py")) if '"--kb"' in p.read_text()]

@@ -8,8 +8,8 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-import kb.store as store
-from kb import KnowledgeBase, KnowledgeBaseError
+import graspkb.kb.store as store
+from graspkb.kb import KnowledgeBase, KnowledgeBaseError
 
 
 @pytest.fixture

@@ -1,6 +1,6 @@
 import pytest
 
-from kb import vocabulary as v
+from graspkb.kb import vocabulary as v
 
 
 def test_counts_match_design():

@@ -15,7 +15,7 @@ import pandas as pd
 import pytest
 from scipy.spatial.transform import Rotation
 
-from kb.vocabulary import FINGERS
+from graspkb.kb.vocabulary import FINGERS
 
 RADIUS = 0.03
 HEIGHT = 0.2

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from synthesis.cli import main
+from graspkb.synthesis.cli import main
 
 from .conftest import make_log
 
@@ -96,14 +96,14 @@ def test_infer(learned, capsys):
 
 def test_console_script_runs(learned):
     _, kb, _ = learned
-    out = subprocess.run([sys.executable, "-m", "synthesis.cli", "infer", str(kb), "--parts",
+    out = subprocess.run([sys.executable, "-m", "graspkb.synthesis.cli", "infer", str(kb), "--parts",
                           "cylinder,box"], capture_output=True, text=True)
     assert out.returncode == 0 and "graspable part" in out.stdout
 
 
 def test_learn_into_a_kb_that_cannot_be_made_or_written(learned, models_dir, tmp_path,
                                                          capsys, monkeypatch):
-    import kb.store as store
+    import graspkb.kb.store as store
 
     log, kb, _ = learned
     if Path("/proc/self").is_dir():
@@ -120,7 +120,7 @@ def test_learn_into_a_kb_that_cannot_be_made_or_written(learned, models_dir, tmp
     def no_work(*args, **kwargs):
         raise AssertionError("learn read the logs before finding the KB unwritable")
 
-    monkeypatch.setattr("learning.pipeline._learn_tables", no_work)
+    monkeypatch.setattr("graspkb.learning.pipeline._learn_tables", no_work)
     assert main(["learn", str(other), "--models", str(models_dir), "--kb", str(kb)]) == 2
     assert capsys.readouterr().err == (f"graspkb: error: knowledge base {kb} cannot be "
                                        "written (read-only file or folder); copy it "

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from learning.contacts import find_model, majority_part, occupancy_grid
+from graspkb.learning.contacts import find_model, majority_part, occupancy_grid
 
 
 def test_occupancy_grid_majority_label_and_nearest_part():

@@ -6,10 +6,10 @@ import json
 
 import pytest
 
-from kb import KnowledgeBase
-from learning import learn
+from graspkb.kb import KnowledgeBase
+from graspkb.learning import learn
 
-demos = pytest.importorskip("datasets.demos")
+demos = pytest.importorskip("graspkb.datasets.demos")
 
 
 @pytest.fixture(scope="module")
@@ -34,7 +34,7 @@ def test_learner_recovers_the_generating_tables(demo_set, tmp_path):
             assert psi == pytest.approx(truth["psi"][g], rel=0.05)
         # Near-certain pair preferences of the Thurstone model are learned as such.
         w = kb.derived.preference
-        from kb.vocabulary import PRIMITIVE_IDS as Q
+        from graspkb.kb.vocabulary import PRIMITIVE_IDS as Q
 
         strong = [(Q.index(p["a"]), Q.index(p["b"])) for p in truth["pair_preference"]
                   if p["p_a"] > 0.97]

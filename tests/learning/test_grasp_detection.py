@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from learning.grasp_detection import (
+from graspkb.learning.grasp_detection import (
     GaussianGraspClassifier,
     PsiGraspClassifier,
     evaluate_detectors,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
-from learning.histograms import count_table, pair_counts, succession_table
+from graspkb.learning.histograms import count_table, pair_counts, succession_table
 
 
 def test_count_table_has_every_state():

@@ -12,8 +12,8 @@ import sqlite3
 
 import pytest
 
-from kb import KnowledgeBase
-from synthesis.cli import main
+from graspkb.kb import KnowledgeBase
+from graspkb.synthesis.cli import main
 
 from .conftest import make_log
 
@@ -95,7 +95,7 @@ def test_two_processes_learning_different_logs_into_a_new_kb_count_both(tmp_path
 def _killed_learn(argv):
     """Learn, and SIGKILL this process inside the write transaction (after the counts
     were added, before the commit)."""
-    from kb.store import KnowledgeBase as KB
+    from graspkb.kb.store import KnowledgeBase as KB
 
     def die(self):
         os.kill(os.getpid(), signal.SIGKILL)

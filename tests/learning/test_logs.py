@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from learning.logs import REQUIRED_COLUMNS, read_log, read_questionnaire
+from graspkb.learning.logs import REQUIRED_COLUMNS, read_log, read_questionnaire
 
 from .conftest import make_log
 
@@ -35,19 +35,19 @@ def test_reads_csv_and_parquet_alike(tmp_path):
 
 def test_a_log_in_millimetres_or_degrees_is_warned(tmp_path, caplog):
     frame = _three()
-    with caplog.at_level("WARNING", logger="learning.logs"):
+    with caplog.at_level("WARNING", logger="graspkb.learning.logs"):
         read_log(_log(tmp_path, frame))
     assert not caplog.records  # metres: the wrist moves centimetres
     xyz = [c for c in frame.columns if c.endswith(("_x", "_y", "_z"))]
     frame[xyz] = frame[xyz] * 1000.0
     frame["wrist_x"] += np.linspace(0.0, 500.0, len(frame))  # half a metre of reach, in mm
-    with caplog.at_level("WARNING", logger="learning.logs"):
+    with caplog.at_level("WARNING", logger="graspkb.learning.logs"):
         read_log(_log(tmp_path, frame, "mm.csv"))
     assert "probably in millimetres; graspkb logs are in metres (scale every _x" in caplog.text
     caplog.clear()
     frame = _three()
     frame["wrist_yaw"] = 90.0  # degrees
-    with caplog.at_level("WARNING", logger="learning.logs"):
+    with caplog.at_level("WARNING", logger="graspkb.learning.logs"):
         read_log(_log(tmp_path, frame, "deg.csv"))
     assert "an angle of 90, beyond 2 pi, so the log's roll, pitch and yaw are probably in " \
         "degrees" in caplog.text

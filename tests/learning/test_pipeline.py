@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kb import KnowledgeBase
-from learning import learn
-from learning.grasp_detection import mean_squared_distance
-from learning.wrist import points_in_frame
+from graspkb.kb import KnowledgeBase
+from graspkb.learning import learn
+from graspkb.learning.grasp_detection import mean_squared_distance
+from graspkb.learning.wrist import points_in_frame
 
 from .conftest import TRACKER_T_OBJECT, fingertips_object, make_log, pose
 

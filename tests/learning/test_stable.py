@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from learning.stable import StableGraspDetector, stable_grasp_runs
+from graspkb.learning.stable import StableGraspDetector, stable_grasp_runs
 
 
 def _trace():

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 from scipy.spatial.transform import Rotation
 
-from learning.wrist import (
+from graspkb.learning.wrist import (
     eq24_translation_only,
     euler_to_matrix,
     fingertips_in_wrist,

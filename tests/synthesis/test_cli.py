@@ -1,7 +1,7 @@
 import subprocess
 import sys
 
-from synthesis.cli import main
+from graspkb.synthesis.cli import main
 
 
 def test_version(capsys):
@@ -17,7 +17,7 @@ def test_no_command_is_a_usage_error(capsys):
 
 
 def test_console_script_runs():
-    out = subprocess.run([sys.executable, "-m", "synthesis.cli", "--version"],
+    out = subprocess.run([sys.executable, "-m", "graspkb.synthesis.cli", "--version"],
                          capture_output=True, text=True)
     assert out.returncode == 0 and "graspkb" in out.stdout
 
@@ -33,7 +33,7 @@ def test_closed_pipe_is_not_a_traceback():
 
 
 def test_output_folders_are_created(tmp_path, capsys):
-    from datasets.default_kb import bundled_data_dir
+    from graspkb.datasets.default_kb import bundled_data_dir
 
     cloud = bundled_data_dir() / "samples" / "bottle_partial.ply"
     out = tmp_path / "new" / "deeper" / "model.json"
@@ -54,7 +54,7 @@ def test_system_errors_read_as_the_file_and_the_reason(tmp_path, capsys, monkeyp
     import errno
     import os
 
-    from datasets.default_kb import bundled_data_dir
+    from graspkb.datasets.default_kb import bundled_data_dir
 
     out = tmp_path / "model.json"
 
@@ -86,7 +86,7 @@ def test_an_output_device_is_written_not_probed(tmp_path, capsys, monkeypatch):
 
     import pytest
 
-    from datasets.default_kb import bundled_data_dir
+    from graspkb.datasets.default_kb import bundled_data_dir
 
     if not os.path.exists(os.devnull) or os.devnull != "/dev/null":
         pytest.skip("needs /dev/null")

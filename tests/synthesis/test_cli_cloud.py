@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from decomposition.io import load_cloud, save_cloud
-from synthesis.cli import main
+from graspkb.decomposition.io import load_cloud, save_cloud
+from graspkb.synthesis.cli import main
 
 
 @pytest.fixture
@@ -69,7 +69,7 @@ def test_clean_level_turns_a_camera_frame_scene_into_the_table_frame(scene, tmp_
     points, colors = load_cloud(scene)
     # a camera 0.5 m in front of the block (on -x) and 0.4 m up, looking at it: x right,
     # y down, z along the view
-    from datasets.sensor import look_at
+    from graspkb.datasets.sensor import look_at
 
     world_T_camera = look_at([-0.5, 0.0, 0.4], [0.0, 0.0, 0.0])
     cam_file = save_cloud(tmp_path / "cam.ply",
@@ -119,7 +119,7 @@ def test_bad_option_values_are_usage_errors(scene, capsys):
 
 def test_console_script_info(scene):
     script = Path(sys.executable).with_name("graspkb")
-    command = [str(script)] if script.exists() else [sys.executable, "-m", "synthesis.cli"]
+    command = [str(script)] if script.exists() else [sys.executable, "-m", "graspkb.synthesis.cli"]
     run = subprocess.run(command + ["info", str(scene)], capture_output=True, text=True)
     assert run.returncode == 0 and "points:   2500" in run.stdout
     run = subprocess.run(command + ["info", str(scene) + ".nope"], capture_output=True,

@@ -9,8 +9,8 @@ import os
 import numpy as np
 import pytest
 
-from decomposition import save_cloud
-from synthesis.cli import main
+from graspkb.decomposition import save_cloud
+from graspkb.synthesis.cli import main
 from tests.synthesis.test_cli_query import kb_path  # noqa: F401 (the fixture)
 from tests.synthesis.test_execution import _grasp_list, _top_grasp
 from tests.synthesis.test_grasp_list import box, cylinder
@@ -60,10 +60,10 @@ def test_a_cloud_other_than_the_lists_is_refused(queried, tmp_path, capsys):
 
 def _no_simulation(monkeypatch):
     """execute records what it was given instead of simulating (the checks come first)."""
-    import synthesis.execution
+    import graspkb.synthesis.execution
 
     calls = []
-    monkeypatch.setattr(synthesis.execution, "execute",
+    monkeypatch.setattr(graspkb.synthesis.execution, "execute",
                         lambda grasps, obj, **kw: calls.append((obj, kw)) or [])
     return calls
 
@@ -224,10 +224,10 @@ def test_task_names_what_it_takes(tmp_path, capsys):
 
 
 def test_task_tries_the_5_best_unless_attempts_says_otherwise(monkeypatch, capsys):
-    import synthesis.grasp_list
+    import graspkb.synthesis.grasp_list
 
     asked = []
-    monkeypatch.setattr(synthesis.grasp_list, "synthesize",
+    monkeypatch.setattr(graspkb.synthesis.grasp_list, "synthesize",
                         lambda *a, top_k=None, **k: asked.append(top_k) or [])
     assert main(["execute", "can", "--task", "pick_lift"]) == 1  # no grasp: exit 1
     assert main(["execute", "can", "--task", "pick_lift", "--attempts", "7"]) == 1
@@ -252,14 +252,14 @@ def test_evaluate_without_objects_exits_2(objects, capsys):
 
 @pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="needs Linux's /proc")
 def test_unwritable_outputs_fail_before_the_work(queried, monkeypatch, capsys):
-    import synthesis.evaluation
-    import synthesis.execution
+    import graspkb.synthesis.evaluation
+    import graspkb.synthesis.execution
 
     def no_work(*args, **kwargs):
         raise AssertionError("the command ran before its output was checked")
 
-    monkeypatch.setattr(synthesis.evaluation, "evaluate", no_work)
-    monkeypatch.setattr(synthesis.execution, "execute", no_work)
+    monkeypatch.setattr(graspkb.synthesis.evaluation, "evaluate", no_work)
+    monkeypatch.setattr(graspkb.synthesis.execution, "execute", no_work)
     can, grasps = queried
     capsys.readouterr()
     for argv in (["execute", str(can), "--grasps", str(grasps), "--json", "/proc/x.json"],

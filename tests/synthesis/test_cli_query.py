@@ -8,9 +8,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from decomposition import save_cloud
-from kb import KnowledgeBase
-from synthesis.cli import main
+from graspkb.decomposition import save_cloud
+from graspkb.kb import KnowledgeBase
+from graspkb.synthesis.cli import main
 from tests.synthesis.test_grasp_list import box, cylinder
 
 
@@ -150,7 +150,7 @@ def test_result_files_that_are_missing_binary_or_not_json_exit_2(tmp_path, can_c
 
 
 def test_query_scale_rescues_a_millimetre_cloud(tmp_path, can_cloud, kb_path, capsys):
-    from decomposition import load_cloud
+    from graspkb.decomposition import load_cloud
 
     mm = tmp_path / "can_mm.ply"
     save_cloud(mm, load_cloud(can_cloud)[0] * 1000.0)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from synthesis.evaluation import evaluate, format_report, scene
+from graspkb.synthesis.evaluation import evaluate, format_report, scene
 
 
 def test_scene_is_seeded_and_the_practice_seed_differs():

@@ -4,8 +4,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from kb import constants as C
-from synthesis.execution import Attempt, GraspSpec, execute, grip_strength, result_json
+from graspkb.kb import constants as C
+from graspkb.synthesis.execution import Attempt, GraspSpec, execute, grip_strength, result_json
 
 BOX = (0.045, 0.045, 0.12)  # m: a narrow box standing on the table
 
@@ -144,7 +144,7 @@ def _grasp_list(path, grasps):
 
 
 def test_cli_execute_writes_the_result_for_feedback(tmp_path, capsys):
-    from synthesis.cli import main
+    from graspkb.synthesis.cli import main
 
     # a box URDF whose frame is on the table (box centre 0.06 m up), as bundled objects
     standing = _box_urdf(tmp_path / "box.urdf")
@@ -168,11 +168,11 @@ def test_cli_execute_writes_the_result_for_feedback(tmp_path, capsys):
 
 
 def test_cli_execute_warns_when_the_hand_is_not_the_grasp_lists(box, tmp_path, caplog):
-    from synthesis.cli import main
+    from graspkb.synthesis.cli import main
 
     grasps = _grasp_list(tmp_path / "grasps.json", [_top_grasp()])  # a right-hand list
     out = tmp_path / "result.json"
-    with caplog.at_level("WARNING", logger="synthesis.commands.sim"):
+    with caplog.at_level("WARNING", logger="graspkb.synthesis.commands.sim"):
         assert main(["execute", str(box), "--grasps", str(grasps), "--hand", "left",
                      "--attempts", "1", "--json", str(out)]) == 0
     assert "computed for the right hand; the left hand meets them mirrored" in caplog.text
@@ -180,7 +180,7 @@ def test_cli_execute_warns_when_the_hand_is_not_the_grasp_lists(box, tmp_path, c
 
 
 def test_cli_execute_bad_input_exits_2(box, tmp_path, capsys):
-    from synthesis.cli import main
+    from graspkb.synthesis.cli import main
 
     not_a_list = tmp_path / "x.json"
     not_a_list.write_text(json.dumps({"graspkb": "something-else"}))
@@ -218,7 +218,7 @@ def test_gui_without_display_falls_back_to_headless(box, monkeypatch, caplog):
 def test_mesh_object_is_decomposed_and_weighed(tmp_path):
     import trimesh
 
-    from synthesis.execution import load_object
+    from graspkb.synthesis.execution import load_object
 
     mesh = trimesh.creation.box(extents=(0.05, 0.05, 0.10))  # centred at the origin
     mesh.export(tmp_path / "brick.obj")
@@ -231,7 +231,7 @@ def test_mesh_object_is_decomposed_and_weighed(tmp_path):
 
 
 def test_cloud_object_is_built_from_superquadrics(rng):
-    from synthesis.execution import load_object
+    from graspkb.synthesis.execution import load_object
 
     # points on a 6 x 6 x 12 cm box standing on the table
     u = rng.uniform(-1.0, 1.0, size=(3000, 3))
@@ -254,7 +254,7 @@ def _box_model():
     """The 4.5 x 4.5 x 12 cm box as a decomposition: one part 'whole', centred in its frame."""
     from types import SimpleNamespace
 
-    from decomposition.superquadric import Superquadric
+    from graspkb.decomposition.superquadric import Superquadric
 
     sq = Superquadric(np.array(BOX) / 2, (0.1, 0.1))
     return SimpleNamespace(parts=(SimpleNamespace(region="whole", superquadric=sq),),
@@ -278,12 +278,12 @@ def test_a_grasp_far_from_its_part_is_refused_not_recentred(box):
 def test_the_offset_bound_spares_real_candidates():
     # The mug of the evaluation (instance 0): every feasible candidate's alignment shift is
     # at most a third of the bound (0.097 m was the largest over all 16 objects x 3).
-    from decomposition import decompose
-    from kb.constants import SIM_MAX_POSE_OFFSET
-    from synthesis.evaluation import scene
-    from synthesis.execution import _alignment_shift, load_object
-    from synthesis.grasp_list import synthesize
-    from synthesis.hand import HandModel
+    from graspkb.decomposition import decompose
+    from graspkb.kb.constants import SIM_MAX_POSE_OFFSET
+    from graspkb.synthesis.evaluation import scene
+    from graspkb.synthesis.execution import _alignment_shift, load_object
+    from graspkb.synthesis.grasp_list import synthesize
+    from graspkb.synthesis.hand import HandModel
 
     sc = scene("mug", 0)
     model = decompose(sc.points, random_state=0)
@@ -328,8 +328,8 @@ def test_the_result_holds_what_was_executed():
 def test_the_stored_model_reads_back_exactly():
     from scipy.spatial.transform import Rotation
 
-    from decomposition.superquadric import Superquadric
-    from synthesis.execution import model_from_grasp_list, model_to_dict
+    from graspkb.decomposition.superquadric import Superquadric
+    from graspkb.synthesis.execution import model_from_grasp_list, model_to_dict
 
     R = Rotation.from_euler("xyz", [0.3, -0.2, 1.1]).as_matrix()
     model = _box_model()
@@ -346,7 +346,7 @@ def test_the_stored_model_reads_back_exactly():
 def test_recorder_writes_a_folder_frames_beside_a_png_or_a_gif(tmp_path):
     from PIL import Image
 
-    from synthesis.execution import Recorder
+    from graspkb.synthesis.execution import Recorder
 
     def written(path):
         rec = Recorder(path)
@@ -371,8 +371,8 @@ def test_recorder_writes_a_folder_frames_beside_a_png_or_a_gif(tmp_path):
 
 
 def test_check_cloud_matches_refuses_another_cloud(tmp_path):
-    from decomposition import save_cloud
-    from synthesis.execution import check_cloud_matches
+    from graspkb.decomposition import save_cloud
+    from graspkb.synthesis.execution import check_cloud_matches
 
     model = _box_model()
     points = model.parts[0].superquadric.sample_surface(500) + [0.0, 0.0, BOX[2] / 2]
@@ -388,8 +388,8 @@ def test_check_cloud_matches_refuses_another_cloud(tmp_path):
 def test_check_cloud_matches_takes_the_hash_and_the_scale(tmp_path):
     import hashlib
 
-    from decomposition import save_cloud
-    from synthesis.execution import check_cloud_matches
+    from graspkb.decomposition import save_cloud
+    from graspkb.synthesis.execution import check_cloud_matches
 
     model = _box_model()
     points = model.parts[0].superquadric.sample_surface(500) + [0.0, 0.0, BOX[2] / 2]
@@ -442,7 +442,7 @@ def test_a_malformed_grasp_spec_is_one_line(edit, message):
      "\"object\": part 'whole' has a malformed superquadric ('a2')"),
 ])
 def test_a_malformed_stored_model_is_one_line(obj, message):
-    from synthesis.execution import model_from_grasp_list
+    from graspkb.synthesis.execution import model_from_grasp_list
 
     with pytest.raises(ValueError) as exc:
         model_from_grasp_list({"object": obj, "world_T_object": _standing().tolist()})

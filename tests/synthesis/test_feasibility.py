@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kb import constants as C
-from synthesis.feasibility import (
+from graspkb.kb import constants as C
+from graspkb.synthesis.feasibility import (
     aperture_limits,
     check_aperture,
     check_candidate,
@@ -16,7 +16,7 @@ from synthesis.feasibility import (
     check_top_on_standing,
     hand_volume_points,
 )
-from synthesis.poses import grasp_poses
+from graspkb.synthesis.poses import grasp_poses
 
 
 def test_no_top_approach_to_middle_or_bottom_of_standing_object():
@@ -44,7 +44,7 @@ def test_aperture_rule_uses_the_grasp_range():
     assert aperture_limits("g24")[1] <= C.MAX_APERTURE_PINCH < hi
     assert "exceeds the g24 (tip pinch) aperture 5.0 cm" in check_aperture("g24", 0.06)
     # lengths that round alike at one decimal get two ("8.5 cm is below the closure 8.5 cm")
-    from synthesis.feasibility import _two_lengths_cm
+    from graspkb.synthesis.feasibility import _two_lengths_cm
 
     assert _two_lengths_cm(0.0848, 0.0852) == ("8.48", "8.52")
     assert _two_lengths_cm(0.082, 0.085) == ("8.2", "8.5")
@@ -52,7 +52,7 @@ def test_aperture_rule_uses_the_grasp_range():
 
 
 def test_reach_rule_needs_the_part_top_above_the_fingertip_radius():
-    from synthesis.hand import HandModel
+    from graspkb.synthesis.hand import HandModel
 
     r = HandModel("right").tip_radius  # 9 mm
     assert check_reach("top", 0.005) == (
@@ -101,8 +101,8 @@ def test_validators():
 
 
 def test_batched_pose_check_words_each_pose_as_the_single_one():
-    from decomposition import Superquadric
-    from synthesis.feasibility import check_pose, check_poses
+    from graspkb.decomposition import Superquadric
+    from graspkb.synthesis.feasibility import check_pose, check_poses
 
     poses = grasp_poses(np.eye(3), [0.03, 0.05, 0.02], [0, 0, 0], symmetric=True)
     assert [(p.approach, p.variant) for p in poses] == [("top", None), ("side", "right"),

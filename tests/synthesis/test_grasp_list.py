@@ -9,13 +9,13 @@ import pandas as pd
 import pytest
 from scipy.spatial.transform import Rotation
 
-from decomposition.model import ObjectModel, Part
-from decomposition.segmentation import Segmentation
-from decomposition.superquadric import Superquadric
-from kb import KnowledgeBase
-from kb import constants as C
-from kb.constants import HAND_WRIST_TO_PALM as D
-from synthesis.grasp_list import (
+from graspkb.decomposition.model import ObjectModel, Part
+from graspkb.decomposition.segmentation import Segmentation
+from graspkb.decomposition.superquadric import Superquadric
+from graspkb.kb import KnowledgeBase
+from graspkb.kb import constants as C
+from graspkb.kb.constants import HAND_WRIST_TO_PALM as D
+from graspkb.synthesis.grasp_list import (
     load_frame,
     read_grasp_list,
     save_frame,
@@ -23,7 +23,7 @@ from synthesis.grasp_list import (
     synthesize_query,
     write_grasp_list,
 )
-from synthesis.poses import paper_grasp_frame
+from graspkb.synthesis.poses import paper_grasp_frame
 
 
 def make_model(parts: list[tuple[str, Superquadric]], world_centre, vertical=True,
@@ -303,12 +303,12 @@ def test_a_coin_lying_on_the_table_has_no_top_grasp(small_kb):
 def test_a_cloud_off_the_table_plane_is_warned(small_kb, caplog):
     # DESIGN.md's frame has the table at z = 0; a camera-frame cloud floats (or sinks)
     can = cylinder(0.035, 0.06, [0, 0, 0]).sample_surface(600, seed=0) + [0.5, 0.0, 0.06]
-    with caplog.at_level("WARNING", logger="decomposition.io"):
+    with caplog.at_level("WARNING", logger="graspkb.decomposition.io"):
         assert synthesize(can, small_kb)
     assert not caplog.records
     for shift, words in ((0.8, "0.800 m above"), (-0.5, "0.500 m below")):
         caplog.clear()
-        with caplog.at_level("WARNING", logger="decomposition.io"):
+        with caplog.at_level("WARNING", logger="graspkb.decomposition.io"):
             synthesize(can + [0.0, 0.0, shift], small_kb)
         assert f"the cloud's lowest point is {words} the table top" in caplog.text
         assert "z = 0" in caplog.text
@@ -319,7 +319,7 @@ def test_a_cloud_off_the_table_plane_is_warned(small_kb, caplog):
     table = np.column_stack([rng.uniform(0.2, 0.8, (1800, 1)), rng.uniform(-0.3, 0.3, (1800, 1)),
                              rng.normal(0.0, 0.001, (1800, 1))])
     caplog.clear()
-    with caplog.at_level("WARNING", logger="decomposition.io"):
+    with caplog.at_level("WARNING", logger="graspkb.decomposition.io"):
         synthesize_query(np.vstack([can, table]), small_kb)
     assert "78 % of the cloud lies on the table plane z = 0, 0.60 m wide: it still holds " \
         "the table; remove it first (graspkb clean --remove-table)" in caplog.text
@@ -384,7 +384,7 @@ def test_side_grasp_is_raised_off_the_table(small_kb):
 
 def test_rendered_bottle_middle_gets_no_top_grasp(small_kb):
     # The bundled bottle, seen by the simulated depth sensor, decomposed for real.
-    from datasets import make_object, render_cloud
+    from graspkb.datasets import make_object, render_cloud
 
     points, _ = render_cloud(make_object("bottle", seed=0), view="partial", seed=0)
     cands = synthesize(points, small_kb, explain=True)

@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-from kb import constants
-from kb.vocabulary import GRASP_IDS
-from synthesis.hand import HandModel, mean_squared_fingertip_distance
+from graspkb.kb import constants
+from graspkb.kb.vocabulary import GRASP_IDS
+from graspkb.synthesis.hand import HandModel, mean_squared_fingertip_distance
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from synthesis.poses import (
+from graspkb.synthesis.poses import (
     grasp_poses,
     mirror_hand,
     object_T_hand_from_axes,

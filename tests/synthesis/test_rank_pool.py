@@ -8,11 +8,11 @@ import sqlite3
 import numpy as np
 import pytest
 
-from kb import KnowledgeBase
-from kb import constants as C
-from kb.inference import kernel_outcomes, kernel_weights
-from synthesis.grasp_list import synthesize
-from synthesis.ranking import record_feedback
+from graspkb.kb import KnowledgeBase
+from graspkb.kb import constants as C
+from graspkb.kb.inference import kernel_outcomes, kernel_weights
+from graspkb.synthesis.grasp_list import synthesize
+from graspkb.synthesis.ranking import record_feedback
 from tests.synthesis.test_grasp_list import small_kb, two_part_object  # noqa: F401
 
 FEATURES = C.RANK_POOL_FEATURES
@@ -210,7 +210,7 @@ def test_a_file_whose_trials_lack_the_hand_reads_them_as_the_right_hands(tmp_pat
 
 
 def test_practice_runs_executes_and_stores_its_trials(tmp_path):
-    from datasets.practice import practice, tables_digest
+    from graspkb.datasets.practice import practice, tables_digest
 
     path = tmp_path / "kb.sqlite"
     KnowledgeBase.open(path, create=True).close()
@@ -247,7 +247,7 @@ def test_practice_runs_executes_and_stores_its_trials(tmp_path):
 
 
 def test_evaluation_pool_views_filter_trials(small_kb):  # noqa: F811
-    from synthesis.evaluation import _pool_view
+    from graspkb.synthesis.evaluation import _pool_view
 
     best = synthesize(two_part_object(), small_kb)[0]
     small_kb.record_trials([_trial(best, False, object="mug"),
@@ -289,7 +289,7 @@ def _result(path, **attempt):
 ])
 def test_feedback_refuses_a_malformed_attempt_and_writes_nothing(tmp_path, capsys, change,
                                                                  error):
-    from synthesis.cli import main
+    from graspkb.synthesis.cli import main
 
     kb_path = tmp_path / "kb.sqlite"
     KnowledgeBase.open(kb_path, create=True).close()
@@ -303,7 +303,7 @@ def test_feedback_refuses_a_malformed_attempt_and_writes_nothing(tmp_path, capsy
 
 def test_feedback_refuses_attempts_that_are_not_objects_and_unknown_versions(tmp_path,
                                                                               capsys):
-    from synthesis.cli import main
+    from graspkb.synthesis.cli import main
 
     kb_path = tmp_path / "kb.sqlite"
     KnowledgeBase.open(kb_path, create=True).close()
@@ -326,8 +326,8 @@ def test_feedback_refuses_attempts_that_are_not_objects_and_unknown_versions(tmp
 
 
 def test_the_same_result_is_counted_once_unless_forced(tmp_path, capsys):
-    from synthesis.cli import main
-    from synthesis.ranking import read_execution_result
+    from graspkb.synthesis.cli import main
+    from graspkb.synthesis.ranking import read_execution_result
 
     kb_path = tmp_path / "kb.sqlite"
     KnowledgeBase.open(kb_path, create=True).close()
@@ -358,8 +358,8 @@ def test_the_same_result_is_counted_once_unless_forced(tmp_path, capsys):
 
 def test_feedback_into_a_damaged_or_unwritable_kb_is_a_one_line_error(tmp_path, capsys,
                                                                       monkeypatch):
-    import kb.store as store
-    from synthesis.cli import main
+    import graspkb.kb.store as store
+    from graspkb.synthesis.cli import main
     from tests.kb.test_store import _damage
 
     result = _result(tmp_path / "result.json")

@@ -5,7 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from synthesis.ranking import aperture_fit, approach_term, lever_term, rank_pool_weight, score
+from graspkb.synthesis.ranking import (
+    aperture_fit,
+    approach_term,
+    lever_term,
+    rank_pool_weight,
+    score,
+)
 
 
 def test_rank_pool_weight_is_beta_posterior_mean_over_half():
@@ -63,8 +69,8 @@ def test_validators():
 
 
 def test_vectorised_fit_and_pool_weights_equal_the_scalar_ones():
-    from kb.vocabulary import GRASP_IDS
-    from synthesis.ranking import (
+    from graspkb.kb.vocabulary import GRASP_IDS
+    from graspkb.synthesis.ranking import (
         aperture_fit,
         aperture_fit_all,
         rank_pool_weight,

@@ -4,9 +4,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from kb.vocabulary import FINGERS
-from synthesis.hand import HandModel
-from synthesis.replay import replay_log, retarget
+from graspkb.kb.vocabulary import FINGERS
+from graspkb.synthesis.hand import HandModel
+from graspkb.synthesis.replay import replay_log, retarget
 
 
 @pytest.fixture(scope="module")
@@ -80,7 +80,7 @@ def _standing_box(tmp_path):
 @pytest.fixture
 def executed(tmp_path):
     """A box, its grasp list (one top power grasp g3) and the result of executing it."""
-    from synthesis.cli import main
+    from graspkb.synthesis.cli import main
     from tests.synthesis.test_execution import _grasp_list, _top_grasp
 
     box = _standing_box(tmp_path)
@@ -99,7 +99,7 @@ def _requery(grasps):
 
 
 def test_replay_runs_the_executed_grasps_not_the_list_as_it_is_now(executed, capsys):
-    from synthesis.cli import main
+    from graspkb.synthesis.cli import main
 
     _, grasps, result = executed
     capsys.readouterr()
@@ -124,7 +124,7 @@ def _older(result, keep_hash=False):
 
 def test_an_older_result_replays_from_its_list_while_the_list_holds_its_grasps(executed,
                                                                                capsys):
-    from synthesis.cli import main
+    from graspkb.synthesis.cli import main
 
     _, grasps, result = executed
     older, hashed = _older(result), _older(result, keep_hash=True)
@@ -146,7 +146,7 @@ def test_an_older_result_replays_from_its_list_while_the_list_holds_its_grasps(e
     ([{"rank": 1}], ": attempts[0] (rank 1) names no grasp type"),
 ])
 def test_a_malformed_result_is_one_line_exit_2(tmp_path, capsys, attempts, message):
-    from synthesis.cli import main
+    from graspkb.synthesis.cli import main
 
     path = tmp_path / "r.json"
     path.write_text(json.dumps({"graspkb": "execution-result", "version": 1,
@@ -157,7 +157,7 @@ def test_a_malformed_result_is_one_line_exit_2(tmp_path, capsys, attempts, messa
 
 
 def test_a_result_of_execute_task_replays(tmp_path, capsys):
-    from synthesis.cli import main
+    from graspkb.synthesis.cli import main
 
     result = tmp_path / "rmug.json"
     assert main(["execute", "mug", "--task", "pick_lift", "--attempts", "1", "--seed", "2",
@@ -172,17 +172,17 @@ def test_a_result_of_execute_task_replays(tmp_path, capsys):
 
 
 def _replayed_hand(monkeypatch):
-    import synthesis.execution
+    import graspkb.synthesis.execution
 
     hands = []
-    monkeypatch.setattr(synthesis.execution, "execute",
+    monkeypatch.setattr(graspkb.synthesis.execution, "execute",
                         lambda grasps, obj, **kw: hands.append(kw["hand"]) or [])
     return hands
 
 
 def test_an_older_result_replays_with_its_lists_hand(executed, monkeypatch):
     # Results written before they recorded the hand: the grasp list's (as replay did then)
-    from synthesis.replay import replay_result
+    from graspkb.synthesis.replay import replay_result
 
     _, grasps, result = executed
     older = _older(result)
@@ -212,7 +212,7 @@ def test_an_older_result_replays_with_its_lists_hand(executed, monkeypatch):
     ({"attempts.depth": {}}, ': grasp 1: "depth" must be a number (m), got {}'),
 ])
 def test_a_malformed_result_field_is_one_line_exit_2(executed, capsys, edit, message):
-    from synthesis.cli import main
+    from graspkb.synthesis.cli import main
 
     _, _, result = executed
     doc = json.loads(result.read_text())
@@ -234,8 +234,8 @@ def test_a_cloud_result_replays_from_another_folder_and_says_when_its_cloud_is_g
     # the result is refused (the list's must be > 0 too).
     import shutil
 
-    from datasets.default_kb import bundled_data_dir
-    from synthesis.cli import main
+    from graspkb.datasets.default_kb import bundled_data_dir
+    from graspkb.synthesis.cli import main
 
     shutil.copy(bundled_data_dir() / "samples" / "mug_partial.ply", tmp_path / "object.ply")
     monkeypatch.chdir(tmp_path)

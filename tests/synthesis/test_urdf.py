@@ -2,8 +2,8 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from synthesis.hand import HandModel
-from synthesis.urdf import hand_urdf, matrix_to_rpy, write_hand_urdf
+from graspkb.synthesis.hand import HandModel
+from graspkb.synthesis.urdf import hand_urdf, matrix_to_rpy, write_hand_urdf
 
 
 @pytest.fixture
