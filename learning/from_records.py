@@ -238,13 +238,13 @@ def _write(kb: KnowledgeBase, read: list[Records],
     with kb.transaction():
         if not force:
             for r in read:
-                if kb.has_log(r.sha256):
+                if kb.has_log(r.sha256, "records"):
                     raise ValueError(f"{r.path} was already learned into {kb.path} (SHA-256 "
                                      f"{r.sha256[:12]}…); pass --force to learn it again")
         for table, rows in writes:
             kb.add_counts(table, rows)
         for r in read:
             kb.add_provenance("records", r.path.name, r.sha256, r.rows,
-                              r.rows - sum(r.skipped.values()), len(r))
+                              r.rows - sum(r.skipped.values()), len(r), recount=force)
         kb.rebuild_inference()
 

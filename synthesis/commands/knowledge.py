@@ -10,10 +10,6 @@ from graspkb.kb.vocabulary import TASKS
 from graspkb.synthesis.commands import count, seed
 
 
-def _kb_arg(text: str | None) -> str | None:
-    return None if text in (None, "default") else text
-
-
 def register(subparsers: argparse._SubParsersAction) -> None:
     learn = subparsers.add_parser(
         "learn", help="learn knowledge-base tables from demonstration logs",
@@ -114,14 +110,17 @@ def run_learn_records(args: argparse.Namespace) -> int:
 
 
 def _provenance_counts(row) -> str:
-    """What one provenance row counted, in the words of its kind."""
+    """What one provenance row counted, in the words of its kind (and which forced re-count
+    of the file it is; files from before schema 3 have no ``recount``)."""
+    again = getattr(row, "recount", 0) or 0
+    tail = f", re-count {again} (--force)" if again else ""
     if row.kind == "questionnaire":  # rows read, answers used (trials: none)
-        return f"rows {row.rows}, answers {row.trials_used}"
+        return f"rows {row.rows}, answers {row.trials_used}{tail}"
     if row.kind == "feedback":
-        return f"attempts {row.rows}"
+        return f"attempts {row.rows}{tail}"
     if row.kind == "records":  # rows read, grasp records among them, records counted
-        return f"rows {row.rows}, records {row.trials_used}/{row.trials}"
-    return f"rows {row.rows}, trials {row.trials_used}/{row.trials}"
+        return f"rows {row.rows}, records {row.trials_used}/{row.trials}{tail}"
+    return f"rows {row.rows}, trials {row.trials_used}/{row.trials}{tail}"
 
 
 def run_show(args: argparse.Namespace) -> int:
@@ -129,7 +128,7 @@ def run_show(args: argparse.Namespace) -> int:
 
     # Everything is read before anything is printed: a damaged file gives its one-line
     # error, not half a listing.
-    with KnowledgeBase.open(_kb_arg(args.kb), readonly=True) as kb:
+    with KnowledgeBase.open(args.kb, readonly=True) as kb:
         if args.table:
             frame = kb.table(args.table)
             limit = args.limit or len(frame)
@@ -155,7 +154,7 @@ def run_plot(args: argparse.Namespace) -> int:
     from graspkb.kb import KnowledgeBase
     from graspkb.kb.plotting import plot_kb
 
-    with KnowledgeBase.open(_kb_arg(args.kb), readonly=True) as kb:
+    with KnowledgeBase.open(args.kb, readonly=True) as kb:
         out = plot_kb(kb, args.output, object_name=args.object)
     print(f"wrote {out}")
     return 0
@@ -166,7 +165,7 @@ def run_export(args: argparse.Namespace) -> int:
 
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
-    with KnowledgeBase.open(_kb_arg(args.kb), readonly=True) as kb:
+    with KnowledgeBase.open(args.kb, readonly=True) as kb:
         names = kb.tables()
         for name in names:
             frame = kb.table(name)
@@ -187,7 +186,7 @@ def run_infer(args: argparse.Namespace) -> int:
         raise ValueError(f"--parts {args.parts!r} has an empty entry; give one primitive per "
                          "part, top to bottom, e.g. --parts cylinder,cylinder,box")
     top = args.top or None  # 0: every grasp type, as `graspkb query --top 0`
-    with KnowledgeBase.open(_kb_arg(args.kb), readonly=True) as kb:
+    with KnowledgeBase.open(args.kb, readonly=True) as kb:
         if args.object is not None:
             known = sorted(kb.derived.region_counts)
             if args.object not in known:
