@@ -4,12 +4,12 @@ from graspkb.kb._lazy import attach
 
 # Public names -> the module that defines them, imported on first use.
 _LAZY: dict[str, str] = {
-    "GraspCandidate": "graspkb.synthesis.grasp_list",
-    "synthesize": "graspkb.synthesis.grasp_list",
-    "synthesize_query": "graspkb.synthesis.grasp_list",
-    "GraspQuery": "graspkb.synthesis.grasp_list",
-    "read_grasp_list": "graspkb.synthesis.grasp_list",
-    "write_grasp_list": "graspkb.synthesis.grasp_list",
+    "GraspCandidate": "graspkb.synthesis.formats.grasp_list",
+    "synthesize": "graspkb.synthesis.planning.query",
+    "synthesize_query": "graspkb.synthesis.planning.query",
+    "GraspQuery": "graspkb.synthesis.planning.query",
+    "read_grasp_list": "graspkb.synthesis.formats.grasp_list",
+    "write_grasp_list": "graspkb.synthesis.formats.grasp_list",
     "HandModel": "graspkb.synthesis.hand",
     "Attempt": "graspkb.synthesis.execution",
     "execute": "graspkb.synthesis.execution",

@@ -30,6 +30,13 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
+from graspkb.synthesis.errors import (
+    EXIT_INTERNAL_ERROR,
+    EXIT_OK,
+    EXIT_USER_ERROR,
+    UsageError,
+)
+
 __all__ = ["main", "build_parser", "Parser", "UsageError"]
 
 # Options naming a file a command writes: their folders are created, as `-o out/x.json`
@@ -37,15 +44,6 @@ __all__ = ["main", "build_parser", "Parser", "UsageError"]
 # path fails before the work, not after it (a store_true `--json` is a flag, not a path,
 # and is left alone). An option whose metavar names a DIR may be a folder.
 _OUTPUT_OPTIONS = ("output", "json", "plot", "export", "record", "transform")
-
-EXIT_OK = 0
-EXIT_NO_RESULT = 1
-EXIT_USER_ERROR = 2
-EXIT_INTERNAL_ERROR = 3
-
-
-class UsageError(ValueError):
-    """A user error detected by a command (bad combination of options, …)."""
 
 
 def _version() -> str:

@@ -1,7 +1,8 @@
 """Feasibility rules for grasp candidates (core paper Section 6.1; multi paper Section 8.2).
 
 Each rule is a small function that returns ``None`` when the candidate passes, or a
-one-line reason when it fails; :func:`check_candidate` runs them (1, 6, 2, 4, 5, 3) and returns
+one-line reason when it fails; :class:`GraspVerdicts` orders them (1, 6, 2, 4, 5, 3) for the
+planner and :func:`check_candidate`, which returns
 the first reason. A discarded candidate keeps its reason (``graspkb query --explain``).
 
 Rules:
@@ -35,6 +36,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Sequence
+from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any, Protocol
 
@@ -42,10 +44,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from graspkb.kb import constants as C
+from graspkb.kb.vocabulary import GRASP_IDS
 from graspkb.kb.vocabulary import grasp as lookup_grasp
 
 __all__ = [
+    "GraspVerdicts",
     "aperture_limits",
+    "aperture_table",
     "check_aperture",
     "check_candidate",
     "check_obstacles",
@@ -57,6 +62,7 @@ __all__ = [
     "check_top_on_standing",
     "fingertip_radius",
     "hand_volume_points",
+    "judge_grasps",
     "table_lift",
 ]
 
@@ -257,6 +263,107 @@ def check_obstacles(
     return None
 
 
+@lru_cache(maxsize=4)
+def aperture_table(hand: str = "right") -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """:func:`aperture_limits` of every grasp type, in the order of
+    :data:`kb.vocabulary.GRASP_IDS`: ``(lo, hi)``, each shape (33,), m (read-only)."""
+    limits = np.array([aperture_limits(g, hand) for g in GRASP_IDS])
+    lo, hi = limits[:, 0].copy(), limits[:, 1].copy()
+    lo.setflags(write=False)
+    hi.setflags(write=False)
+    return lo, hi
+
+
+_SIDE_ONLY = np.array([g in C.SIDE_ONLY_GRASPS for g in GRASP_IDS])
+_SIDE_ONLY.setflags(write=False)
+
+
+@dataclass(frozen=True)
+class GraspVerdicts:
+    """The rules' verdict on every grasp type at one hand pose of one part.
+
+    The one rule order of graspkb (:func:`check_candidate` and the planner both read it
+    here): rules 1 and 6 (the approach to this part: top on a standing object, reach),
+    2 (the grasp type: side-only), 4-5 (the pose: table, other parts), 3 (the aperture),
+    so that a pose that cannot be reached is reported as such for every grasp type.
+
+    Attributes
+    ----------
+    approach, grasp_ids : str, tuple of str
+        The approach judged and the grasp types, :data:`kb.vocabulary.GRASP_IDS`.
+    width : float
+        The part's width across the grasp (m).
+    hand : str
+    approach_reason, pose_reason : str or None
+        Rules 1/6 and 4/5, the same for every grasp type at this pose.
+    side_only, aperture_ok : ndarray of bool, shape (33,)
+        Rule 2 fails; rule 3 passes.
+    feasible : ndarray of bool, shape (33,)
+        Every rule passes.
+    """
+
+    approach: str
+    width: float
+    hand: str
+    approach_reason: str | None
+    pose_reason: str | None
+    side_only: NDArray[np.bool_]
+    aperture_ok: NDArray[np.bool_]
+    feasible: NDArray[np.bool_]
+
+    def reason(self, index: int) -> str | None:
+        """The first failing rule's reason for grasp type ``GRASP_IDS[index]``, or None."""
+        if self.approach_reason:
+            return self.approach_reason
+        if self.side_only[index]:
+            return check_side_only(self.approach, GRASP_IDS[index])
+        if self.pose_reason:
+            return self.pose_reason
+        if not self.aperture_ok[index]:
+            return check_aperture(GRASP_IDS[index], self.width, self.hand)
+        return None
+
+
+def judge_grasps(
+    *,
+    approach: str,
+    region: str,
+    vertical: bool,
+    width: float,
+    pose_reason: str | None,
+    hand: str = "right",
+    part_top: float | None = None,
+) -> GraspVerdicts:
+    """Every rule on every grasp type at one pose (:class:`GraspVerdicts`).
+
+    Parameters
+    ----------
+    approach : {"top", "side"}
+    region : str
+        The part's region.
+    vertical : bool
+        The object stands (rule 1).
+    width : float
+        The part's width across the grasp (m; rule 3).
+    pose_reason : str or None
+        Rules 4-5 at this pose (:func:`check_poses`).
+    hand : {"right", "left"}
+    part_top : float, optional
+        The part's highest point above the table (m); rule 6 when given.
+    """
+    approach_reason = (check_top_on_standing(approach, region, vertical)
+                       or (None if part_top is None else check_reach(approach, part_top, hand)))
+    lo, hi = aperture_table(hand)
+    side_only = _SIDE_ONLY if approach == "top" else np.zeros(len(GRASP_IDS), dtype=bool)
+    aperture_ok = (lo <= width) & (width <= hi)
+    if approach_reason or pose_reason:
+        feasible = np.zeros(len(GRASP_IDS), dtype=bool)
+    else:
+        feasible = aperture_ok & ~side_only
+    return GraspVerdicts(approach, float(width), hand, approach_reason, pose_reason,
+                         side_only, aperture_ok, feasible)
+
+
 def check_candidate(
     *,
     approach: str,
@@ -272,19 +379,18 @@ def check_candidate(
     wrist_to_palm: float = C.HAND_WRIST_TO_PALM,
     part_top: float | None = None,
 ) -> str | None:
-    """All rules; the first failing rule's reason, or None when feasible.
+    """All rules on one candidate; the first failing rule's reason, or None when feasible.
 
-    Order: rules 1, 6 (approach, reach; rule 6 when ``part_top``, the part's highest point
-    above the table in metres, is given), 2 (grasp type), 4-5 (the pose: table, other
-    parts), 3 (aperture), so that a pose that cannot be reached is reported as such for
-    every grasp type.
+    The order of :class:`GraspVerdicts` (rules 1, 6, 2, 4-5, 3; rule 6 when ``part_top``,
+    the part's highest point above the table in metres, is given); ``width`` in metres,
+    the poses (4, 4) in the object frame.
     """
-    return (check_top_on_standing(approach, region, vertical)
-            or (None if part_top is None else check_reach(approach, part_top, hand))
-            or check_side_only(approach, grasp_id)
-            or check_pose(object_T_grasp, object_T_pregrasp, input_T_object, obstacles,
-                          wrist_to_palm)
-            or check_aperture(grasp_id, width, hand))
+    pose_reason = check_pose(object_T_grasp, object_T_pregrasp, input_T_object, obstacles,
+                             wrist_to_palm)
+    verdicts = judge_grasps(approach=approach, region=region, vertical=vertical,
+                            width=width, pose_reason=pose_reason, hand=hand,
+                            part_top=part_top)
+    return verdicts.reason(GRASP_IDS.index(lookup_grasp(grasp_id).id))
 
 
 def check_pose(

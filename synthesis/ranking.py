@@ -29,7 +29,6 @@ The score of a candidate is a product of factors, every one kept in the output::
 
 from __future__ import annotations
 
-import json
 import logging
 import math
 from collections.abc import Iterable, Mapping
@@ -50,16 +49,18 @@ from graspkb.kb.vocabulary import (
     primitive,
 )
 
+# The execution-result format's names, for synthesis.execution, which imports them from
+# here: they live in synthesis.formats.result.
+from graspkb.synthesis.formats.result import RESULT_FORMAT, RESULT_VERSION  # noqa: F401
+
 __all__ = [
     "FACTORS",
-    "ExecutionResult",
     "aperture_fit",
     "aperture_fit_all",
     "approach_term",
     "lever_term",
     "rank_pool_weight",
     "rank_pool_weights",
-    "read_execution_result",
     "record_feedback",
     "score",
 ]
@@ -205,60 +206,6 @@ def score(factors: Mapping[str, float]) -> float:
 # ----------------------------------------------------------------------------- feedback
 
 
-def read_json(path: str | Path) -> Any:
-    """A JSON file's content, or a one-line error naming the file and what is wrong."""
-    path = Path(path)
-    if path.is_dir():
-        raise IsADirectoryError(f"{path} is a directory, not a JSON file")
-    if not path.is_file():
-        raise FileNotFoundError(f"{path} not found")
-    try:
-        return json.loads(path.read_bytes().decode("utf-8"))
-    except UnicodeDecodeError:
-        raise ValueError(f"{path} is not a text file, so not JSON") from None
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{path} is not valid JSON ({exc.msg} at line {exc.lineno})") from None
-
-
-RESULT_FORMAT = "execution-result"
-RESULT_VERSION = 1  # what synthesis.execution.result_json writes and this reads
-
-
-class ExecutionResult(dict):
-    """A parsed execution result (a plain dict of the file's keys) that remembers its file
-    and the file's SHA-256, so that :func:`record_feedback` counts one file once."""
-
-    path: Path | None = None
-    sha256: str | None = None
-
-
-def read_execution_result(path: str | Path) -> ExecutionResult:
-    """Read and validate an execution-result JSON (``graspkb execute --json``; version
-    :data:`RESULT_VERSION`, or none in a hand-written one).
-
-    The attempts themselves are validated by :func:`record_feedback` (before it writes).
-    """
-    from graspkb.kb.files import file_sha256
-
-    path = Path(path)
-    data = read_json(path)
-    if not isinstance(data, dict) or data.get("graspkb") != RESULT_FORMAT:
-        raise ValueError(f"{path} is not a graspkb execution result "
-                         f"(expected \"graspkb\": \"{RESULT_FORMAT}\")")
-    # a hand-written result may leave the version out; a newer (or garbled) one is refused
-    version = data.get("version", RESULT_VERSION)
-    if isinstance(version, bool) or version != RESULT_VERSION:
-        raise ValueError(f"{path}: execution-result version {version!r} is not supported "
-                         f"(expected {RESULT_VERSION})")
-    attempts = data.get("attempts")
-    if not isinstance(attempts, list):
-        raise ValueError(f"{path} has no 'attempts' list")
-    out = ExecutionResult(data)
-    out.path = path
-    out.sha256 = file_sha256(path)
-    return out
-
-
 def _outcomes(data: Mapping[str, Any]
               ) -> Iterable[tuple[str, str, str, str | None, bool, list[float] | None]]:
     """Each attempt's validated ``(primitive, grasp, approach, task, success, features)``
@@ -306,15 +253,17 @@ def record_feedback(kb: Any, data: Mapping[str, Any], force: bool = False) -> di
     ``graspkb execute`` on a ``graspkb query`` list does) is stored as a trial
     (``rank_pool_trials``, with the result's ``hand``, weighted by its similarity to later
     candidates); one without them adds to the counts of its (primitive, grasp, approach,
-    task, hand) context. A result read from a file (:func:`read_execution_result`) is
-    recorded in the provenance (kind ``feedback``, with its SHA-256) and counted once.
+    task, hand) context. A result read from a file
+    (:func:`synthesis.formats.result.read_execution_result`) is recorded in the provenance
+    (kind ``feedback``, with its SHA-256) and counted once.
 
     Parameters
     ----------
     kb : kb.KnowledgeBase
         A writable knowledge base.
     data : dict
-        A parsed execution result (:func:`read_execution_result`).
+        A parsed execution result
+        (:func:`synthesis.formats.result.read_execution_result`).
     force : bool
         Count a result file again although the KB already holds it.
 

@@ -13,22 +13,17 @@ from __future__ import annotations
 
 import logging
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from graspkb.kb.vocabulary import FINGERS
-from graspkb.synthesis.grasp_list import (
-    _is_count,
-    _is_positive,
-    check_depth,
-    document_errors,
-    document_path,
-)
+from graspkb.synthesis.formats.documents import document_errors, document_path
+from graspkb.synthesis.formats.result import check_replayable, read_result
 from graspkb.synthesis.hand import HandModel
 
-__all__ = ["read_result", "replay_log", "replay_result", "retarget"]
+__all__ = ["ReplayPlan", "replay_log", "replay_plan", "replay_result", "retarget"]
 
 log = logging.getLogger(__name__)
 
@@ -229,18 +224,6 @@ def replay_log(
             "max_error": float(np.nanmax(e)), "q": np.asarray(qs)}
 
 
-def read_result(path: str | Path) -> Any:
-    """An execution result (:func:`synthesis.ranking.read_execution_result`), at most
-    :data:`~synthesis.grasp_list.MAX_DOCUMENT_DEPTH` deep; whatever is wrong with it, one
-    line naming the file (``ValueError`` or ``OSError``)."""
-    from graspkb.synthesis.ranking import read_execution_result
-
-    with document_errors(path, "execution result"):
-        doc = read_execution_result(path)
-        check_depth(doc, path, "execution result")
-    return doc
-
-
 def replay_result(
     result_path: str | Path,
     *,
@@ -270,23 +253,20 @@ def replay_result(
         A malformed result, a grasp list that changed since, a file named outside the
         result's folder, or a cloud ``obj`` other than the one the grasps were computed on.
     """
-    from graspkb.synthesis.commands.sim import _is_physical
     from graspkb.synthesis.execution import check_cloud_matches, execute
+    from graspkb.synthesis.plans import is_physical
 
     path = Path(result_path)
     doc = read_result(path)
     with document_errors(path, "execution result"):
-        plan = _replay_plan(doc, path, obj, allow_outside)
+        plan = replay_plan(doc, path, obj, allow_outside)
     grasps, world_T_object, stored, listed, hand, seed, target = plan
     source = Path(str(target))
     model = stored
-    if source.is_file() and not _is_physical(source) and stored is not None:
+    if source.is_file() and not is_physical(source) and stored is not None:
         other = obj is not None and str(obj) != str(doc.get("object"))
         if other or doc.get("object_sha256") is not None:
-            with document_errors(path, "execution result"):
-                known = (_optional(doc, "object_points", int, path),
-                         _optional(doc, "object_sha256", str, path),
-                         _optional(doc, "scale", float, path))
+            known = (doc.get("object_points"), doc.get("object_sha256"), doc.get("scale"))
             try:
                 check_cloud_matches(source, stored, listed or str(source), what=path.name,
                                     n_points=known[0], sha256=known[1], scale=known[2])
@@ -301,15 +281,24 @@ def replay_result(
                    hand=hand, seed=seed, record=record, gui=gui, stop_on_success=False)
 
 
-def _replay_plan(doc: dict[str, Any], path: Path, obj: Any, allow_outside: bool
-                 ) -> tuple[list[Any], Any, Any, str | None, str, int, Any]:
-    """What the result asks to replay: its grasps, their object frame, the stored
-    decomposition, the cloud its grasp list names, the hand, the seed and the object (a
-    path found by :func:`_named_object`, ``obj``, or a bundled name)."""
-    attempts = _checked_attempts(doc, path)
+class ReplayPlan(NamedTuple):
+    """What an execution result asks to replay (:func:`replay_plan`)."""
+
+    grasps: list[Any]
+    world_T_object: NDArray[np.float64]  # (4, 4), the grasps' object frame in the world
+    stored: Any                          # the decomposition the grasps were run on, or None
+    listed: str | None                   # the cloud its grasp list names (messages only)
+    hand: str
+    seed: int
+    target: Any                          # the object: a file, ``obj`` or a bundled name
+
+
+def replay_plan(doc: dict[str, Any], path: Path, obj: Any, allow_outside: bool
+                ) -> ReplayPlan:
+    """What the result ``doc`` read from ``path`` asks to replay (:class:`ReplayPlan`):
+    the object a file found by :func:`_named_object`, ``obj``, or a bundled name."""
+    attempts = check_replayable(doc, path)
     seed = doc.get("seed", 0)
-    if not _is_count(seed):
-        raise ValueError(f"{path}: \"seed\" must be an integer >= 0, got {seed!r:.40}")
     listed_hand = None
     if all("object_T_grasp" in a for a in attempts):
         grasps, world_T_object, stored = _recorded_grasps(doc, attempts, path)
@@ -319,7 +308,7 @@ def _replay_plan(doc: dict[str, Any], path: Path, obj: Any, allow_outside: bool
             doc, attempts, path, allow_outside)
     hand = _result_hand(doc, path, listed_hand, allow_outside)
     target = obj if obj is not None else _named_object(doc, path, allow_outside)
-    return grasps, world_T_object, stored, listed, hand, seed, target
+    return ReplayPlan(grasps, world_T_object, stored, listed, hand, seed, target)
 
 
 def _named_object(doc: dict[str, Any], path: Path, allow_outside: bool) -> str:
@@ -341,30 +330,10 @@ def _named_object(doc: dict[str, Any], path: Path, allow_outside: bool) -> str:
     return str(source)
 
 
-_OPTIONAL_KINDS = {str: (lambda v: isinstance(v, str), "text"),
-                   int: (_is_count, "a number >= 0"),
-                   float: (_is_positive, "a number > 0")}
-
-
-def _optional(doc: dict[str, Any], key: str, kind: type, path: Path) -> Any:
-    """``doc[key]`` when it is a ``kind`` (text, an integer >= 0, a positive number), None
-    when absent."""
-    value = doc.get(key)
-    if value is None:
-        return None
-    valid, what = _OPTIONAL_KINDS[kind]
-    if not valid(value):
-        raise ValueError(f"{path}: \"{key}\" must be {what}, got {value!r:.40}; remove it or "
-                         "re-run graspkb execute --json")
-    return value
-
-
 def _result_hand(doc: dict[str, Any], path: Path, listed: str | None,
                  allow_outside: bool = False) -> str:
     """The hand that executed: the result's, else (a result written before it recorded
     the hand) its grasp list's (``listed``, or read from the list it names), else right."""
-    from graspkb.kb.vocabulary import check_hand
-
     hand = doc.get("hand")
     if hand is None and listed is None and doc.get("grasps"):
         try:
@@ -372,28 +341,7 @@ def _result_hand(doc: dict[str, Any], path: Path, listed: str | None,
         except (OSError, ValueError) as exc:  # gone or changed: the default hand
             log.warning("%s records no hand and its grasp list cannot say (%s): replaying "
                         "with the right hand", path.name, exc)
-    hand = hand if hand is not None else listed or "right"
-    try:
-        return check_hand(hand)
-    except ValueError as exc:
-        raise ValueError(f"{path}: \"hand\": {exc}") from None
-
-
-def _checked_attempts(doc: dict[str, Any], path: Path) -> list[dict[str, Any]]:
-    """The result's attempts, each an object with an integer rank and a grasp."""
-    attempts = doc["attempts"]
-    if not attempts:
-        raise ValueError(f"{path} holds no attempts to replay")
-    for i, a in enumerate(attempts):
-        if not isinstance(a, dict):
-            raise ValueError(f"{path}: attempts[{i}] must be an object with rank and grasp, "
-                             f"got {type(a).__name__}")
-        rank = a.get("rank")
-        if not _is_count(rank) or rank < 1:
-            raise ValueError(f"{path}: attempts[{i}] has no rank >= 1 (got {rank!r:.40})")
-        if not isinstance(a.get("grasp"), str):
-            raise ValueError(f"{path}: attempts[{i}] (rank {rank}) names no grasp type")
-    return attempts
+    return hand if hand is not None else listed or "right"  # (the schema's: right or left)
 
 
 def _recorded_grasps(doc: dict[str, Any], attempts: list[dict[str, Any]], path: Path
@@ -431,7 +379,7 @@ def _listed_grasps(doc: dict[str, Any], attempts: list[dict[str, Any]], path: Pa
     """An older result's grasps, from the grasp list it names, which must still hold
     them: the same file (its hash, when recorded) or the same grasp at every rank. Also
     the cloud and the hand the list names."""
-    from graspkb.learning.logs import file_sha256
+    from graspkb.kb.files import file_sha256
     from graspkb.synthesis.execution import model_from_grasp_list
 
     if not doc.get("grasps"):

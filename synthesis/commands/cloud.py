@@ -129,7 +129,7 @@ def run_clean(args: argparse.Namespace) -> int:
     if result.world_T_input is not None:
         import numpy as np
 
-        from graspkb.synthesis.grasp_list import save_frame
+        from graspkb.synthesis.formats.frame import save_frame
 
         rows = np.array2string(result.world_T_input, precision=4, suppress_small=True)
         print("world_T_input (input -> table frame):\n" + rows)

@@ -98,7 +98,7 @@ def run_decompose(args: argparse.Namespace) -> int:
         data = {"graspkb": "object-model", "version": 1, "cloud": str(args.cloud),
                 **model.to_dict()}
         from graspkb.kb.files import atomic_write
-        from graspkb.synthesis.grasp_list import document_name
+        from graspkb.synthesis.formats.documents import document_name
 
         data["cloud"] = document_name(args.cloud, args.json)  # from the JSON's folder
         with atomic_write(args.json, "w", encoding="utf-8") as fh:

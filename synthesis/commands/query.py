@@ -8,8 +8,7 @@ from pathlib import Path
 
 from graspkb.kb.vocabulary import HANDS, TASKS
 from graspkb.synthesis.commands import positive_float, seed
-
-EXIT_OK, EXIT_NO_RESULT = 0, 1
+from graspkb.synthesis.errors import EXIT_NO_RESULT, EXIT_OK
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -67,13 +66,14 @@ def run_query(args: argparse.Namespace) -> int:
     import numpy as np
 
     from graspkb.decomposition import load_cloud
-    from graspkb.synthesis.grasp_list import synthesize_query, write_grasp_list
+    from graspkb.synthesis.formats.grasp_list import write_grasp_list
+    from graspkb.synthesis.planning.query import synthesize_query
 
     if args.top < 0:
         raise ValueError(f"--top must be >= 0, got {args.top}")
     input_T_world = None
     if args.frame is not None:
-        from graspkb.synthesis.grasp_list import load_frame
+        from graspkb.synthesis.formats.frame import load_frame
 
         if not args.json:
             raise ValueError("--frame adds sensor-frame poses to the --json output; add --json")
@@ -140,8 +140,8 @@ def _print_discarded(discarded, out) -> None:
 
 def run_feedback(args: argparse.Namespace) -> int:
     from graspkb.kb import KnowledgeBase
+    from graspkb.synthesis.formats.result import read_result
     from graspkb.synthesis.ranking import record_feedback
-    from graspkb.synthesis.replay import read_result
 
     data = read_result(args.result)  # any malformed or too deep result: one line
     if not Path(args.kb).exists():

@@ -10,13 +10,12 @@ import argparse
 import json
 import logging
 import sys
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from graspkb.kb.vocabulary import HANDS
-from graspkb.synthesis.cli import EXIT_NO_RESULT, EXIT_OK, UsageError
 from graspkb.synthesis.commands import positive_float, positive_int, seed
+from graspkb.synthesis.errors import EXIT_NO_RESULT, EXIT_OK, UsageError
 
 __all__ = ["register", "run_evaluate", "run_execute", "run_replay"]
 
@@ -109,15 +108,6 @@ def write_json(path: str | Path, doc: Any) -> None:
 # ----------------------------------------------------------------------------- execute
 
 
-def _load_grasps(path: str) -> dict[str, Any]:
-    from graspkb.synthesis.grasp_list import read_grasp_list
-
-    p = Path(path)
-    if not p.exists():
-        raise FileNotFoundError(f"grasp list not found: {path}")
-    return read_grasp_list(p)
-
-
 def _print_attempts(attempts: list, out: Any) -> None:
     print(f"{'rank':>4}  {'grasp':<6} {'approach':<12} {'part':<7} {'ok':<3} "
           f"{'lift m':>7} {'fingers':>7} {'wall s':>6}  reason", file=out)
@@ -129,27 +119,10 @@ def _print_attempts(attempts: list, out: Any) -> None:
               f"{a.wall_time:>6.2f}  {a.reason}", file=out)
 
 
-@dataclass
-class _Plan:
-    """What ``execute`` runs: the object to simulate, the grasps and their frame."""
-
-    obj: Any                  # what load_object builds the body from
-    grasps: list
-    world_T_object: Any       # (4, 4): the grasps' object frame in the world
-    model: Any                # the decomposition aligning the grasps (None: the body's)
-    stored: Any               # the decomposition the result keeps for replay
-    task: str | None
-    hand: str
-    sha256: str | None = None         # the grasp list's
-    cloud_sha256: str | None = None   # a cloud file simulated from `stored`: its hash,
-    cloud_points: int | None = None   # its finite points
-    scale: float | None = None        # and the factor its coordinates were read at
-
-
 def run_execute(args: argparse.Namespace) -> int:
     from graspkb.synthesis.execution import Recorder, execute, load_object, result_json
 
-    plan = _plan_from_list(args) if args.grasps else _plan_from_query(args)
+    plan = _plan(args)
     if not plan.grasps:
         print("graspkb: the grasp list holds no feasible grasp" if args.grasps else
               "graspkb: no feasible grasp for this object", file=sys.stderr)
@@ -166,7 +139,7 @@ def run_execute(args: argparse.Namespace) -> int:
     if args.record:
         print(f"wrote {recorder.summary()}")
     if args.json:
-        from graspkb.synthesis.grasp_list import document_name
+        from graspkb.synthesis.formats.documents import document_name
 
         # the files it names, from its own folder (where replay looks for them)
         doc = result_json(attempts, task=plan.task,
@@ -185,163 +158,17 @@ def run_execute(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _plan_from_list(args: argparse.Namespace) -> _Plan:
-    """``--grasps``: the list's grasps, frame and stored decomposition. A cloud is built
-    from the very superquadrics the grasps were computed on, so it must be that cloud (the
-    list's file unchanged, or a cloud on its parts, read at the list's ``--scale``)."""
-    import math
+def _plan(args: argparse.Namespace) -> Any:
+    """The :class:`synthesis.plans.ExecutionPlan` the options ask for."""
+    from graspkb.synthesis.plans import plan_from_list, plan_from_query
 
-    from graspkb.learning.logs import file_sha256
-    from graspkb.synthesis.execution import check_cloud_matches, model_from_grasp_list
-    from graspkb.synthesis.grasp_list import document_errors
-
+    if args.grasps is None:
+        return plan_from_query(args.object, kb=args.kb, task=args.task, hand=args.hand,
+                               attempts=args.attempts, scale=args.scale, seed=args.seed)
     if args.kb is not None:
         raise UsageError("--kb applies to --task (the knowledge base queried here); with "
                          "--grasps the grasp list is already ranked")
-    data = _load_grasps(args.grasps)
-    grasps_name = Path(args.grasps).name
-    scale = data.get("scale")
-    if args.scale is not None:
-        if scale is not None and not math.isclose(args.scale, scale, rel_tol=1e-9):
-            raise UsageError(f"--scale {args.scale:g} differs from the scale {scale:g} "
-                             f"{grasps_name} was queried at; leave --scale out (the list's "
-                             "is used)")
-        scale = args.scale
-    elif scale is not None and scale != 1:
-        log.info("reading %s at the scale %g %s was queried at", args.object, scale,
-                 grasps_name)
-    listed = data.get("hand")
-    hand = args.hand or listed or "right"
-    if args.hand and listed and args.hand != listed:
-        log.warning("the grasps in %s were computed for the %s hand; the %s hand meets "
-                    "them mirrored (query again with --hand %s)", args.grasps, listed,
-                    args.hand, args.hand)
-    with document_errors(args.grasps, "grasp list"):
-        stored = model_from_grasp_list(data, f'{args.grasps}: "object"')
-        n_points = _listed_points(data)
-    source = Path(args.object)
-    obj: Any = args.object
-    model = stored
-    cloud: tuple[str | None, int | None, float | None] = (None, None, None)
-    is_cloud = source.exists() and not source.is_dir() and not _is_physical(source)
-    if is_cloud and stored is not None:
-        digest = check_cloud_matches(source, stored, _listed_cloud(data, Path(args.grasps)),
-                                     what=grasps_name, n_points=n_points,
-                                     sha256=data.get("cloud_sha256"), scale=scale)
-        obj, model = stored, None
-        cloud = (digest, n_points, scale)
-    elif args.scale is not None:
-        raise UsageError("--scale applies to a point-cloud file; a mesh, a URDF or a "
-                         "bundled object is simulated in metres" if not is_cloud else
-                         f"--scale applies to a cloud checked against the list's parts, and "
-                         f"{grasps_name} holds no superquadric; leave --scale out")
-    sha256 = file_sha256(args.grasps)
-    return _Plan(obj, data["grasps"], data["world_T_object"], model, stored,
-                 data.get("task"), hand, sha256, *cloud)
-
-
-def _listed_cloud(data: dict[str, Any], grasps_path: Path) -> str | None:
-    """The cloud a grasp list names, found in the list's folder (only to say, when the
-    cloud given is refused, whether it is that one), else None: a name leading out of that
-    folder is not followed (:func:`synthesis.grasp_list.document_path`)."""
-    from graspkb.synthesis.grasp_list import document_path
-
-    cloud = data.get("cloud")
-    if not isinstance(cloud, str) or not cloud:
-        return None
-    try:
-        candidate = document_path(cloud, grasps_path, what="cloud")
-    except ValueError:
-        return None
-    return str(candidate) if candidate.is_file() else None
-
-
-def _listed_points(data: dict[str, Any]) -> int | None:
-    """How many points the list's query used (``cloud_points``; an older list: the sum of
-    its parts' ``points``), or None when it does not say."""
-    if data.get("cloud_points") is not None:
-        return int(data["cloud_points"])
-    from graspkb.synthesis.grasp_list import object_parts
-
-    counts = [p.get("points") for p in object_parts(data.get("object"))]
-    if not counts or any(n is None for n in counts):
-        return None
-    return sum(counts)
-
-
-def _is_physical(path: Path) -> bool:
-    """True for a URDF or a triangle mesh (simulated as is), False for a point cloud."""
-    from graspkb.synthesis.execution import _MESH_SUFFIXES, _has_faces
-
-    suffix = path.suffix.lower()
-    return suffix == ".urdf" or (suffix in _MESH_SUFFIXES and _has_faces(path))
-
-
-def _plan_from_query(args: argparse.Namespace) -> _Plan:
-    """No grasp list: a cloud (the virtual sensor's view of a mesh or bundled object),
-    decomposed and queried; the ``--attempts`` best (5 by default) are kept."""
-    import numpy as np
-
-    from graspkb.decomposition import decompose, load_cloud
-    from graspkb.kb import KnowledgeBase
-    from graspkb.synthesis.grasp_list import query_points, synthesize
-
-    source = Path(args.object)
-    raised = 0.0  # m the simulation lifts a mesh onto the table
-    if source.exists() and not _is_physical(source):
-        points, _ = load_cloud(source, scale=args.scale)
-        obj: Any = None
-    else:
-        if args.scale is not None:
-            raise UsageError("--scale applies to a point-cloud file; a mesh or a bundled "
-                             "object is rendered in metres")
-        obj, points, raised = _rendered_object(args, source)
-    model = decompose(query_points(points), random_state=args.seed)
-    with KnowledgeBase.open(args.kb) as kb:
-        grasps = synthesize(model, kb, task=args.task, hand=args.hand or "right",
-                            top_k=args.attempts or 5, random_state=args.seed)
-    world_T_object = np.array(model.input_T_object, dtype=float)
-    world_T_object[2, 3] -= raised  # execute raises the frame with the body
-    cloud: tuple[str | None, int | None, float | None] = (None, None, None)
-    if obj is None:  # a cloud file, simulated from its decomposition
-        from graspkb.learning.logs import file_sha256
-
-        cloud = (file_sha256(source), len(model.points), args.scale)
-    return _Plan(model if obj is None else obj, grasps, world_T_object, model, model,
-                 args.task, args.hand or "right", None, *cloud)
-
-
-def _rendered_object(args: argparse.Namespace, source: Path) -> tuple[Any, Any, float]:
-    """A mesh or bundled object to simulate, the partial cloud (n, 3) the virtual sensor
-    sees of it (world frame, m) and how far (m) the simulation raises the mesh onto the
-    table (the view is of it there)."""
-    import numpy as np
-
-    from graspkb import datasets
-    from graspkb.synthesis.execution import load_object
-
-    if source.exists():
-        if source.suffix.lower() == ".urdf":
-            raise UsageError(f"{source}: a URDF needs --grasps (a grasp list queried on a "
-                             "cloud of it); without --grasps the object is a point cloud, "
-                             "a triangle mesh or a bundled object")
-        import trimesh
-
-        body = load_object(source, seed=args.seed)  # V-HACD, raised onto the table
-        placed = np.eye(4)
-        placed[2, 3] = body.raised
-        points, _ = datasets.render_cloud(trimesh.load(source, force="mesh"),
-                                          world_T_object=placed, seed=args.seed)
-        return body, points, body.raised
-    if args.object not in tuple(datasets.OBJECTS):
-        if any(sep in args.object for sep in "/\\") or source.suffix:
-            raise FileNotFoundError(f"object file not found: {args.object}")
-        raise ValueError(f"unknown object {args.object!r}: without --grasps the object is a "
-                         "point cloud, a triangle mesh or a bundled object "
-                         f"({', '.join(datasets.OBJECTS)})")
-    obj = datasets.make_object(args.object, seed=args.seed)
-    points, _ = datasets.render_cloud(obj, seed=args.seed)
-    return obj, points, 0.0
+    return plan_from_list(args.grasps, args.object, hand=args.hand, scale=args.scale)
 
 
 # ----------------------------------------------------------------------------- evaluate

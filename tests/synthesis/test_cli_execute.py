@@ -132,17 +132,17 @@ def test_replay_refuses_the_cloud_rewritten_since_it_was_executed(queried, tmp_p
     doc["object_sha256"] = 5
     result.write_text(json.dumps(doc))
     assert main(["replay", str(result)]) == 2
-    assert f'{result}: "object_sha256" must be text, got 5' in _error(capsys)
+    assert f'{result}: object_sha256: must be text or null, got 5' in _error(capsys)
 
 
 @pytest.mark.parametrize(("edit", "message"), [
-    (lambda d: d.update(object=[1]), ': "object" must be an object with a "parts" list'),
+    (lambda d: d.update(object=[1]), ": object: must be an object or null, got a list of 1"),
     (lambda d: d["object"].update(parts="abc"),
-     ": \"object\".parts must be a list of parts, got str 'abc'"),
+     ": object/parts: must be a list or null, got 'abc'"),
     (lambda d: d["object"]["parts"].__setitem__(0, [1]),
-     '.parts[0] must be an object with region and superquadric, got [1]'),
+     ": object/parts/0: must be an object, got a list of 1"),
     (lambda d: d["object"]["parts"][0].update(points="many"),
-     ' "points" must be an integer >= 0'),
+     ": object/parts/0/points: must be an integer or null, got 'many'"),
 ])
 def test_a_malformed_object_in_the_list_is_one_line(queried, capsys, edit, message):
     assert message in _execute_edited(queried, capsys, edit)
@@ -166,19 +166,22 @@ def _edited(grasps, edit):
 
 @pytest.mark.parametrize(("edit", "message"), [
     (lambda d: d.pop("world_T_object"),
-     ' lacks "world_T_object" (the object frame\'s pose in the world, 4 x 4)'),
-    (lambda d: d.pop("grasps"), ' lacks "grasps"'),
+     ': lacks "world_T_object"'),
+    (lambda d: d.pop("grasps"), ': lacks "grasps"'),
     (lambda d: d["grasps"][0].update(approach="bottom"),
-     ": grasps[0] (rank 1): \"approach\" must be one of top, side, got 'bottom'"),
-    (lambda d: d["grasps"][0].update(part="handle"),  # the can's parts
-     ": grasps[0] (rank 1): \"part\" must be one of top, middle, bottom, got 'handle'"),
+     ": grasps/0/approach: must be one of top, side, got 'bottom'"),
+    (lambda d: d["grasps"][0].update(part="handle"),  # no region
+     ": grasps/0/part: must be one of top, middle, bottom, whole, got 'handle'"),
+    (lambda d: d["grasps"][0].update(part="whole"),  # a region, not one of the can's parts
+     ": grasps[0] (rank 1): \"part\" must be one of the object's parts top, middle, bottom, "
+     "got 'whole'"),
     (lambda d: d["grasps"][0].update(variant="under"),
-     ": grasps[0] (rank 1): \"variant\" must be one of null, right, left, front, back"),
+     ": grasps/0/variant: must be one of null, right, left, front, back, got 'under'"),
     (lambda d: d.update(hand="middle"),
-     ": \"hand\": hand must be 'right' or 'left', got 'middle'"),
-    (lambda d: d["grasps"].__setitem__(0, "x"), ": grasps[0] must be an object, got str"),
+     ": hand: must be one of null, right, left, got 'middle'"),
+    (lambda d: d["grasps"].__setitem__(0, "x"), ": grasps/0: must be an object, got 'x'"),
     (lambda d: d["grasps"][0].pop("object_T_grasp"),
-     ": grasps[0] (rank 1): grasp entry lacks 'object_T_grasp'"),
+     ': grasps/0: lacks "object_T_grasp"'),
 ])
 def test_a_malformed_grasp_list_names_its_file_and_field(queried, capsys, edit, message):
     _, grasps = queried
@@ -224,10 +227,10 @@ def test_task_names_what_it_takes(tmp_path, capsys):
 
 
 def test_task_tries_the_5_best_unless_attempts_says_otherwise(monkeypatch, capsys):
-    import graspkb.synthesis.grasp_list
+    import graspkb.synthesis.planning.query
 
     asked = []
-    monkeypatch.setattr(graspkb.synthesis.grasp_list, "synthesize",
+    monkeypatch.setattr(graspkb.synthesis.planning.query, "synthesize",
                         lambda *a, top_k=None, **k: asked.append(top_k) or [])
     assert main(["execute", "can", "--task", "pick_lift"]) == 1  # no grasp: exit 1
     assert main(["execute", "can", "--task", "pick_lift", "--attempts", "7"]) == 1

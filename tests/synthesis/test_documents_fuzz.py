@@ -21,7 +21,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from graspkb.synthesis.cli import main
-from graspkb.synthesis.grasp_list import MAX_DOCUMENT_DEPTH, load_frame, read_grasp_list, save_frame
+from graspkb.synthesis.formats.documents import MAX_DOCUMENT_DEPTH, document_errors
+from graspkb.synthesis.formats.frame import load_frame, save_frame
+from graspkb.synthesis.formats.grasp_list import read_grasp_list
 
 FUZZ = settings(derandomize=True, max_examples=60, deadline=None,
                 suppress_health_check=[HealthCheck.function_scoped_fixture,
@@ -66,7 +68,6 @@ def documents(tmp_path_factory):
 
 def _read_grasp_list(path):
     from graspkb.synthesis.execution import model_from_grasp_list
-    from graspkb.synthesis.grasp_list import document_errors
 
     data = read_grasp_list(path)
     with document_errors(path, "grasp list"):  # as execute --grasps reads it
@@ -86,12 +87,12 @@ def _well_formed(grasps, model):
 
 
 def _read_result(path):
-    from graspkb.synthesis.grasp_list import document_errors
-    from graspkb.synthesis.replay import _replay_plan, read_result
+    from graspkb.synthesis.formats.result import read_result
+    from graspkb.synthesis.replay import replay_plan
 
     doc = read_result(path)
     with document_errors(path, "execution result"):  # as replay checks it
-        grasps, world_T_object, stored, *_ = _replay_plan(doc, path, None, False)
+        grasps, world_T_object, stored, *_ = replay_plan(doc, path, None, False)
     assert np.isfinite(world_T_object).all()
     _well_formed(grasps, stored)
     return doc

@@ -15,14 +15,9 @@ from graspkb.decomposition.superquadric import Superquadric
 from graspkb.kb import KnowledgeBase
 from graspkb.kb import constants as C
 from graspkb.kb.constants import HAND_WRIST_TO_PALM as D
-from graspkb.synthesis.grasp_list import (
-    load_frame,
-    read_grasp_list,
-    save_frame,
-    synthesize,
-    synthesize_query,
-    write_grasp_list,
-)
+from graspkb.synthesis.formats.frame import load_frame, save_frame
+from graspkb.synthesis.formats.grasp_list import read_grasp_list, write_grasp_list
+from graspkb.synthesis.planning.query import synthesize, synthesize_query
 from graspkb.synthesis.poses import paper_grasp_frame
 
 
@@ -222,21 +217,28 @@ def test_the_list_records_its_cloud_files_hash_points_and_scale(small_kb, tmp_pa
 
 
 @pytest.mark.parametrize(("edit", "message"), [
-    ({"object": [1]}, '"object" must be an object with a "parts" list, got list [1]'),
-    ({"object": {"parts": "abc"}}, "\"object\".parts must be a list of parts, got str 'abc'"),
-    ({"object": {"parts": [1]}}, '"object".parts[0] must be an object with region and '
-                                 "superquadric, got 1"),
+    ({"object": [1]}, "object: must be an object or null, got a list of 1"),
+    ({"object": {"parts": "abc"}}, "object/parts: must be a list or null, got 'abc'"),
+    ({"object": {"parts": [1]}}, "object/parts/0: must be an object, got 1"),
     ({"object": {"parts": [{"region": "lid"}]}},
-     "\"object\".parts[0]: \"region\" must be one of top, middle, bottom, whole, got 'lid'"),
+     "object/parts/0/region: must be one of top, middle, bottom, whole, got 'lid'"),
     ({"object": {"parts": [{"region": "top", "points": "12"}]}},
-     "\"object\".parts[0] (top): \"points\" must be an integer >= 0, got '12'"),
+     "object/parts/0/points: must be an integer or null, got '12'"),
+    ({"object": {"parts": [{"region": "top", "points": -3}]}},
+     "object/parts/0/points: must be >= 0, got -3"),
     ({"object": {"parts": [{"region": "top", "superquadric": [1, 2]}]}},
-     '"object".parts[0] (top): "superquadric" must be an object of a1 ... psi, got [1, 2]'),
-    ({"cloud_sha256": "abc"}, '"cloud_sha256" must be 64 hex digits'),
-    ({"cloud_points": True}, '"cloud_points" must be an integer >= 0, got True'),
-    ({"scale": "0.001"}, "\"scale\" must be a positive number (0.001 for millimetres), got "
-                         "'0.001'"),
-    ({"cloud": 3}, '"cloud" must be the cloud\'s file name, got 3'),
+     "object/parts/0/superquadric: must be an object or null, got a list of 2"),
+    ({"cloud_sha256": "abc"}, "cloud_sha256: must match ^[0-9a-f]{64}$, got 'abc'"),
+    ({"cloud_points": True}, "cloud_points: must be an integer or null, got true"),
+    ({"cloud_points": 3.0}, "cloud_points: must be an integer or null, got 3.0"),
+    ({"scale": "0.001"}, "scale: must be a number or null, got '0.001'"),
+    ({"scale": 0}, "scale: must be > 0, got 0"),
+    ({"scale": float("nan")}, "scale: must be a finite number > 0 (0.001 for millimetres), "
+                              "got nan"),
+    ({"cloud": 3}, "cloud: must be text or null, got 3"),
+    ({"grasps": [1]}, "grasps/0: must be an object, got 1"),
+    ({"task": "juggle"}, "task: must be one of null, pick_place, pick_lift, pick_pour, got "
+                         "'juggle'"),
 ])
 def test_a_malformed_object_or_cloud_field_is_one_line(small_kb, tmp_path, edit, message):
     q = synthesize_query(two_part_object(), small_kb, top_k=2)
@@ -401,7 +403,7 @@ def test_rendered_bottle_middle_gets_no_top_grasp(small_kb):
 def test_a_document_names_files_from_its_folder_and_is_followed_only_inside_it(tmp_path):
     import os
 
-    from graspkb.synthesis.grasp_list import document_name, document_path
+    from graspkb.synthesis.formats.documents import document_name, document_path
 
     doc = tmp_path / "out" / "grasps.json"
     doc.parent.mkdir()
@@ -437,3 +439,26 @@ def test_a_grasp_list_names_its_cloud_from_its_own_folder(tmp_path, monkeypatch)
     assert json.loads((tmp_path / "out" / "g.json").read_text())["cloud"] == "../b.ply"
     assert main(["query", "b.ply", "--top", "1", "--json", "g.json"]) == 0
     assert json.loads((tmp_path / "g.json").read_text())["cloud"] == "b.ply"
+
+
+def test_the_schemas_ship_with_the_package_and_their_vocabularies_are_the_kbs():
+    import importlib.resources
+
+    from jsonschema import Draft202012Validator
+
+    from graspkb.kb.vocabulary import APPROACHES, HANDS, REGIONS, TASKS
+    from graspkb.synthesis.formats.documents import schema
+
+    folder = importlib.resources.files("graspkb.synthesis.formats") / "schemas"
+    names = sorted(p.name for p in folder.iterdir())
+    assert names == ["execution_result.schema.json", "frame.schema.json",
+                     "grasp_list.schema.json"]
+    for name in ("grasp_list", "execution_result", "frame"):
+        Draft202012Validator.check_schema(schema(name))  # a valid draft 2020-12 schema
+    grasp_list, result = schema("grasp_list"), schema("execution_result")
+    for doc in (grasp_list, result):
+        assert doc["properties"]["task"]["enum"] == [None, *TASKS]
+        assert doc["properties"]["hand"]["enum"] == [None, *HANDS]
+        assert doc["$defs"]["region"]["enum"] == list(REGIONS)
+    entry = grasp_list["$defs"]["grasp"]["properties"]
+    assert entry["approach"]["enum"] == list(APPROACHES)

@@ -132,7 +132,7 @@ def test_a_write_failing_midway_leaves_the_old_file(cloud, tmp_path, capsys, mon
 def test_grasp_lists_and_frames_are_written_whole_or_not_at_all(tmp_path, monkeypatch):
     import numpy as np
 
-    from graspkb.synthesis.grasp_list import load_frame, save_frame
+    from graspkb.synthesis.formats.frame import load_frame, save_frame
 
     frame = tmp_path / "frame.json"
     save_frame(frame, np.eye(4))

@@ -11,7 +11,7 @@ import pytest
 from graspkb.kb import KnowledgeBase
 from graspkb.kb import constants as C
 from graspkb.kb.inference import kernel_outcomes, kernel_weights
-from graspkb.synthesis.grasp_list import synthesize
+from graspkb.synthesis.planning.query import synthesize
 from graspkb.synthesis.ranking import record_feedback
 from tests.synthesis.test_grasp_list import small_kb, two_part_object  # noqa: F401
 
@@ -327,7 +327,7 @@ def test_feedback_refuses_attempts_that_are_not_objects_and_unknown_versions(tmp
 
 def test_the_same_result_is_counted_once_unless_forced(tmp_path, capsys):
     from graspkb.synthesis.cli import main
-    from graspkb.synthesis.ranking import read_execution_result
+    from graspkb.synthesis.formats.result import read_execution_result
 
     kb_path = tmp_path / "kb.sqlite"
     KnowledgeBase.open(kb_path, create=True).close()

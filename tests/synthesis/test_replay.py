@@ -140,10 +140,11 @@ def test_an_older_result_replays_from_its_list_while_the_list_holds_its_grasps(e
 
 
 @pytest.mark.parametrize(("attempts", "message"), [
-    (["x"], ": attempts[0] must be an object with rank and grasp, got str"),
-    ([], " holds no attempts to replay"),
-    ([{"rank": "1", "grasp": "g3"}], ": attempts[0] has no rank >= 1 (got '1')"),
-    ([{"rank": 1}], ": attempts[0] (rank 1) names no grasp type"),
+    (["x"], ": attempts/0: must be an object, got 'x'"),
+    ([], ": attempts: must hold at least 1 items, got 0"),
+    ([{"rank": "1", "grasp": "g3"}], ": attempts/0/rank: must be an integer, got '1'"),
+    ([{"rank": 1}], ': attempts/0: lacks "grasp"'),
+    ([{"rank": 0, "grasp": "g3"}], ": attempts/0/rank: must be >= 1, got 0"),
 ])
 def test_a_malformed_result_is_one_line_exit_2(tmp_path, capsys, attempts, message):
     from graspkb.synthesis.cli import main
@@ -202,12 +203,12 @@ def test_an_older_result_replays_with_its_lists_hand(executed, monkeypatch):
 
 
 @pytest.mark.parametrize(("edit", "message"), [
-    ({"seed": True}, ': "seed" must be an integer >= 0, got True'),
-    ({"seed": 1.5}, ': "seed" must be an integer >= 0, got 1.5'),
-    ({"hand": "both"}, ": \"hand\": hand must be 'right' or 'left', got 'both'"),
-    ({"model": [1]}, ': "model" must be an object with a "parts" list, got list [1]'),
-    ({"model": {"parts": [1]}}, ': "model".parts[0] must be an object with region and '
-                                "superquadric, got 1"),
+    ({"seed": True}, ": seed: must be an integer, got true"),
+    ({"seed": -1}, ": seed: must be >= 0, got -1"),
+    ({"seed": 1.5}, ": seed: must be an integer, got 1.5"),
+    ({"hand": "both"}, ": hand: must be one of null, right, left, got 'both'"),
+    ({"model": [1]}, ": model: must be an object or null, got a list of 1"),
+    ({"model": {"parts": [1]}}, ": model/parts/0: must be an object, got 1"),
     ({"attempts.aperture": [1]}, ': grasp 1: "aperture" must be a number (m), got [1]'),
     ({"attempts.depth": {}}, ': grasp 1: "depth" must be a number (m), got {}'),
 ])
@@ -250,7 +251,7 @@ def test_a_cloud_result_replays_from_another_folder_and_says_when_its_cloud_is_g
     doc = json.loads((tmp_path / "result.json").read_text())
     (tmp_path / "zero.json").write_text(json.dumps({**doc, "scale": 0}))
     assert main(["replay", "../zero.json"]) == 2
-    assert '"scale" must be a number > 0, got 0' in capsys.readouterr().err
+    assert 'scale: must be > 0, got 0' in capsys.readouterr().err
     (tmp_path / "object.ply").rename(tmp_path / "moved.ply")
     assert main(["replay", "../result.json"]) == 2
     assert capsys.readouterr().err == (
