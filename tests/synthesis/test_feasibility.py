@@ -125,3 +125,28 @@ def test_batched_pose_check_words_each_pose_as_the_single_one():
     assert batched[0].endswith(" of 90 hand points) at the pre-grasp")
     assert batched[1] == "hand goes 1.4 cm below the table at the grasp"
     assert check_poses([], [], input_T_object) == []
+
+
+def test_the_rules_come_in_one_order_standing_reach_side_only_pose_aperture():
+    from graspkb.kb import constants as C
+    from graspkb.kb.vocabulary import GRASP_IDS
+    from graspkb.synthesis.feasibility import judge_grasps
+
+    side_only = GRASP_IDS.index(sorted(C.SIDE_ONLY_GRASPS)[0])
+    other = next(i for i, g in enumerate(GRASP_IDS) if g not in C.SIDE_ONLY_GRASPS)
+    below = "hand goes 1.0 cm below the table at the grasp"
+    v = judge_grasps(approach="top", region="top", vertical=False, width=5.0,
+                     pose_reason=below)
+    assert "limited to side approaches" in v.reason(side_only)   # rule 2 before 4-5
+    assert v.reason(other) == below                              # rules 4-5 before 3
+    assert not v.feasible.any()
+    v = judge_grasps(approach="top", region="middle", vertical=True, width=5.0,
+                     pose_reason=below, part_top=0.001)
+    assert v.reason(side_only).startswith("top approach to the middle part")  # rule 1 first
+    v = judge_grasps(approach="top", region="top", vertical=False, width=5.0,
+                     pose_reason=below, part_top=0.001)
+    assert "cannot reach its sides" in v.reason(side_only)       # rule 6 before 2
+    v = judge_grasps(approach="side", region="top", vertical=True, width=5.0,
+                     pose_reason=None)
+    assert "exceeds" in v.reason(other) and v.reason(side_only) is not None  # rule 3
+    assert not v.feasible.any()

@@ -462,3 +462,29 @@ def test_the_schemas_ship_with_the_package_and_their_vocabularies_are_the_kbs():
         assert doc["$defs"]["region"]["enum"] == list(REGIONS)
     entry = grasp_list["$defs"]["grasp"]["properties"]
     assert entry["approach"]["enum"] == list(APPROACHES)
+
+
+def test_the_planner_and_check_candidate_give_every_candidate_the_same_reason(small_kb):
+    # One rule order (feasibility.GraspVerdicts): each candidate of a query, feasible or
+    # discarded, gets from check_candidate the reason (or None) the planner gave it.
+    from graspkb.synthesis import feasibility as feas
+
+    model = two_part_object()
+    q = synthesize_query(model, small_kb)
+    fitted = {p.region: p for p in model.parts}
+    T = np.asarray(model.input_T_object, dtype=float)
+    up = T[:3, :3].T @ np.array([0.0, 0.0, 1.0])
+    kinds = set()
+    for c in [*q.candidates, *q.discarded]:
+        sq = fitted[c.part].superquadric
+        half = float(sq.scale[int(np.argmax(np.abs(sq.rotation.T @ up)))])
+        top = float(T[2, :3] @ np.asarray(sq.translation) + T[2, 3]) + half
+        reason = feas.check_candidate(
+            approach=c.approach, region=c.part, vertical=bool(model.vertical),
+            grasp_id=c.grasp, width=c.aperture, object_T_grasp=c.object_T_grasp,
+            object_T_pregrasp=c.object_T_pregrasp, input_T_object=T,
+            obstacles=[(r, p.superquadric) for r, p in fitted.items() if r != c.part],
+            part_top=top)
+        assert reason == c.reason, (c.grasp, c.part, c.approach)
+        kinds.add((c.reason or "feasible").split(" ")[0])
+    assert len(q.candidates) > 0 and len(kinds) >= 3  # feasible ones and two rules at least
