@@ -11,9 +11,9 @@ import pytest
 
 from graspkb.decomposition import save_cloud
 from graspkb.synthesis.cli import main
+from tests.synthesis.shapes import box, cylinder
 from tests.synthesis.test_cli_query import kb_path  # noqa: F401 (the fixture)
 from tests.synthesis.test_execution import _grasp_list, _top_grasp
-from tests.synthesis.test_grasp_list import box, cylinder
 from tests.synthesis.test_replay import _standing_box
 
 

@@ -11,7 +11,7 @@ import pytest
 from graspkb.decomposition import save_cloud
 from graspkb.kb import KnowledgeBase
 from graspkb.synthesis.cli import main
-from tests.synthesis.test_grasp_list import box, cylinder
+from tests.synthesis.shapes import box, cylinder
 
 
 def _cloud(tmp_path, name, sqs, lift):

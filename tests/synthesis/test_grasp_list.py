@@ -9,64 +9,14 @@ import pandas as pd
 import pytest
 from scipy.spatial.transform import Rotation
 
-from graspkb.decomposition.model import ObjectModel, Part
-from graspkb.decomposition.segmentation import Segmentation
-from graspkb.decomposition.superquadric import Superquadric
-from graspkb.kb import KnowledgeBase
+from graspkb.decomposition.model import Part
 from graspkb.kb import constants as C
 from graspkb.kb.constants import HAND_WRIST_TO_PALM as D
 from graspkb.synthesis.formats.frame import load_frame, save_frame
 from graspkb.synthesis.formats.grasp_list import read_grasp_list, write_grasp_list
 from graspkb.synthesis.planning.query import synthesize, synthesize_query
 from graspkb.synthesis.poses import paper_grasp_frame
-
-
-def make_model(parts: list[tuple[str, Superquadric]], world_centre, vertical=True,
-               n=200) -> ObjectModel:
-    """An ObjectModel from superquadrics given in the object frame (origin world_centre)."""
-    pts, idx, out_parts, start = [], [], [], 0
-    for k, (region, sq) in enumerate(parts):
-        p = sq.sample_surface(n, seed=k)
-        pts.append(p)
-        ind = np.arange(start, start + n)
-        idx.append(ind)
-        start += n
-        out_parts.append(Part(region, ind, sq, sq.primitive, True, None))
-    points = np.vstack(pts)
-    T = np.eye(4)
-    T[:3, 3] = world_centre
-    seg = Segmentation(tuple(r for r, _ in parts), tuple(idx), 2, 0.2, np.zeros(3),
-                       (0.0,), "major-axis", np.arange(start))
-    return ObjectModel(tuple(out_parts), points, T, vertical, 2, "axis", "major-axis", {},
-                       seg)
-
-
-def cylinder(r, half_h, centre):
-    return Superquadric(np.array([r, r, half_h]), (0.1, 1.0), np.asarray(centre, float))
-
-
-def box(a, centre, rotation=None):
-    return Superquadric(np.asarray(a, float), (0.1, 0.1), np.asarray(centre, float),
-                        np.eye(3) if rotation is None else rotation)
-
-
-@pytest.fixture
-def small_kb(tmp_path):
-    """Cylinder: g1 x8, g2 x2; box: g27 x5; cylinder chosen over box 9 times of 10."""
-    kb = KnowledgeBase.open(tmp_path / "kb.sqlite", create=True)
-    kb.add_counts("grasp_primitive_counts", pd.DataFrame(
-        {"primitive": ["cylinder", "cylinder", "box"], "grasp": ["g1", "g2", "g27"],
-         "count": [8, 2, 5]}))
-    kb.add_counts("pair_counts", pd.DataFrame(
-        {"primitive": ["cylinder", "box"], "other": ["box", "cylinder"], "count": [9, 1]}))
-    yield kb
-    kb.close()
-
-
-def two_part_object():
-    """Standing: a cylinder (r 3 cm, 10 cm tall) on a box (6 x 4 x 10 cm); centroid 10 cm up."""
-    return make_model([("top", cylinder(0.03, 0.05, [0, 0, 0.05])),
-                       ("bottom", box([0.03, 0.02, 0.05], [0, 0, -0.05]))], [0, 0, 0.1])
+from tests.synthesis.shapes import box, cylinder, make_model, two_part_object
 
 
 def test_ranking_follows_the_posteriors(small_kb):

@@ -13,7 +13,7 @@ from graspkb.kb import constants as C
 from graspkb.kb.inference import kernel_outcomes, kernel_weights
 from graspkb.synthesis.planning.query import synthesize
 from graspkb.synthesis.ranking import record_feedback
-from tests.synthesis.test_grasp_list import small_kb, two_part_object  # noqa: F401
+from tests.synthesis.shapes import two_part_object
 
 FEATURES = C.RANK_POOL_FEATURES
 
