@@ -12,7 +12,6 @@ import pytest
 from graspkb.decomposition import save_cloud
 from graspkb.synthesis.cli import main
 from tests.synthesis.shapes import box, cylinder
-from tests.synthesis.test_cli_query import kb_path  # noqa: F401 (the fixture)
 from tests.synthesis.test_execution import _grasp_list, _top_grasp
 from tests.synthesis.test_replay import _standing_box
 
@@ -25,7 +24,7 @@ def _cloud(path, sq, lift, n=3000):
 
 
 @pytest.fixture
-def queried(tmp_path, kb_path):  # noqa: F811
+def queried(tmp_path, kb_path):
     """A standing can (r 3.5 cm, 12 cm tall) and its grasp list."""
     can = _cloud(tmp_path / "can.ply", cylinder(0.035, 0.06, [0, 0, 0]), 0.06)
     grasps = tmp_path / "grasps.json"
@@ -87,7 +86,7 @@ def test_the_lists_cloud_rewritten_under_its_name_is_refused(queried, tmp_path, 
 
 
 def test_a_cloud_queried_in_millimetres_executes_at_its_scale(
-        tmp_path, kb_path, monkeypatch, capsys):  # noqa: F811 (the fixture)
+        tmp_path, kb_path, monkeypatch, capsys):
     pts = cylinder(0.035, 0.06, [0, 0, 0]).sample_surface(3000, seed=0) + [0.0, 0.0, 0.06]
     mm = save_cloud(tmp_path / "can_mm.ply", pts * 1000.0)
     grasps = tmp_path / "g.json"

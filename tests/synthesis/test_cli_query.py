@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 
 import numpy as np
-import pandas as pd
 import pytest
 
 from graspkb.decomposition import save_cloud
@@ -19,16 +18,6 @@ def _cloud(tmp_path, name, sqs, lift):
     pts[:, 2] += lift
     path = tmp_path / name
     save_cloud(path, pts)
-    return path
-
-
-@pytest.fixture
-def kb_path(tmp_path):
-    path = tmp_path / "kb.sqlite"
-    with KnowledgeBase.open(path, create=True) as kb:
-        kb.add_counts("grasp_primitive_counts", pd.DataFrame(
-            {"primitive": ["cylinder", "cylinder", "box"], "grasp": ["g1", "g2", "g27"],
-             "count": [8, 2, 5]}))
     return path
 
 
