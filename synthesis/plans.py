@@ -164,7 +164,7 @@ def _listed_points(data: dict[str, Any]) -> int | None:
     counts = [p.get("points") for p in object_parts(data.get("object"))]
     if not counts or any(n is None for n in counts):
         return None
-    return sum(counts)
+    return sum(int(n) for n in counts if n is not None)
 
 
 # ----------------------------------------------------------------------------- a query

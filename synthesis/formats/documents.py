@@ -73,7 +73,7 @@ def read_json(path: str | Path) -> Any:
 def schema(name: str) -> dict[str, Any]:
     """The JSON Schema of a format (``"grasp_list"``, ``"execution_result"``, ``"frame"``),
     as shipped in ``graspkb/synthesis/formats/schemas/<name>.schema.json``."""
-    text = resources.files(__package__).joinpath("schemas", f"{name}.schema.json")
+    text = resources.files(__package__) / "schemas" / f"{name}.schema.json"
     return json.loads(text.read_text(encoding="utf-8"))
 
 

@@ -188,13 +188,13 @@ def _placed_poses(scene: Scene, sq: Any, half_height: float, hand: str) -> list[
                             view=scene.view, eps=sq.eps):
         G, P, lift = pose.object_T_grasp, pose.object_T_pregrasp, 0.0
         if pose.approach == "side":
-            lift = feas.table_lift(G, P, scene.input_T_object,
-                                   C.TABLE_LIFT_MAX_FRACTION * half_height)
-            if lift:
+            raised = feas.table_lift(G, P, scene.input_T_object,
+                                     C.TABLE_LIFT_MAX_FRACTION * half_height)
+            if raised:
                 G, P = G.copy(), P.copy()
-                G[:3, 3] += lift * scene.up
-                P[:3, 3] += lift * scene.up
-            lift = lift or 0.0
+                G[:3, 3] += raised * scene.up
+                P[:3, 3] += raised * scene.up
+            lift = raised or 0.0
         placed.append((pose, G, P, lift))
     return placed
 

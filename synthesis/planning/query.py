@@ -64,7 +64,8 @@ class LazyList(Sequence):
     """A list built from ``items`` by ``make`` on first access."""
 
     def __init__(self, items: list, make: Any):
-        self._items, self._make, self._list = items, make, None
+        self._items, self._make = items, make
+        self._list: list | None = None
 
     def _built(self) -> list:
         if self._list is None:
@@ -342,4 +343,4 @@ def synthesize(
     """
     q = synthesize_query(points_or_model, kb, task, hand, top_k, method, view=view,
                          random_state=random_state)
-    return q.candidates + (q.discarded if explain else [])
+    return q.candidates + (list(q.discarded) if explain else [])
