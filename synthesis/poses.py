@@ -99,6 +99,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -361,91 +362,145 @@ def grasp_poses(
     list of HandPose
         Top first, then the side variants (the hand's side, then front).
     """
-    R = check_rotation(rotation)
-    a = np.asarray(scale, dtype=np.float64)
-    if a.shape != (3,) or not np.all(np.isfinite(a)) or np.any(a <= 0.0):
-        raise ValueError(f"scale must be three positive lengths in metres, got {a.tolist()}")
-    c = _check_vector(centre, "centre")
-    check_hand(hand)
+    frame = _PartFrame.build(rotation, scale, centre, hand=hand, up=up, view=view,
+                             symmetric=symmetric, eps=eps, wrist_to_palm=wrist_to_palm,
+                             pregrasp_distance=pregrasp_distance)
     for name in approaches:
         if name not in _APPROACHES:
             raise ValueError(f"approach must be 'top' or 'side', got {name!r}")
-    up_v = _unit(_check_vector(up, "up"), "up")
-    fwd = _check_vector(view, "view")
-    fwd = _unit(fwd - (fwd @ up_v) * up_v, "view (horizontal part)")
-    right = _cross(fwd, up_v)  # the robot's right: +x view, z up -> -y
-    side_dir = right if hand == "right" else -right
-    d = _check_positive(wrist_to_palm, "wrist_to_palm")
-    back = _check_positive(pregrasp_distance, "pregrasp_distance")
-
-    k_up = int(np.argmax(np.abs(R.T @ up_v)))
-    u = R[:, k_up] * (1.0 if R[:, k_up] @ up_v >= 0.0 else -1.0)
-    # The paper's local x and y, ordered so that a_x <= a_y: the hand spans the thinner side.
-    lateral = sorted((k for k in range(3) if k != k_up), key=lambda k: (a[k], k))
-    if symmetric is None:
-        la, lb = a[lateral[0]], a[lateral[1]]
-        symmetric = bool(max(la, lb) / min(la, lb) <= SCALE_ALIKE_RATIO)
-
-    # With the exponents the poses are snapped to the world (module docstring): U is the
-    # world's up, the part's axes are projected on the horizontal plane, and the distances
-    # are read off the superquadric surface along the rays from its centre.
-    world = eps is not None
-    U = up_v if world else u
-    round_section = False
-    if world and symmetric and k_up == 2:
-        e2 = float(np.asarray(eps, dtype=np.float64)[1])
-        round_section = C.ROUND_SECTION_E2[0] <= e2 <= C.ROUND_SECTION_E2[1]
-
-    def span(direction: NDArray, k: int | None) -> float:
-        """Centre-to-surface distance along a unit direction (object frame)."""
-        if not world:
-            return float(a[k])  # along the part's own axis k
-        from graspkb.decomposition.superquadric import inside_outside
-
-        F = float(inside_outside((R.T @ direction)[None, :], a, eps)[0])
-        return F ** (-float(np.asarray(eps, dtype=np.float64)[0]) / 2.0)  # F homogeneous
-
-    def flat(v: NDArray) -> NDArray:
-        return _unit(v - (v @ U) * U, "direction")
-
-    def toward(v: NDArray, target: NDArray) -> NDArray:
-        return v if v @ target >= -1e-9 else -v
-
-    axes = {k: (flat(R[:, k]) if world else R[:, k]) for k in lateral}
-
-    def make(approach: str, variant: str | None, w: NDArray, depth: float, f: NDArray,
-             width: float) -> HandPose:
-        palm = c + depth * w  # palm centre on the surface along the approach axis
-        T = object_T_hand_from_axes(palm, -w, f, d)
-        P = T.copy()
-        P[:3, 3] += back * w  # backed off along the approach axis, away from the part
-        return HandPose(approach, variant, T, P, -w, float(depth), float(width))
-
     poses: list[HandPose] = []
     if "top" in approaches:
-        # Fingers along the part's x (its thinner lateral side), away from the robot.
-        f = flat(fwd) if round_section else toward(axes[lateral[0]], fwd)
-        poses.append(make("top", None, U, span(U, k_up), f, 2.0 * span(f, lateral[0])))
+        poses.append(frame.top_pose())
     if "side" in approaches:
+        poses += frame.side_poses()
+    return poses
+
+
+@dataclass(frozen=True)
+class _PartFrame:
+    """One part's axes for :func:`grasp_poses`, in the object frame: the part's rotation
+    ``R``, half-extents ``a`` (m) and centre ``c`` (m); the world's up, the robot's forward
+    (horizontal) and the hand's side; the part's up axis ``k_up`` and its two lateral axes
+    (thinner first); ``U`` the approach-from-above axis (the world's up when snapped, the
+    part's own up otherwise) and ``axes`` the lateral directions the side poses use."""
+
+    R: NDArray[np.float64]
+    a: NDArray[np.float64]
+    c: NDArray[np.float64]
+    hand: str
+    fwd: NDArray[np.float64]
+    side_dir: NDArray[np.float64]
+    k_up: int
+    lateral: list[int]
+    symmetric: bool
+    world: bool
+    U: NDArray[np.float64]
+    round_section: bool
+    eps: Any
+    axes: dict[int, NDArray[np.float64]]
+    wrist_to_palm: float
+    back: float
+
+    @classmethod
+    def build(cls, rotation: ArrayLike, scale: ArrayLike, centre: ArrayLike, *, hand: str,
+              up: ArrayLike, view: ArrayLike, symmetric: bool | None, eps: ArrayLike | None,
+              wrist_to_palm: float, pregrasp_distance: float) -> _PartFrame:
+        """The frame of :func:`grasp_poses`'s arguments, checked."""
+        R = check_rotation(rotation)
+        a = np.asarray(scale, dtype=np.float64)
+        if a.shape != (3,) or not np.all(np.isfinite(a)) or np.any(a <= 0.0):
+            raise ValueError(f"scale must be three positive lengths in metres, got "
+                             f"{a.tolist()}")
+        c = _check_vector(centre, "centre")
+        check_hand(hand)
+        up_v = _unit(_check_vector(up, "up"), "up")
+        fwd = _check_vector(view, "view")
+        fwd = _unit(fwd - (fwd @ up_v) * up_v, "view (horizontal part)")
+        right = _cross(fwd, up_v)  # the robot's right: +x view, z up -> -y
+        d = _check_positive(wrist_to_palm, "wrist_to_palm")
+        back = _check_positive(pregrasp_distance, "pregrasp_distance")
+        k_up = int(np.argmax(np.abs(R.T @ up_v)))
+        u = R[:, k_up] * (1.0 if R[:, k_up] @ up_v >= 0.0 else -1.0)
+        # The paper's local x and y, ordered so that a_x <= a_y: the hand spans the
+        # thinner side.
+        lateral = sorted((k for k in range(3) if k != k_up), key=lambda k: (a[k], k))
+        if symmetric is None:
+            la, lb = a[lateral[0]], a[lateral[1]]
+            symmetric = bool(max(la, lb) / min(la, lb) <= SCALE_ALIKE_RATIO)
+        # With the exponents the poses are snapped to the world (module docstring): U is
+        # the world's up, the part's axes are projected on the horizontal plane, and the
+        # distances are read off the superquadric surface along the rays from its centre.
+        world = eps is not None
+        U = up_v if world else u
+        round_section = False
+        if world and symmetric and k_up == 2:
+            e2 = float(np.asarray(eps, dtype=np.float64)[1])
+            round_section = C.ROUND_SECTION_E2[0] <= e2 <= C.ROUND_SECTION_E2[1]
+        axes = {k: (_unit(R[:, k] - (R[:, k] @ U) * U, "direction") if world else R[:, k])
+                for k in lateral}
+        return cls(R, a, c, hand, fwd, right if hand == "right" else -right, k_up, lateral,
+                   symmetric, world, U, round_section, eps, axes, d, back)
+
+    def span(self, direction: NDArray, k: int | None) -> float:
+        """Centre-to-surface distance along a unit direction (object frame, m)."""
+        if not self.world:
+            return float(self.a[k])  # along the part's own axis k
+        from graspkb.decomposition.superquadric import inside_outside
+
+        F = float(inside_outside((self.R.T @ direction)[None, :], self.a, self.eps)[0])
+        return F ** (-float(np.asarray(self.eps, dtype=np.float64)[0]) / 2.0)  # homogeneous
+
+    def flat(self, v: NDArray) -> NDArray:
+        """``v`` projected on the plane across ``U``, unit."""
+        return _unit(v - (v @ self.U) * self.U, "direction")
+
+    def pose(self, approach: str, variant: str | None, w: NDArray, depth: float,
+             f: NDArray, width: float) -> HandPose:
+        """The hand pose approaching along ``-w`` with the fingers along ``f``: the palm
+        centre ``depth`` (m) from the centre along ``w``, the pre-grasp backed off along
+        ``w``, away from the part."""
+        T = object_T_hand_from_axes(self.c + depth * w, -w, f, self.wrist_to_palm)
+        P = T.copy()
+        P[:3, 3] += self.back * w
+        return HandPose(approach, variant, T, P, -w, float(depth), float(width))
+
+    def top_pose(self) -> HandPose:
+        """From above, the fingers along the part's thinner lateral side (away from the
+        robot)."""
+        f = self.flat(self.fwd) if self.round_section else _toward(self.axes[self.lateral[0]],
+                                                                   self.fwd)
+        return self.pose("top", None, self.U, self.span(self.U, self.k_up), f,
+                         2.0 * self.span(f, self.lateral[0]))
+
+    def side_poses(self) -> list[HandPose]:
+        """From the side, thumb up: the hand's side (and the robot's front when the part
+        is symmetric)."""
+        lateral, side_dir, fwd = self.lateral, self.side_dir, self.fwd
         chosen: list[tuple[NDArray, int | None]] = []
-        if round_section:  # any lateral direction is a face: exactly the robot's
-            chosen = [(flat(side_dir), None), (flat(-fwd), None)]
-        elif symmetric:  # the faces closest to the hand's side and to the robot
+        if self.round_section:  # any lateral direction is a face: exactly the robot's
+            chosen = [(self.flat(side_dir), None), (self.flat(-fwd), None)]
+        elif self.symmetric:  # the faces closest to the hand's side and to the robot
             for target in (side_dir, -fwd):
-                k = max(lateral, key=lambda k: abs(axes[k] @ target))
-                w = toward(axes[k], target)
+                k = max(lateral, key=lambda k: abs(self.axes[k] @ target))
+                w = _toward(self.axes[k], target)
                 if not any(np.allclose(w, v) for v, _ in chosen):
                     chosen.append((w, k))
         else:
             # Eq. 33 approaches along the local y (the longer lateral axis), signed towards
             # the robot's half space on the hand's side.
-            chosen = [(toward(axes[lateral[1]], side_dir - fwd), lateral[1])]
+            chosen = [(_toward(self.axes[lateral[1]], side_dir - fwd), lateral[1])]
+        poses = []
         for w, k_w in chosen:
             k_f = None if k_w is None else (lateral[0] if k_w == lateral[1] else lateral[1])
-            f = _cross(U, w) if hand == "right" else _cross(w, U)  # thumb up
-            poses.append(make("side", _variant(w, side_dir, fwd, hand), w, span(w, k_w), f,
-                              2.0 * span(f, k_f)))
-    return poses
+            f = _cross(self.U, w) if self.hand == "right" else _cross(w, self.U)  # thumb up
+            poses.append(self.pose("side", _variant(w, side_dir, fwd, self.hand), w,
+                                   self.span(w, k_w), f, 2.0 * self.span(f, k_f)))
+        return poses
+
+
+def _toward(v: NDArray, target: NDArray) -> NDArray:
+    """``v`` or ``-v``, whichever points to ``target``'s side."""
+    return v if v @ target >= -1e-9 else -v
 
 
 def _variant(w: NDArray, side_dir: NDArray, fwd: NDArray, hand: str) -> str:

@@ -200,8 +200,21 @@ def _placed_poses(scene: Scene, sq: Any, half_height: float, hand: str) -> list[
 
 
 def score_part(scene: Scene, part: Any, fitted: Sequence[Any]) -> list[PoseScore]:
-    """Every hand pose of ``part`` (one of the query's ``fitted`` parts, the others its
-    obstacles), judged and scored for all 33 grasp types."""
+    """Every hand pose of ``part``, judged and scored for all 33 grasp types.
+
+    Parameters
+    ----------
+    scene : Scene
+    part : decomposition.Part
+        One of ``fitted``, with its superquadric (object frame, m).
+    fitted : sequence of decomposition.Part
+        The query's fitted parts; the others are ``part``'s obstacles (rule 5).
+
+    Returns
+    -------
+    list of PoseScore
+        One per pose of :func:`synthesis.poses.grasp_poses`, in its order.
+    """
     frame = _part_frame(scene, part, fitted)
     hand, T_io = scene.hand, scene.input_T_object
     placed = _placed_poses(scene, part.superquadric, frame.half_height, hand)
@@ -242,8 +255,17 @@ def _rank_pool_weight(scene: Scene, primitive: str, approach: str,
 
 
 def candidate(score: PoseScore, index: int, rank: int | None) -> GraspCandidate:
-    """The candidate of grasp type ``GRASP_IDS[index]`` at the pose of ``score`` (``rank``
-    None: a discarded one, with its first failing rule's reason)."""
+    """The candidate of one grasp type at one pose.
+
+    Parameters
+    ----------
+    score : PoseScore
+    index : int
+        The grasp type, ``GRASP_IDS[index]``.
+    rank : int or None
+        1 = best; None for a discarded candidate (then with its first failing rule's
+        reason, :meth:`synthesis.feasibility.GraspVerdicts.reason`).
+    """
     gid = GRASP_IDS[index]
     pose = score.pose
     reason = score.verdicts.reason(index)

@@ -266,7 +266,20 @@ def infer(kb: Any, model: Any, fitted: Sequence[Any], task: str | None) -> Infer
     """Step 3 (``getGraspList``): the graspable-part posterior (Eq. 23 from the pair
     table; with a task Eq. 28, the Eq. 23 posterior as its prior, as
     :meth:`kb.KnowledgeBase.infer`), each part's grasp-type posterior (Eq. 30) and the
-    object identity (Eq. 32) of the ``fitted`` parts of ``model``."""
+    object identity (Eq. 32).
+
+    Parameters
+    ----------
+    kb : kb.KnowledgeBase
+    model : decomposition.ObjectModel
+    fitted : sequence of decomposition.Part
+        The parts of ``model`` with a superquadric.
+    task : str or None
+
+    Returns
+    -------
+    Inference
+    """
     primitives = [p.primitive for p in fitted]
     regions = [p.region for p in fitted]
     objects, identity = _identity(kb, primitives, regions)
@@ -289,6 +302,22 @@ def rank(scores: Sequence[PoseScore], regions: Sequence[str], hand: str,
     Ties: the parts' order (``regions``), top before side, the hand's side before the
     front (Section 5.2.1 names "the right side of the object or its frontal side" in
     that order), then the grasp id.
+
+    Parameters
+    ----------
+    scores : sequence of PoseScore
+        Every pose of every part (:func:`.candidates.score_part`).
+    regions : sequence of str
+        The fitted parts' regions, in the model's order.
+    hand : {"right", "left"}
+    top_k : int or None
+
+    Returns
+    -------
+    ranked : list of GraspCandidate
+        Feasible, ranks 1, 2, ...
+    discarded : LazyList of GraspCandidate
+        Infeasible, best score first, each with its reason.
     """
     order = {r: i for i, r in enumerate(regions)}
     variant_order = {None: 0, hand: 1, "front": 2}

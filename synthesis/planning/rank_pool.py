@@ -20,8 +20,21 @@ __all__ = ["hand_outcomes", "kernel_counts", "rank_pool_trials"]
 
 def hand_outcomes(kb: Any, task: str | None, hand: str
                   ) -> dict[tuple[str, str, str], tuple[float, float]]:
-    """The counted rank pool of one task for ``hand``: ``(primitive, grasp, approach) ->
-    (successes, failures)``, the other hand's counts added at ``RANK_POOL_OTHER_HAND``."""
+    """The counted rank pool of one task for ``hand``.
+
+    Parameters
+    ----------
+    kb : kb.KnowledgeBase
+    task : str or None
+        None: the task-free context.
+    hand : {"right", "left"}
+
+    Returns
+    -------
+    dict
+        ``(primitive, grasp, approach) -> (successes, failures)``, the other hand's counts
+        added at :data:`kb.constants.RANK_POOL_OTHER_HAND`.
+    """
     other = "left" if hand == "right" else "right"
     out = {k: (float(s), float(f)) for k, (s, f) in kb.outcome_table(task, hand).items()}
     w = C.RANK_POOL_OTHER_HAND
@@ -32,7 +45,16 @@ def hand_outcomes(kb: Any, task: str | None, hand: str
 
 
 def rank_pool_trials(kb: Any) -> dict[str, NDArray] | None:
-    """The KB's executed trials, with the grasp index of each (None when it has none)."""
+    """The KB's executed trials, with the grasp index of each.
+
+    Returns
+    -------
+    dict or None
+        ``kb.rank_pool_trials()`` (arrays of length n: ``features`` (n, 5) in metres,
+        ``success``, ``primitive``, ``approach``, ``task``, ``hand``, ``grasp``) plus
+        ``grasp_index``, shape (n,), into :data:`kb.vocabulary.GRASP_IDS`; None when the
+        KB holds no trials.
+    """
     get = getattr(kb, "rank_pool_trials", None)
     trials = get() if get is not None else None
     if trials is None or len(trials["success"]) == 0:
@@ -44,9 +66,26 @@ def rank_pool_trials(kb: Any) -> dict[str, NDArray] | None:
 def kernel_counts(trials: dict[str, NDArray] | None, features: Mapping[str, float],
                   primitive: str, approach: str, task: str | None,
                   cache: dict | None = None, hand: str = "right") -> tuple[NDArray, NDArray]:
-    """Kernel-weighted successes and failures (33,) per grasp type at one pose's context
-    (rank pool, core Section 5.2.1; :func:`kb.inference.kernel_outcomes`). ``cache`` keeps
-    the trial selection and weights of each (primitive, approach) within a query."""
+    """Kernel-weighted successes and failures per grasp type at one pose's context (rank
+    pool, core Section 5.2.1; :func:`kb.inference.kernel_outcomes`).
+
+    Parameters
+    ----------
+    trials : dict or None
+        :func:`rank_pool_trials`.
+    features : mapping
+        The pose's context, :data:`kb.constants.RANK_POOL_FEATURES` (m).
+    primitive, approach : str
+    task : str or None
+    cache : dict, optional
+        Keeps the trial selection and weights of each (primitive, approach) within a query.
+    hand : {"right", "left"}
+
+    Returns
+    -------
+    successes, failures : ndarray, shape (33,)
+        In the order of :data:`kb.vocabulary.GRASP_IDS` (zeros without trials).
+    """
     n = len(GRASP_IDS)
     if trials is None:
         return np.zeros(n), np.zeros(n)
