@@ -38,7 +38,7 @@ def plot_query(q: Any, path: str | Path, top_k: int = 5, axis_length: float = 0.
 
     Parameters
     ----------
-    q : synthesis.grasp_list.GraspQuery
+    q : synthesis.planning.query.GraspQuery
     path : str or Path
         Image file (format from the suffix: .png, .pdf, .svg).
     top_k : int

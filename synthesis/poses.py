@@ -72,7 +72,7 @@ perpendicular to the up axis with the thumb up, so a power wrap closes around a 
 part. With ``R_sq = I`` and ``a1 <= a2`` these reproduce Eq. 33 and the consistent Eq. 34
 (tests check it).
 
-Snapped to the world (what :func:`synthesis.grasp_list.synthesize` uses, given the part's
+Snapped to the world (what :func:`synthesis.planning.query.synthesize` uses, given the part's
 exponents): a fit from a partial, noisy view is often tilted by tens of degrees, and a hand
 approaching along a tilted "up" axis with straight open fingers would dive into the table
 (and is not the palm-down top grasp). So u is replaced by the world's up, the lateral axes

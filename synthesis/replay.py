@@ -245,7 +245,7 @@ def replay_result(
 
     The files the result names (its object, its grasp list) are looked for in the
     result's folder only, and a name leading out of it is refused, unless
-    ``allow_outside`` (:func:`synthesis.grasp_list.document_path`).
+    ``allow_outside`` (:func:`synthesis.formats.documents.document_path`).
 
     Raises
     ------
@@ -366,7 +366,7 @@ def _grasp_list_of(doc: dict[str, Any], path: Path, allow_outside: bool = False
                    ) -> tuple[Path, dict[str, Any]]:
     """The grasp list an execution result names (in the result's folder, anywhere with
     ``allow_outside``), read."""
-    from graspkb.synthesis.grasp_list import read_grasp_list
+    from graspkb.synthesis.formats.grasp_list import read_grasp_list
 
     grasps_path = document_path(doc["grasps"], path, allow_outside=allow_outside,
                                 what="grasp list")
