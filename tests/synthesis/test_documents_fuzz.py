@@ -259,3 +259,26 @@ def test_a_grasp_list_with_a_number_beyond_float_range_is_one_line(documents, tm
     err = capsys.readouterr().err
     assert err == (f"graspkb: error: {path}: grasps[0] (rank {10 ** 400}): int too large to "
                    "convert to float\n")
+
+
+def test_a_schema_error_is_one_short_line_naming_the_file_and_the_field():
+    from graspkb.synthesis.formats.documents import validate
+
+    frame = {"graspkb": "frame", "version": 1, "world_T_input": np.eye(4).tolist()}
+    validate(frame, "frame", "f.json")  # the valid one passes
+    with pytest.raises(ValueError) as exc:
+        validate({**frame, "plane": "y" * 5000}, "frame", "f.json")
+    # the value cut to 40 characters: its quote, 36 of its letters and "..."
+    assert str(exc.value) == "f.json: plane: must be a list or null, got '" + "y" * 36 + "..."
+    with pytest.raises(ValueError, match=r"^f\.json: world_T_input: must hold at least 4 "
+                                         r"items, got 3$"):
+        validate({**frame, "world_T_input": [[1.0] * 4] * 3}, "frame", "f.json")
+    with pytest.raises(ValueError, match=r"^f\.json: world_T_input/2/1: must be a number, "
+                                         r"got an object$"):  # a container is not echoed
+        validate({**frame, "world_T_input": [[1.0] * 4, [1.0] * 4,
+                                             [1.0, {"big": list(range(10 ** 4))}, 1.0, 1.0],
+                                             [1.0] * 4]}, "frame", "f.json")
+    with pytest.raises(ValueError, match=r'^f\.json: lacks "world_T_input"$'):
+        validate({"graspkb": "frame", "version": 1}, "frame", "f.json")
+    with pytest.raises(ValueError, match=r'^f\.json: version: must be 1, got 2$'):
+        validate({**frame, "version": 2}, "frame", "f.json")
