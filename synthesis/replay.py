@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import logging
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -143,6 +144,54 @@ def _object_body(p: Any, client: int, model_path: Path | None) -> int | None:
     return p.createMultiBody(0.0, -1, visual, physicsClientId=client)
 
 
+_POSE_COLUMNS = ("x", "y", "z", "roll", "pitch", "yaw")  # of a log's wrist_* and object_*
+
+
+@dataclass
+class _LogScene:
+    """The pybullet scene of a log replay: the hand's body and joints, the object's body
+    (None without a model) and the recorder."""
+
+    p: Any
+    client: int
+    uid: int
+    joint_ids: list[int]
+    body: int | None
+    recorder: Any
+
+    @classmethod
+    def load(cls, p: Any, client: int, model: HandModel, model_path: Path | None,
+             recorder: Any) -> _LogScene:
+        """The hand ``model``'s URDF and the object's model file loaded into ``client``."""
+        from graspkb.synthesis.urdf import write_hand_urdf
+
+        uid = p.loadURDF(str(write_hand_urdf(model.side)), useFixedBase=True,
+                         physicsClientId=client)
+        names = {p.getJointInfo(uid, i, physicsClientId=client)[1].decode(): i
+                 for i in range(p.getNumJoints(uid, physicsClientId=client))}
+        return cls(p, client, uid, [names[n] for n in model.joint_names],
+                   _object_body(p, client, model_path), recorder)
+
+    def show(self, k: int, q: NDArray, tracker_T_wrist: NDArray, row: Any) -> None:
+        """Frame ``k``: the hand at ``tracker_T_wrist`` (4, 4) with joints ``q`` (rad),
+        the object at the row's logged pose, captured."""
+        from graspkb.synthesis.execution import _pos_quat
+
+        p, client = self.p, self.client
+        pos, quat = _pos_quat(tracker_T_wrist)
+        p.resetBasePositionAndOrientation(self.uid, pos, quat, physicsClientId=client)
+        for jid, value in zip(self.joint_ids, q, strict=True):
+            p.resetJointState(self.uid, jid, float(value), physicsClientId=client)
+        if self.body is not None:
+            obj_pose = _pose(*(float(row[f"object_{a}"]) for a in _POSE_COLUMNS))
+            opos, oquat = _pos_quat(obj_pose)
+            p.resetBasePositionAndOrientation(self.body, opos, oquat, physicsClientId=client)
+            self.recorder.target = obj_pose[:3, 3]
+        else:
+            self.recorder.target = tracker_T_wrist[:3, 3]
+        self.recorder.capture(p, client, k)
+
+
 def replay_log(
     log_path: str | Path,
     trial: str,
@@ -176,8 +225,7 @@ def replay_log(
         ``frames`` replayed, fingertip ``mean_error`` and ``max_error`` (m), ``q`` the
         retargeted joint trajectory (frames, n).
     """
-    from graspkb.synthesis.execution import Recorder, _connect, _pos_quat
-    from graspkb.synthesis.urdf import write_hand_urdf
+    from graspkb.synthesis.execution import Recorder, _connect
 
     path = Path(log_path)
     if not path.exists():
@@ -188,34 +236,18 @@ def replay_log(
     recorder = record if isinstance(record, Recorder) else Recorder(record, every=1)
     errors, qs = [], []
     try:
-        uid = p.loadURDF(str(write_hand_urdf(hand)), useFixedBase=True, physicsClientId=client)
-        names = {p.getJointInfo(uid, i, physicsClientId=client)[1].decode(): i
-                 for i in range(p.getNumJoints(uid, physicsClientId=client))}
-        joint_ids = [names[n] for n in model.joint_names]
-        body = _object_body(p, client, _model_file(path, str(rows["object"].iloc[0])))
+        scene = _LogScene.load(p, client, model, _model_file(path, str(rows["object"].iloc[0])),
+                               recorder)
         q = model.neutral_posture()
         for k, (_, r) in enumerate(rows.iloc[::max(int(every), 1)].iterrows()):
-            tracker_T_wrist = _pose(*(float(r[f"wrist_{a}"]) for a in
-                                      ("x", "y", "z", "roll", "pitch", "yaw")))
+            tracker_T_wrist = _pose(*(float(r[f"wrist_{a}"]) for a in _POSE_COLUMNS))
             tips = np.array([[r[f"{f}_x"], r[f"{f}_y"], r[f"{f}_z"], 1.0] for f in FINGERS],
                             dtype=np.float64)
             hand_tips = (np.linalg.inv(tracker_T_wrist) @ tips.T).T[:, :3]
             q, err = retarget(model, hand_tips, q)
             qs.append(q)
             errors.append(err)
-            pos, quat = _pos_quat(tracker_T_wrist)
-            p.resetBasePositionAndOrientation(uid, pos, quat, physicsClientId=client)
-            for jid, value in zip(joint_ids, q, strict=True):
-                p.resetJointState(uid, jid, float(value), physicsClientId=client)
-            if body is not None:
-                obj_pose = _pose(*(float(r[f"object_{a}"]) for a in
-                                   ("x", "y", "z", "roll", "pitch", "yaw")))
-                opos, oquat = _pos_quat(obj_pose)
-                p.resetBasePositionAndOrientation(body, opos, oquat, physicsClientId=client)
-                recorder.target = obj_pose[:3, 3]
-            else:
-                recorder.target = tracker_T_wrist[:3, 3]
-            recorder.capture(p, client, k)
+            scene.show(k, q, tracker_T_wrist, r)
     finally:
         p.disconnect(client)
     recorder.write()

@@ -20,6 +20,9 @@ def _bounds(text: str) -> tuple[float, ...]:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add this group's subcommands to ``subparsers`` (the contract of
+    :mod:`synthesis.cli`). One argparse declaration per option: the length is the
+    options', each a few lines with its help text."""
     info = subparsers.add_parser(
         "info", help="point count, bounding box, extents, colour and unit guess of a cloud",
         description="Print the point count, bounding box, extents, whether colour is present "

@@ -25,6 +25,9 @@ def _names(text: str) -> list[str]:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add this group's subcommands to ``subparsers`` (the contract of
+    :mod:`synthesis.cli`). One argparse declaration per option: the length is the
+    options', each a few lines with its help text."""
     parser = subparsers.add_parser(
         "datasets", help="everyday objects, simulated clouds and demonstrations, default KB",
         description="Bundled everyday objects with ground-truth parts, a virtual Kinect, "

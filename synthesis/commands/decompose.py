@@ -10,6 +10,9 @@ __all__ = ["register", "run_decompose"]
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add this group's subcommands to ``subparsers`` (the contract of
+    :mod:`synthesis.cli`). One argparse declaration per option: the length is the
+    options', each a few lines with its help text."""
     p = subparsers.add_parser(
         "decompose", help="segment a cloud into top/middle/bottom parts with superquadrics",
         description="Decompose an object cloud (world frame, z up, table removed): segment it "

@@ -15,6 +15,9 @@ def _kb_arg(text: str | None) -> str | None:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add this group's subcommands to ``subparsers`` (the contract of
+    :mod:`synthesis.cli`). One argparse declaration per option: the length is the
+    options', each a few lines with its help text."""
     learn = subparsers.add_parser(
         "learn", help="learn knowledge-base tables from demonstration logs",
         description="Read demonstration logs (CSV or Parquet, one row per tracker frame), "

@@ -12,6 +12,9 @@ from graspkb.synthesis.errors import EXIT_NO_RESULT, EXIT_OK
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add this group's subcommands to ``subparsers`` (the contract of
+    :mod:`synthesis.cli`). One argparse declaration per option: the length is the
+    options', each a few lines with its help text."""
     p = subparsers.add_parser(
         "query", help="ranked grasp list (grasp type, part, top/side hand poses) for a cloud",
         description="Decompose an object cloud, infer graspable parts and grasp types from "

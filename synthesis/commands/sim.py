@@ -26,6 +26,9 @@ _RECORD_HELP = ("write the attempts as a GIF (OUT.gif), as PNG frames in a folde
 
 
 def register(subparsers: Any) -> None:
+    """Add this group's subcommands to ``subparsers`` (the contract of
+    :mod:`synthesis.cli`). One argparse declaration per option: the length is the
+    options', each a few lines with its help text."""
     ex = subparsers.add_parser(
         "execute", help="execute ranked grasps with the simulated hand (pybullet)",
         description="Execute a grasp list on an object in pybullet: approach, close with "
