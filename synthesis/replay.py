@@ -12,23 +12,19 @@
 from __future__ import annotations
 
 import logging
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from graspkb.kb.vocabulary import FINGERS
-from graspkb.synthesis.grasp_list import (
-    _is_count,
-    _is_positive,
-    check_depth,
-    document_errors,
-    document_path,
-)
+from graspkb.synthesis.formats.documents import document_errors, document_path
+from graspkb.synthesis.formats.result import check_replayable, read_result
 from graspkb.synthesis.hand import HandModel
 
-__all__ = ["read_result", "replay_log", "replay_result", "retarget"]
+__all__ = ["ReplayPlan", "replay_log", "replay_plan", "replay_result", "retarget"]
 
 log = logging.getLogger(__name__)
 
@@ -148,6 +144,54 @@ def _object_body(p: Any, client: int, model_path: Path | None) -> int | None:
     return p.createMultiBody(0.0, -1, visual, physicsClientId=client)
 
 
+_POSE_COLUMNS = ("x", "y", "z", "roll", "pitch", "yaw")  # of a log's wrist_* and object_*
+
+
+@dataclass
+class _LogScene:
+    """The pybullet scene of a log replay: the hand's body and joints, the object's body
+    (None without a model) and the recorder."""
+
+    p: Any
+    client: int
+    uid: int
+    joint_ids: list[int]
+    body: int | None
+    recorder: Any
+
+    @classmethod
+    def load(cls, p: Any, client: int, model: HandModel, model_path: Path | None,
+             recorder: Any) -> _LogScene:
+        """The hand ``model``'s URDF and the object's model file loaded into ``client``."""
+        from graspkb.synthesis.urdf import write_hand_urdf
+
+        uid = p.loadURDF(str(write_hand_urdf(model.side)), useFixedBase=True,
+                         physicsClientId=client)
+        names = {p.getJointInfo(uid, i, physicsClientId=client)[1].decode(): i
+                 for i in range(p.getNumJoints(uid, physicsClientId=client))}
+        return cls(p, client, uid, [names[n] for n in model.joint_names],
+                   _object_body(p, client, model_path), recorder)
+
+    def show(self, k: int, q: NDArray, tracker_T_wrist: NDArray, row: Any) -> None:
+        """Frame ``k``: the hand at ``tracker_T_wrist`` (4, 4) with joints ``q`` (rad),
+        the object at the row's logged pose, captured."""
+        from graspkb.synthesis.execution import _pos_quat
+
+        p, client = self.p, self.client
+        pos, quat = _pos_quat(tracker_T_wrist)
+        p.resetBasePositionAndOrientation(self.uid, pos, quat, physicsClientId=client)
+        for jid, value in zip(self.joint_ids, q, strict=True):
+            p.resetJointState(self.uid, jid, float(value), physicsClientId=client)
+        if self.body is not None:
+            obj_pose = _pose(*(float(row[f"object_{a}"]) for a in _POSE_COLUMNS))
+            opos, oquat = _pos_quat(obj_pose)
+            p.resetBasePositionAndOrientation(self.body, opos, oquat, physicsClientId=client)
+            self.recorder.target = obj_pose[:3, 3]
+        else:
+            self.recorder.target = tracker_T_wrist[:3, 3]
+        self.recorder.capture(p, client, k)
+
+
 def replay_log(
     log_path: str | Path,
     trial: str,
@@ -181,8 +225,7 @@ def replay_log(
         ``frames`` replayed, fingertip ``mean_error`` and ``max_error`` (m), ``q`` the
         retargeted joint trajectory (frames, n).
     """
-    from graspkb.synthesis.execution import Recorder, _connect, _pos_quat
-    from graspkb.synthesis.urdf import write_hand_urdf
+    from graspkb.synthesis.execution import Recorder, _connect
 
     path = Path(log_path)
     if not path.exists():
@@ -193,52 +236,24 @@ def replay_log(
     recorder = record if isinstance(record, Recorder) else Recorder(record, every=1)
     errors, qs = [], []
     try:
-        uid = p.loadURDF(str(write_hand_urdf(hand)), useFixedBase=True, physicsClientId=client)
-        names = {p.getJointInfo(uid, i, physicsClientId=client)[1].decode(): i
-                 for i in range(p.getNumJoints(uid, physicsClientId=client))}
-        joint_ids = [names[n] for n in model.joint_names]
-        body = _object_body(p, client, _model_file(path, str(rows["object"].iloc[0])))
+        scene = _LogScene.load(p, client, model, _model_file(path, str(rows["object"].iloc[0])),
+                               recorder)
         q = model.neutral_posture()
         for k, (_, r) in enumerate(rows.iloc[::max(int(every), 1)].iterrows()):
-            tracker_T_wrist = _pose(*(float(r[f"wrist_{a}"]) for a in
-                                      ("x", "y", "z", "roll", "pitch", "yaw")))
+            tracker_T_wrist = _pose(*(float(r[f"wrist_{a}"]) for a in _POSE_COLUMNS))
             tips = np.array([[r[f"{f}_x"], r[f"{f}_y"], r[f"{f}_z"], 1.0] for f in FINGERS],
                             dtype=np.float64)
             hand_tips = (np.linalg.inv(tracker_T_wrist) @ tips.T).T[:, :3]
             q, err = retarget(model, hand_tips, q)
             qs.append(q)
             errors.append(err)
-            pos, quat = _pos_quat(tracker_T_wrist)
-            p.resetBasePositionAndOrientation(uid, pos, quat, physicsClientId=client)
-            for jid, value in zip(joint_ids, q, strict=True):
-                p.resetJointState(uid, jid, float(value), physicsClientId=client)
-            if body is not None:
-                obj_pose = _pose(*(float(r[f"object_{a}"]) for a in
-                                   ("x", "y", "z", "roll", "pitch", "yaw")))
-                opos, oquat = _pos_quat(obj_pose)
-                p.resetBasePositionAndOrientation(body, opos, oquat, physicsClientId=client)
-                recorder.target = obj_pose[:3, 3]
-            else:
-                recorder.target = tracker_T_wrist[:3, 3]
-            recorder.capture(p, client, k)
+            scene.show(k, q, tracker_T_wrist, r)
     finally:
         p.disconnect(client)
     recorder.write()
     e = np.asarray(errors)
     return {"trial": str(trial), "frames": len(qs), "mean_error": float(np.nanmean(e)),
             "max_error": float(np.nanmax(e)), "q": np.asarray(qs)}
-
-
-def read_result(path: str | Path) -> Any:
-    """An execution result (:func:`synthesis.ranking.read_execution_result`), at most
-    :data:`~synthesis.grasp_list.MAX_DOCUMENT_DEPTH` deep; whatever is wrong with it, one
-    line naming the file (``ValueError`` or ``OSError``)."""
-    from graspkb.synthesis.ranking import read_execution_result
-
-    with document_errors(path, "execution result"):
-        doc = read_execution_result(path)
-        check_depth(doc, path, "execution result")
-    return doc
 
 
 def replay_result(
@@ -262,7 +277,7 @@ def replay_result(
 
     The files the result names (its object, its grasp list) are looked for in the
     result's folder only, and a name leading out of it is refused, unless
-    ``allow_outside`` (:func:`synthesis.grasp_list.document_path`).
+    ``allow_outside`` (:func:`synthesis.formats.documents.document_path`).
 
     Raises
     ------
@@ -270,23 +285,20 @@ def replay_result(
         A malformed result, a grasp list that changed since, a file named outside the
         result's folder, or a cloud ``obj`` other than the one the grasps were computed on.
     """
-    from graspkb.synthesis.commands.sim import _is_physical
     from graspkb.synthesis.execution import check_cloud_matches, execute
+    from graspkb.synthesis.plans import is_physical
 
     path = Path(result_path)
     doc = read_result(path)
     with document_errors(path, "execution result"):
-        plan = _replay_plan(doc, path, obj, allow_outside)
+        plan = replay_plan(doc, path, obj, allow_outside)
     grasps, world_T_object, stored, listed, hand, seed, target = plan
     source = Path(str(target))
     model = stored
-    if source.is_file() and not _is_physical(source) and stored is not None:
+    if source.is_file() and not is_physical(source) and stored is not None:
         other = obj is not None and str(obj) != str(doc.get("object"))
         if other or doc.get("object_sha256") is not None:
-            with document_errors(path, "execution result"):
-                known = (_optional(doc, "object_points", int, path),
-                         _optional(doc, "object_sha256", str, path),
-                         _optional(doc, "scale", float, path))
+            known = (doc.get("object_points"), doc.get("object_sha256"), doc.get("scale"))
             try:
                 check_cloud_matches(source, stored, listed or str(source), what=path.name,
                                     n_points=known[0], sha256=known[1], scale=known[2])
@@ -301,15 +313,24 @@ def replay_result(
                    hand=hand, seed=seed, record=record, gui=gui, stop_on_success=False)
 
 
-def _replay_plan(doc: dict[str, Any], path: Path, obj: Any, allow_outside: bool
-                 ) -> tuple[list[Any], Any, Any, str | None, str, int, Any]:
-    """What the result asks to replay: its grasps, their object frame, the stored
-    decomposition, the cloud its grasp list names, the hand, the seed and the object (a
-    path found by :func:`_named_object`, ``obj``, or a bundled name)."""
-    attempts = _checked_attempts(doc, path)
+class ReplayPlan(NamedTuple):
+    """What an execution result asks to replay (:func:`replay_plan`)."""
+
+    grasps: list[Any]
+    world_T_object: NDArray[np.float64]  # (4, 4), the grasps' object frame in the world
+    stored: Any                          # the decomposition the grasps were run on, or None
+    listed: str | None                   # the cloud its grasp list names (messages only)
+    hand: str
+    seed: int
+    target: Any                          # the object: a file, ``obj`` or a bundled name
+
+
+def replay_plan(doc: dict[str, Any], path: Path, obj: Any, allow_outside: bool
+                ) -> ReplayPlan:
+    """What the result ``doc`` read from ``path`` asks to replay (:class:`ReplayPlan`):
+    the object a file found by :func:`_named_object`, ``obj``, or a bundled name."""
+    attempts = check_replayable(doc, path)
     seed = doc.get("seed", 0)
-    if not _is_count(seed):
-        raise ValueError(f"{path}: \"seed\" must be an integer >= 0, got {seed!r:.40}")
     listed_hand = None
     if all("object_T_grasp" in a for a in attempts):
         grasps, world_T_object, stored = _recorded_grasps(doc, attempts, path)
@@ -319,7 +340,7 @@ def _replay_plan(doc: dict[str, Any], path: Path, obj: Any, allow_outside: bool
             doc, attempts, path, allow_outside)
     hand = _result_hand(doc, path, listed_hand, allow_outside)
     target = obj if obj is not None else _named_object(doc, path, allow_outside)
-    return grasps, world_T_object, stored, listed, hand, seed, target
+    return ReplayPlan(grasps, world_T_object, stored, listed, hand, seed, target)
 
 
 def _named_object(doc: dict[str, Any], path: Path, allow_outside: bool) -> str:
@@ -341,30 +362,10 @@ def _named_object(doc: dict[str, Any], path: Path, allow_outside: bool) -> str:
     return str(source)
 
 
-_OPTIONAL_KINDS = {str: (lambda v: isinstance(v, str), "text"),
-                   int: (_is_count, "a number >= 0"),
-                   float: (_is_positive, "a number > 0")}
-
-
-def _optional(doc: dict[str, Any], key: str, kind: type, path: Path) -> Any:
-    """``doc[key]`` when it is a ``kind`` (text, an integer >= 0, a positive number), None
-    when absent."""
-    value = doc.get(key)
-    if value is None:
-        return None
-    valid, what = _OPTIONAL_KINDS[kind]
-    if not valid(value):
-        raise ValueError(f"{path}: \"{key}\" must be {what}, got {value!r:.40}; remove it or "
-                         "re-run graspkb execute --json")
-    return value
-
-
 def _result_hand(doc: dict[str, Any], path: Path, listed: str | None,
                  allow_outside: bool = False) -> str:
     """The hand that executed: the result's, else (a result written before it recorded
     the hand) its grasp list's (``listed``, or read from the list it names), else right."""
-    from graspkb.kb.vocabulary import check_hand
-
     hand = doc.get("hand")
     if hand is None and listed is None and doc.get("grasps"):
         try:
@@ -372,28 +373,7 @@ def _result_hand(doc: dict[str, Any], path: Path, listed: str | None,
         except (OSError, ValueError) as exc:  # gone or changed: the default hand
             log.warning("%s records no hand and its grasp list cannot say (%s): replaying "
                         "with the right hand", path.name, exc)
-    hand = hand if hand is not None else listed or "right"
-    try:
-        return check_hand(hand)
-    except ValueError as exc:
-        raise ValueError(f"{path}: \"hand\": {exc}") from None
-
-
-def _checked_attempts(doc: dict[str, Any], path: Path) -> list[dict[str, Any]]:
-    """The result's attempts, each an object with an integer rank and a grasp."""
-    attempts = doc["attempts"]
-    if not attempts:
-        raise ValueError(f"{path} holds no attempts to replay")
-    for i, a in enumerate(attempts):
-        if not isinstance(a, dict):
-            raise ValueError(f"{path}: attempts[{i}] must be an object with rank and grasp, "
-                             f"got {type(a).__name__}")
-        rank = a.get("rank")
-        if not _is_count(rank) or rank < 1:
-            raise ValueError(f"{path}: attempts[{i}] has no rank >= 1 (got {rank!r:.40})")
-        if not isinstance(a.get("grasp"), str):
-            raise ValueError(f"{path}: attempts[{i}] (rank {rank}) names no grasp type")
-    return attempts
+    return hand if hand is not None else listed or "right"  # (the schema's: right or left)
 
 
 def _recorded_grasps(doc: dict[str, Any], attempts: list[dict[str, Any]], path: Path
@@ -418,7 +398,7 @@ def _grasp_list_of(doc: dict[str, Any], path: Path, allow_outside: bool = False
                    ) -> tuple[Path, dict[str, Any]]:
     """The grasp list an execution result names (in the result's folder, anywhere with
     ``allow_outside``), read."""
-    from graspkb.synthesis.grasp_list import read_grasp_list
+    from graspkb.synthesis.formats.grasp_list import read_grasp_list
 
     grasps_path = document_path(doc["grasps"], path, allow_outside=allow_outside,
                                 what="grasp list")
@@ -431,7 +411,7 @@ def _listed_grasps(doc: dict[str, Any], attempts: list[dict[str, Any]], path: Pa
     """An older result's grasps, from the grasp list it names, which must still hold
     them: the same file (its hash, when recorded) or the same grasp at every rank. Also
     the cloud and the hand the list names."""
-    from graspkb.learning.logs import file_sha256
+    from graspkb.kb.files import file_sha256
     from graspkb.synthesis.execution import model_from_grasp_list
 
     if not doc.get("grasps"):

@@ -20,6 +20,9 @@ def _bounds(text: str) -> tuple[float, ...]:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add this group's subcommands to ``subparsers`` (the contract of
+    :mod:`synthesis.cli`). One argparse declaration per option: the length is the
+    options', each a few lines with its help text."""
     info = subparsers.add_parser(
         "info", help="point count, bounding box, extents, colour and unit guess of a cloud",
         description="Print the point count, bounding box, extents, whether colour is present "
@@ -129,7 +132,7 @@ def run_clean(args: argparse.Namespace) -> int:
     if result.world_T_input is not None:
         import numpy as np
 
-        from graspkb.synthesis.grasp_list import save_frame
+        from graspkb.synthesis.formats.frame import save_frame
 
         rows = np.array2string(result.world_T_input, precision=4, suppress_small=True)
         print("world_T_input (input -> table frame):\n" + rows)

@@ -10,6 +10,9 @@ __all__ = ["register", "run_decompose"]
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add this group's subcommands to ``subparsers`` (the contract of
+    :mod:`synthesis.cli`). One argparse declaration per option: the length is the
+    options', each a few lines with its help text."""
     p = subparsers.add_parser(
         "decompose", help="segment a cloud into top/middle/bottom parts with superquadrics",
         description="Decompose an object cloud (world frame, z up, table removed): segment it "
@@ -98,7 +101,7 @@ def run_decompose(args: argparse.Namespace) -> int:
         data = {"graspkb": "object-model", "version": 1, "cloud": str(args.cloud),
                 **model.to_dict()}
         from graspkb.kb.files import atomic_write
-        from graspkb.synthesis.grasp_list import document_name
+        from graspkb.synthesis.formats.documents import document_name
 
         data["cloud"] = document_name(args.cloud, args.json)  # from the JSON's folder
         with atomic_write(args.json, "w", encoding="utf-8") as fh:

@@ -11,6 +11,9 @@ from graspkb.synthesis.commands import count, seed
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add this group's subcommands to ``subparsers`` (the contract of
+    :mod:`synthesis.cli`). One argparse declaration per option: the length is the
+    options', each a few lines with its help text."""
     learn = subparsers.add_parser(
         "learn", help="learn knowledge-base tables from demonstration logs",
         description="Read demonstration logs (CSV or Parquet, one row per tracker frame), "

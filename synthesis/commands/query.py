@@ -7,11 +7,13 @@ import sys
 
 from graspkb.kb.vocabulary import HANDS, TASKS
 from graspkb.synthesis.commands import positive_float, seed
-
-EXIT_OK, EXIT_NO_RESULT = 0, 1
+from graspkb.synthesis.errors import EXIT_NO_RESULT, EXIT_OK
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add this group's subcommands to ``subparsers`` (the contract of
+    :mod:`synthesis.cli`). One argparse declaration per option: the length is the
+    options', each a few lines with its help text."""
     p = subparsers.add_parser(
         "query", help="ranked grasp list (grasp type, part, top/side hand poses) for a cloud",
         description="Decompose an object cloud, infer graspable parts and grasp types from "
@@ -64,13 +66,14 @@ def run_query(args: argparse.Namespace) -> int:
     import numpy as np
 
     from graspkb.decomposition import load_cloud
-    from graspkb.synthesis.grasp_list import synthesize_query, write_grasp_list
+    from graspkb.synthesis.formats.grasp_list import write_grasp_list
+    from graspkb.synthesis.planning.query import synthesize_query
 
     if args.top < 0:
         raise ValueError(f"--top must be >= 0, got {args.top}")
     input_T_world = None
     if args.frame is not None:
-        from graspkb.synthesis.grasp_list import load_frame
+        from graspkb.synthesis.formats.frame import load_frame
 
         if not args.json:
             raise ValueError("--frame adds sensor-frame poses to the --json output; add --json")
@@ -137,8 +140,8 @@ def _print_discarded(discarded, out) -> None:
 
 def run_feedback(args: argparse.Namespace) -> int:
     from graspkb.kb import KnowledgeBase
+    from graspkb.synthesis.formats.result import read_result
     from graspkb.synthesis.ranking import record_feedback
-    from graspkb.synthesis.replay import read_result
 
     data = read_result(args.result)  # any malformed or too deep result: one line
     # write=True: `--kb default` (the bundled KB) and an unwritable file are refused here

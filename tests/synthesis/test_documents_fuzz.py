@@ -21,7 +21,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from graspkb.synthesis.cli import main
-from graspkb.synthesis.grasp_list import MAX_DOCUMENT_DEPTH, load_frame, read_grasp_list, save_frame
+from graspkb.synthesis.formats.documents import MAX_DOCUMENT_DEPTH, document_errors
+from graspkb.synthesis.formats.frame import load_frame, save_frame
+from graspkb.synthesis.formats.grasp_list import read_grasp_list
 
 FUZZ = settings(derandomize=True, max_examples=60, deadline=None,
                 suppress_health_check=[HealthCheck.function_scoped_fixture,
@@ -66,7 +68,6 @@ def documents(tmp_path_factory):
 
 def _read_grasp_list(path):
     from graspkb.synthesis.execution import model_from_grasp_list
-    from graspkb.synthesis.grasp_list import document_errors
 
     data = read_grasp_list(path)
     with document_errors(path, "grasp list"):  # as execute --grasps reads it
@@ -86,12 +87,12 @@ def _well_formed(grasps, model):
 
 
 def _read_result(path):
-    from graspkb.synthesis.grasp_list import document_errors
-    from graspkb.synthesis.replay import _replay_plan, read_result
+    from graspkb.synthesis.formats.result import read_result
+    from graspkb.synthesis.replay import replay_plan
 
     doc = read_result(path)
     with document_errors(path, "execution result"):  # as replay checks it
-        grasps, world_T_object, stored, *_ = _replay_plan(doc, path, None, False)
+        grasps, world_T_object, stored, *_ = replay_plan(doc, path, None, False)
     assert np.isfinite(world_T_object).all()
     _well_formed(grasps, stored)
     return doc
@@ -258,3 +259,26 @@ def test_a_grasp_list_with_a_number_beyond_float_range_is_one_line(documents, tm
     err = capsys.readouterr().err
     assert err == (f"graspkb: error: {path}: grasps[0] (rank {10 ** 400}): int too large to "
                    "convert to float\n")
+
+
+def test_a_schema_error_is_one_short_line_naming_the_file_and_the_field():
+    from graspkb.synthesis.formats.documents import validate
+
+    frame = {"graspkb": "frame", "version": 1, "world_T_input": np.eye(4).tolist()}
+    validate(frame, "frame", "f.json")  # the valid one passes
+    with pytest.raises(ValueError) as exc:
+        validate({**frame, "plane": "y" * 5000}, "frame", "f.json")
+    # the value cut to 40 characters: its quote, 36 of its letters and "..."
+    assert str(exc.value) == "f.json: plane: must be a list or null, got '" + "y" * 36 + "..."
+    with pytest.raises(ValueError, match=r"^f\.json: world_T_input: must hold at least 4 "
+                                         r"items, got 3$"):
+        validate({**frame, "world_T_input": [[1.0] * 4] * 3}, "frame", "f.json")
+    with pytest.raises(ValueError, match=r"^f\.json: world_T_input/2/1: must be a number, "
+                                         r"got an object$"):  # a container is not echoed
+        validate({**frame, "world_T_input": [[1.0] * 4, [1.0] * 4,
+                                             [1.0, {"big": list(range(10 ** 4))}, 1.0, 1.0],
+                                             [1.0] * 4]}, "frame", "f.json")
+    with pytest.raises(ValueError, match=r'^f\.json: lacks "world_T_input"$'):
+        validate({"graspkb": "frame", "version": 1}, "frame", "f.json")
+    with pytest.raises(ValueError, match=r'^f\.json: version: must be 1, got 2$'):
+        validate({**frame, "version": 2}, "frame", "f.json")

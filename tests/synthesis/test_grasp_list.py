@@ -9,69 +9,14 @@ import pandas as pd
 import pytest
 from scipy.spatial.transform import Rotation
 
-from graspkb.decomposition.model import ObjectModel, Part
-from graspkb.decomposition.segmentation import Segmentation
-from graspkb.decomposition.superquadric import Superquadric
-from graspkb.kb import KnowledgeBase
+from graspkb.decomposition.model import Part
 from graspkb.kb import constants as C
 from graspkb.kb.constants import HAND_WRIST_TO_PALM as D
-from graspkb.synthesis.grasp_list import (
-    load_frame,
-    read_grasp_list,
-    save_frame,
-    synthesize,
-    synthesize_query,
-    write_grasp_list,
-)
+from graspkb.synthesis.formats.frame import load_frame, save_frame
+from graspkb.synthesis.formats.grasp_list import read_grasp_list, write_grasp_list
+from graspkb.synthesis.planning.query import synthesize, synthesize_query
 from graspkb.synthesis.poses import paper_grasp_frame
-
-
-def make_model(parts: list[tuple[str, Superquadric]], world_centre, vertical=True,
-               n=200) -> ObjectModel:
-    """An ObjectModel from superquadrics given in the object frame (origin world_centre)."""
-    pts, idx, out_parts, start = [], [], [], 0
-    for k, (region, sq) in enumerate(parts):
-        p = sq.sample_surface(n, seed=k)
-        pts.append(p)
-        ind = np.arange(start, start + n)
-        idx.append(ind)
-        start += n
-        out_parts.append(Part(region, ind, sq, sq.primitive, True, None))
-    points = np.vstack(pts)
-    T = np.eye(4)
-    T[:3, 3] = world_centre
-    seg = Segmentation(tuple(r for r, _ in parts), tuple(idx), 2, 0.2, np.zeros(3),
-                       (0.0,), "major-axis", np.arange(start))
-    return ObjectModel(tuple(out_parts), points, T, vertical, 2, "axis", "major-axis", {},
-                       seg)
-
-
-def cylinder(r, half_h, centre):
-    return Superquadric(np.array([r, r, half_h]), (0.1, 1.0), np.asarray(centre, float))
-
-
-def box(a, centre, rotation=None):
-    return Superquadric(np.asarray(a, float), (0.1, 0.1), np.asarray(centre, float),
-                        np.eye(3) if rotation is None else rotation)
-
-
-@pytest.fixture
-def small_kb(tmp_path):
-    """Cylinder: g1 x8, g2 x2; box: g27 x5; cylinder chosen over box 9 times of 10."""
-    kb = KnowledgeBase.open(tmp_path / "kb.sqlite", create=True)
-    kb.add_counts("grasp_primitive_counts", pd.DataFrame(
-        {"primitive": ["cylinder", "cylinder", "box"], "grasp": ["g1", "g2", "g27"],
-         "count": [8, 2, 5]}))
-    kb.add_counts("pair_counts", pd.DataFrame(
-        {"primitive": ["cylinder", "box"], "other": ["box", "cylinder"], "count": [9, 1]}))
-    yield kb
-    kb.close()
-
-
-def two_part_object():
-    """Standing: a cylinder (r 3 cm, 10 cm tall) on a box (6 x 4 x 10 cm); centroid 10 cm up."""
-    return make_model([("top", cylinder(0.03, 0.05, [0, 0, 0.05])),
-                       ("bottom", box([0.03, 0.02, 0.05], [0, 0, -0.05]))], [0, 0, 0.1])
+from tests.synthesis.shapes import box, cylinder, make_model, two_part_object
 
 
 def test_ranking_follows_the_posteriors(small_kb):
@@ -222,21 +167,28 @@ def test_the_list_records_its_cloud_files_hash_points_and_scale(small_kb, tmp_pa
 
 
 @pytest.mark.parametrize(("edit", "message"), [
-    ({"object": [1]}, '"object" must be an object with a "parts" list, got list [1]'),
-    ({"object": {"parts": "abc"}}, "\"object\".parts must be a list of parts, got str 'abc'"),
-    ({"object": {"parts": [1]}}, '"object".parts[0] must be an object with region and '
-                                 "superquadric, got 1"),
+    ({"object": [1]}, "object: must be an object or null, got a list of 1"),
+    ({"object": {"parts": "abc"}}, "object/parts: must be a list or null, got 'abc'"),
+    ({"object": {"parts": [1]}}, "object/parts/0: must be an object, got 1"),
     ({"object": {"parts": [{"region": "lid"}]}},
-     "\"object\".parts[0]: \"region\" must be one of top, middle, bottom, whole, got 'lid'"),
+     "object/parts/0/region: must be one of top, middle, bottom, whole, got 'lid'"),
     ({"object": {"parts": [{"region": "top", "points": "12"}]}},
-     "\"object\".parts[0] (top): \"points\" must be an integer >= 0, got '12'"),
+     "object/parts/0/points: must be an integer or null, got '12'"),
+    ({"object": {"parts": [{"region": "top", "points": -3}]}},
+     "object/parts/0/points: must be >= 0, got -3"),
     ({"object": {"parts": [{"region": "top", "superquadric": [1, 2]}]}},
-     '"object".parts[0] (top): "superquadric" must be an object of a1 ... psi, got [1, 2]'),
-    ({"cloud_sha256": "abc"}, '"cloud_sha256" must be 64 hex digits'),
-    ({"cloud_points": True}, '"cloud_points" must be an integer >= 0, got True'),
-    ({"scale": "0.001"}, "\"scale\" must be a positive number (0.001 for millimetres), got "
-                         "'0.001'"),
-    ({"cloud": 3}, '"cloud" must be the cloud\'s file name, got 3'),
+     "object/parts/0/superquadric: must be an object or null, got a list of 2"),
+    ({"cloud_sha256": "abc"}, "cloud_sha256: must match ^[0-9a-f]{64}$, got 'abc'"),
+    ({"cloud_points": True}, "cloud_points: must be an integer or null, got true"),
+    ({"cloud_points": 3.0}, "cloud_points: must be an integer or null, got 3.0"),
+    ({"scale": "0.001"}, "scale: must be a number or null, got '0.001'"),
+    ({"scale": 0}, "scale: must be > 0, got 0"),
+    ({"scale": float("nan")}, "scale: must be a finite number > 0 (0.001 for millimetres), "
+                              "got nan"),
+    ({"cloud": 3}, "cloud: must be text or null, got 3"),
+    ({"grasps": [1]}, "grasps/0: must be an object, got 1"),
+    ({"task": "juggle"}, "task: must be one of null, pick_place, pick_lift, pick_pour, got "
+                         "'juggle'"),
 ])
 def test_a_malformed_object_or_cloud_field_is_one_line(small_kb, tmp_path, edit, message):
     q = synthesize_query(two_part_object(), small_kb, top_k=2)
@@ -401,7 +353,7 @@ def test_rendered_bottle_middle_gets_no_top_grasp(small_kb):
 def test_a_document_names_files_from_its_folder_and_is_followed_only_inside_it(tmp_path):
     import os
 
-    from graspkb.synthesis.grasp_list import document_name, document_path
+    from graspkb.synthesis.formats.documents import document_name, document_path
 
     doc = tmp_path / "out" / "grasps.json"
     doc.parent.mkdir()
@@ -437,3 +389,52 @@ def test_a_grasp_list_names_its_cloud_from_its_own_folder(tmp_path, monkeypatch)
     assert json.loads((tmp_path / "out" / "g.json").read_text())["cloud"] == "../b.ply"
     assert main(["query", "b.ply", "--top", "1", "--json", "g.json"]) == 0
     assert json.loads((tmp_path / "g.json").read_text())["cloud"] == "b.ply"
+
+
+def test_the_schemas_ship_with_the_package_and_their_vocabularies_are_the_kbs():
+    import importlib.resources
+
+    from jsonschema import Draft202012Validator
+
+    from graspkb.kb.vocabulary import APPROACHES, HANDS, REGIONS, TASKS
+    from graspkb.synthesis.formats.documents import schema
+
+    folder = importlib.resources.files("graspkb.synthesis.formats") / "schemas"
+    names = sorted(p.name for p in folder.iterdir())
+    assert names == ["execution_result.schema.json", "frame.schema.json",
+                     "grasp_list.schema.json"]
+    for name in ("grasp_list", "execution_result", "frame"):
+        Draft202012Validator.check_schema(schema(name))  # a valid draft 2020-12 schema
+    grasp_list, result = schema("grasp_list"), schema("execution_result")
+    for doc in (grasp_list, result):
+        assert doc["properties"]["task"]["enum"] == [None, *TASKS]
+        assert doc["properties"]["hand"]["enum"] == [None, *HANDS]
+        assert doc["$defs"]["region"]["enum"] == list(REGIONS)
+    entry = grasp_list["$defs"]["grasp"]["properties"]
+    assert entry["approach"]["enum"] == list(APPROACHES)
+
+
+def test_the_planner_and_check_candidate_give_every_candidate_the_same_reason(small_kb):
+    # One rule order (feasibility.GraspVerdicts): each candidate of a query, feasible or
+    # discarded, gets from check_candidate the reason (or None) the planner gave it.
+    from graspkb.synthesis import feasibility as feas
+
+    model = two_part_object()
+    q = synthesize_query(model, small_kb)
+    fitted = {p.region: p for p in model.parts}
+    T = np.asarray(model.input_T_object, dtype=float)
+    up = T[:3, :3].T @ np.array([0.0, 0.0, 1.0])
+    kinds = set()
+    for c in [*q.candidates, *q.discarded]:
+        sq = fitted[c.part].superquadric
+        half = float(sq.scale[int(np.argmax(np.abs(sq.rotation.T @ up)))])
+        top = float(T[2, :3] @ np.asarray(sq.translation) + T[2, 3]) + half
+        reason = feas.check_candidate(
+            approach=c.approach, region=c.part, vertical=bool(model.vertical),
+            grasp_id=c.grasp, width=c.aperture, object_T_grasp=c.object_T_grasp,
+            object_T_pregrasp=c.object_T_pregrasp, input_T_object=T,
+            obstacles=[(r, p.superquadric) for r, p in fitted.items() if r != c.part],
+            part_top=top)
+        assert reason == c.reason, (c.grasp, c.part, c.approach)
+        kinds.add((c.reason or "feasible").split(" ")[0])
+    assert len(q.candidates) > 0 and len(kinds) >= 3  # feasible ones and two rules at least
