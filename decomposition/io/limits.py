@@ -154,5 +154,14 @@ def is_count(word: str) -> bool:
 
     ASCII only: ``str.isdigit`` also takes superscripts and other scripts' digits, which
     ``int()`` refuses.
+
+    Parameters
+    ----------
+    word : str
+        One word of a header.
+
+    Returns
+    -------
+    bool
     """
     return word.isascii() and word.isdigit() and len(word) <= 18

@@ -441,7 +441,13 @@ def read_ply_mesh(path: Path, data: bytes) -> tuple[Points, NDArray[np.float64] 
     vertices : ndarray, shape (0, 3), float64
         Empty: a PLY without faces is read as a cloud by :func:`read_ply`, not here.
     triangles : ndarray, shape (t, 3, 3), float64, or None
-        The faces' corners, fan-triangulated; None without faces.
+        The faces' corners, fan-triangulated, in the file's units; None without faces.
+
+    Raises
+    ------
+    ValueError
+        Not a PLY file, no ``end_header`` line, or a malformed face or vertex element,
+        naming ``path``.
     """
     if not (data.startswith(b"ply\n") or data.startswith(b"ply\r\n")):
         raise ValueError(f"{path}: not a PLY file (it must start with the line 'ply')")

@@ -17,7 +17,20 @@ NumberedLines = Callable[[], list[tuple[int, str]]]
 
 
 def split_words(line: str, delimiter: str | None) -> list[str]:
-    """The values of one line: split at ``delimiter`` (and stripped), or at whitespace."""
+    """The values of one line: split at ``delimiter`` (and stripped), or at whitespace.
+
+    Parameters
+    ----------
+    line : str
+        One line of a text table.
+    delimiter : str or None
+        The separator of values; None (or empty) splits at runs of whitespace.
+
+    Returns
+    -------
+    list of str
+        The line's values, in order.
+    """
     return [w.strip() for w in line.split(delimiter)] if delimiter else line.split()
 
 
@@ -79,15 +92,40 @@ def numeric_table(path: Path, lines: list[str], numbered: NumberedLines,
 
 
 def numbered_body(body: str, first_line: int) -> NumberedLines:
-    """The ``numbered`` argument of :func:`numeric_table` for the non-blank lines of
-    ``body``, whose first line is line ``first_line`` of the file."""
+    """The ``numbered`` argument of :func:`numeric_table` for the non-blank lines of ``body``.
+
+    Parameters
+    ----------
+    body : str
+        The table's text, blank lines included.
+    first_line : int
+        The line number (1-based, in the file) of the first line of ``body``.
+
+    Returns
+    -------
+    NumberedLines
+        A callable returning ``(line number, line)`` for each non-blank line of ``body``
+        (called only to name a bad line in a message).
+    """
     return lambda: [(first_line + k, ln) for k, ln in enumerate(body.splitlines())
                     if ln.strip()]
 
 
 def numbered_rows(rows: list[str], first_line: int) -> NumberedLines:
-    """The ``numbered`` argument of :func:`numeric_table` for ``rows``, one a line from line
-    ``first_line`` of the file."""
+    """The ``numbered`` argument of :func:`numeric_table` for ``rows``, one a line.
+
+    Parameters
+    ----------
+    rows : list of str
+        The table's lines, in order.
+    first_line : int
+        The line number (1-based, in the file) of ``rows[0]``.
+
+    Returns
+    -------
+    NumberedLines
+        A callable returning ``(line number, row)`` for each row.
+    """
     return lambda: list(enumerate(rows, start=first_line))
 
 

@@ -18,6 +18,16 @@ __all__ = ["check_n_points", "fan_triangulate", "sample_triangles", "sample_file
 def check_n_points(n: int) -> int:
     """``n`` as the number of points to sample: a positive integer (not a bool).
 
+    Parameters
+    ----------
+    n : int
+        The requested number of points (the ``n_points`` option).
+
+    Returns
+    -------
+    int
+        ``n`` as a Python ``int``.
+
     Raises
     ------
     ValueError
@@ -141,9 +151,21 @@ def sample_file_mesh(path: Path, tri: NDArray[np.float64], n: int,
                      seed: int | None) -> tuple[Points, None]:
     """:func:`sample_triangles` of a mesh file, as a reader's (points, no colours).
 
+    Parameters
+    ----------
+    path : Path
+        The mesh file, for the message.
+    tri : ndarray, shape (t, 3, 3), float64
+        The mesh's triangle corners, in the file's units.
+    n : int
+        Points to sample (checked by :func:`check_n_points`).
+    seed : int or None
+        Seed of ``numpy.random.default_rng``.
+
     Returns
     -------
     points : ndarray, shape (n, 3), float64
+        In the file's units.
     colors : None
 
     Raises
