@@ -65,6 +65,18 @@ class Parser(argparse.ArgumentParser):
     """
 
     def error(self, message: str) -> None:  # type: ignore[override]
+        """Print ``message`` as one line naming the command, then exit with status 2.
+
+        Parameters
+        ----------
+        message : str
+            argparse's message (possibly several lines: they are joined into one).
+
+        Raises
+        ------
+        SystemExit
+            Always, with ``EXIT_USER_ERROR`` (2).
+        """
         line = " ".join(str(message).split())  # one line, whatever argparse built
         self.exit(EXIT_USER_ERROR, f"{self.prog}: error: {line} ({self.prog} -h for help)\n")
 
@@ -81,6 +93,27 @@ class Parser(argparse.ArgumentParser):
             raise argparse.ArgumentError(None, f"{name} {value} is not one of {choices}")
 
     def parse_known_args(self, args: Any = None, namespace: Any = None) -> Any:
+        """As :meth:`argparse.ArgumentParser.parse_known_args`; a subcommand refuses extras.
+
+        Parameters
+        ----------
+        args : sequence of str, optional
+            The words to parse; None parses ``sys.argv[1:]``.
+        namespace : argparse.Namespace, optional
+            The namespace to fill; None makes a new one.
+
+        Returns
+        -------
+        parsed : argparse.Namespace
+            The parsed options.
+        extras : list of str
+            The words not parsed (always empty for a subcommand).
+
+        Raises
+        ------
+        SystemExit
+            A subcommand got unknown options (via :meth:`error`, status 2).
+        """
         parsed, extras = super().parse_known_args(args, namespace)
         if extras and getattr(self, "_graspkb_subcommand", False):
             # a subcommand's unknown option, reported by the subcommand, not the top
@@ -97,6 +130,16 @@ def _mark_subcommands(parser: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``graspkb`` parser, with every command of :mod:`synthesis.commands` registered.
+
+    Each module of ``synthesis/commands/`` not starting with ``_`` that defines
+    ``register(subparsers)`` adds its subcommands, in the modules' alphabetical order.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        A :class:`Parser`; every subcommand's errors are one line, exit status 2.
+    """
     parser = Parser(
         prog="graspkb",
         description="Knowledge-based robot grasp synthesis from human demonstrations.",
@@ -235,7 +278,26 @@ def _configure_logging(verbose: int, quiet: bool) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; return (and, as a console script, exit with) the status."""
+    """Run the command line; return (and, as a console script, exit with) the status.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The words after ``graspkb``; None reads ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        ``EXIT_OK`` (0); ``EXIT_NO_RESULT`` (1) for a valid request without a result;
+        ``EXIT_USER_ERROR`` (2) for a user error (``ValueError`` or ``OSError``, printed
+        as one ``graspkb: error: ...`` line) or no command; 130 when interrupted;
+        ``EXIT_INTERNAL_ERROR`` (3) for a bug (the traceback with ``-v``).
+
+    Raises
+    ------
+    SystemExit
+        From argparse: ``-h``, ``--version`` (status 0) or a malformed option (status 2).
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     if getattr(args, "func", None) is None:

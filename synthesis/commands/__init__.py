@@ -7,7 +7,22 @@ import argparse
 
 
 def positive_float(text: str) -> float:
-    """argparse type: a finite number > 0 (a scale, a voxel size)."""
+    """argparse type: a finite number > 0 (a scale, a voxel size).
+
+    Parameters
+    ----------
+    text : str
+        The option's word on the command line.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        ``text`` is not such a number (argparse reports it as a one-line usage error).
+    """
     try:
         value = float(text)
     except ValueError:
@@ -18,7 +33,22 @@ def positive_float(text: str) -> float:
 
 
 def seed(text: str) -> int:
-    """argparse type: a random seed, an integer >= 0 (numpy's generators refuse negatives)."""
+    """argparse type: a random seed, an integer >= 0 (numpy's generators refuse negatives).
+
+    Parameters
+    ----------
+    text : str
+        The option's word on the command line.
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        ``text`` is not such a number (argparse reports it as a one-line usage error).
+    """
     try:
         value = int(text)
     except ValueError:
@@ -29,12 +59,42 @@ def seed(text: str) -> int:
 
 
 def count(text: str) -> int:
-    """argparse type: a count, an integer >= 0."""
+    """argparse type: a count, an integer >= 0.
+
+    Parameters
+    ----------
+    text : str
+        The option's word on the command line.
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        ``text`` is not such a number (argparse reports it as a one-line usage error).
+    """
     return seed(text)
 
 
 def positive_int(text: str) -> int:
-    """argparse type: an integer >= 1 (instances, workers)."""
+    """argparse type: an integer >= 1 (instances, workers).
+
+    Parameters
+    ----------
+    text : str
+        The option's word on the command line.
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        ``text`` is not such a number (argparse reports it as a one-line usage error).
+    """
     try:
         value = int(text)
     except ValueError:

@@ -20,9 +20,16 @@ def _bounds(text: str) -> tuple[float, ...]:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add this group's subcommands to ``subparsers`` (the contract of
-    :mod:`synthesis.cli`). One argparse declaration per option: the length is the
-    options', each a few lines with its help text."""
+    """Add this group's subcommands to ``subparsers`` (the contract of :mod:`synthesis.cli`).
+
+    One argparse declaration per option: the length is the options', each a few lines with
+    its help text.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        What ``add_subparsers`` of the ``graspkb`` parser returned.
+    """
     info = subparsers.add_parser(
         "info", help="point count, bounding box, extents, colour and unit guess of a cloud",
         description="Print the point count, bounding box, extents, whether colour is present "
@@ -70,6 +77,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_info(args: argparse.Namespace) -> int:
+    """Print a cloud's point count, bounding box, extents, colour and unit guess.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of ``graspkb info``.
+
+    Returns
+    -------
+    int
+        The exit status: 0 (success).
+    """
     import numpy as np
 
     from graspkb.decomposition.io import load_cloud, lowest_point_on_table
@@ -108,6 +127,23 @@ def run_info(args: argparse.Namespace) -> int:
 
 
 def run_clean(args: argparse.Namespace) -> int:
+    """Crop, down-sample, remove the table and outliers, level, and write the cleaned cloud.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of ``graspkb clean``.
+
+    Returns
+    -------
+    int
+        The exit status: 0 (success).
+
+    Raises
+    ------
+    ValueError
+        The output is not a .ply or .pcd file, or ``--transform`` without ``--level``.
+    """
     from pathlib import Path
 
     from graspkb.decomposition.cleaning import clean_cloud

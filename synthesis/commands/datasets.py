@@ -25,9 +25,16 @@ def _names(text: str) -> list[str]:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add this group's subcommands to ``subparsers`` (the contract of
-    :mod:`synthesis.cli`). One argparse declaration per option: the length is the
-    options', each a few lines with its help text."""
+    """Add this group's subcommands to ``subparsers`` (the contract of :mod:`synthesis.cli`).
+
+    One argparse declaration per option: the length is the options', each a few lines with
+    its help text.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        What ``add_subparsers`` of the ``graspkb`` parser returned.
+    """
     parser = subparsers.add_parser(
         "datasets", help="everyday objects, simulated clouds and demonstrations, default KB",
         description="Bundled everyday objects with ground-truth parts, a virtual Kinect, "
@@ -140,6 +147,18 @@ def _refuse_existing(path: Path, overwrite: bool) -> None:
 
 
 def run_objects(args: argparse.Namespace) -> int:
+    """List the bundled objects: extents (cm; m with ``--json``), mass (kg), axis, parts.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of ``graspkb datasets objects``.
+
+    Returns
+    -------
+    int
+        The exit status: 0 (success).
+    """
     from graspkb.datasets.objects import OBJECTS, make_object
 
     rows = [make_object(name).summary() for name in OBJECTS]
@@ -156,6 +175,23 @@ def run_objects(args: argparse.Namespace) -> int:
 
 
 def run_mesh(args: argparse.Namespace) -> int:
+    """Write one bundled object as an OBJ mesh or a URDF.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of ``graspkb datasets mesh``.
+
+    Returns
+    -------
+    int
+        The exit status: 0 (success).
+
+    Raises
+    ------
+    ValueError
+        The output does not end in .obj or .urdf.
+    """
     from graspkb.datasets.objects import make_object
 
     out = Path(args.output)
@@ -175,6 +211,24 @@ def run_mesh(args: argparse.Namespace) -> int:
 
 
 def run_cloud(args: argparse.Namespace) -> int:
+    """Render a simulated depth-camera cloud of a bundled object and write it.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of ``graspkb datasets cloud``.
+
+    Returns
+    -------
+    int
+        The exit status: 0, or 1 when the camera sees nothing of the object.
+
+    Raises
+    ------
+    ValueError
+        The output does not end in .ply or .pcd, or ``--frame camera`` without ``--view
+        partial``.
+    """
     from graspkb.datasets.objects import make_object
     from graspkb.datasets.sensor import render
     from graspkb.decomposition import save_cloud
@@ -205,6 +259,18 @@ def run_cloud(args: argparse.Namespace) -> int:
 
 
 def run_demos(args: argparse.Namespace) -> int:
+    """Simulate human grasp demonstrations into an output folder.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of ``graspkb datasets demos``.
+
+    Returns
+    -------
+    int
+        The exit status: 0 (success).
+    """
     from graspkb.synthesis.experiments.demos import generate_demonstrations
 
     # An existing folder is refused there, before anything is drawn or deleted.
@@ -220,6 +286,18 @@ def run_demos(args: argparse.Namespace) -> int:
 
 
 def run_build_default_kb(args: argparse.Namespace) -> int:
+    """Rebuild the bundled default knowledge base.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of ``graspkb datasets build-default-kb``.
+
+    Returns
+    -------
+    int
+        The exit status: 0 (success).
+    """
     from graspkb.synthesis.experiments.default_kb import (
         build_default_kb,
         build_samples,
@@ -238,6 +316,18 @@ def run_build_default_kb(args: argparse.Namespace) -> int:
 
 
 def run_practice(args: argparse.Namespace) -> int:
+    """Practise grasps in simulation to fill a knowledge base's rank pool.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of ``graspkb datasets practice``.
+
+    Returns
+    -------
+    int
+        The exit status: 0 (success).
+    """
     from graspkb.kb.vocabulary import check_task
     from graspkb.synthesis.experiments.practice import practice
 

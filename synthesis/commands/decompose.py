@@ -10,9 +10,16 @@ __all__ = ["register", "run_decompose"]
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add this group's subcommands to ``subparsers`` (the contract of
-    :mod:`synthesis.cli`). One argparse declaration per option: the length is the
-    options', each a few lines with its help text."""
+    """Add this group's subcommands to ``subparsers`` (the contract of :mod:`synthesis.cli`).
+
+    One argparse declaration per option: the length is the options', each a few lines with
+    its help text.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        What ``add_subparsers`` of the ``graspkb`` parser returned.
+    """
     p = subparsers.add_parser(
         "decompose", help="segment a cloud into top/middle/bottom parts with superquadrics",
         description="Decompose an object cloud (world frame, z up, table removed): segment it "
@@ -58,7 +65,18 @@ def _parse_k(text: str | None, method: str) -> int | str:
 
 
 def format_table(model) -> str:  # noqa: ANN001 - ObjectModel, imported lazily
-    """The parts table: region, points, primitive, a1 a2 a3 (m), e1 e2, volume (cm³)."""
+    """The parts table: region, points, primitive, a1 a2 a3 (m), e1 e2, volume (cm³).
+
+    Parameters
+    ----------
+    model : graspkb.decomposition.ObjectModel
+        The decomposed object; a part without a superquadric shows its reason.
+
+    Returns
+    -------
+    str
+        One header line and one line a part, without a final newline.
+    """
     head = (f"{'region':7s} {'points':>7s} {'primitive':22s} {'a1':>7s} {'a2':>7s} "
             f"{'a3':>7s} {'e1':>5s} {'e2':>5s} {'volume_cm3':>10s}")
     lines = [head]
@@ -75,6 +93,23 @@ def format_table(model) -> str:  # noqa: ANN001 - ObjectModel, imported lazily
 
 
 def run_decompose(args: argparse.Namespace) -> int:
+    """Segment a cloud into top/middle/bottom parts, fit superquadrics, print or write them.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of ``graspkb decompose``.
+
+    Returns
+    -------
+    int
+        The exit status: 0 (success).
+
+    Raises
+    ------
+    ValueError
+        ``--export`` names a file that is not a GLB scene.
+    """
     import json
     from pathlib import Path
 

@@ -11,9 +11,16 @@ from graspkb.synthesis.commands import count, seed
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add this group's subcommands to ``subparsers`` (the contract of
-    :mod:`synthesis.cli`). One argparse declaration per option: the length is the
-    options', each a few lines with its help text."""
+    """Add this group's subcommands to ``subparsers`` (the contract of :mod:`synthesis.cli`).
+
+    One argparse declaration per option: the length is the options', each a few lines with
+    its help text.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        What ``add_subparsers`` of the ``graspkb`` parser returned.
+    """
     learn = subparsers.add_parser(
         "learn", help="learn knowledge-base tables from demonstration logs",
         description="Read demonstration logs (CSV or Parquet, one row per tracker frame), "
@@ -85,6 +92,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_learn(args: argparse.Namespace) -> int:
+    """Learn knowledge-base tables from demonstration logs (or ``--records``).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of ``graspkb learn``.
+
+    Returns
+    -------
+    int
+        The exit status: 0, or 1 when no trial and no questionnaire answer was used.
+    """
     if args.records or args.records_format:
         return run_learn_records(args)
     from graspkb.learning import learn
@@ -96,7 +115,24 @@ def run_learn(args: argparse.Namespace) -> int:
 
 
 def run_learn_records(args: argparse.Namespace) -> int:
-    """``graspkb learn --records FILE.csv``: recorded grasps, learned on their own."""
+    """``graspkb learn --records FILE.csv``: recorded grasps, learned on their own.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of ``graspkb learn --records``.
+
+    Returns
+    -------
+    int
+        The exit status: 0 (success).
+
+    Raises
+    ------
+    ValueError
+        ``--records-format`` without ``--records``, or ``--records`` given with logs or
+        a questionnaire.
+    """
     from graspkb.learning.from_records import learn_records
 
     if not args.records:
@@ -127,6 +163,18 @@ def _provenance_counts(row) -> str:
 
 
 def run_show(args: argparse.Namespace) -> int:
+    """List a knowledge base's tables, or print one.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of ``graspkb kb show``.
+
+    Returns
+    -------
+    int
+        The exit status: 0 (success).
+    """
     from graspkb.kb import KnowledgeBase
 
     # Everything is read before anything is printed: a damaged file gives its one-line
@@ -154,6 +202,18 @@ def run_show(args: argparse.Namespace) -> int:
 
 
 def run_plot(args: argparse.Namespace) -> int:
+    """Plot a knowledge base's tables as heat maps (the paper's Figs. 13, 19, 20).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of ``graspkb kb plot``.
+
+    Returns
+    -------
+    int
+        The exit status: 0 (success).
+    """
     from graspkb.kb import KnowledgeBase
     from graspkb.kb.plotting import plot_kb
 
@@ -164,6 +224,18 @@ def run_plot(args: argparse.Namespace) -> int:
 
 
 def run_export(args: argparse.Namespace) -> int:
+    """Write every table of a knowledge base as CSV or JSON.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of ``graspkb kb export``.
+
+    Returns
+    -------
+    int
+        The exit status: 0 (success).
+    """
     from graspkb.kb import KnowledgeBase
 
     out = Path(args.output)
@@ -181,6 +253,23 @@ def run_export(args: argparse.Namespace) -> int:
 
 
 def run_infer(args: argparse.Namespace) -> int:
+    """Print the posteriors of the graspable part, grasp types and object identity.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of ``graspkb infer``.
+
+    Returns
+    -------
+    int
+        The exit status: 0 (success).
+
+    Raises
+    ------
+    ValueError
+        A bad ``--parts`` list, or ``--object`` without ``--task``.
+    """
     from graspkb.kb import KnowledgeBase
     from graspkb.kb.vocabulary import grasp
 

@@ -11,9 +11,16 @@ from graspkb.synthesis.errors import EXIT_NO_RESULT, EXIT_OK
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add this group's subcommands to ``subparsers`` (the contract of
-    :mod:`synthesis.cli`). One argparse declaration per option: the length is the
-    options', each a few lines with its help text."""
+    """Add this group's subcommands to ``subparsers`` (the contract of :mod:`synthesis.cli`).
+
+    One argparse declaration per option: the length is the options', each a few lines with
+    its help text.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        What ``add_subparsers`` of the ``graspkb`` parser returned.
+    """
     p = subparsers.add_parser(
         "query", help="ranked grasp list (grasp type, part, top/side hand poses) for a cloud",
         description="Decompose an object cloud, infer graspable parts and grasp types from "
@@ -63,6 +70,24 @@ def _open_kb(path: str | None):
 
 
 def run_query(args: argparse.Namespace) -> int:
+    """Print (or write as JSON) the ranked grasp list for a cloud.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of ``graspkb query``.
+
+    Returns
+    -------
+    int
+        The exit status: ``EXIT_OK``, or ``EXIT_NO_RESULT`` (1) when no grasp is
+        feasible.
+
+    Raises
+    ------
+    ValueError
+        ``--top`` below 0, ``--frame`` without ``--json``, or a bad input file.
+    """
     import numpy as np
 
     from graspkb.decomposition import load_cloud
@@ -139,6 +164,18 @@ def _print_discarded(discarded, out) -> None:
 
 
 def run_feedback(args: argparse.Namespace) -> int:
+    """Add executed-grasp outcomes to the knowledge base's rank pool.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of ``graspkb feedback``.
+
+    Returns
+    -------
+    int
+        The exit status: 0 (success).
+    """
     from graspkb.kb import KnowledgeBase
     from graspkb.synthesis.formats.result import read_result
     from graspkb.synthesis.ranking import record_feedback

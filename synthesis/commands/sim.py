@@ -26,9 +26,16 @@ _RECORD_HELP = ("write the attempts as a GIF (OUT.gif), as PNG frames in a folde
 
 
 def register(subparsers: Any) -> None:
-    """Add this group's subcommands to ``subparsers`` (the contract of
-    :mod:`synthesis.cli`). One argparse declaration per option: the length is the
-    options', each a few lines with its help text."""
+    """Add this group's subcommands to ``subparsers`` (the contract of :mod:`synthesis.cli`).
+
+    One argparse declaration per option: the length is the options', each a few lines with
+    its help text.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        What ``add_subparsers`` of the ``graspkb`` parser returned.
+    """
     ex = subparsers.add_parser(
         "execute", help="execute ranked grasps with the simulated hand (pybullet)",
         description="Execute a grasp list on an object in pybullet: approach, close with "
@@ -101,7 +108,20 @@ def register(subparsers: Any) -> None:
 
 
 def write_json(path: str | Path, doc: Any) -> None:
-    """Write ``doc`` as JSON, whole or not at all (the old file stays on any error)."""
+    """Write ``doc`` as JSON, whole or not at all (the old file stays on any error).
+
+    Parameters
+    ----------
+    path : str or Path
+        The JSON file to write.
+    doc : object
+        A JSON-serialisable document (an execution result).
+
+    Raises
+    ------
+    OSError
+        ``path`` cannot be written.
+    """
     from graspkb.kb.files import atomic_write
 
     with atomic_write(path, "w", encoding="utf-8") as fh:
@@ -123,6 +143,24 @@ def _print_attempts(attempts: list, out: Any) -> None:
 
 
 def run_execute(args: argparse.Namespace) -> int:
+    """Execute ranked grasps with the simulated hand (pybullet) and report the attempts.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of ``graspkb execute``.
+
+    Returns
+    -------
+    int
+        The exit status: ``EXIT_OK``, or ``EXIT_NO_RESULT`` (1) when the plan holds no
+        feasible grasp.
+
+    Raises
+    ------
+    ValueError
+        A bad option, grasp list or object.
+    """
     from graspkb.synthesis.execution import Recorder, execute, load_object, result_json
 
     plan = _plan(args)
@@ -178,6 +216,23 @@ def _plan(args: argparse.Namespace) -> Any:
 
 
 def run_evaluate(args: argparse.Namespace) -> int:
+    """Query then execute on the bundled objects and print the success rates.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of ``graspkb evaluate``.
+
+    Returns
+    -------
+    int
+        The exit status: 0 (success).
+
+    Raises
+    ------
+    ValueError
+        ``--objects`` names no object (``UsageError``).
+    """
     from graspkb.synthesis.evaluation import evaluate, format_report
 
     objects = "all" if args.objects == "all" else [s.strip() for s in args.objects.split(",")
@@ -198,6 +253,25 @@ def run_evaluate(args: argparse.Namespace) -> int:
 
 
 def run_replay(args: argparse.Namespace) -> int:
+    """Replay executed grasps (a result JSON) or a demonstration trial on the hand.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of ``graspkb replay``.
+
+    Returns
+    -------
+    int
+        The exit status: 0 (success).
+
+    Raises
+    ------
+    ValueError
+        ``--allow-outside`` or ``--trial`` given for the wrong source, a log without
+        ``--trial``, or a source that is neither a result nor a log
+        (``FileNotFoundError`` if missing).
+    """
     from graspkb.synthesis.execution import Recorder
     from graspkb.synthesis.replay import replay_log, replay_result
 
