@@ -112,6 +112,11 @@ def hand_volume_points(
     -------
     ndarray, shape (n, 3) or (k, n, 3)
         The points in the object frame (m).
+
+    Raises
+    ------
+    ValueError
+        ``object_T_hand`` has another shape.
     """
     T = np.asarray(object_T_hand, dtype=np.float64)
     if T.shape[-2:] != (4, 4):
@@ -124,14 +129,45 @@ def hand_volume_points(
 
 
 def check_top_on_standing(approach: str, region: str, vertical: bool) -> str | None:
-    """Rule 1: no top approach to the middle or bottom part of a standing object."""
+    """Rule 1: no top approach to the middle or bottom part of a standing object.
+
+    Parameters
+    ----------
+    approach : {"top", "side"}
+    region : {"top", "middle", "bottom"}
+        The graspable part's region.
+    vertical : bool
+        The object stands.
+
+    Returns
+    -------
+    str or None
+        The reason (one line), or None when the rule passes.
+    """
     if approach == "top" and vertical and region in ("middle", "bottom"):
         return f"top approach to the {region} part of a standing object (core Section 6.1)"
     return None
 
 
 def check_side_only(approach: str, grasp_id: str) -> str | None:
-    """Rule 2: grasp types limited to the side position."""
+    """Rule 2: grasp types limited to the side position.
+
+    Parameters
+    ----------
+    approach : {"top", "side"}
+    grasp_id : str
+        The grasp type, any key of :func:`kb.vocabulary.grasp` ("g3", 3, a name).
+
+    Returns
+    -------
+    str or None
+        The reason (one line), or None when the rule passes.
+
+    Raises
+    ------
+    ValueError
+        An unknown grasp type (from :func:`kb.vocabulary.grasp`).
+    """
     if approach == "top" and grasp_id in C.SIDE_ONLY_GRASPS:
         g = lookup_grasp(grasp_id)
         return f"{g.id} ({g.name}) is limited to side approaches (core Section 5.2.1)"
@@ -151,6 +187,22 @@ def aperture_limits(grasp_id: str, hand: str = "right") -> tuple[float, float]:
     closure) when that module is importable; otherwise ``(0, limit)`` with the per-class
     limit of :data:`kb.constants.MAX_APERTURE_BY_CLASS`. Two-digit grasps are capped at
     :data:`kb.constants.MAX_APERTURE_PINCH`.
+
+    Parameters
+    ----------
+    grasp_id : str
+        The grasp type, any key of :func:`kb.vocabulary.grasp`.
+    hand : {"right", "left"}
+
+    Returns
+    -------
+    lo, hi : float
+        The narrowest and widest part the grasp type holds (m).
+
+    Raises
+    ------
+    ValueError
+        An unknown grasp type (from :func:`kb.vocabulary.grasp`).
     """
     g = lookup_grasp(grasp_id)
     # "Pinches need thin parts" (issue rule, from the taxonomy: one finger against the thumb
@@ -180,7 +232,26 @@ def _two_lengths_cm(a: float, b: float) -> tuple[str, str]:
 
 
 def check_aperture(grasp_id: str, width: float, hand: str = "right") -> str | None:
-    """Rule 3: the part's width across the grasp within the grasp type's aperture range."""
+    """Rule 3: the part's width across the grasp within the grasp type's aperture range.
+
+    Parameters
+    ----------
+    grasp_id : str
+        The grasp type, any key of :func:`kb.vocabulary.grasp`.
+    width : float
+        The part's width across the grasp (m).
+    hand : {"right", "left"}
+
+    Returns
+    -------
+    str or None
+        The reason, the widths in cm, or None when :func:`aperture_limits` holds ``width``.
+
+    Raises
+    ------
+    ValueError
+        An unknown grasp type (from :func:`kb.vocabulary.grasp`).
+    """
     lo, hi = aperture_limits(grasp_id, hand)
     if lo <= width <= hi:
         return None
@@ -195,8 +266,20 @@ def check_aperture(grasp_id: str, width: float, hand: str = "right") -> str | No
 
 
 def fingertip_radius(hand: str = "right") -> float:
-    """Radius (m) of the fingertip pads (``HandModel.tip_radius``, or
-    :data:`kb.constants.FINGERTIP_RADIUS` without the hand model)."""
+    """Radius (m) of the fingertip pads.
+
+    ``HandModel.tip_radius``, or :data:`kb.constants.FINGERTIP_RADIUS` without the hand
+    model.
+
+    Parameters
+    ----------
+    hand : {"right", "left"}
+
+    Returns
+    -------
+    float
+        The radius (m).
+    """
     try:
         from graspkb.synthesis.hand import HandModel
     except ImportError:  # the hand model is not installed
@@ -205,8 +288,24 @@ def fingertip_radius(hand: str = "right") -> float:
 
 
 def check_reach(approach: str, part_top: float, hand: str = "right") -> str | None:
-    """Rule 6: a top grasp needs the part's top (m above the table) at or above the
-    fingertips' radius, or they cannot reach its sides."""
+    """Rule 6: a top grasp needs the part's top at or above the fingertips' radius.
+
+    Below it the fingertips cannot reach the part's sides.
+
+    Parameters
+    ----------
+    approach : {"top", "side"}
+        A side approach always passes.
+    part_top : float
+        The part's highest point above the table (m).
+    hand : {"right", "left"}
+        Whose :func:`fingertip_radius`.
+
+    Returns
+    -------
+    str or None
+        The reason (one line), or None when the rule passes.
+    """
     radius = fingertip_radius(hand)
     if approach == "top" and part_top < radius:
         return (f"part top {part_top * 1000:.1f} mm above the table, below the fingertips' "
@@ -226,7 +325,14 @@ def check_table(
     points : ndarray, shape (n, 3)
         Hand-volume points in the object frame (m).
     input_T_object : array_like, shape (4, 4)
-        Object frame -> world (input cloud) frame.
+        Object frame -> world (input cloud) frame, metres.
+    clearance : float
+        How far (m) a point may dip below z = 0 before it collides with the table.
+
+    Returns
+    -------
+    str or None
+        The reason (the depth in cm), or None when the hand clears the table.
     """
     T = np.asarray(input_T_object, dtype=np.float64)
     z = points @ T[2, :3] + T[2, 3]
@@ -253,6 +359,14 @@ def check_obstacles(
         Hand-volume points in the object frame (m).
     obstacles : sequence of (str, Superquadric)
         The other parts (region name, superquadric), object frame.
+    shrink : float
+        The radial factor (dimensionless, :data:`kb.constants.OBSTACLE_SHRINK`).
+
+    Returns
+    -------
+    str or None
+        The reason (the first part hit, and how many points), or None when no point is
+        inside any part.
     """
     for name, sq in obstacles:
         F = np.asarray(sq.inside_outside(points), dtype=np.float64)
@@ -265,8 +379,17 @@ def check_obstacles(
 
 @lru_cache(maxsize=4)
 def aperture_table(hand: str = "right") -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """:func:`aperture_limits` of every grasp type, in the order of
-    :data:`kb.vocabulary.GRASP_IDS`: ``(lo, hi)``, each shape (33,), m (read-only)."""
+    """:func:`aperture_limits` of every grasp type, in the order of ``GRASP_IDS``.
+
+    Parameters
+    ----------
+    hand : {"right", "left"}
+
+    Returns
+    -------
+    lo, hi : ndarray, shape (33,), float64
+        The limits (m) of each grasp type of :data:`kb.vocabulary.GRASP_IDS`, read-only.
+    """
     limits = np.array([aperture_limits(g, hand) for g in GRASP_IDS])
     lo, hi = limits[:, 0].copy(), limits[:, 1].copy()
     lo.setflags(write=False)
@@ -312,7 +435,18 @@ class GraspVerdicts:
     feasible: NDArray[np.bool_]
 
     def reason(self, index: int) -> str | None:
-        """The first failing rule's reason for grasp type ``GRASP_IDS[index]``, or None."""
+        """The first failing rule's reason for grasp type ``GRASP_IDS[index]``, or None.
+
+        Parameters
+        ----------
+        index : int
+            The grasp type's index in :data:`kb.vocabulary.GRASP_IDS` (0 .. 32).
+
+        Returns
+        -------
+        str or None
+            The reason of the first failing rule in the order of this class, or None.
+        """
         if self.approach_reason:
             return self.approach_reason
         if self.side_only[index]:
@@ -350,6 +484,11 @@ def judge_grasps(
     hand : {"right", "left"}
     part_top : float, optional
         The part's highest point above the table (m); rule 6 when given.
+
+    Returns
+    -------
+    GraspVerdicts
+        The verdicts of the 33 grasp types at this pose.
     """
     approach_reason = (check_top_on_standing(approach, region, vertical)
                        or (None if part_top is None else check_reach(approach, part_top, hand)))
@@ -384,6 +523,41 @@ def check_candidate(
     The order of :class:`GraspVerdicts` (rules 1, 6, 2, 4-5, 3; rule 6 when ``part_top``,
     the part's highest point above the table in metres, is given); ``width`` in metres,
     the poses (4, 4) in the object frame.
+
+    Parameters
+    ----------
+    approach : {"top", "side"}
+    region : {"top", "middle", "bottom"}
+        The graspable part's region.
+    vertical : bool
+        The object stands (rule 1).
+    grasp_id : str
+        The grasp type, any key of :func:`kb.vocabulary.grasp`.
+    width : float
+        The part's width across the grasp (m; rule 3).
+    object_T_grasp : array_like, shape (4, 4)
+        The grasp pose of the hand frame, metres, object frame.
+    object_T_pregrasp : array_like, shape (4, 4)
+        The pre-grasp pose of the hand frame, metres, object frame.
+    input_T_object : array_like, shape (4, 4)
+        Object frame -> world (input cloud) frame, metres; the table is its plane z = 0.
+    obstacles : sequence of (str, Superquadric)
+        The other parts (region name, superquadric), object frame (rule 5).
+    hand : {"right", "left"}
+    wrist_to_palm : float
+        ΔW_H (m, core Eq. 35).
+    part_top : float, optional
+        The part's highest point above the table (m); rule 6 when given.
+
+    Returns
+    -------
+    str or None
+        The first failing rule's reason, or None when the candidate is feasible.
+
+    Raises
+    ------
+    ValueError
+        An unknown grasp type (from :func:`kb.vocabulary.grasp`).
     """
     pose_reason = check_pose(object_T_grasp, object_T_pregrasp, input_T_object, obstacles,
                              wrist_to_palm)
@@ -400,7 +574,26 @@ def check_pose(
     obstacles: Sequence[tuple[str, _InsideOutside]] = (),
     wrist_to_palm: float = C.HAND_WRIST_TO_PALM,
 ) -> str | None:
-    """Rules 4 and 5 (they depend on the pose only) at the grasp and at the pre-grasp."""
+    """Rules 4 and 5 (they depend on the pose only) at the grasp and at the pre-grasp.
+
+    Parameters
+    ----------
+    object_T_grasp : array_like, shape (4, 4)
+        The grasp pose of the hand frame, metres, object frame.
+    object_T_pregrasp : array_like, shape (4, 4)
+        The pre-grasp pose of the hand frame, metres, object frame.
+    input_T_object : array_like, shape (4, 4)
+        Object frame -> world (input cloud) frame, metres; the table is its plane z = 0.
+    obstacles : sequence of (str, Superquadric)
+        The other parts (region name, superquadric), object frame (rule 5).
+    wrist_to_palm : float
+        ΔW_H (m, core Eq. 35).
+
+    Returns
+    -------
+    str or None
+        The reason (ending "at the grasp" or "at the pre-grasp"), or None when both pass.
+    """
     return check_poses([object_T_grasp], [object_T_pregrasp], input_T_object, obstacles,
                        wrist_to_palm)[0]
 
@@ -419,6 +612,28 @@ def check_poses(
     Returns the reason of each (grasp, pre-grasp) pair, as :func:`check_pose` words it
     (the grasp first, then the pre-grasp; at each the table, then the obstacles in order),
     or None.
+
+    Parameters
+    ----------
+    object_T_grasps : sequence of array_like, shape (4, 4) each
+        The grasp poses (n of them), metres, object frame.
+    object_T_pregrasps : sequence of array_like, shape (4, 4) each
+        The matching pre-grasp poses (n), metres, object frame.
+    input_T_object : array_like, shape (4, 4)
+        Object frame -> world (input cloud) frame, metres; the table is its plane z = 0.
+    obstacles : sequence of (str, Superquadric)
+        The other parts (region name, superquadric), object frame (rule 5).
+    wrist_to_palm : float
+        ΔW_H (m, core Eq. 35).
+    clearance : float
+        Table clearance (m), as :func:`check_table`.
+    shrink : float
+        Obstacle shrink factor (dimensionless), as :func:`check_obstacles`.
+
+    Returns
+    -------
+    list of (str or None), length n
+        The reason of each pair, or None where it passes.
     """
     n = len(object_T_grasps)
     if n == 0:
@@ -467,6 +682,19 @@ def table_lift(
     restrictions (table limit, hand kinematics)". The grasp and pre-grasp are raised along
     the world's up by the smallest amount that puts every hand point at or above the table
     plane z = 0.
+
+    Parameters
+    ----------
+    object_T_grasp : array_like, shape (4, 4)
+        The grasp pose of the hand frame, metres, object frame.
+    object_T_pregrasp : array_like, shape (4, 4)
+        The pre-grasp pose of the hand frame, metres, object frame.
+    input_T_object : array_like, shape (4, 4)
+        Object frame -> world (input cloud) frame, metres; the table is its plane z = 0.
+    max_lift : float
+        The largest lift allowed (m).
+    wrist_to_palm : float
+        ΔW_H (m, core Eq. 35).
 
     Returns
     -------

@@ -202,12 +202,27 @@ def paper_grasp_frame(
 ) -> NDArray[np.float64]:
     """Eq. 33 (``approach="side"``) or Eq. 34 (``"top"``) taken literally.
 
+    Parameters
+    ----------
+    approach : {"top", "side"}
+    rotation : array_like, shape (3, 3)
+        ``R_sq``: the part's superquadric rotation (local -> object frame).
+    a2, a3 : float
+        The superquadric's half-extents along its local y and z (m).
+    wrist_to_palm : float
+        ΔW_H of Eq. 35 (m).
+
     Returns
     -------
     ndarray, shape (4, 4)
-        ``O_T_S = O_T_H H_T_R R_T_S`` or ``O_T_T = O_T_H H_T_R R_T_T``. See the module
-        docstring for what these frames are and why :func:`grasp_poses` departs from the
-        literal top frame.
+        ``O_T_S = O_T_H H_T_R R_T_S`` or ``O_T_T = O_T_H H_T_R R_T_T`` (metres, object
+        frame). See the module docstring for what these frames are and why
+        :func:`grasp_poses` departs from the literal top frame.
+
+    Raises
+    ------
+    ValueError
+        ``approach`` is neither "top" nor "side".
     """
     if approach not in _APPROACHES:
         raise ValueError(f"approach must be 'top' or 'side', got {approach!r}")
@@ -259,6 +274,16 @@ def mirror_hand(object_T_hand: ArrayLike) -> NDArray[np.float64]:
 
     The mirror ``M = diag(1, -1, 1)`` maps positions; the left hand's thumb is on its -x, so
     the rotation becomes ``M R diag(-1, 1, 1)``, still a proper rotation.
+
+    Parameters
+    ----------
+    object_T_hand : array_like, shape (4, 4)
+        A right-hand pose, metres, object frame.
+
+    Returns
+    -------
+    ndarray, shape (4, 4)
+        The left-hand pose, metres, object frame.
     """
     T = check_transform(object_T_hand, "object_T_hand")
     M = np.diag([1.0, -1.0, 1.0])
@@ -361,6 +386,11 @@ def grasp_poses(
     -------
     list of HandPose
         Top first, then the side variants (the hand's side, then front).
+
+    Raises
+    ------
+    ValueError
+        An approach that is neither "top" nor "side".
     """
     frame = _PartFrame.build(rotation, scale, centre, hand=hand, up=up, view=view,
                              symmetric=symmetric, eps=eps, wrist_to_palm=wrist_to_palm,

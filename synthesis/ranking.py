@@ -72,15 +72,33 @@ _PALM_OPPOSITION = np.array([grasp(g).opposition == "palm" for g in GRASP_IDS])
 
 
 def approach_term(approach: str, task: str | None = None) -> float:
-    """Prior weight of the approach direction for a task (None: task-free prior)."""
+    """Prior weight of the approach direction for a task (None: task-free prior).
+
+    Parameters
+    ----------
+    approach : {"top", "side"}
+    task : str, optional
+        ``pick_place``, ``pick_lift`` or ``pick_pour``; None for the task-free prior.
+
+    Returns
+    -------
+    float
+        The weight (dimensionless), from :data:`kb.constants.APPROACH_PRIOR` (by task).
+
+    Raises
+    ------
+    ValueError
+        An unknown approach or task.
+    """
     approach = check_approach(approach)
     table = C.APPROACH_PRIOR if task is None else C.APPROACH_PRIOR_BY_TASK[check_task(task)]
     return float(table[approach])
 
 
 def aperture_fit(grasp_id: str, approach: str, width: float) -> float:
-    """The approach/fit term: how well the hand holds a part this wide in this grasp type
-    from this approach (1 = no reservation).
+    """The approach/fit term: how well the hand holds a part this wide (1 = no reservation).
+
+    In this grasp type from this approach.
 
     Side approaches of pad and side opposition (the fingertips, not the palm, against the
     thumb): the hand comes from the side with its thumb up (:mod:`synthesis.poses`), so the
@@ -100,6 +118,16 @@ def aperture_fit(grasp_id: str, approach: str, width: float) -> float:
     approach : {"top", "side"}
     width : float
         The part's width across the grasp (m), the candidate's ``aperture``.
+
+    Returns
+    -------
+    float
+        The term, in ``[FIT_MIN, 1]`` (dimensionless).
+
+    Raises
+    ------
+    ValueError
+        ``width`` is not a finite length >= 0, or an unknown grasp type or approach.
 
     Examples
     --------
@@ -121,8 +149,24 @@ def aperture_fit(grasp_id: str, approach: str, width: float) -> float:
 
 
 def aperture_fit_all(approach: str, width: float) -> NDArray[np.float64]:
-    """:func:`aperture_fit` of every grasp type (33,), in the order of
-    :data:`kb.vocabulary.GRASP_IDS`, for one approach and width (one query pose)."""
+    """:func:`aperture_fit` of every grasp type, for one approach and width (one query pose).
+
+    Parameters
+    ----------
+    approach : {"top", "side"}
+    width : float
+        The part's width across the grasp (m).
+
+    Returns
+    -------
+    ndarray, shape (33,), float64
+        The terms in the order of :data:`kb.vocabulary.GRASP_IDS` (dimensionless).
+
+    Raises
+    ------
+    ValueError
+        As :func:`aperture_fit`.
+    """
     fit = aperture_fit("g1", "side", width)  # validates width; g1 is palm opposition: 1
     if check_approach(approach) != "side":
         return np.ones(len(GRASP_IDS))
@@ -141,6 +185,21 @@ def lever_term(distance: float) -> float:
     near its middle does not. 1 at the centroid, falling linearly to
     :data:`~kb.constants.FIT_MIN` at :data:`~kb.constants.FIT_LEVER_LENGTH`. The centroid
     is estimated from the cloud (the parts' superquadric volumes, uniform density).
+
+    Parameters
+    ----------
+    distance : float
+        The horizontal distance from the grasp to the centroid (m).
+
+    Returns
+    -------
+    float
+        The term, in ``[FIT_MIN, 1]`` (dimensionless).
+
+    Raises
+    ------
+    ValueError
+        ``distance`` is not a finite length >= 0.
 
     Examples
     --------
@@ -165,6 +224,16 @@ def rank_pool_weight(
     prior : (float, float)
         Beta prior (alpha, beta); the default Beta(1, 1) gives ``(s + 1) / (s + f + 2) / 0.5``.
 
+    Returns
+    -------
+    float
+        The weight (dimensionless, 1 = no evidence either way).
+
+    Raises
+    ------
+    ValueError
+        A negative count, or a prior parameter <= 0.
+
     Examples
     --------
     >>> rank_pool_weight(0, 0), rank_pool_weight(2, 0), rank_pool_weight(0, 2)
@@ -181,7 +250,25 @@ def rank_pool_weight(
 
 def rank_pool_weights(successes: ArrayLike, failures: ArrayLike,
                       prior: tuple[float, float] = C.RANK_POOL_PRIOR) -> NDArray[np.float64]:
-    """:func:`rank_pool_weight` elementwise over arrays of (pseudo-)counts."""
+    """:func:`rank_pool_weight` elementwise over arrays of (pseudo-)counts.
+
+    Parameters
+    ----------
+    successes, failures : array_like, shape (k,)
+        Outcome (pseudo-)counts, broadcast together.
+    prior : (float, float)
+        Beta prior (alpha, beta).
+
+    Returns
+    -------
+    ndarray, shape (k,), float64
+        The weights (dimensionless).
+
+    Raises
+    ------
+    ValueError
+        A count that is not finite and >= 0, or a prior parameter <= 0.
+    """
     s = np.asarray(successes, dtype=np.float64)
     f = np.asarray(failures, dtype=np.float64)
     if not (np.all(s >= 0) and np.all(f >= 0) and np.all(np.isfinite(s + f))):
@@ -193,7 +280,23 @@ def rank_pool_weights(successes: ArrayLike, failures: ArrayLike,
 
 
 def score(factors: Mapping[str, float]) -> float:
-    """The product of the factors (every one a non-negative finite number)."""
+    """The product of the factors (every one a non-negative finite number).
+
+    Parameters
+    ----------
+    factors : mapping of str to float
+        Factor name (:data:`FACTORS`) -> its value (dimensionless).
+
+    Returns
+    -------
+    float
+        The candidate's score.
+
+    Raises
+    ------
+    ValueError
+        A factor that is not a finite number >= 0, naming it.
+    """
     values = [float(v) for v in factors.values()]
     out = math.prod(values)
     if not (math.isfinite(out) and min(values, default=0.0) >= 0.0):
