@@ -64,7 +64,17 @@ class ExecutionPlan:
 
 
 def is_physical(path: Path) -> bool:
-    """True for a URDF or a triangle mesh (simulated as is), False for a point cloud."""
+    """True for a URDF or a triangle mesh (simulated as is), False for a point cloud.
+
+    Parameters
+    ----------
+    path : Path
+        An object file (its suffix, and for a PLY or OBJ whether it has faces).
+
+    Returns
+    -------
+    bool
+    """
     # (the simulation's names: public as MESH_SUFFIXES / has_faces once synthesis.sim lands)
     from graspkb.synthesis.execution import _MESH_SUFFIXES, _has_faces
 
@@ -93,6 +103,19 @@ def plan_from_list(grasps: str | Path, obj: str, *, hand: str | None = None,
         The hand (default: the list's, else the right).
     scale : float, optional
         ``--scale``: must equal the list's own scale; a cloud only.
+
+    Returns
+    -------
+    ExecutionPlan
+        The list's grasps, its ``world_T_object`` (4, 4, metres) and decomposition.
+
+    Raises
+    ------
+    FileNotFoundError
+        ``grasps`` does not exist.
+    ValueError
+        A malformed grasp list, a cloud that is not the list's, or ``--scale`` where it
+        does not apply (``UsageError``).
     """
     from graspkb.kb.files import file_sha256
     from graspkb.synthesis.execution import check_cloud_matches, model_from_grasp_list
@@ -173,9 +196,10 @@ def _listed_points(data: dict[str, Any]) -> int | None:
 def plan_from_query(obj: str, *, kb: Any = None, task: str | None = None,
                     hand: str | None = None, attempts: int | None = None,
                     scale: float | None = None, seed: int = 0) -> ExecutionPlan:
-    """The plan of ``execute --task``: a cloud (the file ``obj``, or the virtual sensor's
-    view of a mesh or bundled object), decomposed and queried; the ``attempts`` best (5
-    by default) are kept.
+    """The plan of ``execute --task``: a cloud decomposed and queried, its best grasps kept.
+
+    The cloud is the file ``obj``, or the virtual sensor's view of a mesh or bundled
+    object; the ``attempts`` best (5 by default) are kept.
 
     Parameters
     ----------
@@ -192,6 +216,19 @@ def plan_from_query(obj: str, *, kb: Any = None, task: str | None = None,
         Multiply a cloud file's coordinates by this first (0.001 for millimetres).
     seed : int
         Seed of the object instance, the rendering and the decomposition.
+
+    Returns
+    -------
+    ExecutionPlan
+        The object, the ranked grasps and ``world_T_object`` (4, 4, metres).
+
+    Raises
+    ------
+    ValueError
+        A bad cloud or object, an unknown task, or ``--scale`` for a mesh or bundled
+        object (``UsageError``).
+    OSError
+        An unreadable cloud or knowledge base.
     """
     import numpy as np
 

@@ -45,6 +45,11 @@ def plot_query(q: Any, path: str | Path, top_k: int = 5, axis_length: float = 0.
         How many grasp frames to draw.
     axis_length : float
         Length of the drawn frame axes (m).
+
+    Returns
+    -------
+    Path
+        ``path``.
     """
     import matplotlib
 
@@ -128,6 +133,20 @@ def export_query(q: Any, path: str | Path, top_k: int = 5) -> Path:
 
     The best-ranked hand is green, the others fade to blue; the thumb block shows the
     thumb's side (+x of a right hand, -x of a left one).
+
+    Parameters
+    ----------
+    q : synthesis.planning.query.GraspQuery
+        The query; its cloud and parts in the object frame (m).
+    path : str or Path
+        The GLB file (written whole or not at all).
+    top_k : int
+        How many grasps to mark.
+
+    Returns
+    -------
+    Path
+        ``path``.
     """
     import trimesh
 

@@ -56,6 +56,11 @@ def retarget(
         Joint angles, rad.
     errors : ndarray, shape (5,)
         Distance of each fingertip to its target, m (NaN for an ignored finger).
+
+    Raises
+    ------
+    ValueError
+        ``targets`` is not of shape (5, 3).
     """
     from scipy.optimize import least_squares
 
@@ -224,6 +229,13 @@ def replay_log(
     dict
         ``frames`` replayed, fingertip ``mean_error`` and ``max_error`` (m), ``q`` the
         retargeted joint trajectory (frames, n).
+
+    Raises
+    ------
+    FileNotFoundError
+        ``log_path`` does not exist.
+    ValueError
+        The log has no such trial, or is malformed (from :func:`learning.read_log`).
     """
     from graspkb.synthesis.execution import Recorder, _connect
 
@@ -279,6 +291,25 @@ def replay_result(
     result's folder only, and a name leading out of it is refused, unless
     ``allow_outside`` (:func:`synthesis.formats.documents.document_path`).
 
+    Parameters
+    ----------
+    result_path : str or Path
+        The execution result (``graspkb execute --json``).
+    obj : str, optional
+        The object to replay on instead of the result's (a cloud, a mesh, a URDF or a
+        bundled object's name).
+    record : str, Path or Recorder, optional
+        GIF (or PNG frames) of the replay.
+    gui : bool
+        Show the pybullet window.
+    allow_outside : bool
+        Accept files the result names outside its own folder.
+
+    Returns
+    -------
+    list of synthesis.execution.Attempt
+        One per attempt replayed, in the result's order.
+
     Raises
     ------
     ValueError
@@ -327,8 +358,34 @@ class ReplayPlan(NamedTuple):
 
 def replay_plan(doc: dict[str, Any], path: Path, obj: Any, allow_outside: bool
                 ) -> ReplayPlan:
-    """What the result ``doc`` read from ``path`` asks to replay (:class:`ReplayPlan`):
-    the object a file found by :func:`_named_object`, ``obj``, or a bundled name."""
+    """What the result ``doc`` read from ``path`` asks to replay (:class:`ReplayPlan`).
+
+    The object is ``obj`` when given, else the file the result names (found in its
+    folder), or a bundled object's name.
+
+    Parameters
+    ----------
+    doc : dict
+        The parsed execution result (:func:`synthesis.formats.result.read_result`).
+    path : Path
+        Its file: the folder where the files it names are looked for.
+    obj : object or None
+        The object to replay on instead of the result's.
+    allow_outside : bool
+        Accept files named outside the result's folder.
+
+    Returns
+    -------
+    ReplayPlan
+        The grasps, ``world_T_object`` (4, 4, metres), the stored decomposition, the hand,
+        the seed and the object.
+
+    Raises
+    ------
+    ValueError
+        No replayable attempt, a grasp list that changed since, or a file named outside
+        the result's folder without ``allow_outside``.
+    """
     attempts = check_replayable(doc, path)
     seed = doc.get("seed", 0)
     listed_hand = None

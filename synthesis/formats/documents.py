@@ -41,18 +41,56 @@ MAX_DOCUMENT_DEPTH = 32
 
 
 def is_count(value: Any) -> bool:
-    """A JSON integer >= 0 (``true`` is no count, though Python's bool is an int)."""
+    """A JSON integer >= 0 (``true`` is no count, though Python's bool is an int).
+
+    Parameters
+    ----------
+    value : object
+        A parsed JSON value.
+
+    Returns
+    -------
+    bool
+    """
     return isinstance(value, int) and not isinstance(value, bool) and value >= 0
 
 
 def is_positive(value: Any) -> bool:
-    """A finite JSON number > 0 (not a bool)."""
+    """A finite JSON number > 0 (not a bool).
+
+    Parameters
+    ----------
+    value : object
+        A parsed JSON value.
+
+    Returns
+    -------
+    bool
+    """
     return (isinstance(value, (int, float)) and not isinstance(value, bool)
             and 0 < value < float("inf"))
 
 
 def read_json(path: str | Path) -> Any:
-    """A JSON file's content, or a one-line error naming the file and what is wrong."""
+    """A JSON file's content, or a one-line error naming the file and what is wrong.
+
+    Parameters
+    ----------
+    path : str or Path
+        The JSON file (UTF-8).
+
+    Returns
+    -------
+    object
+        The parsed JSON.
+
+    Raises
+    ------
+    FileNotFoundError, IsADirectoryError
+        ``path`` is missing or a folder.
+    ValueError
+        Not UTF-8 text, or not valid JSON (with the line of the error).
+    """
     path = Path(path)
     if path.is_dir():
         raise IsADirectoryError(f"{path} is a directory, not a JSON file")
@@ -71,8 +109,20 @@ def read_json(path: str | Path) -> Any:
 
 @cache
 def schema(name: str) -> dict[str, Any]:
-    """The JSON Schema of a format (``"grasp_list"``, ``"execution_result"``, ``"frame"``),
-    as shipped in ``graspkb/synthesis/formats/schemas/<name>.schema.json``."""
+    """The JSON Schema of a format, as shipped in ``formats/schemas/<name>.schema.json``.
+
+    The file is ``graspkb/synthesis/formats/schemas/<name>.schema.json``.
+
+    Parameters
+    ----------
+    name : {"grasp_list", "execution_result", "frame"}
+        The format.
+
+    Returns
+    -------
+    dict
+        The parsed schema (cached: do not modify it).
+    """
     text = resources.files(__package__) / "schemas" / f"{name}.schema.json"
     return json.loads(text.read_text(encoding="utf-8"))
 
@@ -135,8 +185,9 @@ def _short(error: Any) -> str:
 
 
 def validate(data: Any, name: str, path: str | Path, definition: str | None = None) -> None:
-    """Check a parsed document against its format's schema (:func:`schema`), or a one-line
-    ``ValueError`` ``"<file>: <field>: <what is wrong>"``.
+    """Check a parsed document against its format's schema (:func:`schema`).
+
+    Or raise a one-line ``ValueError`` ``"<file>: <field>: <what is wrong>"``.
 
     Parameters
     ----------
@@ -149,6 +200,11 @@ def validate(data: Any, name: str, path: str | Path, definition: str | None = No
     definition : str, optional
         Check against the schema's ``$defs/<definition>`` instead of the whole schema (what
         one reader needs beyond the format: a replayable execution result).
+
+    Raises
+    ------
+    ValueError
+        The first schema violation, naming ``path`` and the field.
     """
     from jsonschema.exceptions import best_match
 
@@ -173,13 +229,29 @@ _MALFORMED = ((KeyError, "a required key is missing"),
 
 @contextlib.contextmanager
 def document_errors(path: str | Path, what: str) -> Iterator[None]:
-    """Whatever goes wrong while reading and checking the document ``path`` becomes one
-    line naming the file: a ``ValueError`` (an ``OSError`` stays one).
+    """Turn whatever goes wrong reading the document ``path`` into one line naming the file.
 
-    Readers validate what they know; this catches what they did not foresee (a list where
-    a number goes, a number beyond float range, nesting deeper than Python's recursion
-    limit) at the document's boundary, so no document makes graspkb raise anything but
-    ``ValueError`` or ``OSError``.
+    A ``ValueError`` (an ``OSError`` stays one). Readers validate what they know; this
+    catches what they did not foresee (a list where a number goes, a number beyond float
+    range, nesting deeper than Python's recursion limit) at the document's boundary, so no
+    document makes graspkb raise anything but ``ValueError`` or ``OSError``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The document's file, for the message.
+    what : str
+        What the document is ("grasp list", "execution result"), for the message.
+
+    Yields
+    ------
+    None
+        The ``with`` block reads and checks the document.
+
+    Raises
+    ------
+    ValueError
+        Any error of the block but an ``OSError``, as one line naming ``path``.
     """
     try:
         yield
@@ -202,8 +274,26 @@ def document_errors(path: str | Path, what: str) -> Iterator[None]:
 
 def check_depth(data: Any, path: str | Path, what: str,
                 limit: int = MAX_DOCUMENT_DEPTH) -> None:
-    """Refuse a parsed document whose lists and objects nest deeper than ``limit``
-    (iteratively, so the check itself meets no recursion limit)."""
+    """Refuse a parsed document whose lists and objects nest deeper than ``limit``.
+
+    Iteratively, so the check itself meets no recursion limit.
+
+    Parameters
+    ----------
+    data : object
+        The parsed JSON.
+    path : str or Path
+        The document's file, for the message.
+    what : str
+        What the document is, for the message.
+    limit : int
+        The deepest nesting allowed.
+
+    Raises
+    ------
+    ValueError
+        ``data`` nests deeper than ``limit``.
+    """
     stack = [(data, 1)]
     while stack:
         value, depth = stack.pop()
@@ -216,8 +306,27 @@ def check_depth(data: Any, path: str | Path, what: str,
 
 
 def read_document(path: str | Path, what: str) -> Any:
-    """A JSON document's content (:func:`read_json`), at most :data:`MAX_DOCUMENT_DEPTH`
-    deep; any failure one line naming the file."""
+    """A JSON document's content (:func:`read_json`), at most ``MAX_DOCUMENT_DEPTH`` deep.
+
+    Any failure is one line naming the file (:func:`document_errors`).
+
+    Parameters
+    ----------
+    path : str or Path
+        The JSON file.
+    what : str
+        What the document is ("grasp list", "execution result"), for the messages.
+
+    Returns
+    -------
+    object
+        The parsed JSON, at most :data:`MAX_DOCUMENT_DEPTH` deep.
+
+    Raises
+    ------
+    ValueError, OSError
+        A missing or unreadable file, invalid JSON, or nesting too deep, naming ``path``.
+    """
     with document_errors(path, what):
         data = read_json(path)
         check_depth(data, path, what)
@@ -226,10 +335,31 @@ def read_document(path: str | Path, what: str) -> Any:
 
 def check_format(data: Any, path: str | Path, name: str, what: str, *, version: int = 1,
                  version_optional: bool = False, hint: str = "") -> None:
-    """The ``"graspkb"`` tag (``name``) and the ``version`` of a document, or a one-line
-    error naming the file and ``what`` it is not (``hint``: how to write one).
-    ``version_optional``: the document may leave its version out (a hand-written
-    execution result)."""
+    """Check the ``"graspkb"`` tag (``name``) and the ``version`` of a document.
+
+    Parameters
+    ----------
+    data : object
+        The parsed JSON.
+    path : str or Path
+        The document's file, for the message.
+    name : str
+        The expected ``"graspkb"`` tag ("grasp_list", "execution_result", "frame").
+    what : str
+        What the document is, for the message.
+    version : int
+        The one version this graspkb reads.
+    version_optional : bool
+        The document may leave its version out (a hand-written execution result).
+    hint : str
+        How to write such a document, appended to the message.
+
+    Raises
+    ------
+    ValueError
+        A wrong or missing tag, or another version: one line naming the file and ``what``
+        it is not.
+    """
     if not isinstance(data, dict) or data.get("graspkb") != name:
         raise ValueError(f"{path} is not a graspkb {what} (expected \"graspkb\": "
                          f"\"{name}\"{hint})")
@@ -243,9 +373,23 @@ def check_format(data: Any, path: str | Path, name: str, what: str, *, version: 
 
 
 def document_name(file: str | Path, document: str | Path) -> str:
-    """How a document names ``file``: relative to the document's own folder (where
-    :func:`document_path` looks), so it resolves wherever the document is read from. A
-    name that is no file (a bundled object's name) stays as it is."""
+    """How a document names ``file``: relative to the document's own folder.
+
+    That is where :func:`document_path` looks, so the name resolves wherever the document
+    is read from. A name that is no file (a bundled object's name) stays as it is.
+
+    Parameters
+    ----------
+    file : str or Path
+        The file the document refers to (a cloud, a grasp list), or a bundled name.
+    document : str or Path
+        The document being written.
+
+    Returns
+    -------
+    str
+        The relative path, an absolute one on another drive, or ``file`` unchanged.
+    """
     if not Path(file).exists():
         return str(file)
     folder = os.path.dirname(os.path.abspath(document))
@@ -257,15 +401,33 @@ def document_name(file: str | Path, document: str | Path) -> str:
 
 def document_path(name: str, document: str | Path, *, allow_outside: bool = False,
                   what: str = "file") -> Path:
-    """The file a document names (``what``: "cloud", "grasp list"), found only inside the
-    document's own folder: ``name`` relative to that folder, and neither ``..`` nor an
-    absolute path nor a link leading out of it, unless ``allow_outside`` (the user's
-    ``--allow-outside``). A document from elsewhere cannot make graspkb read any file.
+    """The file a document names, found only inside the document's own folder.
+
+    ``name`` is relative to that folder, and neither ``..`` nor an absolute path nor a link
+    leads out of it, unless ``allow_outside`` (the user's ``--allow-outside``). A document
+    from elsewhere cannot make graspkb read any file.
+
+    Parameters
+    ----------
+    name : str
+        The file name as the document writes it.
+    document : str or Path
+        The document's file.
+    allow_outside : bool
+        Accept a file outside the document's folder.
+    what : str
+        What the file is ("cloud", "grasp list"), for the message.
+
+    Returns
+    -------
+    Path
+        The file.
 
     Raises
     ------
     ValueError
-        A path outside the folder, naming the document and ``--allow-outside``.
+        A path outside the folder, naming the document and ``--allow-outside``; or a
+        ``name`` that is no file name.
     """
     if not isinstance(name, str) or not name or "\0" in name:
         raise ValueError(f"{document}: the {what} it names is no file name")

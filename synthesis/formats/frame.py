@@ -44,6 +44,18 @@ def save_frame(path: str | Path, world_T_input: ArrayLike, plane: ArrayLike | No
         The table plane ``(a, b, c, d)`` found in the sensor's frame (m).
     cloud : str, optional
         The cloud levelled, named from the file's folder.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    ValueError
+        ``world_T_input`` is not a rigid (4, 4) transform.
+    OSError
+        ``path`` cannot be written.
     """
     T = check_transform(world_T_input, "world_T_input")
     cloud = None if cloud is None else document_name(cloud, path)
@@ -57,8 +69,23 @@ def save_frame(path: str | Path, world_T_input: ArrayLike, plane: ArrayLike | No
 
 
 def load_frame(path: str | Path) -> NDArray[np.float64]:
-    """The ``world_T_input``, shape (4, 4), of a frame file of :func:`save_frame`, or a
-    one-line error naming the file and what is wrong."""
+    """The ``world_T_input`` of a frame file of :func:`save_frame`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The frame file (``graspkb clean --level --transform``).
+
+    Returns
+    -------
+    ndarray, shape (4, 4), float64
+        The sensor frame -> the world (z up, table at z = 0), a rigid transform (m).
+
+    Raises
+    ------
+    ValueError, OSError
+        A missing, unreadable or malformed file: one line naming it and what is wrong.
+    """
     path = Path(path)
     doc = read_document(path, "frame file")
     with document_errors(path, "frame file"):

@@ -98,7 +98,14 @@ class GraspCandidate:
     features: dict[str, float] = field(default_factory=dict, repr=False)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict (DESIGN.md / common brief grasp-list entry)."""
+        """JSON-ready dict (DESIGN.md / common brief grasp-list entry).
+
+        Returns
+        -------
+        dict
+            The entry: the poses as ``{"position": [x, y, z] (m), "quat_xyzw": [...]}``
+            in the object frame, the factors and the other attributes.
+        """
 
         def pose(T: NDArray) -> dict[str, list[float]]:
             return {"position": T[:3, 3].tolist(), "quat_xyzw": quat_xyzw(T[:3, :3]).tolist()}
@@ -121,7 +128,22 @@ class GraspCandidate:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> GraspCandidate:
-        """Inverse of :meth:`to_dict` (validates the poses)."""
+        """Inverse of :meth:`to_dict` (validates the poses).
+
+        Parameters
+        ----------
+        d : mapping
+            One grasp-list entry, as :meth:`to_dict` writes it.
+
+        Returns
+        -------
+        GraspCandidate
+
+        Raises
+        ------
+        ValueError
+            A missing key, or a pose that is no rigid transform.
+        """
         try:
             return cls(
                 rank=None if d.get("rank") is None else int(d["rank"]),
@@ -143,6 +165,11 @@ class GraspCandidate:
 def read_grasp_list(path: str | Path) -> dict[str, Any]:
     """Read a grasp-list JSON, or a one-line error naming the file and the field.
 
+    Parameters
+    ----------
+    path : str or Path
+        The grasp list (``graspkb query --json``).
+
     Returns
     -------
     dict
@@ -150,6 +177,11 @@ def read_grasp_list(path: str | Path) -> dict[str, Any]:
         ``discarded`` when present) lists of :class:`GraspCandidate`. The schema checks
         every field (``cloud_sha256``, ``cloud_points`` and ``scale``, which lists
         written before them lack, when present).
+
+    Raises
+    ------
+    ValueError, OSError
+        A missing, unreadable or malformed file, naming it and the field.
     """
     path = Path(path)
     data = read_document(path, "grasp list")
@@ -177,8 +209,7 @@ def _checked_grasp_list(data: Any, path: Path) -> dict[str, Any]:
 
 
 def object_parts(obj: Any, where: str = '"object"') -> list[Mapping[str, Any]]:
-    """The parts of a grasp list's ``object`` (or an execution result's ``model``), or a
-    one-line ValueError naming ``where`` and the field.
+    """The parts of a grasp list's ``object`` (or an execution result's ``model``).
 
     What the schema's ``$defs/model`` says, for a model handed over in memory (a grasp
     list read from a file has passed the schema already):
@@ -187,6 +218,23 @@ def object_parts(obj: Any, where: str = '"object"') -> list[Mapping[str, Any]]:
     object whose ``parts`` is a list of objects, each with a ``region`` of
     :data:`kb.vocabulary.REGIONS`, ``points`` (when given) an integer >= 0 and
     ``superquadric`` (when given) an object.
+
+    Parameters
+    ----------
+    obj : object
+        The parsed ``object`` (or ``model``), or None.
+    where : str
+        Where ``obj`` is, for the message.
+
+    Returns
+    -------
+    list of mapping
+        The parts, as they are (empty when ``obj`` holds none).
+
+    Raises
+    ------
+    ValueError
+        A malformed model, one line naming ``where`` and the field.
     """
     if obj is None:
         return []
@@ -272,6 +320,18 @@ def write_grasp_list(
     scale : float, optional
         The factor the cloud file's coordinates were multiplied by (``--scale``; 0.001 for
         millimetres), written as ``scale``: a cloud checked against the list is read at it.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    ValueError
+        ``scale`` is not a positive number.
+    OSError
+        ``path`` cannot be written.
     """
     if scale is not None and not is_positive(scale):
         raise ValueError(f"scale must be a positive number (0.001 for millimetres), got "

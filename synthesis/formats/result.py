@@ -36,22 +36,37 @@ SCHEMA = "execution_result"
 
 
 class ExecutionResult(dict):
-    """A parsed execution result (a plain dict of the file's keys) that remembers its file
-    and the file's SHA-256, so that :func:`synthesis.ranking.record_feedback` counts one
-    file once."""
+    """A parsed execution result (a plain dict of the file's keys) that remembers its file.
+
+    And the file's SHA-256, so that :func:`synthesis.ranking.record_feedback` counts one
+    file once.
+    """
 
     path: Path | None = None
     sha256: str | None = None
 
 
 def read_execution_result(path: str | Path) -> ExecutionResult:
-    """Read and validate an execution-result JSON (``graspkb execute --json``; version
-    :data:`RESULT_VERSION`, or none in a hand-written one) against its schema.
+    """Read and validate an execution-result JSON (``graspkb execute --json``).
+
+    Version :data:`RESULT_VERSION`, or none in a hand-written one, checked against its
+    schema.
+
+    Parameters
+    ----------
+    path : str or Path
+        The execution result.
 
     Returns
     -------
     ExecutionResult
         The file's keys, with its path and SHA-256.
+
+    Raises
+    ------
+    ValueError, OSError
+        A missing, unreadable or malformed file, or a ``scale`` that is not a finite
+        number > 0, naming the file.
     """
     from graspkb.kb.files import file_sha256
 
@@ -72,14 +87,47 @@ def read_execution_result(path: str | Path) -> ExecutionResult:
 
 
 def read_result(path: str | Path) -> ExecutionResult:
-    """:func:`read_execution_result`, whatever is wrong with the file one line naming it
-    (``ValueError`` or ``OSError``)."""
+    """:func:`read_execution_result`, whatever is wrong with the file one line naming it.
+
+    Parameters
+    ----------
+    path : str or Path
+        The execution result.
+
+    Returns
+    -------
+    ExecutionResult
+
+    Raises
+    ------
+    ValueError, OSError
+        Anything wrong with the file, as one line naming it.
+    """
     with document_errors(path, "execution result"):
         return read_execution_result(path)
 
 
 def check_replayable(doc: Any, path: str | Path) -> list[dict[str, Any]]:
-    """The attempts of a result that ``graspkb replay`` can run (at least one, each with
-    its rank and grasp type: the schema's ``$defs/replayable``), or a one-line error."""
+    """The attempts of a result that ``graspkb replay`` can run.
+
+    At least one, each with its rank and grasp type: the schema's ``$defs/replayable``.
+
+    Parameters
+    ----------
+    doc : object
+        A parsed execution result.
+    path : str or Path
+        Its file, for the message.
+
+    Returns
+    -------
+    list of dict
+        ``doc["attempts"]``.
+
+    Raises
+    ------
+    ValueError
+        No replayable attempt, one line naming the file and the field.
+    """
     validate(doc, SCHEMA, path, definition="replayable")
     return doc["attempts"]

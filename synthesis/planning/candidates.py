@@ -98,8 +98,33 @@ class Scene:
     @classmethod
     def build(cls, model: Any, fitted: Sequence[Any], kb: Any, inference: Inference,
               task: str | None, hand: str, view: ArrayLike) -> Scene:
-        """The scene of a query on ``model`` (its ``fitted`` parts), world ``view``
-        direction shape (3,)."""
+        """The scene of a query on ``model`` (its ``fitted`` parts).
+
+        Parameters
+        ----------
+        model : decomposition.ObjectModel
+            The decomposed object, with its ``input_T_object`` (4, 4), metres.
+        fitted : sequence of decomposition.Part
+            The parts with a superquadric (object frame, m).
+        kb : kb.KnowledgeBase
+            The open knowledge base (its rank pool).
+        inference : Inference
+            The query's posteriors.
+        task : str or None
+            ``pick_place``, ``pick_lift`` or ``pick_pour``.
+        hand : {"right", "left"}
+        view : array_like, shape (3,)
+            The robot's viewing direction in the world (unit-free direction).
+
+        Returns
+        -------
+        Scene
+
+        Raises
+        ------
+        ValueError
+            ``model.input_T_object`` is no rigid transform.
+        """
         T_io = check_transform(model.input_T_object, "input_T_object")
         volumes = np.array([float(p.superquadric.volume) for p in fitted])
         centres = np.array([np.asarray(p.superquadric.translation, dtype=np.float64)
@@ -214,6 +239,11 @@ def score_part(scene: Scene, part: Any, fitted: Sequence[Any]) -> list[PoseScore
     -------
     list of PoseScore
         One per pose of :func:`synthesis.poses.grasp_poses`, in its order.
+
+    Raises
+    ------
+    ValueError
+        A score factor that is not a finite number >= 0 (a corrupt KB table).
     """
     frame = _part_frame(scene, part, fitted)
     hand, T_io = scene.hand, scene.input_T_object
@@ -265,6 +295,11 @@ def candidate(score: PoseScore, index: int, rank: int | None) -> GraspCandidate:
     rank : int or None
         1 = best; None for a discarded candidate (then with its first failing rule's
         reason, :meth:`synthesis.feasibility.GraspVerdicts.reason`).
+
+    Returns
+    -------
+    GraspCandidate
+        Its poses (4, 4) in the object frame (m), its factors and score.
     """
     gid = GRASP_IDS[index]
     pose = score.pose

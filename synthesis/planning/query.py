@@ -149,6 +149,22 @@ def query_points(points: ArrayLike) -> NDArray[np.float64]:
     still holds its table, or lies far above or below the table top z = 0 (another frame),
     is warned of (:func:`decomposition.io.check_table_frame`; its grasps are computed, in
     the frame given).
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 3)
+        The object's cloud, metres, world frame (z up, table top z = 0).
+
+    Returns
+    -------
+    ndarray, shape (m, 3), float64
+        Its finite points (m <= n), metres, world frame.
+
+    Raises
+    ------
+    ValueError
+        Another shape, fewer than :data:`MIN_POINTS` finite points, or a cloud too wide
+        to be in metres.
     """
     pts = np.asarray(points, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] != 3:
@@ -212,6 +228,12 @@ def synthesize_query(
         nothing fittable, an unknown task or hand, a KB without the tables the query needs.
     FileNotFoundError
         A KB path that does not exist.
+
+    Returns
+    -------
+    GraspQuery
+        The ranked candidates (poses (4, 4), object frame, m), the discarded ones, the
+        posteriors and the stages' timings (s).
     """
     if kb is None or isinstance(kb, (str, os.PathLike)):
         from graspkb.kb import KnowledgeBase
@@ -263,10 +285,11 @@ def _decomposed(points_or_model: Any, method: str, random_state: int
 
 
 def infer(kb: Any, model: Any, fitted: Sequence[Any], task: str | None) -> Inference:
-    """Step 3 (``getGraspList``): the graspable-part posterior (Eq. 23 from the pair
-    table; with a task Eq. 28, the Eq. 23 posterior as its prior, as
-    :meth:`kb.KnowledgeBase.infer`), each part's grasp-type posterior (Eq. 30) and the
-    object identity (Eq. 32).
+    """Step 3 (``getGraspList``): the part, grasp-type and object posteriors.
+
+    The graspable-part posterior (Eq. 23 from the pair table; with a task Eq. 28, the
+    Eq. 23 posterior as its prior, as :meth:`kb.KnowledgeBase.infer`), each part's
+    grasp-type posterior (Eq. 30) and the object identity (Eq. 32).
 
     Parameters
     ----------
@@ -296,8 +319,9 @@ def infer(kb: Any, model: Any, fitted: Sequence[Any], task: str | None) -> Infer
 
 def rank(scores: Sequence[PoseScore], regions: Sequence[str], hand: str,
          top_k: int | None) -> tuple[list[GraspCandidate], LazyList]:
-    """The feasible candidates of every grasp type at every pose, best first (the
-    ``top_k`` best when given), and the discarded ones (built when asked for).
+    """The feasible candidates of every grasp type at every pose, best first.
+
+    The ``top_k`` best when given, and the discarded ones (built when asked for).
 
     Ties: the parts' order (``regions``), top before side, the hand's side before the
     front (Section 5.2.1 names "the right side of the object or its frontal side" in
@@ -369,6 +393,36 @@ def synthesize(
     See :func:`synthesize_query` for the parameters. Returns the feasible candidates, best
     first; with ``explain=True`` the discarded ones follow (``feasible=False``, ``rank``
     None, each with its ``reason``).
+
+    Parameters
+    ----------
+    points_or_model : ndarray, shape (n, 3), or decomposition.ObjectModel
+        The object's cloud in the world frame (m, z up, table z = 0), or its decomposition.
+    kb : kb.KnowledgeBase, path or None
+        The knowledge base (None: the bundled default one).
+    task : str, optional
+        ``pick_place``, ``pick_lift`` or ``pick_pour``.
+    hand : {"right", "left"}
+    top_k : int, optional
+        Keep the ``top_k`` best feasible candidates.
+    method : {"major-axis", "gmm"}
+        Segmentation method.
+    explain : bool
+        Append the discarded candidates.
+    view : array_like, shape (3,)
+        The robot's viewing direction in the world.
+    random_state : int
+        Seed of the decomposition.
+
+    Returns
+    -------
+    list of GraspCandidate
+        Poses (4, 4) in the object frame (m).
+
+    Raises
+    ------
+    ValueError, FileNotFoundError
+        As :func:`synthesize_query`.
     """
     q = synthesize_query(points_or_model, kb, task, hand, top_k, method, view=view,
                          random_state=random_state)

@@ -47,6 +47,11 @@ def hand_outcomes(kb: Any, task: str | None, hand: str
 def rank_pool_trials(kb: Any) -> dict[str, NDArray] | None:
     """The KB's executed trials, with the grasp index of each.
 
+    Parameters
+    ----------
+    kb : kb.KnowledgeBase
+        The open knowledge base.
+
     Returns
     -------
     dict or None
@@ -66,8 +71,9 @@ def rank_pool_trials(kb: Any) -> dict[str, NDArray] | None:
 def kernel_counts(trials: dict[str, NDArray] | None, features: Mapping[str, float],
                   primitive: str, approach: str, task: str | None,
                   cache: dict | None = None, hand: str = "right") -> tuple[NDArray, NDArray]:
-    """Kernel-weighted successes and failures per grasp type at one pose's context (rank
-    pool, core Section 5.2.1; :func:`kb.rank_pool.kernel_outcomes`).
+    """Kernel-weighted successes and failures per grasp type at one pose's context.
+
+    The rank pool, core Section 5.2.1; :func:`kb.rank_pool.kernel_outcomes`.
 
     Parameters
     ----------
