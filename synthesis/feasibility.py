@@ -156,17 +156,12 @@ def check_side_only(approach: str, grasp_id: str) -> str | None:
     ----------
     approach : {"top", "side"}
     grasp_id : str
-        The grasp type, any key of :func:`kb.vocabulary.grasp` ("g3", 3, a name).
+        The grasp type id (``g1`` … ``g33``), as in :data:`kb.constants.SIDE_ONLY_GRASPS`.
 
     Returns
     -------
     str or None
         The reason (one line), or None when the rule passes.
-
-    Raises
-    ------
-    ValueError
-        An unknown grasp type (from :func:`kb.vocabulary.grasp`).
     """
     if approach == "top" and grasp_id in C.SIDE_ONLY_GRASPS:
         g = lookup_grasp(grasp_id)

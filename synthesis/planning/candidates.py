@@ -243,7 +243,7 @@ def score_part(scene: Scene, part: Any, fitted: Sequence[Any]) -> list[PoseScore
     Raises
     ------
     ValueError
-        A score factor that is not a finite number >= 0 (a corrupt KB table).
+        A score factor of a pose that is not a finite number >= 0, naming the part.
     """
     frame = _part_frame(scene, part, fitted)
     hand, T_io = scene.hand, scene.input_T_object
