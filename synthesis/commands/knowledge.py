@@ -237,6 +237,7 @@ def run_export(args: argparse.Namespace) -> int:
         The exit status: 0 (success).
     """
     from graspkb.kb import KnowledgeBase
+    from graspkb.kb.files import atomic_write
 
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
@@ -244,10 +245,11 @@ def run_export(args: argparse.Namespace) -> int:
         names = kb.tables()
         for name in names:
             frame = kb.table(name)
-            if args.format == "csv":
-                frame.to_csv(out / f"{name}.csv", index=False)
-            else:
-                frame.to_json(out / f"{name}.json", orient="records", indent=1)
+            with atomic_write(out / f"{name}.{args.format}", "w", newline="") as fh:
+                if args.format == "csv":
+                    frame.to_csv(fh, index=False)
+                else:
+                    frame.to_json(fh, orient="records", indent=1)
     print(f"wrote {len(names)} tables to {out} as {args.format}")
     return 0
 
