@@ -1,53 +1,16 @@
 """The knowledge base: one SQLite file of counts, learned thresholds and provenance.
 
-Everything learned is stored as **counts** (or sums, for the grasp-feature moments) so that
-learning more logs adds up exactly and smoothing stays exact; probabilities are derived on
-read by :mod:`kb.inference`. The schema (version :data:`SCHEMA_VERSION`):
-
-``schema_version``            one row, the schema version of the file
-``meta``                      key/value text (feature names of the grasp classifier, …)
-``pair_counts``               questionnaire (Eqs. 21-22, Fig. 13): ``primitive`` chosen over
-                              ``other``, ``count``; all 13 × 13 present
-``region_counts``             region chosen per ``task, object, region`` (Eq. 27, Fig. 16)
-``task_primitive_counts``     primitive of the region chosen per ``task, primitive``
-                              (the fallback for unknown objects, Section 4.4.1); all present
-``grasp_primitive_counts``    grasp type per primitive (Section 4.5, Figs. 18-19); all
-                              13 × 33 present
-``grasp_task_counts``         grasp type per task, ``P(G | T)`` (Eq. 27); all present
-``component_counts``          primitive per object component ``object, region, primitive``
-                              (Section 4.6, Fig. 20); every region × primitive of a known
-                              object present
-``rank_pool``                 grasp outcomes ``primitive, grasp, approach, task, hand`` ->
-                              ``successes, failures`` (core Section 5.2.1); task ``''`` = any;
-                              a version-1 file (no ``hand``: every outcome the right hand's)
-                              reads as the right hand's and is rebuilt with it in its first
-                              write transaction (committed or rolled back with that write)
-``rank_pool_trials``          one row per executed grasp with its context features
-                              (:data:`kb.constants.RANK_POOL_FEATURES`), its ``object`` (``''``
-                              when unknown), ``source`` (``practice`` or ``feedback``),
-                              ``hand`` and ``success``: the rank pool's kernel-weighted
-                              outcomes (:func:`kb.rank_pool.kernel_outcomes`); files made
-                              before it existed gain it in their first write and read as empty,
-                              files made before ``hand`` gain it (``right``) likewise and
-                              read as the right hand's
-``grasp_feature_counts``      per grasp type ``n`` labelled stable grasps and ``dv_sum`` of
-                              their Eq. 25 ``D_v``; view ``psi_thresholds`` = ``dv_sum / n``
-                              (the ψ of Eq. 26)
-``grasp_feature_sums``        the stronger classifier's sufficient statistics: per grasp
-``grasp_feature_products``    type ``sum x`` and ``sum x x^T`` of its feature vector, so the
-                              per-class Gaussian (means, covariances) is exact across learns
-``provenance``                every log / questionnaire / result learned: kind, file,
-                              SHA-256, rows, trials, trials used, UTC time, ``recount``
-                              (0, then 1, 2, … for each forced re-count); unique per
-                              ``kind, sha256, recount`` (version 3)
-``inference_results``         precomputed posteriors over the fixed vocabulary (Section
-                              4.7): ``query, evidence, state, probability``; rebuilt on learn
+:class:`KnowledgeBase` opens a file (read-only or writable), writes it in transactions,
+records what was counted exactly once, adds counts (:mod:`kb.schema` lists the tables) and
+keeps the rank pool's outcomes and trials; its inference queries over the stored counts are
+:class:`kb.queries.KnowledgeQueries`, which it mixes in.
 
 Writes happen in one transaction (``BEGIN IMMEDIATE`` … ``COMMIT``, ``ROLLBACK`` on any
 error), so a failed learn leaves the file byte-identical; the first write of a session runs
-``PRAGMA quick_check`` and refuses a damaged file. The bundled default knowledge base, and a
-file the user may not write, open read-only (``mode=ro``). SQLite errors a user can cause (a
-locked, read-only or damaged file) are raised as one-line :class:`KnowledgeBaseError`.
+``PRAGMA quick_check`` and refuses a damaged file, and brings an older file up to the
+current schema (:func:`kb.schema.upgrade_schema`). The bundled default knowledge base, and
+a file the user may not write, open read-only (``mode=ro``). SQLite errors a user can cause
+(a locked, read-only or damaged file) are raised as one-line :class:`KnowledgeBaseError`.
 
 **Counted exactly once.** :meth:`KnowledgeBase.add_provenance` looks the file's ``(kind,
 sha256)`` up and inserts its row inside the caller's write transaction; ``BEGIN IMMEDIATE``
@@ -58,11 +21,7 @@ Writers queue for the lock up to ``_WRITER_TURNS`` busy timeouts (60 s), so conc
 writers on different files all commit rather than time out under load.
 A forced re-count (``--force``) is a row of its own with the next ``recount`` number (0 =
 the first count, 1, 2, … each forced one), so the provenance says how often a file was
-counted. A file from before version 3 gains the column and the index in its first write
-transaction; rows it already holds twice (counted twice by the old race, or forced) are
-kept and numbered as re-counts in ``id`` order: their counts are in the tables and cannot
-be told apart any more, so deleting rows would only hide a double count (a warning names
-how many).
+counted.
 
 **States of a file.** (a) A crash inside a commit leaves a *hot* rollback journal
 (``KB.sqlite-journal``) beside the file. A read-write connection rolls it back when it first
@@ -97,70 +56,47 @@ import logging
 import os
 import sqlite3
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from . import constants
-from . import inference as inf
-from .paths import default_kb_path
-from .vocabulary import (
-    GRASP_IDS,
-    PRIMITIVE_IDS,
-    REGIONS,
-    TASKS,
-    check_approach,
-    check_hand,
-    check_region,
-    check_task,
-    grasp,
-    primitive,
+from . import schema as sch
+from .database import (
+    AlreadyCountedError,
+    HotJournal,
+    KnowledgeBaseError,
+    check_kb_file,
+    checked_numbers,
+    connect,
+    damaged_error,
+    locked_error,
+    recovered_connection,
+    sqlite_error,
+    unwritable_error,
 )
+from .paths import default_kb_path
+from .queries import KnowledgeQueries
+from .schema import COUNT_TABLES, SCHEMA_VERSION, TRIAL_KEYS, TRIAL_TEXT, canonical
+from .trials import check_success, check_trial_features, trial_arrays, trial_rows
+from .vocabulary import check_approach, check_hand, check_task
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
+# (COUNT_TABLES, SCHEMA_VERSION and the trial checks are kb.schema's and kb.trials'; they
+# stay importable from here, where callers found them.)
 __all__ = ["KnowledgeBase", "KnowledgeBaseError", "AlreadyCountedError", "SCHEMA_VERSION",
            "COUNT_TABLES", "trial_arrays", "default_kb_path", "resolve_kb_path",
            "check_success", "check_trial_features"]
 
 logger = logging.getLogger(__name__)
 
-# 2: the counted rank pool is kept per hand; 3: provenance has ``recount`` and is unique
-# per (kind, sha256, recount)
-SCHEMA_VERSION = 3
-_OLDEST_READABLE = 1  # 1: without it, read as the right hand's, upgraded with the first write
-_PRIMITIVE_SET = frozenset(PRIMITIVE_IDS)
-_REGION_SET = frozenset(REGIONS)
-_SQLITE_MAGIC = b"SQLite format 3\x00"
-_NUMBERS_OK = object()  # KnowledgeBase._numbers: no value that is not a number
-_SQLITE_READONLY_ROLLBACK = 776
 # A writer waits for the write lock up to this many busy timeouts (KB_BUSY_TIMEOUT each):
 # writers queue for the one lock, each holding it for one short transaction.
-_WRITER_TURNS = 12  # sqlite3.SQLITE_READONLY_ROLLBACK (Python >= 3.11)
-
-
-class KnowledgeBaseError(ValueError):
-    """A knowledge-base file that cannot be used (not SQLite, newer schema, locked, …)."""
-
-
-class _HotJournal(Exception):
-    """A read-only open met a hot journal (recovered by ``KnowledgeBase._recover``)."""
-
-
-class AlreadyCountedError(KnowledgeBaseError):
-    """The file was already counted into this knowledge base (and no re-count was asked)."""
-
-
-def _is_damage(exc: sqlite3.Error) -> bool:
-    """An SQLite error saying the file's content is damaged (SQLITE_CORRUPT, SQLITE_NOTADB):
-    plain ``DatabaseError``, not its subclasses (a constraint, a bad statement, …)."""
-    msg = str(exc)
-    return (type(exc) is sqlite3.DatabaseError or "malformed" in msg
-            or "file is not a database" in msg)
+_WRITER_TURNS = 12
 
 
 def _may_write(path: Path) -> bool:
@@ -169,150 +105,24 @@ def _may_write(path: Path) -> bool:
     return os.access(path, os.W_OK) and os.access(path.absolute().parent, os.W_OK)
 
 
-@dataclass(frozen=True)
-class _CountTable:
-    keys: tuple[str, ...]
-    values: tuple[str, ...]
-    integer: bool = True  # values are non-negative counts (else real sums)
-
-
-# Additive tables: `add_counts` adds the value columns of rows with equal keys.
-COUNT_TABLES: dict[str, _CountTable] = {
-    "pair_counts": _CountTable(("primitive", "other"), ("count",)),
-    "region_counts": _CountTable(("task", "object", "region"), ("count",)),
-    "task_primitive_counts": _CountTable(("task", "primitive"), ("count",)),
-    "grasp_primitive_counts": _CountTable(("primitive", "grasp"), ("count",)),
-    "grasp_task_counts": _CountTable(("task", "grasp"), ("count",)),
-    "component_counts": _CountTable(("object", "region", "primitive"), ("count",)),
-    "rank_pool": _CountTable(("primitive", "grasp", "approach", "task", "hand"),
-                             ("successes", "failures")),
-    "grasp_feature_counts": _CountTable(("grasp",), ("n", "dv_sum"), integer=False),
-    "grasp_feature_sums": _CountTable(("grasp", "feature"), ("value",), integer=False),
-    "grasp_feature_products": _CountTable(("grasp", "i", "j"), ("value",), integer=False),
-}
-
-_KEY_TYPES = {"feature": "INTEGER", "i": "INTEGER", "j": "INTEGER"}
-
-
-def _count_table_sql(name: str, spec: _CountTable) -> str:
-    cols = [f"{k} {_KEY_TYPES.get(k, 'TEXT')} NOT NULL" for k in spec.keys]
-    vtype = "INTEGER" if spec.integer else "REAL"
-    cols += [f"{v} {vtype} NOT NULL DEFAULT 0" for v in spec.values]
-    return f"CREATE TABLE {name} ({', '.join(cols)}, PRIMARY KEY ({', '.join(spec.keys)}))"
-
-
-def _schema_sql() -> str:
-    parts = [
-        "CREATE TABLE schema_version (version INTEGER NOT NULL);",
-        "CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);",
-    ]
-    for name, spec in COUNT_TABLES.items():
-        parts.append(_count_table_sql(name, spec) + ";")
-    parts += [
-        "CREATE VIEW psi_thresholds AS SELECT grasp, dv_sum / n AS psi, n "
-        "FROM grasp_feature_counts WHERE n > 0;",
-        "CREATE TABLE provenance (id INTEGER PRIMARY KEY AUTOINCREMENT, kind TEXT NOT NULL, "
-        "file TEXT NOT NULL, sha256 TEXT NOT NULL, rows INTEGER NOT NULL, "
-        "trials INTEGER NOT NULL, trials_used INTEGER NOT NULL, learned_at TEXT NOT NULL, "
-        "recount INTEGER NOT NULL DEFAULT 0);",
-        _PROVENANCE_ONCE_SQL + ";",
-        "CREATE TABLE inference_results (query TEXT NOT NULL, evidence TEXT NOT NULL, "
-        "state TEXT NOT NULL, probability REAL NOT NULL, "
-        "PRIMARY KEY (query, evidence, state));",
-        _TRIALS_SQL + ";",
-    ]
-    return "\n".join(parts).rstrip(";")
-
-
-# what makes every count exactly-once (see the module docstring)
-_PROVENANCE_ONCE_SQL = ("CREATE UNIQUE INDEX provenance_once ON provenance "
-                        "(kind, sha256, recount)")
-
-_TRIAL_KEYS = ("object", "source", "primitive", "grasp", "approach", "task", "hand")
-# the text columns of the array form of the trials (trial_arrays)
-_TRIAL_TEXT = ("grasp", "approach", "primitive", "task", "object", "source", "hand")
-
-
-# Context features that are lengths or distances (>= 0); ``height``, the part centre's
-# height above the table, may be slightly negative in a cloud reaching below the table.
-_NONNEGATIVE_FEATURES = frozenset({"width", "part_height", "length", "lever"})
-
-
-def check_trial_features(features: Mapping[str, Any], what: str = "trial") -> list[float]:
-    """The :data:`kb.constants.RANK_POOL_FEATURES` of a trial as floats (metres), in that
-    order; ``ValueError`` naming ``what`` for a missing, non-numeric or non-finite one, or a
-    negative length."""
-    missing = [f for f in constants.RANK_POOL_FEATURES if features.get(f) is None]
-    if missing:
-        raise ValueError(f"{what}: features lack {', '.join(missing)}; a rank-pool trial "
-                         f"needs {', '.join(constants.RANK_POOL_FEATURES)} (metres)")
-    out = []
-    for f in constants.RANK_POOL_FEATURES:
-        v = features[f]
-        if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.number)):
-            raise ValueError(f"{what}: feature {f} must be a number (metres), got {v!r}")
-        v = float(v)
-        if not np.isfinite(v) or (f in _NONNEGATIVE_FEATURES and v < 0.0):
-            kind = "a finite length >= 0" if f in _NONNEGATIVE_FEATURES else "finite"
-            raise ValueError(f"{what}: feature {f} must be {kind} (metres), got {v}")
-        out.append(v)
-    return out
-
-
-def check_success(value: Any, what: str = "trial") -> bool:
-    """An outcome as a bool: ``true``/``false`` (or 1/0), else ``ValueError`` naming
-    ``what`` (a string ``"false"`` is no outcome: ``bool("false")`` is True)."""
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (int, np.integer)) and value in (0, 1):
-        return bool(value)
-    raise ValueError(f"{what}: success must be true or false, got {value!r}")
-
-
-def trial_arrays(trials: Sequence[Mapping[str, Any]]) -> dict[str, np.ndarray]:
-    """Rank-pool trials (dicts with the ``rank_pool_trials`` columns) as arrays:
-    ``grasp, approach, primitive, task, object, source, hand`` (n,) str (None as ``""``,
-    a missing hand as ``"right"``, the only hand before trials recorded it),
-    ``features`` (n, d) in the order of :data:`kb.constants.RANK_POOL_FEATURES`,
-    ``success`` (n,) bool."""
-    out = {c: np.array([t.get(c) or ("right" if c == "hand" else "") for t in trials],
-                       dtype=object).astype(str)
-           for c in _TRIAL_TEXT}
-    out["features"] = np.array([[t[f] for f in constants.RANK_POOL_FEATURES] for t in trials],
-                               dtype=np.float64).reshape(len(trials),
-                                                         len(constants.RANK_POOL_FEATURES))
-    out["success"] = np.array([bool(t["success"]) for t in trials], dtype=bool)
-    return out
-_TRIALS_SQL = (
-    "CREATE TABLE rank_pool_trials (id INTEGER PRIMARY KEY AUTOINCREMENT, "
-    + ", ".join(f"{k} TEXT NOT NULL" for k in _TRIAL_KEYS) + ", "
-    + ", ".join(f"{f} REAL NOT NULL" for f in constants.RANK_POOL_FEATURES)
-    + ", success INTEGER NOT NULL)")
-
-
-def _canonical(column: str) -> Callable[[Any], str] | None:
-    """Validator/normaliser for a key column holding vocabulary names."""
-    if column in ("primitive", "other"):
-        return lambda v: primitive(v).id
-    if column == "grasp":
-        return lambda v: grasp(v).id
-    if column == "task":
-        return check_task
-    if column == "region":
-        return check_region
-    if column == "approach":
-        return check_approach
-    if column == "hand":
-        return check_hand
-    return None
-
-
 def resolve_kb_path(path: str | Path | None, *, write: bool = False) -> tuple[Path, bool]:
     """The file a ``--kb`` value names, and whether it is the bundled default.
 
-    ``None`` and ``"default"`` are the bundled knowledge base (a file of yours called
-    ``default`` is ``./default``). ``write``: the caller will write it, and the bundled one
-    is refused (it ships inside the package and is never written).
+    Parameters
+    ----------
+    path : str or Path, optional
+        The ``--kb`` value. ``None`` and ``"default"`` are the bundled knowledge base (a
+        file of yours called ``default`` is ``./default``).
+    write : bool
+        The caller will write it, and the bundled one is refused (it ships inside the
+        package and is never written).
+
+    Returns
+    -------
+    path : Path
+        The knowledge-base file.
+    bundled : bool
+        Whether it is the bundled default.
 
     Raises
     ------
@@ -336,57 +146,21 @@ def resolve_kb_path(path: str | Path | None, *, write: bool = False) -> tuple[Pa
     return bundled, True
 
 
-def _journal(path: Path) -> Path:
-    return path.with_name(path.name + "-journal")
-
-
-def _hot_journal_error(exc: sqlite3.Error) -> bool:
-    """A read-only connection that met a hot journal it may not roll back."""
-    return (getattr(exc, "sqlite_errorcode", None) == _SQLITE_READONLY_ROLLBACK
-            or "attempt to write a readonly database" in str(exc))
-
-
-def _rolled_back_copy(path: Path) -> sqlite3.Connection:
-    """An in-memory copy of ``path`` with its hot journal rolled back, for a file the user
-    may not write: the file and journal are copied to a temporary folder, a read-write
-    connection there rolls the journal back, and the result is copied into memory."""
-    import shutil
-    import tempfile
-
-    with tempfile.TemporaryDirectory(prefix="graspkb-kb-") as tmp:
-        copy = Path(tmp) / path.name
-        shutil.copyfile(path, copy)
-        shutil.copyfile(_journal(path), _journal(copy))
-        disk = sqlite3.connect(copy, isolation_level=None)
-        try:
-            disk.execute("SELECT COUNT(*) FROM sqlite_master").fetchall()  # rolls back
-            mem = sqlite3.connect(":memory:", isolation_level=None, check_same_thread=False)
-            disk.backup(mem)
-        finally:
-            disk.close()
-    return mem
-
-
-@dataclass(frozen=True)
-class _Derived:
-    """Probability arrays derived from the counts, cached after open (kb.inference input)."""
-
-    preference: np.ndarray  # (13, 13) W of Fig. 13
-    grasp_given_primitive: np.ndarray  # (13, 33) Eq. 29 rows, Fig. 19
-    grasp_given_task: np.ndarray  # (3, 33) P(G | T), Eq. 27 + Eq. 29
-    task_primitive: np.ndarray  # (3, 13) counts
-    region_counts: dict[str, np.ndarray]  # object -> (3, 4) counts
-    objects: tuple[str, ...]
-    components: np.ndarray  # (n_objects, 4, 13) P(Q | O, region), Eq. 29 over primitives
-    component_counts: np.ndarray  # (n_objects, 4, 13) the raw counts behind it
-    preference_counts: np.ndarray  # (13, 13) the pair counts behind ``preference``
-    grasp_counts: np.ndarray  # (13 + 3, 33) grasp-type counts per primitive and per task
-
-
-class KnowledgeBase:
+class KnowledgeBase(KnowledgeQueries):
     """A graspkb knowledge base stored in one SQLite file.
 
-    Open with :meth:`open`; use as a context manager or call :meth:`close`.
+    Open with :meth:`open`; use as a context manager or call :meth:`close`. The inference
+    queries (:meth:`infer`, :meth:`grasp_posterior`, …) are those of
+    :class:`kb.queries.KnowledgeQueries`.
+
+    Parameters
+    ----------
+    connection : sqlite3.Connection
+        An open connection to the file (autocommit mode).
+    path : Path
+        The file.
+    readonly : bool
+        Whether writes are refused.
     """
 
     def __init__(self, connection: sqlite3.Connection, path: Path, readonly: bool) -> None:
@@ -394,7 +168,6 @@ class KnowledgeBase:
         self.path = path
         self.readonly = readonly
         self._depth = 0
-        self._derived: _Derived | None = None
         self._trials: dict[str, np.ndarray] | None = None
         # whether PRAGMA quick_check passed this session (run before the first write)
         self._checked = False
@@ -442,37 +215,12 @@ class KnowledgeBase:
         path, bundled = resolve_kb_path(path, write=write)
         if bundled:
             readonly = True
-        if path.is_dir():
-            raise KnowledgeBaseError(f"{path} is a directory, not a knowledge-base file")
-        exists = path.is_file() and path.stat().st_size > 0
-        if not exists and not create:
-            if path.is_file():
-                raise KnowledgeBaseError(f"{path} is empty, not a graspkb knowledge base; "
-                                         "build one with `graspkb learn`")
-            raise FileNotFoundError(
-                f"knowledge base {path} not found (the file does not exist); build one with "
-                f"`graspkb learn LOG --models DIR --kb {path}`"
-                + ("" if write else " or pass --kb default for the bundled one"))
-        if exists:
-            with path.open("rb") as fh:
-                magic = fh.read(len(_SQLITE_MAGIC))
-            if magic != _SQLITE_MAGIC:
-                raise KnowledgeBaseError(
-                    f"{path} is not an SQLite file, so not a graspkb knowledge base; pass "
-                    "a .sqlite written by `graspkb learn`"
-                )
-        if not exists:
-            try:
-                path.parent.mkdir(parents=True, exist_ok=True)
-            except OSError as exc:
-                raise KnowledgeBaseError(
-                    f"cannot create knowledge base {path}: cannot make its folder "
-                    f"{path.parent} ({exc.strerror or exc}); pick a writable folder") from None
+        exists = check_kb_file(path, create, write)
         # A file the user may not write, e.g. on a read-only mount: open it read-only; a
         # write then says why.
         unwritable = exists and not readonly and not _may_write(path)
         readonly = readonly or unwritable
-        con = cls._connect(path, "ro" if readonly else "rwc", exists)
+        con = connect(path, "ro" if readonly else "rwc", exists)
         kb = cls(con, path, readonly)
         kb._unwritable = unwritable
         try:
@@ -483,12 +231,12 @@ class KnowledgeBase:
                 kb._create_schema()
             try:
                 kb._check_schema()
-            except _HotJournal:
+            except HotJournal:
                 kb._con.close()
-                kb._con = cls._recover(path)
+                kb._con = recovered_connection(path, _may_write(path))
                 try:
                     kb._check_schema()
-                except _HotJournal:  # another crash in between: say so, do not loop
+                except HotJournal:  # another crash in between: say so, do not loop
                     raise KnowledgeBaseError(
                         f"knowledge base {path} keeps a journal of an interrupted write; "
                         "run a writing command on it, or restore a copy") from None
@@ -498,169 +246,12 @@ class KnowledgeBase:
             raise
         return kb
 
-    @staticmethod
-    def _connect(path: Path, mode: str, exists: bool = True) -> sqlite3.Connection:
-        uri = f"{path.resolve().as_uri()}?mode={mode}"
-        try:
-            return sqlite3.connect(uri, uri=True, timeout=constants.KB_BUSY_TIMEOUT,
-                                   isolation_level=None, check_same_thread=False)
-        except sqlite3.Error as exc:  # e.g. /proc/kb.sqlite: "unable to open database file"
-            verb = "open" if exists else "create"
-            raise KnowledgeBaseError(f"cannot {verb} knowledge base {path} ({exc}); pick a "
-                                     "file in a writable folder") from None
-
-    @classmethod
-    def _recover(cls, path: Path) -> sqlite3.Connection:
-        """A read-only connection to ``path`` after a crash left a hot journal beside it
-        (see the module docstring): rolled back in place when the user may write it, else
-        in an in-memory copy."""
-        if _may_write(path):
-            logger.info("%s: rolling back the journal an interrupted write left", path)
-            fix = cls._connect(path, "rw")
-            try:
-                fix.execute("SELECT COUNT(*) FROM sqlite_master").fetchall()  # rolls back
-            except sqlite3.Error as exc:
-                raise KnowledgeBaseError(
-                    f"knowledge base {path} has the journal of an interrupted write that "
-                    f"cannot be rolled back ({exc}); run a writing command on it, or "
-                    "restore a copy") from None
-            finally:
-                fix.close()
-            return cls._connect(path, "ro")
-        logger.info("%s: reading a rolled-back copy (the journal of an interrupted write "
-                    "is beside it and the folder is read-only)", path)
-        try:
-            return _rolled_back_copy(path)
-        except (OSError, sqlite3.Error) as exc:
-            raise KnowledgeBaseError(
-                f"knowledge base {path} has the journal of an interrupted write and cannot "
-                f"be read read-only ({exc}); copy it with its -journal file somewhere "
-                "writable") from None
-
     def _create_schema(self) -> None:
         with self.transaction():
-            # executescript would COMMIT first; run the statements one by one instead.
-            for statement in _schema_sql().split(";\n"):
-                self._con.execute(statement)
-            self._con.execute("INSERT INTO schema_version VALUES (?)", (SCHEMA_VERSION,))
-            # Histograms with all states present (issue: every primitive, grasp, task).
-            self._con.executemany(
-                "INSERT INTO pair_counts VALUES (?, ?, 0)",
-                [(a, b) for a in PRIMITIVE_IDS for b in PRIMITIVE_IDS])
-            self._con.executemany(
-                "INSERT INTO grasp_primitive_counts VALUES (?, ?, 0)",
-                [(q, g) for q in PRIMITIVE_IDS for g in GRASP_IDS])
-            self._con.executemany(
-                "INSERT INTO grasp_task_counts VALUES (?, ?, 0)",
-                [(t, g) for t in TASKS for g in GRASP_IDS])
-            self._con.executemany(
-                "INSERT INTO task_primitive_counts VALUES (?, ?, 0)",
-                [(t, q) for t in TASKS for q in PRIMITIVE_IDS])
-
-    def _has_table(self, name: str) -> bool:
-        return bool(self._query("SELECT 1 FROM sqlite_master WHERE name = ?", (name,)))
-
-    def _upgrade_schema(self) -> None:
-        """Bring an older file up to the current schema. Run inside the first write
-        transaction of a session, so the upgrade commits with that write or rolls back with
-        it: a read, or a failed write, leaves an older file byte-identical (its reads already
-        cope with the older layout)."""
-        self._add_trials_table()
-        self._add_rank_pool_hand()
-        self._add_provenance_once()
-        self._con.execute("UPDATE schema_version SET version = ? WHERE version < ?",
-                          (SCHEMA_VERSION, SCHEMA_VERSION))
-
-    def _add_provenance_once(self) -> None:
-        """Give a file from before version 3 the provenance's ``recount`` column and its
-        UNIQUE index on ``(kind, sha256, recount)``. Rows it holds twice (the old race
-        counted a file twice, or ``--force`` did) are kept and numbered 1, 2, … in ``id``
-        order: their counts are in the tables, so they are re-counts the provenance must
-        keep showing, not rows to drop."""
-        if not self._has_table("provenance"):
-            return  # (a damaged file without it says so when it is read)
-        if not any(row[1] == "recount" for row in self._query("PRAGMA table_info(provenance)")):
-            self._con.execute("ALTER TABLE provenance ADD COLUMN recount INTEGER NOT NULL "
-                              "DEFAULT 0")
-            total = self._con.execute(
-                "UPDATE provenance SET recount = (SELECT COUNT(*) FROM provenance AS p "
-                "WHERE p.kind = provenance.kind AND p.sha256 = provenance.sha256 "
-                "AND p.id < provenance.id)").rowcount
-            n = self._con.execute("SELECT COUNT(*) FROM provenance WHERE recount > 0"
-                                  ).fetchone()[0]
-            if n:
-                logger.warning("%s: %d of %d provenance rows count a file again that was "
-                               "already counted; kept as re-counts (see `graspkb kb show %s "
-                               "provenance`)", self.path, n, total, self.path)
-        self._con.execute(_PROVENANCE_ONCE_SQL.replace("INDEX", "INDEX IF NOT EXISTS", 1))
-
-    def _add_trials_table(self) -> None:
-        """Add ``rank_pool_trials`` to a file written before it existed, and its ``hand``
-        column to one written before trials recorded the hand (every earlier trial was the
-        right hand's)."""
-        if not self._has_table("rank_pool_trials"):
-            self._con.execute(_TRIALS_SQL)
-        elif not self._trials_have_hand():
-            self._con.execute("ALTER TABLE rank_pool_trials ADD COLUMN hand TEXT NOT NULL "
-                              "DEFAULT 'right'")
-
-    def _add_rank_pool_hand(self) -> None:
-        """Rebuild a version-1 file's counted rank pool with the ``hand`` key (every
-        earlier outcome the right hand's). SQLite cannot change
-        a primary key in place: the table is copied."""
-        if not self._has_table("rank_pool") or self._rank_pool_has_hand():
-            return  # (a damaged file without it says so when it is read)
-        spec = COUNT_TABLES["rank_pool"]
-        old = ", ".join(k for k in spec.keys if k != "hand")
-        values = ", ".join(spec.values)
-        self._con.execute("ALTER TABLE rank_pool RENAME TO rank_pool_v1")
-        self._con.execute(_count_table_sql("rank_pool", spec))
-        self._con.execute(f"INSERT INTO rank_pool ({old}, hand, {values}) "
-                          f"SELECT {old}, 'right', {values} FROM rank_pool_v1")
-        self._con.execute("DROP TABLE rank_pool_v1")
-
-    def _rank_pool_has_hand(self) -> bool:
-        return any(row[1] == "hand" for row in self._query("PRAGMA table_info(rank_pool)"))
-
-    def _trials_have_hand(self) -> bool:
-        return any(row[1] == "hand" for row in
-                   self._query("PRAGMA table_info(rank_pool_trials)"))
+            sch.create_schema(self._con)
 
     def _check_schema(self) -> None:
-        try:
-            row = self._con.execute("SELECT version FROM schema_version").fetchone()
-        except sqlite3.DatabaseError as exc:
-            msg = str(exc)
-            if self.readonly and _hot_journal_error(exc) and _journal(self.path).exists():
-                raise _HotJournal() from None
-            if "no such table" in msg:
-                raise KnowledgeBaseError(
-                    f"{self.path} is an SQLite file but not a graspkb knowledge base (no "
-                    "schema_version table); build one with `graspkb learn`") from None
-            if "locked" in msg:
-                raise self._locked_error() from None
-            if _is_damage(exc):
-                raise self._damaged_error(exc) from None
-            raise KnowledgeBaseError(f"{self.path} is not a usable SQLite file ({msg}); "
-                                     "pass a .sqlite written by `graspkb learn`") from None
-        if row is None:
-            raise KnowledgeBaseError(f"{self.path} has an empty schema_version table; "
-                                     "rebuild it with `graspkb learn`")
-        version = int(row[0])
-        if version > SCHEMA_VERSION:
-            raise KnowledgeBaseError(
-                f"knowledge base {self.path} has schema version {version}, newer than this "
-                f"graspkb reads ({SCHEMA_VERSION}); upgrade graspkb")
-        if version < _OLDEST_READABLE:
-            raise KnowledgeBaseError(
-                f"knowledge base {self.path} has old schema version {version} (this graspkb "
-                f"reads {_OLDEST_READABLE}-{SCHEMA_VERSION}); rebuild it with `graspkb learn`")
-
-    def _locked_error(self, waited: float | None = None) -> KnowledgeBaseError:
-        waited = constants.KB_BUSY_TIMEOUT if waited is None else waited
-        return KnowledgeBaseError(
-            f"knowledge base {self.path} is locked by another process (waited "
-            f"{waited:g} s); wait for it to finish and retry")
+        sch.check_version(self._con, self.path, self.readonly)
 
     def _begin_write(self) -> None:
         """``BEGIN IMMEDIATE``, waiting for the writers ahead (up to :data:`_WRITER_TURNS`
@@ -675,39 +266,8 @@ class KnowledgeBase:
                 if "locked" not in str(exc) and "busy" not in str(exc):
                     raise
                 if time.monotonic() >= deadline:
-                    raise self._locked_error(constants.KB_BUSY_TIMEOUT * _WRITER_TURNS
-                                             ) from None
-
-    def _unwritable_error(self) -> KnowledgeBaseError:
-        return KnowledgeBaseError(
-            f"knowledge base {self.path} cannot be written (read-only file or folder); copy "
-            "it somewhere writable")
-
-    def _damaged_error(self, detail: object) -> KnowledgeBaseError:
-        return KnowledgeBaseError(
-            f"knowledge base {self.path} is damaged ({detail}); rebuild it with `graspkb "
-            "learn` or restore a copy")
-
-    def _sqlite_error(self, exc: sqlite3.Error, writing: bool = False) -> Exception:
-        """The one-line :class:`KnowledgeBaseError` of an SQLite error a user can cause (a
-        locked, read-only or damaged file); ``exc`` itself for anything else (a bug)."""
-        msg = str(exc)
-        if "no such table" in msg:
-            table = msg.split(":")[-1].strip()
-            return KnowledgeBaseError(
-                f"knowledge base {self.path} has no table {table!r} (damaged or not made by "
-                "graspkb); rebuild it with `graspkb learn`")
-        if "locked" in msg or "busy" in msg:
-            return self._locked_error()
-        # a read-only file, or (the journal cannot be made) a read-only folder
-        if "readonly" in msg or (writing and "unable to open database file" in msg):
-            return self._unwritable_error()
-        if _is_damage(exc):
-            return self._damaged_error(msg)
-        if "disk I/O error" in msg or "disk is full" in msg:
-            return KnowledgeBaseError(f"knowledge base {self.path} could not be "
-                                      f"{'written' if writing else 'read'} ({msg})")
-        return exc
+                    waited = constants.KB_BUSY_TIMEOUT * _WRITER_TURNS
+                    raise locked_error(self.path, waited) from None
 
     def close(self) -> None:
         """Close the connection (idempotent)."""
@@ -726,13 +286,33 @@ class KnowledgeBase:
 
     # ------------------------------------------------------------------ low level
 
-    def _query(self, sql: str, params: Sequence[Any] = ()) -> list[tuple]:
+    def fetch(self, sql: str, params: Sequence[Any] = ()) -> list[tuple]:
+        """The rows of one read.
+
+        Parameters
+        ----------
+        sql : str
+            One SQL statement.
+        params : sequence
+            The values of its ``?`` placeholders.
+
+        Returns
+        -------
+        list of tuple
+            Every row.
+
+        Raises
+        ------
+        KnowledgeBaseError
+            The knowledge base is closed, or SQLite raised an error a user can cause (a
+            missing table, a locked or damaged file; :func:`kb.database.sqlite_error`).
+        """
         if self._con is None:
             raise KnowledgeBaseError("the knowledge base is closed")
         try:
             return self._con.execute(sql, params).fetchall()
         except sqlite3.DatabaseError as exc:
-            err = self._sqlite_error(exc, writing=self._depth > 0)
+            err = sqlite_error(self.path, exc, writing=self._depth > 0)
             if err is exc:
                 raise
             raise err from None
@@ -742,7 +322,7 @@ class KnowledgeBase:
         knowledge base cannot be written (opened read-only, or a file or folder the user may
         not write), before long work whose result would then be lost."""
         if self._unwritable:
-            raise self._unwritable_error()
+            raise unwritable_error(self.path)
         if self.readonly:
             raise KnowledgeBaseError(
                 f"knowledge base {self.path} is read-only (the bundled default is); copy it "
@@ -774,11 +354,11 @@ class KnowledgeBase:
                 if rows != [("ok",)]:
                     logger.debug("%s: PRAGMA quick_check: %s", self.path, rows)
                     self._con.execute("ROLLBACK")
-                    raise self._damaged_error("database disk image is malformed")
+                    raise damaged_error(self.path, "database disk image is malformed")
                 self._checked = True
         except sqlite3.DatabaseError as exc:
             self._rollback()
-            err = self._sqlite_error(exc, writing=True)
+            err = sqlite_error(self.path, exc, writing=True)
             if err is exc:
                 raise
             raise err from None
@@ -786,21 +366,21 @@ class KnowledgeBase:
         upgrading = not self._upgraded
         try:
             if upgrading:
-                self._upgrade_schema()
+                sch.upgrade_schema(self._con, self.path)
             yield
             self._con.execute("COMMIT")
             self._upgraded = self._upgraded or upgrading
         except BaseException as exc:
             self._rollback()
             if isinstance(exc, sqlite3.DatabaseError):
-                err = self._sqlite_error(exc, writing=True)
+                err = sqlite_error(self.path, exc, writing=True)
                 if err is not exc:
                     raise err from None
             raise
         finally:
             self._depth = 0
-            self._derived = None
             self._trials = None
+            self.forget_derived()
 
     def _rollback(self) -> None:
         """Roll back an open transaction (SQLite may have rolled it back itself)."""
@@ -812,7 +392,7 @@ class KnowledgeBase:
 
     def tables(self) -> list[str]:
         """Names of the tables and views, in schema order."""
-        rows = self._query("SELECT name FROM sqlite_master WHERE type IN ('table', 'view') "
+        rows = self.fetch("SELECT name FROM sqlite_master WHERE type IN ('table', 'view') "
                            "AND name NOT LIKE 'sqlite_%' ORDER BY rowid")
         return [r[0] for r in rows]
 
@@ -835,7 +415,7 @@ class KnowledgeBase:
             columns = [d[0] for d in cur.description]
             rows = cur.fetchall()
         except sqlite3.DatabaseError as exc:
-            err = self._sqlite_error(exc)
+            err = sqlite_error(self.path, exc)
             if err is exc:
                 raise
             raise err from None
@@ -857,61 +437,12 @@ class KnowledgeBase:
         KnowledgeBaseError
             Unknown table, missing columns, unknown names or negative counts.
         """
-        spec = COUNT_TABLES.get(table)
-        if spec is None:
-            raise KnowledgeBaseError(f"{table!r} is not a count table; count tables: "
-                                     f"{', '.join(COUNT_TABLES)}")
-        missing = [c for c in (*spec.keys, *spec.values) if c not in frame.columns]
-        if missing:
-            raise KnowledgeBaseError(f"rows for {table} lack columns {', '.join(missing)}")
-        if len(frame) == 0:
+        sql, rows = sch.count_rows(table, frame)
+        if not rows:
             return
-        frame = frame.loc[:, [*spec.keys, *spec.values]].copy()
-        for key in spec.keys:
-            check = _canonical(key)
-            if check is not None:
-                try:
-                    mapping = {v: check(v) for v in frame[key].unique()
-                               if not (key == "task" and table == "rank_pool" and v == "")}
-                except ValueError as exc:
-                    raise KnowledgeBaseError(f"{table}: {exc}") from None
-                if mapping:
-                    frame[key] = frame[key].map(lambda v, m=mapping: m.get(v, v))
-            elif key == "object":
-                if frame[key].isna().any() or (frame[key].astype(str).str.len() == 0).any():
-                    raise KnowledgeBaseError(f"{table}: object names must be non-empty")
-        values = frame.loc[:, list(spec.values)].to_numpy(dtype=np.float64)
-        if not np.all(np.isfinite(values)):
-            raise KnowledgeBaseError(f"{table}: values must be finite")
-        if spec.integer:
-            if np.any(values < 0) or np.any(values != np.round(values)):
-                raise KnowledgeBaseError(f"{table}: counts must be non-negative integers")
-        keys = ", ".join(spec.keys)
-        cols = ", ".join((*spec.keys, *spec.values))
-        marks = ", ".join("?" * (len(spec.keys) + len(spec.values)))
-        updates = ", ".join(f"{v} = {v} + excluded.{v}" for v in spec.values)
-        sql = (f"INSERT INTO {table} ({cols}) VALUES ({marks}) "
-               f"ON CONFLICT ({keys}) DO UPDATE SET {updates}")
-        key_rows = frame.loc[:, list(spec.keys)].astype(object).to_numpy().tolist()
-        cast = int if spec.integer else float
-        rows = [(*[int(k) if isinstance(k, (np.integer,)) else k for k in kr],
-                 *[cast(v) for v in vr]) for kr, vr in zip(key_rows, values.tolist(), strict=True)]
         with self.transaction():
             self._con.executemany(sql, rows)
-            self._fill_object_states(table, frame)
-
-    def _fill_object_states(self, table: str, frame: pd.DataFrame) -> None:
-        """Every task × region / region × primitive of a known object is present."""
-        if table == "region_counts":
-            objects = frame["object"].unique().tolist()
-            self._con.executemany(
-                "INSERT OR IGNORE INTO region_counts VALUES (?, ?, ?, 0)",
-                [(t, o, r) for o in objects for t in TASKS for r in REGIONS])
-        elif table == "component_counts":
-            objects = frame["object"].unique().tolist()
-            self._con.executemany(
-                "INSERT OR IGNORE INTO component_counts VALUES (?, ?, ?, 0)",
-                [(o, r, q) for o in objects for r in REGIONS for q in PRIMITIVE_IDS])
+            sch.fill_object_states(self._con, table, frame)
 
     def set_meta(self, key: str, value: Any) -> None:
         """Store a JSON-serialisable value under ``key`` (replaces)."""
@@ -920,7 +451,7 @@ class KnowledgeBase:
                               (key, json.dumps(value)))
 
     def meta(self, key: str, default: Any = None) -> Any:
-        rows = self._query("SELECT value FROM meta WHERE key = ?", (key,))
+        rows = self.fetch("SELECT value FROM meta WHERE key = ?", (key,))
         return json.loads(rows[0][0]) if rows else default
 
     # ------------------------------------------------------------------ provenance
@@ -937,7 +468,7 @@ class KnowledgeBase:
         where, params = "sha256 = ?", [sha256]
         if kind is not None:
             where, params = where + " AND kind = ?", [*params, kind]
-        rows = self._query(f"SELECT {', '.join(cols)} FROM provenance WHERE {where} "
+        rows = self.fetch(f"SELECT {', '.join(cols)} FROM provenance WHERE {where} "
                            "ORDER BY id LIMIT 1", params)
         return dict(zip(cols, rows[0], strict=True)) if rows else None
 
@@ -1017,21 +548,21 @@ class KnowledgeBase:
 
     def _rank_pool_hand_sql(self) -> str:
         """The rank pool's hand column, or the right hand for a read-only version-1 file."""
-        return "hand" if self._rank_pool_has_hand() else "'right'"
+        return "hand" if sch.has_column(self.fetch, "rank_pool", "hand") else "'right'"
 
     def outcome_counts(self, primitive: str, grasp: str, approach: str,
                        task: str | None = None, hand: str = "right") -> tuple[int, int]:
         """``(successes, failures)`` of ``hand`` in this context (0, 0 when never tried)."""
-        key = (_canonical("primitive")(primitive), _canonical("grasp")(grasp),
+        key = (canonical("primitive")(primitive), canonical("grasp")(grasp),
                check_approach(approach), "" if task is None else check_task(task),
                check_hand(hand))
-        rows = self._query("SELECT successes, failures FROM rank_pool WHERE primitive = ? "
+        rows = self.fetch("SELECT successes, failures FROM rank_pool WHERE primitive = ? "
                            "AND grasp = ? AND approach = ? AND task = ? AND "
                            f"{self._rank_pool_hand_sql()} = ?", key)
         if not rows:
             return (0, 0)
-        s = self._numbers("rank_pool", "successes", [rows[0][0]])
-        f = self._numbers("rank_pool", "failures", [rows[0][1]])
+        s = checked_numbers(self.path, "rank_pool", "successes", [rows[0][0]])
+        f = checked_numbers(self.path, "rank_pool", "failures", [rows[0][1]])
         return int(s[0]), int(f[0])
 
     def record_trials(self, trials: Sequence[Mapping[str, Any]]) -> int:
@@ -1050,25 +581,10 @@ class KnowledgeBase:
         int
             Rows written (all or none: one transaction).
         """
-        rows = []
-        for i, t in enumerate(trials):
-            missing = [k for k in ("primitive", "grasp", "approach", "success",
-                                   *constants.RANK_POOL_FEATURES) if t.get(k) is None]
-            if missing:
-                raise ValueError(f"trial {i} lacks {', '.join(missing)}; a rank-pool trial "
-                                 "needs its grasp context, features and outcome")
-            feats = check_trial_features(t, f"trial {i}")
-            success = check_success(t["success"], f"trial {i}")
-            task = t.get("task")
-            hand = check_hand(str(t.get("hand") or "right"), f"trial {i}: hand")
-            rows.append((str(t.get("object") or ""), str(t.get("source") or "feedback"),
-                         _canonical("primitive")(t["primitive"]),
-                         _canonical("grasp")(t["grasp"]), check_approach(t["approach"]),
-                         "" if task in (None, "") else check_task(task), hand, *feats,
-                         int(success)))
+        rows = trial_rows(trials)
         if not rows:
             return 0
-        cols = (*_TRIAL_KEYS, *constants.RANK_POOL_FEATURES, "success")
+        cols = (*TRIAL_KEYS, *constants.RANK_POOL_FEATURES, "success")
         with self.transaction():
             self._con.executemany(
                 f"INSERT INTO rank_pool_trials ({', '.join(cols)}) "
@@ -1087,10 +603,10 @@ class KnowledgeBase:
             where += f" AND {self._rank_pool_hand_sql()} = ?"
             params.append(check_hand(hand))
         # summed here, not by SQL SUM(), which reads text as 0 and would hide a bad row
-        rows = self._query("SELECT primitive, grasp, approach, successes, failures FROM "
+        rows = self.fetch("SELECT primitive, grasp, approach, successes, failures FROM "
                            f"rank_pool WHERE {where}", params)
-        wins = self._numbers("rank_pool", "successes", [r[3] for r in rows]).tolist()
-        losses = self._numbers("rank_pool", "failures", [r[4] for r in rows]).tolist()
+        wins = checked_numbers(self.path, "rank_pool", "successes", [r[3] for r in rows]).tolist()
+        losses = checked_numbers(self.path, "rank_pool", "failures", [r[4] for r in rows]).tolist()
         out: dict[tuple[str, str, str], tuple[int, int]] = {}
         for r, w, f in zip(rows, wins, losses, strict=True):
             s0, f0 = out.get((r[0], r[1], r[2]), (0, 0))
@@ -1100,7 +616,7 @@ class KnowledgeBase:
     def delete_practice(self) -> int:
         """Remove the simulated practice's trials and provenance (``datasets.practice``
         replaces them); feedback trials stay. Returns the trials removed."""
-        if not self._has_table("rank_pool_trials"):
+        if not sch.has_table(self.fetch, "rank_pool_trials"):
             return 0
         with self.transaction():
             n = self._con.execute(
@@ -1119,17 +635,18 @@ class KnowledgeBase:
         ``exclude_source`` those of that source (a practice being replaced).
         """
         if getattr(self, "_trials", None) is None:
-            cols = (*_TRIAL_TEXT, *constants.RANK_POOL_FEATURES, "success")
-            if not self._has_table("rank_pool_trials"):
+            cols = (*TRIAL_TEXT, *constants.RANK_POOL_FEATURES, "success")
+            if not sch.has_table(self.fetch, "rank_pool_trials"):
                 rows = []
             else:  # a read-only file from before the hand column: the right hand's trials
-                select = [c if c != "hand" or self._trials_have_hand() else "'right'"
+                select = [c if c != "hand" or sch.has_column(self.fetch, "rank_pool_trials",
+                                                             "hand") else "'right'"
                           for c in cols]
-                rows = self._query(f"SELECT {', '.join(select)} FROM rank_pool_trials "
+                rows = self.fetch(f"SELECT {', '.join(select)} FROM rank_pool_trials "
                                    "ORDER BY id")
-            first = len(_TRIAL_TEXT)
+            first = len(TRIAL_TEXT)
             for j, col in enumerate(cols[first:], start=first):
-                self._numbers("rank_pool_trials", col, [r[j] for r in rows],
+                checked_numbers(self.path, "rank_pool_trials", col, [r[j] for r in rows],
                               count=col == "success")
             self._trials = trial_arrays([dict(zip(cols, r, strict=True)) for r in rows])
         out = self._trials
@@ -1140,455 +657,18 @@ class KnowledgeBase:
             keep &= out["source"] != exclude_source
         return out if keep.all() else {k: v[keep] for k, v in out.items()}
 
-    # ------------------------------------------------------------------ derived arrays
-
-    def _numbers(self, table: str, column: str, values: Sequence[Any],
-                 count: bool = True) -> np.ndarray:
-        """``values`` read from ``table.column`` as floats; a one-line
-        :class:`KnowledgeBaseError` naming the table and the file for text, NULL, a
-        non-finite number or (``count``) a negative count. One pass over values already
-        fetched: no query of its own."""
-        if not values:
-            return np.zeros(0)
-        bad = next((v for v in values if type(v) is not int and type(v) is not float),
-                   _NUMBERS_OK)
-        if bad is _NUMBERS_OK:
-            out = np.fromiter(values, dtype=np.float64, count=len(values))
-            wrong = ~np.isfinite(out) | ((out < 0) if count else False)
-            if not wrong.any():
-                return out
-            bad = float(out[np.flatnonzero(wrong)[0]])
-        what = "a count >= 0" if count else "a finite number"
-        raise KnowledgeBaseError(
-            f"knowledge base {self.path}: table {table} column {column} holds {bad!r}, not "
-            f"{what}; rebuild it with `graspkb learn` or restore a copy")
-
-    def _keys(self, table: str, column: str, index: Mapping[str, int], key: Any) -> int:
-        """The index of a key read from ``table.column``, or a one-line error."""
-        try:
-            return index[key]
-        except (KeyError, TypeError):
-            raise KnowledgeBaseError(
-                f"knowledge base {self.path}: table {table} column {column} holds {key!r}, "
-                "not a graspkb name; rebuild it with `graspkb learn` or restore a copy"
-            ) from None
-
-    def _counts_array(self, table: str, row_col: str, rows: Sequence[str], col_col: str,
-                      cols: Sequence[str], value: str = "count",
-                      where: str = "", params: Sequence[Any] = ()) -> np.ndarray:
-        out = np.zeros((len(rows), len(cols)))
-        ri = {r: i for i, r in enumerate(rows)}
-        ci = {c: i for i, c in enumerate(cols)}
-        found = self._query(f"SELECT {row_col}, {col_col}, {value} FROM {table} {where}",
-                            params)
-        values = self._numbers(table, value, [f[2] for f in found])
-        for (r, c, _), v in zip(found, values.tolist(), strict=True):
-            if r in ri and c in ci:
-                out[ri[r], ci[c]] += v
-        return out
-
-    @property
-    def derived(self) -> _Derived:
-        """The probability arrays inference uses, built once and cached until a write.
-
-        Raises
-        ------
-        KnowledgeBaseError
-            The file holds no learned count at all (an empty or unfinished knowledge
-            base: its posteriors would be flat; unless :attr:`allow_empty`), or a count
-            that is not a number.
-        """
-        if self._derived is None:
-            derived = self._build_derived()
-            learned = (derived.preference_counts.any() or derived.grasp_counts.any()
-                       or derived.task_primitive.any() or derived.component_counts.any()
-                       or any(c.any() for c in derived.region_counts.values()))
-            if not (learned or self.allow_empty):
-                raise KnowledgeBaseError(
-                    f"knowledge base {self.path} holds no learned counts (empty, or a learn "
-                    f"that never finished); run `graspkb learn LOG --models DIR --kb "
-                    f"{self.path}` first")
-            self._derived = derived
-        return self._derived
-
-    def _build_derived(self) -> _Derived:
-        pair = self._counts_array("pair_counts", "primitive", PRIMITIVE_IDS, "other",
-                                  PRIMITIVE_IDS)
-        gq = self._counts_array("grasp_primitive_counts", "primitive", PRIMITIVE_IDS,
-                                "grasp", GRASP_IDS)
-        gt = self._counts_array("grasp_task_counts", "task", TASKS, "grasp", GRASP_IDS)
-        tq = self._counts_array("task_primitive_counts", "task", TASKS, "primitive",
-                                PRIMITIVE_IDS)
-        region_counts: dict[str, np.ndarray] = {}
-        t_idx = {t: i for i, t in enumerate(TASKS)}
-        r_idx = {r: i for i, r in enumerate(REGIONS)}
-        found = self._query("SELECT task, object, region, count FROM region_counts")
-        values = self._numbers("region_counts", "count", [f[3] for f in found])
-        for (task, obj, region, _), count in zip(found, values.tolist(), strict=True):
-            arr = region_counts.setdefault(obj, np.zeros((len(TASKS), len(REGIONS))))
-            arr[self._keys("region_counts", "task", t_idx, task),
-                self._keys("region_counts", "region", r_idx, region)] += count
-        comp_rows = self._query("SELECT object, region, primitive, count FROM "
-                                "component_counts ORDER BY object")
-        values = self._numbers("component_counts", "count", [r[3] for r in comp_rows])
-        objects = tuple(dict.fromkeys(r[0] for r in comp_rows))
-        o_idx = {o: i for i, o in enumerate(objects)}
-        q_idx = {q: i for i, q in enumerate(PRIMITIVE_IDS)}
-        comp = np.zeros((len(objects), len(REGIONS), len(PRIMITIVE_IDS)))
-        for (obj, region, prim, _), count in zip(comp_rows, values.tolist(), strict=True):
-            comp[o_idx[obj], self._keys("component_counts", "region", r_idx, region),
-                 self._keys("component_counts", "primitive", q_idx, prim)] += count
-        return _Derived(
-            preference=inf.pair_preference(pair),
-            grasp_given_primitive=inf.rule_of_succession(
-                gq, axis=1, chi=constants.SUCCESSION_CHI_GRASPS),  # Eq. 29
-            grasp_given_task=inf.rule_of_succession(
-                gt, axis=1, chi=constants.SUCCESSION_CHI_GRASPS),
-            task_primitive=tq,
-            region_counts=region_counts,
-            objects=objects,
-            components=inf.rule_of_succession(comp, axis=2),
-            component_counts=comp,
-            preference_counts=pair,
-            grasp_counts=np.vstack([gq, gt]),
-        )
-
-    # ------------------------------------------------------------------ inference
-
-    @staticmethod
-    def _primitive_ids(primitives: str | Sequence[str]) -> list[str]:
-        if isinstance(primitives, str):
-            primitives = [p.strip() for p in primitives.split(",")]
-            if "" in primitives and any(primitives):  # "cylinder,,box" is not two parts
-                raise ValueError(f"primitives {','.join(primitives)!r} have an empty entry; "
-                                 "give one primitive per part, e.g. cylinder,cylinder,box")
-            primitives = [p for p in primitives if p]
-        # Canonical ids pass straight through (the hot path of infer); others are looked up.
-        ids = [p if p in _PRIMITIVE_SET else primitive(p).id for p in primitives]
-        if not ids:
-            raise ValueError("give at least one primitive")
-        return ids
-
-    @staticmethod
-    def _regions(regions: Sequence[str] | None, n: int) -> tuple[str, ...]:
-        if regions is None:
-            return inf.default_regions(n)
-        if isinstance(regions, tuple) and set(regions) <= _REGION_SET and len(regions) == n \
-                and len(set(regions)) == n:
-            return regions
-        if isinstance(regions, str):
-            regions = regions.split(",")
-        out = tuple(check_region(r) for r in regions)
-        if len(out) != n:
-            raise ValueError(f"got {n} primitives but {len(out)} regions; give one region "
-                             "per part")
-        if len(set(out)) != n:
-            raise ValueError(f"regions must be distinct, got {', '.join(out)}")
-        return out
-
-    def part_posterior(self, primitives: str | Sequence[str],
-                       regions: Sequence[str] | None = None,
-                       vertical: bool = False) -> dict[str, float]:
-        """Graspable part from the pair table (Eq. 23, Section 4.3).
-
-        Parameters
-        ----------
-        primitives : sequence of str
-            Primitive id of each part, top → bottom.
-        regions : sequence of str, optional
-            Region of each part; by default ``whole`` / ``top, bottom`` /
-            ``top, middle, bottom``.
-        vertical : bool
-            The object stands upright: the vertical-bottom bias applies.
-
-        Returns
-        -------
-        dict
-            region -> posterior, the sequential update over every pair of parts (the
-            dual-combination winner is :meth:`dual_combination`).
-        """
-        ids = self._primitive_ids(primitives)
-        regions = self._regions(regions, len(ids))
-        idx = [PRIMITIVE_IDS.index(q) for q in ids]
-        prior = inf.part_prior(regions, vertical)
-        post = inf.part_posterior_pairs(self.derived.preference, idx, prior)
-        return dict(zip(regions, post.tolist(), strict=True))
-
-    def dual_combination(self, primitives: str | Sequence[str],
-                         regions: Sequence[str] | None = None,
-                         vertical: bool = False) -> tuple[str, list[dict[str, float]]]:
-        """The paper's dual-combination decision: ``(winning region, stage posteriors)``."""
-        ids = self._primitive_ids(primitives)
-        regions = self._regions(regions, len(ids))
-        idx = [PRIMITIVE_IDS.index(q) for q in ids]
-        result = inf.dual_combination(self.derived.preference, idx,
-                                      inf.part_prior(regions, vertical))
-        stages = [{regions[s.first]: s.p_first, regions[s.second]: s.p_second}
-                  for s in result.stages]
-        return regions[result.winner], stages
-
-    def part_posterior_task(self, primitives: str | Sequence[str],
-                            regions: Sequence[str] | None, task: str,
-                            object_name: str | None = None,
-                            prior: Sequence[float] | None = None) -> dict[str, float]:
-        """Graspable part given a task (Eq. 28, Section 4.4.1).
-
-        The object's own region table is used when ``object_name`` is known; otherwise
-        (an unknown object, Section 4.4.1) each part is judged by its primitive.
-
-        Parameters
-        ----------
-        prior : sequence of float, optional
-            ``P(q_i)`` per part (e.g. :meth:`part_posterior`); default the learned
-            frequency of each part (or primitive) being chosen.
-        """
-        ids = self._primitive_ids(primitives)
-        regions = self._regions(regions, len(ids))
-        t = TASKS.index(task if task in TASKS else check_task(task))
-        d = self.derived
-        counts_obj = d.region_counts.get(object_name) if object_name else None
-        if counts_obj is not None and counts_obj[:, [REGIONS.index(r) for r in regions]].sum():
-            counts = counts_obj[:, [REGIONS.index(r) for r in regions]]
-        else:
-            if object_name and counts_obj is None:
-                logger.info("object %r not in the knowledge base; using its primitives",
-                            object_name)
-            counts = d.task_primitive[:, [PRIMITIVE_IDS.index(q) for q in ids]]
-        likelihood, learned_prior = inf.task_likelihood(counts, t)
-        if prior is None:
-            prior_arr = learned_prior
-        else:
-            prior_arr = np.asarray(prior, dtype=np.float64)
-            if prior_arr.shape != (len(ids),):
-                raise ValueError(f"prior must have one value per part ({len(ids)}), got "
-                                 f"shape {prior_arr.shape}")
-        post = inf.part_posterior_task(likelihood, prior_arr)  # Eq. 28
-        return dict(zip(regions, post.tolist(), strict=True))
-
-    def grasp_prior(self, task: str | None = None) -> np.ndarray:
-        """Prior ``P(G)`` of Eq. 30: ``P(G | task)`` (Eq. 27) for a task, else uniform."""
-        if task is None:
-            return np.full(len(GRASP_IDS), 1.0 / len(GRASP_IDS))
-        return self.derived.grasp_given_task[TASKS.index(task if task in TASKS
-                                                         else check_task(task))]
-
-    def grasp_posterior(self, primitives: str | Sequence[str], task: str | None = None,
-                        prior: Mapping[str, float] | Sequence[float] | str | None = None,
-                        ) -> dict[str, float]:
-        """Grasp types given one or a sequence of primitives (Eq. 30).
-
-        Parameters
-        ----------
-        primitives : str or sequence of str
-            One primitive id, or several (comma-separated or a sequence) for the sequential
-            update.
-        task : str, optional
-            The task; its grasp table ``P(G | T)`` is the prior.
-        prior : mapping, sequence of 33 floats, ``"uniform"`` or ``"task"``, optional
-            Overrides the prior; ``None`` = ``"task"`` when a task is given, else uniform.
-        """
-        ids = self._primitive_ids(primitives)
-        if prior is None or prior == "task":
-            p = self.grasp_prior(task)
-        elif prior == "uniform":
-            p = self.grasp_prior(None)
-        elif isinstance(prior, Mapping):
-            p = np.zeros(len(GRASP_IDS))
-            for g, v in prior.items():
-                p[grasp(g).index] = float(v)
-        else:
-            p = np.asarray(prior, dtype=np.float64)
-            if p.shape != (len(GRASP_IDS),):
-                raise ValueError(f"prior must have 33 values, got shape {p.shape}")
-        post = inf.grasp_posterior(self.derived.grasp_given_primitive,
-                                   [PRIMITIVE_IDS.index(q) for q in ids], p)
-        return dict(zip(GRASP_IDS, post.tolist(), strict=True))
-
-    def primitive_posterior(self, grasps: str | Sequence[str]) -> dict[str, float]:
-        """Primitives given one or a sequence of grasp types, uniform prior (Eq. 31)."""
-        if isinstance(grasps, str):
-            grasps = [g for g in grasps.split(",") if g.strip()]
-        idx = [grasp(g).index for g in grasps]
-        post = inf.primitive_posterior(self.derived.grasp_given_primitive, idx)
-        return dict(zip(PRIMITIVE_IDS, post.tolist(), strict=True))
-
-    def object_posterior(self, primitives: str | Sequence[str],
-                         regions: Sequence[str] | None = None) -> dict[str, float]:
-        """Object identity from its ordered parts (Eq. 32), uniform ``P(O)``.
-
-        Raises
-        ------
-        KnowledgeBaseError
-            The knowledge base holds no object component counts.
-        """
-        ids = self._primitive_ids(primitives)
-        regions = self._regions(regions, len(ids))
-        d = self.derived
-        if not d.objects:
-            raise KnowledgeBaseError(
-                f"knowledge base {self.path} has no object component counts; learn "
-                "demonstrations of objects with `graspkb learn`")
-        post = inf.object_posterior(d.components, [REGIONS.index(r) for r in regions],
-                                    [PRIMITIVE_IDS.index(q) for q in ids])
-        return dict(zip(d.objects, post.tolist(), strict=True))
-
-    def psi_thresholds(self) -> dict[str, float]:
-        """The learned ψ of Eq. 26 per grasp type (mean Eq. 25 ``D_v``, m^2)."""
-        rows = self._query("SELECT grasp, psi FROM psi_thresholds")
-        psi = self._numbers("grasp_feature_counts", "dv_sum / n", [r[1] for r in rows], False)
-        return {r[0]: p for r, p in zip(rows, psi.tolist(), strict=True)}
-
-    def grasp_feature_moments(self) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray,
-                                            np.ndarray]:
-        """Sufficient statistics of the stored grasp classifier.
-
-        Returns
-        -------
-        classes : list of str
-            Grasp ids with at least one labelled example.
-        n : ndarray, shape (k,)
-        dv_sum : ndarray, shape (k,)
-        sums : ndarray, shape (k, f)
-            ``sum x`` of the feature vectors.
-        products : ndarray, shape (k, f, f)
-            ``sum x x^T``.
-        """
-        rows = self._query("SELECT grasp, n, dv_sum FROM grasp_feature_counts")
-        n_all = self._numbers("grasp_feature_counts", "n", [r[1] for r in rows])
-        dv_all = self._numbers("grasp_feature_counts", "dv_sum", [r[2] for r in rows], False)
-        by = {r[0]: (nv, dvv) for r, nv, dvv in zip(rows, n_all.tolist(), dv_all.tolist(),
-                                                    strict=True) if nv > 0}
-        gidx = {g: i for i, g in enumerate(GRASP_IDS)}
-        classes = sorted(by, key=lambda g: self._keys("grasp_feature_counts", "grasp",
-                                                      gidx, g))
-        n = np.array([by[g][0] for g in classes], dtype=np.float64)
-        dv = np.array([by[g][1] for g in classes], dtype=np.float64)
-        found = self._query("SELECT grasp, feature, value FROM grasp_feature_sums")
-        feat = self._numbers("grasp_feature_sums", "feature", [r[1] for r in found])
-        vals = self._numbers("grasp_feature_sums", "value", [r[2] for r in found], False)
-        n_feat = int(feat.max()) + 1 if feat.size else 0
-        ci = {g: i for i, g in enumerate(classes)}
-        sums = np.zeros((len(classes), n_feat))
-        for r, f, v in zip(found, feat.astype(int).tolist(), vals.tolist(), strict=True):
-            if r[0] in ci:
-                sums[ci[r[0]], f] = v
-        found = self._query("SELECT grasp, i, j, value FROM grasp_feature_products")
-        ii = self._numbers("grasp_feature_products", "i", [r[1] for r in found]).astype(int)
-        jj = self._numbers("grasp_feature_products", "j", [r[2] for r in found]).astype(int)
-        vals = self._numbers("grasp_feature_products", "value", [r[3] for r in found], False)
-        if found and max(ii.max(), jj.max()) >= n_feat:
-            raise KnowledgeBaseError(
-                f"knowledge base {self.path}: table grasp_feature_products has feature "
-                f"index {max(ii.max(), jj.max())} but grasp_feature_sums only {n_feat} "
-                "features; rebuild it with `graspkb learn` or restore a copy")
-        prods = np.zeros((len(classes), n_feat, n_feat))
-        for r, i, j, v in zip(found, ii.tolist(), jj.tolist(), vals.tolist(), strict=True):
-            if r[0] in ci:
-                prods[ci[r[0]], i, j] = v
-        return classes, n, dv, sums, prods
-
-    def infer(self, primitives: str | Sequence[str], task: str | None = None,
-              vertical: bool = False, object_name: str | None = None,
-              regions: Sequence[str] | None = None, top: int | None = None,
-              ) -> dict[str, dict[str, float]]:
-        """Every posterior for one object: the parts, the grasp types, the object identity.
-
-        Returns
-        -------
-        dict
-            ``"part"`` (Eq. 23, or Eq. 28 with the Eq. 23 posterior as prior when a task
-            is given), ``"grasp"`` (Eq. 30 over all the parts, ``top`` best only when
-            given), ``"grasp_by_part"`` is not included (call :meth:`grasp_posterior`), and
-            ``"object"`` (Eq. 32; empty when the KB knows no objects).
-        """
-        ids = self._primitive_ids(primitives)
-        regions = self._regions(regions, len(ids))
-        part = self.part_posterior(ids, regions, vertical)
-        if task is not None:
-            part = self.part_posterior_task(ids, regions, task, object_name,
-                                            prior=list(part.values()))
-        grasps = self.grasp_posterior(ids, task=task)
-        if top is not None:
-            grasps = dict(sorted(grasps.items(), key=lambda kv: -kv[1])[:top])
-        objects = self.object_posterior(ids, regions) if self.derived.objects else {}
-        return {"part": part, "grasp": grasps, "object": objects}
-
     # ------------------------------------------------------------------ Section 4.7
 
-    def rebuild_inference(self) -> int:
-        """Recompute the precomputed posteriors over the fixed vocabulary (Section 4.7).
+    def replace_inference_results(self, rows: Sequence[tuple[str, str, str, float]]) -> None:
+        """Replace the stored precomputed posteriors (``inference_results``).
 
-        Stored queries: ``grasp|primitive`` (evidence ``q`` and ``q;task``, Eq. 30),
-        ``primitive|grasp`` (``g``, Eq. 31), ``primitive|task`` (``task``, Eq. 28 over
-        the 13 primitives), ``region|task,object`` (``task;object``, Eq. 28) and
-        ``object|primitives`` (each known object's most frequent primitives, Eq. 32).
-
-        Returns
-        -------
-        int
-            Number of rows written.
+        Parameters
+        ----------
+        rows : sequence of (str, str, str, float)
+            ``query, evidence, state, probability`` rows
+            (:meth:`kb.queries.KnowledgeQueries.rebuild_inference`).
         """
         with self.transaction():
-            # built directly: an empty knowledge base stores its (flat) results too
-            self._derived = d = self._build_derived()
-            rows: list[tuple[str, str, str, float]] = []
-            for qi, q in enumerate(PRIMITIVE_IDS):
-                for task in (None, *TASKS):
-                    post = inf.grasp_posterior(d.grasp_given_primitive, [qi],
-                                               self.grasp_prior(task))
-                    ev = q if task is None else f"{q};{task}"
-                    rows += [("grasp|primitive", ev, g, p)
-                             for g, p in zip(GRASP_IDS, post, strict=True)]
-            for gi, g in enumerate(GRASP_IDS):
-                post = inf.primitive_posterior(d.grasp_given_primitive, [gi])
-                rows += [("primitive|grasp", g, q, p)
-                         for q, p in zip(PRIMITIVE_IDS, post, strict=True)]
-            for ti, task in enumerate(TASKS):
-                lik, pri = inf.task_likelihood(d.task_primitive, ti)
-                post = inf.part_posterior_task(lik, pri)
-                rows += [("primitive|task", task, q, p)
-                         for q, p in zip(PRIMITIVE_IDS, post, strict=True)]
-                for obj, counts in d.region_counts.items():
-                    seen = [i for i in range(len(REGIONS)) if counts[:, i].sum() > 0]
-                    if not seen:
-                        continue
-                    lik, pri = inf.task_likelihood(counts[:, seen], ti)
-                    post = inf.part_posterior_task(lik, pri)
-                    rows += [("region|task,object", f"{task};{obj}", REGIONS[i], p)
-                             for i, p in zip(seen, post, strict=True)]
-            for _oi, obj in enumerate(d.objects):
-                raw = self._query("SELECT region, primitive, count FROM component_counts "
-                                  "WHERE object = ? AND count > 0 ORDER BY count DESC", (obj,))
-                best: dict[str, str] = {}
-                for region, prim, _ in raw:
-                    best.setdefault(region, prim)
-                order = [r for r in REGIONS if r in best]
-                if not order:
-                    continue
-                post = inf.object_posterior(d.components, [REGIONS.index(r) for r in order],
-                                            [PRIMITIVE_IDS.index(best[r]) for r in order])
-                ev = ",".join(best[r] for r in order)
-                rows += [("object|primitives", ev, o, p)
-                         for o, p in zip(d.objects, post, strict=True)]
             self._con.execute("DELETE FROM inference_results")
             self._con.executemany("INSERT OR REPLACE INTO inference_results VALUES "
                                   "(?, ?, ?, ?)", [(a, b, c, float(p)) for a, b, c, p in rows])
-        return len(rows)
-
-    def precomputed(self, query: str, evidence: str) -> dict[str, float]:
-        """A stored Section 4.7 result, e.g. ``precomputed("grasp|primitive", "cylinder")``.
-
-        Raises
-        ------
-        KnowledgeBaseError
-            Nothing stored for that query and evidence (rebuilt by every learn).
-        """
-        rows = self._query("SELECT state, probability FROM inference_results WHERE query = ? "
-                           "AND evidence = ?", (query, evidence))
-        if not rows:
-            raise KnowledgeBaseError(
-                f"no precomputed result for {query!r} given {evidence!r} in {self.path}; "
-                "run `graspkb learn` to rebuild them")
-        probs = self._numbers("inference_results", "probability", [r[1] for r in rows])
-        return {r[0]: p for r, p in zip(rows, probs.tolist(), strict=True)}
-

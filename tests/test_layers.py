@@ -23,7 +23,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("core", ("kb", "kb._lazy", "kb.vocabulary", "kb.constants", "kb.files", "kb.urdf",
               "kb.validation", "kb.rotations", "kb.paths")),
     ("knowledge", ("kb.store", "kb.inference", "kb.rank_pool", "kb.tables", "kb.plotting",
-                   "kb.schema")),
+                   "kb.schema", "kb.database", "kb.queries", "kb.trials")),
     ("decomposition", ("decomposition",)),
     ("learning and data", ("learning", "datasets")),
     ("hand", ("synthesis.hand", "synthesis.urdf")),
