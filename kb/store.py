@@ -56,11 +56,9 @@ import logging
 import os
 import sqlite3
 import time
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
-
-import numpy as np
 
 from . import constants
 from . import schema as sch
@@ -69,7 +67,6 @@ from .database import (
     HotJournal,
     KnowledgeBaseError,
     check_kb_file,
-    checked_numbers,
     connect,
     damaged_error,
     locked_error,
@@ -79,9 +76,8 @@ from .database import (
 )
 from .paths import default_kb_path
 from .queries import KnowledgeQueries
-from .schema import COUNT_TABLES, SCHEMA_VERSION, TRIAL_KEYS, TRIAL_TEXT, canonical
-from .trials import check_success, check_trial_features, trial_arrays, trial_rows
-from .vocabulary import check_approach, check_hand, check_task
+from .schema import COUNT_TABLES, SCHEMA_VERSION
+from .trials import RankPoolRecords, check_success, check_trial_features, trial_arrays
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
@@ -146,7 +142,7 @@ def resolve_kb_path(path: str | Path | None, *, write: bool = False) -> tuple[Pa
     return bundled, True
 
 
-class KnowledgeBase(KnowledgeQueries):
+class KnowledgeBase(RankPoolRecords, KnowledgeQueries):
     """A graspkb knowledge base stored in one SQLite file.
 
     Open with :meth:`open`; use as a context manager or call :meth:`close`. The inference
@@ -168,7 +164,6 @@ class KnowledgeBase(KnowledgeQueries):
         self.path = path
         self.readonly = readonly
         self._depth = 0
-        self._trials: dict[str, np.ndarray] | None = None
         # whether PRAGMA quick_check passed this session (run before the first write)
         self._checked = False
         # whether an older file's schema is up to date (done in its first write transaction)
@@ -329,7 +324,7 @@ class KnowledgeBase(KnowledgeQueries):
                 "to a file of yours or pass --kb KB.sqlite")
 
     @contextlib.contextmanager
-    def transaction(self) -> Iterator[None]:
+    def transaction(self) -> Iterator[sqlite3.Connection]:
         """One write transaction (``BEGIN IMMEDIATE`` … ``COMMIT``); nested calls join it.
 
         Any exception rolls the whole transaction back, leaving the file as it was.
@@ -340,7 +335,7 @@ class KnowledgeBase(KnowledgeQueries):
         if self._depth:
             self._depth += 1
             try:
-                yield
+                yield self._con
             finally:
                 self._depth -= 1
             return
@@ -367,7 +362,7 @@ class KnowledgeBase(KnowledgeQueries):
         try:
             if upgrading:
                 sch.upgrade_schema(self._con, self.path)
-            yield
+            yield self._con
             self._con.execute("COMMIT")
             self._upgraded = self._upgraded or upgrading
         except BaseException as exc:
@@ -379,7 +374,7 @@ class KnowledgeBase(KnowledgeQueries):
             raise
         finally:
             self._depth = 0
-            self._trials = None
+            self.forget_trials()
             self.forget_derived()
 
     def _rollback(self) -> None:
@@ -530,132 +525,6 @@ class KnowledgeBase(KnowledgeQueries):
                 "--force to learn it again")
         return AlreadyCountedError(f"{kind} {name} is already counted in {self.path} "
                                    f"(since {when}, {short})")
-
-    # ------------------------------------------------------------------ rank pool
-
-    def record_outcome(self, primitive: str, grasp: str, approach: str, task: str | None,
-                       success: bool, count: int = 1, hand: str = "right") -> None:
-        """Add ``count`` successes (or failures) of ``hand`` to the rank pool (core
-        Section 5.2.1)."""
-        import pandas as pd
-
-        if count < 0:
-            raise ValueError(f"count must be non-negative, got {count}")
-        row = {"primitive": primitive, "grasp": grasp, "approach": approach,
-               "task": "" if task is None else task, "hand": hand,
-               "successes": count if success else 0, "failures": 0 if success else count}
-        self.add_counts("rank_pool", pd.DataFrame([row]))
-
-    def _rank_pool_hand_sql(self) -> str:
-        """The rank pool's hand column, or the right hand for a read-only version-1 file."""
-        return "hand" if sch.has_column(self.fetch, "rank_pool", "hand") else "'right'"
-
-    def outcome_counts(self, primitive: str, grasp: str, approach: str,
-                       task: str | None = None, hand: str = "right") -> tuple[int, int]:
-        """``(successes, failures)`` of ``hand`` in this context (0, 0 when never tried)."""
-        key = (canonical("primitive")(primitive), canonical("grasp")(grasp),
-               check_approach(approach), "" if task is None else check_task(task),
-               check_hand(hand))
-        rows = self.fetch("SELECT successes, failures FROM rank_pool WHERE primitive = ? "
-                           "AND grasp = ? AND approach = ? AND task = ? AND "
-                           f"{self._rank_pool_hand_sql()} = ?", key)
-        if not rows:
-            return (0, 0)
-        s = checked_numbers(self.path, "rank_pool", "successes", [rows[0][0]])
-        f = checked_numbers(self.path, "rank_pool", "failures", [rows[0][1]])
-        return int(s[0]), int(f[0])
-
-    def record_trials(self, trials: Sequence[Mapping[str, Any]]) -> int:
-        """Store executed grasps with their context features (the rank pool's evidence).
-
-        Parameters
-        ----------
-        trials : sequence of dict
-            Each with ``primitive``, ``grasp``, ``approach``, ``success``, every feature of
-            :data:`kb.constants.RANK_POOL_FEATURES` (metres), and optionally ``task``,
-            ``object`` (the object's name when known), ``source`` (default
-            ``"feedback"``) and ``hand`` (the hand that executed, default ``"right"``).
-
-        Returns
-        -------
-        int
-            Rows written (all or none: one transaction).
-        """
-        rows = trial_rows(trials)
-        if not rows:
-            return 0
-        cols = (*TRIAL_KEYS, *constants.RANK_POOL_FEATURES, "success")
-        with self.transaction():
-            self._con.executemany(
-                f"INSERT INTO rank_pool_trials ({', '.join(cols)}) "
-                f"VALUES ({', '.join('?' * len(cols))})", rows)
-        self._trials = None
-        return len(rows)
-
-    def outcome_table(self, task: str | None = None, hand: str | None = None
-                      ) -> dict[tuple[str, str, str], tuple[int, int]]:
-        """Every ``(primitive, grasp, approach) -> (successes, failures)`` of one task's
-        contexts (``None``: the task-free ones) and one hand (``None``: both hands'
-        summed), in one read."""
-        key = "" if task is None else check_task(task)
-        where, params = "task = ?", [key]
-        if hand is not None:
-            where += f" AND {self._rank_pool_hand_sql()} = ?"
-            params.append(check_hand(hand))
-        # summed here, not by SQL SUM(), which reads text as 0 and would hide a bad row
-        rows = self.fetch("SELECT primitive, grasp, approach, successes, failures FROM "
-                           f"rank_pool WHERE {where}", params)
-        wins = checked_numbers(self.path, "rank_pool", "successes", [r[3] for r in rows]).tolist()
-        losses = checked_numbers(self.path, "rank_pool", "failures", [r[4] for r in rows]).tolist()
-        out: dict[tuple[str, str, str], tuple[int, int]] = {}
-        for r, w, f in zip(rows, wins, losses, strict=True):
-            s0, f0 = out.get((r[0], r[1], r[2]), (0, 0))
-            out[(r[0], r[1], r[2])] = (s0 + int(w), f0 + int(f))
-        return out
-
-    def delete_practice(self) -> int:
-        """Remove the simulated practice's trials and provenance (``datasets.practice``
-        replaces them); feedback trials stay. Returns the trials removed."""
-        if not sch.has_table(self.fetch, "rank_pool_trials"):
-            return 0
-        with self.transaction():
-            n = self._con.execute(
-                "DELETE FROM rank_pool_trials WHERE source = 'practice'").rowcount
-            self._con.execute("DELETE FROM provenance WHERE kind = 'practice'")
-            self._con.execute("DELETE FROM meta WHERE key = 'practice'")
-        self._trials = None
-        return int(n)
-
-    def rank_pool_trials(self, exclude_object: str | None = None,
-                         exclude_source: str | None = None) -> dict[str, np.ndarray]:
-        """The stored trials in the array form of :func:`trial_arrays` (empty for a file
-        without the table).
-
-        ``exclude_object`` drops that object's rows (leave-one-object-out evaluation),
-        ``exclude_source`` those of that source (a practice being replaced).
-        """
-        if getattr(self, "_trials", None) is None:
-            cols = (*TRIAL_TEXT, *constants.RANK_POOL_FEATURES, "success")
-            if not sch.has_table(self.fetch, "rank_pool_trials"):
-                rows = []
-            else:  # a read-only file from before the hand column: the right hand's trials
-                select = [c if c != "hand" or sch.has_column(self.fetch, "rank_pool_trials",
-                                                             "hand") else "'right'"
-                          for c in cols]
-                rows = self.fetch(f"SELECT {', '.join(select)} FROM rank_pool_trials "
-                                   "ORDER BY id")
-            first = len(TRIAL_TEXT)
-            for j, col in enumerate(cols[first:], start=first):
-                checked_numbers(self.path, "rank_pool_trials", col, [r[j] for r in rows],
-                              count=col == "success")
-            self._trials = trial_arrays([dict(zip(cols, r, strict=True)) for r in rows])
-        out = self._trials
-        keep = np.ones(len(out["success"]), dtype=bool)
-        if exclude_object:
-            keep &= out["object"] != exclude_object
-        if exclude_source:
-            keep &= out["source"] != exclude_source
-        return out if keep.all() else {k: v[keep] for k, v in out.items()}
 
     # ------------------------------------------------------------------ Section 4.7
 

@@ -9,17 +9,25 @@ gives stored ones the array form the rank pool's kernel takes (:func:`trial_arra
 
 from __future__ import annotations
 
+import contextlib
+import sqlite3
 from collections.abc import Mapping, Sequence
-from typing import Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from . import constants
-from .schema import TRIAL_TEXT, canonical
+from . import schema as sch
+from .database import checked_numbers
+from .schema import TRIAL_KEYS, TRIAL_TEXT, canonical
 from .vocabulary import check_approach, check_hand, check_task
 
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
+
 __all__ = ["NONNEGATIVE_FEATURES", "check_trial_features", "check_success", "trial_arrays",
-           "trial_rows"]
+           "trial_rows", "RankPoolRecords"]
 
 # Context features that are lengths or distances (>= 0); ``height``, the part centre's
 # height above the table, may be slightly negative in a cloud reaching below the table.
@@ -156,3 +164,149 @@ def trial_rows(trials: Sequence[Mapping[str, Any]]) -> list[tuple]:
                      "" if task in (None, "") else check_task(task), hand, *feats,
                      int(success)))
     return rows
+
+
+class RankPoolRecords:
+    """The rank pool's records of a knowledge base, mixed into :class:`kb.store.KnowledgeBase`:
+    counted outcomes per grasp context (``rank_pool``, core Section 5.2.1) and executed
+    trials with their context features (``rank_pool_trials``).
+
+    The host provides ``path`` (Path), ``fetch(sql, params)`` (the rows of a read),
+    ``transaction()`` (a write transaction yielding its connection) and ``add_counts``,
+    and calls :meth:`forget_trials` after each write.
+    """
+
+    path: Path
+    _trials: dict[str, np.ndarray] | None = None  # cached by rank_pool_trials
+
+    if TYPE_CHECKING:  # pragma: no cover - provided by kb.store.KnowledgeBase
+        def fetch(self, sql: str, params: Sequence[object] = ()) -> list[tuple]: ...
+        def transaction(self) -> contextlib.AbstractContextManager[sqlite3.Connection]: ...
+        def add_counts(self, table: str, frame: pd.DataFrame) -> None: ...
+
+    def forget_trials(self) -> None:
+        """Drop the cached :meth:`rank_pool_trials` (the store calls it after every write)."""
+        self._trials = None
+
+    def record_outcome(self, primitive: str, grasp: str, approach: str, task: str | None,
+                       success: bool, count: int = 1, hand: str = "right") -> None:
+        """Add ``count`` successes (or failures) of ``hand`` to the rank pool (core
+        Section 5.2.1)."""
+        import pandas as pd
+
+        if count < 0:
+            raise ValueError(f"count must be non-negative, got {count}")
+        row = {"primitive": primitive, "grasp": grasp, "approach": approach,
+               "task": "" if task is None else task, "hand": hand,
+               "successes": count if success else 0, "failures": 0 if success else count}
+        self.add_counts("rank_pool", pd.DataFrame([row]))
+
+    def _rank_pool_hand_sql(self) -> str:
+        """The rank pool's hand column, or the right hand for a read-only version-1 file."""
+        return "hand" if sch.has_column(self.fetch, "rank_pool", "hand") else "'right'"
+
+    def outcome_counts(self, primitive: str, grasp: str, approach: str,
+                       task: str | None = None, hand: str = "right") -> tuple[int, int]:
+        """``(successes, failures)`` of ``hand`` in this context (0, 0 when never tried)."""
+        key = (canonical("primitive")(primitive), canonical("grasp")(grasp),
+               check_approach(approach), "" if task is None else check_task(task),
+               check_hand(hand))
+        rows = self.fetch("SELECT successes, failures FROM rank_pool WHERE primitive = ? "
+                           "AND grasp = ? AND approach = ? AND task = ? AND "
+                           f"{self._rank_pool_hand_sql()} = ?", key)
+        if not rows:
+            return (0, 0)
+        s = checked_numbers(self.path, "rank_pool", "successes", [rows[0][0]])
+        f = checked_numbers(self.path, "rank_pool", "failures", [rows[0][1]])
+        return int(s[0]), int(f[0])
+
+    def record_trials(self, trials: Sequence[Mapping[str, Any]]) -> int:
+        """Store executed grasps with their context features (the rank pool's evidence).
+
+        Parameters
+        ----------
+        trials : sequence of dict
+            Each with ``primitive``, ``grasp``, ``approach``, ``success``, every feature of
+            :data:`kb.constants.RANK_POOL_FEATURES` (metres), and optionally ``task``,
+            ``object`` (the object's name when known), ``source`` (default
+            ``"feedback"``) and ``hand`` (the hand that executed, default ``"right"``).
+
+        Returns
+        -------
+        int
+            Rows written (all or none: one transaction).
+        """
+        rows = trial_rows(trials)
+        if not rows:
+            return 0
+        cols = (*TRIAL_KEYS, *constants.RANK_POOL_FEATURES, "success")
+        with self.transaction() as con:
+            con.executemany(
+                f"INSERT INTO rank_pool_trials ({', '.join(cols)}) "
+                f"VALUES ({', '.join('?' * len(cols))})", rows)
+        self.forget_trials()
+        return len(rows)
+
+    def outcome_table(self, task: str | None = None, hand: str | None = None
+                      ) -> dict[tuple[str, str, str], tuple[int, int]]:
+        """Every ``(primitive, grasp, approach) -> (successes, failures)`` of one task's
+        contexts (``None``: the task-free ones) and one hand (``None``: both hands'
+        summed), in one read."""
+        key = "" if task is None else check_task(task)
+        where, params = "task = ?", [key]
+        if hand is not None:
+            where += f" AND {self._rank_pool_hand_sql()} = ?"
+            params.append(check_hand(hand))
+        # summed here, not by SQL SUM(), which reads text as 0 and would hide a bad row
+        rows = self.fetch("SELECT primitive, grasp, approach, successes, failures FROM "
+                           f"rank_pool WHERE {where}", params)
+        wins = checked_numbers(self.path, "rank_pool", "successes", [r[3] for r in rows]).tolist()
+        losses = checked_numbers(self.path, "rank_pool", "failures", [r[4] for r in rows]).tolist()
+        out: dict[tuple[str, str, str], tuple[int, int]] = {}
+        for r, w, f in zip(rows, wins, losses, strict=True):
+            s0, f0 = out.get((r[0], r[1], r[2]), (0, 0))
+            out[(r[0], r[1], r[2])] = (s0 + int(w), f0 + int(f))
+        return out
+
+    def delete_practice(self) -> int:
+        """Remove the simulated practice's trials and provenance (``datasets.practice``
+        replaces them); feedback trials stay. Returns the trials removed."""
+        if not sch.has_table(self.fetch, "rank_pool_trials"):
+            return 0
+        with self.transaction() as con:
+            n = con.execute("DELETE FROM rank_pool_trials WHERE source = 'practice'").rowcount
+            con.execute("DELETE FROM provenance WHERE kind = 'practice'")
+            con.execute("DELETE FROM meta WHERE key = 'practice'")
+        self.forget_trials()
+        return int(n)
+
+    def rank_pool_trials(self, exclude_object: str | None = None,
+                         exclude_source: str | None = None) -> dict[str, np.ndarray]:
+        """The stored trials in the array form of :func:`trial_arrays` (empty for a file
+        without the table).
+
+        ``exclude_object`` drops that object's rows (leave-one-object-out evaluation),
+        ``exclude_source`` those of that source (a practice being replaced).
+        """
+        if self._trials is None:
+            cols = (*TRIAL_TEXT, *constants.RANK_POOL_FEATURES, "success")
+            if not sch.has_table(self.fetch, "rank_pool_trials"):
+                rows = []
+            else:  # a read-only file from before the hand column: the right hand's trials
+                select = [c if c != "hand" or sch.has_column(self.fetch, "rank_pool_trials",
+                                                             "hand") else "'right'"
+                          for c in cols]
+                rows = self.fetch(f"SELECT {', '.join(select)} FROM rank_pool_trials "
+                                   "ORDER BY id")
+            first = len(TRIAL_TEXT)
+            for j, col in enumerate(cols[first:], start=first):
+                checked_numbers(self.path, "rank_pool_trials", col, [r[j] for r in rows],
+                              count=col == "success")
+            self._trials = trial_arrays([dict(zip(cols, r, strict=True)) for r in rows])
+        out = self._trials
+        keep = np.ones(len(out["success"]), dtype=bool)
+        if exclude_object:
+            keep &= out["object"] != exclude_object
+        if exclude_source:
+            keep &= out["source"] != exclude_source
+        return out if keep.all() else {k: v[keep] for k, v in out.items()}
