@@ -458,7 +458,23 @@ def count_rows(table: str, frame: pd.DataFrame) -> tuple[str, list[tuple]]:
            f"ON CONFLICT ({keys}) DO UPDATE SET {updates}")
     if len(frame) == 0:
         return sql, []
-    frame = frame.loc[:, [*spec.keys, *spec.values]].copy()
+    frame = _canonical_keys(table, spec, frame.loc[:, [*spec.keys, *spec.values]].copy())
+    values = frame.loc[:, list(spec.values)].to_numpy(dtype=np.float64)
+    if not np.all(np.isfinite(values)):
+        raise KnowledgeBaseError(f"{table}: values must be finite")
+    if spec.integer:
+        if np.any(values < 0) or np.any(values != np.round(values)):
+            raise KnowledgeBaseError(f"{table}: counts must be non-negative integers")
+    key_rows = frame.loc[:, list(spec.keys)].astype(object).to_numpy().tolist()
+    cast = int if spec.integer else float
+    rows = [(*[int(k) if isinstance(k, (np.integer,)) else k for k in kr],
+             *[cast(v) for v in vr]) for kr, vr in zip(key_rows, values.tolist(), strict=True)]
+    return sql, rows
+
+
+def _canonical_keys(table: str, spec: CountTable, frame: pd.DataFrame) -> pd.DataFrame:
+    """``frame`` (a copy) with its vocabulary keys checked and made canonical, and its
+    object names checked non-empty."""
     for key in spec.keys:
         check = canonical(key)
         if check is not None:
@@ -472,17 +488,7 @@ def count_rows(table: str, frame: pd.DataFrame) -> tuple[str, list[tuple]]:
         elif key == "object":
             if frame[key].isna().any() or (frame[key].astype(str).str.len() == 0).any():
                 raise KnowledgeBaseError(f"{table}: object names must be non-empty")
-    values = frame.loc[:, list(spec.values)].to_numpy(dtype=np.float64)
-    if not np.all(np.isfinite(values)):
-        raise KnowledgeBaseError(f"{table}: values must be finite")
-    if spec.integer:
-        if np.any(values < 0) or np.any(values != np.round(values)):
-            raise KnowledgeBaseError(f"{table}: counts must be non-negative integers")
-    key_rows = frame.loc[:, list(spec.keys)].astype(object).to_numpy().tolist()
-    cast = int if spec.integer else float
-    rows = [(*[int(k) if isinstance(k, (np.integer,)) else k for k in kr],
-             *[cast(v) for v in vr]) for kr, vr in zip(key_rows, values.tolist(), strict=True)]
-    return sql, rows
+    return frame
 
 
 def fill_object_states(con: sqlite3.Connection, table: str, frame: pd.DataFrame) -> None:

@@ -197,6 +197,11 @@ class KnowledgeBase(RankPoolRecords, KnowledgeQueries):
             The caller is going to write: refuse the bundled default and a file that cannot
             be written now, before any work.
 
+        Returns
+        -------
+        KnowledgeBase
+            Open; read-only for the bundled default and a file the user may not write.
+
         Raises
         ------
         FileNotFoundError
@@ -224,17 +229,7 @@ class KnowledgeBase(RankPoolRecords, KnowledgeQueries):
             if not exists:
                 kb._upgraded = True  # a new file has the current schema
                 kb._create_schema()
-            try:
-                kb._check_schema()
-            except HotJournal:
-                kb._con.close()
-                kb._con = recovered_connection(path, _may_write(path))
-                try:
-                    kb._check_schema()
-                except HotJournal:  # another crash in between: say so, do not loop
-                    raise KnowledgeBaseError(
-                        f"knowledge base {path} keeps a journal of an interrupted write; "
-                        "run a writing command on it, or restore a copy") from None
+            kb._check_schema()
         except BaseException:
             if kb._con is not None:
                 kb._con.close()
@@ -246,7 +241,19 @@ class KnowledgeBase(RankPoolRecords, KnowledgeQueries):
             sch.create_schema(self._con)
 
     def _check_schema(self) -> None:
-        sch.check_version(self._con, self.path, self.readonly)
+        """Check the file's schema version; a read-only open that meets a hot journal
+        recovers it (see the module docstring) and checks again."""
+        try:
+            sch.check_version(self._con, self.path, self.readonly)
+        except HotJournal:
+            self._con.close()
+            self._con = recovered_connection(self.path, _may_write(self.path))
+            try:
+                sch.check_version(self._con, self.path, self.readonly)
+            except HotJournal:  # another crash in between: say so, do not loop
+                raise KnowledgeBaseError(
+                    f"knowledge base {self.path} keeps a journal of an interrupted write; "
+                    "run a writing command on it, or restore a copy") from None
 
     def _begin_write(self) -> None:
         """``BEGIN IMMEDIATE``, waiting for the writers ahead (up to :data:`_WRITER_TURNS`
@@ -327,7 +334,19 @@ class KnowledgeBase(RankPoolRecords, KnowledgeQueries):
     def transaction(self) -> Iterator[sqlite3.Connection]:
         """One write transaction (``BEGIN IMMEDIATE`` … ``COMMIT``); nested calls join it.
 
-        Any exception rolls the whole transaction back, leaving the file as it was.
+        Any exception rolls the whole transaction back, leaving the file as it was. The
+        session's first one checks the file (``PRAGMA quick_check``) and upgrades an older
+        schema (:func:`kb.schema.upgrade_schema`); every one drops the cached reads.
+
+        Yields
+        ------
+        sqlite3.Connection
+            The connection, to write through.
+
+        Raises
+        ------
+        KnowledgeBaseError
+            Read-only, closed, locked, damaged, or an SQLite error a user can cause.
         """
         self.check_writable()
         if self._con is None:
@@ -342,15 +361,7 @@ class KnowledgeBase(RankPoolRecords, KnowledgeQueries):
         try:
             self._begin_write()
             if not self._checked:
-                # Refuse to write into a damaged file (a write could succeed and spread the
-                # damage): PRAGMA quick_check, once a session, costs ~5 ms on the 1 MB
-                # bundled KB; it raises on some damage and reports the rest as rows.
-                rows = self._con.execute("PRAGMA quick_check(1)").fetchall()
-                if rows != [("ok",)]:
-                    logger.debug("%s: PRAGMA quick_check: %s", self.path, rows)
-                    self._con.execute("ROLLBACK")
-                    raise damaged_error(self.path, "database disk image is malformed")
-                self._checked = True
+                self._quick_check()
         except sqlite3.DatabaseError as exc:
             self._rollback()
             err = sqlite_error(self.path, exc, writing=True)
@@ -377,6 +388,17 @@ class KnowledgeBase(RankPoolRecords, KnowledgeQueries):
             self.forget_trials()
             self.forget_derived()
 
+    def _quick_check(self) -> None:
+        """Refuse to write into a damaged file (a write could succeed and spread the
+        damage): PRAGMA quick_check, once a session, costs ~5 ms on the 1 MB bundled KB; it
+        raises on some damage and reports the rest as rows."""
+        rows = self._con.execute("PRAGMA quick_check(1)").fetchall()
+        if rows != [("ok",)]:
+            logger.debug("%s: PRAGMA quick_check: %s", self.path, rows)
+            self._con.execute("ROLLBACK")
+            raise damaged_error(self.path, "database disk image is malformed")
+        self._checked = True
+
     def _rollback(self) -> None:
         """Roll back an open transaction (SQLite may have rolled it back itself)."""
         if self._con is not None and self._con.in_transaction:
@@ -386,13 +408,28 @@ class KnowledgeBase(RankPoolRecords, KnowledgeQueries):
     # ------------------------------------------------------------------ tables
 
     def tables(self) -> list[str]:
-        """Names of the tables and views, in schema order."""
+        """Names of the tables and views, in schema order.
+
+        Returns
+        -------
+        list of str
+        """
         rows = self.fetch("SELECT name FROM sqlite_master WHERE type IN ('table', 'view') "
                            "AND name NOT LIKE 'sqlite_%' ORDER BY rowid")
         return [r[0] for r in rows]
 
     def table(self, name: str) -> pd.DataFrame:
         """One table (or view) as a DataFrame.
+
+        Parameters
+        ----------
+        name : str
+            The table (:meth:`tables`).
+
+        Returns
+        -------
+        DataFrame
+            Every row, with the table's columns.
 
         Raises
         ------
@@ -440,25 +477,71 @@ class KnowledgeBase(RankPoolRecords, KnowledgeQueries):
             sch.fill_object_states(self._con, table, frame)
 
     def set_meta(self, key: str, value: Any) -> None:
-        """Store a JSON-serialisable value under ``key`` (replaces)."""
+        """Store a JSON-serialisable value under ``key`` (replaces), in a write transaction.
+
+        Parameters
+        ----------
+        key : str
+            The ``meta`` key.
+        value : object
+            Anything :func:`json.dumps` takes.
+        """
         with self.transaction():
             self._con.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)",
                               (key, json.dumps(value)))
 
     def meta(self, key: str, default: Any = None) -> Any:
+        """A value stored by :meth:`set_meta`.
+
+        Parameters
+        ----------
+        key : str
+            The ``meta`` key.
+        default : object
+            Returned when nothing is stored under ``key``.
+
+        Returns
+        -------
+        object
+            The decoded JSON value, or ``default``.
+        """
         rows = self.fetch("SELECT value FROM meta WHERE key = ?", (key,))
         return json.loads(rows[0][0]) if rows else default
 
     # ------------------------------------------------------------------ provenance
 
     def has_log(self, sha256: str, kind: str | None = None) -> bool:
-        """Whether a file with this SHA-256 was learned (of ``kind``, when given) already."""
+        """Whether a file with this SHA-256 was learned (of ``kind``, when given) already.
+
+        Parameters
+        ----------
+        sha256 : str
+            The file's SHA-256, hex.
+        kind : str, optional
+            ``log``, ``questionnaire``, ``practice``, ``feedback``, …; None for any.
+
+        Returns
+        -------
+        bool
+        """
         return self.provenance_of(sha256, kind) is not None
 
     def provenance_of(self, sha256: str, kind: str | None = None) -> dict[str, Any] | None:
-        """The first provenance row of the file with this SHA-256 (of ``kind``, when given):
-        ``kind, file, sha256, rows, trials, trials_used, learned_at``; None if never
-        learned."""
+        """The first provenance row of the file with this SHA-256.
+
+        Parameters
+        ----------
+        sha256 : str
+            The file's SHA-256, hex.
+        kind : str, optional
+            Only rows of this kind; None for any.
+
+        Returns
+        -------
+        dict or None
+            ``kind, file, sha256, rows, trials, trials_used, learned_at``; None if never
+            learned.
+        """
         cols = ("kind", "file", "sha256", "rows", "trials", "trials_used", "learned_at")
         where, params = "sha256 = ?", [sha256]
         if kind is not None:

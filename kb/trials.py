@@ -191,7 +191,26 @@ class RankPoolRecords:
     def record_outcome(self, primitive: str, grasp: str, approach: str, task: str | None,
                        success: bool, count: int = 1, hand: str = "right") -> None:
         """Add ``count`` successes (or failures) of ``hand`` to the rank pool (core
-        Section 5.2.1)."""
+        Section 5.2.1).
+
+        Parameters
+        ----------
+        primitive, grasp, approach : str
+            The grasp context (vocabulary names or ids).
+        task : str or None
+            The task; None for the task-free context.
+        success : bool
+            Whether the grasps succeeded.
+        count : int
+            How many grasps (>= 0).
+        hand : str
+            The hand that executed (``right`` or ``left``).
+
+        Raises
+        ------
+        ValueError
+            A negative ``count``; ``KnowledgeBaseError`` for an unknown name.
+        """
         import pandas as pd
 
         if count < 0:
@@ -207,7 +226,22 @@ class RankPoolRecords:
 
     def outcome_counts(self, primitive: str, grasp: str, approach: str,
                        task: str | None = None, hand: str = "right") -> tuple[int, int]:
-        """``(successes, failures)`` of ``hand`` in this context (0, 0 when never tried)."""
+        """The counted outcomes of ``hand`` in one grasp context.
+
+        Parameters
+        ----------
+        primitive, grasp, approach : str
+            The grasp context (vocabulary names or ids).
+        task : str, optional
+            The task; None for the task-free context.
+        hand : str
+            The hand (``right`` or ``left``).
+
+        Returns
+        -------
+        successes, failures : int
+            (0, 0) when never tried.
+        """
         key = (canonical("primitive")(primitive), canonical("grasp")(grasp),
                check_approach(approach), "" if task is None else check_task(task),
                check_hand(hand))
@@ -225,7 +259,7 @@ class RankPoolRecords:
 
         Parameters
         ----------
-        trials : sequence of dict
+        trials : sequence of dict, length n
             Each with ``primitive``, ``grasp``, ``approach``, ``success``, every feature of
             :data:`kb.constants.RANK_POOL_FEATURES` (metres), and optionally ``task``,
             ``object`` (the object's name when known), ``source`` (default
@@ -249,9 +283,20 @@ class RankPoolRecords:
 
     def outcome_table(self, task: str | None = None, hand: str | None = None
                       ) -> dict[tuple[str, str, str], tuple[int, int]]:
-        """Every ``(primitive, grasp, approach) -> (successes, failures)`` of one task's
-        contexts (``None``: the task-free ones) and one hand (``None``: both hands'
-        summed), in one read."""
+        """Every counted outcome of one task's contexts and one hand, in one read.
+
+        Parameters
+        ----------
+        task : str, optional
+            The task; None for the task-free contexts.
+        hand : str, optional
+            The hand; None for both hands' outcomes summed.
+
+        Returns
+        -------
+        dict of (str, str, str) to (int, int)
+            ``(primitive, grasp, approach) -> (successes, failures)``.
+        """
         key = "" if task is None else check_task(task)
         where, params = "task = ?", [key]
         if hand is not None:
@@ -270,7 +315,13 @@ class RankPoolRecords:
 
     def delete_practice(self) -> int:
         """Remove the simulated practice's trials and provenance (``datasets.practice``
-        replaces them); feedback trials stay. Returns the trials removed."""
+        replaces them); feedback trials stay. One write transaction.
+
+        Returns
+        -------
+        int
+            The trials removed.
+        """
         if not sch.has_table(self.fetch, "rank_pool_trials"):
             return 0
         with self.transaction() as con:
@@ -282,11 +333,25 @@ class RankPoolRecords:
 
     def rank_pool_trials(self, exclude_object: str | None = None,
                          exclude_source: str | None = None) -> dict[str, np.ndarray]:
-        """The stored trials in the array form of :func:`trial_arrays` (empty for a file
-        without the table).
+        """The stored trials, cached until the next write.
 
-        ``exclude_object`` drops that object's rows (leave-one-object-out evaluation),
-        ``exclude_source`` those of that source (a practice being replaced).
+        Parameters
+        ----------
+        exclude_object : str, optional
+            Drop that object's rows (leave-one-object-out evaluation).
+        exclude_source : str, optional
+            Drop the rows of that source (a practice being replaced).
+
+        Returns
+        -------
+        dict of str to ndarray
+            The array form of :func:`trial_arrays`, n rows (none for a file without the
+            table).
+
+        Raises
+        ------
+        KnowledgeBaseError
+            A stored feature or outcome that is not a number.
         """
         if self._trials is None:
             cols = (*TRIAL_TEXT, *constants.RANK_POOL_FEATURES, "success")
