@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import sqlite3
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -97,7 +98,7 @@ class KnowledgeQueries:
 
     if TYPE_CHECKING:  # pragma: no cover - provided by kb.store.KnowledgeBase
         def fetch(self, sql: str, params: Sequence[object] = ()) -> list[tuple]: ...
-        def transaction(self) -> contextlib.AbstractContextManager[None]: ...
+        def transaction(self) -> contextlib.AbstractContextManager[sqlite3.Connection]: ...
         def replace_inference_results(self, rows: Sequence[tuple[str, str, str, float]]
                                       ) -> None: ...
 

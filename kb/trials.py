@@ -19,8 +19,9 @@ import numpy as np
 
 from . import constants
 from . import schema as sch
+from . import vocabulary as voc
 from .database import checked_numbers
-from .schema import TRIAL_KEYS, TRIAL_TEXT, canonical
+from .schema import TRIAL_KEYS, TRIAL_TEXT
 from .vocabulary import check_approach, check_hand, check_task
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -159,8 +160,8 @@ def trial_rows(trials: Sequence[Mapping[str, Any]]) -> list[tuple]:
         task = t.get("task")
         hand = check_hand(str(t.get("hand") or "right"), f"trial {i}: hand")
         rows.append((str(t.get("object") or ""), str(t.get("source") or "feedback"),
-                     canonical("primitive")(t["primitive"]),
-                     canonical("grasp")(t["grasp"]), check_approach(t["approach"]),
+                     voc.primitive(t["primitive"]).id,
+                     voc.grasp(t["grasp"]).id, check_approach(t["approach"]),
                      "" if task in (None, "") else check_task(task), hand, *feats,
                      int(success)))
     return rows
@@ -242,7 +243,7 @@ class RankPoolRecords:
         successes, failures : int
             (0, 0) when never tried.
         """
-        key = (canonical("primitive")(primitive), canonical("grasp")(grasp),
+        key = (voc.primitive(primitive).id, voc.grasp(grasp).id,
                check_approach(approach), "" if task is None else check_task(task),
                check_hand(hand))
         rows = self.fetch("SELECT successes, failures FROM rank_pool WHERE primitive = ? "
