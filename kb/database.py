@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import logging
 import sqlite3
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +28,10 @@ __all__ = ["KnowledgeBaseError", "AlreadyCountedError", "HotJournal", "SQLITE_MA
            "check_kb_file", "connect", "recovered_connection", "is_damage", "journal_path",
            "is_hot_journal_error", "rolled_back_copy",
            "locked_error", "unwritable_error", "damaged_error", "sqlite_error",
-           "checked_numbers", "key_index"]
+           "checked_numbers", "key_index", "Query"]
+
+# a read on a knowledge base: (sql, params=()) -> its rows (e.g. KnowledgeBase.fetch)
+Query = Callable[..., list[tuple]]
 
 SQLITE_MAGIC = b"SQLite format 3\x00"  # the first 16 bytes of every SQLite file
 _SQLITE_READONLY_ROLLBACK = 776  # sqlite3.SQLITE_READONLY_ROLLBACK (Python >= 3.11)

@@ -1,8 +1,8 @@
 """Discrete Bayesian inference over the knowledge-base tables (core paper Section 4).
 
 Pure functions over numpy arrays: counts in, probabilities out. Each names the equation
-it implements. :class:`kb.store.KnowledgeBase` turns its stored counts into the arrays
-these functions take (rows and columns in the order of :mod:`kb.vocabulary`).
+it implements. :func:`kb.tables.derived_arrays` turns a knowledge base's stored counts into
+the arrays these functions take (rows and columns in the order of :mod:`kb.vocabulary`).
 
 Readings of the paper where it is loose
 ---------------------------------------

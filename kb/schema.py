@@ -66,6 +66,7 @@ from . import constants
 from .database import (
     HotJournal,
     KnowledgeBaseError,
+    Query,
     damaged_error,
     is_damage,
     is_hot_journal_error,
@@ -94,8 +95,6 @@ __all__ = ["SCHEMA_VERSION", "OLDEST_READABLE", "CountTable", "COUNT_TABLES", "T
            "check_version", "count_rows", "fill_object_states"]
 
 logger = logging.getLogger(__name__)
-
-Query = Callable[..., list[tuple]]  # (sql, params=()) -> the rows
 
 # 2: the counted rank pool is kept per hand; 3: provenance has ``recount`` and is unique
 # per (kind, sha256, recount)

@@ -10,7 +10,7 @@ as the arrays are built (:func:`kb.database.checked_numbers`), at no extra query
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,12 +18,10 @@ import numpy as np
 
 from . import constants
 from . import inference as inf
-from .database import checked_numbers, key_index
+from .database import Query, checked_numbers, key_index
 from .vocabulary import GRASP_IDS, PRIMITIVE_IDS, REGIONS, TASKS
 
 __all__ = ["Derived", "derived_arrays"]
-
-Query = Callable[..., list[tuple]]  # (sql, params=()) -> the rows
 
 
 @dataclass(frozen=True)
