@@ -283,21 +283,8 @@ def test_inference_argument_errors(kb_path):
             kb.object_posterior(["box"])
 
 
-def _damage(path, table):
-    """Overwrite the root page of ``table`` with seeded garbage (a disk or copy gone bad)."""
-    import numpy as np
-
-    con = sqlite3.connect(path)
-    root = con.execute("SELECT rootpage FROM sqlite_master WHERE name = ?", (table,)).fetchone()[0]
-    page = con.execute("PRAGMA page_size").fetchone()[0]
-    con.close()
-    with open(path, "r+b") as fh:
-        fh.seek((root - 1) * page)
-        fh.write(np.random.default_rng(0).integers(0, 256, page, dtype=np.uint8).tobytes())
-
-
-def test_a_damaged_kb_is_a_one_line_error_and_is_never_written(kb_path):
-    _damage(kb_path, "grasp_primitive_counts")
+def test_a_damaged_kb_is_a_one_line_error_and_is_never_written(kb_path, damage_kb):
+    damage_kb(kb_path, "grasp_primitive_counts")
     before = kb_path.read_bytes()
     damaged = r"kb.sqlite is damaged \(database disk image is malformed\); rebuild it"
     with KnowledgeBase.open(kb_path) as kb:

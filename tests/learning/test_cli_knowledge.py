@@ -128,11 +128,11 @@ def test_learn_into_a_kb_that_cannot_be_made_or_written(learned, models_dir, tmp
     assert kb.read_bytes() == before
 
 
-def test_a_damaged_kb_is_one_line_for_every_command(learned, models_dir, tmp_path, capsys):
-    from tests.kb.test_store import _damage
+def test_a_damaged_kb_is_one_line_for_every_command(learned, models_dir, tmp_path, capsys,
+                                                   damage_kb):
 
     log, kb, _ = learned
-    _damage(kb, "grasp_primitive_counts")
+    damage_kb(kb, "grasp_primitive_counts")
     before = kb.read_bytes()
     other = tmp_path / "other.csv"
     make_log([(("x", "s1"), {"grasp": "g1"})]).to_csv(other, index=False)

@@ -357,10 +357,9 @@ def test_the_same_result_is_counted_once_unless_forced(tmp_path, capsys):
 
 
 def test_feedback_into_a_damaged_or_unwritable_kb_is_a_one_line_error(tmp_path, capsys,
-                                                                      monkeypatch):
+                                                                      monkeypatch, damage_kb):
     import graspkb.kb.store as store
     from graspkb.synthesis.cli import main
-    from tests.kb.test_store import _damage
 
     result = _result(tmp_path / "result.json")
     kb_path = tmp_path / "kb.sqlite"
@@ -371,7 +370,7 @@ def test_feedback_into_a_damaged_or_unwritable_kb_is_a_one_line_error(tmp_path, 
                                        "written (read-only file or folder); copy it "
                                        "somewhere writable\n")
     monkeypatch.undo()
-    _damage(kb_path, "grasp_primitive_counts")  # not a table feedback writes
+    damage_kb(kb_path, "grasp_primitive_counts")  # not a table feedback writes
     before = kb_path.read_bytes()
     assert main(["feedback", str(result), "--kb", str(kb_path)]) == 2
     assert capsys.readouterr().err == (f"graspkb: error: knowledge base {kb_path} is damaged "
