@@ -43,7 +43,7 @@ def _box(path: Path, size=(0.045, 0.045, 0.12), mass=0.2) -> Path:
 
 
 def attempt_timing(repeats: int) -> None:
-    from graspkb.synthesis.execution import execute
+    from graspkb.synthesis.sim.runner import execute
 
     h = 0.12
     R = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])

@@ -3,7 +3,7 @@
 For every object kind, ``instances`` seeded instances (shape seed, a yaw on the table and a
 camera azimuth), each seen as a partial cloud by the virtual sensor
 (:func:`datasets.render_cloud`), decomposed, queried with :func:`synthesis.synthesize` and
-executed in pybullet (:func:`synthesis.execution.execute`, the real object's URDF). In the
+executed in pybullet (:func:`synthesis.sim.runner.execute`, the real object's URDF). In the
 same run, two baselines on the same instances:
 
 * ``random``: the feasible candidates in a random order (what the ranking adds);
@@ -194,11 +194,8 @@ def evaluate(
         ``overall`` and ``per_object`` figures per method and the ``trials`` rows.
     """
     from graspkb.datasets.objects import object_names
-    from graspkb.decomposition import decompose
     from graspkb.kb import KnowledgeBase
     from graspkb.kb.vocabulary import check_hand, check_task
-    from graspkb.synthesis.execution import execute, load_object
-    from graspkb.synthesis.grasp_list import synthesize
 
     names = object_names(objects)
     if not names:  # no trial: every figure would be NaN
@@ -223,29 +220,8 @@ def evaluate(
         for name in names:
             pool_kb = _pool_view(store, rank_pool, name) if needs_kb else None
             for i in range(int(instances)):
-                sc = scene(name, i, seed)
-                obj, world_T_body, rng, inst_seed = sc.obj, sc.world_T_body, sc.rng, sc.seed
-                model = decompose(sc.points, random_state=0)
-                candidates = (synthesize(model, pool_kb, task=task, hand=hand) if needs_kb
-                              else [])
-                sim_obj = load_object(obj, world_T_body=world_T_body)
-                row: dict[str, Any] = {"object": name, "instance": i, "seed": inst_seed,
-                                       "candidates": len(candidates)}
-                plans = {
-                    "graspkb": candidates[:top_k],
-                    "random": [candidates[j] for j in rng.permutation(len(candidates))[:top_k]],
-                    "power_side": [power_side_grasp(model, hand)],
-                }
-                for method in methods:
-                    grasps = plans[method]
-                    if not grasps:
-                        row[method] = {"success_at_1": False, "success_top5": False,
-                                       "attempts": top_k, "tried": 0, "first_grasp": None,
-                                       "wall_time": 0.0, "reasons": ["no feasible grasp"]}
-                        continue
-                    attempts = execute(grasps, sim_obj, model=model, hand=hand,
-                                       attempts=top_k, seed=inst_seed)
-                    row[method] = _score(attempts, top_k)
+                row = _trial(scene(name, i, seed), i, pool_kb, needs_kb, task=task,
+                             hand=hand, top_k=top_k, methods=methods)
                 log.info("%s #%d: %s", name, i, {m: row[m]["success_at_1"] for m in methods})
                 trials.append(row)
     finally:
@@ -258,6 +234,38 @@ def evaluate(
             "hand": hand, "rank_pool": rank_pool,
             "methods": list(methods), "overall": overall, "per_object": per_object,
             "trials": trials, "wall_time": time.perf_counter() - t0}
+
+
+def _trial(sc: Scene, index: int, kb: Any, needs_kb: bool, *, task: str | None, hand: str,
+           top_k: int, methods: Sequence[str]) -> dict[str, Any]:
+    """One instance: decomposed, queried, and each method's grasps executed on it (the
+    ``trials`` row of :func:`evaluate`)."""
+    from graspkb.decomposition import decompose
+    from graspkb.synthesis.grasp_list import synthesize
+    from graspkb.synthesis.sim.objects import load_object
+    from graspkb.synthesis.sim.runner import execute
+
+    model = decompose(sc.points, random_state=0)
+    candidates = synthesize(model, kb, task=task, hand=hand) if needs_kb else []
+    sim_obj = load_object(sc.obj, world_T_body=sc.world_T_body)
+    row: dict[str, Any] = {"object": sc.name, "instance": index, "seed": sc.seed,
+                           "candidates": len(candidates)}
+    plans = {
+        "graspkb": candidates[:top_k],
+        "random": [candidates[j] for j in sc.rng.permutation(len(candidates))[:top_k]],
+        "power_side": [power_side_grasp(model, hand)],
+    }
+    for method in methods:
+        grasps = plans[method]
+        if not grasps:
+            row[method] = {"success_at_1": False, "success_top5": False,
+                           "attempts": top_k, "tried": 0, "first_grasp": None,
+                           "wall_time": 0.0, "reasons": ["no feasible grasp"]}
+            continue
+        attempts = execute(grasps, sim_obj, model=model, hand=hand, attempts=top_k,
+                           seed=sc.seed)
+        row[method] = _score(attempts, top_k)
+    return row
 
 
 def format_report(report: dict[str, Any]) -> str:

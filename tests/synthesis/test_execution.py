@@ -5,7 +5,10 @@ import numpy as np
 import pytest
 
 from graspkb.kb import constants as C
-from graspkb.synthesis.execution import Attempt, GraspSpec, execute, grip_strength, result_json
+from graspkb.synthesis.sim.controller import grip_strength
+from graspkb.synthesis.sim.result import Attempt, result_json
+from graspkb.synthesis.sim.runner import execute
+from graspkb.synthesis.sim.spec import GraspSpec
 
 BOX = (0.045, 0.045, 0.12)  # m: a narrow box standing on the table
 
@@ -57,7 +60,8 @@ def test_top_power_grasp_lifts_the_box(box):
 
 
 def test_top_power_grasp_lifts_the_bundled_cereal_box():
-    datasets = pytest.importorskip("datasets")
+    from graspkb import datasets
+
     obj = datasets.make_object("cereal_box")
     w, _, h = (float(e) for e in obj.extents)  # 0.07 m across the fingers, 0.27 m tall
     R = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])  # palm down, fingers +x
@@ -218,7 +222,7 @@ def test_gui_without_display_falls_back_to_headless(box, monkeypatch, caplog):
 def test_mesh_object_is_decomposed_and_weighed(tmp_path):
     import trimesh
 
-    from graspkb.synthesis.execution import load_object
+    from graspkb.synthesis.sim.objects import load_object
 
     mesh = trimesh.creation.box(extents=(0.05, 0.05, 0.10))  # centred at the origin
     mesh.export(tmp_path / "brick.obj")
@@ -231,7 +235,7 @@ def test_mesh_object_is_decomposed_and_weighed(tmp_path):
 
 
 def test_cloud_object_is_built_from_superquadrics(rng):
-    from graspkb.synthesis.execution import load_object
+    from graspkb.synthesis.sim.objects import load_object
 
     # points on a 6 x 6 x 12 cm box standing on the table
     u = rng.uniform(-1.0, 1.0, size=(3000, 3))
@@ -281,16 +285,17 @@ def test_the_offset_bound_spares_real_candidates():
     from graspkb.decomposition import decompose
     from graspkb.kb.constants import SIM_MAX_POSE_OFFSET
     from graspkb.synthesis.evaluation import scene
-    from graspkb.synthesis.execution import _alignment_shift, load_object
     from graspkb.synthesis.grasp_list import synthesize
     from graspkb.synthesis.hand import HandModel
+    from graspkb.synthesis.sim.alignment import alignment_shift
+    from graspkb.synthesis.sim.objects import load_object
 
     sc = scene("mug", 0)
     model = decompose(sc.points, random_state=0)
     candidates = synthesize(model, None, task="pick_lift")
     obj = load_object(model)
     hand = HandModel("right")
-    shifts = [np.linalg.norm(_alignment_shift(GraspSpec.from_any(c, 1), obj, hand))
+    shifts = [np.linalg.norm(alignment_shift(GraspSpec.from_any(c, 1), obj, hand))
               for c in candidates]
     assert len(shifts) > 20 and max(shifts) < SIM_MAX_POSE_OFFSET / 3
 
@@ -329,7 +334,7 @@ def test_the_stored_model_reads_back_exactly():
     from scipy.spatial.transform import Rotation
 
     from graspkb.decomposition.superquadric import Superquadric
-    from graspkb.synthesis.execution import model_from_grasp_list, model_to_dict
+    from graspkb.synthesis.sim.result import model_from_grasp_list, model_to_dict
 
     R = Rotation.from_euler("xyz", [0.3, -0.2, 1.1]).as_matrix()
     model = _box_model()
@@ -346,7 +351,7 @@ def test_the_stored_model_reads_back_exactly():
 def test_recorder_writes_a_folder_frames_beside_a_png_or_a_gif(tmp_path):
     from PIL import Image
 
-    from graspkb.synthesis.execution import Recorder
+    from graspkb.synthesis.sim.recorder import Recorder
 
     def written(path):
         rec = Recorder(path)
@@ -372,7 +377,7 @@ def test_recorder_writes_a_folder_frames_beside_a_png_or_a_gif(tmp_path):
 
 def test_check_cloud_matches_refuses_another_cloud(tmp_path):
     from graspkb.decomposition import save_cloud
-    from graspkb.synthesis.execution import check_cloud_matches
+    from graspkb.synthesis.sim.objects import check_cloud_matches
 
     model = _box_model()
     points = model.parts[0].superquadric.sample_surface(500) + [0.0, 0.0, BOX[2] / 2]
@@ -389,7 +394,7 @@ def test_check_cloud_matches_takes_the_hash_and_the_scale(tmp_path):
     import hashlib
 
     from graspkb.decomposition import save_cloud
-    from graspkb.synthesis.execution import check_cloud_matches
+    from graspkb.synthesis.sim.objects import check_cloud_matches
 
     model = _box_model()
     points = model.parts[0].superquadric.sample_surface(500) + [0.0, 0.0, BOX[2] / 2]
@@ -442,7 +447,7 @@ def test_a_malformed_grasp_spec_is_one_line(edit, message):
      "\"object\": part 'whole' has a malformed superquadric ('a2')"),
 ])
 def test_a_malformed_stored_model_is_one_line(obj, message):
-    from graspkb.synthesis.execution import model_from_grasp_list
+    from graspkb.synthesis.sim.result import model_from_grasp_list
 
     with pytest.raises(ValueError) as exc:
         model_from_grasp_list({"object": obj, "world_T_object": _standing().tolist()})

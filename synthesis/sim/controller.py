@@ -1,0 +1,404 @@
+"""One grasp attempt: approach, tactile closing, force control, lift and hold (issue 7).
+
+In a freshly reset simulation (:class:`~synthesis.sim.scene.Simulation`) the hand appears
+at the pre-grasp pose in its open pre-shape and its base moves along the approach axis to
+the grasp pose (:func:`approach`); each finger closes along the grasp type's synergy until
+its tactile normal force passes :data:`~kb.constants.TACTILE_CONTACT_THRESHOLD`
+(:func:`close`), then a per-finger force controller (:class:`ForceController`, a PI loop
+on the finger's motor torque limit, the low-level controller of the handover paper Section
+6.1.1) holds its force set-point; for three-finger precision grasps the set-points satisfy
+the grip strength of Eq. 6.1, g = 2/3 f_thumb + 1/3 (f_index + f_middle). Once every
+finger in contact presses :data:`~kb.constants.GRIP_CONVERGED` of its set-point (after
+0.15 s of force control, at most 0.5 s: :func:`settle`), the hand lifts 0.10 m and holds
+2 s (:func:`lift_and_hold`). Success: the object rose at least 0.05 m and two or more
+fingers still touch it.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from graspkb.kb import constants as C
+from graspkb.kb.vocabulary import FINGERS
+from graspkb.kb.vocabulary import grasp as grasp_type
+from graspkb.synthesis.hand import HandModel
+from graspkb.synthesis.sim.alignment import aligned_poses
+from graspkb.synthesis.sim.result import Attempt
+from graspkb.synthesis.sim.spec import GraspSpec
+
+if TYPE_CHECKING:
+    from graspkb.synthesis.sim.objects import SimObject
+    from graspkb.synthesis.sim.recorder import Recorder
+    from graspkb.synthesis.sim.scene import Simulation
+
+__all__ = ["ForceController", "approach", "close", "grip_converged", "grip_strength",
+           "interp_pose", "lift_and_hold", "run_attempt", "set_points", "settle"]
+
+log = logging.getLogger(__name__)
+
+
+# ----------------------------------------------------------------------------- force control
+
+
+def set_points(hand: HandModel, gid: str, active: Sequence[str], mass: float
+               ) -> dict[str, float]:
+    """Per-finger force set-points (N) from the object's weight and the friction cone.
+
+    Parameters
+    ----------
+    hand : HandModel
+    gid : str
+        Grasp type id.
+    active : sequence of str
+        The grasp type's fingers.
+    mass : float
+        The object's mass, kg.
+
+    Three-finger precision grasps (thumb, index, middle) take the handover paper's grip
+    strength (Eq. 6.1): f_thumb = g and f_index = f_middle = g / 2 balance the thumb
+    against the two fingers and give g = 2/3 f_thumb + 1/3 (f_index + f_middle).
+    """
+    mu = min(C.SIM_HAND_FRICTION, C.SIM_OBJECT_FRICTION)
+    weight = 9.81 * max(mass, 0.01)
+    n = max(len(active), 2)
+    base = float(np.clip(C.GRIP_SAFETY * weight / (mu * n / 2), C.GRIP_FORCE_MIN,
+                         C.GRIP_FORCE_MAX))
+    g = grasp_type(gid)
+    if g.grasp_class == "precision" and set(active) == {"thumb", "index", "middle"}:
+        grip = float(np.clip(C.GRIP_SAFETY * weight / mu, C.GRIP_FORCE_MIN, C.GRIP_FORCE_MAX))
+        return {"thumb": grip, "index": grip / 2, "middle": grip / 2}
+    return dict.fromkeys(active, base)
+
+
+def grip_converged(forces: Mapping[str, float], fingers: Mapping[str, Any]) -> bool:
+    """Whether every finger in contact presses at least GRIP_CONVERGED of its set-point.
+
+    A finger that touched and lost its contact is not waited for: it cannot converge, and
+    squeezing on with the others pushed the part out of the hand.
+    """
+    return all(forces[f] >= C.GRIP_CONVERGED * fg.set_point for f, fg in fingers.items()
+               if fg.active and forces[f] >= C.TACTILE_CONTACT_THRESHOLD)
+
+
+def grip_strength(forces: Mapping[str, float]) -> float:
+    """Handover paper Eq. 6.1: g = 2/3 f_thumb + 1/3 (f_index + f_middle), newtons."""
+    return 2.0 / 3.0 * forces.get("thumb", 0.0) + (
+        forces.get("index", 0.0) + forces.get("middle", 0.0)) / 3.0  # Eq. 6.1
+
+
+@dataclass
+class Finger:
+    """Controller state of one finger."""
+
+    slots: list[int]  # positions of its joints in the HandModel joint vector
+    active: bool
+    s: float = 0.0  # closure along the synergy, 0 (open) .. 1
+    touching: bool = False
+    torque: float = 0.0  # N m, the integral part of the force loop
+    set_point: float = 0.0  # N
+
+
+class ForceController:
+    """Closing along the synergy, then per-finger force control (handover Section 6.1.1).
+
+    While closing, each finger moves with a guarded (low) torque; on its tactile event it
+    stops where it touched, so it does not push the part away while the others arrive;
+    once every active finger touches (or the closing time is up: :meth:`squeeze`) each
+    finger is force-controlled: a PI loop on its motor torque limit towards its grip
+    set-point.
+
+    Parameters
+    ----------
+    sim : Simulation
+        With the hand loaded.
+    gid : str
+        Grasp type id.
+    mass : float
+        The object's mass (kg), for the set-points.
+    """
+
+    def __init__(self, sim: Simulation, gid: str, mass: float):
+        hand = sim.hand
+        self.sim, self.hand = sim, hand
+        self.q_open = hand.pregrasp_posture(gid)
+        self.dq = hand.closing_synergy(gid)
+        active = hand.active_fingers(gid)
+        targets = set_points(hand, gid, active, mass)
+        self.fingers = {f: Finger(list(hand.finger_joints[f]), f in active,
+                                  set_point=targets.get(f, 0.0)) for f in FINGERS}
+        self.moving = np.abs(self.dq) > 1e-9
+        self.torque = np.where(self.moving, C.SIM_GUARDED_TORQUE * hand.scale, sim.efforts)
+        self.squeezing = False
+        self.order = [f for f in FINGERS if self.fingers[f].active]
+        self.slots = {f: np.asarray(self.fingers[f].slots) for f in self.order}
+        self.lever = C.FINGER_LEVER * hand.scale
+        self.limits: dict[str, float] = {}
+        self._update_limits()
+        self.s_joint = np.zeros(len(self.q_open))
+        self.rate = C.SIM_TIME_STEP / C.SIM_SYNERGY_TIME  # closure fraction per step
+
+    def _update_limits(self) -> None:
+        # anti-windup: a finger that loses its contact must not wind its torque up to the
+        # motor limit and fling the part when it touches again; cap at twice the torque of
+        # its set-point on a fingertip lever
+        for f in self.order:
+            self.limits[f] = min(float(self.sim.efforts[self.slots[f]].max()),
+                                 2.0 * self.fingers[f].set_point * self.lever)
+
+    @property
+    def touched(self) -> list[str]:
+        """The fingers whose tactile event came."""
+        return [f for f, fg in self.fingers.items() if fg.touching]
+
+    def all_touching(self) -> bool:
+        """Whether every active finger touches."""
+        return all(fg.touching or not fg.active for fg in self.fingers.values())
+
+    def squeeze(self) -> None:
+        """Force control from now on, with whatever touches."""
+        self.squeezing = True
+
+    def converged(self, forces: Mapping[str, float]) -> bool:
+        """:func:`grip_converged` on these forces."""
+        return grip_converged(forces, self.fingers)
+
+    def raise_set_points(self) -> None:
+        """The slip reflex: every set-point times ``SLIP_REFLEX_GAIN`` (at most
+        ``GRIP_FORCE_MAX``)."""
+        for fg in self.fingers.values():
+            fg.set_point = min(fg.set_point * C.SLIP_REFLEX_GAIN, C.GRIP_FORCE_MAX)
+        self._update_limits()
+
+    def command(self, forces: Mapping[str, float], closing: bool) -> None:
+        """One control step on the fingers' normal forces (N)."""
+        dt = C.SIM_TIME_STEP
+        if not self.squeezing and all(self.fingers[f].touching for f in self.order):
+            self.squeezing = True
+        efforts, torque = self.sim.efforts, self.torque
+        for f in self.order:
+            fg = self.fingers[f]
+            force = forces[f]
+            if not fg.touching and force >= C.TACTILE_CONTACT_THRESHOLD:
+                fg.touching = True  # tactile event
+                fg.torque = C.SIM_GUARDED_TORQUE * self.hand.scale
+            if (closing and not fg.touching) or self.squeezing:
+                fg.s = min(fg.s + self.rate, 1.0)
+            idx = self.slots[f]
+            if fg.touching and self.squeezing:
+                err = fg.set_point - force
+                fg.torque = min(max(fg.torque + C.FORCE_KI * err * dt, 0.02), self.limits[f])
+                tau = min(max(fg.torque + C.FORCE_KP * err, 0.02), self.limits[f])
+                torque[idx] = np.where(self.moving[idx], np.minimum(tau, efforts[idx]),
+                                       efforts[idx])
+            self.s_joint[idx] = fg.s
+        q = np.clip(self.q_open + self.s_joint * self.dq, self.hand.lower, self.hand.upper)
+        self.sim.command(q, torque)
+
+
+# ----------------------------------------------------------------------------- phases
+
+
+class Clock:
+    """Steps the simulation and the recorder together, counting the steps."""
+
+    def __init__(self, sim: Simulation, recorder: Recorder, step: int):
+        self.sim, self.recorder = sim, recorder
+        self.start = self.step = step
+
+    def tick(self) -> None:
+        """One physics step, recorded when due."""
+        self.sim.step()
+        self.recorder.capture(self.sim.bullet, self.step)
+        self.step += 1
+
+    @property
+    def sim_time(self) -> float:
+        """Simulated seconds since the attempt began."""
+        return (self.step - self.start) * C.SIM_TIME_STEP
+
+
+def interp_pose(A: NDArray[np.float64], B: NDArray[np.float64], t: float
+                ) -> NDArray[np.float64]:
+    """Pose (4, 4) a fraction t of the way from A to B (linear position, slerp rotation)."""
+    T = B.copy()
+    T[:3, 3] = (1 - t) * A[:3, 3] + t * B[:3, 3]
+    if not np.allclose(A[:3, :3], B[:3, :3], atol=1e-9):
+        from scipy.spatial.transform import Rotation, Slerp
+
+        key = Rotation.from_matrix(np.stack([A[:3, :3], B[:3, :3]]))
+        T[:3, :3] = Slerp([0.0, 1.0], key)([t]).as_matrix()[0]
+    return T
+
+
+def approach(sim: Simulation, clock: Clock, world_T_pre: NDArray[np.float64],
+             world_T_grasp: NDArray[np.float64], q_open: NDArray[np.float64]) -> None:
+    """Pre-grasp -> grasp along the approach axis in ``SIM_APPROACH_TIME``, hand open."""
+    n_app = int(round(C.SIM_APPROACH_TIME / C.SIM_TIME_STEP))
+    for k in range(1, n_app + 1):
+        sim.move_base(interp_pose(world_T_pre, world_T_grasp, k / n_app))
+        sim.command(q_open, sim.efforts)
+        clock.tick()
+
+
+def close(sim: Simulation, clock: Clock, ctrl: ForceController) -> None:
+    """Close with tactile feedback until every active finger touches, at most
+    ``SIM_CLOSE_TIME``."""
+    for _ in range(int(round(C.SIM_CLOSE_TIME / C.SIM_TIME_STEP))):
+        ctrl.command(sim.finger_forces(), closing=True)
+        clock.tick()
+        if ctrl.all_touching():
+            break
+
+
+def settle(sim: Simulation, clock: Clock, ctrl: ForceController) -> None:
+    """Force control before the lift, with whatever touches when the closing time is up:
+    at least ``SIM_SETTLE_TIME``, then until the grip has converged, at most
+    ``SIM_SETTLE_MAX`` (lifting on a half-built grip, at a third of the set-points, slid
+    the part out of the fingers)."""
+    ctrl.squeeze()
+    n_min = int(round(C.SIM_SETTLE_TIME / C.SIM_TIME_STEP))
+    for k in range(1, int(round(C.SIM_SETTLE_MAX / C.SIM_TIME_STEP)) + 1):
+        forces = sim.finger_forces()
+        ctrl.command(forces, closing=False)
+        clock.tick()
+        if k >= n_min and ctrl.converged(forces):
+            break
+
+
+def lift_and_hold(sim: Simulation, clock: Clock, ctrl: ForceController,
+                  world_T_grasp: NDArray[np.float64], z0: float,
+                  hand_T_obj0: NDArray[np.float64]) -> None:
+    """Lift ``SIM_LIFT_HEIGHT`` in ``SIM_LIFT_TIME``, hold ``SIM_HOLD_TIME``.
+
+    Every ``SLIP_CHECK_STEPS`` the hold is cut short when the object fell
+    ``SIM_DROP_DISTANCE`` below ``z0`` (m), and the high-level stabiliser (handover Section
+    6.1.1 regulates the object position by the force set-points) raises every set-point
+    when the part moved in the hand (from ``hand_T_obj0``, (4, 4)).
+    """
+    n_lift = int(round(C.SIM_LIFT_TIME / C.SIM_TIME_STEP))
+    n_hold = int(round(C.SIM_HOLD_TIME / C.SIM_TIME_STEP))
+    lifted = world_T_grasp.copy()
+    lifted[2, 3] += C.SIM_LIFT_HEIGHT
+    hand_T_last = hand_T_obj0
+    for k in range(1, n_lift + n_hold + 1):
+        if k <= n_lift:
+            sim.move_base(interp_pose(world_T_grasp, lifted, k / n_lift))
+        ctrl.command(sim.finger_forces(), closing=False)
+        clock.tick()
+        if k % C.SLIP_CHECK_STEPS == 0:
+            obj_pose = sim.object_pose()
+            if obj_pose[2, 3] < z0 - C.SIM_DROP_DISTANCE:
+                break  # dropped: nothing more to learn from the hold
+            hand_T_obj = np.linalg.inv(sim.hand_pose()) @ obj_pose
+            if np.linalg.norm(hand_T_obj[:3, 3] - hand_T_last[:3, 3]) > C.SLIP_REFLEX_DISTANCE:
+                ctrl.raise_set_points()
+            hand_T_last = hand_T_obj
+
+
+# ----------------------------------------------------------------------------- one attempt
+
+
+def _planned_poses(spec: GraspSpec, obj: SimObject, hand: HandModel,
+                   world_T_object: NDArray[np.float64], rng: np.random.Generator,
+                   noise: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """World pre-grasp and grasp wrist poses, aligned, with the arm's position error."""
+    world_T_pre, world_T_grasp = aligned_poses(spec, obj, hand, world_T_object)
+    if noise > 0:  # execution noise: a position error of the arm, metres
+        jitter = rng.normal(0.0, noise, 3)
+        world_T_pre = world_T_pre.copy()
+        world_T_grasp = world_T_grasp.copy()
+        world_T_pre[:3, 3] += jitter
+        world_T_grasp[:3, 3] += jitter
+    return world_T_pre, world_T_grasp
+
+
+def run_attempt(sim: Simulation, spec: GraspSpec, obj: SimObject,
+                world_T_object: NDArray[np.float64], rng: np.random.Generator, noise: float,
+                recorder: Recorder, frame0: int) -> tuple[Attempt, int]:
+    """Execute one grasp in a fresh world.
+
+    Parameters
+    ----------
+    sim : Simulation
+    spec : GraspSpec
+    obj : SimObject
+    world_T_object : ndarray, shape (4, 4)
+        The grasps' object frame in the world (m).
+    rng : numpy.random.Generator
+        Draws the execution noise.
+    noise : float
+        Standard deviation (m) of the arm's position error.
+    recorder : Recorder
+    frame0 : int
+        The recorder's step count before this attempt.
+
+    Returns
+    -------
+    attempt : Attempt
+    step : int
+        The recorder's step count after it.
+    """
+    t_start = time.perf_counter()
+    hand = sim.hand
+    sim.reset(obj)
+    world_T_pre, world_T_grasp = _planned_poses(spec, obj, hand, world_T_object, rng, noise)
+    q_open = hand.pregrasp_posture(spec.grasp)
+    sim.load_hand(world_T_pre, q_open)
+    mass = float(sim.bullet.getDynamicsInfo(sim.obj, -1)[0])
+    ctrl = ForceController(sim, spec.grasp, mass)
+    recorder.target = world_T_grasp[:3, 3]
+    clock = Clock(sim, recorder, frame0)
+    object_start = sim.object_pose()
+    approach(sim, clock, world_T_pre, world_T_grasp, q_open)
+    displaced = np.linalg.norm(sim.object_pose()[:3, 3] - object_start[:3, 3])
+    close(sim, clock, ctrl)
+    common: dict[str, Any] = dict(
+        rank=spec.rank, grasp=spec.grasp, approach=spec.approach, part=spec.part,
+        primitive=spec.primitive, variant=spec.variant,
+        features=None if spec.features is None else dict(spec.features), spec=spec)
+    if not ctrl.touched:  # nothing to lift: skip the lift and hold
+        forces = sim.finger_forces()
+        reason = "no finger reached the object" + (
+            f" (the approach pushed it {displaced:.3f} m)" if displaced > 0.01 else "")
+        return Attempt(
+            success=False, lift_height=0.0, contacts={f: forces[f] for f in FINGERS},
+            grip_strength=grip_strength(forces), slip=0.0,
+            wall_time=time.perf_counter() - t_start, sim_time=clock.sim_time, reason=reason,
+            **common), clock.step
+    settle(sim, clock, ctrl)
+    lift_contacts = sim.finger_forces()
+    hand_T_obj0 = np.linalg.inv(sim.hand_pose()) @ sim.object_pose()
+    z0 = sim.object_pose()[2, 3]
+    lift_and_hold(sim, clock, ctrl, world_T_grasp, z0, hand_T_obj0)
+    forces = sim.finger_forces()
+    final = sim.object_pose()
+    lift = float(final[2, 3] - z0)
+    hand_T_obj = np.linalg.inv(sim.hand_pose()) @ final
+    slip = float(np.linalg.norm(hand_T_obj[:3, 3] - hand_T_obj0[:3, 3]))
+    ok, reason = _lift_outcome(lift, forces)
+    attempt = Attempt(
+        success=ok, lift_height=lift, contacts={f: forces[f] for f in FINGERS},
+        grip_strength=grip_strength(forces), slip=slip,
+        wall_time=time.perf_counter() - t_start, sim_time=clock.sim_time, reason=reason,
+        lift_contacts={f: lift_contacts[f] for f in FINGERS}, **common)
+    log.info("grasp %d (%s, %s): %s", spec.rank, spec.grasp, spec.approach, reason)
+    return attempt, clock.step
+
+
+def _lift_outcome(lift: float, forces: Mapping[str, float]) -> tuple[bool, str]:
+    """Success and its reason after the hold: risen ``SIM_SUCCESS_LIFT`` (m) and touched
+    by ``SIM_SUCCESS_MIN_FINGERS`` fingers."""
+    touching = [f for f in FINGERS if forces[f] > 1e-3]
+    ok = lift >= C.SIM_SUCCESS_LIFT and len(touching) >= C.SIM_SUCCESS_MIN_FINGERS
+    if ok:
+        return True, f"lifted {lift:.3f} m, held by {', '.join(touching)}"
+    if lift < C.SIM_SUCCESS_LIFT:
+        return False, f"object slipped out: rose {lift:.3f} m of {C.SIM_LIFT_HEIGHT:.2f} m"
+    return False, f"only {len(touching)} finger(s) still touch the object"
