@@ -50,8 +50,11 @@ def power_side_grasp(model: Any, hand: str = "right") -> dict[str, Any]:
 
     The palm faces the robot's viewing direction (``ROBOT_VIEW_DIRECTION``) and touches the
     cloud's near side at the centroid's height; fingers horizontal (right hand: up x
-    approach direction), thumb up; the pre-grasp is ``PREGRASP_DISTANCE`` back.
+    approach direction), thumb up; the pre-grasp is ``PREGRASP_DISTANCE`` back. Both are
+    aligned on the cloud's centre (:func:`synthesis.alignment.align_grasp`), as the
+    planner aligns its candidates.
     """
+    from graspkb.synthesis.alignment import align_grasp
     from graspkb.synthesis.poses import object_T_hand_from_axes
 
     world_R_object = np.asarray(model.input_T_object, dtype=np.float64)[:3, :3]
@@ -65,6 +68,8 @@ def power_side_grasp(model: Any, hand: str = "right") -> dict[str, Any]:
     T = object_T_hand_from_axes(depth * w, -w, fingers, C.HAND_WRIST_TO_PALM)
     pre = T.copy()
     pre[:3, 3] += C.PREGRASP_DISTANCE * w
+    T, pre, _ = align_grasp(hand, "g3", 2.0 * depth, T, pre, model.input_T_object,
+                            depth=depth)
     return {"rank": 1, "grasp": "g3", "approach": "side", "part": "whole",
             "primitive": None, "object_T_grasp": T, "object_T_pregrasp": pre,
             "aperture": 2.0 * depth, "depth": depth}

@@ -45,6 +45,7 @@ from graspkb.kb.vocabulary import (
     grasp,
 )
 from graspkb.synthesis import feasibility as feas
+from graspkb.synthesis.alignment import align_candidates
 from graspkb.synthesis.poses import check_transform, grasp_poses, quat_xyzw
 from graspkb.synthesis.ranking import (
     aperture_fit_all,
@@ -491,9 +492,11 @@ def synthesize_query(
     records.sort(key=lambda r: r[0])
     n_feasible = sum(1 for r in records if not r[0][0])
     keep = n_feasible if top_k is None else min(n_feasible, int(top_k))
-    ranked = [candidate(r, i) for i, r in enumerate(records[:keep], start=1)]
+    ranked = align_candidates([candidate(r, i) for i, r in enumerate(records[:keep], start=1)],
+                              model, hand)  # the listed poses are the aligned ones
     # the discarded are built when asked for (--explain, why_empty): most queries never do
-    discarded = _Lazy(records[n_feasible:], lambda r: candidate(r, None))
+    discarded = _Lazy(records[n_feasible:],
+                      lambda r: align_candidates([candidate(r, None)], model, hand)[0])
     t3 = time.perf_counter()
     timings["poses"] = t3 - t2
     timings["total"] = t3 - t0

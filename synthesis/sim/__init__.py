@@ -10,7 +10,6 @@ planning formats and the core below the subpackage):
   URDF, mesh and its V-HACD, cloud, decomposition);
 * :mod:`.recorder` — :class:`Recorder`, frames as PNGs or a GIF;
 * :mod:`.result` — :class:`Attempt` and the execution-result document;
-* :mod:`.alignment` — the grasp type's holding point onto the part centre;
 * :mod:`.controller` — one attempt's phases and the per-finger force control;
 * :mod:`.runner` — :func:`execute`, the ranked grasps until one lifts the object.
 """

@@ -29,8 +29,7 @@ from graspkb.kb import constants as C
 from graspkb.kb.vocabulary import FINGERS
 from graspkb.kb.vocabulary import grasp as grasp_type
 from graspkb.synthesis.hand import HandModel
-from graspkb.synthesis.sim.alignment import aligned_poses
-from graspkb.synthesis.sim.result import Attempt
+from graspkb.synthesis.sim.result import Attempt, ClosedHand
 from graspkb.synthesis.sim.spec import GraspSpec
 
 if TYPE_CHECKING:
@@ -305,11 +304,13 @@ def lift_and_hold(sim: Simulation, clock: Clock, ctrl: ForceController,
 # ----------------------------------------------------------------------------- one attempt
 
 
-def _planned_poses(spec: GraspSpec, obj: SimObject, hand: HandModel,
-                   world_T_object: NDArray[np.float64], rng: np.random.Generator,
-                   noise: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """World pre-grasp and grasp wrist poses, aligned, with the arm's position error."""
-    world_T_pre, world_T_grasp = aligned_poses(spec, obj, hand, world_T_object)
+def _planned_poses(spec: GraspSpec, world_T_object: NDArray[np.float64],
+                   rng: np.random.Generator, noise: float
+                   ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """World pre-grasp and grasp wrist poses: the listed ones, with the arm's position
+    error when ``noise`` > 0."""
+    world_T_pre = world_T_object @ spec.object_T_pregrasp
+    world_T_grasp = world_T_object @ spec.object_T_grasp
     if noise > 0:  # execution noise: a position error of the arm, metres
         jitter = rng.normal(0.0, noise, 3)
         world_T_pre = world_T_pre.copy()
@@ -348,7 +349,7 @@ def run_attempt(sim: Simulation, spec: GraspSpec, obj: SimObject,
     t_start = time.perf_counter()
     hand = sim.hand
     sim.reset(obj)
-    world_T_pre, world_T_grasp = _planned_poses(spec, obj, hand, world_T_object, rng, noise)
+    world_T_pre, world_T_grasp = _planned_poses(spec, world_T_object, rng, noise)
     q_open = hand.pregrasp_posture(spec.grasp)
     sim.load_hand(world_T_pre, q_open)
     mass = float(sim.bullet.getDynamicsInfo(sim.obj, -1)[0])
@@ -365,14 +366,16 @@ def run_attempt(sim: Simulation, spec: GraspSpec, obj: SimObject,
         features=None if spec.features is None else dict(spec.features), spec=spec)
     if not ctrl.touched:  # nothing to lift: skip the lift and hold
         forces = sim.finger_forces()
+        closed = _closed_hand(sim, world_T_object)
         reason = "no finger reached the object" + (
             f" (the approach pushed it {displaced:.3f} m)" if displaced > 0.01 else "")
         return Attempt(
             success=False, lift_height=0.0, contacts={f: forces[f] for f in FINGERS},
             grip_strength=grip_strength(forces), slip=0.0,
             wall_time=time.perf_counter() - t_start, sim_time=clock.sim_time, reason=reason,
-            **common), clock.step
+            closed=closed, **common), clock.step
     settle(sim, clock, ctrl)
+    closed = _closed_hand(sim, world_T_object)
     lift_contacts = sim.finger_forces()
     hand_T_obj0 = np.linalg.inv(sim.hand_pose()) @ sim.object_pose()
     z0 = sim.object_pose()[2, 3]
@@ -387,9 +390,14 @@ def run_attempt(sim: Simulation, spec: GraspSpec, obj: SimObject,
         success=ok, lift_height=lift, contacts={f: forces[f] for f in FINGERS},
         grip_strength=grip_strength(forces), slip=slip,
         wall_time=time.perf_counter() - t_start, sim_time=clock.sim_time, reason=reason,
-        lift_contacts={f: lift_contacts[f] for f in FINGERS}, **common)
+        lift_contacts={f: lift_contacts[f] for f in FINGERS}, closed=closed, **common)
     log.info("grasp %d (%s, %s): %s", spec.rank, spec.grasp, spec.approach, reason)
     return attempt, clock.step
+
+
+def _closed_hand(sim: Simulation, world_T_object: NDArray[np.float64]) -> ClosedHand:
+    """The wrist pose (in the grasps' object frame) and the joints once the hand closed."""
+    return ClosedHand(np.linalg.inv(world_T_object) @ sim.hand_pose(), sim.joint_positions())
 
 
 def _lift_outcome(lift: float, forces: Mapping[str, float]) -> tuple[bool, str]:

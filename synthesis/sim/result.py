@@ -18,7 +18,30 @@ from numpy.typing import ArrayLike, NDArray
 
 from graspkb.synthesis.sim.spec import GraspSpec, check_pose
 
-__all__ = ["SQ_KEYS", "Attempt", "model_from_grasp_list", "model_to_dict", "result_json"]
+__all__ = ["SQ_KEYS", "Attempt", "ClosedHand", "model_from_grasp_list", "model_to_dict",
+           "result_json"]
+
+
+@dataclass(frozen=True, eq=False)
+class ClosedHand:
+    """The hand as it closed on the object: what a robot is sent to repeat the attempt.
+
+    Attributes
+    ----------
+    object_T_wrist : ndarray, shape (4, 4)
+        The wrist pose measured when the lift began (when nothing was touched: at the end
+        of the closing), in the grasps' object frame as the object was placed (m).
+    joints : dict of str to float
+        The finger joints then, by joint name (rad).
+    """
+
+    object_T_wrist: NDArray[np.float64]
+    joints: dict[str, float]
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"object_T_wrist": 4x4 list, "joints": {name: rad}}`` (joints to 1e-6 rad)."""
+        return {"object_T_wrist": self.object_T_wrist.tolist(),
+                "joints": {k: round(float(v), 6) for k, v in self.joints.items()}}
 
 
 @dataclass(frozen=True)
@@ -57,6 +80,9 @@ class Attempt:
     spec : GraspSpec or None
         What was executed: its poses go into :meth:`to_dict` so that ``graspkb replay``
         runs the very grasp again.
+    closed : ClosedHand or None
+        The wrist pose and finger joints measured once the hand closed (``"closed"`` in
+        :meth:`to_dict`).
     """
 
     rank: int
@@ -76,13 +102,14 @@ class Attempt:
     features: dict[str, float] | None = None
     lift_contacts: dict[str, float] | None = None
     spec: GraspSpec | None = field(default=None, repr=False, compare=False)
+    closed: ClosedHand | None = field(default=None, repr=False, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (the ``attempts`` entries of the execution-result file), with
         the executed grasp's ``object_T_pregrasp``, ``object_T_grasp``, ``aperture`` and
         ``depth`` when :attr:`spec` is known (:meth:`GraspSpec.from_any` reads it back)."""
-        d = asdict(replace(self, spec=None))
-        del d["spec"]
+        d = asdict(replace(self, spec=None, closed=None))
+        del d["spec"], d["closed"]
         for k in ("lift_height", "grip_strength", "slip", "wall_time", "sim_time"):
             d[k] = round(float(d[k]), 5)
         d["contacts"] = {f: round(float(v), 4) for f, v in self.contacts.items()}
@@ -97,6 +124,8 @@ class Attempt:
             d["aperture"] = float(self.spec.aperture)
             if self.spec.depth is not None:
                 d["depth"] = float(self.spec.depth)
+        if self.closed is not None:
+            d["closed"] = self.closed.to_dict()
         return d
 
 

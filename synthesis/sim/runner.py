@@ -14,16 +14,43 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from graspkb.kb import constants as C
 from graspkb.synthesis.hand import HandModel
-from graspkb.synthesis.sim.alignment import check_offsets
 from graspkb.synthesis.sim.controller import run_attempt
-from graspkb.synthesis.sim.objects import load_object, part_centres
+from graspkb.synthesis.sim.objects import SimObject, load_object, part_centres
 from graspkb.synthesis.sim.recorder import Recorder
 from graspkb.synthesis.sim.result import Attempt
 from graspkb.synthesis.sim.scene import Simulation
 from graspkb.synthesis.sim.spec import GraspSpec, check_pose
 
-__all__ = ["execute"]
+__all__ = ["check_on_object", "execute"]
+
+
+def check_on_object(spec: GraspSpec, obj: SimObject, hand: HandModel) -> None:
+    """Refuse a grasp whose pose is not of this object.
+
+    Raises
+    ------
+    ValueError
+        Its palm centre lies more than ``SIM_MAX_POSE_OFFSET`` from the centre of its part
+        (when the part is known), or its pre-grasp that far from the grasp: a pose of
+        another object or frame.
+    """
+    centre = obj.part_centres.get(spec.part or "")
+    if centre is not None:
+        G = spec.object_T_grasp
+        distance = float(np.linalg.norm(G[:3, :3] @ hand.palm_centre + G[:3, 3] - centre))
+        if distance > C.SIM_MAX_POSE_OFFSET:
+            raise ValueError(f"grasp {spec.rank} ({spec.grasp}) lies {distance:.3g} m from the "
+                             f"centre of its part {spec.part!r}, more than "
+                             f"{C.SIM_MAX_POSE_OFFSET:g} m: its pose is not of this object "
+                             "(query it again)")
+    approach = float(np.linalg.norm(spec.object_T_pregrasp[:3, 3]
+                                    - spec.object_T_grasp[:3, 3]))
+    if approach > C.SIM_MAX_POSE_OFFSET:
+        raise ValueError(f"grasp {spec.rank} ({spec.grasp}): its pre-grasp lies {approach:.3g} "
+                         f"m from the grasp, more than {C.SIM_MAX_POSE_OFFSET:g} m (the synthesis "
+                         f"puts it {C.PREGRASP_DISTANCE:g} m back)")
 
 
 def execute(
@@ -109,7 +136,7 @@ def execute(
     else:
         frame = sim_obj.world_T_object
     for spec in specs:
-        check_offsets(spec, sim_obj, hand_model)
+        check_on_object(spec, sim_obj, hand_model)
     rng = np.random.default_rng(seed)
     recorder = record if isinstance(record, Recorder) else Recorder(record)
     sim = Simulation(hand_model, gui=gui)

@@ -191,6 +191,11 @@ class Simulation:
             forces[finger if finger in forces else "palm"] += float(cp[9])
         return forces
 
+    def joint_positions(self) -> dict[str, float]:
+        """The hand's joint angles (rad) by joint name."""
+        states = self.bullet.getJointStates(self.uid, self.joint_ids)
+        return {name: float(s[0]) for name, s in zip(self.hand.joint_names, states, strict=True)}
+
     def object_pose(self) -> NDArray[np.float64]:
         """World pose (4, 4) of the object's base (its centre of mass frame)."""
         return read_pose(self.bullet.getBasePositionAndOrientation(self.obj))

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from graspkb.kb import constants as C
+from graspkb.synthesis.alignment import align_grasp
 from graspkb.synthesis.sim.controller import grip_strength
 from graspkb.synthesis.sim.result import Attempt, result_json
 from graspkb.synthesis.sim.runner import execute
@@ -36,14 +37,17 @@ def _standing():
 
 
 def _top_grasp(grasp="g3", offset=(0.0, 0.0, 0.0)):
-    """Palm down on the top face (palm normal -z), fingers along +x, thumb towards +y."""
+    """Palm down on the top face (palm normal -z), fingers along +x, thumb towards +y,
+    aligned on the box centre as the planner aligns its candidates."""
     R = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
     T = np.eye(4)
     T[:3, :3] = R
     T[:3, 3] = np.array([0.0, 0.0, BOX[2] / 2]) - C.HAND_WRIST_TO_PALM * R[:, 2]
-    T[:3, 3] += offset
     pre = T.copy()
     pre[2, 3] += 0.10
+    T, pre, _ = align_grasp("right", grasp, BOX[0], T, pre, _standing(), depth=BOX[2] / 2)
+    T[:3, 3] += offset
+    pre[:3, 3] += offset
     return {"rank": 1, "grasp": grasp, "approach": "top", "part": "whole",
             "object_T_grasp": T, "object_T_pregrasp": pre, "aperture": BOX[0],
             "depth": BOX[2] / 2}
@@ -72,11 +76,32 @@ def test_top_power_grasp_lifts_the_bundled_cereal_box():
     pre[2, 3] += 0.10
     world_T_centre = np.eye(4)
     world_T_centre[2, 3] = h / 2  # grasp poses in a frame at the box centre
+    T, pre, _ = align_grasp("right", "g11", w, T, pre, world_T_centre, depth=h / 2)
     grasp = {"grasp": "g11", "approach": "top", "part": "top", "object_T_grasp": T,
              "object_T_pregrasp": pre, "aperture": w, "depth": h / 2}
     (a,) = execute([grasp], obj, world_T_object=world_T_centre)
     assert a.success, a.reason
     assert a.lift_height > C.SIM_SUCCESS_LIFT
+
+
+def test_the_executed_wrist_is_the_listed_one_and_the_result_says_how_the_hand_closed(box):
+    # execute runs the listed poses, no shift of its own: the wrist that closed is the
+    # listed object_T_grasp to 1 mm and 0.5 degrees; the result keeps it and every joint
+    from graspkb.synthesis.hand import HandModel
+
+    grasp = _top_grasp("g14")
+    (a,) = execute([grasp], box, world_T_body=_standing())
+    listed, closed = grasp["object_T_grasp"], a.closed.object_T_wrist
+    assert np.linalg.norm(closed[:3, 3] - listed[:3, 3]) < 0.001
+    cos = (np.trace(listed[:3, :3].T @ closed[:3, :3]) - 1.0) / 2.0
+    assert np.degrees(np.arccos(min(cos, 1.0))) < 0.5
+    entry = json.loads(json.dumps(a.to_dict()))["closed"]
+    assert np.allclose(entry["object_T_wrist"], closed)
+    names = HandModel("right").joint_names
+    assert list(entry["joints"]) == list(names) and len(names) >= 20
+    # a tripod's thumb flexed away from its open pre-shape
+    q_open = dict(zip(names, HandModel("right").pregrasp_posture("g14"), strict=True))
+    assert max(abs(entry["joints"][n] - q_open[n]) for n in names) > 0.1
 
 
 def test_the_lift_waits_for_the_grip_to_converge(box):
@@ -265,12 +290,13 @@ def _box_model():
                            input_T_object=_standing())
 
 
-def test_a_grasp_far_from_its_part_is_refused_not_recentred(box):
-    # Without `depth`, execution moves the hand onto the part centre; 100 m is not a shift
-    # of this object's grasp, it is another object's (or frame's) pose.
-    grasp = {k: v for k, v in _top_grasp(offset=(100.0, 0.0, 0.0)).items() if k != "depth"}
+def test_a_grasp_far_from_its_part_is_refused(box):
+    # 100 m from its part is not a grasp of this object, it is another object's (or
+    # frame's) pose: refused before any simulation
+    grasp = _top_grasp(offset=(100.0, 0.0, 0.0))
     with pytest.raises(ValueError, match=r"grasp 1 \(g3\) lies 100 m from the centre of its "
-                                         r"part 'whole', more than the 0.3 m"):
+                                         r"part 'whole', more than 0.3 m: its pose is not of "
+                                         r"this object"):
         execute([grasp], box, model=_box_model())
     pre_far = _top_grasp()
     pre_far["object_T_pregrasp"] = pre_far["object_T_grasp"].copy()
@@ -279,25 +305,49 @@ def test_a_grasp_far_from_its_part_is_refused_not_recentred(box):
         execute([pre_far], box, model=_box_model())
 
 
-def test_the_offset_bound_spares_real_candidates():
-    # The mug of the evaluation (instance 0): every feasible candidate's alignment shift is
-    # at most a third of the bound (0.097 m was the largest over all 16 objects x 3).
+def _mug_candidates():
     from graspkb.decomposition import decompose
-    from graspkb.kb.constants import SIM_MAX_POSE_OFFSET
     from graspkb.synthesis.evaluation import scene
     from graspkb.synthesis.grasp_list import synthesize
-    from graspkb.synthesis.hand import HandModel
-    from graspkb.synthesis.sim.alignment import alignment_shift
-    from graspkb.synthesis.sim.objects import load_object
 
-    sc = scene("mug", 0)
-    model = decompose(sc.points, random_state=0)
-    candidates = synthesize(model, None, task="pick_lift")
-    obj = load_object(model)
+    model = decompose(scene("mug", 0).points, random_state=0)
+    return model, synthesize(model, None, task="pick_lift")
+
+
+def test_the_offset_bound_spares_real_candidates():
+    # The mug of the evaluation (instance 0): every feasible candidate's palm centre lies
+    # within half the bound of its part's centre
+    from graspkb.kb.constants import SIM_MAX_POSE_OFFSET
+    from graspkb.synthesis.hand import HandModel
+
+    model, candidates = _mug_candidates()
+    centres = {p.region: p.superquadric.translation for p in model.parts if p.superquadric}
+    palm = HandModel("right").palm_centre
+    distances = [np.linalg.norm(c.object_T_grasp[:3, :3] @ palm + c.object_T_grasp[:3, 3]
+                                - centres[c.part]) for c in candidates]
+    assert len(distances) > 20 and max(distances) < SIM_MAX_POSE_OFFSET / 2
+
+
+def test_listed_candidates_hold_their_part_centre_at_the_grasp_types_holding_point():
+    # The planner aligns: the grasp type's holding point (HandModel.grasp_centre) sits on
+    # the part centre across the palm (hand x) and along the fingers (hand z); along the
+    # palm normal (hand y) the hand stops at the part's surface. A raise off the table
+    # (lift) moves both along the world's vertical, which is the mug's z.
+    from graspkb.synthesis.hand import HandModel
+
+    model, candidates = _mug_candidates()
     hand = HandModel("right")
-    shifts = [np.linalg.norm(alignment_shift(GraspSpec.from_any(c, 1), obj, hand))
-              for c in candidates]
-    assert len(shifts) > 20 and max(shifts) < SIM_MAX_POSE_OFFSET / 3
+    centres = {p.region: p.superquadric.translation for p in model.parts if p.superquadric}
+    checked = 0
+    for c in candidates:
+        holding = hand.grasp_centre(c.grasp, c.aperture)
+        G = c.object_T_grasp
+        centre = centres[c.part] + [0.0, 0.0, c.lift]  # lifted with the hand
+        in_hand = G[:3, :3].T @ (centre - G[:3, 3])
+        if c.lift == 0.0:
+            assert in_hand[[0, 2]] == pytest.approx(holding[[0, 2]], abs=1e-9), c
+            checked += 1
+    assert checked >= 10
 
 
 # ----------------------------------------------------------------------------- result, record

@@ -94,7 +94,9 @@ def test_ranking_follows_the_posteriors(small_kb):
     assert [c.rank for c in q.candidates] == list(range(1, len(q.candidates) + 1))
 
 
-def test_grasp_frames_of_a_standing_cylinder_are_eqs_33_35(small_kb):
+def test_grasp_frames_of_a_standing_cylinder_are_eqs_33_35(small_kb, monkeypatch):
+    # the synthesis poses, before the alignment on the part (synthesis.alignment)
+    monkeypatch.setattr("graspkb.synthesis.grasp_list.align_candidates", lambda c, m, h: c)
     q = synthesize_query(two_part_object(), small_kb)
     top = next(c for c in q.candidates if c.part == "top" and c.approach == "top")
     right = next(c for c in q.candidates if c.part == "top" and c.variant == "right")
@@ -369,9 +371,11 @@ def test_object_identity_and_task_table(small_kb):
     assert q0.part_posterior == pytest.approx({"top": 0.4, "middle": 0.4, "bottom": 0.2})
 
 
-def test_side_grasp_is_raised_off_the_table(small_kb):
+def test_side_grasp_is_raised_off_the_table(small_kb, monkeypatch):
     # A 6 cm tall block: centred at 3 cm, the thumb-up hand (8.8 cm across) would reach
     # 1.4 cm below the table; raised by 1.4 cm (<= 0.8 x its 3 cm half-height) it clears it.
+    # (The synthesis poses, before the alignment on the part: synthesis.alignment.)
+    monkeypatch.setattr("graspkb.synthesis.grasp_list.align_candidates", lambda c, m, h: c)
     model = make_model([("whole", box([0.02, 0.03, 0.03], [0, 0, 0]))], [0, 0, 0.03],
                        vertical=False)
     q = synthesize_query(model, small_kb)
