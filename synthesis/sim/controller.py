@@ -352,8 +352,9 @@ def run_attempt(sim: Simulation, spec: GraspSpec, obj: SimObject,
     world_T_pre, world_T_grasp = _planned_poses(spec, world_T_object, rng, noise)
     q_open = hand.pregrasp_posture(spec.grasp)
     sim.load_hand(world_T_pre, q_open)
-    mass = float(sim.bullet.getDynamicsInfo(sim.obj, -1)[0])
+    mass = sim.object_mass()
     ctrl = ForceController(sim, spec.grasp, mass)
+    conditions = {**obj.physics(), "mass": round(mass, 6)}
     recorder.target = world_T_grasp[:3, 3]
     clock = Clock(sim, recorder, frame0)
     object_start = sim.object_pose()
@@ -363,7 +364,8 @@ def run_attempt(sim: Simulation, spec: GraspSpec, obj: SimObject,
     common: dict[str, Any] = dict(
         rank=spec.rank, grasp=spec.grasp, approach=spec.approach, part=spec.part,
         primitive=spec.primitive, variant=spec.variant,
-        features=None if spec.features is None else dict(spec.features), spec=spec)
+        features=None if spec.features is None else dict(spec.features), spec=spec,
+        conditions=conditions)
     if not ctrl.touched:  # nothing to lift: skip the lift and hold
         forces = sim.finger_forces()
         closed = _closed_hand(sim, world_T_object)

@@ -9,6 +9,7 @@ refuses a cloud file that is not the one a stored decomposition came from.
 
 from __future__ import annotations
 
+import logging
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,12 +19,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from graspkb.kb import constants as C
-from graspkb.synthesis.sim.hulls import hull_points, hull_visual, hull_volume, vhacd
+from graspkb.synthesis.sim.hulls import hull_points, hull_urdf, hull_volume, mass_properties, vhacd
 from graspkb.synthesis.sim.scene import bullet_pose
 from graspkb.synthesis.sim.spec import check_pose
 
 __all__ = ["MESH_SUFFIXES", "SimObject", "check_cloud_matches", "has_faces", "load_object",
-           "object_from_model", "part_centres"]
+           "object_from_model", "part_centres", "urdf_declares_inertia"]
+
+log = logging.getLogger(__name__)
 
 MESH_SUFFIXES = frozenset({".obj", ".stl", ".off", ".glb", ".gltf", ".ply"})
 TABLE_GAP = 1e-3  # m between a built body's lowest point and the table when it is placed
@@ -53,6 +56,13 @@ class SimObject:
         point.
     raised : float
         m the body was lifted onto the table (clouds, meshes).
+    com, inertia : ndarray, shape (3,) and (3, 3), or None
+        Centre of mass (body frame, m) and inertia about it (kg m^2) of ``convex_parts``
+        (a URDF holds its own).
+    description : str
+        What is simulated (``"fitted superquadrics"`` for a cloud's), for the result.
+    mass_source, inertia_source : str
+        Where the mass and the inertia come from, for the result.
     """
 
     name: str
@@ -63,48 +73,74 @@ class SimObject:
     mass: float = 0.2
     part_centres: dict[str, NDArray[np.float64]] = field(default_factory=dict)
     raised: float = 0.0
-
-    def _create_hulls(self, bullet: Any) -> int:
-        """One rigid body of convex parts: the first is the base, the others fixed links.
-
-        Vertices are re-centred on the mass-weighted centroid so that the base's inertial
-        frame (pybullet's base pose) is the centre of mass; each part's mass is its share
-        of the hulls' volume.
-        """
-        volumes = np.array([hull_volume(v) for v in self.convex_parts])
-        centroids = np.array([v.mean(axis=0) for v in self.convex_parts])
-        share = volumes / volumes.sum()
-        com = share @ centroids
-        shapes = [bullet.createCollisionShape(bullet.GEOM_MESH, vertices=(v - com).tolist())
-                  for v in self.convex_parts]
-        visuals = [hull_visual(bullet, v - com) for v in self.convex_parts]
-        T = self.world_T_body.copy()
-        T[:3, 3] = T[:3, :3] @ com + T[:3, 3]
-        pos, quat = bullet_pose(T)
-        masses = (self.mass * share).tolist()
-        k = len(shapes) - 1
-        return bullet.createMultiBody(
-            masses[0], shapes[0], visuals[0], pos, quat,
-            linkMasses=masses[1:], linkCollisionShapeIndices=shapes[1:],
-            linkVisualShapeIndices=visuals[1:], linkPositions=[[0.0, 0.0, 0.0]] * k,
-            linkOrientations=[[0.0, 0.0, 0.0, 1.0]] * k,
-            linkInertialFramePositions=[[0.0, 0.0, 0.0]] * k,
-            linkInertialFrameOrientations=[[0.0, 0.0, 0.0, 1.0]] * k,
-            linkParentIndices=[0] * k, linkJointTypes=[bullet.JOINT_FIXED] * k,
-            linkJointAxis=[[0.0, 0.0, 1.0]] * k)
+    com: NDArray[np.float64] | None = None
+    inertia: NDArray[np.float64] | None = None
+    description: str = "URDF"
+    mass_source: str = "the URDF"
+    inertia_source: str = "the URDF"
 
     def create(self, bullet: Any) -> int:
-        """Create the body in a client (BulletClient); returns its unique id."""
+        """Create the body in a client (BulletClient); returns its unique id.
+
+        A URDF is loaded with its own inertia when every link declares one; convex parts
+        become a one-link URDF with :attr:`com` and :attr:`inertia`
+        (:func:`~synthesis.sim.hulls.hull_urdf`). Every link gets the stated friction
+        (:meth:`physics`).
+        """
         pos, quat = bullet_pose(self.world_T_body)
         if self.urdf is not None:
-            uid = bullet.loadURDF(str(self.urdf), pos, quat)
+            flags = bullet.URDF_USE_INERTIA_FROM_FILE if urdf_declares_inertia(self.urdf) else 0
+            uid = bullet.loadURDF(str(self.urdf), pos, quat, flags=flags)
         else:
-            uid = self._create_hulls(bullet)
+            com, inertia = ((self.com, self.inertia) if self.com is not None
+                            and self.inertia is not None
+                            else mass_properties(self.convex_parts, self.mass))
+            path = hull_urdf(self.name, self.convex_parts, self.mass, com, inertia)
+            uid = bullet.loadURDF(str(path), pos, quat, flags=bullet.URDF_USE_INERTIA_FROM_FILE)
         for link in range(-1, bullet.getNumJoints(uid)):
             bullet.changeDynamics(uid, link, lateralFriction=C.SIM_OBJECT_FRICTION,
                                   spinningFriction=C.SIM_SPINNING_FRICTION,
                                   rollingFriction=C.SIM_ROLLING_FRICTION)
         return uid
+
+    def physics(self) -> dict[str, Any]:
+        """What is simulated and with which constants, for results and reports: the
+        object, where its mass and inertia come from, the friction coefficients."""
+        return {
+            "simulated_object": self.description,
+            "mass_from": self.mass_source,
+            "inertia_from": self.inertia_source,
+            "friction": {"object": C.SIM_OBJECT_FRICTION, "hand": C.SIM_HAND_FRICTION,
+                         "table": C.SIM_TABLE_FRICTION,
+                         "spinning": C.SIM_SPINNING_FRICTION,
+                         "rolling": C.SIM_ROLLING_FRICTION},
+        }
+
+
+def urdf_declares_inertia(path: Path) -> bool:
+    """Whether every link of a URDF with a ``<collision>`` declares ``<inertial>`` with a
+    ``<mass>`` and an ``<inertia>`` (then pybullet is told to use them).
+
+    Raises
+    ------
+    ValueError
+        The file is not XML, naming it.
+    """
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise ValueError(f"{path} is not a URDF (XML): {exc}") from None
+    for link in root.iter("link"):
+        if link.find("collision") is None:
+            continue
+        inertial = link.find("inertial")
+        if inertial is None or inertial.find("mass") is None or inertial.find("inertia") is None:
+            log.warning("%s: link %r declares no inertia; pybullet estimates it from the "
+                        "collision shapes", path, link.get("name"))
+            return False
+    return True
 
 
 def part_centres(model: Any) -> dict[str, NDArray[np.float64]]:
@@ -113,10 +149,15 @@ def part_centres(model: Any) -> dict[str, NDArray[np.float64]]:
             for part in model.parts if part.superquadric is not None}
 
 
-def _density_mass(volume: float) -> float:
-    """kg of a volume (m^3) at ``SIM_OBJECT_DENSITY``, clamped to ``SIM_OBJECT_MASS_RANGE``."""
+def _density_mass(volume: float, what: str) -> tuple[float, str]:
+    """kg of a volume (m^3) at ``SIM_OBJECT_DENSITY``, clamped to ``SIM_OBJECT_MASS_RANGE``,
+    and the sentence that says so (``what`` names the volume)."""
     lo, hi = C.SIM_OBJECT_MASS_RANGE
-    return float(np.clip(C.SIM_OBJECT_DENSITY * volume, lo, hi))
+    mass = float(np.clip(C.SIM_OBJECT_DENSITY * volume, lo, hi))
+    source = f"{what} ({1e6 * volume:.0f} cm^3) x {C.SIM_OBJECT_DENSITY:g} kg/m^3"
+    if mass != C.SIM_OBJECT_DENSITY * volume:
+        source += f", clamped to {lo:g}..{hi:g} kg"
+    return mass, source
 
 
 def _hull_parts_from_model(model: Any) -> tuple[list[NDArray], list[float], dict]:
@@ -145,8 +186,12 @@ def object_from_model(model: Any, name: str = "cloud") -> SimObject:
               for v in parts)
     raised = -low + TABLE_GAP
     world_T_object[2, 3] += raised
+    mass, source = _density_mass(sum(volumes), "the superquadrics' volume")
+    com, inertia = mass_properties(parts, mass)
     return SimObject(name, world_T_object, world_T_object, convex_parts=tuple(parts),
-                     mass=_density_mass(sum(volumes)), part_centres=centres, raised=raised)
+                     mass=mass, part_centres=centres, raised=raised, com=com, inertia=inertia,
+                     description="fitted superquadrics", mass_source=source,
+                     inertia_source="trimesh, the superquadrics' convex hulls at that density")
 
 
 def _mesh_object(path: Path, world_T_body: NDArray | None) -> SimObject:
@@ -164,9 +209,19 @@ def _mesh_object(path: Path, world_T_body: NDArray | None) -> SimObject:
     low = float((mesh.vertices @ T[:3, :3].T + T[:3, 3])[:, 2].min())
     raised = -low + TABLE_GAP
     T[2, 3] += raised
-    volume = abs(float(mesh.volume)) if mesh.is_volume else sum(hull_volume(v) for v in hulls)
-    return SimObject(path.stem, T, T, convex_parts=hulls, mass=_density_mass(volume),
-                     raised=raised)
+    if mesh.is_volume:  # watertight: the mesh itself
+        mass, source = _density_mass(abs(float(mesh.volume)), "the mesh's volume")
+        com = np.asarray(mesh.center_mass, dtype=np.float64)
+        inertia = np.asarray(mesh.moment_inertia, dtype=np.float64) * mass / abs(mesh.volume)
+        inertia_source = "trimesh, the mesh at that density"
+    else:
+        mass, source = _density_mass(sum(hull_volume(v) for v in hulls),
+                                     "its convex pieces' volume (the mesh is not watertight)")
+        com, inertia = mass_properties(hulls, mass)
+        inertia_source = "trimesh, its convex pieces at that density"
+    return SimObject(path.stem, T, T, convex_parts=hulls, mass=mass, raised=raised, com=com,
+                     inertia=inertia, description="mesh (V-HACD convex decomposition)",
+                     mass_source=source, inertia_source=inertia_source)
 
 
 def load_object(obj: Any, *, world_T_body: ArrayLike | None = None, seed: int = 0
@@ -274,7 +329,10 @@ def _everyday_object(obj: Any, T: NDArray | None) -> SimObject:
     path = Path(obj.to_urdf(folder / f"{obj.name}.urdf") or folder / f"{obj.name}.urdf")
     world_T_body = np.eye(4) if T is None else T
     return SimObject(obj.name, world_T_body, world_T_body, urdf=path,
-                     mass=float(getattr(obj, "mass", 0.2)))
+                     mass=float(getattr(obj, "mass", 0.2)),
+                     description=f"bundled object {obj.name} (URDF of its mesh)",
+                     mass_source="the URDF (the object's mass, shared by its part densities)",
+                     inertia_source="the URDF (trimesh, the parts' convex pieces)")
 
 
 def check_cloud_matches(cloud: str | Path, model: Any, listed: str | None = None,

@@ -83,6 +83,11 @@ class Attempt:
     closed : ClosedHand or None
         The wrist pose and finger joints measured once the hand closed (``"closed"`` in
         :meth:`to_dict`).
+    conditions : dict or None
+        What was simulated and how it was judged: the object, its mass (kg, over all its
+        links) and where it and the inertia come from, the friction coefficients
+        (:meth:`SimObject.physics <synthesis.sim.objects.SimObject.physics>`);
+        :func:`result_json` writes it once, as ``"simulation"``.
     """
 
     rank: int
@@ -103,13 +108,14 @@ class Attempt:
     lift_contacts: dict[str, float] | None = None
     spec: GraspSpec | None = field(default=None, repr=False, compare=False)
     closed: ClosedHand | None = field(default=None, repr=False, compare=False)
+    conditions: dict[str, Any] | None = field(default=None, repr=False, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (the ``attempts`` entries of the execution-result file), with
         the executed grasp's ``object_T_pregrasp``, ``object_T_grasp``, ``aperture`` and
         ``depth`` when :attr:`spec` is known (:meth:`GraspSpec.from_any` reads it back)."""
-        d = asdict(replace(self, spec=None, closed=None))
-        del d["spec"], d["closed"]
+        d = asdict(replace(self, spec=None, closed=None, conditions=None))
+        del d["spec"], d["closed"], d["conditions"]
         for k in ("lift_height", "grip_strength", "slip", "wall_time", "sim_time"):
             d[k] = round(float(d[k]), 5)
         d["contacts"] = {f: round(float(v), 4) for f, v in self.contacts.items()}
@@ -148,6 +154,8 @@ def result_json(attempts: Sequence[Attempt], *, task: str | None = None,
     ``object_sha256`` (its hash), ``object_points`` (its finite points) and ``scale`` (the
     factor its coordinates were read at) let replay tell that the file is still the cloud
     ``model`` was decomposed from (:func:`~synthesis.sim.objects.check_cloud_matches`).
+    ``"simulation"`` states what was simulated and how it was judged (the attempts'
+    :attr:`Attempt.conditions`).
     """
     from graspkb.synthesis.ranking import RESULT_FORMAT, RESULT_VERSION
 
@@ -165,6 +173,9 @@ def result_json(attempts: Sequence[Attempt], *, task: str | None = None,
                        ("object_points", object_points), ("scale", scale)):
         if value is not None:
             doc[key] = value
+    conditions = next((a.conditions for a in attempts if a.conditions is not None), None)
+    if conditions is not None:
+        doc["simulation"] = conditions
     if seed is not None:
         doc["seed"] = int(seed)
     if world_T_object is not None:

@@ -191,6 +191,12 @@ class Simulation:
             forces[finger if finger in forces else "palm"] += float(cp[9])
         return forces
 
+    def object_mass(self) -> float:
+        """The object's total mass (kg), over all its links."""
+        b = self.bullet
+        return float(sum(b.getDynamicsInfo(self.obj, link)[0]
+                         for link in range(-1, b.getNumJoints(self.obj))))
+
     def joint_positions(self) -> dict[str, float]:
         """The hand's joint angles (rad) by joint name."""
         states = self.bullet.getJointStates(self.uid, self.joint_ids)

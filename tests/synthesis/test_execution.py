@@ -128,6 +128,12 @@ def test_grasp_far_from_the_object_fails_and_the_next_is_tried(box):
     doc = result_json(attempts, task="pick_lift")
     assert doc["graspkb"] == "execution-result" and doc["success"]
     json.dumps(doc)
+    # what was simulated: the URDF's 0.2 kg, its inertia, the friction coefficients
+    sim = doc["simulation"]
+    assert sim["simulated_object"] == "URDF" and sim["mass"] == pytest.approx(0.2)
+    assert sim["inertia_from"] == "the URDF"
+    assert sim["friction"] == {"object": 0.8, "hand": 1.0, "table": 0.5, "spinning": 0.002,
+                               "rolling": 0.0001}
 
 
 def test_results_are_deterministic_for_a_seed(box):
@@ -244,7 +250,22 @@ def test_gui_without_display_falls_back_to_headless(box, monkeypatch, caplog):
     assert "no display" in caplog.text
 
 
-def test_mesh_object_is_decomposed_and_weighed(tmp_path):
+def _simulated(obj):
+    """Dynamics pybullet simulates for a SimObject: total mass (kg), inertia diagonal of
+    the base (kg m^2), the base's lateral friction."""
+    from graspkb.synthesis.sim.scene import connect
+
+    bullet = connect()
+    try:
+        uid = obj.create(bullet)
+        info = bullet.getDynamicsInfo(uid, -1)
+        mass = sum(bullet.getDynamicsInfo(uid, k)[0] for k in range(-1, bullet.getNumJoints(uid)))
+        return mass, np.sort(info[2]), info[1]
+    finally:
+        bullet.disconnect()
+
+
+def test_mesh_object_is_decomposed_and_weighed_and_its_inertia_is_the_meshs(tmp_path):
     import trimesh
 
     from graspkb.synthesis.sim.objects import load_object
@@ -253,10 +274,54 @@ def test_mesh_object_is_decomposed_and_weighed(tmp_path):
     mesh.export(tmp_path / "brick.obj")
     obj = load_object(tmp_path / "brick.obj")
     assert obj.convex_parts and obj.urdf is None
-    # 0.05 * 0.05 * 0.10 m^3 at the bulk density
+    # 0.05 * 0.05 * 0.10 m^3 at the bulk density: 0.0625 kg
     assert obj.mass == pytest.approx(2.5e-4 * C.SIM_OBJECT_DENSITY, rel=1e-6)
     # raised onto the table: its lowest point (z = -0.05) ends 1 mm above z = 0
     assert obj.world_T_body[2, 3] == pytest.approx(0.051)
+    # a solid box's inertia, m / 12 (b^2 + c^2): 2.6e-5 about z, 6.5e-5 about x and y,
+    # what pybullet simulates (its own estimate of a mesh shape is a box around it)
+    m = obj.mass
+    box = np.sort([m / 12 * (0.05**2 + 0.10**2)] * 2 + [m / 12 * (2 * 0.05**2)])
+    mass, inertia, friction = _simulated(obj)
+    assert mass == pytest.approx(m, rel=1e-6)
+    assert inertia == pytest.approx(box, rel=1e-4)
+    assert friction == C.SIM_OBJECT_FRICTION
+    physics = obj.physics()
+    assert physics["simulated_object"] == "mesh (V-HACD convex decomposition)"
+    assert physics["mass_from"] == "the mesh's volume (250 cm^3) x 250 kg/m^3"
+    assert physics["friction"]["object"] == C.SIM_OBJECT_FRICTION
+
+
+def test_a_bundled_object_is_simulated_with_its_urdfs_mass_and_inertia():
+    from graspkb import datasets
+    from graspkb.synthesis.sim.objects import load_object
+
+    everyday = datasets.make_object("mug")
+    mass, inertia, _ = _simulated(load_object(everyday))
+    assert mass == pytest.approx(everyday.mass, rel=1e-5)
+    assert inertia == pytest.approx(np.linalg.eigvalsh(everyday.inertia), rel=1e-3)
+
+
+def test_the_controller_weighs_every_link(tmp_path):
+    # a 0.2 kg box with a fixed 0.3 kg block: the set-points are for 0.5 kg
+    from graspkb.synthesis.hand import HandModel
+    from graspkb.synthesis.sim.scene import Simulation
+
+    text = _box_urdf(tmp_path / "two.urdf").read_text().replace("</robot>", (
+        '<link name="block"><inertial><mass value="0.3"/><inertia ixx="1e-4" ixy="0" '
+        'ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial><collision><geometry><box '
+        'size="0.02 0.02 0.02"/></geometry></collision></link><joint name="fix" '
+        'type="fixed"><parent link="box"/><child link="block"/><origin xyz="0 0 0.07"/>'
+        "</joint></robot>"))
+    (tmp_path / "two.urdf").write_text(text)
+    from graspkb.synthesis.sim.objects import load_object
+
+    sim = Simulation(HandModel("right"))
+    try:
+        sim.reset(load_object(tmp_path / "two.urdf", world_T_body=_standing()))
+        assert sim.object_mass() == pytest.approx(0.5)
+    finally:
+        sim.close()
 
 
 def test_cloud_object_is_built_from_superquadrics(rng):
@@ -271,6 +336,8 @@ def test_cloud_object_is_built_from_superquadrics(rng):
     assert len(obj.convex_parts) >= 1 and obj.part_centres
     lo, hi = C.SIM_OBJECT_MASS_RANGE
     assert lo <= obj.mass <= hi
+    assert obj.physics()["simulated_object"] == "fitted superquadrics"
+    assert obj.inertia is not None and np.all(np.linalg.eigvalsh(obj.inertia) > 0)
     lowest = min(float((v @ obj.world_T_body[:3, :3].T + obj.world_T_body[:3, 3])[:, 2].min())
                  for v in obj.convex_parts)
     assert lowest == pytest.approx(0.001, abs=1e-6)
