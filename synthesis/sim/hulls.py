@@ -137,7 +137,7 @@ def hull_urdf(name: str, hulls: tuple[NDArray[np.float64], ...], mass: float,
     inertial = ET.SubElement(link, "inertial")
     ET.SubElement(inertial, "origin", xyz=" ".join(f"{x:.9g}" for x in com), rpy="0 0 0")
     ET.SubElement(inertial, "mass", value=f"{mass:.9g}")
-    ET.SubElement(inertial, "inertia", **{k: f"{inertia[i, j]:.9g}" for k, (i, j) in (
+    ET.SubElement(inertial, "inertia", {k: f"{inertia[i, j]:.9g}" for k, (i, j) in (
         ("ixx", (0, 0)), ("ixy", (0, 1)), ("ixz", (0, 2)), ("iyy", (1, 1)), ("iyz", (1, 2)),
         ("izz", (2, 2)))})
     rgba = " ".join(f"{c:g}" for c in HULL_COLOR)
