@@ -1,13 +1,16 @@
 """Benchmark of the simulated execution (issue 7).
 
-1. Wall time of one grasp attempt (goal <= 1 s on this machine, i.e. faster than real time:
-   each attempt simulates ~3.7 s): a top power grasp (g3) lifting a standing box, repeated.
+1. Wall time of one grasp attempt including criterion B's six pushes (goal <= 1.5 s on this
+   machine; the attempt simulates ~9.6 s: 3.6 s to lift and hold, 6 s of pushes): a top
+   power grasp (g3) lifting a standing box and holding it against its weight, repeated.
 2. ``evaluate`` on the bundled objects — success@1, success within the top 5, mean attempts —
    for graspkb and, in the same run, the two baselines (a random feasible grasp order, and a
    side power grasp at the centroid). Goals: success@1 >= 80 %, top-5 >= 95 %. graspkb is
    run with the practised rank pool (``all``; the practice instances are never the
    evaluated ones) and leave-one-object-out (``other-objects``: each object is ranked
-   with the trials of the other fifteen only), the honest figure for an unseen object.
+   with the trials of the other fifteen only), the honest figure for an unseen object;
+   each under criterion A (lift and hold) and B (A, then held against its weight along
+   the six axes).
 
 Usage::
 
@@ -43,6 +46,7 @@ def _box(path: Path, size=(0.045, 0.045, 0.12), mass=0.2) -> Path:
 
 
 def attempt_timing(repeats: int) -> None:
+    from graspkb.synthesis.alignment import align_grasp
     from graspkb.synthesis.sim.runner import execute
 
     h = 0.12
@@ -52,22 +56,24 @@ def attempt_timing(repeats: int) -> None:
     T[:3, 3] = np.array([0.0, 0.0, h]) - C.HAND_WRIST_TO_PALM * R[:, 2]
     pre = T.copy()
     pre[2, 3] += 0.10
+    T, pre, _ = align_grasp("right", "g3", 0.045, T, pre, np.eye(4), depth=h / 2)  # as planned
     grasp = {"rank": 1, "grasp": "g3", "approach": "top", "part": "whole",
              "object_T_grasp": T, "object_T_pregrasp": pre, "aperture": 0.045, "depth": h / 2}
     with tempfile.TemporaryDirectory() as tmp:
         box = _box(Path(tmp) / "box.urdf")
         execute([grasp], box)  # warm-up: imports, URDF generation
-        walls, sims, ok = [], [], 0
+        walls, sims, ok, ok_b = [], [], 0, 0
         for k in range(repeats):
             a = execute([grasp], box, seed=k)[0]
             walls.append(a.wall_time)
             sims.append(a.sim_time)
             ok += a.success
+            ok_b += a.success_b
     med = statistics.median(walls)
-    print(f"one attempt (g3 top grasp on a box, {repeats} runs): wall median {med:.3f} s, "
-          f"min {min(walls):.3f} s, max {max(walls):.3f} s; simulated {sims[0]:.2f} s "
-          f"(real-time factor {sims[0] / med:.1f}x); lifted {ok}/{repeats}; goal <= 1 s: "
-          f"{'met' if med <= 1.0 else 'NOT met'}")
+    print(f"one attempt with criterion B (g3 top grasp on a box, {repeats} runs): wall median "
+          f"{med:.3f} s, min {min(walls):.3f} s, max {max(walls):.3f} s; simulated "
+          f"{sims[0]:.2f} s (real-time factor {sims[0] / med:.1f}x); A {ok}/{repeats}, B "
+          f"{ok_b}/{repeats}; goal <= 1.5 s: {'met' if med <= 1.5 else 'NOT met'}")
 
 
 def evaluation(objects, instances: int, kb: str | None, pools: list[str],
@@ -92,13 +98,15 @@ def evaluation(objects, instances: int, kb: str | None, pools: list[str],
             baselines = report["overall"]
         print(f"({time.perf_counter() - t0:.0f} s)")
     print(f"\nsummary (graspkb, {hand} hand; goals success@1 >= 80 %, top-5 >= 95 %)")
+    def line(label: str, g: dict) -> str:
+        return (f"  {label:<24} A: success@1 {g['success_at_1']:6.1%}  top-5 "
+                f"{g['success_top5']:6.1%}  B: success@1 {g['b_success_at_1']:6.1%}  top-5 "
+                f"{g['b_success_top5']:6.1%}  mean attempts (A) {g['mean_attempts']:.2f}")
+
     for pool, g in figures.items():
-        print(f"  rank pool {pool:<14} success@1 {g['success_at_1']:6.1%}  top-5 "
-              f"{g['success_top5']:6.1%}  mean attempts {g['mean_attempts']:.2f}")
+        print(line(f"rank pool {pool}", g))
     for m in ("random", "power_side"):
-        b = baselines[m]
-        print(f"  baseline {m:<15} success@1 {b['success_at_1']:6.1%}  top-5 "
-              f"{b['success_top5']:6.1%}  mean attempts {b['mean_attempts']:.2f}")
+        print(line(f"baseline {m}", baselines[m]))
 
 
 def main(argv=None) -> int:

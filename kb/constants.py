@@ -397,6 +397,17 @@ SIM_LIFT_TIME = 0.5  # s
 SIM_HOLD_TIME = 2.0  # s
 SIM_SUCCESS_LIFT = 0.05  # m: the object must rise at least this much with the hand
 SIM_SUCCESS_MIN_FINGERS = 2  # fingers still touching the object at the end
+# Failure reasons (issue 17): the approach pushed the object farther than this (m) or tipped
+# it more than this (degrees) before the fingers closed.
+SIM_PUSHED_DISTANCE = 0.01
+SIM_TIPPED_ANGLE = 15.0
+# Criterion B (issue 17, as DexGraspNet and BODex), after criterion A's hold: an external
+# force of SIM_DISTURBANCE_FORCE times the object's weight along world +x, -x, +y, -y, +z,
+# -z in turn, each for SIM_DISTURBANCE_TIME; it passes if the object moves less than
+# SIM_DISTURBANCE_MAX_MOVE relative to the hand during every push.
+SIM_DISTURBANCE_FORCE = 1.0  # x the weight
+SIM_DISTURBANCE_TIME = 1.0  # s per direction
+SIM_DISTURBANCE_MAX_MOVE = 0.02  # m
 # How far (m) execution may move a grasp onto its part, and a pre-grasp may lie from its
 # grasp: 3x the largest alignment shift of the evaluation's candidates (0.097 m over the
 # 3 561 feasible candidates of the 16 bundled objects x 3 instances) and 3x the synthesis'

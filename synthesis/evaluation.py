@@ -10,9 +10,11 @@ same run, two baselines on the same instances:
 * ``power_side``: one medium-wrap power grasp (g3) from the robot's side at the centroid of
   the cloud (what the knowledge base adds over a fixed grasp).
 
-Figures per method: success@1 (the first grasp lifts the object), success within the top 5
-(one of the first five does) and the mean number of attempts until success (five counted
-for a failure).
+Figures per method, under criterion A (lift and hold) and criterion B (A, then held against
+the object's weight along the six axes; :mod:`synthesis.sim.attempt`): success@1 (the first
+grasp succeeds), success within the top 5 (one of the first five does) and the mean number
+of attempts until success under A (five counted for a failure). Each method's grasps are
+tried until one passes B.
 """
 
 from __future__ import annotations
@@ -29,8 +31,8 @@ from numpy.typing import NDArray
 
 from graspkb.kb import constants as C
 
-__all__ = ["METHODS", "RANK_POOL_MODES", "Scene", "evaluate", "format_report",
-           "power_side_grasp", "scene"]
+__all__ = ["METHODS", "RANK_POOL_MODES", "Scene", "describe_conditions", "evaluate",
+           "format_report", "power_side_grasp", "scene"]
 
 log = logging.getLogger(__name__)
 
@@ -133,26 +135,38 @@ def _pool_view(kb: Any, mode: str, name: str) -> Any:
 
 
 def _score(attempts: Sequence[Any], top_k: int) -> dict[str, Any]:
+    """One method's figures on one instance, under criterion A (``success_*``,
+    ``attempts``) and B (``b_*``); the attempts went on until B passed."""
     first = next((i for i, a in enumerate(attempts) if a.success), None)
+    first_b = next((i for i, a in enumerate(attempts) if a.success_b), None)
     return {
         "success_at_1": bool(attempts and attempts[0].success),
         "success_top5": first is not None and first < top_k,
         "attempts": (first + 1) if first is not None else top_k,
+        "b_success_at_1": bool(attempts and attempts[0].success_b),
+        "b_success_top5": first_b is not None and first_b < top_k,
+        "b_attempts": (first_b + 1) if first_b is not None else top_k,
         "tried": len(attempts),
         "first_grasp": attempts[0].grasp if attempts else None,
         "wall_time": float(sum(a.wall_time for a in attempts)),
         "reasons": [a.reason for a in attempts],
+        "failures": [a.failure for a in attempts],
     }
+
+
+_NO_GRASP = {"success_at_1": False, "success_top5": False, "b_success_at_1": False,
+             "b_success_top5": False, "tried": 0, "first_grasp": None, "wall_time": 0.0,
+             "reasons": ["no feasible grasp"], "failures": ["no feasible grasp"]}
+_FIGURES = ("success_at_1", "success_top5", "b_success_at_1", "b_success_top5")
 
 
 def _summary(rows: Sequence[dict[str, Any]]) -> dict[str, float]:
     if not rows:
-        return {"trials": 0, "success_at_1": float("nan"), "success_top5": float("nan"),
+        return {"trials": 0, **dict.fromkeys(_FIGURES, float("nan")),
                 "mean_attempts": float("nan")}
     return {
         "trials": len(rows),
-        "success_at_1": float(np.mean([r["success_at_1"] for r in rows])),
-        "success_top5": float(np.mean([r["success_top5"] for r in rows])),
+        **{k: float(np.mean([r[k] for r in rows])) for k in _FIGURES},
         "mean_attempts": float(np.mean([r["attempts"] for r in rows])),
     }
 
@@ -238,7 +252,8 @@ def evaluate(
     return {"task": task, "instances": int(instances), "seed": seed, "top_k": top_k,
             "hand": hand, "rank_pool": rank_pool,
             "methods": list(methods), "overall": overall, "per_object": per_object,
-            "trials": trials, "wall_time": time.perf_counter() - t0}
+            "trials": trials, "wall_time": time.perf_counter() - t0,
+            "simulation": next((t["simulation"] for t in trials if "simulation" in t), None)}
 
 
 def _trial(sc: Scene, index: int, kb: Any, needs_kb: bool, *, task: str | None, hand: str,
@@ -263,28 +278,58 @@ def _trial(sc: Scene, index: int, kb: Any, needs_kb: bool, *, task: str | None, 
     for method in methods:
         grasps = plans[method]
         if not grasps:
-            row[method] = {"success_at_1": False, "success_top5": False,
-                           "attempts": top_k, "tried": 0, "first_grasp": None,
-                           "wall_time": 0.0, "reasons": ["no feasible grasp"]}
+            row[method] = {**_NO_GRASP, "attempts": top_k, "b_attempts": top_k}
             continue
         attempts = execute(grasps, sim_obj, model=model, hand=hand, attempts=top_k,
-                           seed=sc.seed)
+                           seed=sc.seed, criterion="B")
         row[method] = _score(attempts, top_k)
+        row.setdefault("simulation", attempts[0].conditions)
     return row
 
 
+def describe_conditions(sim: dict[str, Any] | None) -> list[str]:
+    """The lines that state what was simulated and how it was judged: the object, where its
+    mass and inertia come from, the friction coefficients, criteria A and B (forces,
+    durations, thresholds); ``sim`` is an attempt's ``conditions``."""
+    if not sim:
+        return []
+    f, a, b = sim["friction"], sim["criterion_a"], sim["criterion_b"]
+    return [
+        f"simulated: {sim['simulated_object']}; mass from {sim['mass_from']}; inertia from "
+        f"{sim['inertia_from']}",
+        f"friction: object {f['object']:g}, hand {f['hand']:g}, table {f['table']:g}, "
+        f"spinning {f['spinning']:g}, rolling {f['rolling']:g}",
+        f"criterion A: lift {a['lift']:g} m in {a['lift_time']:g} s, hold {a['hold_time']:g} s;"
+        f" risen >= {a['min_rise']:g} m and >= {a['min_fingers']} fingers touching",
+        f"criterion B: after A, {b['force_per_weight']:g} x the object's weight along "
+        f"{' '.join(b['directions'])}, {b['time_each']:g} s each; moves < {b['max_move']:g} m "
+        "in the hand",
+    ]
+
+
 def format_report(report: dict[str, Any]) -> str:
-    """A plain-text table of :func:`evaluate`'s figures, per object and overall."""
+    """A plain-text table of :func:`evaluate`'s figures, per object and overall: success@1
+    and within the top k under criteria A and B, mean attempts (A) per method, each
+    object's simulated mass, and the conditions (:func:`describe_conditions`)."""
     methods = report["methods"]
-    head = f"{'object':<14}" + "".join(f" {m + ' @1':>15} {'top5':>6} {'att':>5}"
-                                       for m in methods)
+    head = f"{'object':<14} {'kg':>5}" + "".join(
+        f" {m + ' A@1':>16} {'top5':>5} {'B@1':>5} {'top5':>5} {'att':>5}" for m in methods)
     lines = [f"task {report['task']}, {report['instances']} instance(s) per object, "
-             f"{report.get('hand', 'right')} hand", head]
+             f"{report.get('hand', 'right')} hand",
+             *describe_conditions(report.get("simulation")), head]
+    masses: dict[str, list[float]] = {}
+    for t in report["trials"]:
+        if t.get("simulation"):
+            masses.setdefault(t["object"], []).append(t["simulation"]["mass"])
 
     def row(label: str, figures: dict[str, dict[str, float]]) -> str:
-        cells = "".join(f" {figures[m]['success_at_1']:>15.0%} {figures[m]['success_top5']:>6.0%}"
-                        f" {figures[m]['mean_attempts']:>5.2f}" for m in methods)
-        return f"{label:<14}{cells}"
+        kg = f"{np.mean(masses[label]):>5.2f}" if label in masses else f"{'':>5}"
+        cells = "".join(
+            f" {figures[m]['success_at_1']:>16.0%} {figures[m]['success_top5']:>5.0%}"
+            f" {figures[m].get('b_success_at_1', float('nan')):>5.0%}"
+            f" {figures[m].get('b_success_top5', float('nan')):>5.0%}"
+            f" {figures[m]['mean_attempts']:>5.2f}" for m in methods)
+        return f"{label:<14} {kg}{cells}"
 
     for name, figures in report["per_object"].items():
         lines.append(row(name, figures))

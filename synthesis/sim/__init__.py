@@ -10,7 +10,8 @@ planning formats and the core below the subpackage):
   URDF, mesh and its V-HACD, cloud, decomposition);
 * :mod:`.recorder` — :class:`Recorder`, frames as PNGs or a GIF;
 * :mod:`.result` — :class:`Attempt` and the execution-result document;
-* :mod:`.controller` — one attempt's phases and the per-finger force control;
+* :mod:`.controller` — an attempt's phases and the per-finger force control;
+* :mod:`.attempt` — one attempt run and judged (criteria A and B, failure reasons);
 * :mod:`.runner` — :func:`execute`, the ranked grasps until one lifts the object.
 """
 

@@ -1,4 +1,5 @@
-"""One grasp attempt: approach, tactile closing, force control, lift and hold (issue 7).
+"""The phases of a grasp attempt: approach, tactile closing, force control, lift and hold,
+and criterion B's pushes (issues 7, 17).
 
 In a freshly reset simulation (:class:`~synthesis.sim.scene.Simulation`) the hand appears
 at the pre-grasp pose in its open pre-shape and its base moves along the approach axis to
@@ -10,14 +11,13 @@ on the finger's motor torque limit, the low-level controller of the handover pap
 the grip strength of Eq. 6.1, g = 2/3 f_thumb + 1/3 (f_index + f_middle). Once every
 finger in contact presses :data:`~kb.constants.GRIP_CONVERGED` of its set-point (after
 0.15 s of force control, at most 0.5 s: :func:`settle`), the hand lifts 0.10 m and holds
-2 s (:func:`lift_and_hold`). Success: the object rose at least 0.05 m and two or more
-fingers still touch it.
+2 s (:func:`lift_and_hold`); criterion B then pushes the held object along the six world
+axes (:func:`disturb`). :mod:`synthesis.sim.attempt` runs the phases and judges them.
 """
 
 from __future__ import annotations
 
 import logging
-import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -29,16 +29,14 @@ from graspkb.kb import constants as C
 from graspkb.kb.vocabulary import FINGERS
 from graspkb.kb.vocabulary import grasp as grasp_type
 from graspkb.synthesis.hand import HandModel
-from graspkb.synthesis.sim.result import Attempt, ClosedHand
-from graspkb.synthesis.sim.spec import GraspSpec
 
 if TYPE_CHECKING:
-    from graspkb.synthesis.sim.objects import SimObject
     from graspkb.synthesis.sim.recorder import Recorder
     from graspkb.synthesis.sim.scene import Simulation
 
-__all__ = ["ForceController", "approach", "close", "grip_converged", "grip_strength",
-           "interp_pose", "lift_and_hold", "run_attempt", "set_points", "settle"]
+__all__ = ["DISTURBANCES", "Clock", "Finger", "ForceController", "approach", "close",
+           "disturb", "grip_converged", "grip_strength", "interp_pose", "lift_and_hold",
+           "set_points", "settle"]
 
 log = logging.getLogger(__name__)
 
@@ -271,144 +269,93 @@ def settle(sim: Simulation, clock: Clock, ctrl: ForceController) -> None:
             break
 
 
+def _stabilise(sim: Simulation, ctrl: ForceController, obj_pose: NDArray[np.float64],
+               hand_T_last: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The high-level stabiliser (handover Section 6.1.1 regulates the object position by
+    the force set-points): the part moved more than ``SLIP_REFLEX_DISTANCE`` in the hand
+    since the last check raises every set-point. Returns the object's pose in the hand."""
+    hand_T_obj = np.linalg.inv(sim.hand_pose()) @ obj_pose
+    if np.linalg.norm(hand_T_obj[:3, 3] - hand_T_last[:3, 3]) > C.SLIP_REFLEX_DISTANCE:
+        ctrl.raise_set_points()
+    return hand_T_obj
+
+
 def lift_and_hold(sim: Simulation, clock: Clock, ctrl: ForceController,
                   world_T_grasp: NDArray[np.float64], z0: float,
-                  hand_T_obj0: NDArray[np.float64]) -> None:
+                  hand_T_obj0: NDArray[np.float64]) -> float:
     """Lift ``SIM_LIFT_HEIGHT`` in ``SIM_LIFT_TIME``, hold ``SIM_HOLD_TIME``.
 
     Every ``SLIP_CHECK_STEPS`` the hold is cut short when the object fell
-    ``SIM_DROP_DISTANCE`` below ``z0`` (m), and the high-level stabiliser (handover Section
-    6.1.1 regulates the object position by the force set-points) raises every set-point
-    when the part moved in the hand (from ``hand_T_obj0``, (4, 4)).
+    ``SIM_DROP_DISTANCE`` below ``z0`` (m), and the stabiliser (:func:`_stabilise`) watches
+    the part in the hand (from ``hand_T_obj0``, (4, 4)).
+
+    Returns
+    -------
+    float
+        How far the object had risen (m) when the lift ended (the hold began).
     """
     n_lift = int(round(C.SIM_LIFT_TIME / C.SIM_TIME_STEP))
     n_hold = int(round(C.SIM_HOLD_TIME / C.SIM_TIME_STEP))
     lifted = world_T_grasp.copy()
     lifted[2, 3] += C.SIM_LIFT_HEIGHT
     hand_T_last = hand_T_obj0
+    risen = 0.0
     for k in range(1, n_lift + n_hold + 1):
         if k <= n_lift:
             sim.move_base(interp_pose(world_T_grasp, lifted, k / n_lift))
         ctrl.command(sim.finger_forces(), closing=False)
         clock.tick()
+        if k == n_lift:
+            risen = float(sim.object_pose()[2, 3] - z0)
         if k % C.SLIP_CHECK_STEPS == 0:
             obj_pose = sim.object_pose()
             if obj_pose[2, 3] < z0 - C.SIM_DROP_DISTANCE:
+                if k < n_lift:
+                    risen = float(obj_pose[2, 3] - z0)
                 break  # dropped: nothing more to learn from the hold
-            hand_T_obj = np.linalg.inv(sim.hand_pose()) @ obj_pose
-            if np.linalg.norm(hand_T_obj[:3, 3] - hand_T_last[:3, 3]) > C.SLIP_REFLEX_DISTANCE:
-                ctrl.raise_set_points()
-            hand_T_last = hand_T_obj
+            hand_T_last = _stabilise(sim, ctrl, obj_pose, hand_T_last)
+    return risen
 
 
-# ----------------------------------------------------------------------------- one attempt
+DISTURBANCES = (("+x", (1.0, 0.0, 0.0)), ("-x", (-1.0, 0.0, 0.0)), ("+y", (0.0, 1.0, 0.0)),
+                ("-y", (0.0, -1.0, 0.0)), ("+z", (0.0, 0.0, 1.0)), ("-z", (0.0, 0.0, -1.0)))
 
 
-def _planned_poses(spec: GraspSpec, world_T_object: NDArray[np.float64],
-                   rng: np.random.Generator, noise: float
-                   ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """World pre-grasp and grasp wrist poses: the listed ones, with the arm's position
-    error when ``noise`` > 0."""
-    world_T_pre = world_T_object @ spec.object_T_pregrasp
-    world_T_grasp = world_T_object @ spec.object_T_grasp
-    if noise > 0:  # execution noise: a position error of the arm, metres
-        jitter = rng.normal(0.0, noise, 3)
-        world_T_pre = world_T_pre.copy()
-        world_T_grasp = world_T_grasp.copy()
-        world_T_pre[:3, 3] += jitter
-        world_T_grasp[:3, 3] += jitter
-    return world_T_pre, world_T_grasp
+def disturb(sim: Simulation, clock: Clock, ctrl: ForceController, force: float
+            ) -> dict[str, float]:
+    """Criterion B: push the held object along world +x, -x, +y, -y, +z, -z in turn.
 
-
-def run_attempt(sim: Simulation, spec: GraspSpec, obj: SimObject,
-                world_T_object: NDArray[np.float64], rng: np.random.Generator, noise: float,
-                recorder: Recorder, frame0: int) -> tuple[Attempt, int]:
-    """Execute one grasp in a fresh world.
-
-    Parameters
-    ----------
-    sim : Simulation
-    spec : GraspSpec
-    obj : SimObject
-    world_T_object : ndarray, shape (4, 4)
-        The grasps' object frame in the world (m).
-    rng : numpy.random.Generator
-        Draws the execution noise.
-    noise : float
-        Standard deviation (m) of the arm's position error.
-    recorder : Recorder
-    frame0 : int
-        The recorder's step count before this attempt.
+    Each push applies ``force`` (N) at the object's centre of mass for
+    ``SIM_DISTURBANCE_TIME`` while the fingers stay force-controlled (and the stabiliser
+    watches); the object's largest displacement in the hand during the push, from where it
+    sat when the push began, is measured every ``SLIP_CHECK_STEPS`` and at the end. The
+    pushes stop at the first that moves it ``SIM_DISTURBANCE_MAX_MOVE`` or more.
 
     Returns
     -------
-    attempt : Attempt
-    step : int
-        The recorder's step count after it.
+    dict of str to float
+        Direction (``"+x"`` …) -> largest displacement (m), for the pushes made.
     """
-    t_start = time.perf_counter()
-    hand = sim.hand
-    sim.reset(obj)
-    world_T_pre, world_T_grasp = _planned_poses(spec, world_T_object, rng, noise)
-    q_open = hand.pregrasp_posture(spec.grasp)
-    sim.load_hand(world_T_pre, q_open)
-    mass = sim.object_mass()
-    ctrl = ForceController(sim, spec.grasp, mass)
-    conditions = {**obj.physics(), "mass": round(mass, 6)}
-    recorder.target = world_T_grasp[:3, 3]
-    clock = Clock(sim, recorder, frame0)
-    object_start = sim.object_pose()
-    approach(sim, clock, world_T_pre, world_T_grasp, q_open)
-    displaced = np.linalg.norm(sim.object_pose()[:3, 3] - object_start[:3, 3])
-    close(sim, clock, ctrl)
-    common: dict[str, Any] = dict(
-        rank=spec.rank, grasp=spec.grasp, approach=spec.approach, part=spec.part,
-        primitive=spec.primitive, variant=spec.variant,
-        features=None if spec.features is None else dict(spec.features), spec=spec,
-        conditions=conditions)
-    if not ctrl.touched:  # nothing to lift: skip the lift and hold
-        forces = sim.finger_forces()
-        closed = _closed_hand(sim, world_T_object)
-        reason = "no finger reached the object" + (
-            f" (the approach pushed it {displaced:.3f} m)" if displaced > 0.01 else "")
-        return Attempt(
-            success=False, lift_height=0.0, contacts={f: forces[f] for f in FINGERS},
-            grip_strength=grip_strength(forces), slip=0.0,
-            wall_time=time.perf_counter() - t_start, sim_time=clock.sim_time, reason=reason,
-            closed=closed, **common), clock.step
-    settle(sim, clock, ctrl)
-    closed = _closed_hand(sim, world_T_object)
-    lift_contacts = sim.finger_forces()
-    hand_T_obj0 = np.linalg.inv(sim.hand_pose()) @ sim.object_pose()
-    z0 = sim.object_pose()[2, 3]
-    lift_and_hold(sim, clock, ctrl, world_T_grasp, z0, hand_T_obj0)
-    forces = sim.finger_forces()
-    final = sim.object_pose()
-    lift = float(final[2, 3] - z0)
-    hand_T_obj = np.linalg.inv(sim.hand_pose()) @ final
-    slip = float(np.linalg.norm(hand_T_obj[:3, 3] - hand_T_obj0[:3, 3]))
-    ok, reason = _lift_outcome(lift, forces)
-    attempt = Attempt(
-        success=ok, lift_height=lift, contacts={f: forces[f] for f in FINGERS},
-        grip_strength=grip_strength(forces), slip=slip,
-        wall_time=time.perf_counter() - t_start, sim_time=clock.sim_time, reason=reason,
-        lift_contacts={f: lift_contacts[f] for f in FINGERS}, closed=closed, **common)
-    log.info("grasp %d (%s, %s): %s", spec.rank, spec.grasp, spec.approach, reason)
-    return attempt, clock.step
+    b = sim.bullet
+    n = int(round(C.SIM_DISTURBANCE_TIME / C.SIM_TIME_STEP))
+    moved: dict[str, float] = {}
+    for name, direction in DISTURBANCES:
+        push = (force * np.asarray(direction)).tolist()
+        start = hand_T_last = np.linalg.inv(sim.hand_pose()) @ sim.object_pose()
+        worst = 0.0
+        for k in range(1, n + 1):
+            com = b.getBasePositionAndOrientation(sim.obj)[0]
+            b.applyExternalForce(sim.obj, -1, push, com, b.WORLD_FRAME)
+            ctrl.command(sim.finger_forces(), closing=False)
+            clock.tick()
+            if k % C.SLIP_CHECK_STEPS == 0 or k == n:
+                hand_T_last = _stabilise(sim, ctrl, sim.object_pose(), hand_T_last)
+                worst = max(worst, float(np.linalg.norm(hand_T_last[:3, 3] - start[:3, 3])))
+                if worst >= C.SIM_DISTURBANCE_MAX_MOVE:
+                    break
+        moved[name] = worst
+        if worst >= C.SIM_DISTURBANCE_MAX_MOVE:
+            break
+    return moved
 
 
-def _closed_hand(sim: Simulation, world_T_object: NDArray[np.float64]) -> ClosedHand:
-    """The wrist pose (in the grasps' object frame) and the joints once the hand closed."""
-    return ClosedHand(np.linalg.inv(world_T_object) @ sim.hand_pose(), sim.joint_positions())
-
-
-def _lift_outcome(lift: float, forces: Mapping[str, float]) -> tuple[bool, str]:
-    """Success and its reason after the hold: risen ``SIM_SUCCESS_LIFT`` (m) and touched
-    by ``SIM_SUCCESS_MIN_FINGERS`` fingers."""
-    touching = [f for f in FINGERS if forces[f] > 1e-3]
-    ok = lift >= C.SIM_SUCCESS_LIFT and len(touching) >= C.SIM_SUCCESS_MIN_FINGERS
-    if ok:
-        return True, f"lifted {lift:.3f} m, held by {', '.join(touching)}"
-    if lift < C.SIM_SUCCESS_LIFT:
-        return False, f"object slipped out: rose {lift:.3f} m of {C.SIM_LIFT_HEIGHT:.2f} m"
-    return False, f"only {len(touching)} finger(s) still touch the object"

@@ -330,7 +330,7 @@ def _everyday_object(obj: Any, T: NDArray | None) -> SimObject:
     world_T_body = np.eye(4) if T is None else T
     return SimObject(obj.name, world_T_body, world_T_body, urdf=path,
                      mass=float(getattr(obj, "mass", 0.2)),
-                     description=f"bundled object {obj.name} (URDF of its mesh)",
+                     description="bundled object (URDF of its mesh)",
                      mass_source="the URDF (the object's mass, shared by its part densities)",
                      inertia_source="the URDF (trimesh, the parts' convex pieces)")
 

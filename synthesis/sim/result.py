@@ -57,8 +57,8 @@ class Attempt:
     approach, part, primitive, variant : str or None
         As in the grasp candidate.
     success : bool
-        Object lifted >= ``SIM_SUCCESS_LIFT`` and touched by >= ``SIM_SUCCESS_MIN_FINGERS``
-        fingers at the end of the hold.
+        Criterion A: object lifted >= ``SIM_SUCCESS_LIFT`` and touched by >=
+        ``SIM_SUCCESS_MIN_FINGERS`` fingers at the end of the hold.
     lift_height : float
         How far the object rose (m) between the end of closing and the end of the hold.
     contacts : dict of str to float
@@ -83,6 +83,16 @@ class Attempt:
     closed : ClosedHand or None
         The wrist pose and finger joints measured once the hand closed (``"closed"`` in
         :meth:`to_dict`).
+    success_b : bool
+        Criterion B (tried once A passed): the object moved less than
+        ``SIM_DISTURBANCE_MAX_MOVE`` in the hand under its weight along each of +x, -x,
+        +y, -y, +z, -z.
+    failure : str or None
+        The failing phase (:data:`synthesis.sim.attempt.FAILURES`; criterion B's names
+        its direction, ``"failed the disturbance along -z"``); None when A and B passed.
+    disturbance : dict of str to float or None
+        Criterion B's pushes: direction -> largest displacement in the hand (m); None when
+        A failed (B was not tried).
     conditions : dict or None
         What was simulated and how it was judged: the object, its mass (kg, over all its
         links) and where it and the inertia come from, the friction coefficients
@@ -108,6 +118,9 @@ class Attempt:
     lift_contacts: dict[str, float] | None = None
     spec: GraspSpec | None = field(default=None, repr=False, compare=False)
     closed: ClosedHand | None = field(default=None, repr=False, compare=False)
+    success_b: bool = False
+    failure: str | None = None
+    disturbance: dict[str, float] | None = None
     conditions: dict[str, Any] | None = field(default=None, repr=False, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
@@ -119,9 +132,11 @@ class Attempt:
         for k in ("lift_height", "grip_strength", "slip", "wall_time", "sim_time"):
             d[k] = round(float(d[k]), 5)
         d["contacts"] = {f: round(float(v), 4) for f, v in self.contacts.items()}
-        for k in ("features", "lift_contacts"):
+        for k in ("features", "lift_contacts", "failure", "disturbance"):
             if d[k] is None:
                 del d[k]
+        if self.disturbance is not None:
+            d["disturbance"] = {k: round(float(v), 5) for k, v in self.disturbance.items()}
         if self.lift_contacts is not None:
             d["lift_contacts"] = {f: round(float(v), 4) for f, v in self.lift_contacts.items()}
         if self.spec is not None:
@@ -167,6 +182,7 @@ def result_json(attempts: Sequence[Attempt], *, task: str | None = None,
         "grasps": grasps_file,
         "hand": hand,
         "success": any(a.success for a in attempts),
+        "success_b": any(a.success_b for a in attempts),
         "attempts": [a.to_dict() for a in attempts],
     }
     for key, value in (("grasps_sha256", grasps_sha256), ("object_sha256", object_sha256),

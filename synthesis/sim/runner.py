@@ -16,7 +16,7 @@ from numpy.typing import ArrayLike
 
 from graspkb.kb import constants as C
 from graspkb.synthesis.hand import HandModel
-from graspkb.synthesis.sim.controller import run_attempt
+from graspkb.synthesis.sim.attempt import run_attempt
 from graspkb.synthesis.sim.objects import SimObject, load_object, part_centres
 from graspkb.synthesis.sim.recorder import Recorder
 from graspkb.synthesis.sim.result import Attempt
@@ -67,6 +67,7 @@ def execute(
     record: str | Path | Recorder | None = None,
     gui: bool = False,
     stop_on_success: bool = True,
+    criterion: str = "A",
 ) -> list[Attempt]:
     """Try ranked grasps on an object in pybullet until one lifts it.
 
@@ -103,6 +104,9 @@ def execute(
         Open the pybullet window (falls back to headless with a warning without display).
     stop_on_success : bool
         Stop at the first success (default); False runs every grasp (benchmarks).
+    criterion : {"A", "B"}
+        Which success stops: criterion A (lift and hold) or B (A, then held against its
+        weight along the six axes). Every attempt is judged under both.
 
     Returns
     -------
@@ -112,7 +116,8 @@ def execute(
     Raises
     ------
     ValueError
-        No grasps, ``attempts`` < 1, a negative ``noise``, a malformed grasp, a grasp
+        No grasps, ``attempts`` < 1, a negative ``noise``, an unknown ``criterion``, a
+        malformed grasp, a grasp
         that is not of this object, or an object that cannot be built.
     """
     specs = [GraspSpec.from_any(g, i + 1) for i, g in enumerate(grasps)]
@@ -122,6 +127,8 @@ def execute(
         specs = specs[: int(attempts)]
     if not specs:
         raise ValueError("no grasps to execute; run `graspkb query` first or pass --task")
+    if criterion not in ("A", "B"):
+        raise ValueError(f"criterion must be 'A' or 'B', got {criterion!r}")
     if noise < 0 or not np.isfinite(noise):
         raise ValueError(f"noise must be a standard deviation >= 0 in metres, got {noise}")
     hand_model = HandModel(hand)
@@ -146,7 +153,7 @@ def execute(
         for spec in specs:
             attempt, step = run_attempt(sim, spec, sim_obj, frame, rng, noise, recorder, step)
             results.append(attempt)
-            if attempt.success and stop_on_success:
+            if stop_on_success and (attempt.success_b if criterion == "B" else attempt.success):
                 break
     finally:
         sim.close()

@@ -124,6 +124,8 @@ def test_grasp_far_from_the_object_fails_and_the_next_is_tried(box):
     attempts = execute([far, {**_top_grasp(), "rank": 2}], box, world_T_body=_standing())
     assert [a.success for a in attempts] == [False, True]
     assert attempts[0].reason.startswith("no finger reached")
+    assert attempts[0].failure == "no finger reached the object"
+    assert attempts[0].disturbance is None and not attempts[0].success_b
     assert attempts[0].lift_height == 0.0
     doc = result_json(attempts, task="pick_lift")
     assert doc["graspkb"] == "execution-result" and doc["success"]
@@ -570,3 +572,72 @@ def test_a_malformed_stored_model_is_one_line(obj, message):
         model_from_grasp_list({"object": obj, "world_T_object": _standing().tolist()})
     assert str(exc.value).startswith(message)
     assert model_from_grasp_list({"object": None, "world_T_object": _standing()}) is None
+
+
+# ----------------------------------------------------------------------------- criterion B
+
+
+def test_criterion_b_pushes_the_held_box_along_the_six_axes(box):
+    # g3 on the 0.2 kg box passes A, then holds against 0.2 * 9.81 = 1.96 N along each axis
+    (a,) = execute([_top_grasp("g3")], box, world_T_body=_standing())
+    assert a.success and a.success_b and a.failure is None, a.reason
+    assert list(a.disturbance) == ["+x", "-x", "+y", "-y", "+z", "-z"]
+    assert max(a.disturbance.values()) < C.SIM_DISTURBANCE_MAX_MOVE
+    assert "held against 1.96 N along +-x, +-y, +-z" in a.reason
+    doc = json.loads(json.dumps(result_json([a])))
+    assert doc["success_b"] is True and len(doc["attempts"][0]["disturbance"]) == 6
+    sim = doc["simulation"]
+    assert sim["criterion_b"] == {"force": pytest.approx(0.2 * 9.81), "force_per_weight": 1.0,
+                                  "directions": ["+x", "-x", "+y", "-y", "+z", "-z"],
+                                  "time_each": 1.0, "max_move": 0.02}
+    assert sim["criterion_a"] == {"lift": 0.1, "lift_time": 0.5, "hold_time": 2.0,
+                                  "min_rise": 0.05, "min_fingers": 2}
+
+
+def test_a_grasp_that_passes_a_can_fail_b_and_says_along_which_axis(box):
+    # the tripod lifts the box (A) but lets it slide 3 cm under its weight along +y
+    (a,) = execute([_top_grasp("g14")], box, world_T_body=_standing())
+    assert a.success and not a.success_b
+    assert a.failure == "failed the disturbance along +y"
+    assert list(a.disturbance) == ["+x", "-x", "+y"]  # the pushes stop at the first failure
+    assert a.disturbance["+y"] >= C.SIM_DISTURBANCE_MAX_MOVE
+    assert "failed the disturbance along +y: moved 0.0" in a.reason
+
+
+def test_execute_can_stop_at_the_first_success_under_b(box):
+    attempts = execute([_top_grasp("g14"), {**_top_grasp("g3"), "rank": 2}], box,
+                       world_T_body=_standing(), criterion="B")
+    assert [(a.success, a.success_b) for a in attempts] == [(True, False), (True, True)]
+    with pytest.raises(ValueError, match="criterion must be 'A' or 'B', got 'C'"):
+        execute([_top_grasp()], box, criterion="C")
+
+
+def test_failure_reasons_name_the_phase():
+    from graspkb.synthesis.sim.attempt import FAILURES, approach_failure, criterion_a
+
+    still = np.eye(4)
+    pushed = np.eye(4)
+    pushed[0, 3] = 0.023  # 2.3 cm aside
+    tipped = np.eye(4)
+    tipped[:3, :3] = [[1, 0, 0], [0, 0.5, -0.866025], [0, 0.866025, 0.5]]  # 60 deg about x
+    assert approach_failure(still, still) is None
+    assert approach_failure(still, pushed) == "pushed during the approach: moved 0.023 m"
+    assert approach_failure(still, tipped) == \
+        "tipped over during the approach: tilted 60 deg (moved 0.000 m)"
+    two = dict.fromkeys(("thumb", "index"), 2.0) | dict.fromkeys(("middle", "ring", "little"), 0.0)
+    one = {**two, "index": 0.0}
+    assert criterion_a(0.09, 0.095, two, None) == (True, "lifted 0.090 m, held by thumb, index",
+                                                   None)
+    # had not risen 5 cm when the lift ended: the lift
+    assert criterion_a(0.002, 0.01, two, None)[2] == "slipped during the lift"
+    # up 9.5 cm when the hold began, then down: the hold
+    ok, reason, failure = criterion_a(0.004, 0.095, two, None)
+    assert (ok, failure) == (False, "dropped during the hold")
+    assert reason == "dropped during the hold: 0.095 m up when the hold began, rose 0.004 m " \
+                     "of 0.10 m"
+    assert criterion_a(0.09, 0.095, one, None)[2] == "dropped during the hold"  # one finger
+    # the approach pushed it: that is the cause named
+    assert criterion_a(0.002, 0.0, two, "pushed during the approach: moved 0.023 m")[2] == \
+        "pushed during the approach"
+    assert set(FAILURES) >= {"no finger reached the object", "slipped during the lift",
+                             "dropped during the hold", "failed the disturbance"}
