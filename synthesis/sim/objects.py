@@ -267,9 +267,15 @@ def _file_object(path: Path, T: NDArray | None) -> SimObject:
     if path.is_dir():
         raise ValueError(f"{path} is a directory, not an object file")
     suffix = path.suffix.lower()
-    if suffix == ".urdf":
+    if suffix == ".urdf":  # its inertia from its collision geometry, not the file's
+        from graspkb.synthesis.sim.inertia import urdf_with_mesh_inertia
+
+        rewritten, notes = urdf_with_mesh_inertia(path)
         return SimObject(path.stem, np.eye(4) if T is None else T,
-                         np.eye(4) if T is None else T, urdf=path.resolve())
+                         np.eye(4) if T is None else T, urdf=rewritten,
+                         mass_source="; ".join(["the URDF", *notes]),
+                         inertia_source="trimesh, the URDF's collision geometry at a uniform "
+                                        "density (the file's inertia is not used)")
     if suffix in MESH_SUFFIXES and has_faces(path):
         return _mesh_object(path, T)
     from graspkb.decomposition import load_cloud

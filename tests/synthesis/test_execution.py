@@ -133,7 +133,7 @@ def test_grasp_far_from_the_object_fails_and_the_next_is_tried(box):
     # what was simulated: the URDF's 0.2 kg, its inertia, the friction coefficients
     sim = doc["simulation"]
     assert sim["simulated_object"] == "URDF" and sim["mass"] == pytest.approx(0.2)
-    assert sim["inertia_from"] == "the URDF"
+    assert sim["inertia_from"].startswith("trimesh, the URDF's collision geometry")
     assert sim["friction"] == {"object": 0.8, "hand": 1.0, "table": 0.5, "spinning": 0.002,
                                "rolling": 0.0001}
 
@@ -641,3 +641,22 @@ def test_failure_reasons_name_the_phase():
         "pushed during the approach"
     assert set(FAILURES) >= {"no finger reached the object", "slipped during the lift",
                              "dropped during the hold", "failed the disturbance"}
+
+
+def test_a_urdfs_placeholder_inertia_is_replaced_by_its_geometrys(tmp_path):
+    # The YCB packaging gives every object ixx = iyy = izz = 1e-3 kg m^2; the box's own
+    # (0.2 kg, 4.5 x 4.5 x 12 cm) is m/12 (b^2 + c^2): 2.7e-4 about x and y, 6.8e-5 about z
+    from graspkb.synthesis.sim.objects import load_object
+
+    text = _box_urdf(tmp_path / "box.urdf").read_text()
+    text = text.split("<inertia ")[0] + '<inertia ixx="1e-3" ixy="0" ixz="0" iyy="1e-3" ' \
+        'iyz="0" izz="1e-3"/>' + text.split("<inertia ")[1].split("/>", 1)[1]
+    (tmp_path / "box.urdf").write_text(text)
+    m, (x, y, z) = 0.2, BOX
+    expected = np.sort([m / 12 * (y * y + z * z), m / 12 * (x * x + z * z),
+                        m / 12 * (x * x + y * y)])
+    obj = load_object(tmp_path / "box.urdf")
+    mass, inertia, _ = _simulated(obj)
+    assert mass == pytest.approx(0.2)
+    assert inertia == pytest.approx(expected, rel=1e-6)
+    assert obj.physics()["inertia_from"].startswith("trimesh, the URDF's collision geometry")
