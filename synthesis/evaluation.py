@@ -20,10 +20,12 @@ tried until one passes B.
 from __future__ import annotations
 
 import logging
+import os
 import time
 import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -187,8 +189,12 @@ def evaluate(
 
     Parameters
     ----------
-    objects : "all" or sequence of str
-        Object kinds (``datasets.OBJECTS``).
+    objects : "all", sequence of str, or a folder
+        Object kinds (``datasets.OBJECTS``), or a folder (a path, alone or as the one
+        entry of the sequence) with one subfolder per object holding a ``model.urdf`` or
+        a mesh (the YCB packaging; :mod:`synthesis.object_folder`): each instance rests
+        in an orientation found by dropping it, with a random yaw, seen with the sensor's
+        Kinect noise. Their names are not in the rank pool: never practised.
     instances : int
         Seeded instances per kind (shape, yaw on the table, camera azimuth).
     kb : KnowledgeBase, path or None
@@ -216,7 +222,25 @@ def evaluate(
     from graspkb.kb import KnowledgeBase
     from graspkb.kb.vocabulary import check_hand, check_task
 
-    names = object_names(objects)
+    folder = _object_folder(objects)
+    if folder is not None:  # the objects of a folder, each placed as it rests
+        from graspkb.synthesis.object_folder import (
+            folder_scene,
+            read_object_folder,
+            resting_poses,
+        )
+
+        found = {o.name: o for o in read_object_folder(folder)}
+        rests = {n: resting_poses(o, seed=seed) for n, o in found.items()}
+        names = list(found)
+
+        def make_scene(name: str, i: int) -> Scene:
+            return folder_scene(found[name], rests[name], i, seed)
+    else:
+        names = object_names(objects)
+
+        def make_scene(name: str, i: int) -> Scene:
+            return scene(name, i, seed)
     if not names:  # no trial: every figure would be NaN
         raise ValueError("objects names no object; give 'all' or bundled names "
                          "(datasets.OBJECTS)")
@@ -239,7 +263,7 @@ def evaluate(
         for name in names:
             pool_kb = _pool_view(store, rank_pool, name) if needs_kb else None
             for i in range(int(instances)):
-                row = _trial(scene(name, i, seed), i, pool_kb, needs_kb, task=task,
+                row = _trial(make_scene(name, i), i, pool_kb, needs_kb, task=task,
                              hand=hand, top_k=top_k, methods=methods)
                 log.info("%s #%d: %s", name, i, {m: row[m]["success_at_1"] for m in methods})
                 trials.append(row)
@@ -254,6 +278,18 @@ def evaluate(
             "methods": list(methods), "overall": overall, "per_object": per_object,
             "trials": trials, "wall_time": time.perf_counter() - t0,
             "simulation": next((t["simulation"] for t in trials if "simulation" in t), None)}
+
+
+def _object_folder(objects: Any) -> Path | None:
+    """The folder ``objects`` names (a path, or a sequence of that one path), else None."""
+    if isinstance(objects, (str, os.PathLike)) and objects != "all":
+        entry = objects
+    elif isinstance(objects, Sequence) and not isinstance(objects, str) and len(objects) == 1:
+        entry = objects[0]
+    else:
+        return None
+    path = Path(entry)
+    return path if path.is_dir() else None
 
 
 def _trial(sc: Scene, index: int, kb: Any, needs_kb: bool, *, task: str | None, hand: str,
@@ -310,26 +346,31 @@ def describe_conditions(sim: dict[str, Any] | None) -> list[str]:
 def format_report(report: dict[str, Any]) -> str:
     """A plain-text table of :func:`evaluate`'s figures, per object and overall: success@1
     and within the top k under criteria A and B, mean attempts (A) per method, each
-    object's simulated mass, and the conditions (:func:`describe_conditions`)."""
+    object's simulated mass (kg) and mean number of feasible candidates, and the
+    conditions (:func:`describe_conditions`)."""
     methods = report["methods"]
-    head = f"{'object':<14} {'kg':>5}" + "".join(
+    head = f"{'object':<16} {'kg':>5} {'cand':>5}" + "".join(
         f" {m + ' A@1':>16} {'top5':>5} {'B@1':>5} {'top5':>5} {'att':>5}" for m in methods)
     lines = [f"task {report['task']}, {report['instances']} instance(s) per object, "
              f"{report.get('hand', 'right')} hand",
              *describe_conditions(report.get("simulation")), head]
     masses: dict[str, list[float]] = {}
+    candidates: dict[str, list[int]] = {}
     for t in report["trials"]:
+        candidates.setdefault(t["object"], []).append(t["candidates"])
         if t.get("simulation"):
             masses.setdefault(t["object"], []).append(t["simulation"]["mass"])
 
     def row(label: str, figures: dict[str, dict[str, float]]) -> str:
         kg = f"{np.mean(masses[label]):>5.2f}" if label in masses else f"{'':>5}"
+        got = candidates.get(label, [c for v in candidates.values() for c in v])
+        kg += f" {np.mean(got):>5.0f}" if got else f" {'':>5}"
         cells = "".join(
             f" {figures[m]['success_at_1']:>16.0%} {figures[m]['success_top5']:>5.0%}"
             f" {figures[m].get('b_success_at_1', float('nan')):>5.0%}"
             f" {figures[m].get('b_success_top5', float('nan')):>5.0%}"
             f" {figures[m]['mean_attempts']:>5.2f}" for m in methods)
-        return f"{label:<14} {kg}{cells}"
+        return f"{label:<16} {kg}{cells}"
 
     for name, figures in report["per_object"].items():
         lines.append(row(name, figures))
