@@ -10,10 +10,13 @@ criterion A (lift and hold) and B (A, then held against its weight along the six
 with the random-feasible and side-power baselines and the number of feasible candidates.
 None of these objects is in the rank pool's practice: every figure is of unseen objects.
 
+With ``--bundled`` the 16 bundled objects follow under the same protocol (their figures
+use the practised rank pool, whose practice instances stood upright).
+
 Usage::
 
     .venv/bin/python benchmarks/ycb.py [--folder ../shared/data/ycb] [--instances 3]
-        [--seed 0] [--json out.json]
+        [--seed 0] [--json out.json] [--bundled]
 """
 
 from __future__ import annotations
@@ -41,6 +44,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--instances", type=int, default=3)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", help="also write the full report here")
+    parser.add_argument("--bundled", action="store_true",
+                        help="also the 16 bundled objects under the same protocol (resting "
+                             "as they fall, Kinect noise; their rank-pool practice counts)")
     args = parser.parse_args(argv)
     if not Path(args.folder).is_dir():
         print(f"ycb: skipped ({args.folder} is not a folder; pass --folder)")
@@ -55,6 +61,13 @@ def main(argv: list[str] | None = None) -> int:
               f"B: @1 {g['b_success_at_1']:6.1%}  top-5 {g['b_success_top5']:6.1%}")
     if args.json:
         Path(args.json).write_text(json.dumps(report, indent=1))
+    if args.bundled:
+        t0 = time.perf_counter()
+        bundled = evaluate("all", instances=args.instances, seed=args.seed,
+                           placement="dropped")
+        print("\nbundled objects, the same protocol")
+        print(format_report(bundled))
+        print(f"({time.perf_counter() - t0:.0f} s)")
     return 0
 
 

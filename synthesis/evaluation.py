@@ -23,8 +23,7 @@ import logging
 import os
 import time
 import zlib
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from graspkb.kb import constants as C
+from graspkb.synthesis.object_folder import Scene
 
 __all__ = ["METHODS", "RANK_POOL_MODES", "Scene", "describe_conditions", "evaluate",
            "format_report", "power_side_grasp", "scene"]
@@ -40,6 +40,7 @@ log = logging.getLogger(__name__)
 
 METHODS = ("graspkb", "random", "power_side")
 RANK_POOL_MODES = ("all", "other-objects", "none")
+PLACEMENTS = ("upright", "dropped")
 
 
 def _rz(angle: float) -> NDArray[np.float64]:
@@ -77,18 +78,6 @@ def power_side_grasp(model: Any, hand: str = "right") -> dict[str, Any]:
     return {"rank": 1, "grasp": "g3", "approach": "side", "part": "whole",
             "primitive": None, "object_T_grasp": T, "object_T_pregrasp": pre,
             "aperture": 2.0 * depth, "depth": depth}
-
-
-@dataclass(frozen=True)
-class Scene:
-    """One seeded instance of a bundled object on the table, as the sensor sees it."""
-
-    name: str
-    obj: Any                       # datasets.EverydayObject
-    world_T_body: NDArray[np.float64]
-    points: NDArray[np.float64]    # (n, 3) partial cloud, world frame (m)
-    seed: int                      # the instance's seed (shape, sensor noise, execution)
-    rng: np.random.Generator       # the instance's generator, after the scene's draws
 
 
 def scene(name: str, index: int, seed: int = 0) -> Scene:
@@ -184,6 +173,7 @@ def evaluate(
     hand: str = "right",
     methods: Sequence[str] = METHODS,
     rank_pool: str = "all",
+    placement: str = "upright",
 ) -> dict[str, Any]:
     """Success rates of query-then-execute on the bundled objects, with two baselines.
 
@@ -212,35 +202,23 @@ def evaluate(
         Which of the KB's executed trials the rank pool uses: all, those of the other
         object kinds only (how the pool generalises to an object it never practised on),
         or none (the knowledge base's posteriors alone).
+    placement : {"upright", "dropped"}
+        Bundled objects standing as designed, seen without noise (:func:`scene`), or
+        under a folder's protocol: resting as they fall, seen with Kinect noise
+        (:func:`synthesis.object_folder.bundled_scene`). A folder is always "dropped".
 
     Returns
     -------
     dict
         ``overall`` and ``per_object`` figures per method and the ``trials`` rows.
     """
-    from graspkb.datasets.objects import object_names
     from graspkb.kb import KnowledgeBase
     from graspkb.kb.vocabulary import check_hand, check_task
 
-    folder = _object_folder(objects)
-    if folder is not None:  # the objects of a folder, each placed as it rests
-        from graspkb.synthesis.object_folder import (
-            folder_scene,
-            read_object_folder,
-            resting_poses,
-        )
-
-        found = {o.name: o for o in read_object_folder(folder)}
-        rests = {n: resting_poses(o, seed=seed) for n, o in found.items()}
-        names = list(found)
-
-        def make_scene(name: str, i: int) -> Scene:
-            return folder_scene(found[name], rests[name], i, seed)
-    else:
-        names = object_names(objects)
-
-        def make_scene(name: str, i: int) -> Scene:
-            return scene(name, i, seed)
+    if placement not in PLACEMENTS:
+        raise ValueError(f"placement must be one of {', '.join(PLACEMENTS)}, got "
+                         f"{placement!r}")
+    names, make_scene = _scenes(objects, placement, seed)
     if not names:  # no trial: every figure would be NaN
         raise ValueError("objects names no object; give 'all' or bundled names "
                          "(datasets.OBJECTS)")
@@ -275,9 +253,26 @@ def evaluate(
                   for n in names}
     return {"task": task, "instances": int(instances), "seed": seed, "top_k": top_k,
             "hand": hand, "rank_pool": rank_pool,
+            "placement": "dropped" if _object_folder(objects) else placement,
             "methods": list(methods), "overall": overall, "per_object": per_object,
             "trials": trials, "wall_time": time.perf_counter() - t0,
             "simulation": next((t["simulation"] for t in trials if "simulation" in t), None)}
+
+
+def _scenes(objects: Any, placement: str, seed: int
+            ) -> tuple[list[str], Callable[[str, int], Scene]]:
+    """The object names and ``make_scene(name, i)`` of an evaluation."""
+    from graspkb.datasets.objects import object_names
+    from graspkb.synthesis import object_folder as of
+
+    folder = _object_folder(objects)
+    if folder is not None:  # the objects of a folder, each placed as it rests
+        found = {o.name: o for o in of.read_object_folder(folder)}
+        rests = {n: of.resting_poses(o, seed=seed) for n, o in found.items()}
+        return list(found), lambda name, i: of.folder_scene(found[name], rests[name], i, seed)
+    if placement == "dropped":
+        return object_names(objects), lambda name, i: of.bundled_scene(name, i, seed)
+    return object_names(objects), lambda name, i: scene(name, i, seed)
 
 
 def _object_folder(objects: Any) -> Path | None:

@@ -23,11 +23,25 @@ from numpy.typing import NDArray
 from graspkb.kb import constants as C
 from graspkb.kb.rotations import matrix_from_euler_zyx
 
-__all__ = ["FolderObject", "folder_scene", "read_object_folder", "resting_poses"]
+__all__ = ["FolderObject", "Scene", "bundled_scene", "folder_scene", "read_object_folder",
+           "resting_poses"]
 
 DROP_HEIGHT = 0.3  # m above the table
 DROP_STEPS = 720  # 3 s at SIM_TIME_STEP: every object of the YCB set is at rest by then
 SAME_REST = np.radians(10.0)  # resting orientations whose up axes differ less are one
+
+
+@dataclass(frozen=True)
+class Scene:
+    """One seeded instance of an object on the table, as the sensor sees it (the unit of
+    :func:`synthesis.evaluation.evaluate`)."""
+
+    name: str
+    obj: Any                       # what load_object builds: EverydayObject, URDF or mesh
+    world_T_body: NDArray[np.float64]
+    points: NDArray[np.float64]    # (n, 3) partial cloud, world frame (m)
+    seed: int                      # the instance's seed (shape, sensor noise, execution)
+    rng: np.random.Generator       # the instance's generator, after the scene's draws
 
 
 @dataclass(frozen=True, eq=False)
@@ -38,14 +52,15 @@ class FolderObject:
     ----------
     name : str
         Its subfolder's name.
-    path : Path
-        The URDF or mesh that is simulated.
+    source : Path or EverydayObject
+        What is simulated (:func:`~synthesis.sim.objects.load_object` builds it): the
+        URDF or mesh file, or a bundled object placed under the same protocol.
     mesh : trimesh.Trimesh
         Its visible surface in the body frame (m), for the virtual sensor.
     """
 
     name: str
-    path: Path
+    source: Any
     mesh: Any
 
 
@@ -124,7 +139,7 @@ def resting_poses(obj: FolderObject, drops: int = 12, seed: int = 0
     from graspkb.synthesis.sim.objects import load_object
     from graspkb.synthesis.sim.scene import bullet_pose, connect, read_pose
 
-    body = load_object(obj.path)
+    body = load_object(obj.source)
     bullet = connect()
     rests: list[list[Any]] = []
     try:
@@ -166,11 +181,10 @@ def folder_scene(obj: FolderObject, rests: list[tuple[NDArray[np.float64], int]]
 
     Returns
     -------
-    graspkb.synthesis.evaluation.Scene
-        ``obj`` is the simulated file; the body rests on the table at ``world_T_body``.
+    Scene
+        ``obj`` is the simulated source; the body rests on the table at ``world_T_body``.
     """
     from graspkb.datasets import render_cloud
-    from graspkb.synthesis.evaluation import Scene
 
     rng = np.random.default_rng([seed, zlib.crc32(obj.name.encode()), index])
     inst_seed = int(rng.integers(0, 2**31 - 1))
@@ -189,4 +203,18 @@ def folder_scene(obj: FolderObject, rests: list[tuple[NDArray[np.float64], int]]
         C.SENSOR_DEFAULT_OFFSET)
     points, _ = render_cloud(obj.mesh, camera, world_T_object=world_T_body, noise="kinect",
                              seed=inst_seed)
-    return Scene(obj.name, obj.path, world_T_body, points, inst_seed, rng)
+    return Scene(obj.name, obj.source, world_T_body, points, inst_seed, rng)
+
+
+def bundled_scene(name: str, index: int, seed: int = 0) -> Any:
+    """Instance ``index`` of a bundled object kind under the folders' protocol: its shape
+    seeded as :func:`synthesis.evaluation.scene` seeds it, resting as it falls
+    (:func:`resting_poses`, per instance), a yaw, and the Kinect-noise partial view
+    (:func:`folder_scene`)."""
+    from graspkb import datasets
+
+    rng = np.random.default_rng([seed, zlib.crc32(name.encode()), index])
+    inst_seed = int(rng.integers(0, 2**31 - 1))  # folder_scene draws the same seed first
+    everyday = datasets.make_object(name, seed=inst_seed)
+    obj = FolderObject(name, everyday, everyday.mesh)
+    return folder_scene(obj, resting_poses(obj, seed=inst_seed), index, seed)

@@ -66,3 +66,5 @@ def test_evaluate_validates_its_inputs():
         evaluate(["can"], rank_pool="mine")
     with pytest.raises(ValueError, match="hand must be 'right' or 'left', got 'middle'"):
         evaluate(["can"], hand="middle")
+    with pytest.raises(ValueError, match="placement must be one of upright, dropped, got 'up'"):
+        evaluate(["can"], placement="up")

@@ -29,7 +29,7 @@ def folder(tmp_path_factory):
 
 def test_a_folder_holds_urdfs_and_meshes(folder, tmp_path):
     objects = read_object_folder(folder)
-    assert [(o.name, o.path.name) for o in objects] == [("brick", "model.urdf"),
+    assert [(o.name, o.source.name) for o in objects] == [("brick", "model.urdf"),
                                                         ("cube", "cube.stl")]
     assert np.allclose(objects[0].mesh.extents, [0.04, 0.06, 0.10])
     with pytest.raises(ValueError, match="holds no object subfolder"):
@@ -61,3 +61,13 @@ def test_evaluate_takes_a_folder_of_objects(folder):
     assert brick["simulation"]["simulated_object"] == "URDF"
     assert cube["simulation"]["simulated_object"] == "mesh (V-HACD convex decomposition)"
     assert "brick" in format_report(report)
+
+
+def test_a_bundled_object_under_the_folders_protocol_rests_as_it_fell():
+    from graspkb.synthesis.object_folder import bundled_scene
+
+    sc = bundled_scene("can", 0)
+    mesh = sc.obj.mesh  # the instance's own shape (EverydayObject), placed as it rests
+    low = (np.asarray(mesh.vertices) @ sc.world_T_body[:3, :3].T + sc.world_T_body[:3, 3])
+    assert low[:, 2].min() == pytest.approx(0.0, abs=1e-9)
+    assert sc.seed == bundled_scene("can", 0).seed and len(sc.points) > 100
