@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import logging
 import os
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,14 +23,21 @@ from graspkb.kb.rotations import transform_from_pq
 from graspkb.kb.vocabulary import FINGERS
 from graspkb.synthesis.hand import HandModel
 
-if TYPE_CHECKING:
-    from graspkb.synthesis.sim.objects import SimObject
-
-__all__ = ["Simulation", "bullet_pose", "connect", "display_available", "read_pose"]
+__all__ = ["Buildable", "Simulation", "bullet_pose", "connect", "display_available",
+           "read_pose"]
 
 log = logging.getLogger(__name__)
 
 SETTLE_STEPS = 24  # steps the object settles on the table before the hand appears
+
+
+class Buildable(Protocol):
+    """What :meth:`Simulation.reset` builds: :class:`~synthesis.sim.objects.SimObject`
+    (named here by its one method, so that the scene does not import the objects)."""
+
+    def create(self, bullet: Any) -> int:
+        """Create the body in a client; returns its unique id."""
+        ...
 
 
 def display_available(gui: bool) -> bool:
@@ -133,7 +140,7 @@ class Simulation:
         if self.bullet.isConnected():
             self.bullet.disconnect()
 
-    def reset(self, obj: SimObject) -> None:
+    def reset(self, obj: Buildable) -> None:
         """Empty world: gravity, the table plane (z = 0), the object settled on it."""
         b = self.bullet
         b.resetSimulation()
