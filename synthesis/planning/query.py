@@ -34,6 +34,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from graspkb.kb import constants as C
 from graspkb.kb.vocabulary import GRASP_IDS, check_hand, check_task
+from graspkb.synthesis.alignment import align_candidates
 from graspkb.synthesis.formats.grasp_list import GraspCandidate
 from graspkb.synthesis.planning.candidates import (
     Inference,
@@ -257,7 +258,7 @@ def synthesize_query(
     timings["inference"] = t2 - t1
     scene = Scene.build(model, fitted, kb, inference, task, hand, view)  # 4.
     scores = [s for part in fitted for s in score_part(scene, part, fitted)]
-    ranked, discarded = rank(scores, [p.region for p in fitted], hand, top_k)
+    ranked, discarded = rank(scores, [p.region for p in fitted], hand, top_k, model)
     t3 = time.perf_counter()
     timings["poses"] = t3 - t2
     timings["total"] = t3 - t0
@@ -318,7 +319,7 @@ def infer(kb: Any, model: Any, fitted: Sequence[Any], task: str | None) -> Infer
 
 
 def rank(scores: Sequence[PoseScore], regions: Sequence[str], hand: str,
-         top_k: int | None) -> tuple[list[GraspCandidate], LazyList]:
+         top_k: int | None, model: Any = None) -> tuple[list[GraspCandidate], LazyList]:
     """The feasible candidates of every grasp type at every pose, best first.
 
     The ``top_k`` best when given, and the discarded ones (built when asked for).
@@ -335,6 +336,10 @@ def rank(scores: Sequence[PoseScore], regions: Sequence[str], hand: str,
         The fitted parts' regions, in the model's order.
     hand : {"right", "left"}
     top_k : int or None
+    model : ObjectModel, optional
+        The decomposition: given, every candidate's poses are aligned on its part
+        (:func:`graspkb.synthesis.alignment.align_candidates`), so that the listed pose is
+        the one the simulation runs.
 
     Returns
     -------
@@ -357,8 +362,18 @@ def rank(scores: Sequence[PoseScore], regions: Sequence[str], hand: str,
     keep = n_feasible if top_k is None else min(n_feasible, int(top_k))
     ranked = [candidate(scores[si], gi, i)
               for i, (_, si, gi) in enumerate(records[:keep], start=1)]
+
+    def build(r: tuple) -> Any:
+        return candidate(scores[r[1]], r[2], None)
+
+    if model is not None:  # the listed poses are the aligned ones (synthesis.alignment)
+        ranked = align_candidates(ranked, model, hand)
+
+        def build(r: tuple) -> Any:
+            return align_candidates([candidate(scores[r[1]], r[2], None)], model, hand)[0]
+
     # the discarded are built when asked for (--explain, why_empty): most queries never do
-    discarded = LazyList(records[n_feasible:], lambda r: candidate(scores[r[1]], r[2], None))
+    discarded = LazyList(records[n_feasible:], build)
     return ranked, discarded
 
 

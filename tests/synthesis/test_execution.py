@@ -5,7 +5,11 @@ import numpy as np
 import pytest
 
 from graspkb.kb import constants as C
-from graspkb.synthesis.execution import Attempt, GraspSpec, execute, grip_strength, result_json
+from graspkb.synthesis.alignment import align_grasp
+from graspkb.synthesis.sim.controller import grip_strength
+from graspkb.synthesis.sim.result import Attempt, result_json
+from graspkb.synthesis.sim.runner import execute
+from graspkb.synthesis.sim.spec import GraspSpec
 
 BOX = (0.045, 0.045, 0.12)  # m: a narrow box standing on the table
 
@@ -33,14 +37,17 @@ def _standing():
 
 
 def _top_grasp(grasp="g3", offset=(0.0, 0.0, 0.0)):
-    """Palm down on the top face (palm normal -z), fingers along +x, thumb towards +y."""
+    """Palm down on the top face (palm normal -z), fingers along +x, thumb towards +y,
+    aligned on the box centre as the planner aligns its candidates."""
     R = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
     T = np.eye(4)
     T[:3, :3] = R
     T[:3, 3] = np.array([0.0, 0.0, BOX[2] / 2]) - C.HAND_WRIST_TO_PALM * R[:, 2]
-    T[:3, 3] += offset
     pre = T.copy()
     pre[2, 3] += 0.10
+    T, pre, _ = align_grasp("right", grasp, BOX[0], T, pre, _standing(), depth=BOX[2] / 2)
+    T[:3, 3] += offset
+    pre[:3, 3] += offset
     return {"rank": 1, "grasp": grasp, "approach": "top", "part": "whole",
             "object_T_grasp": T, "object_T_pregrasp": pre, "aperture": BOX[0],
             "depth": BOX[2] / 2}
@@ -57,7 +64,8 @@ def test_top_power_grasp_lifts_the_box(box):
 
 
 def test_top_power_grasp_lifts_the_bundled_cereal_box():
-    datasets = pytest.importorskip("datasets")
+    from graspkb import datasets
+
     obj = datasets.make_object("cereal_box")
     w, _, h = (float(e) for e in obj.extents)  # 0.07 m across the fingers, 0.27 m tall
     R = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])  # palm down, fingers +x
@@ -68,11 +76,32 @@ def test_top_power_grasp_lifts_the_bundled_cereal_box():
     pre[2, 3] += 0.10
     world_T_centre = np.eye(4)
     world_T_centre[2, 3] = h / 2  # grasp poses in a frame at the box centre
+    T, pre, _ = align_grasp("right", "g11", w, T, pre, world_T_centre, depth=h / 2)
     grasp = {"grasp": "g11", "approach": "top", "part": "top", "object_T_grasp": T,
              "object_T_pregrasp": pre, "aperture": w, "depth": h / 2}
     (a,) = execute([grasp], obj, world_T_object=world_T_centre)
     assert a.success, a.reason
     assert a.lift_height > C.SIM_SUCCESS_LIFT
+
+
+def test_the_executed_wrist_is_the_listed_one_and_the_result_says_how_the_hand_closed(box):
+    # execute runs the listed poses, no shift of its own: the wrist that closed is the
+    # listed object_T_grasp to 1 mm and 0.5 degrees; the result keeps it and every joint
+    from graspkb.synthesis.hand import HandModel
+
+    grasp = _top_grasp("g14")
+    (a,) = execute([grasp], box, world_T_body=_standing())
+    listed, closed = grasp["object_T_grasp"], a.closed.object_T_wrist
+    assert np.linalg.norm(closed[:3, 3] - listed[:3, 3]) < 0.001
+    cos = (np.trace(listed[:3, :3].T @ closed[:3, :3]) - 1.0) / 2.0
+    assert np.degrees(np.arccos(min(cos, 1.0))) < 0.5
+    entry = json.loads(json.dumps(a.to_dict()))["closed"]
+    assert np.allclose(entry["object_T_wrist"], closed)
+    names = HandModel("right").joint_names
+    assert list(entry["joints"]) == list(names) and len(names) >= 20
+    # a tripod's thumb flexed away from its open pre-shape
+    q_open = dict(zip(names, HandModel("right").pregrasp_posture("g14"), strict=True))
+    assert max(abs(entry["joints"][n] - q_open[n]) for n in names) > 0.1
 
 
 def test_the_lift_waits_for_the_grip_to_converge(box):
@@ -95,10 +124,18 @@ def test_grasp_far_from_the_object_fails_and_the_next_is_tried(box):
     attempts = execute([far, {**_top_grasp(), "rank": 2}], box, world_T_body=_standing())
     assert [a.success for a in attempts] == [False, True]
     assert attempts[0].reason.startswith("no finger reached")
+    assert attempts[0].failure == "no finger reached the object"
+    assert attempts[0].disturbance is None and not attempts[0].success_b
     assert attempts[0].lift_height == 0.0
     doc = result_json(attempts, task="pick_lift")
     assert doc["graspkb"] == "execution-result" and doc["success"]
     json.dumps(doc)
+    # what was simulated: the URDF's 0.2 kg, its inertia, the friction coefficients
+    sim = doc["simulation"]
+    assert sim["simulated_object"] == "URDF" and sim["mass"] == pytest.approx(0.2)
+    assert sim["inertia_from"].startswith("trimesh, the URDF's collision geometry")
+    assert sim["friction"] == {"object": 0.8, "hand": 1.0, "table": 0.5, "spinning": 0.002,
+                               "rolling": 0.0001}
 
 
 def test_results_are_deterministic_for_a_seed(box):
@@ -215,23 +252,82 @@ def test_gui_without_display_falls_back_to_headless(box, monkeypatch, caplog):
     assert "no display" in caplog.text
 
 
-def test_mesh_object_is_decomposed_and_weighed(tmp_path):
+def _simulated(obj):
+    """Dynamics pybullet simulates for a SimObject: total mass (kg), inertia diagonal of
+    the base (kg m^2), the base's lateral friction."""
+    from graspkb.synthesis.sim.scene import connect
+
+    bullet = connect()
+    try:
+        uid = obj.create(bullet)
+        info = bullet.getDynamicsInfo(uid, -1)
+        mass = sum(bullet.getDynamicsInfo(uid, k)[0] for k in range(-1, bullet.getNumJoints(uid)))
+        return mass, np.sort(info[2]), info[1]
+    finally:
+        bullet.disconnect()
+
+
+def test_mesh_object_is_decomposed_and_weighed_and_its_inertia_is_the_meshs(tmp_path):
     import trimesh
 
-    from graspkb.synthesis.execution import load_object
+    from graspkb.synthesis.sim.objects import load_object
 
     mesh = trimesh.creation.box(extents=(0.05, 0.05, 0.10))  # centred at the origin
     mesh.export(tmp_path / "brick.obj")
     obj = load_object(tmp_path / "brick.obj")
     assert obj.convex_parts and obj.urdf is None
-    # 0.05 * 0.05 * 0.10 m^3 at the bulk density
+    # 0.05 * 0.05 * 0.10 m^3 at the bulk density: 0.0625 kg
     assert obj.mass == pytest.approx(2.5e-4 * C.SIM_OBJECT_DENSITY, rel=1e-6)
     # raised onto the table: its lowest point (z = -0.05) ends 1 mm above z = 0
     assert obj.world_T_body[2, 3] == pytest.approx(0.051)
+    # a solid box's inertia, m / 12 (b^2 + c^2): 2.6e-5 about z, 6.5e-5 about x and y,
+    # what pybullet simulates (its own estimate of a mesh shape is a box around it)
+    m = obj.mass
+    box = np.sort([m / 12 * (0.05**2 + 0.10**2)] * 2 + [m / 12 * (2 * 0.05**2)])
+    mass, inertia, friction = _simulated(obj)
+    assert mass == pytest.approx(m, rel=1e-6)
+    assert inertia == pytest.approx(box, rel=1e-4)
+    assert friction == C.SIM_OBJECT_FRICTION
+    physics = obj.physics()
+    assert physics["simulated_object"] == "mesh (V-HACD convex decomposition)"
+    assert physics["mass_from"] == "the mesh's volume (250 cm^3) x 250 kg/m^3"
+    assert physics["friction"]["object"] == C.SIM_OBJECT_FRICTION
+
+
+def test_a_bundled_object_is_simulated_with_its_urdfs_mass_and_inertia():
+    from graspkb import datasets
+    from graspkb.synthesis.sim.objects import load_object
+
+    everyday = datasets.make_object("mug")
+    mass, inertia, _ = _simulated(load_object(everyday))
+    assert mass == pytest.approx(everyday.mass, rel=1e-5)
+    assert inertia == pytest.approx(np.linalg.eigvalsh(everyday.inertia), rel=1e-3)
+
+
+def test_the_controller_weighs_every_link(tmp_path):
+    # a 0.2 kg box with a fixed 0.3 kg block: the set-points are for 0.5 kg
+    from graspkb.synthesis.hand import HandModel
+    from graspkb.synthesis.sim.scene import Simulation
+
+    text = _box_urdf(tmp_path / "two.urdf").read_text().replace("</robot>", (
+        '<link name="block"><inertial><mass value="0.3"/><inertia ixx="1e-4" ixy="0" '
+        'ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial><collision><geometry><box '
+        'size="0.02 0.02 0.02"/></geometry></collision></link><joint name="fix" '
+        'type="fixed"><parent link="box"/><child link="block"/><origin xyz="0 0 0.07"/>'
+        "</joint></robot>"))
+    (tmp_path / "two.urdf").write_text(text)
+    from graspkb.synthesis.sim.objects import load_object
+
+    sim = Simulation(HandModel("right"))
+    try:
+        sim.reset(load_object(tmp_path / "two.urdf", world_T_body=_standing()))
+        assert sim.object_mass() == pytest.approx(0.5)
+    finally:
+        sim.close()
 
 
 def test_cloud_object_is_built_from_superquadrics(rng):
-    from graspkb.synthesis.execution import load_object
+    from graspkb.synthesis.sim.objects import load_object
 
     # points on a 6 x 6 x 12 cm box standing on the table
     u = rng.uniform(-1.0, 1.0, size=(3000, 3))
@@ -242,6 +338,8 @@ def test_cloud_object_is_built_from_superquadrics(rng):
     assert len(obj.convex_parts) >= 1 and obj.part_centres
     lo, hi = C.SIM_OBJECT_MASS_RANGE
     assert lo <= obj.mass <= hi
+    assert obj.physics()["simulated_object"] == "fitted superquadrics"
+    assert obj.inertia is not None and np.all(np.linalg.eigvalsh(obj.inertia) > 0)
     lowest = min(float((v @ obj.world_T_body[:3, :3].T + obj.world_T_body[:3, 3])[:, 2].min())
                  for v in obj.convex_parts)
     assert lowest == pytest.approx(0.001, abs=1e-6)
@@ -261,12 +359,13 @@ def _box_model():
                            input_T_object=_standing())
 
 
-def test_a_grasp_far_from_its_part_is_refused_not_recentred(box):
-    # Without `depth`, execution moves the hand onto the part centre; 100 m is not a shift
-    # of this object's grasp, it is another object's (or frame's) pose.
-    grasp = {k: v for k, v in _top_grasp(offset=(100.0, 0.0, 0.0)).items() if k != "depth"}
+def test_a_grasp_far_from_its_part_is_refused(box):
+    # 100 m from its part is not a grasp of this object, it is another object's (or
+    # frame's) pose: refused before any simulation
+    grasp = _top_grasp(offset=(100.0, 0.0, 0.0))
     with pytest.raises(ValueError, match=r"grasp 1 \(g3\) lies 100 m from the centre of its "
-                                         r"part 'whole', more than the 0.3 m"):
+                                         r"part 'whole', more than 0.3 m: its pose is not of "
+                                         r"this object"):
         execute([grasp], box, model=_box_model())
     pre_far = _top_grasp()
     pre_far["object_T_pregrasp"] = pre_far["object_T_grasp"].copy()
@@ -275,24 +374,49 @@ def test_a_grasp_far_from_its_part_is_refused_not_recentred(box):
         execute([pre_far], box, model=_box_model())
 
 
-def test_the_offset_bound_spares_real_candidates():
-    # The mug of the evaluation (instance 0): every feasible candidate's alignment shift is
-    # at most a third of the bound (0.097 m was the largest over all 16 objects x 3).
+def _mug_candidates():
     from graspkb.decomposition import decompose
-    from graspkb.kb.constants import SIM_MAX_POSE_OFFSET
     from graspkb.synthesis.evaluation import scene
-    from graspkb.synthesis.execution import _alignment_shift, load_object
     from graspkb.synthesis.grasp_list import synthesize
+
+    model = decompose(scene("mug", 0).points, random_state=0)
+    return model, synthesize(model, None, task="pick_lift")
+
+
+def test_the_offset_bound_spares_real_candidates():
+    # The mug of the evaluation (instance 0): every feasible candidate's palm centre lies
+    # within half the bound of its part's centre
+    from graspkb.kb.constants import SIM_MAX_POSE_OFFSET
     from graspkb.synthesis.hand import HandModel
 
-    sc = scene("mug", 0)
-    model = decompose(sc.points, random_state=0)
-    candidates = synthesize(model, None, task="pick_lift")
-    obj = load_object(model)
+    model, candidates = _mug_candidates()
+    centres = {p.region: p.superquadric.translation for p in model.parts if p.superquadric}
+    palm = HandModel("right").palm_centre
+    distances = [np.linalg.norm(c.object_T_grasp[:3, :3] @ palm + c.object_T_grasp[:3, 3]
+                                - centres[c.part]) for c in candidates]
+    assert len(distances) > 20 and max(distances) < SIM_MAX_POSE_OFFSET / 2
+
+
+def test_listed_candidates_hold_their_part_centre_at_the_grasp_types_holding_point():
+    # The planner aligns: the grasp type's holding point (HandModel.grasp_centre) sits on
+    # the part centre across the palm (hand x) and along the fingers (hand z); along the
+    # palm normal (hand y) the hand stops at the part's surface. A raise off the table
+    # (lift) moves both along the world's vertical, which is the mug's z.
+    from graspkb.synthesis.hand import HandModel
+
+    model, candidates = _mug_candidates()
     hand = HandModel("right")
-    shifts = [np.linalg.norm(_alignment_shift(GraspSpec.from_any(c, 1), obj, hand))
-              for c in candidates]
-    assert len(shifts) > 20 and max(shifts) < SIM_MAX_POSE_OFFSET / 3
+    centres = {p.region: p.superquadric.translation for p in model.parts if p.superquadric}
+    checked = 0
+    for c in candidates:
+        holding = hand.grasp_centre(c.grasp, c.aperture)
+        G = c.object_T_grasp
+        centre = centres[c.part] + [0.0, 0.0, c.lift]  # lifted with the hand
+        in_hand = G[:3, :3].T @ (centre - G[:3, 3])
+        if c.lift == 0.0:
+            assert in_hand[[0, 2]] == pytest.approx(holding[[0, 2]], abs=1e-9), c
+            checked += 1
+    assert checked >= 10
 
 
 # ----------------------------------------------------------------------------- result, record
@@ -329,7 +453,7 @@ def test_the_stored_model_reads_back_exactly():
     from scipy.spatial.transform import Rotation
 
     from graspkb.decomposition.superquadric import Superquadric
-    from graspkb.synthesis.execution import model_from_grasp_list, model_to_dict
+    from graspkb.synthesis.sim.result import model_from_grasp_list, model_to_dict
 
     R = Rotation.from_euler("xyz", [0.3, -0.2, 1.1]).as_matrix()
     model = _box_model()
@@ -346,7 +470,7 @@ def test_the_stored_model_reads_back_exactly():
 def test_recorder_writes_a_folder_frames_beside_a_png_or_a_gif(tmp_path):
     from PIL import Image
 
-    from graspkb.synthesis.execution import Recorder
+    from graspkb.synthesis.sim.recorder import Recorder
 
     def written(path):
         rec = Recorder(path)
@@ -372,7 +496,7 @@ def test_recorder_writes_a_folder_frames_beside_a_png_or_a_gif(tmp_path):
 
 def test_check_cloud_matches_refuses_another_cloud(tmp_path):
     from graspkb.decomposition import save_cloud
-    from graspkb.synthesis.execution import check_cloud_matches
+    from graspkb.synthesis.sim.objects import check_cloud_matches
 
     model = _box_model()
     points = model.parts[0].superquadric.sample_surface(500) + [0.0, 0.0, BOX[2] / 2]
@@ -389,7 +513,7 @@ def test_check_cloud_matches_takes_the_hash_and_the_scale(tmp_path):
     import hashlib
 
     from graspkb.decomposition import save_cloud
-    from graspkb.synthesis.execution import check_cloud_matches
+    from graspkb.synthesis.sim.objects import check_cloud_matches
 
     model = _box_model()
     points = model.parts[0].superquadric.sample_surface(500) + [0.0, 0.0, BOX[2] / 2]
@@ -442,9 +566,97 @@ def test_a_malformed_grasp_spec_is_one_line(edit, message):
      "\"object\": part 'whole' has a malformed superquadric ('a2')"),
 ])
 def test_a_malformed_stored_model_is_one_line(obj, message):
-    from graspkb.synthesis.execution import model_from_grasp_list
+    from graspkb.synthesis.sim.result import model_from_grasp_list
 
     with pytest.raises(ValueError) as exc:
         model_from_grasp_list({"object": obj, "world_T_object": _standing().tolist()})
     assert str(exc.value).startswith(message)
     assert model_from_grasp_list({"object": None, "world_T_object": _standing()}) is None
+
+
+# ----------------------------------------------------------------------------- criterion B
+
+
+def test_criterion_b_pushes_the_held_box_along_the_six_axes(box):
+    # g3 on the 0.2 kg box passes A, then holds against 0.2 * 9.81 = 1.96 N along each axis
+    (a,) = execute([_top_grasp("g3")], box, world_T_body=_standing())
+    assert a.success and a.success_b and a.failure is None, a.reason
+    assert list(a.disturbance) == ["+x", "-x", "+y", "-y", "+z", "-z"]
+    assert max(a.disturbance.values()) < C.SIM_DISTURBANCE_MAX_MOVE
+    assert "held against 1.96 N along +-x, +-y, +-z" in a.reason
+    doc = json.loads(json.dumps(result_json([a])))
+    assert doc["success_b"] is True and len(doc["attempts"][0]["disturbance"]) == 6
+    sim = doc["simulation"]
+    assert sim["criterion_b"] == {"force": pytest.approx(0.2 * 9.81), "force_per_weight": 1.0,
+                                  "directions": ["+x", "-x", "+y", "-y", "+z", "-z"],
+                                  "time_each": 1.0, "max_move": 0.02}
+    assert sim["criterion_a"] == {"lift": 0.1, "lift_time": 0.5, "hold_time": 2.0,
+                                  "min_rise": 0.05, "min_fingers": 2}
+
+
+def test_a_grasp_that_passes_a_can_fail_b_and_says_along_which_axis(box):
+    # the tripod lifts the box (A) but lets it slide 3 cm under its weight along +y
+    (a,) = execute([_top_grasp("g14")], box, world_T_body=_standing())
+    assert a.success and not a.success_b
+    assert a.failure == "failed the disturbance along +y"
+    assert list(a.disturbance) == ["+x", "-x", "+y"]  # the pushes stop at the first failure
+    assert a.disturbance["+y"] >= C.SIM_DISTURBANCE_MAX_MOVE
+    assert "failed the disturbance along +y: moved 0.0" in a.reason
+
+
+def test_execute_can_stop_at_the_first_success_under_b(box):
+    attempts = execute([_top_grasp("g14"), {**_top_grasp("g3"), "rank": 2}], box,
+                       world_T_body=_standing(), criterion="B")
+    assert [(a.success, a.success_b) for a in attempts] == [(True, False), (True, True)]
+    with pytest.raises(ValueError, match="criterion must be 'A' or 'B', got 'C'"):
+        execute([_top_grasp()], box, criterion="C")
+
+
+def test_failure_reasons_name_the_phase():
+    from graspkb.synthesis.sim.attempt import FAILURES, approach_failure, criterion_a
+
+    still = np.eye(4)
+    pushed = np.eye(4)
+    pushed[0, 3] = 0.023  # 2.3 cm aside
+    tipped = np.eye(4)
+    tipped[:3, :3] = [[1, 0, 0], [0, 0.5, -0.866025], [0, 0.866025, 0.5]]  # 60 deg about x
+    assert approach_failure(still, still) is None
+    assert approach_failure(still, pushed) == "pushed during the approach: moved 0.023 m"
+    assert approach_failure(still, tipped) == \
+        "tipped over during the approach: tilted 60 deg (moved 0.000 m)"
+    two = dict.fromkeys(("thumb", "index"), 2.0) | dict.fromkeys(("middle", "ring", "little"), 0.0)
+    one = {**two, "index": 0.0}
+    assert criterion_a(0.09, 0.095, two, None) == (True, "lifted 0.090 m, held by thumb, index",
+                                                   None)
+    # had not risen 5 cm when the lift ended: the lift
+    assert criterion_a(0.002, 0.01, two, None)[2] == "slipped during the lift"
+    # up 9.5 cm when the hold began, then down: the hold
+    ok, reason, failure = criterion_a(0.004, 0.095, two, None)
+    assert (ok, failure) == (False, "dropped during the hold")
+    assert reason == "dropped during the hold: 0.095 m up when the hold began, rose 0.004 m " \
+                     "of 0.10 m"
+    assert criterion_a(0.09, 0.095, one, None)[2] == "dropped during the hold"  # one finger
+    # the approach pushed it: that is the cause named
+    assert criterion_a(0.002, 0.0, two, "pushed during the approach: moved 0.023 m")[2] == \
+        "pushed during the approach"
+    assert set(FAILURES) >= {"no finger reached the object", "slipped during the lift",
+                             "dropped during the hold", "failed the disturbance"}
+
+
+def test_a_urdfs_placeholder_inertia_is_replaced_by_its_geometrys(tmp_path):
+    # The YCB packaging gives every object ixx = iyy = izz = 1e-3 kg m^2; the box's own
+    # (0.2 kg, 4.5 x 4.5 x 12 cm) is m/12 (b^2 + c^2): 2.7e-4 about x and y, 6.8e-5 about z
+    from graspkb.synthesis.sim.objects import load_object
+
+    text = _box_urdf(tmp_path / "box.urdf").read_text()
+    text = text.split("<inertia ")[0] + '<inertia ixx="1e-3" ixy="0" ixz="0" iyy="1e-3" ' \
+        'iyz="0" izz="1e-3"/>' + text.split("<inertia ")[1].split("/>", 1)[1]
+    (tmp_path / "box.urdf").write_text(text)
+    m, (x, y, z) = 0.2, BOX
+    expected = np.sort([m / 12 * (y * y + z * z), m / 12 * (x * x + z * z),
+                        m / 12 * (x * x + y * y)])
+    obj = load_object(tmp_path / "box.urdf")
+    mass, inertia, _ = _simulated(obj)
+    assert mass == pytest.approx(0.2)
+    assert inertia == pytest.approx(expected, rel=1e-6)
+    assert obj.physics()["inertia_from"].startswith("trimesh, the URDF's collision geometry")
