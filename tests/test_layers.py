@@ -33,7 +33,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
                               "synthesis.plotting")),
     ("simulation", ("synthesis.sim", "synthesis.execution", "synthesis.replay",
                     "synthesis.plans")),
-    ("experiments", ("synthesis.experiments", "synthesis.evaluation")),
+    ("experiments", ("synthesis.experiments", "synthesis.evaluation", "synthesis.object_folder")),
     ("command line", ("synthesis.cli", "synthesis.commands")),
 )
 
