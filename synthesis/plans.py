@@ -76,10 +76,10 @@ def is_physical(path: Path) -> bool:
     bool
     """
     # (the simulation's names: public as MESH_SUFFIXES / has_faces once synthesis.sim lands)
-    from graspkb.synthesis.execution import _MESH_SUFFIXES, _has_faces
+    from graspkb.synthesis.sim.objects import MESH_SUFFIXES, has_faces
 
     suffix = path.suffix.lower()
-    return suffix == ".urdf" or (suffix in _MESH_SUFFIXES and _has_faces(path))
+    return suffix == ".urdf" or (suffix in MESH_SUFFIXES and has_faces(path))
 
 
 # ----------------------------------------------------------------------------- a grasp list

@@ -131,9 +131,13 @@ def _object_body(p: Any, client: int, model_path: Path | None) -> int | None:
         return None
     import trimesh
 
-    loaded = trimesh.load(model_path)
-    if isinstance(loaded, trimesh.Scene):
-        loaded = loaded.dump(concatenate=True)
+    from graspkb.decomposition.io import MESH_EXTENSIONS
+
+    loaded = None
+    if model_path.suffix.lower() in MESH_EXTENSIONS:  # trimesh reads no .pcd or .npy
+        loaded = trimesh.load(model_path)
+        if isinstance(loaded, trimesh.Scene):
+            loaded = loaded.dump(concatenate=True)
     if isinstance(loaded, trimesh.Trimesh) and len(loaded.faces):
         vertices, faces = np.asarray(loaded.vertices), np.asarray(loaded.faces)
     else:
@@ -180,16 +184,16 @@ class _LogScene:
     def show(self, k: int, q: NDArray, tracker_T_wrist: NDArray, row: Any) -> None:
         """Frame ``k``: the hand at ``tracker_T_wrist`` (4, 4) with joints ``q`` (rad),
         the object at the row's logged pose, captured."""
-        from graspkb.synthesis.execution import _pos_quat
+        from graspkb.synthesis.sim.scene import bullet_pose
 
         p, client = self.p, self.client
-        pos, quat = _pos_quat(tracker_T_wrist)
+        pos, quat = bullet_pose(tracker_T_wrist)
         p.resetBasePositionAndOrientation(self.uid, pos, quat, physicsClientId=client)
         for jid, value in zip(self.joint_ids, q, strict=True):
             p.resetJointState(self.uid, jid, float(value), physicsClientId=client)
         if self.body is not None:
             obj_pose = _pose(*(float(row[f"object_{a}"]) for a in _POSE_COLUMNS))
-            opos, oquat = _pos_quat(obj_pose)
+            opos, oquat = bullet_pose(obj_pose)
             p.resetBasePositionAndOrientation(self.body, opos, oquat, physicsClientId=client)
             self.recorder.target = obj_pose[:3, 3]
         else:
@@ -237,14 +241,18 @@ def replay_log(
     ValueError
         The log has no such trial, or is malformed (from :func:`learning.read_log`).
     """
-    from graspkb.synthesis.execution import Recorder, _connect
+    import pybullet
+
+    from graspkb.synthesis.execution import Recorder
+    from graspkb.synthesis.sim.scene import display_available
 
     path = Path(log_path)
     if not path.exists():
         raise FileNotFoundError(f"log not found: {path}")
     rows = _read_frames(path, trial)
     model = HandModel(hand)
-    p, client = _connect(gui)
+    p = pybullet
+    client = p.connect(p.GUI if display_available(gui) else p.DIRECT)
     recorder = record if isinstance(record, Recorder) else Recorder(record, every=1)
     errors, qs = [], []
     try:
@@ -436,7 +444,8 @@ def _result_hand(doc: dict[str, Any], path: Path, listed: str | None,
 def _recorded_grasps(doc: dict[str, Any], attempts: list[dict[str, Any]], path: Path
                      ) -> tuple[list[Any], Any, Any]:
     """The grasps a result holds: each attempt's poses, its frame and superquadrics."""
-    from graspkb.synthesis.execution import GraspSpec, _check_pose, model_from_grasp_list
+    from graspkb.synthesis.execution import GraspSpec, model_from_grasp_list
+    from graspkb.synthesis.sim.spec import check_pose
 
     if "world_T_object" not in doc:
         raise ValueError(f"{path}: its attempts hold poses but it lacks \"world_T_object\" "
@@ -445,7 +454,7 @@ def _recorded_grasps(doc: dict[str, Any], attempts: list[dict[str, Any]], path: 
         grasps = [GraspSpec.from_any(a, a["rank"]) for a in attempts]
         stored = model_from_grasp_list({"object": doc.get("model"),
                                         "world_T_object": doc["world_T_object"]}, '"model"')
-        world_T_object = _check_pose(doc["world_T_object"], "world_T_object")
+        world_T_object = check_pose(doc["world_T_object"], "world_T_object")
     except ValueError as exc:
         raise ValueError(f"{path}: {exc}") from None
     return grasps, world_T_object, stored
