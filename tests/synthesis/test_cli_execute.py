@@ -11,9 +11,7 @@ import pytest
 
 from graspkb.decomposition import save_cloud
 from graspkb.synthesis.cli import main
-from tests.synthesis.shapes import box, cylinder
-from tests.synthesis.test_execution import _grasp_list, _top_grasp
-from tests.synthesis.test_replay import _standing_box
+from tests.synthesis.shapes import box, cylinder, standing_box_urdf, top_grasp, write_grasp_list
 
 
 def _cloud(path, sq, lift, n=3000):
@@ -215,7 +213,7 @@ def test_task_on_a_mesh_queries_the_sensors_view_and_simulates_the_mesh(tmp_path
 
 
 def test_task_names_what_it_takes(tmp_path, capsys):
-    urdf = _standing_box(tmp_path)
+    urdf = standing_box_urdf(tmp_path)
     assert main(["execute", str(urdf), "--task", "pick_lift"]) == 2
     assert "box.urdf: a URDF needs --grasps" in _error(capsys)
     assert main(["execute", str(tmp_path / "nosuch.ply"), "--task", "pick_lift"]) == 2
@@ -285,8 +283,8 @@ def test_an_output_file_that_is_a_folder_is_refused(queried, tmp_path, capsys):
 
 
 def test_record_without_a_suffix_is_a_folder_of_frames(tmp_path, monkeypatch, capsys):
-    box_urdf = _standing_box(tmp_path)
-    grasps = _grasp_list(tmp_path / "grasps.json", [_top_grasp()])
+    box_urdf = standing_box_urdf(tmp_path)
+    grasps = write_grasp_list(tmp_path / "grasps.json", [top_grasp()])
     monkeypatch.chdir(tmp_path)
     assert main(["execute", str(box_urdf), "--grasps", str(grasps), "--attempts", "1",
                  "--record", "DIR"]) == 0

@@ -10,51 +10,16 @@ from graspkb.synthesis.sim.controller import grip_strength
 from graspkb.synthesis.sim.result import Attempt, result_json
 from graspkb.synthesis.sim.runner import execute
 from graspkb.synthesis.sim.spec import GraspSpec
-
-BOX = (0.045, 0.045, 0.12)  # m: a narrow box standing on the table
-
-
-def _box_urdf(path, size=BOX, mass=0.2):
-    x, y, z = size
-    ixx, iyy, izz = (mass / 12 * (b * b + c * c) for b, c in ((y, z), (x, z), (x, y)))
-    path.write_text(
-        f'<?xml version="1.0"?><robot name="box"><link name="box"><inertial>'
-        f'<mass value="{mass}"/><inertia ixx="{ixx}" ixy="0" ixz="0" iyy="{iyy}" iyz="0" '
-        f'izz="{izz}"/></inertial><collision><geometry><box size="{x} {y} {z}"/></geometry>'
-        f"</collision></link></robot>")
-    return path
+from tests.synthesis.shapes import BOX, box_urdf, standing_pose, top_grasp, write_grasp_list
 
 
 @pytest.fixture(scope="module")
 def box(tmp_path_factory):
-    return _box_urdf(tmp_path_factory.mktemp("box") / "box.urdf")
-
-
-def _standing():
-    T = np.eye(4)
-    T[2, 3] = BOX[2] / 2
-    return T
-
-
-def _top_grasp(grasp="g3", offset=(0.0, 0.0, 0.0)):
-    """Palm down on the top face (palm normal -z), fingers along +x, thumb towards +y,
-    aligned on the box centre as the planner aligns its candidates."""
-    R = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
-    T = np.eye(4)
-    T[:3, :3] = R
-    T[:3, 3] = np.array([0.0, 0.0, BOX[2] / 2]) - C.HAND_WRIST_TO_PALM * R[:, 2]
-    pre = T.copy()
-    pre[2, 3] += 0.10
-    T, pre, _ = align_grasp("right", grasp, BOX[0], T, pre, _standing(), depth=BOX[2] / 2)
-    T[:3, 3] += offset
-    pre[:3, 3] += offset
-    return {"rank": 1, "grasp": grasp, "approach": "top", "part": "whole",
-            "object_T_grasp": T, "object_T_pregrasp": pre, "aperture": BOX[0],
-            "depth": BOX[2] / 2}
+    return box_urdf(tmp_path_factory.mktemp("box") / "box.urdf")
 
 
 def test_top_power_grasp_lifts_the_box(box):
-    attempts = execute([_top_grasp()], box, world_T_body=_standing())
+    attempts = execute([top_grasp()], box, world_T_body=standing_pose())
     (a,) = attempts
     assert isinstance(a, Attempt)
     assert a.success, a.reason
@@ -89,8 +54,8 @@ def test_the_executed_wrist_is_the_listed_one_and_the_result_says_how_the_hand_c
     # listed object_T_grasp to 1 mm and 0.5 degrees; the result keeps it and every joint
     from graspkb.synthesis.hand import HandModel
 
-    grasp = _top_grasp("g14")
-    (a,) = execute([grasp], box, world_T_body=_standing())
+    grasp = top_grasp("g14")
+    (a,) = execute([grasp], box, world_T_body=standing_pose())
     listed, closed = grasp["object_T_grasp"], a.closed.object_T_wrist
     assert np.linalg.norm(closed[:3, 3] - listed[:3, 3]) < 0.001
     cos = (np.trace(listed[:3, :3].T @ closed[:3, :3]) - 1.0) / 2.0
@@ -108,7 +73,7 @@ def test_the_lift_waits_for_the_grip_to_converge(box):
     # A tripod (g14) takes the handover paper's set-points (Eq. 6.1): on the 0.2 kg box,
     # g = 2.5 * 0.2 * 9.81 / 0.8 = 6.13 N for the thumb and g / 2 = 3.07 N for the index
     # and middle. The lift begins only once each presses 90 % of its set-point.
-    (a,) = execute([_top_grasp("g14")], box, world_T_body=_standing())
+    (a,) = execute([top_grasp("g14")], box, world_T_body=standing_pose())
     assert a.success, a.reason
     g = C.GRIP_SAFETY * 0.2 * 9.81 / min(C.SIM_HAND_FRICTION, C.SIM_OBJECT_FRICTION)
     assert g == pytest.approx(6.13, abs=0.01)
@@ -120,8 +85,8 @@ def test_the_lift_waits_for_the_grip_to_converge(box):
 
 
 def test_grasp_far_from_the_object_fails_and_the_next_is_tried(box):
-    far = _top_grasp(offset=(0.0, 0.5, 0.0))
-    attempts = execute([far, {**_top_grasp(), "rank": 2}], box, world_T_body=_standing())
+    far = top_grasp(offset=(0.0, 0.5, 0.0))
+    attempts = execute([far, {**top_grasp(), "rank": 2}], box, world_T_body=standing_pose())
     assert [a.success for a in attempts] == [False, True]
     assert attempts[0].reason.startswith("no finger reached")
     assert attempts[0].failure == "no finger reached the object"
@@ -139,9 +104,9 @@ def test_grasp_far_from_the_object_fails_and_the_next_is_tried(box):
 
 
 def test_results_are_deterministic_for_a_seed(box):
-    kwargs = dict(world_T_body=_standing(), seed=3, noise=0.004)
-    a = execute([_top_grasp("g11")], box, **kwargs)[0]
-    b = execute([_top_grasp("g11")], box, **kwargs)[0]
+    kwargs = dict(world_T_body=standing_pose(), seed=3, noise=0.004)
+    a = execute([top_grasp("g11")], box, **kwargs)[0]
+    b = execute([top_grasp("g11")], box, **kwargs)[0]
     assert (a.success, a.lift_height, a.contacts, a.slip) == (
         b.success, b.lift_height, b.contacts, b.slip)
 
@@ -155,41 +120,30 @@ def test_bad_input(box, tmp_path):
     with pytest.raises(ValueError, match="no grasps to execute"):
         execute([], box)
     with pytest.raises(ValueError, match="attempts must be >= 1"):
-        execute([_top_grasp()], box, attempts=0)
+        execute([top_grasp()], box, attempts=0)
     with pytest.raises(FileNotFoundError, match="object file not found"):
-        execute([_top_grasp()], str(tmp_path / "missing.obj"))
+        execute([top_grasp()], str(tmp_path / "missing.obj"))
     with pytest.raises(ValueError, match="unknown object 'teapot'"):
-        execute([_top_grasp()], "teapot")
+        execute([top_grasp()], "teapot")
     with pytest.raises(ValueError, match="lacks grasp/object_T_pregrasp"):
         GraspSpec.from_any({"grasp": "g1"}, 1)
     with pytest.raises(ValueError, match=r"object_T_grasp must be a finite \(4, 4\) pose"):
-        GraspSpec.from_any({**_top_grasp(), "object_T_grasp": np.eye(3)}, 1)
+        GraspSpec.from_any({**top_grasp(), "object_T_grasp": np.eye(3)}, 1)
 
 
 # ----------------------------------------------------------------------------- CLI
-
-
-def _grasp_list(path, grasps):
-    doc = {"graspkb": "grasp-list", "version": 1, "cloud": None, "task": "pick_lift",
-           "hand": "right", "world_T_object": _standing().tolist(), "object": {"parts": []},
-           "grasps": [{**g, "score": 0.5, "grasp_name": "medium wrap", "primitive": "box",
-                       "object_T_grasp": np.asarray(g["object_T_grasp"]).tolist(),
-                       "object_T_pregrasp": np.asarray(g["object_T_pregrasp"]).tolist()}
-                      for g in grasps]}
-    path.write_text(json.dumps(doc))
-    return path
 
 
 def test_cli_execute_writes_the_result_for_feedback(tmp_path, capsys):
     from graspkb.synthesis.cli import main
 
     # a box URDF whose frame is on the table (box centre 0.06 m up), as bundled objects
-    standing = _box_urdf(tmp_path / "box.urdf")
+    standing = box_urdf(tmp_path / "box.urdf")
     text = standing.read_text().replace(
         "<collision>", f'<collision><origin xyz="0 0 {BOX[2] / 2}"/>').replace(
         "<inertial>", f'<inertial><origin xyz="0 0 {BOX[2] / 2}"/>')
     standing.write_text(text)
-    grasps = _grasp_list(tmp_path / "grasps.json", [_top_grasp()])
+    grasps = write_grasp_list(tmp_path / "grasps.json", [top_grasp()])
     status = main(["execute", str(standing), "--grasps", str(grasps), "--json",
                    str(tmp_path / "result.json"), "--attempts", "1"])
     out = capsys.readouterr().out
@@ -207,7 +161,7 @@ def test_cli_execute_writes_the_result_for_feedback(tmp_path, capsys):
 def test_cli_execute_warns_when_the_hand_is_not_the_grasp_lists(box, tmp_path, caplog):
     from graspkb.synthesis.cli import main
 
-    grasps = _grasp_list(tmp_path / "grasps.json", [_top_grasp()])  # a right-hand list
+    grasps = write_grasp_list(tmp_path / "grasps.json", [top_grasp()])  # a right-hand list
     out = tmp_path / "result.json"
     with caplog.at_level("WARNING", logger="graspkb.synthesis.commands.sim"):
         assert main(["execute", str(box), "--grasps", str(grasps), "--hand", "left",
@@ -223,7 +177,7 @@ def test_cli_execute_bad_input_exits_2(box, tmp_path, capsys):
     not_a_list.write_text(json.dumps({"graspkb": "something-else"}))
     assert main(["execute", str(box), "--grasps", str(not_a_list)]) == 2
     assert "not a graspkb grasp list" in capsys.readouterr().err
-    grasps = _grasp_list(tmp_path / "grasps.json", [_top_grasp()])
+    grasps = write_grasp_list(tmp_path / "grasps.json", [top_grasp()])
     assert main(["execute", str(tmp_path / "nothing.ply"), "--grasps", str(grasps)]) == 2
     assert "not found" in capsys.readouterr().err
     for argv in (["execute", str(box), "--grasps", str(grasps), "--attempts", "0"],
@@ -246,8 +200,8 @@ def test_cli_execute_bad_input_exits_2(box, tmp_path, capsys):
 def test_gui_without_display_falls_back_to_headless(box, monkeypatch, caplog):
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    far = _top_grasp(offset=(0.0, 0.5, 0.0))
-    attempts = execute([far], box, world_T_body=_standing(), gui=True)
+    far = top_grasp(offset=(0.0, 0.5, 0.0))
+    attempts = execute([far], box, world_T_body=standing_pose(), gui=True)
     assert len(attempts) == 1
     assert "no display" in caplog.text
 
@@ -309,7 +263,7 @@ def test_the_controller_weighs_every_link(tmp_path):
     from graspkb.synthesis.hand import HandModel
     from graspkb.synthesis.sim.scene import Simulation
 
-    text = _box_urdf(tmp_path / "two.urdf").read_text().replace("</robot>", (
+    text = box_urdf(tmp_path / "two.urdf").read_text().replace("</robot>", (
         '<link name="block"><inertial><mass value="0.3"/><inertia ixx="1e-4" ixy="0" '
         'ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial><collision><geometry><box '
         'size="0.02 0.02 0.02"/></geometry></collision></link><joint name="fix" '
@@ -320,7 +274,7 @@ def test_the_controller_weighs_every_link(tmp_path):
 
     sim = Simulation(HandModel("right"))
     try:
-        sim.reset(load_object(tmp_path / "two.urdf", world_T_body=_standing()))
+        sim.reset(load_object(tmp_path / "two.urdf", world_T_body=standing_pose()))
         assert sim.object_mass() == pytest.approx(0.5)
     finally:
         sim.close()
@@ -356,18 +310,18 @@ def _box_model():
 
     sq = Superquadric(np.array(BOX) / 2, (0.1, 0.1))
     return SimpleNamespace(parts=(SimpleNamespace(region="whole", superquadric=sq),),
-                           input_T_object=_standing())
+                           input_T_object=standing_pose())
 
 
 def test_a_grasp_far_from_its_part_is_refused(box):
     # 100 m from its part is not a grasp of this object, it is another object's (or
     # frame's) pose: refused before any simulation
-    grasp = _top_grasp(offset=(100.0, 0.0, 0.0))
+    grasp = top_grasp(offset=(100.0, 0.0, 0.0))
     with pytest.raises(ValueError, match=r"grasp 1 \(g3\) lies 100 m from the centre of its "
                                          r"part 'whole', more than 0.3 m: its pose is not of "
                                          r"this object"):
         execute([grasp], box, model=_box_model())
-    pre_far = _top_grasp()
+    pre_far = top_grasp()
     pre_far["object_T_pregrasp"] = pre_far["object_T_grasp"].copy()
     pre_far["object_T_pregrasp"][0, 3] += 2.0  # 2 m from the grasp instead of 0.1 m
     with pytest.raises(ValueError, match=r"grasp 1 \(g3\): its pre-grasp lies 2 m from"):
@@ -431,9 +385,9 @@ def _attempt(spec, success=True):
 
 
 def test_the_result_holds_what_was_executed():
-    spec = GraspSpec.from_any(_top_grasp(), 1)
+    spec = GraspSpec.from_any(top_grasp(), 1)
     doc = result_json([_attempt(spec)], task="pick_lift", obj="box.urdf", hand="right",
-                      world_T_object=_standing(), model=_box_model(), seed=3,
+                      world_T_object=standing_pose(), model=_box_model(), seed=3,
                       grasps_sha256="ab" * 32)
     doc = json.loads(json.dumps(doc))  # as the file holds it
     entry = doc["attempts"][0]
@@ -460,7 +414,7 @@ def test_the_stored_model_reads_back_exactly():
     model.parts[0].superquadric = Superquadric(np.array([0.02, 0.03, 0.05]), (0.3, 0.8),
                                                np.zeros(3), R)
     doc = json.loads(json.dumps({"object": model_to_dict(model),
-                                 "world_T_object": _standing().tolist()}))
+                                 "world_T_object": standing_pose().tolist()}))
     back = model_from_grasp_list(doc)
     # the rotation matrix itself, not its Euler angles (~1e-16 off, and contacts follow)
     assert np.array_equal(back.parts[0].superquadric.rotation, R)
@@ -554,7 +508,7 @@ def test_check_cloud_matches_takes_the_hash_and_the_scale(tmp_path):
 ])
 def test_a_malformed_grasp_spec_is_one_line(edit, message):
     with pytest.raises(ValueError) as exc:
-        GraspSpec.from_any({**_top_grasp(), **edit}, 1)
+        GraspSpec.from_any({**top_grasp(), **edit}, 1)
     assert str(exc.value) == message
 
 
@@ -569,9 +523,9 @@ def test_a_malformed_stored_model_is_one_line(obj, message):
     from graspkb.synthesis.sim.result import model_from_grasp_list
 
     with pytest.raises(ValueError) as exc:
-        model_from_grasp_list({"object": obj, "world_T_object": _standing().tolist()})
+        model_from_grasp_list({"object": obj, "world_T_object": standing_pose().tolist()})
     assert str(exc.value).startswith(message)
-    assert model_from_grasp_list({"object": None, "world_T_object": _standing()}) is None
+    assert model_from_grasp_list({"object": None, "world_T_object": standing_pose()}) is None
 
 
 # ----------------------------------------------------------------------------- criterion B
@@ -579,7 +533,7 @@ def test_a_malformed_stored_model_is_one_line(obj, message):
 
 def test_criterion_b_pushes_the_held_box_along_the_six_axes(box):
     # g3 on the 0.2 kg box passes A, then holds against 0.2 * 9.81 = 1.96 N along each axis
-    (a,) = execute([_top_grasp("g3")], box, world_T_body=_standing())
+    (a,) = execute([top_grasp("g3")], box, world_T_body=standing_pose())
     assert a.success and a.success_b and a.failure is None, a.reason
     assert list(a.disturbance) == ["+x", "-x", "+y", "-y", "+z", "-z"]
     assert max(a.disturbance.values()) < C.SIM_DISTURBANCE_MAX_MOVE
@@ -596,7 +550,7 @@ def test_criterion_b_pushes_the_held_box_along_the_six_axes(box):
 
 def test_a_grasp_that_passes_a_can_fail_b_and_says_along_which_axis(box):
     # the tripod lifts the box (A) but lets it slide 3 cm under its weight along +y
-    (a,) = execute([_top_grasp("g14")], box, world_T_body=_standing())
+    (a,) = execute([top_grasp("g14")], box, world_T_body=standing_pose())
     assert a.success and not a.success_b
     assert a.failure == "failed the disturbance along +y"
     assert list(a.disturbance) == ["+x", "-x", "+y"]  # the pushes stop at the first failure
@@ -605,11 +559,11 @@ def test_a_grasp_that_passes_a_can_fail_b_and_says_along_which_axis(box):
 
 
 def test_execute_can_stop_at_the_first_success_under_b(box):
-    attempts = execute([_top_grasp("g14"), {**_top_grasp("g3"), "rank": 2}], box,
-                       world_T_body=_standing(), criterion="B")
+    attempts = execute([top_grasp("g14"), {**top_grasp("g3"), "rank": 2}], box,
+                       world_T_body=standing_pose(), criterion="B")
     assert [(a.success, a.success_b) for a in attempts] == [(True, False), (True, True)]
     with pytest.raises(ValueError, match="criterion must be 'A' or 'B', got 'C'"):
-        execute([_top_grasp()], box, criterion="C")
+        execute([top_grasp()], box, criterion="C")
 
 
 def test_failure_reasons_name_the_phase():
@@ -648,7 +602,7 @@ def test_a_urdfs_placeholder_inertia_is_replaced_by_its_geometrys(tmp_path):
     # (0.2 kg, 4.5 x 4.5 x 12 cm) is m/12 (b^2 + c^2): 2.7e-4 about x and y, 6.8e-5 about z
     from graspkb.synthesis.sim.objects import load_object
 
-    text = _box_urdf(tmp_path / "box.urdf").read_text()
+    text = box_urdf(tmp_path / "box.urdf").read_text()
     text = text.split("<inertia ")[0] + '<inertia ixx="1e-3" ixy="0" ixz="0" iyy="1e-3" ' \
         'iyz="0" izz="1e-3"/>' + text.split("<inertia ")[1].split("/>", 1)[1]
     (tmp_path / "box.urdf").write_text(text)

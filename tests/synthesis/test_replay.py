@@ -7,6 +7,7 @@ import pytest
 from graspkb.kb.vocabulary import FINGERS
 from graspkb.synthesis.hand import HandModel
 from graspkb.synthesis.replay import replay_log, retarget
+from tests.synthesis.shapes import standing_box_urdf, top_grasp, write_grasp_list
 
 
 @pytest.fixture(scope="module")
@@ -66,25 +67,13 @@ def test_replay_log_retargets_a_trial(hand, tmp_path):
 # ----------------------------------------------------------------------------- results
 
 
-def _standing_box(tmp_path):
-    """The test box as a URDF whose frame is on the table (its centre 6 cm up)."""
-    from tests.synthesis.test_execution import BOX, _box_urdf
-
-    path = _box_urdf(tmp_path / "box.urdf")
-    path.write_text(path.read_text().replace(
-        "<collision>", f'<collision><origin xyz="0 0 {BOX[2] / 2}"/>').replace(
-        "<inertial>", f'<inertial><origin xyz="0 0 {BOX[2] / 2}"/>'))
-    return path
-
-
 @pytest.fixture
 def executed(tmp_path):
     """A box, its grasp list (one top power grasp g3) and the result of executing it."""
     from graspkb.synthesis.cli import main
-    from tests.synthesis.test_execution import _grasp_list, _top_grasp
 
-    box = _standing_box(tmp_path)
-    grasps = _grasp_list(tmp_path / "grasps.json", [_top_grasp()])
+    box = standing_box_urdf(tmp_path)
+    grasps = write_grasp_list(tmp_path / "grasps.json", [top_grasp()])
     result = tmp_path / "result.json"
     assert main(["execute", str(box), "--grasps", str(grasps), "--json", str(result)]) == 0
     return box, grasps, result
@@ -93,9 +82,7 @@ def executed(tmp_path):
 def _requery(grasps):
     """Overwrite the grasp list, as `graspkb query` on another object would: rank 1 is
     now a lateral pinch (g16) 0.5 m away."""
-    from tests.synthesis.test_execution import _grasp_list, _top_grasp
-
-    _grasp_list(grasps, [_top_grasp("g16", offset=(0.0, 0.5, 0.0))])
+    write_grasp_list(grasps, [top_grasp("g16", offset=(0.0, 0.5, 0.0))])
 
 
 def test_replay_runs_the_executed_grasps_not_the_list_as_it_is_now(executed, capsys):
