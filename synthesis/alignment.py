@@ -97,6 +97,20 @@ def lowest_points(hand: HandModel, grasp: str, world_T_hands: ArrayLike) -> NDAr
 
     The hand is in the grasp type's open pre-shape (the posture it approaches with).
     Returns shape (n,).
+
+    Parameters
+    ----------
+    hand : HandModel
+        The hand whose collision shapes are measured.
+    grasp : str
+        The grasp type (``"g1"`` ... ``"g33"``) whose open pre-shape is posed.
+    world_T_hands : array_like, shape (n, 4, 4) or (4, 4)
+        The wrist poses (metres, world frame).
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        The lowest point's z (metres, world frame) per pose.
     """
     W = np.asarray(world_T_hands, dtype=np.float64).reshape(-1, 4, 4)
     t = _shape_table(hand, grasp)

@@ -58,6 +58,19 @@ def power_side_grasp(model: Any, hand: str = "right") -> dict[str, Any]:
     approach direction), thumb up; the pre-grasp is ``PREGRASP_DISTANCE`` back. Both are
     aligned on the cloud's centre (:func:`synthesis.alignment.align_grasp`), as the
     planner aligns its candidates.
+
+    Parameters
+    ----------
+    model : ObjectModel
+        The decomposition of the cloud (its points and ``input_T_object``, metres).
+    hand : str, optional
+        ``"right"`` or ``"left"``.
+
+    Returns
+    -------
+    dict of str to Any
+        The grasp (``grasp``, ``object_T_grasp`` and ``object_T_pregrasp``, each
+        shape (4, 4), metres, object frame; ``aperture`` and ``depth`` in m).
     """
     from graspkb.synthesis.alignment import align_grasp
     from graspkb.synthesis.poses import object_T_hand_from_axes
@@ -84,7 +97,23 @@ def scene(name: str, index: int, seed: int = 0) -> Scene:
     """Instance ``index`` of object kind ``name`` under master seed ``seed``: its shape
     seed, a yaw on the table and a camera azimuth (±0.5 rad about the default view), and
     the partial cloud the virtual sensor sees. ``evaluate`` uses seed 0; the rank pool's
-    practice (:mod:`datasets.practice`) other seeds, so they never share an instance."""
+    practice (:mod:`datasets.practice`) other seeds, so they never share an instance.
+
+    Parameters
+    ----------
+    name : str
+        The bundled object kind (``"mug"``, ``"cereal_box"``, ...).
+    index : int
+        The instance's number (0, 1, ...).
+    seed : int, optional
+        The master seed.
+
+    Returns
+    -------
+    Scene
+        The object, its ``world_T_body`` (shape (4, 4), metres, world frame), the cloud
+        (shape (n, 3), metres, world frame), the instance seed and the generator.
+    """
     from graspkb import datasets
 
     rng = np.random.default_rng([seed, zlib.crc32(name.encode()), index])
@@ -321,7 +350,18 @@ def _trial(sc: Scene, index: int, kb: Any, needs_kb: bool, *, task: str | None, 
 def describe_conditions(sim: dict[str, Any] | None) -> list[str]:
     """The lines that state what was simulated and how it was judged: the object, where its
     mass and inertia come from, the friction coefficients, criteria A and B (forces,
-    durations, thresholds); ``sim`` is an attempt's ``conditions``."""
+    durations, thresholds); ``sim`` is an attempt's ``conditions``.
+
+    Parameters
+    ----------
+    sim : dict of str to Any or None
+        An attempt's ``conditions`` (friction, criteria A and B), or None.
+
+    Returns
+    -------
+    list of str
+        The lines (forces in N, times in s, distances in m); empty when ``sim`` is None.
+    """
     if not sim:
         return []
     f, a, b = sim["friction"], sim["criterion_a"], sim["criterion_b"]
@@ -342,7 +382,18 @@ def format_report(report: dict[str, Any]) -> str:
     """A plain-text table of :func:`evaluate`'s figures, per object and overall: success@1
     and within the top k under criteria A and B, mean attempts (A) per method, each
     object's simulated mass (kg) and mean number of feasible candidates, and the
-    conditions (:func:`describe_conditions`)."""
+    conditions (:func:`describe_conditions`).
+
+    Parameters
+    ----------
+    report : dict of str to Any
+        :func:`evaluate`'s report (``methods``, ``trials``, ``task``, ...).
+
+    Returns
+    -------
+    str
+        The table, one line per object and one overall.
+    """
     methods = report["methods"]
     head = f"{'object':<16} {'kg':>5} {'cand':>5}" + "".join(
         f" {m + ' A@1':>16} {'top5':>5} {'B@1':>5} {'top5':>5} {'att':>5}" for m in methods)

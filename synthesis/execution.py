@@ -74,7 +74,17 @@ class Recorder(_Recorder):
     ``capture(p, client, step)`` of ``synthesis.replay``."""
 
     def capture(self, bullet: Any, client: Any, step: int | None = None) -> None:  # type: ignore[override]
-        """``capture(bullet, step)``, or the old ``capture(pybullet, client id, step)``."""
+        """``capture(bullet, step)``, or the old ``capture(pybullet, client id, step)``.
+
+        Parameters
+        ----------
+        bullet : BulletClient or module
+            The physics client, or the ``pybullet`` module (old form).
+        client : int
+            The physics step (new form), or the client id (old form).
+        step : int, optional
+            The physics step (old form).
+        """
         if step is None:
             super().capture(bullet, client)
         else:

@@ -90,6 +90,16 @@ def _visual_mesh(urdf: Path) -> Any:
 def read_object_folder(folder: str | Path) -> list[FolderObject]:
     """The objects of a folder: each subfolder with a ``model.urdf`` or a mesh file.
 
+    Parameters
+    ----------
+    folder : str or Path
+        The folder of object subfolders (YCB layout; meshes in metres).
+
+    Returns
+    -------
+    list of FolderObject
+        The objects, sorted by subfolder name.
+
     Raises
     ------
     ValueError
@@ -179,6 +189,17 @@ def folder_scene(obj: FolderObject, rests: list[tuple[NDArray[np.float64], int]]
     resting orientations (drawn by frequency), a yaw, a camera azimuth (±0.5 rad about
     the default view), and the partial cloud the virtual sensor sees with Kinect noise.
 
+    Parameters
+    ----------
+    obj : FolderObject
+        The object (its mesh in metres, body frame).
+    rests : list of (ndarray, shape (4, 4), int)
+        Its resting orientations (metres, world frame) and how often each occurred.
+    index : int
+        The instance's number (0, 1, ...).
+    seed : int, optional
+        The master seed.
+
     Returns
     -------
     Scene
@@ -210,7 +231,22 @@ def bundled_scene(name: str, index: int, seed: int = 0) -> Any:
     """Instance ``index`` of a bundled object kind under the folders' protocol: its shape
     seeded as :func:`synthesis.evaluation.scene` seeds it, resting as it falls
     (:func:`resting_poses`, per instance), a yaw, and the Kinect-noise partial view
-    (:func:`folder_scene`)."""
+    (:func:`folder_scene`).
+
+    Parameters
+    ----------
+    name : str
+        The bundled object kind (``"mug"``, ``"cereal_box"``, ...).
+    index : int
+        The instance's number (0, 1, ...).
+    seed : int, optional
+        The master seed.
+
+    Returns
+    -------
+    Scene
+        As :func:`folder_scene` returns it.
+    """
     from graspkb import datasets
 
     rng = np.random.default_rng([seed, zlib.crc32(name.encode()), index])

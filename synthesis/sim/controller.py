@@ -79,13 +79,37 @@ def grip_converged(forces: Mapping[str, float], fingers: Mapping[str, Any]) -> b
 
     A finger that touched and lost its contact is not waited for: it cannot converge, and
     squeezing on with the others pushed the part out of the hand.
+
+    Parameters
+    ----------
+    forces : mapping of str to float
+        Finger -> normal force it presses now (N).
+    fingers : mapping of str to Any
+        Finger -> its controller state (set-point in N, whether it touched).
+
+    Returns
+    -------
+    bool
+        True when every finger still in contact reached its share of the set-point.
     """
     return all(forces[f] >= C.GRIP_CONVERGED * fg.set_point for f, fg in fingers.items()
                if fg.active and forces[f] >= C.TACTILE_CONTACT_THRESHOLD)
 
 
 def grip_strength(forces: Mapping[str, float]) -> float:
-    """Handover paper Eq. 6.1: g = 2/3 f_thumb + 1/3 (f_index + f_middle), newtons."""
+    """Handover paper Eq. 6.1: g = 2/3 f_thumb + 1/3 (f_index + f_middle), newtons.
+
+    Parameters
+    ----------
+    forces : mapping of str to float
+        Finger name (``"thumb"``, ``"index"``, ``"middle"``, ...) -> normal force (N); a
+        missing finger counts 0.
+
+    Returns
+    -------
+    float
+        The grip strength g (N).
+    """
     return 2.0 / 3.0 * forces.get("thumb", 0.0) + (
         forces.get("index", 0.0) + forces.get("middle", 0.0)) / 3.0  # Eq. 6.1
 
@@ -163,7 +187,18 @@ class ForceController:
         self.squeezing = True
 
     def converged(self, forces: Mapping[str, float]) -> bool:
-        """:func:`grip_converged` on these forces."""
+        """:func:`grip_converged` on these forces.
+
+        Parameters
+        ----------
+        forces : mapping of str to float
+            Finger -> normal force it presses now (N).
+
+        Returns
+        -------
+        bool
+            True when every finger in contact presses ``GRIP_CONVERGED`` of its set-point.
+        """
         return grip_converged(forces, self.fingers)
 
     def raise_set_points(self) -> None:
@@ -174,7 +209,15 @@ class ForceController:
         self._update_limits()
 
     def command(self, forces: Mapping[str, float], closing: bool) -> None:
-        """One control step on the fingers' normal forces (N)."""
+        """One control step on the fingers' normal forces (N).
+
+        Parameters
+        ----------
+        forces : mapping of str to float
+            Finger -> normal force it presses now (N).
+        closing : bool
+            True while closing (a finger not yet touching moves on), False under force control.
+        """
         dt = C.SIM_TIME_STEP
         if not self.squeezing and all(self.fingers[f].touching for f in self.order):
             self.squeezing = True
@@ -223,7 +266,20 @@ class Clock:
 
 def interp_pose(A: NDArray[np.float64], B: NDArray[np.float64], t: float
                 ) -> NDArray[np.float64]:
-    """Pose (4, 4) a fraction t of the way from A to B (linear position, slerp rotation)."""
+    """Pose (4, 4) a fraction t of the way from A to B (linear position, slerp rotation).
+
+    Parameters
+    ----------
+    A, B : ndarray, shape (4, 4)
+        The start and end poses (metres, same frame).
+    t : float
+        The fraction of the way, 0 (A) to 1 (B).
+
+    Returns
+    -------
+    ndarray, shape (4, 4)
+        The interpolated pose (metres, the frame of A and B).
+    """
     T = B.copy()
     T[:3, 3] = (1 - t) * A[:3, 3] + t * B[:3, 3]
     if not np.allclose(A[:3, :3], B[:3, :3], atol=1e-9):
@@ -236,7 +292,21 @@ def interp_pose(A: NDArray[np.float64], B: NDArray[np.float64], t: float
 
 def approach(sim: Simulation, clock: Clock, world_T_pre: NDArray[np.float64],
              world_T_grasp: NDArray[np.float64], q_open: NDArray[np.float64]) -> None:
-    """Pre-grasp -> grasp along the approach axis in ``SIM_APPROACH_TIME``, hand open."""
+    """Pre-grasp -> grasp along the approach axis in ``SIM_APPROACH_TIME``, hand open.
+
+    Parameters
+    ----------
+    sim : Simulation
+        The scene with the hand and the object loaded.
+    clock : Clock
+        The simulated time (s) and the recorder of its frames.
+    world_T_pre : ndarray, shape (4, 4)
+        The wrist's pre-grasp pose (metres, world frame).
+    world_T_grasp : ndarray, shape (4, 4)
+        The wrist's grasp pose (metres, world frame).
+    q_open : ndarray, shape (n_joints,)
+        The open pre-shape's joint angles (rad), held during the approach.
+    """
     n_app = int(round(C.SIM_APPROACH_TIME / C.SIM_TIME_STEP))
     for k in range(1, n_app + 1):
         sim.move_base(interp_pose(world_T_pre, world_T_grasp, k / n_app))
@@ -246,7 +316,17 @@ def approach(sim: Simulation, clock: Clock, world_T_pre: NDArray[np.float64],
 
 def close(sim: Simulation, clock: Clock, ctrl: ForceController) -> None:
     """Close with tactile feedback until every active finger touches, at most
-    ``SIM_CLOSE_TIME``."""
+    ``SIM_CLOSE_TIME``.
+
+    Parameters
+    ----------
+    sim : Simulation
+        The scene with the hand and the object loaded.
+    clock : Clock
+        The simulated time (s) and the recorder of its frames.
+    ctrl : ForceController
+        The fingers' force controller (set-points in N).
+    """
     for _ in range(int(round(C.SIM_CLOSE_TIME / C.SIM_TIME_STEP))):
         ctrl.command(sim.finger_forces(), closing=True)
         clock.tick()
@@ -258,7 +338,17 @@ def settle(sim: Simulation, clock: Clock, ctrl: ForceController) -> None:
     """Force control before the lift, with whatever touches when the closing time is up:
     at least ``SIM_SETTLE_TIME``, then until the grip has converged, at most
     ``SIM_SETTLE_MAX`` (lifting on a half-built grip, at a third of the set-points, slid
-    the part out of the fingers)."""
+    the part out of the fingers).
+
+    Parameters
+    ----------
+    sim : Simulation
+        The scene with the hand and the object loaded.
+    clock : Clock
+        The simulated time (s) and the recorder of its frames.
+    ctrl : ForceController
+        The fingers' force controller (set-points in N).
+    """
     ctrl.squeeze()
     n_min = int(round(C.SIM_SETTLE_TIME / C.SIM_TIME_STEP))
     for k in range(1, int(round(C.SIM_SETTLE_MAX / C.SIM_TIME_STEP)) + 1):
@@ -288,6 +378,21 @@ def lift_and_hold(sim: Simulation, clock: Clock, ctrl: ForceController,
     Every ``SLIP_CHECK_STEPS`` the hold is cut short when the object fell
     ``SIM_DROP_DISTANCE`` below ``z0`` (m), and the stabiliser (:func:`_stabilise`) watches
     the part in the hand (from ``hand_T_obj0``, (4, 4)).
+
+    Parameters
+    ----------
+    sim : Simulation
+        The scene with the hand and the object loaded.
+    clock : Clock
+        The simulated time (s) and the recorder of its frames.
+    ctrl : ForceController
+        The fingers' force controller (set-points in N).
+    world_T_grasp : ndarray, shape (4, 4)
+        The wrist's grasp pose the lift starts from (metres, world frame).
+    z0 : float
+        The object's centre height before the lift (m, world frame).
+    hand_T_obj0 : ndarray, shape (4, 4)
+        The object's pose in the hand when the grip converged (metres, hand frame).
 
     Returns
     -------
@@ -330,6 +435,17 @@ def disturb(sim: Simulation, clock: Clock, ctrl: ForceController, force: float
     watches); the object's largest displacement in the hand during the push, from where it
     sat when the push began, is measured every ``SLIP_CHECK_STEPS`` and at the end. The
     pushes stop at the first that moves it ``SIM_DISTURBANCE_MAX_MOVE`` or more.
+
+    Parameters
+    ----------
+    sim : Simulation
+        The scene with the hand and the object loaded.
+    clock : Clock
+        The simulated time (s) and the recorder of its frames.
+    ctrl : ForceController
+        The fingers' force controller (set-points in N).
+    force : float
+        The push's magnitude (N), applied at the centre of mass.
 
     Returns
     -------

@@ -22,7 +22,18 @@ DEGENERATE_VOLUME = 1e-9  # m^3 of a flat hull, so that mass shares stay defined
 
 def hull_points(v: NDArray[np.float64]) -> NDArray[np.float64]:
     """The vertices of the convex hull of points (n, 3) -> (m, 3), m; all of them when
-    the set is degenerate (flat)."""
+    the set is degenerate (flat).
+
+    Parameters
+    ----------
+    v : ndarray, shape (n, 3)
+        The points (m).
+
+    Returns
+    -------
+    ndarray, shape (m, 3)
+        The hull's vertices (m), a subset of ``v``.
+    """
     from scipy.spatial import ConvexHull
 
     try:
@@ -32,7 +43,18 @@ def hull_points(v: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def hull_volume(v: NDArray[np.float64]) -> float:
-    """Volume (m^3) of the convex hull of points (n, 3); ``DEGENERATE_VOLUME`` if flat."""
+    """Volume (m^3) of the convex hull of points (n, 3); ``DEGENERATE_VOLUME`` if flat.
+
+    Parameters
+    ----------
+    v : ndarray, shape (n, 3)
+        The points (m).
+
+    Returns
+    -------
+    float
+        The hull's volume (m^3).
+    """
     from scipy.spatial import ConvexHull
 
     try:
@@ -45,6 +67,16 @@ def vhacd(mesh_path: Path) -> Path:
     """Convex decomposition of a mesh with pybullet's V-HACD, cached by content hash.
 
     Returns the path of an OBJ file of the convex pieces (in the user cache).
+
+    Parameters
+    ----------
+    mesh_path : Path
+        The mesh file (OBJ, STL, PLY; metres).
+
+    Returns
+    -------
+    Path
+        The OBJ of the convex pieces (metres, the mesh's frame).
     """
     import trimesh
 
@@ -116,6 +148,24 @@ def hull_urdf(name: str, hulls: tuple[NDArray[np.float64], ...], mass: float,
     ``<inertial>`` holds ``mass`` (kg), ``com`` (body frame, m) and ``inertia`` (about the
     centre of mass, kg m^2), so that ``loadURDF(..., flags=URDF_USE_INERTIA_FROM_FILE)``
     simulates them instead of pybullet's box estimate of each shape.
+
+    Parameters
+    ----------
+    name : str
+        The robot's and link's name in the URDF.
+    hulls : tuple of ndarray, each shape (n_i, 3)
+        The convex pieces' vertices (metres, body frame).
+    mass : float
+        The body's mass (kg).
+    com : ndarray, shape (3,)
+        The centre of mass (metres, body frame).
+    inertia : ndarray, shape (3, 3)
+        The inertia tensor about the centre of mass (kg m^2, body axes).
+
+    Returns
+    -------
+    Path
+        The URDF file in the user cache.
     """
     import xml.etree.ElementTree as ET
 

@@ -86,6 +86,16 @@ class SimObject:
         become a one-link URDF with :attr:`com` and :attr:`inertia`
         (:func:`~synthesis.sim.hulls.hull_urdf`). Every link gets the stated friction
         (:meth:`physics`).
+
+        Parameters
+        ----------
+        bullet : BulletClient
+            The physics client.
+
+        Returns
+        -------
+        int
+            The body's unique id in ``bullet``.
         """
         pos, quat = bullet_pose(self.world_T_body)
         if self.urdf is not None:
@@ -121,6 +131,16 @@ def urdf_declares_inertia(path: Path) -> bool:
     """Whether every link of a URDF with a ``<collision>`` declares ``<inertial>`` with a
     ``<mass>`` and an ``<inertia>`` (then pybullet is told to use them).
 
+    Parameters
+    ----------
+    path : Path
+        The URDF file.
+
+    Returns
+    -------
+    bool
+        True when every colliding link declares its mass (kg) and inertia (kg m^2).
+
     Raises
     ------
     ValueError
@@ -144,7 +164,18 @@ def urdf_declares_inertia(path: Path) -> bool:
 
 
 def part_centres(model: Any) -> dict[str, NDArray[np.float64]]:
-    """Region -> centre (3,) of its superquadric, object frame (m), of an ObjectModel."""
+    """Region -> centre (3,) of its superquadric, object frame (m), of an ObjectModel.
+
+    Parameters
+    ----------
+    model : ObjectModel
+        The decomposition (its parts' superquadrics).
+
+    Returns
+    -------
+    dict of str to ndarray, shape (3,)
+        Region -> the superquadric's centre (metres, object frame).
+    """
     return {part.region: np.asarray(part.superquadric.translation, dtype=np.float64)
             for part in model.parts if part.superquadric is not None}
 
@@ -179,6 +210,18 @@ def object_from_model(model: Any, name: str = "cloud") -> SimObject:
 
     The body is placed by ``model.input_T_object`` and raised so that it rests on the
     table (a partial view's fit may reach below z = 0); the grasp frame moves with it.
+
+    Parameters
+    ----------
+    model : ObjectModel
+        The decomposition (its parts' superquadrics and ``input_T_object``, metres).
+    name : str, optional
+        The body's name in the simulation and the result.
+
+    Returns
+    -------
+    SimObject
+        The body to load: convex hulls (metres, body frame), mass (kg) and inertia.
     """
     parts, volumes, centres = _hull_parts_from_model(model)
     world_T_object = np.asarray(model.input_T_object, dtype=np.float64).copy()
@@ -302,6 +345,16 @@ def _named_object(name: str, T: NDArray | None, seed: int) -> SimObject:
 def has_faces(path: Path) -> bool:
     """Whether a mesh file holds triangles (a PLY may be a point cloud).
 
+    Parameters
+    ----------
+    path : Path
+        The mesh or point-cloud file.
+
+    Returns
+    -------
+    bool
+        True when the file holds at least one triangle.
+
     Raises
     ------
     ValueError
@@ -356,6 +409,28 @@ def check_cloud_matches(cloud: str | Path, model: Any, listed: str | None = None
     have the ``n_points`` finite points the decomposition used, when known, and lie within
     a median ``SIM_CLOUD_MISMATCH`` of the model's surfaces (in ``model.input_T_object``).
     ``listed`` is the cloud the list names, for the message.
+
+    Parameters
+    ----------
+    cloud : str or Path
+        The cloud file to check (PLY, PCD, XYZ, ...).
+    model : ObjectModel
+        The decomposition the grasps were planned on (its parts' superquadrics).
+    listed : str, optional
+        The cloud the grasp list names, for the message.
+    what : str, optional
+        What names the cloud, for the message (``"the grasp list"``).
+    n_points : int, optional
+        The number of finite points the decomposition used, when known.
+    sha256 : str, optional
+        The SHA-256 (hex) recorded of the cloud the model was decomposed from.
+    scale : float, optional
+        The factor the file's coordinates are read at (0.001 for millimetres).
+
+    Returns
+    -------
+    str or None
+        The file's SHA-256 (hex).
 
     Raises
     ------

@@ -50,7 +50,15 @@ class Recorder:
         return self.path is not None and (self.path.is_dir() or not self.path.suffix)
 
     def capture(self, bullet: Any, step: int) -> None:
-        """Render a frame of a client (BulletClient) at physics step ``step``, if due."""
+        """Render a frame of a client (BulletClient) at physics step ``step``, if due.
+
+        Parameters
+        ----------
+        bullet : BulletClient
+            The physics client.
+        step : int
+            The physics step (``SIM_TIME_STEP`` s each); a frame every ``every`` steps.
+        """
         if self.path is None or step % self.every:
             return
         from PIL import Image

@@ -171,6 +171,36 @@ def result_json(attempts: Sequence[Attempt], *, task: str | None = None,
     ``model`` was decomposed from (:func:`~synthesis.sim.objects.check_cloud_matches`).
     ``"simulation"`` states what was simulated and how it was judged (the attempts'
     :attr:`Attempt.conditions`).
+
+    Parameters
+    ----------
+    attempts : sequence of Attempt
+        The executed attempts, in order.
+    task : str, optional
+        The task the grasps were ranked for (``"pick_lift"``).
+    obj : str, optional
+        The object executed on (a bundled name or a file).
+    grasps_file : str, optional
+        The grasp list file the grasps came from.
+    hand : str, optional
+        ``"right"`` or ``"left"``.
+    world_T_object : array_like, shape (4, 4), optional
+        The grasps' object frame (metres, world frame).
+    model : ObjectModel, optional
+        The decomposition whose superquadrics the body was built from.
+    seed : int, optional
+        A bundled object's instance seed.
+    grasps_sha256, object_sha256 : str, optional
+        The SHA-256 (hex) of the grasp list file and of the cloud file.
+    object_points : int, optional
+        The cloud file's number of finite points.
+    scale : float, optional
+        The factor the cloud's coordinates were read at (0.001 for millimetres).
+
+    Returns
+    -------
+    dict of str to Any
+        The JSON-ready document (``"graspkb": "execution-result"``).
     """
     from graspkb.synthesis.ranking import RESULT_FORMAT, RESULT_VERSION
 
@@ -232,6 +262,19 @@ def model_from_grasp_list(data: Mapping[str, Any], where: str = '"object"') -> A
     differences). ``object`` is checked by :func:`synthesis.grasp_list.object_parts`;
     ``where`` names it in the errors (an execution result's ``"model"``).
 
+    Parameters
+    ----------
+    data : mapping of str to Any
+        The grasp-list (or execution-result) document, its ``object`` (or ``model``) and
+        ``world_T_object`` ((4, 4), metres, world frame).
+    where : str, optional
+        The key that names the stored model in the messages.
+
+    Returns
+    -------
+    object or None
+        The stored decomposition (superquadrics in metres, object frame), or None.
+
     Raises
     ------
     ValueError
@@ -272,7 +315,18 @@ def _superquadric(sq: Mapping[str, Any]) -> Any:
 def model_to_dict(model: Any) -> dict[str, Any]:
     """The ``{"parts": [{"region", "superquadric"}]}`` of a decomposition's fitted parts,
     the form :func:`model_from_grasp_list` reads back exactly (an execution result keeps
-    it)."""
+    it).
+
+    Parameters
+    ----------
+    model : ObjectModel
+        The decomposition (its parts' superquadrics, metres, object frame).
+
+    Returns
+    -------
+    dict of str to Any
+        ``{"parts": [...]}``, JSON-ready.
+    """
     parts = []
     for part in model.parts:
         if part.superquadric is None:

@@ -29,6 +29,15 @@ __all__ = ["check_on_object", "execute"]
 def check_on_object(spec: GraspSpec, obj: SimObject, hand: HandModel) -> None:
     """Refuse a grasp whose pose is not of this object.
 
+    Parameters
+    ----------
+    spec : GraspSpec
+        The grasp (its poses in metres, object frame).
+    obj : SimObject
+        The body it is executed on (its parts' centres, metres).
+    hand : HandModel
+        The hand whose palm centre is measured.
+
     Raises
     ------
     ValueError

@@ -36,12 +36,34 @@ class Buildable(Protocol):
     (named here by its one method, so that the scene does not import the objects)."""
 
     def create(self, bullet: Any) -> int:
-        """Create the body in a client; returns its unique id."""
+        """Create the body in a client; returns its unique id.
+
+        Parameters
+        ----------
+        bullet : BulletClient
+            The physics client.
+
+        Returns
+        -------
+        int
+            The body's unique id in ``bullet``.
+        """
         ...
 
 
 def display_available(gui: bool) -> bool:
-    """Whether a pybullet window can open: ``gui`` and a display; warns when it cannot."""
+    """Whether a pybullet window can open: ``gui`` and a display; warns when it cannot.
+
+    Parameters
+    ----------
+    gui : bool
+        Whether a window was asked for.
+
+    Returns
+    -------
+    bool
+        True when ``gui`` and a display (``DISPLAY`` or ``WAYLAND_DISPLAY``) is set.
+    """
     if gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         log.warning("--gui requested but no display is available; running headless")
         return False
@@ -52,6 +74,16 @@ def connect(gui: bool = False) -> Any:
     """A new physics client: a BulletClient (GUI when asked for and possible, else DIRECT).
 
     The client disconnects when it is garbage-collected, or on ``disconnect()``.
+
+    Parameters
+    ----------
+    gui : bool, optional
+        Open a window (when a display is available).
+
+    Returns
+    -------
+    BulletClient
+        The connected physics client.
     """
     import pybullet
     from pybullet_utils.bullet_client import BulletClient
@@ -98,12 +130,33 @@ def bullet_pose(T: NDArray[np.float64]) -> tuple[list[float], list[float]]:
 
     The quaternion's sign is Shepperd's (not w >= 0): see :func:`_quat_xyzw` for why this
     is not :func:`graspkb.kb.rotations.pq_from_transform`.
+
+    Parameters
+    ----------
+    T : ndarray, shape (4, 4)
+        The pose (metres, world frame).
+
+    Returns
+    -------
+    tuple of (list of float, list of float)
+        The position (3 values, m) and the quaternion (4 values, x, y, z, w).
     """
     return T[:3, 3].tolist(), _quat_xyzw(T[:3, :3])
 
 
 def read_pose(pos_quat: tuple[Any, Any]) -> NDArray[np.float64]:
-    """(4, 4) pose of pybullet's ``(position, quaternion xyzw)`` pair."""
+    """(4, 4) pose of pybullet's ``(position, quaternion xyzw)`` pair.
+
+    Parameters
+    ----------
+    pos_quat : tuple of (array_like, array_like)
+        The position (3 values, m) and quaternion (4 values, x, y, z, w), world frame.
+
+    Returns
+    -------
+    ndarray, shape (4, 4)
+        The pose (metres, world frame).
+    """
     return transform_from_pq(*pos_quat)
 
 
@@ -141,7 +194,13 @@ class Simulation:
             self.bullet.disconnect()
 
     def reset(self, obj: Buildable) -> None:
-        """Empty world: gravity, the table plane (z = 0), the object settled on it."""
+        """Empty world: gravity, the table plane (z = 0), the object settled on it.
+
+        Parameters
+        ----------
+        obj : Buildable
+            The object to create (a SimObject), resting on the table (metres, world frame).
+        """
         b = self.bullet
         b.resetSimulation()
         b.setPhysicsEngineParameter(fixedTimeStep=C.SIM_TIME_STEP,
@@ -156,7 +215,15 @@ class Simulation:
             b.stepSimulation()
 
     def load_hand(self, world_T_hand: NDArray[np.float64], q: NDArray[np.float64]) -> None:
-        """The hand at a wrist pose (4, 4), joints at ``q`` (rad), held by its constraint."""
+        """The hand at a wrist pose (4, 4), joints at ``q`` (rad), held by its constraint.
+
+        Parameters
+        ----------
+        world_T_hand : ndarray, shape (4, 4)
+            The wrist pose (metres, world frame).
+        q : ndarray, shape (n_joints,)
+            The joint angles (rad), in ``HandModel.joint_names`` order.
+        """
         b = self.bullet
         pos, quat = bullet_pose(world_T_hand)
         self.uid = b.loadURDF(str(self.urdf), pos, quat, useFixedBase=False,
@@ -177,12 +244,26 @@ class Simulation:
         self.move_base(world_T_hand)
 
     def move_base(self, world_T_hand: NDArray[np.float64]) -> None:
-        """Drive the hand's base towards a wrist pose (4, 4) (``SIM_BASE_MAX_FORCE``)."""
+        """Drive the hand's base towards a wrist pose (4, 4) (``SIM_BASE_MAX_FORCE``).
+
+        Parameters
+        ----------
+        world_T_hand : ndarray, shape (4, 4)
+            The target wrist pose (metres, world frame).
+        """
         pos, quat = bullet_pose(world_T_hand)
         self.bullet.changeConstraint(self.constraint, pos, quat, maxForce=C.SIM_BASE_MAX_FORCE)
 
     def command(self, q: NDArray[np.float64], torque: NDArray[np.float64]) -> None:
-        """Position targets ``q`` (rad) under torque limits ``torque`` (N m), per joint."""
+        """Position targets ``q`` (rad) under torque limits ``torque`` (N m), per joint.
+
+        Parameters
+        ----------
+        q : ndarray, shape (n_joints,)
+            The joints' position targets (rad).
+        torque : ndarray, shape (n_joints,)
+            The joints' torque limits (N m).
+        """
         b = self.bullet
         b.setJointMotorControlArray(
             self.uid, self.joint_ids, b.POSITION_CONTROL, targetPositions=q.tolist(),

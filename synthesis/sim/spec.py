@@ -23,6 +23,18 @@ __all__ = ["GraspSpec", "check_pose", "check_number"]
 def check_number(value: Any, name: str) -> float | None:
     """A finite float of a JSON number (None stays None).
 
+    Parameters
+    ----------
+    value : Any
+        The JSON value (a length in m), or None.
+    name : str
+        The field's name, for the message.
+
+    Returns
+    -------
+    float or None
+        The value as a float, or None.
+
     Raises
     ------
     ValueError
