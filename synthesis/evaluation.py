@@ -240,6 +240,12 @@ def evaluate(
     -------
     dict
         ``overall`` and ``per_object`` figures per method and the ``trials`` rows.
+
+    Raises
+    ------
+    ValueError
+        An unknown ``placement``, ``method``, ``rank_pool``, hand or task, no object named, or
+        ``instances`` < 1 (naming the option and the valid values).
     """
     from graspkb.kb import KnowledgeBase
     from graspkb.kb.vocabulary import check_hand, check_task

@@ -193,8 +193,9 @@ def folder_scene(obj: FolderObject, rests: list[tuple[NDArray[np.float64], int]]
     ----------
     obj : FolderObject
         The object (its mesh in metres, body frame).
-    rests : list of (ndarray, shape (4, 4), int)
-        Its resting orientations (metres, world frame) and how often each occurred.
+    rests : list of (ndarray, shape (3, 3), int)
+        Its resting orientations ``world_R_body`` and how many drops ended in each
+        (:func:`resting_poses`).
     index : int
         The instance's number (0, 1, ...).
     seed : int, optional
