@@ -2,8 +2,16 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
+import multiprocessing
+
 import numpy as np
 import pytest
+
+# Processes started by fork share the parent's imports, so they reach the barrier together:
+# a real race between writers.
+CONTEXT = multiprocessing.get_context("fork")
 
 
 @pytest.fixture
@@ -28,3 +36,42 @@ def damage_kb():
             fh.write(np.random.default_rng(0).integers(0, 256, page, dtype=np.uint8).tobytes())
 
     return damage
+
+
+def _cli_child(barrier, queue, argv):
+    from graspkb.synthesis.cli import main
+
+    err = io.StringIO()
+    status = None  # a crash (a traceback) is reported, not waited for
+    try:
+        barrier.wait()
+        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
+            status = main(argv)
+    except BaseException:
+        import traceback
+
+        err.write(traceback.format_exc())
+    finally:
+        queue.put((status, err.getvalue()))
+
+
+def run_together(argvs, timeout=120.0):
+    """Run ``graspkb`` command lines in separate processes released by one barrier; return
+    ``[(exit status, stderr)]`` in completion order."""
+    barrier = CONTEXT.Barrier(len(argvs))
+    queue = CONTEXT.Queue()
+    procs = [CONTEXT.Process(target=_cli_child, args=(barrier, queue, list(a)))
+             for a in argvs]
+    for p in procs:
+        p.start()
+    out = [queue.get(timeout=timeout) for _ in procs]
+    for p in procs:
+        p.join(timeout)
+        assert p.exitcode == 0, f"child died with exit code {p.exitcode}"
+    return out
+
+
+@pytest.fixture
+def together():
+    """``together(argvs)``: run command lines in processes started at once."""
+    return run_together

@@ -26,32 +26,6 @@ def _log(path, grasp="g1", n=3):
     return path
 
 
-def _learn_child(barrier, queue, argv):
-    err = io.StringIO()
-    status = None  # a crash (a traceback) is reported, not waited for
-    try:
-        barrier.wait()
-        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
-            status = main(argv)
-    except BaseException:
-        import traceback
-
-        err.write(traceback.format_exc())
-    finally:
-        queue.put((status, err.getvalue()))
-
-
-def _together(argvs):
-    barrier, queue = CONTEXT.Barrier(len(argvs)), CONTEXT.Queue()
-    procs = [CONTEXT.Process(target=_learn_child, args=(barrier, queue, a)) for a in argvs]
-    for p in procs:
-        p.start()
-    out = [queue.get(timeout=120) for _ in procs]
-    for p in procs:
-        p.join(60)
-    return out
-
-
 def _grasps(path):
     """grasp -> count of grasp_primitive_counts, and the provenance's (file, recount)."""
     con = sqlite3.connect(path)
@@ -65,14 +39,14 @@ def _grasps(path):
 
 
 @pytest.mark.parametrize("existing", [True, False], ids=["existing-kb", "new-kb"])
-def test_two_processes_learning_one_log_count_it_once(tmp_path, models_dir, existing):
+def test_two_processes_learning_one_log_count_it_once(tmp_path, models_dir, existing, together):
     log = _log(tmp_path / "demo.csv")
     kb = tmp_path / "kb.sqlite"
     if existing:
         _log(tmp_path / "first.csv", "g9", 2)
         assert main(["learn", str(tmp_path / "first.csv"), "--models", str(models_dir),
                      "--kb", str(kb)]) == 0
-    out = _together([["learn", str(log), "--models", str(models_dir), "--kb", str(kb)]] * 2)
+    out = together([["learn", str(log), "--models", str(models_dir), "--kb", str(kb)]] * 2)
     assert sorted(s for s, _ in out) == [0, 2]
     assert "demo.csv was already learned into" in [e for s, e in out if s == 2][0]
     counts, prov = _grasps(kb)
@@ -83,10 +57,11 @@ def test_two_processes_learning_one_log_count_it_once(tmp_path, models_dir, exis
 
 
 def test_two_processes_learning_different_logs_into_a_new_kb_count_both(tmp_path,
-                                                                        models_dir):
+                                                                        models_dir,
+                                                                        together):
     a, b = _log(tmp_path / "a.csv", "g1", 3), _log(tmp_path / "b.csv", "g9", 2)
     kb = tmp_path / "new" / "kb.sqlite"
-    out = _together([["learn", str(p), "--models", str(models_dir), "--kb", str(kb)]
+    out = together([["learn", str(p), "--models", str(models_dir), "--kb", str(kb)]
                      for p in (a, b)])
     assert [s for s, _ in out] == [0, 0]
     assert _grasps(kb) == ({"g1": 3, "g9": 2}, [("a.csv", 0), ("b.csv", 0)])
