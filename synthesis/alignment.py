@@ -38,7 +38,8 @@ _SHAPES: dict[tuple[str, float, str], dict[str, Any]] = {}
 
 
 def alignment_shift(hand: HandModel, grasp: str, aperture: float,
-                    centre: NDArray[np.float64]) -> NDArray[np.float64]:
+                    centre: NDArray[np.float64],
+                    holding: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
     """The translation (3,), hand frame, m, that puts the grasp type's holding point on
     the part centre.
 
@@ -51,9 +52,13 @@ def alignment_shift(hand: HandModel, grasp: str, aperture: float,
         The part's width across the grasp (m).
     centre : ndarray, shape (3,)
         The part centre in the hand frame of the unaligned grasp pose (m).
+    holding : ndarray, shape (3,), optional
+        ``hand.grasp_centre(grasp, aperture)`` when the caller has it already (a batch of
+        candidates: :meth:`HandModel.grasp_centres`).
     """
     depth = float(-centre[1])
-    holding = hand.grasp_centre(grasp, aperture).copy()
+    holding = (hand.grasp_centre(grasp, aperture) if holding is None
+               else np.asarray(holding, dtype=np.float64)).copy()
     # the front of the hand (palm, or the thumb's base capsule) on the part's surface; a
     # palm grasp keeps the part's near side clear of the thumb base, so the palm touches it
     margin = SURFACE_MARGIN * hand.scale
@@ -133,7 +138,7 @@ def lowest_points(hand: HandModel, grasp: str, world_T_hands: ArrayLike) -> NDAr
 def align_grasp(hand: str | HandModel, grasp: str, aperture: float,
                 object_T_grasp: ArrayLike, object_T_pregrasp: ArrayLike,
                 world_T_object: ArrayLike, *, part_centre: ArrayLike | None = None,
-                depth: float | None = None
+                depth: float | None = None, holding: ArrayLike | None = None
                 ) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
     """The aligned grasp and pre-grasp wrist poses of one grasp, and the table raise.
 
@@ -154,6 +159,9 @@ def align_grasp(hand: str | HandModel, grasp: str, aperture: float,
         Palm centre to part centre along the approach (m); used instead of
         ``part_centre`` when given (a hand-written grasp), else ``aperture / 2`` when
         neither is.
+    holding : array_like, shape (3,), optional
+        The grasp type's holding point for this aperture (hand frame, m), when computed
+        already; else :meth:`HandModel.grasp_centre` computes it.
 
     Returns
     -------
@@ -176,7 +184,8 @@ def align_grasp(hand: str | HandModel, grasp: str, aperture: float,
     else:
         centre = hand.palm_centre + hand.palm_normal * (aperture / 2)
     shift = np.eye(4)
-    shift[:3, 3] = alignment_shift(hand, grasp, aperture, centre)
+    shift[:3, 3] = alignment_shift(hand, grasp, aperture, centre,
+                                   None if holding is None else np.asarray(holding))
     G, P = G @ shift, P @ shift
     low = float(lowest_points(hand, grasp, np.stack([W @ P, W @ G])).min())
     raised = max(C.SIM_TABLE_CLEARANCE - low, 0.0)
@@ -216,11 +225,16 @@ def align_candidates(candidates: Iterable[Any], model: Any, hand: str | HandMode
     centres = {p.region: np.asarray(p.superquadric.translation, dtype=np.float64)
                for p in model.parts if p.superquadric is not None}
     world_T_object = np.asarray(model.input_T_object, dtype=np.float64)
+    candidates = list(candidates)
+    # one batched forward kinematics for every candidate instead of one each (the same
+    # numbers: HandModel.grasp_centres)
+    holdings = hand_model.grasp_centres([c.grasp for c in candidates],
+                                        [float(c.aperture) for c in candidates])
     out = []
-    for c in candidates:
+    for i, c in enumerate(candidates):
         G, P, raised = align_grasp(hand_model, c.grasp, float(c.aperture), c.object_T_grasp,
                                    c.object_T_pregrasp, world_T_object,
-                                   part_centre=centres.get(c.part))
+                                   part_centre=centres.get(c.part), holding=holdings[i])
         out.append(replace(c, object_T_grasp=G, object_T_pregrasp=P,
                            lift=float(c.lift) + raised))
     return out

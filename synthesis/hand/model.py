@@ -18,7 +18,7 @@ in simulation.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -536,6 +536,52 @@ class HandModel:
         link = "middle" if p.measure == "side" else "tip"
         others = np.mean([poses[f"{f}_{link}"][:3, 3] for f in vf2], axis=0)
         return (thumb + others) / 2
+
+    def grasp_centres(self, grasp_ids: str | Sequence[str],
+                      apertures: ArrayLike) -> NDArray[np.float64]:
+        """:meth:`grasp_centre` for many grasps, with one batched forward kinematics.
+
+        Parameters
+        ----------
+        grasp_ids : str or sequence of str, length k
+            One grasp type for every aperture, or one per aperture (``"g1"`` … ``"g33"``).
+        apertures : array_like, shape (k,)
+            Widths of the object, metres.
+
+        Returns
+        -------
+        ndarray, shape (k, 3)
+            Hand frame, metres; row i equals ``grasp_centre(grasp_ids[i], apertures[i])``
+            (the same operations, batched; a test checks it bit for bit).
+        """
+        widths = np.asarray(apertures, dtype=np.float64).reshape(-1)
+        ids = [grasp_ids] * len(widths) if isinstance(grasp_ids, str) else list(grasp_ids)
+        if len(ids) != len(widths):
+            raise ValueError(f"grasp_centres takes one grasp type per aperture, got {len(ids)} "
+                             f"for {len(widths)}")
+        out = np.empty((len(widths), 3))
+        if not len(widths):
+            return out
+        q = np.stack([self.synergy_postures(g, self.closure_for_aperture(g, w))
+                      for g, w in zip(ids, widths, strict=True)])
+        poses = self.link_poses(q)
+        rows_of: dict[str, list[int]] = {}
+        for i, g in enumerate(ids):
+            rows_of.setdefault(g, []).append(i)
+        for gid, rows in rows_of.items():
+            p, vf2, r = self._posture(gid), grasp(gid).vf2, np.asarray(rows)
+            w = widths[r]
+            if p.measure == "palm":
+                knuckles = np.mean([poses[f"{f}_proximal"][r, :3, 3] for f in vf2], axis=0)
+                thumb = thumb_base_clearance_z(self.scale)
+                out[r, 0] = 0.0
+                out[r, 1] = -(PALM_THICKNESS * self.scale / 2 + w / 2)
+                out[r, 2] = np.maximum((knuckles[:, 2] + thumb) / 2, thumb + w / 2)
+                continue
+            link = "middle" if p.measure == "side" else "tip"
+            others = np.mean([poses[f"{f}_{link}"][r, :3, 3] for f in vf2], axis=0)
+            out[r] = (poses["thumb_tip"][r, :3, 3] + others) / 2
+        return out
 
     def _posture(self, grasp_id: str) -> Posture:
         gid = grasp(grasp_id).id

@@ -151,3 +151,20 @@ def test_chains_name_the_links_they_join(hand):
     assert chain.joints[0].parent == "palm" and chain.joints[-1].child == "index_distal"
     np.testing.assert_allclose(chain.distal_T_tip[:3, 3], [0.0, 0.0, 0.017], atol=1e-12)
     assert [j.name for c in hand.chains.values() for j in c.joints] == list(hand.joint_names)
+
+
+def test_grasp_centres_are_grasp_centre_batched_bit_for_bit():
+    """The alignment computes every candidate's holding point in one batch per grasp type;
+    it must be the very numbers of the one-at-a-time call (a palm, a pad and a side grasp,
+    both hands, apertures from closed to wider than the hand opens)."""
+    widths = np.array([0.0, 0.004, 0.03, 0.05, 0.071, 0.12, 0.2])
+    for side in ("right", "left"):
+        hand = HandModel(side)
+        for gid in ("g3", "g27", "g16"):
+            one_by_one = np.array([hand.grasp_centre(gid, w) for w in widths])
+            assert np.array_equal(hand.grasp_centres(gid, widths), one_by_one)
+        mixed = ["g3", "g27", "g16", "g27", "g1", "g8", "g3"]  # one grasp type per width
+        one_by_one = np.array([hand.grasp_centre(g, w) for g, w in zip(mixed, widths, strict=True)])
+        assert np.array_equal(hand.grasp_centres(mixed, widths), one_by_one)
+    with pytest.raises(ValueError, match="one grasp type per aperture, got 2 for 7"):
+        hand.grasp_centres(["g3", "g27"], widths)
