@@ -148,7 +148,7 @@ SQ_TRIM_MIN_FRACTION = 0.02
 SQ_OUTLIER_K = 8
 SQ_OUTLIER_STD_RATIO = 0.5
 
-# Point-cloud cleaning defaults (decomposition/cleaning.py, decomposition/io.py).
+# Point-cloud cleaning defaults (decomposition/cleaning.py, table.py and io/).
 # Mesh files are sampled to this many surface points (area-weighted) when loaded as clouds.
 MESH_SAMPLE_POINTS = 20000
 # Statistical outlier removal (the PCL StatisticalOutlierRemoval form): mean distance to the
@@ -283,7 +283,7 @@ APPROACH_PRIOR_BY_TASK = {
     "pick_lift": {"top": 0.5, "side": 0.5},
     "pick_pour": {"top": 0.3, "side": 0.7},  # pouring needs the opening free: side grasps
 }
-# Core Section 6.1 aperture rule, per grasp class, used until synthesis/hand.py's
+# Core Section 6.1 aperture rule, per grasp class, used until synthesis/hand/'s
 # HandModel.max_aperture(grasp_id) is available: the widest part (m) each class can span
 # (Shadow-hand-sized: power wraps up to the hand span, precision grips smaller).
 MAX_APERTURE_BY_CLASS = {"power": 0.11, "intermediate": 0.07, "precision": 0.09}

@@ -8,7 +8,7 @@ Two layers:
 * :func:`grasp_poses` builds the poses graspkb uses — the hand frame of ``DESIGN.md`` placed
   so that the palm faces the part — from the same quantities (``R_sq``, the scales, ΔW_H).
 
-The hand frame (DESIGN.md, shared with ``synthesis/hand.py`` and the URDF)::
+The hand frame (DESIGN.md, shared with ``synthesis/hand/`` and the URDF)::
 
                  +z (fingers)             origin W = the wrist
                   ^                       palm centre P = (0, 0, ΔW_H)
