@@ -518,24 +518,7 @@ class HandModel:
         ndarray, shape (3,)
             Hand frame, metres.
         """
-        p = self._posture(grasp_id)
-        q = self.grasp_posture(grasp_id, aperture)
-        poses = self.link_poses(q)
-        vf2 = grasp(grasp_id).vf2
-        if p.measure == "palm":
-            knuckles = np.mean([poses[f"{f}_proximal"][:3, 3] for f in vf2], axis=0)
-            y = -(PALM_THICKNESS * self.scale / 2 + float(aperture) / 2)
-            # midway between the thumb's base (plus its radius) and the knuckles: room for
-            # the thumb on the near side and the fingers on the far side
-            # (a wide part keeps its near side clear of the thumb and reaches past the
-            # knuckles, where the fingers wrap it)
-            thumb = thumb_base_clearance_z(self.scale)
-            z = max((knuckles[2] + thumb) / 2, thumb + float(aperture) / 2)
-            return np.array([0.0, y, z])
-        thumb = poses["thumb_tip"][:3, 3]
-        link = "middle" if p.measure == "side" else "tip"
-        others = np.mean([poses[f"{f}_{link}"][:3, 3] for f in vf2], axis=0)
-        return (thumb + others) / 2
+        return self.grasp_centres(grasp_id, [aperture])[0]
 
     def grasp_centres(self, grasp_ids: str | Sequence[str],
                       apertures: ArrayLike) -> NDArray[np.float64]:
@@ -551,8 +534,7 @@ class HandModel:
         Returns
         -------
         ndarray, shape (k, 3)
-            Hand frame, metres; row i equals ``grasp_centre(grasp_ids[i], apertures[i])``
-            (the same operations, batched; a test checks it bit for bit).
+            Hand frame, metres; row i is ``grasp_centre(grasp_ids[i], apertures[i])``.
         """
         widths = np.asarray(apertures, dtype=np.float64).reshape(-1)
         ids = [grasp_ids] * len(widths) if isinstance(grasp_ids, str) else list(grasp_ids)
@@ -572,6 +554,10 @@ class HandModel:
             p, vf2, r = self._posture(gid), grasp(gid).vf2, np.asarray(rows)
             w = widths[r]
             if p.measure == "palm":
+                # midway between the thumb's base (plus its radius) and the knuckles: room
+                # for the thumb on the near side and the fingers on the far side (a wide
+                # part keeps its near side clear of the thumb and reaches past the
+                # knuckles, where the fingers wrap it)
                 knuckles = np.mean([poses[f"{f}_proximal"][r, :3, 3] for f in vf2], axis=0)
                 thumb = thumb_base_clearance_z(self.scale)
                 out[r, 0] = 0.0

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from graspkb.kb import constants
-from graspkb.kb.vocabulary import GRASP_IDS
+from graspkb.kb.vocabulary import GRASP_IDS, grasp
 from graspkb.synthesis.hand import HandModel, mean_squared_fingertip_distance
 
 
@@ -153,11 +153,18 @@ def test_chains_name_the_links_they_join(hand):
     assert [j.name for c in hand.chains.values() for j in c.joints] == list(hand.joint_names)
 
 
-def test_grasp_centres_are_grasp_centre_batched_bit_for_bit():
-    """The alignment computes every candidate's holding point in one batch per grasp type;
-    it must be the very numbers of the one-at-a-time call (a palm, a pad and a side grasp,
-    both hands, apertures from closed to wider than the hand opens)."""
+def test_grasp_centres_batched_are_the_one_at_a_time_numbers_bit_for_bit():
+    """The alignment computes every candidate's holding point in one batch; it must be the
+    very numbers of a batch of one (a palm, a pad and a side grasp, both hands, apertures
+    from closed to wider than the hand opens), and for a pad grasp the midpoint of the thumb
+    pad and the VF2 pads of the closed posture."""
     widths = np.array([0.0, 0.004, 0.03, 0.05, 0.071, 0.12, 0.2])
+    hand = HandModel("right")
+    for w in (0.03, 0.05):
+        poses = hand.link_poses(hand.grasp_posture("g27", w))  # quadpod: pad opposition
+        vf2 = np.mean([poses[f"{f}_tip"][:3, 3] for f in grasp("g27").vf2], axis=0)
+        assert np.allclose(hand.grasp_centre("g27", w), (poses["thumb_tip"][:3, 3] + vf2) / 2,
+                           atol=1e-12)
     for side in ("right", "left"):
         hand = HandModel(side)
         for gid in ("g3", "g27", "g16"):
