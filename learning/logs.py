@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from graspkb.kb.constants import UNIT_WARNING_EXTENT
-from graspkb.kb.files import file_sha256  # noqa: F401 (re-exported: learning.logs.file_sha256)
+from graspkb.kb.files import file_sha256
 from graspkb.kb.vocabulary import FINGERS, PRIMITIVE_IDS, check_region, check_task, grasp, primitive
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -36,7 +36,6 @@ __all__ = [
     "REQUIRED_COLUMNS",
     "LOG_SUFFIXES",
     "DemoLog",
-    "file_sha256",
     "read_log",
     "read_questionnaire",
     "pose_columns",

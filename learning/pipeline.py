@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from graspkb.kb.files import file_sha256
 from graspkb.kb.vocabulary import FINGERS, GRASP_IDS, PRIMITIVE_IDS, TASKS
 
 from .contacts import ObjectParts, assign_contacts, load_object_parts, majority_part
@@ -40,7 +41,7 @@ from .grasp_detection import (
     evaluate_detectors,
 )
 from .histograms import count_table, pair_counts
-from .logs import FORCE_COLUMNS, file_sha256, pose_columns, read_log, read_questionnaire
+from .logs import FORCE_COLUMNS, pose_columns, read_log, read_questionnaire
 from .stable import stable_grasp_runs
 from .wrist import points_in_frame, poses_from_array
 

@@ -107,20 +107,16 @@ from numpy.typing import ArrayLike, NDArray
 from graspkb.kb import constants as C
 from graspkb.kb.constants import HAND_WRIST_TO_PALM, PREGRASP_DISTANCE, SCALE_ALIKE_RATIO
 from graspkb.kb.rotations import check_rotation, check_transform
-from graspkb.kb.rotations import quat_xyzw_from_matrix as quat_xyzw
 from graspkb.kb.vocabulary import check_hand
 
 __all__ = [
     "H_T_R",
     "HandPose",
-    "check_rotation",
-    "check_transform",
     "grasp_poses",
     "mirror_hand",
     "object_T_hand_from_axes",
     "paper_grasp_frame",
     "paper_matrices",
-    "quat_xyzw",
 ]
 
 # Eq. 35: the change from the paper's hand frame {H} to the robot platform's hand frame {R}.

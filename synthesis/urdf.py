@@ -20,21 +20,12 @@ import numpy as np
 from graspkb.kb import constants
 from graspkb.kb.files import atomic_write
 from graspkb.kb.paths import cache_dir
-from graspkb.kb.rotations import rpy_from_matrix as matrix_to_rpy
-from graspkb.kb.urdf import UrdfShape, add_joint, add_link, urdf_robot, urdf_text, write_urdf
+from graspkb.kb.urdf import UrdfShape, add_joint, add_link, urdf_robot, urdf_text
 from graspkb.synthesis.hand import HandModel, LinkSpec
 
 __all__ = [
-    "UrdfShape",
-    "add_joint",
-    "add_link",
-    "cache_dir",
     "hand_urdf",
-    "matrix_to_rpy",
-    "urdf_robot",
-    "urdf_text",
     "write_hand_urdf",
-    "write_urdf",
 ]
 
 HAND_DIGITS = 9  # significant digits of the hand's URDF: joint origins to 1e-9 m

@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from graspkb.kb.files import atomic_write
+from graspkb.kb.rotations import check_transform
 from graspkb.synthesis.formats.documents import (
     check_format,
     document_errors,
@@ -22,7 +23,6 @@ from graspkb.synthesis.formats.documents import (
     read_document,
     validate,
 )
-from graspkb.synthesis.poses import check_transform
 
 __all__ = ["FRAME_FORMAT", "FRAME_VERSION", "load_frame", "save_frame"]
 

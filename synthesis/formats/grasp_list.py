@@ -19,6 +19,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from graspkb.kb.files import atomic_write, file_sha256
+from graspkb.kb.rotations import check_transform
+from graspkb.kb.rotations import quat_xyzw_from_matrix as quat_xyzw
 from graspkb.kb.vocabulary import REGIONS, grasp
 from graspkb.synthesis.formats.documents import (
     check_format,
@@ -29,7 +31,6 @@ from graspkb.synthesis.formats.documents import (
     read_document,
     validate,
 )
-from graspkb.synthesis.poses import check_transform, quat_xyzw
 
 __all__ = [
     "FORMAT",

@@ -18,11 +18,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from graspkb.kb import constants as C
+from graspkb.kb.rotations import check_transform
 from graspkb.kb.vocabulary import GRASP_IDS, GRASPS
 from graspkb.synthesis import feasibility as feas
 from graspkb.synthesis.formats.grasp_list import GraspCandidate
 from graspkb.synthesis.planning.rank_pool import hand_outcomes, kernel_counts, rank_pool_trials
-from graspkb.synthesis.poses import check_transform, grasp_poses
+from graspkb.synthesis.poses import grasp_poses
 from graspkb.synthesis.ranking import aperture_fit_all, approach_term, lever_term, rank_pool_weights
 
 __all__ = ["Inference", "PoseScore", "Scene", "candidate", "score_part"]

@@ -80,8 +80,8 @@ def vhacd(mesh_path: Path) -> Path:
     """
     import trimesh
 
+    from graspkb.kb.paths import cache_dir
     from graspkb.synthesis.sim.scene import connect
-    from graspkb.synthesis.urdf import cache_dir
 
     data = mesh_path.read_bytes()
     digest = hashlib.sha1(data).hexdigest()[:16]
@@ -172,7 +172,7 @@ def hull_urdf(name: str, hulls: tuple[NDArray[np.float64], ...], mass: float,
     import trimesh
 
     from graspkb.kb.files import atomic_write
-    from graspkb.synthesis.urdf import cache_dir
+    from graspkb.kb.paths import cache_dir
 
     digest = hashlib.sha1(repr((name, float(mass))).encode())
     for v in hulls:

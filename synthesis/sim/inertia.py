@@ -83,7 +83,7 @@ def urdf_with_mesh_inertia(path: Path) -> tuple[Path, list[str]]:
         The file is not XML, naming it.
     """
     from graspkb.kb.files import atomic_write
-    from graspkb.synthesis.urdf import cache_dir
+    from graspkb.kb.paths import cache_dir
 
     data = path.read_bytes()
     try:

@@ -381,7 +381,7 @@ def _cloud_object(points: NDArray, name: str) -> SimObject:
 
 
 def _everyday_object(obj: Any, T: NDArray | None) -> SimObject:
-    from graspkb.synthesis.urdf import cache_dir
+    from graspkb.kb.paths import cache_dir
 
     folder = cache_dir() / f"object_{obj.name}_{id(obj):x}_{os.getpid()}"
     folder.mkdir(parents=True, exist_ok=True)

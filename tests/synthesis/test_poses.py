@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from graspkb.kb.rotations import quat_xyzw_from_matrix as quat_xyzw
 from graspkb.synthesis.poses import (
     grasp_poses,
     mirror_hand,
     object_T_hand_from_axes,
     paper_grasp_frame,
     paper_matrices,
-    quat_xyzw,
 )
 
 D = 0.08  # ΔW_H

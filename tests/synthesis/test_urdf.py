@@ -2,18 +2,10 @@ import numpy as np
 import pybullet as p
 import pytest
 
+from graspkb.kb.rotations import rpy_from_matrix as matrix_to_rpy
+from graspkb.kb.urdf import UrdfShape, add_joint, add_link, urdf_robot, urdf_text, write_urdf
 from graspkb.synthesis.hand import HandModel
-from graspkb.synthesis.urdf import (
-    UrdfShape,
-    add_joint,
-    add_link,
-    hand_urdf,
-    matrix_to_rpy,
-    urdf_robot,
-    urdf_text,
-    write_hand_urdf,
-    write_urdf,
-)
+from graspkb.synthesis.urdf import hand_urdf, write_hand_urdf
 
 
 @pytest.fixture
