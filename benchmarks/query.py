@@ -2,7 +2,7 @@
 
 For every bundled everyday object (``datasets.OBJECTS``) a seeded partial Kinect-like view
 is rendered (``datasets.render_cloud``), cut to 20 000 points and saved as a binary PLY.
-Each query runs :func:`synthesis.grasp_list.synthesize_query` on the loaded points with the
+Each query runs :func:`synthesis.planning.query.synthesize_query` on the loaded points with the
 bundled knowledge base (or ``--kb``; an empty KB when neither exists, which changes the
 posteriors but not the work done). Reported: median and 90th percentile over objects x
 repeats of the whole query and of each stage (``decompose`` = segmentation + superquadric
@@ -26,7 +26,7 @@ import numpy as np
 from graspkb.datasets import OBJECTS, make_object, render_cloud
 from graspkb.decomposition import load_cloud, save_cloud
 from graspkb.kb import KnowledgeBase
-from graspkb.synthesis.grasp_list import synthesize_query
+from graspkb.synthesis.planning.query import synthesize_query
 
 STAGES = ("load", "decompose", "inference", "poses", "query")
 

@@ -227,7 +227,7 @@ COLLINEAR_RTOL = 1e-6
 # Voxel down-sampling edge for `graspkb clean` (issue 2 benchmark: 3 mm).
 VOXEL_SIZE = 0.003  # m
 # A voxel step that leaves fewer points than this is refused: a query needs at least 30
-# (synthesis.grasp_list.MIN_POINTS), and a voxel that coarse is near the object's size
+# (synthesis.planning.query.MIN_POINTS), and a voxel that coarse is near the object's size
 # (a 10 cm mug in 3 cm voxels keeps ~60 surface points).
 VOXEL_MIN_POINTS = 30
 # Handover paper 002, Eq. 6.2 (saturation "hand filter"): neighbourhood radius r and threshold

@@ -327,7 +327,7 @@ def _trial(sc: Scene, index: int, kb: Any, needs_kb: bool, *, task: str | None, 
     """One instance: decomposed, queried, and each method's grasps executed on it (the
     ``trials`` row of :func:`evaluate`)."""
     from graspkb.decomposition import decompose
-    from graspkb.synthesis.grasp_list import synthesize
+    from graspkb.synthesis.planning.query import synthesize
     from graspkb.synthesis.sim.objects import load_object
     from graspkb.synthesis.sim.runner import execute
 

@@ -3,8 +3,8 @@
 Re-exports the names other modules still import from here (``synthesis.replay``,
 ``synthesis.commands.sim``, ``datasets.practice``, ``synthesis.__init__``'s lazy names),
 so that they keep working until they import from :mod:`graspkb.synthesis.sim` directly;
-new code imports from there. Nothing is defined here but the two adapters of the old
-calling conventions below.
+new code imports from there. Nothing is defined here but the adapter of the old
+``capture(p, client, step)`` below, which ``synthesis.replay`` still calls.
 """
 
 from __future__ import annotations
@@ -13,18 +13,15 @@ from typing import Any
 
 from graspkb.synthesis.sim.controller import grip_strength
 from graspkb.synthesis.sim.objects import (
-    MESH_SUFFIXES,
     SimObject,
     check_cloud_matches,
-    has_faces,
     load_object,
     object_from_model,
 )
 from graspkb.synthesis.sim.recorder import Recorder as _Recorder
 from graspkb.synthesis.sim.result import Attempt, model_from_grasp_list, model_to_dict, result_json
 from graspkb.synthesis.sim.runner import execute
-from graspkb.synthesis.sim.scene import bullet_pose, display_available
-from graspkb.synthesis.sim.spec import GraspSpec, check_pose
+from graspkb.synthesis.sim.spec import GraspSpec
 
 __all__ = [
     "Attempt",
@@ -40,21 +37,6 @@ __all__ = [
     "object_from_model",
     "result_json",
 ]
-
-# The private names synthesis.replay and synthesis.commands.sim import from here today.
-_MESH_SUFFIXES = MESH_SUFFIXES
-_has_faces = has_faces
-_check_pose = check_pose
-_pos_quat = bullet_pose
-
-
-def _connect(gui: bool) -> tuple[Any, int]:
-    """The old ``(pybullet, client id)`` pair (``synthesis.replay`` passes the id by hand);
-    new code uses :func:`graspkb.synthesis.sim.scene.connect`."""
-    import pybullet as p
-
-    return p, p.connect(p.GUI if display_available(gui) else p.DIRECT)
-
 
 class _BoundClient:
     """pybullet with one client id bound to every call, for the old ``capture(p, id, k)``."""

@@ -28,7 +28,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("learning and data", ("learning", "datasets")),
     ("hand", ("synthesis.hand", "synthesis.urdf")),
     ("planning and formats", ("synthesis", "synthesis.planning", "synthesis.formats",
-                              "synthesis.grasp_list", "synthesis.poses",
+                              "synthesis.poses",
                               "synthesis.feasibility", "synthesis.ranking",
                               "synthesis.plotting")),
     ("simulation", ("synthesis.sim", "synthesis.execution", "synthesis.replay",

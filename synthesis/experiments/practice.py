@@ -105,7 +105,7 @@ def practice_object(kb_path: str | Path, name: str, instances: int, *,
     from graspkb.kb import KnowledgeBase
     from graspkb.synthesis.evaluation import scene
     from graspkb.synthesis.execution import execute, load_object
-    from graspkb.synthesis.grasp_list import synthesize
+    from graspkb.synthesis.planning.query import synthesize
 
     rows: list[dict[str, Any]] = []
     with KnowledgeBase.open(kb_path, readonly=True) as kb:

@@ -259,7 +259,7 @@ def model_from_grasp_list(data: Mapping[str, Any], where: str = '"object"') -> A
     :func:`~synthesis.sim.runner.execute` accept, or None when the document holds no
     fitted superquadric. A superquadric's ``rotation`` matrix, when stored, is used as is
     (its Euler angles round-trip only to ~1e-16, and the simulation's contacts follow such
-    differences). ``object`` is checked by :func:`synthesis.grasp_list.object_parts`;
+    differences). ``object`` is checked by :func:`synthesis.formats.grasp_list.object_parts`;
     ``where`` names it in the errors (an execution result's ``"model"``).
 
     Parameters
@@ -280,7 +280,7 @@ def model_from_grasp_list(data: Mapping[str, Any], where: str = '"object"') -> A
     ValueError
         A malformed ``object`` or superquadric, naming ``where`` and the part.
     """
-    from graspkb.synthesis.grasp_list import object_parts
+    from graspkb.synthesis.formats.grasp_list import object_parts
 
     parts = []
     for part in object_parts(data.get("object"), where):

@@ -1,7 +1,7 @@
 """What one attempt executes: :class:`GraspSpec`, read from a candidate or a JSON entry.
 
 The grasp list's entries and an execution result's attempts both carry a grasp's poses;
-:meth:`GraspSpec.from_any` reads either (or a :class:`~synthesis.grasp_list.GraspCandidate`)
+:meth:`GraspSpec.from_any` reads either (or a :class:`~synthesis.formats.grasp_list.GraspCandidate`)
 and checks every field once, at this boundary, with a one-line error naming the grasp and
 the field.
 """

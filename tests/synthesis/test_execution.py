@@ -331,7 +331,7 @@ def test_a_grasp_far_from_its_part_is_refused(box):
 def _mug_candidates():
     from graspkb.decomposition import decompose
     from graspkb.synthesis.evaluation import scene
-    from graspkb.synthesis.grasp_list import synthesize
+    from graspkb.synthesis.planning.query import synthesize
 
     model = decompose(scene("mug", 0).points, random_state=0)
     return model, synthesize(model, None, task="pick_lift")
